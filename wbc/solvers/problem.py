@@ -1,0 +1,224 @@
+"""The safety-priority problem and its solution, shared by every solve method.
+
+Notation (the paper's, Section 4.2): ``J`` (m × n) the EE Jacobian, ``ṗ_o`` the EE task
+velocity, ``J*`` (m × n) the contact Jacobian with zero columns downstream of the contact
+(Eq. 24), ``B`` the selection of the ``n_c`` upstream joints (Eq. 23), ``V`` (m × k) the
+selection of the ``k`` contact-space axes (Eq. 25), ``ṗ_c`` the contact admittance velocity
+(Eq. 21). The contact rows are ``S = Vᵀ J*`` and the constraint is ``S q̇ = ṗ_c``.
+
+Several simultaneous contacts stack their rows: pass sequences for the four contact fields.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+ArrayLike = np.ndarray | Sequence[float]
+
+#: Upper bound for the default regularisation ε (the brief asks for ≤ 1e-6).
+DEFAULT_REGULARIZATION = 1e-9
+
+
+def _finite(name: str, arr: np.ndarray) -> None:
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or inf")
+
+
+@dataclass(frozen=True)
+class ContactRows:
+    """One contact's share of the constraint: ``Vᵀ J* q̇ = ṗ_c`` (validated)."""
+
+    J_contact: np.ndarray  # m × n, J*
+    upstream: np.ndarray  # velocity indices of the joints upstream (B's columns)
+    axes: np.ndarray  # contact-space axes (V's columns), indices into 0..m-1
+    v_contact: np.ndarray  # k
+
+    @property
+    def rows(self) -> np.ndarray:
+        """``S = Vᵀ J*`` (k × n)."""
+        return self.J_contact[self.axes]
+
+
+@dataclass(frozen=True, eq=False)
+class SafetyProblem:
+    """Inputs of one safety-priority solve (Eq. 40 / the equality-constrained QP).
+
+    Args:
+        J: EE Jacobian, m × n.
+        v_task: EE task velocity ``ṗ_o``, m.
+        J_contact: contact Jacobian ``J*`` (m × n, zero columns downstream), or a sequence of
+            them for several contacts, or ``None`` for no contact.
+        n_upstream: ``n_c``, the number of joints upstream of the contact (the first ``n_c``
+            columns), or an explicit array of upstream joint indices (trees); a sequence of
+            these for several contacts.
+        contact_axes: indices of the operational axes that form the contact space (``V``'s
+            columns, Eq. 25); a sequence of these for several contacts.
+        v_contact: contact admittance velocity ``ṗ_c`` (k), or a sequence of them.
+        regularization: ε ≥ 0 in ``½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²``; every method uses it (the
+            singularity-robust inverses use it as their damping ``ε``).
+        qdot_lower, qdot_upper: optional joint-velocity bounds (n), e.g. from the velocity
+            limits and the position limits over one period. QP methods add them as inequality
+            rows; closed forms scale the command uniformly (documented in the solver).
+
+    Raises:
+        ValueError: wrong shapes, NaN/inf, negative ε, contact axes out of range, or an
+            incomplete contact description.
+    """
+
+    J: np.ndarray
+    v_task: np.ndarray
+    J_contact: np.ndarray | Sequence[np.ndarray] | None = None
+    n_upstream: int | Sequence[int] | np.ndarray | Sequence[np.ndarray] | None = None
+    contact_axes: Sequence[int] | Sequence[Sequence[int]] | None = None
+    v_contact: ArrayLike | Sequence[ArrayLike] | None = None
+    regularization: float = DEFAULT_REGULARIZATION
+    qdot_lower: np.ndarray | None = None
+    qdot_upper: np.ndarray | None = None
+    contacts: tuple[ContactRows, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        J = np.array(self.J, dtype=float, copy=True)
+        if J.ndim != 2 or J.shape[0] == 0 or J.shape[1] == 0:
+            raise ValueError(f"J must be a non-empty 2-D array (m × n), got shape {J.shape}")
+        _finite("J", J)
+        m, n = J.shape
+        v_task = np.array(self.v_task, dtype=float, copy=True).reshape(-1)
+        if v_task.shape != (m,):
+            raise ValueError(f"v_task must have shape ({m},) to match J, got {v_task.shape}")
+        _finite("v_task", v_task)
+        eps = float(self.regularization)
+        if not np.isfinite(eps) or eps < 0.0:
+            raise ValueError(f"regularization must be a finite number ≥ 0, got {self.regularization}")
+        object.__setattr__(self, "J", J)
+        object.__setattr__(self, "v_task", v_task)
+        object.__setattr__(self, "regularization", eps)
+        for name in ("qdot_lower", "qdot_upper"):
+            bound = getattr(self, name)
+            if bound is not None:
+                b = np.array(bound, dtype=float, copy=True).reshape(-1)
+                if b.shape != (n,):
+                    raise ValueError(f"{name} must have shape ({n},), got {b.shape}")
+                if np.any(np.isnan(b)):
+                    raise ValueError(f"{name} contains NaN")
+                object.__setattr__(self, name, b)
+        if self.qdot_lower is not None and self.qdot_upper is not None:
+            if np.any(self.qdot_lower > self.qdot_upper):
+                raise ValueError("qdot_lower must be ≤ qdot_upper on every joint")
+        object.__setattr__(self, "contacts", self._parse_contacts(m, n))
+
+    # ------------------------------------------------------------------ contacts
+    def _parse_contacts(self, m: int, n: int) -> tuple[ContactRows, ...]:
+        fields = (self.J_contact, self.n_upstream, self.contact_axes, self.v_contact)
+        if all(f is None for f in fields):
+            return ()
+        if any(f is None for f in fields):
+            raise ValueError(
+                "J_contact, n_upstream, contact_axes and v_contact must all be given "
+                "(or all be None for no contact)"
+            )
+        Jc = self.J_contact
+        several = not (isinstance(Jc, np.ndarray) and Jc.ndim == 2) and not (
+            len(Jc) > 0 and np.ndim(Jc[0]) == 1
+        )
+        if several:
+            items = list(zip(Jc, self.n_upstream, self.contact_axes, self.v_contact, strict=True))
+        else:
+            items = [(Jc, self.n_upstream, self.contact_axes, self.v_contact)]
+        out = []
+        for c, (Jstar, up, axes, vc) in enumerate(items):
+            tag = f"contact {c}" if several else "contact"
+            Jstar = np.array(Jstar, dtype=float, copy=True)
+            if Jstar.shape != (m, n):
+                raise ValueError(f"{tag}: J_contact must have shape ({m}, {n}), got {Jstar.shape}")
+            _finite(f"{tag}: J_contact", Jstar)
+            if np.ndim(up) == 0:
+                n_c = int(up)
+                if not 0 < n_c <= n:
+                    raise ValueError(f"{tag}: n_upstream must be in 1..{n}, got {up}")
+                upstream = np.arange(n_c)
+            else:
+                upstream = np.array(up, dtype=int).reshape(-1)
+                if upstream.size == 0 or upstream.min() < 0 or upstream.max() >= n:
+                    raise ValueError(f"{tag}: upstream joint indices must lie in 0..{n - 1}")
+                if np.unique(upstream).size != upstream.size:
+                    raise ValueError(f"{tag}: upstream joint indices repeat")
+            downstream = np.setdiff1d(np.arange(n), upstream)
+            if downstream.size and np.any(Jstar[:, downstream] != 0.0):
+                raise ValueError(
+                    f"{tag}: J_contact has non-zero columns for joints downstream of the "
+                    "contact (Eq. 24 requires them zero)"
+                )
+            ax = np.array(axes, dtype=int).reshape(-1)
+            if ax.size == 0 or ax.size > m or ax.min() < 0 or ax.max() >= m:
+                raise ValueError(f"{tag}: contact_axes must be 1..{m} distinct indices in 0..{m - 1}")
+            if np.unique(ax).size != ax.size:
+                raise ValueError(f"{tag}: contact_axes repeat an axis")
+            vc = np.array(vc, dtype=float, copy=True).reshape(-1)
+            if vc.shape != (ax.size,):
+                raise ValueError(
+                    f"{tag}: v_contact must have one entry per contact axis ({ax.size}), got {vc.shape}"
+                )
+            _finite(f"{tag}: v_contact", vc)
+            out.append(ContactRows(Jstar, upstream, ax, vc))
+        return tuple(out)
+
+    # ------------------------------------------------------------------ shorthands
+    @property
+    def m(self) -> int:
+        return self.J.shape[0]
+
+    @property
+    def n(self) -> int:
+        return self.J.shape[1]
+
+    @property
+    def has_contact(self) -> bool:
+        return bool(self.contacts)
+
+    def contact_matrix(self) -> tuple[np.ndarray, np.ndarray]:
+        """Stacked contact rows ``S`` (K × n) and right-hand side ``ṗ_c`` (K)."""
+        if not self.contacts:
+            return np.zeros((0, self.n)), np.zeros(0)
+        return (
+            np.vstack([c.rows for c in self.contacts]),
+            np.concatenate([c.v_contact for c in self.contacts]),
+        )
+
+
+@dataclass(frozen=True)
+class SafetyResult:
+    """What a solve returns. ``qdot`` is always finite (see ``fallback`` / ``status``).
+
+    Attributes:
+        qdot: joint velocity command (n).
+        method: the method that produced ``qdot`` (after any fallback).
+        requested_method: the method asked for.
+        status: ``"solved"``, ``"fallback"`` (the requested solver failed and ``kkt`` was used),
+            ``"scaled"`` (closed form scaled into the velocity bounds) or ``"stopped"`` (no
+            safe command existed; ``qdot`` is zero).
+        contact_residual: ``‖S q̇ − ṗ_c‖∞`` (0 without contact).
+        task_residual: ``‖J q̇ − ṗ_o‖₂``, the EE deviation.
+        contact_rank: numerical rank of the stacked contact rows ``S``.
+        rank_deficient: ``S`` has fewer independent rows than contact axes; only the
+            feasible (least-squares) part of the constraint can be met.
+        iterations: solver iterations, when the solver reports them.
+        solve_time: wall time of the solve (s).
+        fallback: a fallback was used (``kkt`` after a QP failure, or a stop).
+        message: what happened, for logs.
+    """
+
+    qdot: np.ndarray
+    method: str
+    requested_method: str
+    status: str
+    contact_residual: float
+    task_residual: float
+    contact_rank: int
+    rank_deficient: bool
+    iterations: int | None
+    solve_time: float
+    fallback: bool
+    message: str = ""
