@@ -1,0 +1,49 @@
+"""The ``wbc`` command line: one sub-command per module in :mod:`wbc.commands`.
+
+Each module in ``wbc/commands/`` defines ``register(subparsers)`` that adds its parser and
+sets ``func`` (called with the parsed arguments, returning an exit code).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+import wbc.commands
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="wbc", description="Unified admittance control for collaborative arms."
+    )
+    parser.add_argument("--version", action="version", version=f"wbc {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for info in sorted(pkgutil.iter_modules(wbc.commands.__path__), key=lambda i: i.name):
+        module = importlib.import_module(f"wbc.commands.{info.name}")
+        module.register(sub)
+    return parser
+
+
+def _version() -> str:
+    from wbc import __version__
+
+    return __version__
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except ValueError as exc:  # bad input: one clear line, not a traceback
+        print(f"wbc: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

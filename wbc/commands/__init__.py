@@ -1,0 +1,1 @@
+"""Sub-commands of the ``wbc`` CLI; each module defines ``register(subparsers)``."""
