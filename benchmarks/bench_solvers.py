@@ -1,0 +1,11 @@
+"""The safety-priority solve alone, per method, on every robot (``wbc bench --no-controller``).
+
+Usage: ``.venv/bin/python benchmarks/bench_solvers.py [--quick] [--robots ...] [--json OUT]``.
+"""
+
+import sys
+
+from wbc.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main(["bench", "--no-controller", "--no-peer", *sys.argv[1:]]))
