@@ -1,0 +1,275 @@
+"""The simulated arm: Pinocchio forward dynamics under a joint velocity servo.
+
+The plant is not the controller (DESIGN §7). Every control period ``T_s`` it receives a joint
+velocity command ``q̇_cmd`` (held, zero-order) and integrates the rigid-body dynamics at a
+finer step ``dt`` (default 0.1 ms vs 1 ms):
+
+    M(q) q̈ + h(q, q̇) = τ + J_cᵀ F_c + J_eeᵀ F_ee          (ABA, ``pinocchio.aba``)
+
+with the drive's **velocity servo** (P with feed-forward, computed-torque form)
+
+    τ = sat_τmax( M(q) K_v (sat_q̇max(q̇_cmd) − q̇) + h(q, q̇) )   (one ``pinocchio.rnea``)
+
+where ``K_v`` (1/s) is the velocity-loop bandwidth, ``h`` the gravity and Coriolis
+feed-forward, and the saturations are the URDF's velocity and effort limits — the robot's
+"maximum dynamic capability" that flattens the paper's Fig. 7. Saturated joints are
+reported every tick. ``F_c`` are the Hunt–Crossley forces of the obstacles on the link
+capsules; ``F_ee`` an optional force on the end effector (a simulated hand, a hold).
+
+Integrators: ``"symplectic_euler"`` (default; semi-implicit: ``q̇ ← q̇ + dt q̈(q, q̇)`` then
+``q ← q + dt q̇``, first order, energy error bounded without drift on conservative systems)
+or ``"rk4"`` (classical Runge–Kutta, fourth order; the servo and contacts are evaluated at
+every stage). Gravity is off for planar arms by default (their plane is horizontal).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.robot import Robot
+from wbc.simulation.contact_model import capsule_contact
+from wbc.simulation.geometry import Capsule, LinkGeometry, point_jacobian
+from wbc.simulation.obstacle import Obstacle, ObstacleState
+
+#: ``f(t, p_ee, v_ee) -> F_ee``: a world force (N) on the end effector, given its position/velocity.
+EEForce = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Simulation settings.
+
+    Args:
+        dt: integration step (s).
+        servo_gain: velocity-loop bandwidth ``K_v`` (1/s).
+        gravity: world gravity (m/s²); ``None`` = off for planar arms, ``(0, 0, −9.81)`` else.
+        integrator: ``"symplectic_euler"`` or ``"rk4"``.
+        link_radius: capsule radius of every link, or one per link (m).
+    """
+
+    dt: float = 1e-4
+    servo_gain: float = 150.0
+    gravity: tuple[float, float, float] | None = None
+    integrator: str = "symplectic_euler"
+    link_radius: float | tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.dt) and self.dt > 0.0):
+            raise ValueError(f"dt must be > 0, got {self.dt}")
+        if not (np.isfinite(self.servo_gain) and self.servo_gain >= 0.0):
+            raise ValueError(f"servo_gain must be ≥ 0, got {self.servo_gain}")
+        if self.integrator not in ("symplectic_euler", "rk4"):
+            raise ValueError(f"unknown integrator {self.integrator!r} (symplectic_euler, rk4)")
+
+
+@dataclass(frozen=True)
+class LinkForce:
+    """Force of the obstacles on one link: total world force (N) and its application point."""
+
+    link: int
+    force: np.ndarray
+    point: np.ndarray
+
+
+@dataclass(frozen=True)
+class TickResult:
+    """What happened during one control period.
+
+    Attributes:
+        tau: servo torque at the end of the tick (N·m), after saturation.
+        tau_saturated: per joint, whether the effort limit was hit at any sub-step.
+        contact_force: total obstacle force on the robot at the end of the tick (3, N).
+        contact_force_peak: largest ``‖contact_force‖`` over the tick's sub-steps (N).
+        link_forces: per touching link, the force at the end of the tick.
+        ee_force: the end-effector force at the end of the tick (3, N).
+    """
+
+    tau: np.ndarray
+    tau_saturated: np.ndarray
+    contact_force: np.ndarray
+    contact_force_peak: float
+    link_forces: tuple[LinkForce, ...]
+    ee_force: np.ndarray
+
+
+class Plant:
+    """A velocity-servoed arm with capsule links among obstacles.
+
+    Args:
+        robot: the arm (its model is copied; the controller's ``robot.data`` is untouched).
+        q0, qdot0: initial state.
+        config: simulation settings.
+        obstacles: capsule obstacles.
+        ee_force: optional external force on the end effector.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        q0: np.ndarray,
+        qdot0: np.ndarray | None = None,
+        config: PlantConfig | None = None,
+        obstacles: Sequence[Obstacle] = (),
+        ee_force: EEForce | None = None,
+    ) -> None:
+        self.robot = robot
+        self.config = config or PlantConfig()
+        self.model = pin.Model(robot.model)
+        gravity = self.config.gravity
+        if gravity is None:
+            gravity = (0.0, 0.0, 0.0) if robot.kind == "planar" else (0.0, 0.0, -9.81)
+        self.model.gravity.linear = np.asarray(gravity, dtype=float)
+        self.data = self.model.createData()
+        self.geometry = LinkGeometry(robot, self.config.link_radius)
+        self.q = robot.check_q(q0, "q0").copy()
+        self.qdot = np.zeros(robot.nv) if qdot0 is None else robot.check_q(qdot0, "qdot0").copy()
+        self.t = 0.0
+        self.obstacles = [ObstacleState(ob) for ob in obstacles]
+        self.ee_force_fn = ee_force
+        self._ee_id = self.model.getFrameId(robot.ee_frame)
+        self._tau_max = robot.effort_limit
+        self._v_max = robot.velocity_limit
+
+    # ------------------------------------------------------------------ dynamics
+    def _evaluate(
+        self, q: np.ndarray, v: np.ndarray, cmd: np.ndarray | None, t: float,
+        states: list[ObstacleState], obstacle_capsules: list[Capsule],
+        obstacle_velocities: list[np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray], list[LinkForce],
+               np.ndarray]:
+        """Accelerations of arm and obstacles, servo torque, saturation, forces."""
+        model, data = self.model, self.data
+        if cmd is None:  # unactuated
+            tau = np.zeros(self.robot.nv)
+            saturated = np.zeros(self.robot.nv, dtype=bool)
+        else:
+            target = np.clip(cmd, -self._v_max, self._v_max)
+            tau = pin.rnea(model, data, q, v, self.config.servo_gain * (target - v)).copy()
+            saturated = np.abs(tau) >= self._tau_max
+            tau = np.clip(tau, -self._tau_max, self._tau_max)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        tau_ext = np.zeros(self.robot.nv)
+        obstacle_forces = [np.zeros(3) for _ in obstacle_capsules]
+        link_forces: list[LinkForce] = []
+        if obstacle_capsules:
+            for link, capsule in enumerate(self.geometry.capsules(data), start=1):
+                total = np.zeros(3)
+                point = None
+                for k, (ob_capsule, ob_vel) in enumerate(
+                    zip(obstacle_capsules, obstacle_velocities, strict=True)
+                ):
+                    hit = capsule_contact(capsule, ob_capsule)
+                    if hit is None:
+                        continue
+                    J = point_jacobian(self.robot, data, link, hit.point)
+                    rate = -float((J @ v - ob_vel) @ hit.normal)
+                    f = states[k].obstacle.contact.force(hit.depth, rate) * hit.normal
+                    tau_ext += J.T @ f
+                    obstacle_forces[k] -= f
+                    total += f
+                    point = hit.point
+                if point is not None:
+                    link_forces.append(LinkForce(link, total, point))
+        ee_force = np.zeros(3)
+        if self.ee_force_fn is not None:
+            J6 = pin.getFrameJacobian(model, data, self._ee_id, pin.LOCAL_WORLD_ALIGNED)
+            p_ee = data.oMf[self._ee_id].translation
+            ee_force = np.asarray(self.ee_force_fn(t, p_ee.copy(), J6[:3] @ v), dtype=float)
+            tau_ext += J6[:3].T @ ee_force
+        a = pin.aba(model, data, q, v, tau + tau_ext).copy()
+        return a, tau, saturated, obstacle_forces, link_forces, ee_force
+
+    def _active(self, t: float) -> list[int]:
+        return [k for k, s in enumerate(self.obstacles) if s.obstacle.active(t)]
+
+    def _substep(self, cmd: np.ndarray | None) -> tuple[np.ndarray, np.ndarray,
+                                                         list[LinkForce], np.ndarray]:
+        dt = self.config.dt
+        states = [self.obstacles[k] for k in self._active(self.t)]
+
+        def deriv(q, v, disp, vel, t):
+            # disp, vel: k × 3 obstacle displacements and velocities.
+            caps = [s.capsule(d) for s, d in zip(states, disp, strict=True)]
+            a, tau, sat, fobs, lf, fee = self._evaluate(q, v, cmd, t, states, caps, list(vel))
+            acc = np.array([s.acceleration(disp[i], vel[i], fobs[i])
+                            for i, s in enumerate(states)]).reshape(-1, 3)
+            return a, acc, tau, sat, lf, fee
+
+        q, v = self.q, self.qdot
+        disp = np.array([s.displacement for s in states]).reshape(-1, 3)
+        vel = np.array([s.velocity for s in states]).reshape(-1, 3)
+        a, acc, tau, sat, lf, fee = deriv(q, v, disp, vel, self.t)
+        if self.config.integrator == "symplectic_euler":
+            v_new = v + dt * a
+            q_new = q + dt * v_new
+            vel_new = vel + dt * acc
+            disp_new = disp + dt * vel_new
+        else:  # classical RK4 on (q, q̇, u, u̇)
+            k1 = (v, a, vel, acc)
+            k2 = self._rk_stage(deriv, (q, v, disp, vel), k1, dt / 2)
+            k3 = self._rk_stage(deriv, (q, v, disp, vel), k2, dt / 2)
+            k4 = self._rk_stage(deriv, (q, v, disp, vel), k3, dt)
+            q_new, v_new, disp_new, vel_new = (
+                x + dt / 6 * (d1 + 2 * d2 + 2 * d3 + d4)
+                for x, d1, d2, d3, d4 in zip((q, v, disp, vel), k1, k2, k3, k4, strict=True)
+            )
+        self.q, self.qdot = q_new, v_new
+        for i, s in enumerate(states):
+            s.displacement, s.velocity = disp_new[i], vel_new[i]
+        self.t += dt
+        return tau, sat, lf, fee
+
+    def _rk_stage(self, deriv, state, k, h):
+        """One RK4 stage: the derivative at ``state + h k``."""
+        q, v, disp, vel = (x + h * d for x, d in zip(state, k, strict=True))
+        a, acc, *_ = deriv(q, v, disp, vel, self.t + h)
+        return (v, a, vel, acc)
+
+    # ------------------------------------------------------------------ public API
+    def advance(self, qdot_cmd: np.ndarray | None, duration: float) -> TickResult:
+        """Hold ``qdot_cmd`` (``None`` = no torque) for ``duration`` seconds of sub-steps."""
+        if qdot_cmd is not None:
+            qdot_cmd = self.robot.check_q(qdot_cmd, "qdot_cmd")
+        steps = max(1, int(round(duration / self.config.dt)))
+        saturated = np.zeros(self.robot.nv, dtype=bool)
+        peak = 0.0
+        tau = np.zeros(self.robot.nv)
+        link_forces: list[LinkForce] = []
+        fee = np.zeros(3)
+        for _ in range(steps):
+            tau, sat, link_forces, fee = self._substep(qdot_cmd)
+            saturated |= sat
+            if link_forces:
+                peak = max(peak, float(np.linalg.norm(sum(f.force for f in link_forces))))
+        total = sum((f.force for f in link_forces), np.zeros(3))
+        if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.qdot))):
+            raise ValueError("plant state diverged (NaN/inf): reduce dt or the contact stiffness")
+        return TickResult(tau, saturated, total, peak, tuple(link_forces), fee)
+
+    def ee_position(self) -> np.ndarray:
+        """EE position (world, m) at the current state."""
+        pin.framesForwardKinematics(self.model, self.data, self.q)
+        return self.data.oMf[self._ee_id].translation.copy()
+
+    def ee_velocity(self) -> np.ndarray:
+        """EE linear velocity (world, m/s) at the current state."""
+        pin.computeJointJacobians(self.model, self.data, self.q)
+        pin.updateFramePlacements(self.model, self.data)
+        J6 = pin.getFrameJacobian(self.model, self.data, self._ee_id, pin.LOCAL_WORLD_ALIGNED)
+        return J6[:3] @ self.qdot
+
+    def link_capsules(self) -> list[Capsule]:
+        """The link capsules at the current state."""
+        pin.framesForwardKinematics(self.model, self.data, self.q)
+        return self.geometry.capsules(self.data)
+
+    def mechanical_energy(self) -> float:
+        """Kinetic plus gravitational potential energy of the arm (J)."""
+        kinetic = pin.computeKineticEnergy(self.model, self.data, self.q, self.qdot)
+        potential = pin.computePotentialEnergy(self.model, self.data, self.q)
+        return float(kinetic + potential)
