@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import wbc
-
 from wbc.simulation import ForceSensor, LinkForce, SensorConfig
 
 
