@@ -1,6 +1,14 @@
 """wbc: one variable-admittance law for cooperative motion, autonomous motion and contact reaction."""
 
 from wbc.robot import Robot, load_robot
+from wbc.solvers import SafetyProblem, SafetyResult, make_solver, solve_safety_priority
 
-__all__ = ["Robot", "load_robot"]
+__all__ = [
+    "Robot",
+    "SafetyProblem",
+    "SafetyResult",
+    "load_robot",
+    "make_solver",
+    "solve_safety_priority",
+]
 __version__ = "0.1.0"

@@ -11,8 +11,8 @@ Several simultaneous contacts stack their rows: pass sequences for the four cont
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -78,6 +78,8 @@ class SafetyProblem:
     qdot_lower: np.ndarray | None = None
     qdot_upper: np.ndarray | None = None
     contacts: tuple[ContactRows, ...] = field(init=False, repr=False)
+    _contact_rows: np.ndarray = field(init=False, repr=False)
+    _contact_rhs: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         J = np.array(self.J, dtype=float, copy=True)
@@ -91,7 +93,9 @@ class SafetyProblem:
         _finite("v_task", v_task)
         eps = float(self.regularization)
         if not np.isfinite(eps) or eps < 0.0:
-            raise ValueError(f"regularization must be a finite number ≥ 0, got {self.regularization}")
+            raise ValueError(
+                f"regularization must be a finite number ≥ 0, got {self.regularization}"
+            )
         object.__setattr__(self, "J", J)
         object.__setattr__(self, "v_task", v_task)
         object.__setattr__(self, "regularization", eps)
@@ -103,11 +107,24 @@ class SafetyProblem:
                     raise ValueError(f"{name} must have shape ({n},), got {b.shape}")
                 if np.any(np.isnan(b)):
                     raise ValueError(f"{name} contains NaN")
+                unbounded_wrong_way = np.inf if name == "qdot_lower" else -np.inf
+                if np.any(b == unbounded_wrong_way):
+                    raise ValueError(f"{name} contains {unbounded_wrong_way} (no velocity allowed)")
                 object.__setattr__(self, name, b)
         if self.qdot_lower is not None and self.qdot_upper is not None:
             if np.any(self.qdot_lower > self.qdot_upper):
                 raise ValueError("qdot_lower must be ≤ qdot_upper on every joint")
-        object.__setattr__(self, "contacts", self._parse_contacts(m, n))
+        contacts = self._parse_contacts(m, n)
+        object.__setattr__(self, "contacts", contacts)
+        if contacts:
+            rows = np.vstack([c.rows for c in contacts])
+            rhs = np.concatenate([c.v_contact for c in contacts])
+        else:
+            rows, rhs = np.zeros((0, n)), np.zeros(0)
+        rows.flags.writeable = False
+        rhs.flags.writeable = False
+        object.__setattr__(self, "_contact_rows", rows)
+        object.__setattr__(self, "_contact_rhs", rhs)
 
     # ------------------------------------------------------------------ contacts
     def _parse_contacts(self, m: int, n: int) -> tuple[ContactRows, ...]:
@@ -124,7 +141,15 @@ class SafetyProblem:
             len(Jc) > 0 and np.ndim(Jc[0]) == 1
         )
         if several:
-            items = list(zip(Jc, self.n_upstream, self.contact_axes, self.v_contact, strict=True))
+            try:
+                items = list(
+                    zip(Jc, self.n_upstream, self.contact_axes, self.v_contact, strict=True)
+                )
+            except (TypeError, ValueError) as err:
+                raise ValueError(
+                    "several contacts: J_contact, n_upstream, contact_axes and v_contact must "
+                    f"be sequences of the same length ({err})"
+                ) from None
         else:
             items = [(Jc, self.n_upstream, self.contact_axes, self.v_contact)]
         out = []
@@ -153,13 +178,16 @@ class SafetyProblem:
                 )
             ax = np.array(axes, dtype=int).reshape(-1)
             if ax.size == 0 or ax.size > m or ax.min() < 0 or ax.max() >= m:
-                raise ValueError(f"{tag}: contact_axes must be 1..{m} distinct indices in 0..{m - 1}")
+                raise ValueError(
+                    f"{tag}: contact_axes must be 1..{m} distinct indices in 0..{m - 1}"
+                )
             if np.unique(ax).size != ax.size:
                 raise ValueError(f"{tag}: contact_axes repeat an axis")
             vc = np.array(vc, dtype=float, copy=True).reshape(-1)
             if vc.shape != (ax.size,):
                 raise ValueError(
-                    f"{tag}: v_contact must have one entry per contact axis ({ax.size}), got {vc.shape}"
+                    f"{tag}: v_contact must have one entry per contact axis ({ax.size}), "
+                    f"got {vc.shape}"
                 )
             _finite(f"{tag}: v_contact", vc)
             out.append(ContactRows(Jstar, upstream, ax, vc))
@@ -179,13 +207,12 @@ class SafetyProblem:
         return bool(self.contacts)
 
     def contact_matrix(self) -> tuple[np.ndarray, np.ndarray]:
-        """Stacked contact rows ``S`` (K × n) and right-hand side ``ṗ_c`` (K)."""
-        if not self.contacts:
-            return np.zeros((0, self.n)), np.zeros(0)
-        return (
-            np.vstack([c.rows for c in self.contacts]),
-            np.concatenate([c.v_contact for c in self.contacts]),
-        )
+        """Stacked contact rows ``S`` (K × n) and right-hand side ``ṗ_c`` (K), read-only."""
+        return self._contact_rows, self._contact_rhs
+
+    @property
+    def has_bounds(self) -> bool:
+        return self.qdot_lower is not None or self.qdot_upper is not None
 
 
 @dataclass(frozen=True)
@@ -202,12 +229,17 @@ class SafetyResult:
         contact_residual: ``‖S q̇ − ṗ_c‖∞`` (0 without contact).
         task_residual: ``‖J q̇ − ṗ_o‖₂``, the EE deviation.
         contact_rank: numerical rank of the stacked contact rows ``S``.
-        rank_deficient: ``S`` has fewer independent rows than contact axes; only the
-            feasible (least-squares) part of the constraint can be met.
+        rank_deficient: the hard constraint's rows (``S`` for safety priority, ``J`` for task
+            priority) have fewer independent rows than entries; only the feasible
+            (least-squares) part of the constraint can be met.
         iterations: solver iterations, when the solver reports them.
         solve_time: wall time of the solve (s).
         fallback: a fallback was used (``kkt`` after a QP failure, or a stop).
         message: what happened, for logs.
+        feasible_contact_residual: ``‖S q̇ − P ṗ_c‖∞`` with ``P`` the projection onto
+            ``range(S)``: the residual on the part of the constraint that can be met (equal to
+            ``contact_residual`` when ``S`` has full row rank).
+        priority: ``"safety"`` (contact hard, EE task soft) or ``"task"`` (the reverse).
     """
 
     qdot: np.ndarray
@@ -222,3 +254,5 @@ class SafetyResult:
     solve_time: float
     fallback: bool
     message: str = ""
+    feasible_contact_residual: float = 0.0
+    priority: str = "safety"

@@ -1,0 +1,50 @@
+"""The safety-priority solve (Section 4.2.2, Eq. 40) in closed form and as a QP.
+
+Problem (:class:`SafetyProblem`): ``min ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²  s.t.  S q̇ = ṗ_c`` with
+``S = Vᵀ J*`` the stacked contact rows. Methods (:func:`make_solver`,
+:func:`solve_safety_priority`):
+
+* ``"paper"`` — Eqs. 32–43 with the singularity-robust ``J_c^I`` in Eq. 32 (:mod:`.paper`);
+* ``"kkt"`` — the exact closed form of the QP by null-space projection (:mod:`.kkt`);
+* ``"osqp"``, ``"proxsuite"`` — the QP with a live solver per structure (update + warm start);
+* ``"qpsolvers:<backend>"`` — a fresh ``qpsolvers`` call per tick, for comparison.
+
+Option ``priority="task"`` swaps the roles (EE task hard, contact soft) for every method.
+
+Policy (every method, every tick):
+
+1. **No contact**: Eq. 47, ``q̇ = J^I ṗ_o`` with the singularity-robust inverse
+   ``J^I = (JᵀJ + εI)⁻¹Jᵀ``. (A QP method with velocity bounds still solves its QP, with the
+   bounds as the only constraints.)
+2. **Rank-deficient hard constraint** (numerical rank of ``S`` below its row count): every
+   method meets the feasible (least-squares) part ``U_r U_rᵀ ṗ_c`` — the QP methods receive
+   the equivalent full-row-rank constraint — and the result says ``rank_deficient=True``;
+   ``feasible_contact_residual`` measures the part that can be met, ``contact_residual`` the
+   whole.
+3. **Velocity bounds**: QP methods add them as box rows and keep the contact equality exact;
+   ``paper``/``kkt`` scale the whole command by the largest ``α ∈ [0, 1]`` that fits (direction
+   kept, reaction slowed), ``status="scaled"``; if the bounds exclude zero they clip.
+4. **QP failure** — a non-``SOLVED`` status (iteration or time limit, infeasible, e.g. bounds
+   jointly infeasible with the contact equality), an exception, a non-finite ``x``, or a
+   solution whose hard-constraint residual or bound violation exceeds ``constraint_tol`` —
+   is reported (``status="fallback"``, ``fallback=True``, ``message`` says why,
+   ``requested_method`` kept) and the ``kkt`` closed form provides ``q̇`` (scaled into the
+   bounds, if any).
+5. **Stop**: if even that is not finite, ``status="stopped"`` and ``q̇ = 0``.
+
+A :class:`SafetyResult` therefore never carries a NaN command.
+"""
+
+from wbc.solvers.base import SafetySolver, scale_into_bounds
+from wbc.solvers.problem import SafetyProblem, SafetyResult
+from wbc.solvers.solve import METHODS, make_solver, solve_safety_priority
+
+__all__ = [
+    "METHODS",
+    "SafetyProblem",
+    "SafetyResult",
+    "SafetySolver",
+    "make_solver",
+    "scale_into_bounds",
+    "solve_safety_priority",
+]

@@ -1,0 +1,110 @@
+"""Exact closed form of the safety-priority QP, by null-space projection.
+
+The QP (DESIGN §5, the user's variant of Eq. 40) is
+
+    min_q̇  ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²   s.t.   S q̇ = ṗ_c,     S = Vᵀ J*.
+
+Write the SVD of the constraint rows ``S = U_r Σ_r V_rᵀ`` (rank ``r``, numerical threshold
+``rcond``) and ``N`` an orthonormal basis of ``ker S``. Every solution of the least-squares
+constraint ``min ‖S q̇ − ṗ_c‖`` is ``q̇ = q̇₀ + N z`` with ``q̇₀ = S⁺ ṗ_c = V_r Σ_r⁻¹ U_rᵀ ṗ_c``;
+when ``ṗ_c ∈ range(S)`` (always, if ``S`` has full row rank) this is the exact constraint.
+Because ``q̇₀ ⊥ N z``, ``‖q̇‖² = ‖q̇₀‖² + ‖z‖²`` and the cost becomes
+
+    min_z  ½‖(J N) z − (ṗ_o − J q̇₀)‖² + ½ε‖z‖²   →   z = (J N)^I (ṗ_o − J q̇₀),
+
+with ``(·)^I`` the singularity-robust inverse of :mod:`wbc.linalg`. This is the KKT solution
+of the QP; for ``ε = 0`` and a non-unique minimiser (``J`` not injective on ``ker S``) it is the
+minimum-norm one. A rank-deficient ``S`` never blows up: only the feasible part
+``U_r U_rᵀ ṗ_c`` of the contact velocity is met, and the split reports the rank.
+
+The same function solves the task-priority variant with the roles swapped
+(``J q̇ = ṗ_o`` hard, ``‖S q̇ − ṗ_c‖`` soft).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from wbc.linalg import DEFAULT_RCOND, damped_lstsq, numerical_rank
+
+
+@dataclass(frozen=True)
+class ConstraintSplit:
+    """SVD split of hard constraint rows ``C`` (K × n): range, row space and null space.
+
+    Attributes:
+        rank: numerical rank ``r`` of ``C``.
+        range_basis: ``U_r`` (K × r), orthonormal basis of ``range(C)``.
+        singular_values: ``σ_1 ≥ … ≥ σ_r > 0``.
+        row_basis: ``V_r`` (n × r), orthonormal basis of ``C``'s row space.
+        null_basis: ``N`` (n × (n − r)), orthonormal basis of ``ker C``.
+    """
+
+    rank: int
+    range_basis: np.ndarray
+    singular_values: np.ndarray
+    row_basis: np.ndarray
+    null_basis: np.ndarray
+
+    @property
+    def rows(self) -> int:
+        return self.range_basis.shape[0]
+
+    @property
+    def rank_deficient(self) -> bool:
+        return self.rank < self.rows
+
+    def min_norm_solution(self, rhs: np.ndarray) -> np.ndarray:
+        """``C⁺ d``: the minimum-norm least-squares solution of ``C x = d``."""
+        return self.row_basis @ ((self.range_basis.T @ rhs) / self.singular_values)
+
+    def feasible_rhs(self, rhs: np.ndarray) -> np.ndarray:
+        """``U_r U_rᵀ d``: the part of ``d`` that ``C x = d`` can meet."""
+        return self.range_basis @ (self.range_basis.T @ rhs)
+
+    def reduced(self, C: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Equivalent full-row-rank constraint ``U_rᵀ C x = U_rᵀ d`` (r rows).
+
+        It has the least-squares solution set of ``C x = d``, and because ``U_r`` is
+        orthonormal its residual equals the residual on the feasible part.
+        """
+        return self.range_basis.T @ C, self.range_basis.T @ rhs
+
+
+def split_constraint(C: np.ndarray, rcond: float = DEFAULT_RCOND) -> ConstraintSplit:
+    """SVD split of ``C`` (K × n); ``K = 0`` gives rank 0 and ``N = I``."""
+    K, n = C.shape
+    if K == 0:
+        return ConstraintSplit(0, np.zeros((0, 0)), np.zeros(0), np.zeros((n, 0)), np.eye(n))
+    U, s, Vt = np.linalg.svd(C, full_matrices=True)
+    r = numerical_rank(s, rcond)
+    return ConstraintSplit(r, U[:, :r], s[:r], Vt[:r].T, Vt[r:].T)
+
+
+def solve_constrained_lsq(
+    A: np.ndarray,
+    b: np.ndarray,
+    C: np.ndarray,
+    d: np.ndarray,
+    damping: float,
+    rcond: float = DEFAULT_RCOND,
+    split: ConstraintSplit | None = None,
+) -> np.ndarray:
+    """``argmin ½‖A x − b‖² + ½ε‖x‖²`` over the least-squares solutions of ``C x = d``.
+
+    Args:
+        A, b: soft task (cost) rows and target.
+        C, d: hard constraint rows and target.
+        damping: ``ε ≥ 0``.
+        rcond: relative singular-value threshold for ranks.
+        split: a precomputed :func:`split_constraint` of ``C`` (saves one SVD).
+    """
+    sp = split if split is not None else split_constraint(C, rcond)
+    x0 = sp.min_norm_solution(d)
+    N = sp.null_basis
+    if N.shape[1] == 0:
+        return x0
+    z = damped_lstsq(A @ N, b - A @ x0, damping, rcond)
+    return x0 + N @ z

@@ -1,0 +1,143 @@
+"""OSQP, kept alive across ticks: set up once per structure, then ``update`` + warm start.
+
+OSQP solves ``min ½xᵀPx + qᵀx s.t. l ≤ Ax ≤ u``. Here ``P = H`` (upper triangle, dense
+pattern), ``A = [C; I]`` with ``l = u = d`` on the hard-constraint rows ``C`` and the velocity
+bounds on the identity rows (present only when the problem has bounds). The CSC sparsity
+patterns are fixed per structure ``(n, n_eq, bounded)`` so that every tick is an
+``update(q, l, u, Px, Ax)`` of the live solver, warm-started from its previous primal/dual
+solution; a structure change (contact onset, rank loss) gets its own live solver.
+
+OSQP's default tolerances (1e-3) are far too loose for an equality that carries safety
+(DESIGN §9): the defaults here are ``eps_abs = eps_rel = 1e-9`` with polishing on, and a
+tight ``eps_dual_inf`` (a nearly singular ``H`` is otherwise reported dual infeasible). Any status
+other than ``OSQP_SOLVED`` counts as a failure (the pipeline then falls back to ``kkt``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from wbc.linalg import DEFAULT_RCOND
+from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
+from wbc.solvers.problem import SafetyProblem
+from wbc.solvers.qp import QPWorkspace, qp_structure
+
+#: Settings for a safety equality; user options override them.
+OSQP_DEFAULTS: dict[str, object] = {
+    "eps_abs": 1e-9,
+    "eps_rel": 1e-9,
+    # H = JᵀJ + εI is nearly singular for a redundant arm: without this OSQP mistakes the
+    # flat directions for unboundedness and reports "dual infeasible".
+    "eps_dual_inf": 1e-12,
+    "polishing": True,
+    "max_iter": 20000,
+    "warm_starting": True,
+    "verbose": False,
+}
+
+
+class _LiveOSQP:
+    """One OSQP instance with fixed CSC patterns and its data buffers."""
+
+    def __init__(self, structure: tuple[int, int, bool], settings: dict[str, object]) -> None:
+        n, n_eq, bounded = structure
+        self.work = QPWorkspace(n, n_eq, bounded)
+        rows, cols = np.triu_indices(n)
+        order = np.lexsort((rows, cols))  # CSC: column by column, rows ascending
+        self._P_index = rows[order] * n + cols[order]
+        self.Px = np.zeros(self._P_index.size)
+        self.P_indices = rows[order].astype(np.int64)
+        self.P_indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))]).astype(np.int64)
+        per_column = n_eq + (1 if bounded else 0)
+        self.Ax = np.zeros(n * per_column)
+        self._Ax_columns = self.Ax.reshape(n, per_column)  # a view: one row per CSC column
+        if bounded:
+            self._Ax_columns[:, n_eq] = 1.0
+        col_rows = [np.arange(n_eq)] * n if not bounded else [
+            np.append(np.arange(n_eq), n_eq + j) for j in range(n)
+        ]
+        self.A_indices = np.concatenate(col_rows).astype(np.int64) if n else np.zeros(0, int)
+        self.A_indptr = np.arange(0, n * per_column + 1, per_column, dtype=np.int64)
+        self.n_rows = n_eq + (n if bounded else 0)
+        self.l = np.zeros(self.n_rows)
+        self.u = np.zeros(self.n_rows)
+        self.settings = settings
+        self.solver: osqp.OSQP | None = None
+
+    def load(self, roles: Roles) -> None:
+        work = self.work
+        work.fill(roles)
+        np.take(work.H.reshape(-1), self._P_index, out=self.Px)
+        n_eq = work.b.size
+        self._Ax_columns[:, :n_eq] = work.A.T
+        self.l[:n_eq] = work.b
+        self.u[:n_eq] = work.b
+        if work.structure[2]:
+            self.l[n_eq:] = work.lower
+            self.u[n_eq:] = work.upper
+
+    def run(self) -> Attempt:
+        n = self.work.H.shape[0]
+        if self.solver is None:
+            P = sp.csc_matrix((self.Px.copy(), self.P_indices, self.P_indptr), shape=(n, n))
+            A = sp.csc_matrix(
+                (self.Ax.copy(), self.A_indices, self.A_indptr), shape=(self.n_rows, n)
+            )
+            self.solver = osqp.OSQP()
+            self.solver.setup(P, self.work.g, A, self.l, self.u, **self.settings)
+        else:
+            # Same patterns: only the values change; OSQP keeps its last iterate as warm start.
+            self.solver.update(q=self.work.g, l=self.l, u=self.u, Px=self.Px, Ax=self.Ax)
+        result = self.solver.solve(raise_error=False)
+        info = result.info
+        ok = info.status_val == osqp.SolverStatus.OSQP_SOLVED
+        message = "" if ok else f"OSQP status {info.status!r} after {info.iter} iterations"
+        return Attempt(np.array(result.x, dtype=float), ok, int(info.iter), message)
+
+
+class OSQPSolver(SafetySolver):
+    """Safety-priority QP with a live OSQP solver per structure.
+
+    Args:
+        priority, rcond, constraint_tol: see :class:`~wbc.solvers.base.SafetySolver`.
+        **settings: OSQP settings overriding :data:`OSQP_DEFAULTS` (e.g. ``max_iter=1``,
+            ``time_limit=1e-6``); unknown names raise ``ValueError``.
+    """
+
+    method = "osqp"
+    is_qp = True
+
+    def __init__(
+        self,
+        *,
+        priority: str = "safety",
+        rcond: float = DEFAULT_RCOND,
+        constraint_tol: float = DEFAULT_CONSTRAINT_TOL,
+        **settings: object,
+    ) -> None:
+        super().__init__(priority=priority, rcond=rcond, constraint_tol=constraint_tol)
+        self.settings = {**OSQP_DEFAULTS, **settings}
+        _validate_settings(self.settings)
+        self._live: dict[tuple[int, int, bool], _LiveOSQP] = {}
+
+    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
+        structure = qp_structure(roles)
+        live = self._live.get(structure)
+        if live is None:
+            live = self._live[structure] = _LiveOSQP(structure, self.settings)
+        live.load(roles)
+        return live.run()
+
+
+def _validate_settings(settings: dict[str, object]) -> None:
+    """Reject unknown OSQP settings now, not at the first contact."""
+    probe = osqp.OSQP()
+    try:
+        probe.setup(
+            sp.csc_matrix(np.eye(1)), np.zeros(1), sp.csc_matrix(np.eye(1)),
+            -np.ones(1), np.ones(1), **settings,
+        )
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"invalid OSQP settings: {err}") from None

@@ -1,0 +1,105 @@
+"""ProxSuite (ProxQP, dense backend), kept alive across ticks: init once, then update.
+
+ProxQP solves ``min ½xᵀHx + gᵀx s.t. A x = b, l ≤ C x ≤ u``. Here ``A = C_hard``, ``b = d``
+and, when the problem has velocity bounds, ``C = I`` with the bounds. One dense ``QP`` object
+lives per structure ``(n, n_eq, bounded)``; every tick is ``update(H, g, A, b, C, l, u)`` and
+a solve warm-started from the previous result (``WARM_START_WITH_PREVIOUS_RESULT``, set
+explicitly: it is not ProxSuite's default).
+
+DESIGN §9: with a small regularisation (``H = JᵀJ + 1e-6 I``) ProxQP at default settings
+reports ``PROXQP_DUAL_INFEASIBLE`` after one iteration; with ``eps_dual_inf`` and
+``eps_primal_inf`` tightened it solves. The defaults here tighten them and ``eps_abs``, and
+the status is always checked: anything but ``PROXQP_SOLVED`` is a failure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from proxsuite import proxqp
+
+from wbc.linalg import DEFAULT_RCOND
+from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
+from wbc.solvers.problem import SafetyProblem
+from wbc.solvers.qp import QPWorkspace, qp_structure
+
+#: Settings for a safety equality; user options override them.
+PROXSUITE_DEFAULTS: dict[str, object] = {
+    "eps_abs": 1e-9,
+    "eps_rel": 0.0,
+    "eps_primal_inf": 1e-12,
+    "eps_dual_inf": 1e-12,
+    "max_iter": 10000,
+    "verbose": False,
+    "initial_guess": proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT,
+}
+
+
+class _LiveProxQP:
+    """One dense ProxQP instance and its data buffers."""
+
+    def __init__(self, structure: tuple[int, int, bool], settings: dict[str, object]) -> None:
+        n, n_eq, bounded = structure
+        self.work = QPWorkspace(n, n_eq, bounded)
+        self.C = np.eye(n) if bounded else None
+        self.qp = proxqp.dense.QP(n, n_eq, n if bounded else 0)
+        for name, value in settings.items():
+            setattr(self.qp.settings, name, value)
+        self.initialised = False
+
+    def run(self, roles: Roles) -> Attempt:
+        work = self.work
+        work.fill(roles)
+        has_eq = work.b.size > 0
+        A, b = (work.A, work.b) if has_eq else (None, None)
+        bounded = self.C is not None
+        l, u = (work.lower, work.upper) if bounded else (None, None)
+        if not self.initialised:
+            self.qp.init(work.H, work.g, A, b, self.C, l, u)
+            self.initialised = True
+        else:
+            self.qp.update(work.H, work.g, A, b, self.C, l, u)
+        self.qp.solve()
+        info = self.qp.results.info
+        ok = info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
+        message = "" if ok else f"ProxSuite status {info.status.name} after {info.iter} iterations"
+        return Attempt(np.array(self.qp.results.x, dtype=float), ok, int(info.iter), message)
+
+
+class ProxSuiteSolver(SafetySolver):
+    """Safety-priority QP with a live dense ProxQP solver per structure.
+
+    Args:
+        priority, rcond, constraint_tol: see :class:`~wbc.solvers.base.SafetySolver`.
+        **settings: ProxQP settings (attributes of ``qp.settings``) overriding
+            :data:`PROXSUITE_DEFAULTS`, e.g. ``max_iter=1``; unknown names raise ``ValueError``.
+    """
+
+    method = "proxsuite"
+    is_qp = True
+
+    def __init__(
+        self,
+        *,
+        priority: str = "safety",
+        rcond: float = DEFAULT_RCOND,
+        constraint_tol: float = DEFAULT_CONSTRAINT_TOL,
+        **settings: object,
+    ) -> None:
+        super().__init__(priority=priority, rcond=rcond, constraint_tol=constraint_tol)
+        self.settings = {**PROXSUITE_DEFAULTS, **settings}
+        probe = proxqp.dense.QP(1, 0, 0)
+        for name, value in self.settings.items():
+            if not hasattr(probe.settings, name):
+                raise ValueError(f"unknown ProxSuite setting {name!r}")
+            try:
+                setattr(probe.settings, name, value)
+            except TypeError as err:
+                raise ValueError(f"invalid ProxSuite setting {name}={value!r}: {err}") from None
+        self._live: dict[tuple[int, int, bool], _LiveProxQP] = {}
+
+    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
+        structure = qp_structure(roles)
+        live = self._live.get(structure)
+        if live is None:
+            live = self._live[structure] = _LiveProxQP(structure, self.settings)
+        return live.run(roles)

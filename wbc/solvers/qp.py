@@ -1,0 +1,68 @@
+"""The QP every QP method solves, in preallocated dense arrays.
+
+    min_x  ½ xᵀ H x + gᵀ x   s.t.   A x = b,   lower ≤ x ≤ upper,
+
+with ``H = JᵀJ + εI`` and ``g = −Jᵀ ṗ_o`` (the EE deviation ``½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²`` up to
+a constant) and ``A = S``, ``b = ṗ_c`` (the contact rows, DESIGN §5). Task priority swaps the
+roles. A rank-deficient hard constraint is replaced by its equivalent full-row-rank form
+``U_rᵀ C x = U_rᵀ d`` (:meth:`~wbc.solvers.kkt.ConstraintSplit.reduced`): the same
+least-squares solution set, so a QP solver meets the feasible part of the constraint instead
+of reporting it infeasible, and no solver sees linearly dependent equality rows.
+
+A :class:`QPWorkspace` is allocated once per structure ``(n, n_eq, bounded)`` and refilled in
+place every tick, so that a live solver only receives ``update`` calls.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wbc.solvers.base import Roles
+
+#: Finite stand-in for an infinite bound (OSQP and ProxSuite treat it as unbounded).
+QP_INFINITY = 1e20
+
+
+def qp_structure(roles: Roles) -> tuple[int, int, bool]:
+    """``(n, n_eq, bounded)``: what fixes the shapes (and sparsity) of the QP."""
+    n = roles.cost_rows.shape[1]
+    split = roles.split
+    n_eq = split.rank if split.rank_deficient else split.rows
+    return n, n_eq, roles.lower is not None or roles.upper is not None
+
+
+class QPWorkspace:
+    """Dense ``H, g, A, b, lower, upper`` for one structure, refilled in place."""
+
+    def __init__(self, n: int, n_eq: int, bounded: bool) -> None:
+        self.structure = (n, n_eq, bounded)
+        self.H = np.zeros((n, n))
+        self.g = np.zeros(n)
+        self.A = np.zeros((n_eq, n))
+        self.b = np.zeros(n_eq)
+        self.lower = np.full(n if bounded else 0, -QP_INFINITY)
+        self.upper = np.full(n if bounded else 0, QP_INFINITY)
+        self._diagonal = self.H.reshape(-1)[:: n + 1]  # a view: ε goes on it
+
+    def fill(self, roles: Roles) -> None:
+        """Write this tick's QP into the arrays (no reallocation of the QP data)."""
+        A_cost, b_cost = roles.cost_rows, roles.cost_target
+        np.matmul(A_cost.T, A_cost, out=self.H)
+        self._diagonal += roles.damping
+        np.matmul(A_cost.T, b_cost, out=self.g)
+        np.negative(self.g, out=self.g)
+        C, d = roles.constraint_rows, roles.constraint_target
+        if roles.split.rank_deficient:
+            C, d = roles.split.reduced(C, d)
+        self.A[...] = C
+        self.b[...] = d
+        if self.structure[2]:
+            self._set_bound(self.lower, roles.lower, -QP_INFINITY)
+            self._set_bound(self.upper, roles.upper, QP_INFINITY)
+
+    @staticmethod
+    def _set_bound(out: np.ndarray, bound: np.ndarray | None, infinity: float) -> None:
+        if bound is None:
+            out.fill(infinity)
+        else:
+            np.clip(bound, -QP_INFINITY, QP_INFINITY, out=out)
