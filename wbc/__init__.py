@@ -1,12 +1,17 @@
 """wbc: one variable-admittance law for cooperative motion, autonomous motion and contact reaction."""
 
+from wbc.controller import Command, Contact, ControllerConfig, UnifiedController
 from wbc.robot import Robot, load_robot
 from wbc.solvers import SafetyProblem, SafetyResult, make_solver, solve_safety_priority
 
 __all__ = [
+    "Command",
+    "Contact",
+    "ControllerConfig",
     "Robot",
     "SafetyProblem",
     "SafetyResult",
+    "UnifiedController",
     "load_robot",
     "make_solver",
     "solve_safety_priority",

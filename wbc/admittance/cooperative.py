@@ -1,0 +1,173 @@
+"""Cooperative-motion damping (Section 2, Eqs. 2–6): intention, human stiffness, the switch.
+
+The exact laws of the authors' earlier paper (the paper's ref. [9]) are not available; what
+follows is the reconstruction fixed by DESIGN §3, which follows the paper's description:
+
+* **Intention damping** (per axis) ``c_vi = c_0 − α · sign(ṗ) · ḟ`` clamped to
+  ``[c_min, c_max]``: a force rising along the motion (wish to accelerate) lowers the
+  damping, a falling one raises it. ``ḟ`` is a low-pass filtered finite difference.
+* **Human stiffness** ``k_h`` (per axis) by recursive least squares with forgetting on the
+  increments ``Δf = −k_h Δp`` (the hand as a spring on the EE), clamped to a plausible range.
+* **Switch** (Eqs. 2–5): ``D = Gᵀ C_vi G − C_c`` is tested for positive semi-definiteness
+  with the LU-pivot indices ``e`` (Eq. 3) and ``e*`` (Eq. 4); ``δ = 1`` iff ``e = e*``
+  (Eq. 5). Eq. 6 then uses ``δ C_vi + (1 − δ) C_s``, ``C_s = (1 + margin) C_c``.
+
+The stability damping ``C_c`` itself lives in :mod:`wbc.admittance.stability`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def intention_damping(
+    nominal: np.ndarray,
+    gain: np.ndarray,
+    velocity: np.ndarray,
+    force_rate: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """``C_vi`` per axis: ``clip(c_0 − α sign(ṗ) ḟ, c_min, c_max)`` (N·s/m)."""
+    out = np.multiply(np.sign(velocity), force_rate, out=out)
+    out *= -gain
+    out += nominal
+    return np.clip(out, lower, upper, out=out)
+
+
+class ForceRateFilter:
+    """``ḟ`` from a first-order low-pass filtered finite difference of the measured force.
+
+    ``ḟ(k) = β ḟ(k−1) + (1 − β) (f(k) − f(k−1))/T_s`` with ``β = exp(−T_s/τ_f)``. The first
+    sample only initialises ``f(k−1)`` (``ḟ = 0``), so no spurious rate at start-up.
+    """
+
+    def __init__(self, size: int, period: float, time_constant: float) -> None:
+        if period <= 0.0 or time_constant < 0.0:
+            raise ValueError("ForceRateFilter needs period > 0 and time_constant ≥ 0")
+        self._period = period
+        self._beta = math.exp(-period / time_constant) if time_constant > 0.0 else 0.0
+        self.rate = np.zeros(size)
+        self._previous = np.zeros(size)
+        self._primed = False
+        self._scratch = np.zeros(size)
+
+    def reset(self) -> None:
+        self.rate[:] = 0.0
+        self._primed = False
+
+    def update(self, force: np.ndarray) -> np.ndarray:
+        if self._primed:
+            np.subtract(force, self._previous, out=self._scratch)
+            self._scratch *= (1.0 - self._beta) / self._period
+            self.rate *= self._beta
+            self.rate += self._scratch
+        self._previous[:] = force
+        self._primed = True
+        return self.rate
+
+
+class HumanStiffnessEstimator:
+    """Per-axis recursive least squares with forgetting for ``Δf = −k_h Δp``.
+
+    Scalar RLS per axis with regressor ``φ = −Δp`` and forgetting ``λ``::
+
+        g = P φ / (λ + φ² P),  k̂ ← k̂ + g (Δf − φ k̂),  P ← (1 − g φ) P / λ
+
+    The estimate is clamped to ``[k_min, k_max]`` and the covariance to ``P_max`` (no wind-up
+    while the hand is still). It starts at ``initial``.
+    """
+
+    def __init__(
+        self,
+        size: int,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        initial: np.ndarray,
+        forgetting: float = 0.99,
+        covariance_limit: float = 1e12,
+    ) -> None:
+        if not 0.0 < forgetting <= 1.0:
+            raise ValueError(f"forgetting must be in (0, 1], got {forgetting}")
+        self._lower = np.broadcast_to(np.asarray(lower, dtype=float), (size,)).copy()
+        self._upper = np.broadcast_to(np.asarray(upper, dtype=float), (size,)).copy()
+        self._initial = np.clip(np.broadcast_to(initial, (size,)), self._lower, self._upper)
+        self._lambda = forgetting
+        self._p_max = covariance_limit
+        self.estimate = self._initial.copy()
+        self._P = np.full(size, covariance_limit)
+        self._prev_p = np.zeros(size)
+        self._prev_f = np.zeros(size)
+        self._primed = False
+        self._phi = np.zeros(size)
+        self._gain = np.zeros(size)
+        self._err = np.zeros(size)
+
+    def reset(self) -> None:
+        self.estimate[:] = self._initial
+        self._P[:] = self._p_max
+        self._primed = False
+
+    def update(self, position: np.ndarray, force: np.ndarray) -> np.ndarray:
+        if self._primed:
+            phi, gain, err = self._phi, self._gain, self._err
+            np.subtract(self._prev_p, position, out=phi)  # φ = −Δp
+            np.subtract(force, self._prev_f, out=err)  # Δf
+            err -= phi * self.estimate
+            np.multiply(self._P, phi, out=gain)
+            gain /= self._lambda + phi * gain
+            self.estimate += gain * err
+            np.clip(self.estimate, self._lower, self._upper, out=self.estimate)
+            self._P *= 1.0 - gain * phi
+            self._P /= self._lambda
+            np.minimum(self._P, self._p_max, out=self._P)
+        self._prev_p[:] = position
+        self._prev_f[:] = force
+        self._primed = True
+        return self.estimate
+
+
+def lu_pivot_indices(D: np.ndarray, tol: float = 1e-12) -> tuple[float, float]:
+    """The indices ``e`` (Eq. 3) and ``e*`` (Eq. 4) from an LU factorisation of ``D``.
+
+    Doolittle LU without row exchanges (``L`` unit lower, ``U`` upper), so that the pivots
+    ``U_ii`` are ratios of leading principal minors: for a symmetric ``D`` they are all
+    ``≥ 0`` iff ``D`` is positive semi-definite. ``e = Σ L_ii + Σ U_ii`` and
+    ``e* = Σ |L_ii| + Σ |U_ii|`` are then equal iff no pivot is negative.
+
+    A pivot within ``tol · max|D|`` of zero counts as zero; if the rest of its column is not
+    also zero the matrix is indefinite, which is reported by a pivot of ``−1`` (``e < e*``).
+    """
+    U = np.array(D, dtype=float, copy=True)
+    n = U.shape[0]
+    if U.shape != (n, n):
+        raise ValueError(f"D must be square, got shape {U.shape}")
+    scale = tol * max(float(np.max(np.abs(U))), 1.0) if n else 0.0
+    pivots = np.zeros(n)
+    for i in range(n):  # n = m ≤ 6: operational axes, not joints
+        pivot = U[i, i]
+        if abs(pivot) <= scale:
+            if np.any(np.abs(U[i + 1 :, i]) > scale) or np.any(np.abs(U[i, i + 1 :]) > scale):
+                pivots[i] = -1.0
+                break
+            pivots[i] = 0.0
+            continue
+        pivots[i] = pivot
+        factors = U[i + 1 :, i] / pivot
+        U[i + 1 :, i:] -= np.outer(factors, U[i, i:])
+    e = float(n + pivots.sum())
+    e_star = float(n + np.abs(pivots).sum())
+    return e, e_star
+
+
+def switch_index(e: float, e_star: float) -> int:
+    """Eq. 5: the Kronecker delta ``δ_{e,e*}``."""
+    return 1 if e == e_star else 0
+
+
+def diagonal_switch_index(damping: np.ndarray, critical: np.ndarray) -> int:
+    """Eqs. 2–5 for diagonal ``C_vi`` with ``G = I``: the pivots are ``c_vi − c_c`` directly."""
+    return 1 if bool(np.all(damping >= critical)) else 0

@@ -1,0 +1,16 @@
+"""The unified controller (Eqs. 44–47) and its configuration, inputs and outputs."""
+
+from wbc.controller.command import Command, ContactState
+from wbc.controller.config import ContactReleaseConfig, ControllerConfig, CooperativeConfig
+from wbc.controller.contact import Contact
+from wbc.controller.controller import UnifiedController
+
+__all__ = [
+    "Command",
+    "Contact",
+    "ContactReleaseConfig",
+    "ContactState",
+    "ControllerConfig",
+    "CooperativeConfig",
+    "UnifiedController",
+]

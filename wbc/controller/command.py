@@ -1,0 +1,71 @@
+"""What one control tick returns: the joint command and its diagnostics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from wbc.solvers.problem import SafetyResult
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """One active contact admittance after this tick.
+
+    Attributes:
+        link: 1-based link index.
+        point: world contact point used for ``J*`` (m).
+        axes: contact-space axes (indices into the operational axes, ``V``'s columns).
+        force: force projected on the contact axes ``f_c`` (N).
+        velocity: contact admittance velocity ``ṗ_c`` commanded at the point (m/s).
+        onset: this tick started the contact (state initialised at ``Vᵀ J_c q̇``).
+        age: ticks since onset.
+    """
+
+    link: int
+    point: np.ndarray
+    axes: tuple[int, ...]
+    force: np.ndarray
+    velocity: np.ndarray
+    onset: bool
+    age: int
+
+
+@dataclass(frozen=True)
+class Command:
+    """Output of :meth:`wbc.UnifiedController.step`.
+
+    Attributes:
+        qdot: joint velocity command (n), always finite.
+        mode: ``"cooperative"`` or ``"autonomous"``.
+        ee_velocity: the EE task velocity ``ṗ_o`` given to the solve (m).
+        heaviside: ``H`` of Eq. 44.
+        delta: ``δ_{e,e*}`` of Eq. 5 (1 = ``C`` kept, 0 = stability damping ``C_s``); per axis
+            if so configured.
+        damping: damping applied this tick, ``δ C + (1 − δ) C_s`` (Eq. 45).
+        intention_damping: ``C_vi`` (cooperative, N·s/m).
+        reference_damping: ``2ζ√(K M)`` (autonomous, Eq. 8).
+        critical_damping: ``C_c`` at the stability frontier; ``stability_damping`` = ``C_s``.
+        stiffness: ``H K`` (N/m).
+        human_stiffness: the ``k_h`` estimate (N/m).
+        goal_error: ``p − p_d`` (autonomous; zeros in cooperative mode).
+        contacts: the active contact admittances.
+        solve: the safety-priority solve result.
+    """
+
+    qdot: np.ndarray
+    mode: str
+    ee_velocity: np.ndarray
+    heaviside: int
+    delta: int | np.ndarray
+    damping: np.ndarray
+    intention_damping: np.ndarray
+    reference_damping: np.ndarray
+    critical_damping: np.ndarray
+    stability_damping: np.ndarray
+    stiffness: np.ndarray
+    human_stiffness: np.ndarray
+    goal_error: np.ndarray
+    contacts: tuple[ContactState, ...]
+    solve: SafetyResult

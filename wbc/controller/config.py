@@ -1,0 +1,188 @@
+"""Controller configuration: small frozen dataclasses, validated on construction.
+
+Units are SI throughout. Per-axis quantities accept a scalar (every axis) or a tuple with one
+entry per axis. On angular operational axes (planar ``θ``, spatial orientation) a scalar
+``mass`` is replaced by ``inertia``, and the cooperative dampings and human stiffnesses are
+scaled by ``inertia / mass`` so that their time constants match the linear axes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+PerAxis = float | tuple[float, ...]
+
+
+def _values(name: str, value: PerAxis) -> tuple[float, ...]:
+    items = value if isinstance(value, tuple) else (value,)
+    if not items:
+        raise ValueError(f"{name} must not be empty")
+    out = []
+    for v in items:
+        try:
+            x = float(v)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} must be a number or a tuple of numbers, got {value!r}") \
+                from exc
+        if not math.isfinite(x):
+            raise ValueError(f"{name} must be finite, got {value!r}")
+        out.append(x)
+    return tuple(out)
+
+
+def _positive(name: str, value: PerAxis) -> None:
+    if any(v <= 0.0 for v in _values(name, value)):
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+def _non_negative(name: str, value: PerAxis) -> None:
+    if any(v < 0.0 for v in _values(name, value)):
+        raise ValueError(f"{name} must be ≥ 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class CooperativeConfig:
+    """Cooperative motion (Section 2, Eqs. 2–6; a reconstruction, see DESIGN §3).
+
+    Attributes:
+        nominal_damping: ``c_0`` of the intention damping (N·s/m).
+        min_damping, max_damping: clamp of ``C_vi`` (N·s/m).
+        intention_gain: ``α`` in ``c_vi = c_0 − α sign(ṗ) ḟ`` (N·s/m per N/s = s²/m).
+        force_rate_time_constant: low-pass time constant of ``ḟ`` (s).
+        stability: apply the Eq. 6 switch to ``C_s`` (False = ``C_vi`` always, for studies).
+        stability_margin: ``C_s = (1 + margin) C_c``.
+        per_axis_switch: one ``δ`` per axis instead of the paper's single scalar.
+        human_stiffness_min, human_stiffness_max: clamp of the ``k_h`` estimate (N/m).
+        human_stiffness_initial: ``k_h`` before any estimate (N/m).
+        human_damping: hand damping ``b_h`` assumed in the stability frontier (N·s/m).
+        stiffness_forgetting: RLS forgetting factor ``λ`` (per tick).
+        robot_lag: first-order lag ``τ`` of the velocity-controlled robot (s).
+        delay_samples: ticks between a command and its application by the robot.
+    """
+
+    nominal_damping: PerAxis = 30.0
+    min_damping: PerAxis = 5.0
+    max_damping: PerAxis = 100.0
+    intention_gain: PerAxis = 0.5
+    force_rate_time_constant: float = 0.02
+    stability: bool = True
+    stability_margin: float = 0.1
+    per_axis_switch: bool = False
+    human_stiffness_min: float = 100.0
+    human_stiffness_max: float = 20000.0
+    human_stiffness_initial: float = 2000.0
+    human_damping: float = 0.0
+    stiffness_forgetting: float = 0.99
+    robot_lag: float = 0.0
+    delay_samples: int = 1
+
+    def __post_init__(self) -> None:
+        for name in ("nominal_damping", "min_damping", "max_damping", "intention_gain"):
+            _non_negative(name, getattr(self, name))
+        for name in ("force_rate_time_constant", "stability_margin", "human_damping", "robot_lag"):
+            _non_negative(name, getattr(self, name))
+        _positive("human_stiffness_min", self.human_stiffness_min)
+        if not self.human_stiffness_min < self.human_stiffness_max:
+            raise ValueError("human_stiffness_max must be > human_stiffness_min")
+        if not self.human_stiffness_min <= self.human_stiffness_initial <= self.human_stiffness_max:
+            raise ValueError("human_stiffness_initial must lie in [human_stiffness_min, max]")
+        if not 0.0 < self.stiffness_forgetting <= 1.0:
+            raise ValueError(
+                f"stiffness_forgetting must be in (0, 1], got {self.stiffness_forgetting}"
+            )
+        if not isinstance(self.delay_samples, int) or self.delay_samples < 0:
+            raise ValueError(f"delay_samples must be an int ≥ 0, got {self.delay_samples!r}")
+        lo, hi = _values("min_damping", self.min_damping), _values("max_damping", self.max_damping)
+        if len(lo) == len(hi) and any(a > b for a, b in zip(lo, hi, strict=True)):
+            raise ValueError("min_damping must be ≤ max_damping")
+
+
+@dataclass(frozen=True)
+class ContactReleaseConfig:
+    """Onset and release of a contact admittance (Section 4.1; rule in DESIGN §5).
+
+    Attributes:
+        force_threshold: a contact starts when ``‖f_c‖`` exceeds it (N).
+        hold_time: it is released once the force stayed under the threshold this long (s) ...
+        release_speed: ... and its admittance state decayed under this speed (m/s).
+    """
+
+    force_threshold: float = 1.0
+    hold_time: float = 0.05
+    release_speed: float = 5e-3
+
+    def __post_init__(self) -> None:
+        for name in ("force_threshold", "hold_time", "release_speed"):
+            _non_negative(name, getattr(self, name))
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Everything the unified controller (Eqs. 44–47) needs.
+
+    Attributes:
+        period: control period ``T_s`` (s).
+        method: safety-priority solve: ``"kkt"``, ``"paper"``, ``"osqp"``, ``"proxsuite"`` or
+            ``"qpsolvers:<backend>"``.
+        priority: ``"safety"`` (contact hard, the paper) or ``"task"`` (EE task hard).
+        solver_options: extra keyword arguments of ``make_solver``.
+        regularization: ``ε`` of the solve (None = the problem's default).
+        mass: EE virtual mass ``M`` on linear axes (kg), scalar or per axis.
+        inertia: EE virtual inertia on angular axes (kg·m²), used when ``mass`` is a scalar.
+        discretization: ``"zoh"`` (exact, default) or ``"euler"`` (the paper's Eq. 22).
+        v_max: autonomous speed limit (m/s, Eq. 15).
+        omega_max: autonomous angular speed limit (rad/s).
+        zeta: damping ratio ``ζ`` (Eqs. 7–8).
+        cap_distance: distance to the goal at which the stiffness reaches its cap (m).
+        angular_cap_distance: the same for the orientation error (rad).
+        contact_mass: contact admittance mass ``M_c`` (kg), scalar or per contact axis.
+        contact_damping: contact admittance damping ``C_c`` (N·s/m), scalar or per axis.
+        react_to_contacts: False ignores contacts (EE task only, Eq. 47).
+        joint_limits: pass URDF velocity limits and position limits over one period as bounds.
+        cooperative: cooperative-motion parameters.
+        contact_release: contact onset/release rule.
+    """
+
+    period: float = 1e-3
+    method: str = "kkt"
+    priority: str = "safety"
+    solver_options: dict[str, Any] = field(default_factory=dict)
+    regularization: float | None = None
+    mass: PerAxis = 5.0
+    inertia: PerAxis = 0.2
+    discretization: str = "zoh"
+    v_max: float = 0.25
+    omega_max: float = 0.5
+    zeta: float = 1.0
+    cap_distance: float = 0.02
+    angular_cap_distance: float = 0.05
+    contact_mass: PerAxis = 1.0
+    contact_damping: PerAxis = 100.0
+    react_to_contacts: bool = True
+    joint_limits: bool = True
+    cooperative: CooperativeConfig = field(default_factory=CooperativeConfig)
+    contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
+
+    def __post_init__(self) -> None:
+        names = ("period", "v_max", "omega_max", "zeta", "cap_distance", "angular_cap_distance")
+        for name in names:
+            _positive(name, getattr(self, name))
+        for name in ("mass", "inertia", "contact_mass"):
+            _positive(name, getattr(self, name))
+        _non_negative("contact_damping", self.contact_damping)
+        if self.regularization is not None:
+            _non_negative("regularization", self.regularization)
+        if self.discretization not in ("zoh", "euler"):
+            raise ValueError(
+                f"discretization must be 'zoh' or 'euler', got {self.discretization!r}"
+            )
+        if self.priority not in ("safety", "task"):
+            raise ValueError(f"priority must be 'safety' or 'task', got {self.priority!r}")
+        if not isinstance(self.method, str) or not self.method:
+            raise ValueError(f"method must be a non-empty string, got {self.method!r}")
+        if not isinstance(self.cooperative, CooperativeConfig):
+            raise ValueError("cooperative must be a CooperativeConfig")
+        if not isinstance(self.contact_release, ContactReleaseConfig):
+            raise ValueError("contact_release must be a ContactReleaseConfig")

@@ -1,0 +1,75 @@
+"""Autonomous goals: parse a target, and the error ``Δ = p − p_d`` (Eq. 14) per axis.
+
+Planar arms take an ``m``-vector (``x, y`` or ``x, y, θ``). Spatial arms take a 3-vector
+position or a ``pinocchio.SE3``; with ``m = 6`` the orientation part of the error is
+``−log3(R_d Rᵀ)`` (world frame), and a position-only target keeps the orientation that the
+EE had when the target was first given (the controller latches it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.admittance.autonomous import orientation_error, wrap_angle
+from wbc.robot import Robot
+
+
+@dataclass(frozen=True, eq=False)
+class Goal:
+    """A validated target: position coordinates and, for ``m = 6``, an optional rotation."""
+
+    position: np.ndarray  # planar: m-vector; spatial: 3-vector
+    rotation: np.ndarray | None = None  # 3 × 3, spatial m = 6 only
+
+    def same_as(self, other: Goal | None) -> bool:
+        if other is None or not np.array_equal(self.position, other.position):
+            return False
+        if self.rotation is None or other.rotation is None:
+            return self.rotation is None and other.rotation is None
+        return bool(np.array_equal(self.rotation, other.rotation))
+
+
+def parse_target(robot: Robot, target: object) -> Goal:
+    """Validate ``target`` for ``robot``; ``ValueError`` with the expected form otherwise."""
+    if target is None:
+        raise ValueError("autonomous mode needs a target (the goal p_d)")
+    if robot.kind == "spatial" and isinstance(target, pin.SE3):
+        position = np.array(target.translation, dtype=float)
+        rotation = np.array(target.rotation, dtype=float) if robot.m == 6 else None
+        finite = np.all(np.isfinite(position))
+        finite = finite and (rotation is None or np.all(np.isfinite(rotation)))
+        if not finite:
+            raise ValueError("target SE3 contains NaN or inf")
+        return Goal(position, rotation)
+    size = robot.m if robot.kind == "planar" else 3
+    try:
+        position = np.array(target, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"target must be a {size}-vector, got {target!r}") from exc
+    if position.shape != (size,):
+        hint = " or a pinocchio.SE3" if robot.kind == "spatial" else ""
+        raise ValueError(f"target must be a {size}-vector{hint}, got shape {position.shape}")
+    if not np.all(np.isfinite(position)):
+        raise ValueError(f"target contains NaN or inf: {position}")
+    return Goal(position)
+
+
+def goal_error(
+    robot: Robot, placement: pin.SE3, goal: Goal, latched: np.ndarray | None
+) -> np.ndarray:
+    """``Δ = p − p_d`` on the ``m`` operational axes (angles wrapped, orientation by ``log3``)."""
+    t = placement.translation
+    if robot.kind == "planar":
+        error = t[:2] - goal.position[:2]
+        if robot.m == 3:
+            theta = float(np.arctan2(placement.rotation[1, 0], placement.rotation[0, 0]))
+            error = np.append(error, wrap_angle(theta - goal.position[2]))
+        return error
+    error = t - goal.position
+    if robot.m == 3:
+        return error
+    goal_rotation = goal.rotation if goal.rotation is not None else latched
+    return np.concatenate((error, orientation_error(placement.rotation, goal_rotation)))
