@@ -79,21 +79,20 @@ def contact_point(robot: Robot, log: RunLog, k: int) -> np.ndarray:
     """Where the obstacle force of tick ``k`` is drawn.
 
     The logged ``contact_point`` if any; else the point of the robot's link axes nearest the
-    forearm's axis (links as segments joint ``i`` → equivalent point ``i``); else the EE.
+    obstacles' axes (links as segments joint ``i`` → equivalent point ``i``); else the EE.
     """
     if log.contact_point is not None:
         return log.contact_point[k]
     robot.update(log.q[k])
-    if log.obstacle is None:
-        return robot.ee_position()
-    best, best_d = robot.ee_position(), np.inf
-    for link in range(1, robot.nv + 1):
-        a0 = robot.data.oMi[link].translation
-        a1 = robot.equivalent_point(link)
-        p, o = closest_points(a0, a1, log.obstacle.p0, log.obstacle.p1)
-        d = float(np.linalg.norm(p - o))
-        if d < best_d:
-            best, best_d = p, d
+    best, best_gap = robot.ee_position(), np.inf
+    for ob in log.obstacles:
+        for link in range(1, robot.nv + 1):
+            a0 = robot.data.oMi[link].translation
+            a1 = robot.equivalent_point(link)
+            p, o = closest_points(a0, a1, ob.p0, ob.p1)
+            gap = float(np.linalg.norm(p - o)) - ob.radius
+            if gap < best_gap:
+                best, best_gap = p, gap
     return best
 
 

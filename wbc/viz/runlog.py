@@ -3,7 +3,8 @@
 A log holds, per tick ``k`` (``T`` ticks): ``t`` (s), ``q`` (T×n), ``ee_pos`` (T×3),
 ``contact_force`` (T×3, world frame, total obstacle force on the robot, N), ``mode``
 (0 cooperative / 1 autonomous), ``contact_active`` (bool) and ``meta``, a JSON string with
-``robot`` and optionally ``obstacle`` = ``{"p0", "p1", "radius"}`` (the forearm capsule),
+``robot`` and optionally ``obstacle`` = ``{"p0", "p1", "radius"}`` (the forearm capsule; or
+``obstacles``, a list of them),
 ``target`` (EE target position), ``contact_link``, ``scenario``, ``run``.
 
 Optional arrays the viewer uses when present: ``ee_force`` (T×3 or T×2, the hand's force on
@@ -46,10 +47,15 @@ class RunLog:
     contact_active: np.ndarray
     mode: np.ndarray
     robot: str
-    obstacle: Capsule | None = None
+    obstacles: tuple[Capsule, ...] = ()
     target: np.ndarray | None = None
     contact_link: int | str | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def obstacle(self) -> Capsule | None:
+        """The first obstacle (the forearm), if any."""
+        return self.obstacles[0] if self.obstacles else None
 
     @property
     def duration(self) -> float:
@@ -75,6 +81,16 @@ def _point(value: Any, name: str) -> np.ndarray:
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise ValueError(f"meta {name!r} must be a finite 2- or 3-vector, got {value!r}")
     return p
+
+
+def _capsule(ob: Any) -> Capsule:
+    try:
+        p0, p1, radius = ob["p0"], ob["p1"], float(ob["radius"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"an obstacle needs p0, p1 and radius, got {ob!r}") from exc
+    if not radius > 0.0:
+        raise ValueError(f"obstacle radius must be positive, got {radius!r}")
+    return Capsule(_point(p0, "obstacle p0"), _point(p1, "obstacle p1"), radius)
 
 
 def parse_meta(raw: Any) -> dict[str, Any]:
@@ -145,13 +161,10 @@ def log_from_arrays(
     name = robot or meta.get("robot")
     if not name:
         raise ValueError("the log's meta has no 'robot'; pass --robot NAME")
-    obstacle = None
-    if meta.get("obstacle"):
-        ob = meta["obstacle"]
-        radius = float(ob.get("radius", 0.0))
-        if not radius > 0.0:
-            raise ValueError(f"obstacle radius must be positive, got {ob.get('radius')!r}")
-        obstacle = Capsule(_point(ob["p0"], "obstacle.p0"), _point(ob["p1"], "obstacle.p1"), radius)
+    described = meta.get("obstacles") or meta.get("obstacle") or []
+    if isinstance(described, dict):
+        described = [described]
+    obstacles = tuple(_capsule(ob) for ob in described)
     target = _point(meta["target"], "target") if meta.get("target") is not None else None
     return RunLog(
         t=t,
@@ -163,7 +176,7 @@ def log_from_arrays(
         contact_active=active,
         mode=mode,
         robot=str(name),
-        obstacle=obstacle,
+        obstacles=obstacles,
         target=target,
         contact_link=meta.get("contact_link"),
         meta=meta,

@@ -62,7 +62,7 @@ class Scene:
     robot_nodes: tuple[str, ...]
     arrows: tuple[str, ...]
     offset: np.ndarray
-    has_obstacle: bool
+    obstacles: int
     has_target: bool
     style: SceneStyle
 
@@ -95,8 +95,8 @@ def robot_placements(robot: Robot, geometry_data: pin.GeometryData, q: np.ndarra
 def scene_offset(robot: Robot, log: RunLog, ee_positions: np.ndarray) -> np.ndarray:
     """Translation putting the centre of the run's bounding box at the origin (``z`` kept)."""
     points = [ee_positions, robot_joint_positions(robot, log.q[0])]
-    if log.obstacle is not None:
-        points.append(np.vstack([log.obstacle.p0, log.obstacle.p1]))
+    for ob in log.obstacles:
+        points.append(np.vstack([ob.p0, ob.p1]))
     if log.target is not None:
         points.append(log.target[None, :])
     allp = np.vstack(points)
@@ -169,8 +169,8 @@ def build_scene(
         vis[node].set_transform(placement)
         nodes.append(node)
 
-    if log.obstacle is not None:
-        _add_capsule(vis, log.obstacle.p0, log.obstacle.p1, log.obstacle.radius, style)
+    for i, ob in enumerate(log.obstacles):
+        _add_capsule(vis, f"{OBSTACLE}/{i}", ob.p0, ob.p1, ob.radius, style)
     if log.target is not None:
         material = mg.MeshPhongMaterial(color=rgb_hex(style.target_rgb))
         vis[f"{TARGET}/mesh"].set_object(mg.Sphere(style.target_radius), material)
@@ -189,21 +189,24 @@ def build_scene(
         robot_nodes=tuple(nodes),
         arrows=ARROWS,
         offset=offset,
-        has_obstacle=log.obstacle is not None,
+        obstacles=len(log.obstacles),
         has_target=log.target is not None,
         style=style,
     )
 
 
-def _add_capsule(vis, p0: np.ndarray, p1: np.ndarray, radius: float, style: SceneStyle) -> None:
+def _add_capsule(
+    vis, path: str, p0: np.ndarray, p1: np.ndarray, radius: float, style: SceneStyle
+) -> None:
+    """A capsule as a cylinder between two spheres."""
     material = mg.MeshPhongMaterial(color=rgb_hex(style.obstacle_rgb))
-    vis[f"{OBSTACLE}/cylinder"].set_object(mg.Cylinder(1.0, radius), material)
-    vis[f"{OBSTACLE}/cylinder"].set_transform(segment_transform(p0, p1))
+    vis[f"{path}/cylinder"].set_object(mg.Cylinder(1.0, radius), material)
+    vis[f"{path}/cylinder"].set_transform(segment_transform(p0, p1))
     for name, p in (("cap0", p0), ("cap1", p1)):
-        vis[f"{OBSTACLE}/{name}"].set_object(mg.Sphere(radius), material)
+        vis[f"{path}/{name}"].set_object(mg.Sphere(radius), material)
         T = np.eye(4)
         T[:3, 3] = p
-        vis[f"{OBSTACLE}/{name}"].set_transform(T)
+        vis[f"{path}/{name}"].set_transform(T)
 
 
 def _add_trace(vis, ee_positions: np.ndarray, mode: np.ndarray, style: SceneStyle) -> None:
