@@ -94,15 +94,16 @@ class VariableStiffness:
         for g in groups:
             self.cap[g.axes] = stiffness_cap(self.mass[g.axes], g.speed, zeta, g.cap_distance)
             self._numerator[g.axes] = 4.0 * zeta * zeta * self.mass[g.axes] * g.speed**2
-        self._out = np.zeros_like(self.mass)
+        self._cap_list = self.cap.tolist()
+        self._group_lists = [(g.axes.tolist(), self._numerator.tolist()) for g in groups]
 
-    def __call__(self, error: np.ndarray) -> np.ndarray:
-        """Stiffness ``K`` (per axis) for the error ``Δ = p − p_d`` (reused array)."""
-        out = self._out
-        for g in self.groups:  # one or two groups (linear, angular)
-            d2 = float(np.dot(error[g.axes], error[g.axes]))
+    def __call__(self, error: np.ndarray) -> list[float]:
+        """Stiffness ``K`` (per axis, Python floats) for the error ``Δ = p − p_d``."""
+        values = error.tolist()
+        out = list(self._cap_list)
+        for axes, numerator in self._group_lists:  # one or two groups (linear, angular)
+            d2 = sum(values[i] * values[i] for i in axes)
             if d2 > 0.0:
-                out[g.axes] = np.minimum(self._numerator[g.axes] / d2, self.cap[g.axes])
-            else:
-                out[g.axes] = self.cap[g.axes]
+                for i in axes:
+                    out[i] = min(numerator[i] / d2, out[i])
         return out

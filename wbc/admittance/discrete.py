@@ -73,17 +73,32 @@ def euler_coefficients(
     return 1.0 - period * c / m, np.broadcast_to(period / m, shape).copy()
 
 
-def _cosh_sinhc(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``cosh(√z)`` and ``sinh(√z)/√z`` for real ``z`` (``cos``, ``sin`` when ``z < 0``)."""
+def _decayed_cosh_sinhc(
+    s: np.ndarray, d2: np.ndarray, period: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``e^{sT} cosh(dT)`` and ``e^{sT} sinh(dT)/d`` for real ``d² `` of any sign, ``s ≤ 0``.
+
+    Underdamped (``d² < 0``): ``cos``/``sin``. Overdamped: through the two real poles
+    ``λ₁ = −(k/m)/(|s| + d)`` (no cancellation) and ``λ₂ = s − d``, so a large ``T_s c/m``
+    never forms ``∞ · 0``. Near ``d = 0`` (critical damping): the series in ``d² T²``.
+    """
+    z = d2 * period * period
     small = np.abs(z) < _SERIES_LIMIT
-    root = np.sqrt(np.abs(z))
-    safe = np.where(small, 1.0, root)
-    pos = z > 0.0
-    C = np.where(pos, np.cosh(root), np.cos(root))
-    S = np.where(pos, np.sinh(root), np.sin(root)) / safe
-    C_series = 1.0 + z / 2.0 + z * z / 24.0
-    S_series = 1.0 + z / 6.0 + z * z / 120.0
-    return np.where(small, C_series, C), np.where(small, S_series, S)
+    root = np.sqrt(np.abs(d2))
+    safe = np.where(small | (root == 0.0), 1.0, root)
+    decay = np.exp(s * period)
+    with np.errstate(over="ignore", invalid="ignore"):
+        lam1 = (s * s - d2) / (s - root)  # = s + d, written without cancellation
+        e1, e2 = np.exp(lam1 * period), np.exp((s - root) * period)
+        C_over, S_over = 0.5 * (e1 + e2), 0.5 * (e1 - e2) / safe
+    C_under = decay * np.cos(root * period)
+    S_under = decay * np.sin(root * period) / safe
+    C_series = decay * (1.0 + z / 2.0 + z * z / 24.0)
+    S_series = decay * period * (1.0 + z / 6.0 + z * z / 120.0)
+    over = z > 0.0
+    C = np.where(small, C_series, np.where(over, C_over, C_under))
+    S = np.where(small, S_series, np.where(over, S_over, S_under))
+    return C, S
 
 
 def spring_zoh_coefficients(
@@ -103,10 +118,8 @@ def spring_zoh_coefficients(
     if not period > 0.0:
         raise ValueError(f"period must be > 0, got {period}")
     s = -0.5 * c / m
-    C, S = _cosh_sinhc((s * s - k / m) * period * period)
-    S = S * period
-    decay = np.exp(s * period)
-    return -(k / m) * decay * S, decay * (C + s * S), decay * S / m
+    C, S = _decayed_cosh_sinhc(s, s * s - k / m, period)  # both already times e^{sT}
+    return -(k / m) * S, C + s * S, S / m
 
 
 def spring_zoh_scalar(
@@ -118,19 +131,47 @@ def spring_zoh_scalar(
     serves all axes (the synchronised case of Eq. 16). Inputs are trusted (validated config).
     """
     s = -0.5 * damping / mass
-    z = (s * s - stiffness / mass) * period * period
+    d2 = s * s - stiffness / mass
+    z = d2 * period * period
     if abs(z) < _SERIES_LIMIT:
-        C = 1.0 + z / 2.0 + z * z / 24.0
-        S = 1.0 + z / 6.0 + z * z / 120.0
-    elif z > 0.0:
-        root = math.sqrt(z)
-        C, S = math.cosh(root), math.sinh(root) / root
+        decay = math.exp(s * period)
+        C = decay * (1.0 + z / 2.0 + z * z / 24.0)
+        S = decay * period * (1.0 + z / 6.0 + z * z / 120.0)
+    elif z > 0.0:  # overdamped: the two real poles, no ∞ · 0 for large T_s c/m
+        d = math.sqrt(d2)
+        e1 = math.exp((stiffness / mass) / (s - d) * period)  # λ₁ = s + d = −(k/m)/(d − s)
+        e2 = math.exp((s - d) * period)
+        C, S = 0.5 * (e1 + e2), 0.5 * (e1 - e2) / d
     else:
-        root = math.sqrt(-z)
-        C, S = math.cos(root), math.sin(root) / root
-    S *= period
-    decay = math.exp(s * period)
-    return -(stiffness / mass) * decay * S, decay * (C + s * S), decay * S / mass
+        w = math.sqrt(-d2)
+        decay = math.exp(s * period)
+        C, S = decay * math.cos(w * period), decay * math.sin(w * period) / w
+    return -(stiffness / mass) * S, C + s * S, S / mass
+
+
+def spring_step(
+    mass: list[float],
+    damping: list[float],
+    stiffness: list[float],
+    period: float,
+    error: list[float],
+    velocity: list[float],
+    force: list[float],
+    euler: bool = False,
+) -> list[float]:
+    """``v(k+1)`` of every axis from Python floats (``m ≤ 6`` axes: cheaper than arrays).
+
+    Exact ZOH (:func:`spring_zoh_scalar`) or, with ``euler``, the forward-Euler step
+    ``v + T_s/m (f − c v − k x)`` (Eq. 22 extended by the spring). Inputs are trusted.
+    """
+    out = []
+    for m, c, k, x, v, f in zip(mass, damping, stiffness, error, velocity, force, strict=True):
+        if euler:
+            out.append(v + period / m * (f - c * v - k * x))
+        else:
+            a_x, a_v, b = spring_zoh_scalar(m, c, k, period)
+            out.append(a_x * x + a_v * v + b * f)
+    return out
 
 
 def spring_euler_coefficients(

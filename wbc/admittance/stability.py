@@ -88,7 +88,7 @@ def critical_damping(
 ) -> float:
     """``C_c`` (N·s/m): smallest damping that keeps the sampled loop strictly stable.
 
-    Returns 0 when the loop is stable even without damping. Raises ``ValueError`` when no
+    Returns 0 when the loop is (marginally) stable even without damping. Raises ``ValueError`` when no
     damping up to ``1e9 · m/T_s`` stabilises it (a spring too stiff for the period).
     """
     if mass <= 0.0 or period <= 0.0 or human_stiffness < 0.0 or delay < 0:
@@ -98,7 +98,8 @@ def critical_damping(
         Phi = loop_matrix(mass, c, human_stiffness, period, robot_lag, delay, human_damping)
         return spectral_radius(Phi) < 1.0 - 1e-12
 
-    if stable(0.0):
+    undamped = loop_matrix(mass, 0.0, human_stiffness, period, robot_lag, delay, human_damping)
+    if spectral_radius(undamped) <= 1.0 + 1e-9:  # (marginally) stable without damping
         return 0.0
     hi = max(human_stiffness * (robot_lag + (delay + 1) * period), mass / period * 1e-6)
     limit = 1e9 * mass / period
@@ -152,6 +153,7 @@ class StabilityDampingTable:
         return cls(np.log(grid), np.log(np.maximum(values, 1e-300)))
 
     def __call__(self, mass: np.ndarray, human_stiffness: np.ndarray) -> np.ndarray:
-        """``C_c`` per axis for masses ``m`` and stiffness estimates ``k_h`` (clamped to grid)."""
+        """``C_c`` per axis for masses ``m`` and estimates ``k_h`` (``k_h/m`` clamped to the grid;
+        the controller builds the grid over its whole ``k_h`` clamp range)."""
         ratio = np.log(human_stiffness / mass)
         return mass * np.exp(np.interp(ratio, self.log_stiffness, self.log_damping))

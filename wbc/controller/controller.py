@@ -30,7 +30,7 @@ from wbc.admittance.cooperative import (
     HumanStiffnessEstimator,
     intention_damping,
 )
-from wbc.admittance.discrete import spring_euler_coefficients, spring_zoh_coefficients
+from wbc.admittance.discrete import spring_step
 from wbc.admittance.stability import StabilityDampingTable
 from wbc.controller.command import Command, ContactState
 from wbc.controller.config import ControllerConfig
@@ -84,9 +84,8 @@ class UnifiedController:
             coop.stiffness_forgetting,
         )
         self._stiffness = VariableStiffness(params.mass, cfg.zeta, params.groups)
-        self._spring = spring_zoh_coefficients if cfg.discretization == "zoh" else (
-            spring_euler_coefficients
-        )
+        self._mass_list = params.mass.tolist()
+        self._euler = cfg.discretization == "euler"
         self._vel_lo, self._vel_hi, self._pos_lo, self._pos_hi = joint_bounds(robot)
         self._solver = make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
         self._regularization = {} if cfg.regularization is None else {
@@ -144,8 +143,8 @@ class UnifiedController:
         robot, cfg, params, m = self.robot, self.config, self._p, self._m
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        q = robot.check_q(q, "q")
-        qdot = robot.check_q(qdot, "qdot")
+        q = self._joint_vector(q, "q")
+        qdot = self._joint_vector(qdot, "qdot")
         force = self._zeros if ee_force is None else self._vector(ee_force, "ee_force")
         task = None if task_velocity is None else self._vector(task_velocity, "task_velocity")
         autonomous = mode == "autonomous"
@@ -175,7 +174,7 @@ class UnifiedController:
         critical = self._critical(human)
         stable = (1.0 + cfg.cooperative.stability_margin) * critical
         if autonomous:
-            stiffness = self._stiffness(error).copy()
+            stiffness = np.array(self._stiffness(error))
             c_ref = reference_damping(stiffness, params.mass, cfg.zeta)
             damping = c_ref  # Eq. 46 with H = 1
         else:
@@ -184,17 +183,21 @@ class UnifiedController:
         delta: int | np.ndarray = 1
         if cfg.cooperative.stability:
             keep = damping >= critical  # pivots of the diagonal D (Eqs. 2–4, G = I)
-            delta = keep.astype(int) if cfg.cooperative.per_axis_switch else int(keep.all())
-            damping = np.where(keep if cfg.cooperative.per_axis_switch else bool(delta),
-                               damping, stable)
+            if cfg.cooperative.per_axis_switch:
+                delta = keep.astype(int)
+                damping = np.where(keep, damping, stable)
+            else:
+                delta = int(keep.all())
+                damping = damping.copy() if delta else stable.copy()
         else:
             damping = damping.copy()
-        a_x, a_v, b = self._spring(params.mass, damping, stiffness, self._period)
-        velocity = a_v * self._velocity + b * force
-        if autonomous:
-            velocity += a_x * error
         if task is not None:
             velocity = task.copy()
+        else:
+            velocity = np.array(spring_step(
+                self._mass_list, damping.tolist(), stiffness.tolist(), self._period,
+                error.tolist(), self._velocity.tolist(), force.tolist(), self._euler,
+            ))
         self._velocity = velocity
 
         states, problem_rows = self._update_contacts(reports, qdot) if cfg.react_to_contacts else (
@@ -216,16 +219,20 @@ class UnifiedController:
         )
 
     # ------------------------------------------------------------------ helpers
-    def _vector(self, value: object, name: str) -> np.ndarray:
+    def _vector(self, value: object, name: str, size: int | None = None) -> np.ndarray:
+        size = self._m if size is None else size
         try:
             arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be a {self._m}-vector, got {value!r}") from exc
-        if arr.shape != (self._m,):
-            raise ValueError(f"{name} must have shape ({self._m},), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be a {size}-vector, got {value!r}") from exc
+        if arr.shape != (size,):
+            raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+        if not np.isfinite(arr).all():
             raise ValueError(f"{name} contains NaN or inf: {arr}")
         return arr
+
+    def _joint_vector(self, value: object, name: str) -> np.ndarray:
+        return self._vector(value, name, self.robot.nv)
 
     def _resolve(self, contacts: Sequence[Contact]) -> dict[int, Contact]:
         if isinstance(contacts, Contact):
