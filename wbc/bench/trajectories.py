@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.controller.parameters import joint_bounds
 from wbc.robot import Robot
 from wbc.solvers.problem import SafetyProblem
 
@@ -147,13 +148,24 @@ def make_trajectory(
     )
 
 
-def safety_problems(robot: Robot, trajectory: Trajectory) -> list[SafetyProblem]:
+def safety_problems(
+    robot: Robot, trajectory: Trajectory, bounds: bool = True
+) -> list[SafetyProblem]:
     """One :class:`SafetyProblem` per tick: ``J``, ``J*`` at ``q(k)``, ``ṗ_o(k)``, ``ṗ_c(k)``.
 
-    Built ahead of the timed loops: the solver rows time the solve alone.
+    Built ahead of the timed loops: the solver rows time the solve alone. With ``bounds`` the
+    problem carries the joint-velocity bounds the controller passes by default (URDF speed
+    limits, and the position limits reached over one period), so that a solve row and a tick
+    row of the same method solve the same kind of QP.
     """
+    speed_lo, speed_hi, pos_lo, pos_hi = joint_bounds(robot)
     problems = []
     for k in range(trajectory.ticks):
+        lower = upper = None
+        if bounds:
+            q = trajectory.q[k]
+            lower = np.minimum(np.maximum(speed_lo, (pos_lo - q) / trajectory.period), speed_hi)
+            upper = np.maximum(np.minimum(speed_hi, (pos_hi - q) / trajectory.period), lower)
         robot.update(trajectory.q[k])
         J = robot.ee_jacobian()
         J_contact, upstream = robot.contact_jacobian(trajectory.contact_link)
@@ -165,6 +177,8 @@ def safety_problems(robot: Robot, trajectory: Trajectory) -> list[SafetyProblem]
                 n_upstream=upstream,
                 contact_axes=trajectory.contact_axes,
                 v_contact=trajectory.v_contact[k],
+                qdot_lower=lower,
+                qdot_upper=upper,
             )
         )
     return problems

@@ -1,0 +1,113 @@
+"""Controller rows: the whole :meth:`wbc.UnifiedController.step` per method.
+
+One tick is what a user's 1 kHz loop calls: input validation, Pinocchio kinematics (``J``,
+EE placement, the contact's ``J*``, Eq. 24), the EE admittance in autonomous mode (Eqs. 45–46
+with the variable stiffness of Eq. 16), the contact admittance (Eq. 19, ``ṗ_c``), the
+:class:`~wbc.solvers.problem.SafetyProblem` with the URDF velocity and position bounds, and
+the solve. The measured ``q``, ``q̇`` and the contact force come from the trajectory; the
+``Contact`` objects are built before the timed loop.
+
+The command does not feed back into any admittance state (those see only the measured inputs),
+so every method's controller solves the same problem on the same tick and ``q̇`` can be
+compared with the ``kkt`` controller's. The contact residual is recomputed here from ``J*`` at
+``q(k)`` and the ``ṗ_c`` the controller reports, not taken from the solver's own figure.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from wbc.bench.accuracy import relative_gaps
+from wbc.bench.harness import Variant
+from wbc.bench.trajectories import Trajectory, home_configuration
+from wbc.controller import Command, Contact, ControllerConfig, UnifiedController
+from wbc.robot import Robot
+
+#: Distance from the home EE position to the autonomous goal (m): far enough that the
+#: variable stiffness stays below its cap (Eq. 16) and the admittance does real work.
+GOAL_OFFSET = 0.1
+
+
+def row_name(method: str) -> str:
+    """Row label of a tick row (distinct from the solve-alone row of the same method)."""
+    return f"tick:{method}"
+
+
+class CommandRecorder:
+    """Collects, untimed, each tick's command: ``q̇``, ``ṗ_c``, the status."""
+
+    def __init__(self, method: str, robot: Robot, trajectory: Trajectory) -> None:
+        self.row_name = row_name(method)
+        self.robot, self.trajectory = robot, trajectory
+        ticks, n = trajectory.ticks, robot.nv
+        self.qdot = np.full((ticks, n), np.nan)
+        self.task_velocity = np.full((ticks, robot.m), np.nan)
+        self.contact_velocity: list[np.ndarray | None] = [None] * ticks
+        self.contact_axes: tuple[int, ...] = ()
+        self.statuses: Counter[str] = Counter()
+
+    def __call__(self, k: int, command: Command) -> None:
+        self.qdot[k] = command.qdot
+        self.task_velocity[k] = command.ee_velocity
+        if command.contacts:
+            state = command.contacts[0]
+            self.contact_velocity[k] = state.velocity.copy()
+            self.contact_axes = state.axes
+        self.statuses[command.solve.status] += 1
+
+    def accuracy(self, reference: np.ndarray) -> dict[str, Any]:
+        """Worst-case contact residual, EE deviation and gap to the ``kkt`` controller."""
+        robot, traj = self.robot, self.trajectory
+        contact = np.zeros(traj.ticks)
+        task = np.zeros(traj.ticks)
+        for k in range(traj.ticks):
+            robot.update(traj.q[k])
+            task[k] = np.linalg.norm(robot.ee_jacobian() @ self.qdot[k] - self.task_velocity[k])
+            v_contact = self.contact_velocity[k]
+            if v_contact is None:
+                raise ValueError(f"{self.row_name}: the contact was not active on tick {k}")
+            J_star, _ = robot.contact_jacobian(traj.contact_link)
+            S = J_star[list(self.contact_axes)]
+            contact[k] = np.max(np.abs(S @ self.qdot[k] - v_contact))
+        gaps = relative_gaps(self.qdot, reference)
+        return {
+            "contact_residual": float(contact.max()),
+            "task_residual": float(task.max()),
+            "rel_gap_to_kkt": float(gaps.max()),
+            "rel_gap_to_kkt_median": float(np.median(gaps)),
+            "statuses": dict(self.statuses),
+        }
+
+
+def goal_for(robot: Robot) -> np.ndarray:
+    """Autonomous goal ``p_d``: the home EE position moved by :data:`GOAL_OFFSET` (m)."""
+    home = robot.ee_pose(home_configuration(robot))
+    offset = np.zeros_like(home)
+    offset[: min(2, home.size)] = GOAL_OFFSET / np.sqrt(2.0)
+    return home + offset
+
+
+def controller_variants(
+    robot: Robot, trajectory: Trajectory, methods: Sequence[str]
+) -> tuple[list[Variant], dict[str, CommandRecorder]]:
+    """One timed row per method: a controller each, all on the same robot model."""
+    contacts = [(Contact(trajectory.contact_link, force),) for force in trajectory.contact_force]
+    goal = goal_for(robot)
+    q, qdot = trajectory.q, trajectory.qdot
+    variants, recorders = [], {}
+    for method in methods:
+        controller = UnifiedController(
+            robot, ControllerConfig(method=method, period=trajectory.period)
+        )
+        recorder = CommandRecorder(method, robot, trajectory)
+
+        def tick(k: int, step=controller.step) -> Command:
+            return step(q[k], qdot[k], contacts=contacts[k], mode="autonomous", target=goal)
+
+        variants.append(Variant(name=recorder.row_name, tick=tick, observe=recorder))
+        recorders[method] = recorder
+    return variants, recorders
