@@ -270,8 +270,8 @@ class Robot:
         J6 = pin.getJointJacobian(self.model, self.data, i, pin.LOCAL_WORLD_ALIGNED)
         offset = point_world - self.data.oMi[i].translation
         J = J6.copy()
-        # v_point = v_joint + ω × r, column by column.
-        J[:3] = J6[:3] + np.cross(J6[3:].T, offset).T
+        # v_point = v_joint + ω × r = v_joint − [r]× ω (np.cross costs ~10× this product).
+        J[:3] = J6[:3] - pin.skew(offset) @ J6[3:]
         return J[self._axes], self._support[i - 1].copy()
 
 
