@@ -5,10 +5,11 @@ pattern), ``A = [C; I]`` with ``l = u = d`` on the hard-constraint rows ``C`` an
 bounds on the identity rows (present only when the problem has bounds). The CSC sparsity
 patterns are fixed per structure ``(n, n_eq, bounded)`` so that every tick is an
 ``update(q, l, u, Px, Ax)`` of the live solver, warm-started from its previous primal/dual
-solution; a structure change (contact onset, rank loss) gets its own live solver.
+solution; a structure change (contact onset, rank loss) gets its own live solver. A failed
+warm solve is retried once from a cold setup before it counts as a failure.
 
 OSQP's default tolerances (1e-3) are far too loose for an equality that carries safety
-(DESIGN §9): the defaults here are ``eps_abs = eps_rel = 1e-9`` with polishing on, and a
+(DESIGN §9): the defaults here are ``eps_abs = eps_rel = 1e-7`` with polishing on, and a
 tight ``eps_dual_inf`` (a nearly singular ``H`` is otherwise reported dual infeasible). Any status
 other than ``OSQP_SOLVED`` counts as a failure (the pipeline then falls back to ``kkt``).
 """
@@ -26,8 +27,10 @@ from wbc.solvers.qp import QPWorkspace, qp_structure
 
 #: Settings for a safety equality; user options override them.
 OSQP_DEFAULTS: dict[str, object] = {
-    "eps_abs": 1e-9,
-    "eps_rel": 1e-9,
+    # With polishing the active-set refinement gives a near-exact solution; 1e-9 instead made
+    # OSQP hit its iteration limit on near-singular task-priority problems.
+    "eps_abs": 1e-7,
+    "eps_rel": 1e-7,
     # H = JᵀJ + εI is nearly singular for a redundant arm: without this OSQP mistakes the
     # flat directions for unboundedness and reports "dual infeasible".
     "eps_dual_inf": 1e-12,
@@ -79,6 +82,22 @@ class _LiveOSQP:
             self.u[n_eq:] = work.upper
 
     def run(self) -> Attempt:
+        attempt = self._run_once()
+        if not attempt.converged and self.warm:
+            # A warm start from a very different previous tick can mislead OSQP (seen as
+            # "non convex" or an iteration limit near singular configurations): one cold
+            # re-setup before the failure is reported.
+            self.solver = None
+            cold = self._run_once()
+            iterations = (attempt.iterations or 0) + (cold.iterations or 0)
+            return Attempt(cold.qdot, cold.converged, iterations, cold.message)
+        return attempt
+
+    @property
+    def warm(self) -> bool:
+        return self.solver is not None
+
+    def _run_once(self) -> Attempt:
         n = self.work.H.shape[0]
         if self.solver is None:
             P = sp.csc_matrix((self.Px.copy(), self.P_indices, self.P_indptr), shape=(n, n))

@@ -16,7 +16,8 @@ as DESIGN §5 prescribes. Then ``q̇ = B q̇_c + L q̇_r`` (Eq. 33), ``u = [a; q
 
 with ``a`` the first ``m − k`` entries of ``u`` and ``q̇_r`` the rest (Eqs. 42–43). Eq. 40's
 ``(MᵀM)⁻¹Mᵀ`` is replaced by the pseudo-inverse ``M⁺`` (equal when ``M`` has full column
-rank; the minimum-norm ``u`` when ``MᵀM`` is singular).
+rank; the minimum-norm ``u`` when ``MᵀM`` is singular; singular values under
+:data:`M_RCOND` · σ_max count as zero).
 
 This meets the constraint whenever ``J_c`` has full row rank (``J_c J_c^I ≈ I``) and equals
 the exact QP solution when Eq. 32 spans the whole feasible set and Eq. 40 has one solution:
@@ -46,6 +47,11 @@ from wbc.projection import (
 )
 from wbc.solvers.problem import SafetyProblem
 
+#: Relative threshold for the singular values of ``M`` in Eq. 40. ``M`` is built from the
+#: damped ``J_c^I``, whose relative error ``ε / σ_min(J_c)²`` would otherwise turn a
+#: structurally zero singular value of ``M`` into a huge ``u``.
+M_RCOND = 1e-6
+
 
 def paper_safety_qdot(problem: SafetyProblem, rcond: float = DEFAULT_RCOND) -> np.ndarray:
     """Eqs. 32–43 (stacked over the problem's contacts); Eq. 47 without contact."""
@@ -65,7 +71,7 @@ def paper_safety_qdot(problem: SafetyProblem, rcond: float = DEFAULT_RCOND) -> n
     JBJc = J @ B @ Jc_inv
     M = np.hstack([JBJc @ W, J @ L])  # Eq. 38
     known = JBJc @ (V @ v_contact) - v_task  # the constant part of c, Eq. 37
-    u = -damped_lstsq(M, known, 0.0, rcond)  # Eq. 40 with M⁺
+    u = -damped_lstsq(M, known, 0.0, max(rcond, M_RCOND))  # Eq. 40 with M⁺
     n_free = W.shape[1]
     a, qdot_r = u[:n_free], u[n_free:]  # Eqs. 42–43
     return B @ (Jc_inv @ (V @ v_contact + W @ a)) + L @ qdot_r  # Eq. 41

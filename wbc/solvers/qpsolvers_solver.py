@@ -25,15 +25,16 @@ from wbc.solvers.qp import QPWorkspace, qp_structure
 #: Per-backend tolerances tight enough for a safety equality (active-set solvers are exact).
 BACKEND_DEFAULTS: dict[str, dict[str, object]] = {
     "osqp": {
-        "eps_abs": 1e-9,
-        "eps_rel": 1e-9,
+        "eps_abs": 1e-7,
+        "eps_rel": 1e-7,
         "eps_dual_inf": 1e-12,
         "polishing": True,
         "max_iter": 20000,
     },
     "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 10000, "backend": "dense"},
     "piqp": {"eps_abs": 1e-9, "eps_rel": 1e-9},
-    "clarabel": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
+    # At 1e-10 Clarabel stops "AlmostSolved" on non-unique minimisers.
+    "clarabel": {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9},
     "daqp": {},
     "quadprog": {},
 }
