@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from wbc.bench.accuracy import relative_gaps
 from wbc.bench.harness import Variant
@@ -30,6 +31,12 @@ from wbc.robot import Robot
 #: Distance from the home EE position to the autonomous goal (m): far enough that the
 #: variable stiffness stays below its cap (Eq. 16) and the admittance does real work.
 GOAL_OFFSET = 0.1
+
+#: Autonomous speed limits of the benchmark (Eq. 15): gentle enough that the joint-velocity
+#: bounds stay inactive on every robot, so that every method solves the same equality QP and
+#: the gap to ``kkt`` is an equivalence check (closed forms would otherwise scale, QPs clip).
+BENCH_V_MAX = 0.1
+BENCH_OMEGA_MAX = 0.2
 
 
 def row_name(method: str) -> str:
@@ -83,12 +90,18 @@ class CommandRecorder:
         }
 
 
-def goal_for(robot: Robot) -> np.ndarray:
-    """Autonomous goal ``p_d``: the home EE position moved by :data:`GOAL_OFFSET` (m)."""
-    home = robot.ee_pose(home_configuration(robot))
-    offset = np.zeros_like(home)
-    offset[: min(2, home.size)] = GOAL_OFFSET / np.sqrt(2.0)
-    return home + offset
+def goal_for(robot: Robot) -> np.ndarray | pin.SE3:
+    """Autonomous goal ``p_d``: the home EE pose moved by :data:`GOAL_OFFSET` (m) in x and y.
+
+    Spatial arms with ``m = 6`` get an SE3 goal keeping the home orientation.
+    """
+    home = robot.ee_placement(home_configuration(robot))
+    offset = np.array([1.0, 1.0, 0.0]) * GOAL_OFFSET / np.sqrt(2.0)
+    if robot.kind == "spatial" and robot.m == 6:
+        return pin.SE3(home.rotation, home.translation + offset)
+    pose = robot.ee_pose()
+    pose[:2] += offset[:2]
+    return pose
 
 
 def controller_variants(
@@ -101,7 +114,13 @@ def controller_variants(
     variants, recorders = [], {}
     for method in methods:
         controller = UnifiedController(
-            robot, ControllerConfig(method=method, period=trajectory.period)
+            robot,
+            ControllerConfig(
+                method=method,
+                period=trajectory.period,
+                v_max=BENCH_V_MAX,
+                omega_max=BENCH_OMEGA_MAX,
+            ),
         )
         recorder = CommandRecorder(method, robot, trajectory)
 

@@ -92,7 +92,7 @@ def make_trajectory(
     joint_speed: float = 0.3,
     task_speed: float = 0.05,
     contact_speed: float = 0.02,
-    contact_force: float = 20.0,
+    contact_force: float = 6.0,
 ) -> Trajectory:
     """Build the periodic test trajectory for ``robot``.
 
