@@ -9,4 +9,4 @@ from wbc.cli import main
 
 if __name__ == "__main__":
     methods = ["--methods", "paper", "kkt", "osqp", "proxsuite"]
-    sys.exit(main(["bench", "--no-solve", *methods, *sys.argv[1:]]))
+    sys.exit(main(["bench", "--no-solve", "--no-parts", *methods, *sys.argv[1:]]))

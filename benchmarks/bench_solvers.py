@@ -8,4 +8,4 @@ import sys
 from wbc.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main(["bench", "--no-controller", "--no-peer", *sys.argv[1:]]))
+    sys.exit(main(["bench", "--no-controller", "--no-peer", "--no-parts", *sys.argv[1:]]))

@@ -84,7 +84,8 @@ def test_quick_rows_have_the_schema_and_consistent_statistics(quick_run: tuple[d
     assert {"paper", "kkt", "osqp", "proxsuite", "qpsolvers:osqp"} <= set(rows["solve"])
     assert set(rows["tick"]) == set(rows["solve"])
     assert rows["peer"], "pink is installed: its peer rows must be there"
-    for group in ("solve", "tick", "peer"):
+    assert set(rows["parts"]) >= {"pinocchio kinematics", "SafetyProblem(...)", "kkt solve"}
+    for group in ("solve", "tick", "peer", "parts"):
         for method, row in rows[group].items():
             rounds = row["rounds"]
             assert row["ticks"] == QUICK.ticks * QUICK.rounds, method

@@ -11,6 +11,7 @@ GROUPS = (
     ("tick", "whole `UnifiedController.step()`"),
     ("solve", "safety-priority solve alone"),
     ("peer", "pink `solve_ik` (a simpler job)"),
+    ("parts", "part of a `kkt` tick"),
 )
 
 
@@ -53,6 +54,8 @@ def summary_table(results: dict[str, Any]) -> list[str]:
     ]
     for group, label in GROUPS:
         methods: list[str] = []
+        if group not in robots[names[0]]["rows"]:
+            continue
         for name in names:
             methods += [m for m in robots[name]["rows"][group] if m not in methods]
         for method in methods:
@@ -79,7 +82,7 @@ def detail_table(name: str, robot: dict[str, Any]) -> list[str]:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for group, label in GROUPS:
-        for method, row in robot["rows"][group].items():
+        for method, row in robot["rows"].get(group, {}).items():
             spread = f"{_us(row['rounds']['min_us'])}–{_us(row['rounds']['max_us'])}"
             speedup = row.get("speedup_vs_pink")
             lines.append(

@@ -7,7 +7,7 @@ same trajectory, so they share the machine's state. The result (also the JSON sc
     {"machine": {...}, "versions": {...}, "timing": {ticks, chunk, rounds, warmup},
      "robots": {name: {"dof", "m", "contact": {...}, "unique_minimiser",
                        "rows": {"solve": {method: ROW}, "tick": {method: ROW},
-                                "peer": {name: ROW}}}}}
+                                "peer": {name: ROW}, "parts": {part: ROW}}}}}
 
     ROW = {"median_us", "p99_us", "rounds": {"medians_us", "min_us", "max_us"}, "ticks",
            "contact_residual", "task_residual", "rel_gap_to_kkt", "rel_gap_to_kkt_median",
@@ -51,6 +51,7 @@ def bench_robot(
     controller: bool = True,
     peer: bool = True,
     progress: Callable[[str], None] | None = None,
+    parts: bool = True,
 ) -> dict[str, Any]:
     """Time and check every row on one robot (see the module docstring for the result)."""
     robot = load_robot(name)
@@ -79,6 +80,13 @@ def bench_robot(
             variant = pink_variant(robot, trajectory, solver, observe=_store_into(store))
             variants.append(variant)
             peer_recorders[variant.name] = store
+    part_names: list[str] = []
+    if parts:
+        from wbc.bench.breakdown import part_variants
+
+        extra = part_variants(robot, trajectory, problems)
+        variants += extra
+        part_names = [v.name for v in extra]
     if progress:
         progress(f"{name}: {len(variants)} rows × {config.rounds} rounds × {config.ticks} ticks")
     run_interleaved(variants, config)
@@ -105,6 +113,11 @@ def bench_robot(
         row.update(accuracy_summary(problems, store, None, enforces_contact=False))
         row["job"] = PEER_JOB
         peer_rows[label] = row
+    part_rows: dict[str, Any] = {}
+    for label in part_names:
+        row = timing_stats(by_name[label].samples_ns)
+        row.update(contact_residual=None, task_residual=None, rel_gap_to_kkt=None)
+        part_rows[label.split(":", 1)[1]] = row
     _add_speedups(solve_rows, tick_rows, peer_rows)
 
     return {
@@ -117,7 +130,7 @@ def bench_robot(
             "upstream_joints": int(problems[0].contacts[0].upstream.size),
         },
         "unique_minimiser": all(minimiser_is_unique(p) for p in problems[:: len(problems) // 10]),
-        "rows": {"solve": solve_rows, "tick": tick_rows, "peer": peer_rows},
+        "rows": {"solve": solve_rows, "tick": tick_rows, "peer": peer_rows, "parts": part_rows},
     }
 
 
@@ -147,12 +160,13 @@ def run_suite(
     controller: bool = True,
     peer: bool = True,
     progress: Callable[[str], None] | None = None,
+    parts: bool = True,
 ) -> dict[str, Any]:
     """Run :func:`bench_robot` on each robot; add machine, versions and the timing method."""
     config = config or TimingConfig()
     machine = machine_info()
     results = {
-        name: bench_robot(name, config, methods, solve, controller, peer, progress)
+        name: bench_robot(name, config, methods, solve, controller, peer, progress, parts)
         for name in robots
     }
     machine["load_average_end"] = machine_info()["load_average"]

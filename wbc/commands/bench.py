@@ -29,6 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--no-solve", action="store_true", help="skip the solve-alone rows")
     parser.add_argument("--no-controller", action="store_true", help="skip the tick rows")
     parser.add_argument("--no-peer", action="store_true", help="skip the pink rows")
+    parser.add_argument("--no-parts", action="store_true", help="skip the tick breakdown rows")
     parser.add_argument("--json", metavar="OUT", help="write the results as JSON")
     parser.add_argument("--markdown", metavar="OUT.md", help="write the markdown report")
     parser.add_argument("--plot", metavar="OUT.png", help="write the µs-vs-DOF plot")
@@ -52,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
         solve=not args.no_solve,
         controller=not args.no_controller,
         peer=not args.no_peer,
+        parts=not args.no_parts,
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
     text = report.markdown(results)
