@@ -157,24 +157,32 @@ class Plant:
         obstacle_forces = [np.zeros(3) for _ in obstacle_capsules]
         link_forces: list[LinkForce] = []
         if obstacle_capsules:
-            for link, capsule in enumerate(self.geometry.capsules(data), start=1):
-                total = np.zeros(3)
-                point = None
-                for k, (ob_capsule, ob_vel) in enumerate(
-                    zip(obstacle_capsules, obstacle_velocities, strict=True)
-                ):
-                    hit = capsule_contact(capsule, ob_capsule)
+            capsules = self.geometry.capsules(data)
+            totals: dict[int, np.ndarray] = {}
+            points: dict[int, np.ndarray] = {}
+            for k, (ob_capsule, ob_vel) in enumerate(
+                zip(obstacle_capsules, obstacle_velocities, strict=True)
+            ):
+                hits = {i: capsule_contact(c, ob_capsule) for i, c in enumerate(capsules, 1)}
+                for link in range(1, len(capsules) + 1):
+                    hit = hits[link]
                     if hit is None:
+                        continue
+                    # Consecutive capsules share the sphere at their joint: one overlap there
+                    # must not count twice, so of two touching neighbours the deeper one wins.
+                    prev, nxt = hits.get(link - 1), hits.get(link + 1)
+                    if (prev is not None and prev.depth >= hit.depth) or (
+                        nxt is not None and nxt.depth > hit.depth
+                    ):
                         continue
                     J = point_jacobian(self.robot, data, link, hit.point)
                     rate = -float((J @ v - ob_vel) @ hit.normal)
                     f = states[k].obstacle.contact.force(hit.depth, rate) * hit.normal
                     tau_ext += J.T @ f
                     obstacle_forces[k] -= f
-                    total += f
-                    point = hit.point
-                if point is not None:
-                    link_forces.append(LinkForce(link, total, point))
+                    totals[link] = totals.get(link, np.zeros(3)) + f
+                    points[link] = hit.point
+            link_forces = [LinkForce(i, totals[i], points[i]) for i in sorted(totals)]
         ee_force = np.zeros(3)
         if self.ee_force_fn is not None:
             J6 = pin.getFrameJacobian(model, data, self._ee_id, pin.LOCAL_WORLD_ALIGNED)

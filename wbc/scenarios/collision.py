@@ -1,0 +1,320 @@
+"""The paper's collision experiment (Section 6.2, Fig. 6) on the simulated 4-DOF planar arm.
+
+Setup (the paper's, with what it leaves open fixed here):
+
+* EE task ``ṗ_o = (2.5, 0) m/s`` prescribed every tick (``task_velocity``); the arm starts at
+  :data:`START_Q`, already moving with the task (``q̇ = J^I ṗ_o``, Eq. 47).
+* The forearm is a vertical capsule (radius 4 cm) standing still where the tip of link 2
+  (the origin of joint 3, the paper's equivalent point) will pass when its speed reaches
+  :data:`IMPACT_SPEED` = 0.89 m/s: it is placed from an obstacle-free rehearsal of the same
+  closed loop, one link-plus-forearm radius ahead of the tip along its velocity (head-on).
+* The forearm is held by the subject: ISO/TS 15066's 2 kg effective forearm mass behind a
+  spring-damper to its rest pose (:data:`FOREARM_HOLD_STIFFNESS`,
+  :data:`FOREARM_HOLD_DAMPING`), with a Hunt–Crossley surface (``n = 1.5``, ``α = 0.4 s/m``).
+* Three runs: ``no_reaction`` (``react_to_contacts=False``: the EE task alone, Eq. 47),
+  ``reaction_1`` and ``reaction_2`` (Eqs. 41 and 45 with the contact admittances of
+  :data:`REACTION_SETS`).
+
+Calibration: the surface stiffness ``k`` is the one free parameter. It was found once by
+bisection on ``log k`` over the no-reaction run (:func:`calibrate_stiffness`) so that the
+peak is the paper's 67.78 N, and frozen as :data:`FOREARM_STIFFNESS`; the test re-runs the
+no-reaction case with the constant and checks the peak.
+
+Pain threshold: :data:`PAIN_THRESHOLD` = 50 N, the usual reading of Yamada et al.'s
+"unified pain tolerance limit" (the paper's ref. [25]). ISO/TS 15066 allows more on the
+forearm (160 N quasi-static, 320 N transient); 50 N is the conservative reference.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import wbc
+from wbc.controller.config import ContactReleaseConfig
+from wbc.robot import Robot
+from wbc.scenarios import plots
+from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
+from wbc.scenarios.runner import LoopConfig, run_loop
+from wbc.simulation import Capsule, HuntCrossley, Obstacle, Plant, PlantConfig, RunLog
+
+#: The paper's numbers (Section 6.3).
+PAPER_PEAK_NO_REACTION = 67.78
+IMPACT_SPEED = 0.89
+TASK_VELOCITY = np.array([2.5, 0.0])
+PAIN_THRESHOLD = 50.0
+
+#: Start configuration: the EE at (−0.95, 0.74) m; moving with the task, the link-2 tip
+#: speeds up through 0.89 m/s about 0.1 s later with every joint under 50 % of its limit.
+START_Q = np.array([2.37, 0.75, -0.17, -1.72])
+CONTACT_LINK = 2
+
+FOREARM_RADIUS = 0.04
+FOREARM_MASS = 2.0  # kg, ISO/TS 15066 effective mass of the lower arm
+FOREARM_HOLD_STIFFNESS = 20.0  # N/m: the subject's arm yields to a sustained push ...
+FOREARM_HOLD_DAMPING = 8.0  # N·s/m: ... resisting mostly by damping
+FOREARM_ALPHA = 0.4  # s/m, Hunt–Crossley damping factor (restitution ≈ 0.64 at 0.89 m/s)
+FOREARM_EXPONENT = 1.5
+#: Calibrated with :func:`calibrate_stiffness` (no-reaction peak = 67.78 N), N/m^1.5.
+FOREARM_STIFFNESS = 6.13e3
+
+#: Contact admittances ``(M_c kg, C_c N·s/m)`` of the two reaction runs (Fig. 6).
+REACTION_SETS = ((2.0, 50.0), (0.5, 200.0))
+
+#: Force level under which the contact counts as released (N).
+RELEASE_FORCE = 1.0
+#: The contact admittance stays engaged this long after the force vanished (s). The forearm
+#: stays where it is, in the task's path: with the controller's default 50 ms the EE task
+#: takes joints 1–2 back and link 2 touches the forearm again (see the ``rehit`` run).
+RELEASE_HOLD = 1.0
+#: Time after impact every run lasts (s).
+AFTER_IMPACT = 0.55
+
+
+@dataclass(frozen=True)
+class CollisionSetup:
+    """Where and when the link-2 tip meets the forearm."""
+
+    forearm: Capsule
+    impact_time: float
+    impact_speed: float
+
+
+def _controller(robot: Robot, method: str, react: bool, contact_mass: float = 1.0,
+                contact_damping: float = 100.0,
+                release_hold: float = RELEASE_HOLD) -> wbc.UnifiedController:
+    release = ContactReleaseConfig(force_threshold=RELEASE_FORCE, hold_time=release_hold)
+    return wbc.UnifiedController(robot, wbc.ControllerConfig(
+        period=1e-3, method=method, react_to_contacts=react,
+        contact_mass=contact_mass, contact_damping=contact_damping, contact_release=release,
+    ))
+
+
+def _initial_velocity(robot: Robot, method: str) -> np.ndarray:
+    """``q̇ = J^I ṗ_o`` at the start (a throw-away controller, so no state leaks)."""
+    cmd = _controller(robot, method, False).step(
+        START_Q, np.zeros(robot.nv), task_velocity=TASK_VELOCITY
+    )
+    return cmd.qdot
+
+
+def _inputs(t: float, plant: Plant) -> dict:
+    return {"mode": "cooperative", "task_velocity": TASK_VELOCITY}
+
+
+def place_forearm(
+    robot: Robot, method: str = "kkt", speed: float = IMPACT_SPEED, horizon: float = 0.3
+) -> CollisionSetup:
+    """Rehearse the no-reaction loop without the forearm and place it in the tip's way.
+
+    The forearm's axis is set one ``link radius + forearm radius`` ahead of the link-2 tip
+    along its velocity, at the first tick the tip's speed reaches ``speed``.
+    """
+    plant = Plant(robot, START_Q, _initial_velocity(robot, method))
+    controller = _controller(robot, method, False)
+    reach = plant.geometry.radii[CONTACT_LINK - 1] + FOREARM_RADIUS
+    for k in range(int(round(horizon / 1e-3))):
+        J, _ = robot.contact_jacobian(CONTACT_LINK, q=plant.q)
+        tip_velocity = J @ plant.qdot
+        tip_speed = float(np.linalg.norm(tip_velocity))
+        if tip_speed >= speed:
+            tip = robot.equivalent_point(CONTACT_LINK)
+            direction = np.append(tip_velocity / tip_speed, 0.0)
+            centre = tip + reach * direction
+            forearm = Capsule(centre - [0, 0, 0.15], centre + [0, 0, 0.15], FOREARM_RADIUS)
+            return CollisionSetup(forearm, k * 1e-3, tip_speed)
+        cmd = controller.step(plant.q, plant.qdot, task_velocity=TASK_VELOCITY)
+        plant.advance(cmd.qdot, 1e-3)
+    raise ValueError(f"the link-2 tip never reached {speed} m/s within {horizon} s")
+
+
+def collision_setup(robot: Robot, method: str = "kkt") -> CollisionSetup:
+    """:func:`place_forearm`, corrected once so that the *measured* impact speed is 0.89 m/s.
+
+    The side of link 2 near its tip touches a few ticks before the tip's sphere would, while
+    the tip is still speeding up; one secant step on the placement speed absorbs that.
+    """
+    first = place_forearm(robot, method)
+    log = simulate_run(robot, first, "placement", False, method=method, after_impact=0.01)
+    measured = run_metrics(log.arrays(), robot)["impact_speed"]
+    return place_forearm(robot, method, speed=2 * IMPACT_SPEED - measured)
+
+
+def forearm_obstacle(setup: CollisionSetup, stiffness: float = FOREARM_STIFFNESS) -> Obstacle:
+    return Obstacle(
+        "forearm", setup.forearm,
+        HuntCrossley(stiffness, FOREARM_EXPONENT, FOREARM_ALPHA),
+        mass=FOREARM_MASS, hold_stiffness=FOREARM_HOLD_STIFFNESS,
+        hold_damping=FOREARM_HOLD_DAMPING,
+    )
+
+
+def simulate_run(
+    robot: Robot,
+    setup: CollisionSetup,
+    name: str,
+    react: bool,
+    contact_mass: float = 1.0,
+    contact_damping: float = 100.0,
+    stiffness: float = FOREARM_STIFFNESS,
+    method: str = "kkt",
+    after_impact: float = AFTER_IMPACT,
+    plant_config: PlantConfig | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> RunLog:
+    """One collision run; the log's ``meta`` holds the forearm and the admittance."""
+    obstacle = forearm_obstacle(setup, stiffness)
+    plant = Plant(robot, START_Q, _initial_velocity(robot, method), plant_config,
+                  obstacles=[obstacle])
+    controller = _controller(robot, method, react, contact_mass, contact_damping)
+    meta = {
+        "robot": robot.name, "scenario": "collision", "run": name, "method": method,
+        "react_to_contacts": react, "contact_mass": contact_mass,
+        "contact_damping": contact_damping, "task_velocity": TASK_VELOCITY.tolist(),
+        "contact_link": CONTACT_LINK, "impact_time_planned": setup.impact_time,
+        "impact_speed_planned": setup.impact_speed, "obstacles": [obstacle.to_dict()],
+        "pain_threshold": PAIN_THRESHOLD,
+    }
+    loop = LoopConfig(duration=setup.impact_time + after_impact)
+    return run_loop(robot, controller, plant, loop, _inputs, meta, progress)
+
+
+def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> dict[str, float]:
+    """Peak force, impact time/speed, force 0.5 s after impact, time back under 1 N."""
+    t = arrays["t"]
+    force = np.linalg.norm(arrays["contact_force"], axis=1)
+    peak_series = arrays["contact_force_peak"]
+    touching = np.flatnonzero(peak_series > 0.0)
+    if touching.size == 0:
+        return {"peak_force": 0.0, "impact_time": math.nan}
+    first = int(touching[0])
+    impact_time = float(t[first])
+    peak_index = int(np.argmax(peak_series))
+    later = t >= impact_time + 0.5
+    remaining = float(force[later][0]) if later.any() else math.nan
+    above = np.flatnonzero(peak_series > RELEASE_FORCE)
+    last_above = int(above[-1]) if above.size else first
+    released = last_above < len(t) - 1
+    out = {
+        "peak_force": float(peak_series[peak_index]),
+        "peak_time": float(t[peak_index]),
+        "impact_time": impact_time,
+        "force_at_0_5s": remaining,
+        "mean_force_last_0_2s": float(np.mean(force[t >= t[-1] - 0.2])),
+        "time_to_release": float(t[last_above] - t[peak_index]) if released else math.nan,
+        "released": bool(released),
+        "time_above_pain": float(np.sum(peak_series > PAIN_THRESHOLD) * (t[1] - t[0])),
+        "servo_saturated_ticks": int(np.sum(arrays["tau_saturated"].any(axis=1))),
+    }
+    if robot is not None:
+        # Speed of the link-2 tip at the tick before first contact.
+        k = max(first - 1, 0)
+        J, _ = robot.contact_jacobian(CONTACT_LINK, q=arrays["q"][k])
+        out["impact_speed"] = float(np.linalg.norm(J @ arrays["qdot"][k]))
+    return out
+
+
+def calibrate_stiffness(
+    robot: Robot, setup: CollisionSetup, target: float = PAPER_PEAK_NO_REACTION,
+    bounds: tuple[float, float] = (1e3, 1e5), iterations: int = 14, method: str = "kkt",
+) -> float:
+    """Bisection on ``log k`` so that the no-reaction peak equals ``target`` (N).
+
+    The peak grows monotonically with the surface stiffness; ``bounds`` must bracket it.
+    """
+    def peak(k: float) -> float:
+        log = simulate_run(robot, setup, "calibration", False, stiffness=k, method=method,
+                           after_impact=0.1)
+        return run_metrics(log.arrays())["peak_force"]
+
+    lo, hi = math.log(bounds[0]), math.log(bounds[1])
+    if not peak(math.exp(lo)) < target < peak(math.exp(hi)):
+        raise ValueError(f"stiffness bounds {bounds} do not bracket a {target} N peak")
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        if peak(math.exp(mid)) < target:
+            lo = mid
+        else:
+            hi = mid
+    return math.exp(0.5 * (lo + hi))
+
+
+def _fmt(value: float, unit: str = "", digits: int = 1) -> str:
+    return "—" if value is None or not math.isfinite(value) else f"{value:.{digits}f}{unit}"
+
+
+def reproduce(
+    out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
+    progress: bool = True,
+) -> ScenarioResult:
+    """Fig. 6: the three runs, their logs, the plot and the summary, under ``out_dir``.
+
+    ``quick`` shortens the runs to 0.5 s after impact (the minimum the logs promise).
+    """
+    if robot_name != "planar4":
+        raise ValueError("the collision experiment is the paper's planar one: use --robot planar4")
+    robot = wbc.load_robot(robot_name)
+    setup = collision_setup(robot, method)
+    after = 0.5 if quick else AFTER_IMPACT
+    runs = [("no_reaction", False, 1.0, 100.0)] + [
+        (f"reaction_{i}", True, m, c) for i, (m, c) in enumerate(REACTION_SETS, start=1)
+    ]
+    ticks = int(round((setup.impact_time + after) / 1e-3)) * len(runs)
+    logs, metrics, files = [], {}, []
+    with progress_bar(ticks, "collision", progress) as advance:
+        for name, react, m_c, c_c in runs:
+            log = simulate_run(robot, setup, name, react, m_c, c_c, method=method,
+                               after_impact=after, progress=advance)
+            files.append(log.save(out_dir / f"{name}.npz"))
+            arrays = log.arrays()
+            logs.append((name, arrays))
+            metrics[name] = run_metrics(arrays, robot) | {
+                "contact_mass": m_c if react else None,
+                "contact_damping": c_c if react else None,
+            }
+    no_reaction = logs[0][1]
+    impact = metrics["no_reaction"]["impact_time"]
+    k = int(np.argmin(np.abs(no_reaction["t"] - impact)))
+    plant = Plant(robot, no_reaction["q"][k])
+    arm = plant.geometry.segments(_placed(plant))
+    labels = ["no reaction"] + [f"reaction {i}: M_c={m:g} kg, C_c={c:g} N·s/m"
+                                for i, (m, c) in enumerate(REACTION_SETS, start=1)]
+    files.append(plots.collision_figure(
+        [(lab, arr) for lab, (_, arr) in zip(labels, logs, strict=True)], impact,
+        PAIN_THRESHOLD, PAPER_PEAK_NO_REACTION, arm, forearm_obstacle(setup).to_dict(),
+        no_reaction["ee_pos"], out_dir / "fig6_collision_force.png",
+    ))
+    summary = {
+        "robot": robot_name, "method": method, "pain_threshold": PAIN_THRESHOLD,
+        "forearm_stiffness": FOREARM_STIFFNESS, "impact_speed_paper": IMPACT_SPEED,
+        "paper_peak_no_reaction": PAPER_PEAK_NO_REACTION, "runs": metrics,
+    }
+    files.append(write_summary(out_dir / "summary.json", summary))
+    nr = metrics["no_reaction"]
+    table = [
+        TableRow("impact speed of the link-2 tip (m/s)", f"{IMPACT_SPEED}",
+                 _fmt(nr.get("impact_speed"), digits=3)),
+        TableRow("no reaction: peak force (N)", f"{PAPER_PEAK_NO_REACTION}",
+                 _fmt(nr["peak_force"], digits=2)),
+        TableRow("no reaction: force 0.5 s after impact (N)", "> 0 (clamping)",
+                 _fmt(nr["force_at_0_5s"])),
+    ]
+    for i, (m_c, c_c) in enumerate(REACTION_SETS, start=1):
+        r = metrics[f"reaction_{i}"]
+        table += [
+            TableRow(f"reaction {i} (M_c={m_c:g}, C_c={c_c:g}): peak force (N)",
+                     f"well under {PAIN_THRESHOLD:.0f}", _fmt(r["peak_force"])),
+            TableRow(f"reaction {i}: back under {RELEASE_FORCE:g} N after the peak (s)",
+                     "soon (no clamping)", _fmt(r["time_to_release"], digits=3)),
+        ]
+    return ScenarioResult("collision", summary, tuple(table), tuple(files))
+
+
+def _placed(plant: Plant):
+    """The plant's data with placements at its current ``q`` (for drawing)."""
+    plant.ee_position()  # forward kinematics + frames on the plant's own data
+    return plant.data

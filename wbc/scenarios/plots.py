@@ -1,0 +1,76 @@
+"""The paper's figures, redrawn from run logs (matplotlib, Agg backend: no display needed)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+COLORS = ("#c0392b", "#2471a3", "#229954", "#8e44ad", "#d68910", "#566573")
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def draw_arm(ax: plt.Axes, q_segments: Sequence[tuple[np.ndarray, np.ndarray]],
+             color: str = "#566573", alpha: float = 1.0, label: str | None = None) -> None:
+    """Planar arm as thick segments with joint dots (x-y plane)."""
+    for i, (a, b) in enumerate(q_segments):
+        ax.plot([a[0], b[0]], [a[1], b[1]], "-", color=color, lw=5, alpha=alpha,
+                solid_capstyle="round", label=label if i == 0 else None)
+        ax.plot(a[0], a[1], "o", color="white", ms=4, mec=color, alpha=alpha)
+
+
+def collision_figure(
+    runs: Sequence[tuple[str, dict[str, np.ndarray]]],
+    impact_time: float,
+    pain_threshold: float,
+    paper_peak: float,
+    arm_at_impact: Sequence[tuple[np.ndarray, np.ndarray]],
+    forearm: dict,
+    ee_path: np.ndarray,
+    path: Path,
+) -> Path:
+    """Fig. 6: contact force over time per run, beside the arm and forearm at impact."""
+    fig, (ax_arm, ax_f) = plt.subplots(1, 2, figsize=(12, 4.6),
+                                       gridspec_kw={"width_ratios": [1, 1.6]})
+    draw_arm(ax_arm, arm_at_impact, label="arm at impact")
+    ax_arm.plot(ee_path[:, 0], ee_path[:, 1], "--", color="#2471a3", lw=1,
+                label="EE path (no reaction)")
+    centre = np.asarray(forearm["capsule"]["a"])[:2]
+    ax_arm.add_patch(plt.Circle(centre, forearm["capsule"]["radius"], color="#d68910",
+                                alpha=0.8, label="forearm (section)"))
+    ax_arm.plot(0, 0, "ks", ms=7)
+    ax_arm.set_aspect("equal")
+    ax_arm.set_xlabel("x (m)")
+    ax_arm.set_ylabel("y (m)")
+    ax_arm.set_title("Setup: link-2 tip meets the forearm")
+    ax_arm.legend(loc="lower left", fontsize=8)
+    ax_arm.grid(alpha=0.3)
+
+    for (label, arrays), color in zip(runs, COLORS, strict=False):
+        t_ms = (arrays["t"] - impact_time) * 1e3
+        force = np.linalg.norm(arrays["contact_force"], axis=1)
+        peak = float(np.max(arrays["contact_force_peak"]))
+        ax_f.plot(t_ms, force, color=color, lw=1.6, label=f"{label}: peak {peak:.1f} N")
+    ax_f.axhline(pain_threshold, color="k", ls=":", lw=1.2,
+                 label=f"pain threshold {pain_threshold:.0f} N (Yamada)")
+    ax_f.axhline(paper_peak, color="#c0392b", ls="--", lw=0.8, alpha=0.6,
+                 label=f"paper, no reaction: {paper_peak} N")
+    ax_f.set_xlim(-20, None)
+    ax_f.set_xlabel("time after impact (ms)")
+    ax_f.set_ylabel("contact force ‖F‖ (N)")
+    ax_f.set_title("Fig. 6 — force on the forearm at 0.89 m/s")
+    ax_f.legend(fontsize=8, loc="upper right")
+    ax_f.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -1,0 +1,73 @@
+"""What a scenario hands back to ``wbc reproduce``: summary, paper-vs-ours table, files."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+
+@dataclass(frozen=True)
+class TableRow:
+    """One line of the printed comparison: a quantity, the paper's value, ours."""
+
+    quantity: str
+    paper: str
+    ours: str
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """A finished scenario.
+
+    Attributes:
+        name: scenario name (the output sub-folder).
+        summary: JSON-serialisable numbers (written to ``summary.json``).
+        table: the comparison printed by ``wbc reproduce``.
+        files: logs and plots written.
+    """
+
+    name: str
+    summary: dict[str, Any]
+    table: tuple[TableRow, ...]
+    files: tuple[Path, ...] = field(default_factory=tuple)
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe: NaN/inf become ``None``, numpy scalars become floats."""
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_summary(path: Path, summary: dict[str, Any]) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_clean(summary), indent=2, sort_keys=True) + "\n")
+    return path
+
+
+@contextmanager
+def progress_bar(total: int, desc: str, enabled: bool = True) -> Iterator[Callable[[int], None]]:
+    """A tqdm bar over ``total`` ticks; yields ``advance(n_done)`` for :func:`run_loop`."""
+    bar = tqdm(total=total, desc=desc, unit="tick", disable=not enabled, leave=False,
+               mininterval=0.5)
+
+    def advance(_ticks_done: int) -> None:  # run_loop calls it once per tick
+        bar.update(1)
+
+    try:
+        yield advance
+    finally:
+        bar.close()
