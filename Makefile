@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/wbc demo --out $(OUT)
+	$(VENV)/bin/wbc reproduce collision --out $(OUT)
 
 test: $(STAMP)
 	$(PY) -m ruff check wbc tests benchmarks examples

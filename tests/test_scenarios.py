@@ -1,0 +1,75 @@
+"""The paper's experiments, reduced: each test asserts on the run logs (DESIGN §7)."""
+
+import numpy as np
+import pytest
+
+import wbc
+from wbc.scenarios import collision
+
+# ---------------------------------------------------------------------------- collision
+
+
+@pytest.fixture(scope="module")
+def planar4():
+    return wbc.load_robot("planar4")
+
+
+@pytest.fixture(scope="module")
+def collision_runs(planar4):
+    setup = collision.collision_setup(planar4)
+    runs = {"no_reaction": collision.simulate_run(planar4, setup, "no_reaction", False,
+                                                  after_impact=0.5)}
+    for i, (m_c, c_c) in enumerate(collision.REACTION_SETS, start=1):
+        runs[f"reaction_{i}"] = collision.simulate_run(planar4, setup, f"reaction_{i}", True,
+                                                       m_c, c_c, after_impact=0.5)
+    arrays = {name: log.arrays() for name, log in runs.items()}
+    return setup, arrays, {n: collision.run_metrics(a, planar4) for n, a in arrays.items()}
+
+
+def test_forearm_is_hit_by_the_link2_tip_at_089(collision_runs):
+    _, arrays, metrics = collision_runs
+    assert metrics["no_reaction"]["impact_speed"] == pytest.approx(0.89, abs=0.02)
+    first = np.flatnonzero(arrays["no_reaction"]["contact_force_peak"] > 0)[0]
+    assert arrays["no_reaction"]["contact_link"][first] == collision.CONTACT_LINK
+
+
+def test_calibrated_stiffness_gives_the_papers_peak_and_clamping(collision_runs):
+    _, arrays, metrics = collision_runs
+    nr = metrics["no_reaction"]
+    assert nr["peak_force"] == pytest.approx(collision.PAPER_PEAK_NO_REACTION, rel=0.015)
+    assert nr["peak_force"] > collision.PAIN_THRESHOLD
+    # Clamping: the arm keeps pushing the forearm; the force never returns to zero.
+    assert nr["force_at_0_5s"] > 10.0
+    assert not nr["released"]
+    assert not arrays["no_reaction"]["contact_active"].any()  # no reaction at all
+
+
+@pytest.mark.parametrize("run", ["reaction_1", "reaction_2"])
+def test_reaction_stays_well_under_the_pain_threshold_and_releases(collision_runs, run):
+    _, arrays, metrics = collision_runs
+    r = metrics[run]
+    assert r["peak_force"] < 0.6 * collision.PAIN_THRESHOLD
+    assert r["released"] and r["time_to_release"] < 0.15
+    a = arrays[run]
+    late = a["t"] > r["peak_time"] + r["time_to_release"] + 1e-9
+    assert np.all(a["contact_force_peak"][late] <= collision.RELEASE_FORCE)  # no clamping
+    assert a["contact_active"].any()
+
+
+def test_lower_contact_mass_and_higher_damping_lower_the_peak(collision_runs):
+    _, _, metrics = collision_runs
+    assert metrics["reaction_2"]["peak_force"] < metrics["reaction_1"]["peak_force"]
+    assert metrics["reaction_1"]["peak_force"] < metrics["no_reaction"]["peak_force"]
+
+
+def test_collision_logs_carry_the_obstacle_for_viewers(collision_runs):
+    setup, arrays, _ = collision_runs
+    import json
+
+    meta = json.loads(str(arrays["no_reaction"]["meta"]))
+    capsule = meta["obstacles"][0]["capsule"]
+    assert np.allclose(capsule["a"], setup.forearm.a)
+    assert meta["scenario"] == "collision" and meta["run"] == "no_reaction"
+    T = len(arrays["no_reaction"]["t"])
+    assert arrays["no_reaction"]["contact_force"].shape == (T, 3)
+    assert arrays["no_reaction"]["tau_saturated"].dtype == bool
