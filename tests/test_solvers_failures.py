@@ -104,7 +104,7 @@ def test_a_command_that_cannot_be_finite_stops():
     problem = SafetyProblem(J, [0.0, 0.0], J_star, 2, (0, 1), [0.0, 1e305])
     for method in ("kkt", "osqp", "proxsuite"):
         options = {} if method == "kkt" else {"max_iter": 50}
-        with np.errstate(over="ignore"):
+        with np.errstate(over="ignore", invalid="ignore"):
             result = make_solver(method, **options).solve(problem)
         assert result.status == "stopped" and result.fallback
         np.testing.assert_array_equal(result.qdot, [0.0, 0.0])
