@@ -88,8 +88,9 @@ def critical_damping(
 ) -> float:
     """``C_c`` (N·s/m): smallest damping that keeps the sampled loop strictly stable.
 
-    Returns 0 when the loop is (marginally) stable even without damping. Raises ``ValueError`` when no
-    damping up to ``1e9 · m/T_s`` stabilises it (a spring too stiff for the period).
+    Returns 0 when the loop is (marginally) stable even without damping. Raises
+    ``ValueError`` when no damping up to ``1e9 · m/T_s`` stabilises it (a spring too stiff
+    for the period).
     """
     if mass <= 0.0 or period <= 0.0 or human_stiffness < 0.0 or delay < 0:
         raise ValueError("critical_damping needs mass > 0, period > 0, k_h ≥ 0, delay ≥ 0")
