@@ -73,3 +73,18 @@ def test_collision_logs_carry_the_obstacle_for_viewers(collision_runs):
     T = len(arrays["no_reaction"]["t"])
     assert arrays["no_reaction"]["contact_force"].shape == (T, 3)
     assert arrays["no_reaction"]["tau_saturated"].dtype == bool
+
+
+# ---------------------------------------------------------------------------- sweep
+
+
+def test_sweep_peak_falls_with_lower_mass_and_higher_damping_then_flattens(planar4):
+    from wbc.scenarios import sweep
+
+    grid = sweep.sweep(planar4, (0.25, 8.0), (10.0, 800.0), progress=False)
+    peak, sat = grid["peak"], grid["saturated_ticks"]
+    assert peak[1, 0] > peak[0, 0] + 10.0  # lower mass → lower peak
+    assert peak[1, 0] > peak[1, 1] + 10.0  # higher damping → lower peak
+    # Where the admittance is stiff the servo saturates and the trend stops.
+    assert sat[0, 1] > 0 and sat[1, 0] == 0
+    assert abs(peak[0, 0] - peak[0, 1]) < 0.2 * (peak[1, 0] - peak[1, 1])

@@ -12,6 +12,7 @@ from wbc.scenarios.result import ScenarioResult, TableRow
 #: Scenario name → module under :mod:`wbc.scenarios` (imported on demand).
 SCENARIOS: dict[str, str] = {
     "collision": "collision",
+    "sweep": "sweep",
 }
 
 

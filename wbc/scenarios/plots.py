@@ -74,3 +74,39 @@ def collision_figure(
     ax_f.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def sweep_figure(
+    masses: Sequence[float], dampings: Sequence[float], peak: np.ndarray,
+    saturated_ticks: np.ndarray, pain_threshold: float, path: Path,
+) -> Path:
+    """Fig. 7: peak force over (M_c, C_c) as a heat map and as lines, saturation marked."""
+    fig, (ax_h, ax_l) = plt.subplots(1, 2, figsize=(12, 4.6))
+    image = ax_h.imshow(peak, origin="lower", cmap="viridis", aspect="auto")
+    ax_h.set_xticks(range(len(dampings)), [f"{c:g}" for c in dampings])
+    ax_h.set_yticks(range(len(masses)), [f"{m:g}" for m in masses])
+    ax_h.set_xlabel("contact damping C_c (N·s/m)")
+    ax_h.set_ylabel("contact mass M_c (kg)")
+    for i in range(len(masses)):
+        for j in range(len(dampings)):
+            mark = "*" if saturated_ticks[i, j] > 0 else ""
+            shade = "white" if peak[i, j] < 0.6 * peak.max() else "black"
+            ax_h.text(j, i, f"{peak[i, j]:.0f}{mark}", ha="center", va="center",
+                      fontsize=8, color=shade)
+    fig.colorbar(image, ax=ax_h, label="peak force (N)")
+    ax_h.set_title("Fig. 7 — peak force at 0.89 m/s (* = torque saturation)")
+    for i, m in enumerate(masses):
+        color = plt.cm.plasma(i / max(len(masses) - 1, 1))
+        ax_l.plot(dampings, peak[i], "-", color=color, label=f"M_c = {m:g} kg")
+        sat = saturated_ticks[i] > 0
+        ax_l.plot(np.asarray(dampings)[sat], peak[i][sat], "o", color=color, mfc="none")
+    ax_l.axhline(pain_threshold, color="k", ls=":", lw=1.2, label=f"pain {pain_threshold:.0f} N")
+    ax_l.set_xscale("log")
+    ax_l.set_xlabel("contact damping C_c (N·s/m)")
+    ax_l.set_ylabel("peak force (N)")
+    ax_l.set_ylim(0, None)
+    ax_l.set_title("open circles: servo saturated during the impact")
+    ax_l.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax_l.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    return _save(fig, path)
