@@ -88,3 +88,51 @@ def test_sweep_peak_falls_with_lower_mass_and_higher_damping_then_flattens(plana
     # Where the admittance is stiff the servo saturates and the trend stops.
     assert sat[0, 1] > 0 and sat[1, 0] == 0
     assert abs(peak[0, 0] - peak[0, 1]) < 0.2 * (peak[1, 0] - peak[1, 1])
+
+
+# ---------------------------------------------------------------------------- autonomous
+
+
+@pytest.fixture(scope="module")
+def autonomous_run(planar4):
+    from wbc.scenarios import autonomous
+
+    log, goal = autonomous.simulate_motion(planar4, 2.6)
+    start = goal - autonomous.STARTS["planar4"][1]
+    return log.arrays(), goal, start
+
+
+def test_autonomous_motion_is_synchronised_and_under_v_max(autonomous_run):
+    from wbc.scenarios import autonomous
+
+    arrays, goal, start = autonomous_run
+    metrics = autonomous.motion_metrics(arrays, goal, start)
+    assert metrics["peak_speed"] <= autonomous.V_MAX * 1.02
+    assert metrics["arrival_spread"] < 0.05
+    assert metrics["overshoot"] < 1e-3
+    assert metrics["final_error"] < autonomous.ARRIVAL_TOLERANCE
+    assert (arrays["mode"] == 1).all()
+    # Limiting each axis on its own instead (no Eq. 15): axes arrive ~1 s apart, too fast.
+    offset = goal - start
+    xs, vs = autonomous.per_axis_limited(offset, 2.6)
+    t = arrays["t"]
+    spread = abs(autonomous.arrival_time(t, xs[:, 0] - offset[0])
+                 - autonomous.arrival_time(t, xs[:, 1] - offset[1]))
+    assert spread > 0.5
+    assert np.linalg.norm(vs, axis=1).max() > 1.2 * autonomous.V_MAX
+
+
+def test_autonomous_profile_is_comparable_to_trapezoid_and_quintic(autonomous_run):
+    from wbc.scenarios import autonomous
+
+    arrays, goal, start = autonomous_run
+    metrics = autonomous.motion_metrics(arrays, goal, start)
+    distance = float(np.linalg.norm(goal - start))
+    trapezoid_time = distance / autonomous.V_MAX  # lower bound of any v_max-limited motion
+    quintic_time = 15 * distance / (8 * autonomous.V_MAX)
+    assert trapezoid_time < metrics["arrival"] < quintic_time
+    t = np.linspace(0, 3, 301)
+    s = autonomous.quintic(distance, autonomous.V_MAX, t)
+    assert np.max(np.gradient(s, t)) == pytest.approx(autonomous.V_MAX, rel=0.01)
+    s = autonomous.trapezoid(distance, autonomous.V_MAX, 0.5, t)
+    assert s[-1] == pytest.approx(distance) and np.max(np.diff(s) / 0.01) <= 0.2501

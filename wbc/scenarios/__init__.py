@@ -13,6 +13,7 @@ from wbc.scenarios.result import ScenarioResult, TableRow
 SCENARIOS: dict[str, str] = {
     "collision": "collision",
     "sweep": "sweep",
+    "autonomous": "autonomous",
 }
 
 

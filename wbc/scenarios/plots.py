@@ -110,3 +110,63 @@ def sweep_figure(
     ax_l.grid(alpha=0.3, which="both")
     fig.tight_layout()
     return _save(fig, path)
+
+
+def autonomous_figures(
+    arrays: dict[str, np.ndarray], start: np.ndarray, goal: np.ndarray,
+    per_axis_pos: np.ndarray, per_axis_vel: np.ndarray, s_trapezoid: np.ndarray,
+    s_quintic: np.ndarray, v_max: float, out_dir: Path,
+) -> list[Path]:
+    """Fig. 2 (per-axis progress, synchronised vs per-axis limits) and Fig. 3 (profiles)."""
+    t = arrays["t"]
+    m = goal.size
+    offset = goal - start
+    p = arrays["ee_pos"][:, :m]
+    axes_names = "xyz"
+    fig, (ax_s, ax_n) = plt.subplots(1, 2, figsize=(12, 4.4))
+    for i in range(m):
+        if abs(offset[i]) < 1e-9:
+            continue
+        ax_s.plot(t, (p[:, i] - start[i]) / offset[i], color=COLORS[i], lw=4.0 - 2.0 * i,
+                  alpha=0.7 if i == 0 else 1.0,
+                  label=f"{axes_names[i]}: Eq. 15 (synchronised)")
+        ax_s.plot(t, per_axis_pos[:, i] / offset[i], color=COLORS[i], ls="--", lw=1.2,
+                  label=f"{axes_names[i]}: v_max per axis")
+    ax_s.set_xlabel("time (s)")
+    ax_s.set_ylabel("progress of each axis (p_i − p_i,0)/Δp_i")
+    ax_s.set_title("Fig. 2 — automatic multi-axis synchronisation")
+    ax_s.legend(fontsize=8)
+    ax_s.grid(alpha=0.3)
+    speed = np.linalg.norm(arrays["ee_vel"][:, :m], axis=1)
+    ax_n.plot(t, speed, color=COLORS[1], lw=1.8, label="Eq. 15: ‖ṗ‖ (plant)")
+    ax_n.plot(t, np.linalg.norm(per_axis_vel, axis=1), color=COLORS[0], ls="--",
+              label="v_max per axis: ‖ṗ‖")
+    ax_n.axhline(v_max, color="k", ls=":", label=f"v_max = {v_max} m/s")
+    ax_n.set_xlabel("time (s)")
+    ax_n.set_ylabel("EE speed (m/s)")
+    ax_n.set_title("speed norm")
+    ax_n.legend(fontsize=8)
+    ax_n.grid(alpha=0.3)
+    fig.tight_layout()
+    first = _save(fig, out_dir / "fig2_synchronisation.png")
+
+    distance = float(np.linalg.norm(offset))
+    s = (p - start) @ (offset / distance)
+    fig, (ax_p, ax_v) = plt.subplots(1, 2, figsize=(12, 4.4))
+    for label, curve, color in (("variable stiffness (plant)", s, COLORS[1]),
+                                ("trapezoidal", s_trapezoid, COLORS[0]),
+                                ("5th-order polynomial", s_quintic, COLORS[2])):
+        ax_p.plot(t, curve, color=color, lw=1.8, label=label)
+        ax_v.plot(t, np.gradient(curve, t), color=color, lw=1.8, label=label)
+    ax_p.set_xlabel("time (s)")
+    ax_p.set_ylabel("distance travelled (m)")
+    ax_p.set_title("Fig. 3 — position")
+    ax_v.axhline(v_max, color="k", ls=":", label="v_max")
+    ax_v.set_xlabel("time (s)")
+    ax_v.set_ylabel("speed along the path (m/s)")
+    ax_v.set_title("Fig. 3 — velocity")
+    for ax in (ax_p, ax_v):
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return [first, _save(fig, out_dir / "fig3_profiles.png")]
