@@ -6,7 +6,10 @@ ticks. The parts are the calls :meth:`wbc.UnifiedController.step` makes, in its 
 * ``pinocchio kinematics`` — ``robot.update(q)`` (joint Jacobians and frame placements);
 * ``ee_jacobian`` and ``contact_jacobian`` — ``J`` and ``J*`` (Eq. 24) from that data;
 * ``SafetyProblem(...)`` — building and validating the problem (contact, bounds);
-* ``kkt solve`` — ``make_solver("kkt").solve(problem)``.
+* ``kkt solve`` — ``make_solver("kkt").solve(problem)``;
+* ``lapack dgesv (reference)`` — not a part of the tick: the raw LAPACK solve of the same
+  problem's KKT system ``[[JᵀJ + εI, Sᵀ], [S, 0]]`` (assembled beforehand), the call floor a
+  lean exact solve could reach; with the Pinocchio row it calibrates the machine.
 
 What the whole tick costs beyond their sum is the admittance laws, input validation and the
 ``Command``.
@@ -15,6 +18,9 @@ What the whole tick costs beyond their sum is the admittance laws, input validat
 from __future__ import annotations
 
 from collections.abc import Sequence
+
+import numpy as np
+from scipy.linalg.lapack import dgesv
 
 from wbc.bench.harness import Variant
 from wbc.bench.trajectories import Trajectory
@@ -51,10 +57,27 @@ def part_variants(
     def kkt_solve(k: int) -> object:
         return solve(problems[k])
 
+    systems = [_kkt_system(p) for p in problems]
+
+    def lapack_reference(k: int) -> object:
+        return dgesv(*systems[k])
+
     return [
         Variant("part:pinocchio kinematics", kinematics),
         Variant("part:ee_jacobian", ee_jacobian),
         Variant("part:contact_jacobian", contact_jacobian),
         Variant("part:SafetyProblem(...)", build_problem),
         Variant("part:kkt solve", kkt_solve),
+        Variant("part:lapack dgesv (reference)", lapack_reference),
     ]
+
+
+def _kkt_system(problem: SafetyProblem) -> tuple[np.ndarray, np.ndarray]:
+    """``K [q̇; λ] = [Jᵀ ṗ_o; ṗ_c]`` with ``K = [[JᵀJ + εI, Sᵀ], [S, 0]]`` (Fortran order)."""
+    S, v_contact = problem.contact_matrix()
+    J, n, rows = problem.J, problem.n, S.shape[0]
+    K = np.zeros((n + rows, n + rows), order="F")
+    K[:n, :n] = J.T @ J + problem.regularization * np.eye(n)
+    K[:n, n:] = S.T
+    K[n:, :n] = S
+    return K, np.concatenate([J.T @ problem.v_task, v_contact])
