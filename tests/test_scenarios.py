@@ -136,3 +136,32 @@ def test_autonomous_profile_is_comparable_to_trapezoid_and_quintic(autonomous_ru
     assert np.max(np.gradient(s, t)) == pytest.approx(autonomous.V_MAX, rel=0.01)
     s = autonomous.trapezoid(distance, autonomous.V_MAX, 0.5, t)
     assert s[-1] == pytest.approx(distance) and np.max(np.diff(s) / 0.01) <= 0.2501
+
+
+# ---------------------------------------------------------------------------- resume
+
+
+@pytest.fixture(scope="module")
+def resume_runs(planar4):
+    from wbc.scenarios import resume
+
+    return {which: resume.resume_metrics(resume.simulate(planar4, which, 2.4)[0].arrays(), 2)
+            for which in ("variable_stiffness", "tracker")}
+
+
+def test_variable_stiffness_resumes_at_v_max_without_force_build_up(resume_runs):
+    from wbc.scenarios import autonomous
+
+    vs = resume_runs["variable_stiffness"]
+    assert vs["peak_speed_after_release"] <= 1.03 * autonomous.V_MAX
+    assert vs["hold_force_late"] < 1.3 * vs["hold_force_early"]
+    assert vs["hold_force_max"] < 1.3 * vs["hold_force_late"]  # no spike while held
+
+
+def test_time_indexed_tracker_builds_force_and_lurches(resume_runs):
+    from wbc.scenarios import autonomous
+
+    vs, tracker = resume_runs["variable_stiffness"], resume_runs["tracker"]
+    assert tracker["hold_force_late"] > 1.3 * tracker["hold_force_early"]
+    assert tracker["hold_force_max"] > 2.0 * vs["hold_force_max"]
+    assert tracker["peak_speed_after_release"] > 3.0 * autonomous.V_MAX

@@ -14,6 +14,7 @@ SCENARIOS: dict[str, str] = {
     "collision": "collision",
     "sweep": "sweep",
     "autonomous": "autonomous",
+    "resume": "resume",
 }
 
 

@@ -170,3 +170,30 @@ def autonomous_figures(
         ax.grid(alpha=0.3)
     fig.tight_layout()
     return [first, _save(fig, out_dir / "fig3_profiles.png")]
+
+
+def resume_figure(logs: dict[str, dict[str, np.ndarray]], hold_start: float, hold_end: float,
+                  v_max: float, path: Path) -> Path:
+    """Hold force and EE speed over time, variable stiffness vs time-indexed tracker."""
+    fig, (ax_f, ax_v) = plt.subplots(1, 2, figsize=(12, 4.4))
+    labels = {"variable_stiffness": "variable stiffness (time-free)",
+              "tracker": "time-indexed tracker (quintic)"}
+    for (name, arrays), color in zip(logs.items(), (COLORS[1], COLORS[0]), strict=False):
+        t = arrays["t"]
+        ax_f.plot(t, np.linalg.norm(arrays["ee_force"], axis=1), color=color,
+                  label=labels.get(name, name))
+        ax_v.plot(t, np.linalg.norm(arrays["ee_vel"][:, :3], axis=1), color=color,
+                  label=labels.get(name, name))
+    for ax in (ax_f, ax_v):
+        ax.axvspan(hold_start, hold_end, color="#d5d8dc", alpha=0.6, label="EE held")
+        ax.set_xlabel("time (s)")
+        ax.grid(alpha=0.3)
+    ax_v.axhline(v_max, color="k", ls=":", label="v_max")
+    ax_f.set_ylabel("force of the hand on the EE (N)")
+    ax_f.set_title("force while held")
+    ax_v.set_ylabel("EE speed (m/s)")
+    ax_v.set_title("speed: resume after release")
+    ax_f.legend(fontsize=8)
+    ax_v.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
