@@ -165,3 +165,35 @@ def test_time_indexed_tracker_builds_force_and_lurches(resume_runs):
     assert tracker["hold_force_late"] > 1.3 * tracker["hold_force_early"]
     assert tracker["hold_force_max"] > 2.0 * vs["hold_force_max"]
     assert tracker["peak_speed_after_release"] > 3.0 * autonomous.V_MAX
+
+
+# ---------------------------------------------------------------------------- cooperative
+
+
+@pytest.fixture(scope="module")
+def cooperative_runs(planar4):
+    from wbc.scenarios import cooperative
+
+    out = {}
+    for kind in cooperative.CONTROLLERS:
+        log, hand = cooperative.simulate(planar4, kind, 20000.0, duration=2.0)
+        out[kind] = cooperative.energy_and_effort(planar4, log.arrays(), hand)
+    return out
+
+
+def test_stiff_human_destabilises_fixed_low_damping_but_not_the_scheme(cooperative_runs):
+    low, high, scheme = (cooperative_runs[k] for k in ("fixed_low", "fixed_high", "scheme"))
+    # Unstable: far more energy than the motion itself stores, and it does not decay.
+    assert low["energy_peak"] > 50.0 * scheme["energy_peak"]
+    assert low["energy_final"] > 1.0
+    # Stable: bounded and back to rest after the hand stopped.
+    for run in (high, scheme):
+        assert run["energy_peak"] < 1.0
+        assert run["energy_final"] < 1e-3
+    assert scheme["stability_switch_ticks"] > 0  # the switch of Eq. 6 did the work
+
+
+def test_scheme_needs_much_less_human_effort_than_high_damping(cooperative_runs):
+    high, scheme = cooperative_runs["fixed_high"], cooperative_runs["scheme"]
+    assert scheme["human_work"] < 0.3 * high["human_work"]
+    assert scheme["peak_force"] < 0.5 * high["peak_force"]

@@ -15,6 +15,7 @@ SCENARIOS: dict[str, str] = {
     "sweep": "sweep",
     "autonomous": "autonomous",
     "resume": "resume",
+    "cooperative": "cooperative",
 }
 
 

@@ -197,3 +197,32 @@ def resume_figure(logs: dict[str, dict[str, np.ndarray]], hold_start: float, hol
     ax_v.legend(fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def cooperative_figure(results: dict, stiffnesses: Sequence[float], hand_duration: float,
+                       path: Path) -> Path:
+    """Energy over time at the stiffest human, and the human's work over ``k_h``."""
+    labels = {"fixed_low": "fixed low damping", "fixed_high": "fixed high damping",
+              "scheme": "scheme (Eq. 6)"}
+    fig, (ax_e, ax_w) = plt.subplots(1, 2, figsize=(12, 4.4))
+    stiff = stiffnesses[-1]
+    for (kind, per), color in zip(results.items(), COLORS, strict=False):
+        r = per[stiff]
+        ax_e.semilogy(r["t"], np.maximum(r["energy"], 1e-6), color=color, label=labels[kind])
+        ax_w.plot(stiffnesses, [per[k]["human_work"] for k in stiffnesses], "o-", color=color,
+                  label=labels[kind])
+    ax_e.axvline(hand_duration, color="k", ls=":", lw=1, label="hand stops")
+    ax_e.set_xlabel("time (s)")
+    ax_e.set_ylabel("arm kinetic + hand spring energy (J)")
+    ax_e.set_title(f"energy, stiff human k_h = {stiff:g} N/m")
+    ax_e.legend(fontsize=8)
+    ax_w.set_xscale("log")
+    ax_w.axhline(0.0, color="k", lw=0.8)
+    ax_w.set_xlabel("human stiffness k_h (N/m)")
+    ax_w.set_ylabel("work done by the hand ∫F·ḣ dt (J)")
+    ax_w.set_title("human effort")
+    ax_w.legend(fontsize=8)
+    for ax in (ax_e, ax_w):
+        ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    return _save(fig, path)

@@ -38,6 +38,8 @@ class LoopConfig:
         sensor: the contact force sensor model.
         use_contact_point: report the true contact point (else the equivalent point).
         sense_ee_force: give the EE force (hand) to the controller as ``ee_force``.
+        command_delay: ticks between a command and its application by the plant (a real
+            robot's bus latency; the cooperative stability frontier assumes one).
     """
 
     period: float = 1e-3
@@ -45,6 +47,7 @@ class LoopConfig:
     sensor: SensorConfig = field(default_factory=SensorConfig)
     use_contact_point: bool = False
     sense_ee_force: bool = True
+    command_delay: int = 0
 
 
 def ee_force_on_axes(robot: Robot, force3: np.ndarray) -> np.ndarray:
@@ -79,6 +82,7 @@ def run_loop(
     ticks = int(round(config.duration / config.period))
     last_links: tuple = ()
     last_ee = np.zeros(3)
+    pending = [plant.qdot.copy() for _ in range(config.command_delay)]
     for k in range(ticks):
         t = k * config.period
         contacts = sensor.contacts(last_links, use_point=config.use_contact_point)
@@ -86,7 +90,8 @@ def run_loop(
         step_inputs = inputs(t, plant)
         cmd = controller.step(plant.q, plant.qdot, ee_force=ee_force, contacts=contacts,
                               **step_inputs)
-        tick = plant.advance(cmd.qdot, config.period)
+        pending.append(cmd.qdot)
+        tick = plant.advance(pending.pop(0), config.period)
         last_links, last_ee = tick.link_forces, tick.ee_force
         strongest = max(tick.link_forces, key=lambda f: float(np.linalg.norm(f.force)),
                         default=None)
