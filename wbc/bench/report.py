@@ -32,7 +32,15 @@ def header(results: dict[str, Any]) -> list[str]:
     loads = "n/a" if load is None else f"{load[0]:.2f} at start"
     if load_end is not None:
         loads += f", {load_end[0]:.2f} at end"
-    return [
+    loaded = any(x is not None and x[0] >= 1.0 for x in (load, load_end))
+    warning = []
+    if loaded:
+        warning.append(
+            f"- **Taken under load** (1-min load average ≥ 1 on {machine['cores']} cores): "
+            "absolute figures are inflated; the rows of one robot were interleaved, so their "
+            "ratios are fair."
+        )
+    return warning + [
         f"- Machine: {machine['cpu']}, {machine['cores']} cores, {machine['system']}, "
         f"Python {machine['python']}; 1-min load average {loads}.",
         f"- Versions: {versions}.",
