@@ -197,3 +197,27 @@ def test_scheme_needs_much_less_human_effort_than_high_damping(cooperative_runs)
     high, scheme = cooperative_runs["fixed_high"], cooperative_runs["scheme"]
     assert scheme["human_work"] < 0.3 * high["human_work"]
     assert scheme["peak_force"] < 0.5 * high["peak_force"]
+
+
+# ---------------------------------------------------------------------------- unified
+
+
+def test_unified_run_goes_through_every_mode(planar4):
+    from wbc.scenarios import unified
+
+    log, target = unified.simulate(planar4)
+    a = log.arrays()
+    m = unified.unified_metrics(a, target)
+    t = a["t"]
+    assert np.all(a["mode"][t < unified.HAND_RELEASE - 1e-9] == 0)
+    assert np.all(a["mode"][t > unified.HAND_RELEASE + 2e-3] == 1)
+    # Bumpless: the command does not jump when the mode changes.
+    assert m["command_jump_at_switch"] < m["command_jump_typical"]
+    # The collision happens while the forearm is there, is reacted to, stays harmless.
+    assert unified.FOREARM_ON <= m["impact_time"] < unified.FOREARM_OFF
+    assert 0.5 < m["peak_force"] < 0.5 * collision.PAIN_THRESHOLD
+    assert a["contact_active"][(t > unified.FOREARM_ON) & (t < unified.FOREARM_OFF)].any()
+    assert not a["contact_active"][t > unified.FOREARM_OFF + 0.2].any()
+    # Then it resumes and arrives, never faster than v_max.
+    assert m["peak_speed_autonomous"] <= 1.02 * unified.V_MAX
+    assert m["final_error"] < 2e-3

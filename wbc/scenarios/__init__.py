@@ -16,6 +16,7 @@ SCENARIOS: dict[str, str] = {
     "autonomous": "autonomous",
     "resume": "resume",
     "cooperative": "cooperative",
+    "unified": "unified",
 }
 
 

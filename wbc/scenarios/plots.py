@@ -226,3 +226,39 @@ def cooperative_figure(results: dict, stiffnesses: Sequence[float], hand_duratio
         ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     return _save(fig, path)
+
+
+def unified_figure(arrays: dict[str, np.ndarray], target: np.ndarray, forearm: dict,
+                   pain_threshold: float, path: Path) -> Path:
+    """Mode and δ, EE speed, contact force and distance to the target over one run."""
+    t = arrays["t"]
+    fig, axes = plt.subplots(4, 1, figsize=(10, 8.5), sharex=True)
+    ax = axes[0]
+    ax.step(t, arrays["mode"], where="post", color=COLORS[1], label="mode H (0 coop, 1 auto)")
+    ax.step(t, arrays["delta"] - 0.04, where="post", color=COLORS[2], lw=1,
+            label="δ (1: C kept, 0: C_s)")
+    ax.fill_between(t, -0.1, 1.1, where=arrays["contact_active"].astype(bool), color=COLORS[0],
+                    alpha=0.15, step="post", label="contact reaction active")
+    ax.set_ylim(-0.1, 1.1)
+    ax.set_ylabel("mode, δ")
+    ax.legend(fontsize=8, loc="center left", ncol=3)
+    axes[1].plot(t, np.linalg.norm(arrays["ee_vel"][:, :2], axis=1), color=COLORS[1])
+    axes[1].set_ylabel("EE speed (m/s)")
+    axes[2].plot(t, np.linalg.norm(arrays["contact_force"], axis=1), color=COLORS[0],
+                 label="forearm force")
+    axes[2].plot(t, np.linalg.norm(arrays["ee_force"], axis=1), color=COLORS[3],
+                 label="hand force")
+    axes[2].axhline(pain_threshold, color="k", ls=":", lw=1, label="pain threshold")
+    on, off = forearm["active_from"], forearm["active_until"]
+    axes[2].axvspan(on, off, color="#d68910", alpha=0.12, label="forearm present")
+    axes[2].set_ylabel("force (N)")
+    axes[2].legend(fontsize=8, loc="upper left")
+    error = np.linalg.norm(arrays["ee_pos"][:, :2] - target, axis=1)
+    axes[3].plot(t, np.where(arrays["mode"] == 1, error, np.nan), color=COLORS[2])
+    axes[3].set_ylabel("distance to target (m)")
+    axes[3].set_xlabel("time (s)")
+    for a in axes:
+        a.grid(alpha=0.3)
+    axes[0].set_title("Unified run: cooperative → autonomous → contact → resume")
+    fig.tight_layout()
+    return _save(fig, path)
