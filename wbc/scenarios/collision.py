@@ -69,7 +69,9 @@ REACTION_SETS = ((2.0, 50.0), (0.5, 200.0))
 RELEASE_FORCE = 1.0
 #: The contact admittance stays engaged this long after the force vanished (s). The forearm
 #: stays where it is, in the task's path: with the controller's default 50 ms the EE task
-#: takes joints 1–2 back and link 2 touches the forearm again (see the ``rehit`` run).
+#: takes joints 1–2 back ~0.25 s after the impact and link 2 strikes the forearm again, faster
+#: than the first time (the arm re-accelerates toward it); the paper's Fig. 6 shows the first
+#: contact only.
 RELEASE_HOLD = 1.0
 #: Time after impact every run lasts (s).
 AFTER_IMPACT = 0.55

@@ -55,9 +55,15 @@ class Obstacle:
         return self.active_from <= t < self.active_until
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-friendly description (the run log's ``meta`` — viewers draw this)."""
+        """JSON-friendly description (the run log's ``meta`` — viewers draw this).
+
+        ``p0``, ``p1``, ``radius``: the rest capsule, the keys ``wbc view`` reads.
+        """
         return {
             "name": self.name,
+            "p0": [float(x) for x in self.capsule.a],
+            "p1": [float(x) for x in self.capsule.b],
+            "radius": float(self.capsule.radius),
             "capsule": self.capsule.to_dict(),
             "stiffness": self.contact.stiffness,
             "exponent": self.contact.exponent,
