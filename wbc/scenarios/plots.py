@@ -127,7 +127,7 @@ def autonomous_figures(
     for i in range(m):
         if abs(offset[i]) < 1e-9:
             continue
-        ax_s.plot(t, (p[:, i] - start[i]) / offset[i], color=COLORS[i], lw=4.0 - 2.0 * i,
+        ax_s.plot(t, (p[:, i] - start[i]) / offset[i], color=COLORS[i], lw=(4.0, 2.5, 1.2)[i],
                   alpha=0.7 if i == 0 else 1.0,
                   label=f"{axes_names[i]}: Eq. 15 (synchronised)")
         ax_s.plot(t, per_axis_pos[:, i] / offset[i], color=COLORS[i], ls="--", lw=1.2,
