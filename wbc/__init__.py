@@ -1,4 +1,5 @@
-"""wbc: one variable-admittance law for cooperative motion, autonomous motion and contact reaction."""
+"""wbc: one variable-admittance law for cooperative motion, autonomous motion and contact
+reaction, with the safety-priority solve in closed form and as a QP."""
 
 from wbc.controller import Command, Contact, ControllerConfig, UnifiedController
 from wbc.robot import Robot, load_robot

@@ -15,9 +15,9 @@ Links are numbered like the paper's members: link ``i`` (1-based) is the body mo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -275,8 +275,10 @@ class Robot:
         return J[self._axes], self._support[i - 1].copy()
 
 
-def load_robot(name_or_path: str | Path, m: int | None = None, ee_frame: str | None = None) -> Robot:
-    """Load a robot by name (``"planar4"``, ``"panda"``, ``"ur5"``, ``"talos_arm"``…) or URDF path.
+def load_robot(
+    name_or_path: str | Path, m: int | None = None, ee_frame: str | None = None
+) -> Robot:
+    """Load a robot by name (``"planar4"``, ``"panda"``, ``"ur5"``, ``"talos"``) or a URDF path.
 
     Args:
         name_or_path: a name from :data:`wbc.robots_catalog.ROBOTS` or a path to a URDF file.

@@ -33,7 +33,9 @@ def robots_dir() -> Path:
     for candidate in (_REPO_ROBOTS, _PKG_ROBOTS):
         if (candidate / "planar4" / "planar4.urdf").exists():
             return candidate
-    raise FileNotFoundError("wbc's robots/ folder is missing (expected robots/planar4/planar4.urdf)")
+    raise FileNotFoundError(
+        "wbc's robots/ folder is missing (expected robots/planar4/planar4.urdf)"
+    )
 
 
 def example_robot_data_dir() -> Path:
@@ -61,11 +63,6 @@ def _erd(name: str, rel: str, ee: str, locked: tuple[str, ...] = ()) -> RobotSpe
     )
 
 
-_TALOS_LOCKED = (
-    "root_joint",
-)
-
-
 def _catalog() -> dict[str, callable]:
     return {
         "planar4": lambda: RobotSpec(
@@ -82,7 +79,9 @@ def _catalog() -> dict[str, callable]:
         ),
         "ur5": lambda: _erd("ur5", "ur_description/urdf/ur5_robot.urdf", "tool0"),
         # Talos' reduced model as a fixed-base tree of 30-plus joints (scaling benchmark).
-        "talos": lambda: _erd("talos", "talos_data/robots/talos_full_v2.urdf", "gripper_left_base_link"),
+        "talos": lambda: _erd(
+            "talos", "talos_data/robots/talos_full_v2.urdf", "gripper_left_base_link"
+        ),
     }
 
 
