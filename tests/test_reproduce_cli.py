@@ -39,3 +39,15 @@ def test_collision_on_a_spatial_arm_is_a_clear_error(tmp_path, capsys):
                  "--no-progress"])
     assert code == 2
     assert "planar4" in capsys.readouterr().err
+
+
+def test_view_flag_hands_the_run_folder_to_the_viewer(tmp_path, monkeypatch):
+    import wbc.viz
+
+    seen = []
+    monkeypatch.setattr(wbc.viz, "view_run", lambda path, **kw: seen.append(path) or 0)
+    code = main(["reproduce", "autonomous", "--out", str(tmp_path), "--quick", "--no-progress",
+                 "--view"])
+    assert code == 0
+    assert seen == [tmp_path / "autonomous"]
+    assert list(seen[0].glob("*.npz"))  # the viewer is given a folder that holds the logs

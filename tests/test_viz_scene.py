@@ -257,3 +257,19 @@ def test_cli_writes_a_static_page_and_rejects_a_missing_log(tmp_path, capsys):
     assert "URLSearchParams" in html  # the ?t= time hook
     assert cli_main(["view", str(tmp_path / "nope.npz"), "--no-open"]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_view_of_a_scenario_name_runs_it_and_writes_the_page(tmp_path):
+    from wbc.cli import main
+
+    page = tmp_path / "collision.html"
+    assert main(["view", "collision", "--html", str(page), "--no-open"]) == 0
+    html = page.read_text()
+    assert "<html" in html.lower() and len(html) > 10_000  # the animation is embedded
+
+
+def test_view_of_an_unknown_name_is_a_clear_error(capsys):
+    from wbc.cli import main
+
+    assert main(["view", "no-such-scenario-or-log"]) == 2
+    assert "neither a run log" in capsys.readouterr().err

@@ -28,6 +28,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "qpsolvers:<backend> (default kkt)")
     parser.add_argument("--quick", action="store_true", help="shorter runs and coarser grids")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    parser.add_argument("--view", action="store_true",
+                        help="afterwards, replay the last run in a Meshcat viewer (Ctrl-C ends)")
     parser.set_defaults(func=run)
 
 
@@ -56,4 +58,8 @@ def run(args: argparse.Namespace) -> int:
                            quick=args.quick, progress=not args.no_progress)
         print(format_table(name, result.table, time.perf_counter() - start))
         print(f"wrote {len(result.files)} files to {out / name}\n")
+    if args.view:
+        from wbc.viz import view_run
+
+        return view_run(out / names[-1])
     return 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 import tempfile
 from pathlib import Path
 
@@ -33,23 +32,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def resolve_run(run: str) -> Path:
+def resolve_run(run: str, robot: str | None = None, method: str = "kkt") -> Path:
     """A log path for ``run``: an existing file or folder, else a scenario to run now."""
+    from wbc.scenarios import SCENARIOS, get_scenario
+
     path = Path(run)
     if path.exists():
         return find_log(path)
-    if path.suffix == ".npz":
-        raise ValueError(f"run log not found: {path}")
-    try:
-        scenarios = importlib.import_module("wbc.scenarios")
-    except ImportError as exc:
-        raise ValueError(f"{run!r} is not a log file and scenarios are unavailable") from exc
-    runner = getattr(scenarios, "run_scenario", None)
-    if runner is None:
-        raise ValueError(f"{run!r} is not a log file and wbc.scenarios has no run_scenario")
+    if path.suffix == ".npz" or run not in SCENARIOS:
+        raise ValueError(
+            f"{run!r} is neither a run log / run folder nor a scenario ({sorted(SCENARIOS)})"
+        )
     out = Path(tempfile.mkdtemp(prefix=f"wbc-view-{run}-"))
-    result = runner(run, out)
-    return find_log(result if isinstance(result, (str, Path)) else out)
+    get_scenario(run)(out, robot_name=robot or "planar4", method=method, quick=False,
+                      progress=True)
+    return find_log(out)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -62,4 +59,4 @@ def run(args: argparse.Namespace) -> int:
         serve=args.html is None or args.serve,
         open_browser=not args.no_open,
     )
-    return view_log(resolve_run(args.run), options)
+    return view_log(resolve_run(args.run, args.robot), options)
