@@ -42,6 +42,10 @@ from wbc.solvers import SafetyProblem, make_solver
 
 MODES = ("cooperative", "autonomous")
 
+#: Inputs beyond this magnitude (rad, m, m/s, N) are rejected: no arm has them, and squares of
+#: them (RLS, norms) would overflow into a non-finite state.
+MAGNITUDE_LIMIT = 1e15
+
 
 class _ActiveContact:
     """A contact admittance plus where it sits on its link."""
@@ -137,8 +141,9 @@ class UnifiedController:
                 (which then takes it as its state); the contact reaction still applies.
 
         Raises:
-            ValueError: unknown mode, NaN/inf or wrong shapes, unknown link, a link reported
-                twice, or a missing target in autonomous mode. The state is then unchanged.
+            ValueError: unknown mode, NaN/inf, magnitudes beyond :data:`MAGNITUDE_LIMIT` or
+                wrong shapes, unknown link, a link reported twice, or a missing target in
+                autonomous mode. The state is then unchanged.
         """
         robot, cfg, params, m = self.robot, self.config, self._p, self._m
         if mode not in MODES:
@@ -149,6 +154,8 @@ class UnifiedController:
         task = None if task_velocity is None else self._vector(task_velocity, "task_velocity")
         autonomous = mode == "autonomous"
         goal = parse_target(robot, target) if autonomous or target is not None else None
+        if goal is not None:
+            self._vector(goal.position, "target", goal.position.size)
         reports = self._resolve(contacts)
 
         # Kinematics: touches the robot's data only.
@@ -229,6 +236,8 @@ class UnifiedController:
             raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
         if not np.isfinite(arr).all():
             raise ValueError(f"{name} contains NaN or inf: {arr}")
+        if np.abs(arr).max(initial=0.0) > MAGNITUDE_LIMIT:
+            raise ValueError(f"{name} has entries beyond ±{MAGNITUDE_LIMIT:g}: {arr}")
         return arr
 
     def _joint_vector(self, value: object, name: str) -> np.ndarray:
@@ -242,6 +251,9 @@ class UnifiedController:
             if not isinstance(c, Contact):
                 raise ValueError(f"contacts must be wbc.Contact objects, got {type(c).__name__}")
             link = self.robot.link_index(c.link)
+            self._vector(c.force, f"contact force on link {c.link!r}", 3)
+            if c.point is not None:
+                self._vector(c.point, f"contact point on link {c.link!r}", 3)
             if link in reports:
                 raise ValueError(f"link {c.link!r} reported twice: give one resultant per link")
             reports[link] = c
