@@ -62,7 +62,8 @@ class _LiveOSQP:
             np.append(np.arange(n_eq), n_eq + j) for j in range(n)
         ]
         self.A_indices = np.concatenate(col_rows).astype(np.int64) if n else np.zeros(0, int)
-        self.A_indptr = np.arange(0, n * per_column + 1, per_column, dtype=np.int64)
+        # Not arange(0, ·, per_column): a rank-0 constraint without bounds has no rows at all.
+        self.A_indptr = np.arange(n + 1, dtype=np.int64) * per_column
         self.n_rows = n_eq + (n if bounded else 0)
         self.l = np.zeros(self.n_rows)
         self.u = np.zeros(self.n_rows)
