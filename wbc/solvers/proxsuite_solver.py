@@ -41,8 +41,13 @@ class _LiveProxQP:
         n, n_eq, bounded = structure
         self.work = QPWorkspace(n, n_eq, bounded)
         self.C = np.eye(n) if bounded else None
+        self._settings = settings
+        self._fresh_qp()
+
+    def _fresh_qp(self) -> None:
+        n, n_eq, bounded = self.work.structure
         self.qp = proxqp.dense.QP(n, n_eq, n if bounded else 0)
-        for name, value in settings.items():
+        for name, value in self._settings.items():
             setattr(self.qp.settings, name, value)
         self.initialised = False
 
@@ -62,7 +67,13 @@ class _LiveProxQP:
         info = self.qp.results.info
         ok = info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
         message = "" if ok else f"ProxSuite status {info.status.name} after {info.iter} iterations"
-        return Attempt(np.array(self.qp.results.x, dtype=float), ok, int(info.iter), message)
+        attempt = Attempt(np.array(self.qp.results.x, dtype=float), ok, int(info.iter), message)
+        if not ok:
+            # Never warm-start from a failed solve: after an infeasible tick (e.g. a huge
+            # contact velocity against the bounds) its iterates and duals are far off, and the
+            # next, feasible tick was seen to take 10⁷ inner iterations (~30 s) from them.
+            self._fresh_qp()
+        return attempt
 
 
 class ProxSuiteSolver(SafetySolver):
