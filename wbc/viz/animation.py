@@ -135,9 +135,9 @@ def build_animation(
             _set_pose(frame[node], T)
         for name in scene.arrows:
             j = int(peaks[name][frame_no])
+            # The logged obstacle force is physical: draw it whether or not the controller
+            # reacted (the no-reaction run is the one whose force matters most).
             force = forces[name][j]
-            if name == "contact" and not log.contact_active[j]:
-                force = np.zeros(3)
             point = robot.ee_position(log.q[j]) if name == "ee" else contact_point(robot, log, j)
             shaft_T, head_T, _ = arrow_transforms(point, force, style)
             shaft, head = arrow_nodes(name)
