@@ -39,7 +39,9 @@ def resolve_run(run: str, robot: str | None = None, method: str = "kkt") -> Path
     path = Path(run)
     if path.exists():
         return find_log(path)
-    if path.suffix == ".npz" or run not in SCENARIOS:
+    if path.suffix == ".npz":
+        raise ValueError(f"run log not found: {path}")
+    if run not in SCENARIOS:
         raise ValueError(
             f"{run!r} is neither a run log / run folder nor a scenario ({sorted(SCENARIOS)})"
         )
