@@ -9,6 +9,7 @@ bounds, the QP checks and the ``kkt`` fallback, the stop, the residuals and the 
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from time import perf_counter
@@ -16,7 +17,13 @@ from time import perf_counter
 import numpy as np
 
 from wbc.linalg import DEFAULT_RCOND, damped_lstsq, matrix_rank
-from wbc.solvers.kkt import ConstraintSplit, solve_constrained_lsq, split_constraint
+from wbc.solvers.fast_kkt import FastKKT
+from wbc.solvers.kkt import (
+    ConstraintSplit,
+    full_row_rank,
+    solve_constrained_lsq,
+    split_constraint,
+)
 from wbc.solvers.problem import SafetyProblem, SafetyResult
 
 PRIORITIES = ("safety", "task")
@@ -25,21 +32,71 @@ PRIORITIES = ("safety", "task")
 DEFAULT_CONSTRAINT_TOL = 1e-6
 
 
-@dataclass(frozen=True)
 class Roles:
     """One solve's hard constraint ``C x = d`` and soft cost ``½‖A x − b‖² + ½ε‖x‖²``.
 
     Safety priority: ``C = S``, ``d = ṗ_c``, ``A = J``, ``b = ṗ_o``; task priority swaps them.
+    The rank of ``C`` is decided lazily: a cheap Cholesky test (or a well-conditioned fast
+    ``kkt`` solve, :meth:`mark_full_rank`) proves full row rank on the usual tick; only
+    otherwise is the SVD :attr:`split` computed (the per-tick SVD cost ~20 µs, profiled).
     """
 
-    cost_rows: np.ndarray
-    cost_target: np.ndarray
-    constraint_rows: np.ndarray
-    constraint_target: np.ndarray
-    damping: float
-    split: ConstraintSplit
-    lower: np.ndarray | None
-    upper: np.ndarray | None
+    __slots__ = (
+        "cost_rows", "cost_target", "constraint_rows", "constraint_target", "damping",
+        "lower", "upper", "_rcond", "_split", "_full_rank",
+    )  # fmt: skip
+
+    def __init__(
+        self,
+        cost_rows: np.ndarray,
+        cost_target: np.ndarray,
+        constraint_rows: np.ndarray,
+        constraint_target: np.ndarray,
+        damping: float,
+        lower: np.ndarray | None,
+        upper: np.ndarray | None,
+        rcond: float = DEFAULT_RCOND,
+    ) -> None:
+        self.cost_rows, self.cost_target = cost_rows, cost_target
+        self.constraint_rows, self.constraint_target = constraint_rows, constraint_target
+        self.damping, self.lower, self.upper = damping, lower, upper
+        self._rcond = rcond
+        self._split: ConstraintSplit | None = None
+        self._full_rank: bool | None = None
+
+    @property
+    def split(self) -> ConstraintSplit:
+        """SVD split of ``C`` (computed on first use)."""
+        if self._split is None:
+            self._split = split_constraint(self.constraint_rows, self._rcond)
+        return self._split
+
+    def mark_full_rank(self) -> None:
+        """A well-conditioned fast solve proved that ``C`` has full row rank."""
+        self._full_rank = True
+
+    @property
+    def full_rank(self) -> bool:
+        """``C`` provably has full row rank (cheap test first, SVD only if it is unsure)."""
+        if self._full_rank is None:
+            self._full_rank = full_row_rank(self.constraint_rows) or not self.split.rank_deficient
+        return self._full_rank
+
+    @property
+    def rows(self) -> int:
+        return self.constraint_rows.shape[0]
+
+    @property
+    def rank(self) -> int:
+        return self.rows if self.full_rank else self.split.rank
+
+    @property
+    def rank_deficient(self) -> bool:
+        return not self.full_rank
+
+    def feasible_rhs(self, rhs: np.ndarray) -> np.ndarray:
+        """The part of ``d`` that ``C x = d`` can meet (``d`` itself at full row rank)."""
+        return rhs if self.full_rank else self.split.feasible_rhs(rhs)
 
 
 @dataclass(frozen=True)
@@ -105,6 +162,7 @@ class SafetySolver(ABC):
         self.priority = priority
         self.rcond = float(rcond)
         self.constraint_tol = float(constraint_tol)
+        self._fast: dict[tuple[int, int, int], FastKKT] = {}
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(method={self.method!r}, priority={self.priority!r})"
@@ -123,18 +181,20 @@ class SafetySolver(ABC):
         eps = problem.regularization
         lower, upper = problem.qdot_lower, problem.qdot_upper
         method, status, fallback, iterations, notes = self.method, "solved", False, None, []
+        bounded = lower is not None or upper is not None
+        roles: Roles | None = None
 
-        if not problem.has_contact and (not self.is_qp or not problem.has_bounds):
-            qdot = damped_lstsq(problem.J, problem.v_task, eps, self.rcond)  # Eq. 47
+        if not problem.contacts and (not self.is_qp or not bounded):
+            qdot = self.fast_solve(problem.J, problem.v_task, S, v_contact, eps)
+            if qdot is None:
+                qdot = damped_lstsq(problem.J, problem.v_task, eps, self.rcond)  # Eq. 47
             notes.append("no contact: Eq. 47, q̇ = J^I ṗ_o")
-            split = split_constraint(S, self.rcond)
-            if problem.has_bounds:
+            if bounded:
                 qdot, alpha, note = scale_into_bounds(qdot, lower, upper)
                 status = "scaled" if alpha < 1.0 else status
                 notes.append(note)
         else:
             roles = self._roles(problem, S, v_contact)
-            split = roles.split
             attempt = self._attempt(problem, roles)
             qdot, iterations = attempt.qdot, attempt.iterations
             if attempt.message:
@@ -143,48 +203,85 @@ class SafetySolver(ABC):
             if failure:
                 method, status, fallback = "kkt", "fallback", True
                 notes.append(f"{self.method} failed ({failure}); kkt closed form used")
-                qdot = solve_constrained_lsq(
+                qdot = self.fast_solve(
                     roles.cost_rows, roles.cost_target, roles.constraint_rows,
-                    roles.constraint_target, eps, self.rcond, roles.split,
-                )
-            if problem.has_bounds and (not self.is_qp or fallback):
+                    roles.constraint_target, eps,
+                )  # fmt: skip
+                if qdot is None:
+                    qdot = solve_constrained_lsq(
+                        roles.cost_rows, roles.cost_target, roles.constraint_rows,
+                        roles.constraint_target, eps, self.rcond, roles.split,
+                    )  # fmt: skip
+                else:
+                    roles.mark_full_rank()
+            if bounded and (not self.is_qp or fallback):
                 qdot, alpha, note = scale_into_bounds(qdot, lower, upper)
                 if alpha < 1.0 and not fallback:
                     status = "scaled"
                 notes.append(note)
-            if split.rank_deficient:
+            if roles.rank_deficient:
                 notes.append(
-                    f"hard constraint rank {split.rank} < {split.rows} rows: only its "
+                    f"hard constraint rank {roles.rank} < {roles.rows} rows: only its "
                     "feasible (least-squares) part can be met"
                 )
 
-        if not np.all(np.isfinite(qdot)):
+        # One dot product tells a finite command (the elementwise test only when it is not).
+        if not math.isfinite(float(qdot @ qdot)) and not np.all(np.isfinite(qdot)):
             qdot = np.zeros(problem.n)
             method, status, fallback = "stop", "stopped", True
             notes.append("no finite command: stopped (zero velocity)")
 
-        contact_rank = split.rank if self.priority == "safety" else matrix_rank(S, self.rcond)
-        if self.priority == "safety" or not problem.has_contact:
-            feasible_rhs = split.feasible_rhs(v_contact) if S.shape[0] else v_contact
+        rows = S.shape[0]
+        if rows == 0:
+            contact_rank, rank_deficient, full_contact = 0, False, True
+        elif self.priority == "safety":
+            contact_rank, rank_deficient = roles.rank, roles.rank_deficient
+            full_contact = not rank_deficient
         else:
-            feasible_rhs = split_constraint(S, self.rcond).feasible_rhs(v_contact)
-        contact_error = S @ qdot - v_contact
+            full_contact = full_row_rank(S)
+            contact_rank = rows if full_contact else matrix_rank(S, self.rcond)
+            rank_deficient = roles.rank_deficient
+        if rows:
+            contact_error = (S @ qdot - v_contact).tolist()
+            contact_residual = max(map(abs, contact_error))
+        else:
+            contact_residual = 0.0
+        if full_contact:
+            feasible_residual = contact_residual
+        else:
+            split = roles.split if self.priority == "safety" else split_constraint(S, self.rcond)
+            feasible_residual = float(np.abs(S @ qdot - split.feasible_rhs(v_contact)).max())
+        task_error = problem.J @ qdot - problem.v_task
         return SafetyResult(
             qdot=qdot,
             method=method,
             requested_method=self.method,
             status=status,
-            contact_residual=float(np.abs(contact_error).max(initial=0.0)),
-            task_residual=float(np.linalg.norm(problem.J @ qdot - problem.v_task)),
+            contact_residual=float(contact_residual),
+            task_residual=math.sqrt(float(task_error @ task_error)),
             contact_rank=contact_rank,
-            rank_deficient=split.rank_deficient,
+            rank_deficient=rank_deficient,
             iterations=iterations,
             solve_time=perf_counter() - start,
             fallback=fallback,
             message="; ".join(n for n in notes if n),
-            feasible_contact_residual=float(np.abs(S @ qdot - feasible_rhs).max(initial=0.0)),
+            feasible_contact_residual=float(feasible_residual),
             priority=self.priority,
         )
+
+    def fast_solve(
+        self, A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray, damping: float
+    ) -> np.ndarray | None:
+        """The ``kkt`` minimiser by one LAPACK solve (:mod:`.fast_kkt`), ``None`` if declined.
+
+        Stateless apart from the buffers (the answer never depends on earlier ticks), so a
+        QP's ``kkt`` fallback is bit-identical to the ``kkt`` method on the same problem.
+        """
+        key = (A.shape[0], C.shape[0], A.shape[1])
+        fast = self._fast.get(key)
+        if fast is None:
+            fast = self._fast[key] = FastKKT(*key)
+        return fast.solve(A, b, C, d, damping)
 
     def _roles(self, problem: SafetyProblem, S: np.ndarray, v_contact: np.ndarray) -> Roles:
         if self.priority == "safety":
@@ -192,15 +289,9 @@ class SafetySolver(ABC):
         else:
             hard, target, soft, soft_target = problem.J, problem.v_task, S, v_contact
         return Roles(
-            cost_rows=soft,
-            cost_target=soft_target,
-            constraint_rows=hard,
-            constraint_target=target,
-            damping=problem.regularization,
-            split=split_constraint(hard, self.rcond),
-            lower=problem.qdot_lower,
-            upper=problem.qdot_upper,
-        )
+            soft, soft_target, hard, target, problem.regularization,
+            problem.qdot_lower, problem.qdot_upper, self.rcond,
+        )  # fmt: skip
 
     def _attempt(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         if not self.is_qp:
@@ -221,7 +312,7 @@ class SafetySolver(ABC):
             return "non-finite solution"
         C, d = roles.constraint_rows, roles.constraint_target
         if C.shape[0]:
-            residual = np.abs(C @ x - roles.split.feasible_rhs(d)).max()
+            residual = np.abs(C @ x - roles.feasible_rhs(d)).max()
             if residual > self.constraint_tol:
                 return f"hard-constraint residual {residual:.3g} > {self.constraint_tol:.3g}"
         if roles.lower is not None and np.any(x < roles.lower - self.constraint_tol):

@@ -14,12 +14,23 @@ from wbc.solvers.problem import SafetyProblem
 
 
 class KKTSolver(SafetySolver):
-    """Exact closed form of ``min ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖² s.t. S q̇ = ṗ_c`` (null space)."""
+    """Exact closed form of ``min ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖² s.t. S q̇ = ṗ_c``.
+
+    One LAPACK solve of the KKT system when it is well conditioned (:mod:`.fast_kkt`), else
+    the SVD null-space projection of :mod:`.kkt`, which decides ranks.
+    """
 
     method = "kkt"
 
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
-        qdot = solve_constrained_lsq(
+        qdot = self.fast_solve(
+            roles.cost_rows, roles.cost_target, roles.constraint_rows, roles.constraint_target,
+            roles.damping,
+        )
+        if qdot is not None:  # well conditioned: C has full row rank, same minimiser
+            roles.mark_full_rank()
+            return Attempt(qdot)
+        qdot = solve_constrained_lsq(  # the SVD path decides the ranks
             roles.cost_rows,
             roles.cost_target,
             roles.constraint_rows,

@@ -26,8 +26,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dlange, dpocon, dpotrf
 
 from wbc.linalg import DEFAULT_RCOND, damped_lstsq, numerical_rank
+
+#: A Gram matrix ``C Cᵀ`` whose reciprocal condition estimate is at least this has
+#: ``cond(C) ≲ 10⁶``, far from the rank threshold ``rcond`` (≤ 10⁻⁹ by default) of the SVD.
+GRAM_RCOND = 1e-12
 
 
 @dataclass(frozen=True)
@@ -71,6 +76,23 @@ class ConstraintSplit:
         orthonormal its residual equals the residual on the feasible part.
         """
         return self.range_basis.T @ C, self.range_basis.T @ rhs
+
+
+def full_row_rank(C: np.ndarray) -> bool:
+    """True if ``C`` (K × n) provably has full row rank, by a Cholesky of ``C Cᵀ`` (cheap).
+
+    False means "not shown" (a nearly dependent row, or ``K > n``): the caller then decides
+    the rank by SVD (:func:`split_constraint`). ``K = 0`` counts as full rank.
+    """
+    K, n = C.shape
+    if K == 0:
+        return True
+    if K > n:
+        return False
+    gram = C @ C.T
+    norm = dlange("1", gram)
+    factor, info = dpotrf(gram, overwrite_a=1)
+    return info == 0 and norm > 0.0 and dpocon(factor, norm)[0] >= GRAM_RCOND
 
 
 def split_constraint(C: np.ndarray, rcond: float = DEFAULT_RCOND) -> ConstraintSplit:

@@ -27,6 +27,9 @@ def _finite(name: str, arr: np.ndarray) -> None:
         raise ValueError(f"{name} contains NaN or inf")
 
 
+_CONTACT_FIELDS = ("J_contact", "upstream", "axes", "v_contact")
+
+
 @dataclass(frozen=True)
 class ContactRows:
     """One contact's share of the constraint: ``Vᵀ J* q̇ = ṗ_c`` (validated)."""
@@ -194,6 +197,56 @@ class SafetyProblem:
             _finite(f"{tag}: v_contact", vc)
             out.append(ContactRows(Jstar, upstream, ax, vc))
         return tuple(out)
+
+    @classmethod
+    def trusted(
+        cls,
+        J: np.ndarray,
+        v_task: np.ndarray,
+        contacts: tuple[ContactRows, ...],
+        rows: np.ndarray,
+        rhs: np.ndarray,
+        regularization: float,
+        qdot_lower: np.ndarray | None = None,
+        qdot_upper: np.ndarray | None = None,
+    ) -> SafetyProblem:
+        """A problem from inputs the caller has already validated: no checks, no copies.
+
+        For the controller's per-tick problem (its ``J``, ``J*`` come from Pinocchio, its
+        velocities and bounds from its own validated state); ~1 µs instead of ~50 µs for the
+        validating constructor, which stays the one for user input.
+
+        Args:
+            J, v_task: as for the constructor (float arrays of the right shapes).
+            contacts: one :class:`ContactRows` per contact (``upstream``/``axes`` int arrays).
+            rows, rhs: the stacked ``S`` and ``ṗ_c`` of those contacts (``(0, n)``/``(0,)``
+                without contact).
+            regularization: ``ε ≥ 0``.
+            qdot_lower, qdot_upper: bounds (n) or ``None``; ``lower ≤ upper``, no NaN.
+        """
+        problem = object.__new__(cls)
+        put = object.__setattr__
+        put(problem, "J", J)
+        put(problem, "v_task", v_task)
+        if len(contacts) == 1:
+            c = contacts[0]
+            fields = (c.J_contact, c.upstream, c.axes, c.v_contact)
+        elif contacts:
+            fields = tuple(tuple(getattr(c, f) for c in contacts) for f in _CONTACT_FIELDS)
+        else:
+            fields = (None, None, None, None)
+        names = ("J_contact", "n_upstream", "contact_axes", "v_contact")
+        for name, value in zip(names, fields, strict=True):
+            put(problem, name, value)
+        put(problem, "regularization", regularization)
+        put(problem, "qdot_lower", qdot_lower)
+        put(problem, "qdot_upper", qdot_upper)
+        put(problem, "contacts", contacts)
+        rows.flags.writeable = False
+        rhs.flags.writeable = False
+        put(problem, "_contact_rows", rows)
+        put(problem, "_contact_rhs", rhs)
+        return problem
 
     # ------------------------------------------------------------------ shorthands
     @property

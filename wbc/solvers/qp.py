@@ -26,8 +26,7 @@ QP_INFINITY = 1e20
 def qp_structure(roles: Roles) -> tuple[int, int, bool]:
     """``(n, n_eq, bounded)``: what fixes the shapes (and sparsity) of the QP."""
     n = roles.cost_rows.shape[1]
-    split = roles.split
-    n_eq = split.rank if split.rank_deficient else split.rows
+    n_eq = roles.rank
     return n, n_eq, roles.lower is not None or roles.upper is not None
 
 
@@ -52,7 +51,7 @@ class QPWorkspace:
         np.matmul(A_cost.T, b_cost, out=self.g)
         np.negative(self.g, out=self.g)
         C, d = roles.constraint_rows, roles.constraint_target
-        if roles.split.rank_deficient:
+        if roles.rank_deficient:
             C, d = roles.split.reduced(C, d)
         self.A[...] = C
         self.b[...] = d
