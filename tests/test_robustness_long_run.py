@@ -203,7 +203,7 @@ def test_zero_force_means_the_arm_comes_to_rest(method):
     # Known failure of ProxSuite on a redundant arm: with H = JᵀJ + εI, ε = 1e-9, any
     # null-space velocity up to ~eps_abs/ε is optimal within the solver's tolerance, and the
     # warm start carries it from tick to tick: the EE stays still while the joints keep
-    # moving (~5e-3 rad/s measured). Documented in docs/failure_behaviour.md.
+    # moving (~5e-3 rad/s measured). Documented in the README, "Failure behaviour".
     state, speed = rest_speed(method)
     assert state < 1e-6
     assert speed < 1e-5
