@@ -216,7 +216,7 @@ class Robot:
         J6 = pin.getFrameJacobian(
             self.model, self.data, self._ee_frame_id, pin.LOCAL_WORLD_ALIGNED
         )
-        return J6[self._axes]
+        return J6 if self._axes.size == 6 else J6[self._axes]
 
     def equivalent_point(self, link: int | str, q: np.ndarray | None = None) -> np.ndarray:
         """World position of the paper's equivalent point of link ``i`` (Section 4.1.2).
@@ -266,13 +266,20 @@ class Robot:
             point_world = np.asarray(point, dtype=float)
             if point_world.shape != (3,) or not np.all(np.isfinite(point_world)):
                 raise ValueError(f"contact point must be a finite 3-vector, got {point!r}")
+        return self.point_jacobian(i, point_world), self._support[i - 1].copy()
+
+    def point_jacobian(self, joint: int, point: np.ndarray) -> np.ndarray:
+        """``J*`` (m × n) of a world point fixed on link ``joint``, from the last :meth:`update`.
+
+        The unchecked core of :meth:`contact_jacobian` for callers that have validated
+        ``joint`` (1-based index) and ``point`` (finite 3-vector), e.g. the controller's tick.
+        """
         # Jacobian of joint i's frame, shifted to the point, in world-aligned axes.
-        J6 = pin.getJointJacobian(self.model, self.data, i, pin.LOCAL_WORLD_ALIGNED)
-        offset = point_world - self.data.oMi[i].translation
-        J = J6.copy()
+        J = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED)
+        offset = point - self.data.oMi[joint].translation
         # v_point = v_joint + ω × r = v_joint − [r]× ω (np.cross costs ~10× this product).
-        J[:3] = J6[:3] - pin.skew(offset) @ J6[3:]
-        return J[self._axes], self._support[i - 1].copy()
+        J[:3] -= pin.skew(offset) @ J[3:]
+        return J if self._axes.size == 6 else J[self._axes]
 
 
 def load_robot(

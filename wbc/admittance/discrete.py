@@ -165,12 +165,19 @@ def spring_step(
     ``v + T_s/m (f − c v − k x)`` (Eq. 22 extended by the spring). Inputs are trusted.
     """
     out = []
+    # Axes with the same (m, c, k) share their coefficients: with Eq. 16's equal stiffness
+    # per group that is one exponential per group (linear, angular), not one per axis.
+    seen: dict[tuple[float, float, float], tuple[float, float, float]] = {}
     for m, c, k, x, v, f in zip(mass, damping, stiffness, error, velocity, force, strict=True):
         if euler:
             out.append(v + period / m * (f - c * v - k * x))
-        else:
-            a_x, a_v, b = spring_zoh_scalar(m, c, k, period)
-            out.append(a_x * x + a_v * v + b * f)
+            continue
+        key = (m, c, k)
+        coefficients = seen.get(key)
+        if coefficients is None:
+            coefficients = seen[key] = spring_zoh_scalar(m, c, k, period)
+        a_x, a_v, b = coefficients
+        out.append(a_x * x + a_v * v + b * f)
     return out
 
 

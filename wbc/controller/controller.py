@@ -19,11 +19,13 @@ Per tick:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
+import pinocchio as pin
 
-from wbc.admittance.autonomous import VariableStiffness, reference_damping
+from wbc.admittance.autonomous import VariableStiffness
 from wbc.admittance.contact import ContactAdmittance
 from wbc.admittance.cooperative import (
     ForceRateFilter,
@@ -39,6 +41,7 @@ from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.parameters import AxisParameters, joint_bounds
 from wbc.robot import Robot
 from wbc.solvers import SafetyProblem, make_solver
+from wbc.solvers.problem import DEFAULT_REGULARIZATION, ContactRows
 
 MODES = ("cooperative", "autonomous")
 
@@ -92,11 +95,30 @@ class UnifiedController:
         self._euler = cfg.discretization == "euler"
         self._vel_lo, self._vel_hi, self._pos_lo, self._pos_hi = joint_bounds(robot)
         self._solver = make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
-        self._regularization = {} if cfg.regularization is None else {
-            "regularization": cfg.regularization
-        }
+        self._eps = (
+            DEFAULT_REGULARIZATION if cfg.regularization is None else float(cfg.regularization)
+        )
+        # Per-tick constants, built once (the tick only reads them).
+        self._n = robot.nv
+        self._two_zeta = 2.0 * cfg.zeta
         self._zeros = np.zeros(m)
+        self._zero_list = [0.0] * m
         self._c_vi = np.zeros(m)
+        self._k = k = len(params.contact_axes)
+        self._axes_array = np.array(params.contact_axes)
+        self._axes_array.flags.writeable = False
+        # V selects the first k axes (x, y[, z]): a slice, so that S = Vᵀ J* is a view.
+        self._contact_index = (
+            slice(0, k) if params.contact_axes == tuple(range(k)) else list(params.contact_axes)
+        )
+        self._no_rows, self._no_rhs = np.zeros((0, robot.nv)), np.zeros(0)
+        self._rows: list[np.ndarray] = []
+        self._link_index: dict[int | str, int] = {}
+        self._upstream: dict[int, np.ndarray] = {}
+        self._target_memo: tuple[object, object, Goal] | None = None
+        self._critical_key: list[float] | None = None
+        self._critical_cache: tuple[np.ndarray, np.ndarray] = (self._zeros, self._zeros)
+        self._critical_lists: tuple[list[float], list[float]] = ([], [])
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -145,29 +167,34 @@ class UnifiedController:
                 wrong shapes, unknown link, a link reported twice, or a missing target in
                 autonomous mode. The state is then unchanged.
         """
-        robot, cfg, params, m = self.robot, self.config, self._p, self._m
+        robot, cfg, m = self.robot, self.config, self._m
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        q = self._joint_vector(q, "q")
-        qdot = self._joint_vector(qdot, "qdot")
+        q = self._vector(q, "q", self._n)
+        qdot = self._vector(qdot, "qdot", self._n)
         force = self._zeros if ee_force is None else self._vector(ee_force, "ee_force")
         task = None if task_velocity is None else self._vector(task_velocity, "task_velocity")
         autonomous = mode == "autonomous"
-        goal = parse_target(robot, target) if autonomous or target is not None else None
-        if goal is not None:
-            self._vector(goal.position, "target", goal.position.size)
-        reports = self._resolve(contacts)
+        goal, memo = self._parse_goal(target) if autonomous or target is not None else (None, None)
+        reports, new_links = self._resolve(contacts) if contacts else ({}, None)
+        # Every input is valid: only now may the memos learn from it.
+        if memo is not None:
+            self._target_memo = memo
+        if new_links:
+            self._link_index.update(new_links)
 
         # Kinematics: touches the robot's data only.
         robot.update(q)
         J = robot.ee_jacobian()
-        placement = robot.ee_placement()
         latched = self._latched
-        if autonomous and robot.m == 6 and goal.rotation is None and not (
-            goal.same_as(self._goal) and latched is not None
-        ):
-            latched = placement.rotation.copy()
-        error = goal_error(robot, placement, goal, latched) if autonomous else self._zeros
+        if autonomous:
+            placement = robot.ee_placement()
+            same_goal = goal is self._goal or goal.same_as(self._goal)
+            if m == 6 and goal.rotation is None and not (same_goal and latched is not None):
+                latched = placement.rotation.copy()
+            error = goal_error(robot, placement, goal, latched)
+        else:
+            error = self._zeros
 
         # ---- from here on the state changes.
         if autonomous:
@@ -175,54 +202,66 @@ class UnifiedController:
         rate = self._rate.update(force)
         human = self._human.update(self._period * (J @ qdot), force)
         c_vi = intention_damping(
-            params.nominal_damping, params.intention_gain, self._velocity, rate,
-            params.min_damping, params.max_damping, out=self._c_vi,
-        )
-        critical = self._critical(human)
-        stable = (1.0 + cfg.cooperative.stability_margin) * critical
+            self._p.nominal_damping, self._p.intention_gain, self._velocity, rate,
+            self._p.min_damping, self._p.max_damping, out=self._c_vi,
+        )  # fmt: skip
+        critical, stable = self._critical(human)
         if autonomous:
-            stiffness = np.array(self._stiffness(error))
-            c_ref = reference_damping(stiffness, params.mass, cfg.zeta)
-            damping = c_ref  # Eq. 46 with H = 1
+            stiffness = self._stiffness(error)
+            # Eq. 8 (Eq. 46 with H = 1), on Python floats: m ≤ 6 axes.
+            damping = [
+                self._two_zeta * math.sqrt(k * mass)
+                for k, mass in zip(stiffness, self._mass_list, strict=True)
+            ]
+            c_ref = np.array(damping)
         else:
-            stiffness, c_ref = np.zeros(m), np.zeros(m)
-            damping = c_vi  # Eq. 46 with H = 0
+            stiffness, c_ref = self._zero_list, np.zeros(m)
+            damping = c_vi.tolist()  # Eq. 46 with H = 0
         delta: int | np.ndarray = 1
         if cfg.cooperative.stability:
-            keep = damping >= critical  # pivots of the diagonal D (Eqs. 2–4, G = I)
+            critical_list, stable_list = self._critical_lists
+            # Pivots of the diagonal D (Eqs. 2–4, G = I).
+            keep = [c >= c_c for c, c_c in zip(damping, critical_list, strict=True)]
             if cfg.cooperative.per_axis_switch:
-                delta = keep.astype(int)
-                damping = np.where(keep, damping, stable)
+                delta = np.array(keep, dtype=int)
+                damping = [
+                    c if k else c_s for c, k, c_s in zip(damping, keep, stable_list, strict=True)
+                ]
             else:
-                delta = int(keep.all())
-                damping = damping.copy() if delta else stable.copy()
-        else:
-            damping = damping.copy()
+                delta = int(all(keep))
+                damping = damping if delta else stable_list
         if task is not None:
             velocity = task.copy()
         else:
             velocity = np.array(spring_step(
-                self._mass_list, damping.tolist(), stiffness.tolist(), self._period,
-                error.tolist(), self._velocity.tolist(), force.tolist(), self._euler,
-            ))
+                self._mass_list, damping, stiffness, self._period, error.tolist(),
+                self._velocity.tolist(), force.tolist(), self._euler,
+            ))  # fmt: skip
         self._velocity = velocity
 
-        states, problem_rows = self._update_contacts(reports, qdot) if cfg.react_to_contacts else (
-            (), None
-        )
-        problem = SafetyProblem(
-            J, velocity, *(problem_rows or (None, None, None, None)),
-            qdot_lower=self._lower(q), qdot_upper=self._upper(q), **self._regularization,
-        ) if cfg.joint_limits else SafetyProblem(
-            J, velocity, *(problem_rows or (None, None, None, None)), **self._regularization
+        if cfg.react_to_contacts and (reports or self._contacts):
+            states, problem_contacts = self._update_contacts(reports, qdot)
+        else:
+            states, problem_contacts = (), ()
+        if len(problem_contacts) == 1:
+            rows, rhs = self._rows[0], problem_contacts[0].v_contact
+        elif problem_contacts:
+            rows = np.vstack(self._rows)
+            rhs = np.concatenate([c.v_contact for c in problem_contacts])
+        else:
+            rows, rhs = self._no_rows, self._no_rhs
+        lower, upper = self._bounds(q) if cfg.joint_limits else (None, None)
+        problem = SafetyProblem.trusted(
+            J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper
         )
         result = self._solver.solve(problem)
         return Command(
             qdot=result.qdot, mode=mode, ee_velocity=velocity.copy(), heaviside=int(autonomous),
-            delta=delta, damping=damping, intention_damping=c_vi.copy(),
-            reference_damping=c_ref, critical_damping=critical, stability_damping=stable,
-            stiffness=stiffness, human_stiffness=human.copy(), goal_error=np.array(error),
-            contacts=states, solve=result,
+            delta=delta, damping=np.array(damping), intention_damping=c_vi.copy(),
+            reference_damping=c_ref, critical_damping=critical.copy(),
+            stability_damping=stable.copy(), stiffness=np.array(stiffness),
+            human_stiffness=human.copy(), goal_error=np.array(error), contacts=states,
+            solve=result,
         )
 
     # ------------------------------------------------------------------ helpers
@@ -234,63 +273,100 @@ class UnifiedController:
             raise ValueError(f"{name} must be a {size}-vector, got {value!r}") from exc
         if arr.shape != (size,):
             raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+        # One reduction accepts the usual input (NaN compares False); the errors are told apart
+        # only on the way out.
+        if np.abs(arr).max() <= MAGNITUDE_LIMIT:
+            return arr
         if not np.isfinite(arr).all():
             raise ValueError(f"{name} contains NaN or inf: {arr}")
-        if np.abs(arr).max(initial=0.0) > MAGNITUDE_LIMIT:
-            raise ValueError(f"{name} has entries beyond ±{MAGNITUDE_LIMIT:g}: {arr}")
-        return arr
+        raise ValueError(f"{name} has entries beyond ±{MAGNITUDE_LIMIT:g}: {arr}")
 
-    def _joint_vector(self, value: object, name: str) -> np.ndarray:
-        return self._vector(value, name, self.robot.nv)
+    def _parse_goal(self, target: object) -> tuple[Goal, tuple[object, object, Goal] | None]:
+        """:func:`parse_target`, memoised while the same array or SE3 keeps its values.
 
-    def _resolve(self, contacts: Sequence[Contact]) -> dict[int, Contact]:
+        Returns the goal and the memo entry to store once the whole tick is known valid.
+        """
+        memo = self._target_memo
+        if memo is not None and target is memo[0] and _snapshot(target) == memo[1]:
+            return memo[2], None
+        goal = parse_target(self.robot, target)
+        self._vector(goal.position, "target", goal.position.size)
+        snapshot = _snapshot(target)
+        return goal, None if snapshot is None else (target, snapshot, goal)
+
+    def _resolve(
+        self, contacts: Sequence[Contact]
+    ) -> tuple[dict[int, Contact], dict[int | str, int]]:
+        """Contacts by link index, and the link names/indices not yet in the memo."""
         if isinstance(contacts, Contact):
             contacts = (contacts,)
         reports: dict[int, Contact] = {}
+        new_links: dict[int | str, int] = {}
         for c in contacts:
             if not isinstance(c, Contact):
                 raise ValueError(f"contacts must be wbc.Contact objects, got {type(c).__name__}")
-            link = self.robot.link_index(c.link)
+            link = self._link_index.get(c.link)
+            if link is None:
+                link = new_links[c.link] = self.robot.link_index(c.link)
             self._vector(c.force, f"contact force on link {c.link!r}", 3)
             if c.point is not None:
                 self._vector(c.point, f"contact point on link {c.link!r}", 3)
             if link in reports:
                 raise ValueError(f"link {c.link!r} reported twice: give one resultant per link")
             reports[link] = c
-        return reports
+        return reports, new_links
 
-    def _critical(self, human: np.ndarray) -> np.ndarray:
+    def _critical(self, human: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``C_c`` and ``C_s`` per axis; recomputed only when the ``k_h`` estimate moved."""
+        key = human.tolist()
+        if key == self._critical_key:
+            return self._critical_cache
         if len(self._tables) == 1:
-            return self._tables[0][1](self._p.mass, human)
-        out = np.empty(self._m)
-        for axes, table in self._tables:
-            out[axes] = table(self._p.mass[axes], human[axes])
-        return out
+            critical = self._tables[0][1](self._p.mass, human)
+        else:
+            critical = np.empty(self._m)
+            for axes, table in self._tables:
+                critical[axes] = table(self._p.mass[axes], human[axes])
+        stable = (1.0 + self.config.cooperative.stability_margin) * critical
+        self._critical_key = key
+        self._critical_cache = (critical, stable)
+        self._critical_lists = (critical.tolist(), stable.tolist())
+        return critical, stable
 
-    def _lower(self, q: np.ndarray) -> np.ndarray:
-        lower = np.maximum(self._vel_lo, (self._pos_lo - q) / self._period)
-        return np.minimum(lower, self._vel_hi)
+    def _bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Velocity bounds: URDF speed limits and the position limits over one period."""
+        lower = np.subtract(self._pos_lo, q)
+        lower /= self._period
+        np.maximum(lower, self._vel_lo, out=lower)
+        np.minimum(lower, self._vel_hi, out=lower)
+        upper = np.subtract(self._pos_hi, q)
+        upper /= self._period
+        np.minimum(upper, self._vel_hi, out=upper)
+        np.maximum(upper, lower, out=upper)
+        return lower, upper
 
-    def _upper(self, q: np.ndarray) -> np.ndarray:
-        upper = np.minimum(self._vel_hi, (self._pos_hi - q) / self._period)
-        return np.maximum(upper, self._lower(q))
+    def _update_contacts(
+        self, reports: dict[int, Contact], qdot: np.ndarray
+    ) -> tuple[tuple[ContactState, ...], tuple[ContactRows, ...]]:
+        """Onset, update and release of the contact admittances; their rows for the solve.
 
-    def _update_contacts(self, reports: dict[int, Contact], qdot: np.ndarray):
-        """Onset, update and release of the contact admittances; rows for the solve."""
-        cfg, robot, axes = self.config, self.robot, self._p.contact_axes
+        Also leaves each contact's ``S = Vᵀ J*`` in ``self._rows`` (views of ``J*``).
+        """
+        cfg, robot, axes, k = self.config, self.robot, self._p.contact_axes, self._k
         rule = cfg.contact_release
         data = robot.data
-        states, rows = [], ([], [], [], [])
-        for link in sorted(set(self._contacts) | set(reports)):
+        states, contacts, self._rows = [], [], []
+        links = sorted(set(self._contacts) | set(reports)) if self._contacts else sorted(reports)
+        for link in links:
             report = reports.get(link)
             active = self._contacts.get(link)
-            f_c = None if report is None else report.force[list(axes)]
+            f_c = None if report is None else report.force[self._contact_index].copy()
             if active is None:
-                if f_c is None or float(np.linalg.norm(f_c)) <= rule.force_threshold:
+                if f_c is None or math.sqrt(float(f_c @ f_c)) <= rule.force_threshold:
                     continue
                 active = _ActiveContact(
                     ContactAdmittance(
-                        self._p.contact_mass, self._p.contact_damping, self._period, len(axes),
+                        self._p.contact_mass, self._p.contact_damping, self._period, k,
                         cfg.discretization, rule.force_threshold, rule.hold_time,
                         rule.release_speed,
                     ),
@@ -307,18 +383,32 @@ class UnifiedController:
                 robot.equivalent_point(link) if active.local_point is None
                 else data.oMi[link].act(active.local_point)
             )
-            J_star, upstream = robot.contact_jacobian(link, point)
+            J_star = robot.point_jacobian(link, point)
             if onset:
-                active.admittance.start((J_star @ qdot)[list(axes)])  # Vᵀ J_c q̇
+                active.admittance.start(J_star[self._contact_index] @ qdot)  # Vᵀ J_c q̇
                 self._contacts[link] = active
             velocity = active.admittance.step(f_c)
             if active.admittance.released:
                 del self._contacts[link]
                 continue
+            velocity = velocity.copy()
             states.append(ContactState(
-                link, point, axes, np.zeros(len(axes)) if f_c is None else f_c,
-                velocity.copy(), onset, active.admittance.ticks,
-            ))
-            for bucket, item in zip(rows, (J_star, upstream, axes, velocity.copy()), strict=True):
-                bucket.append(item)
-        return tuple(states), (rows if states else None)
+                link, point, axes, np.zeros(k) if f_c is None else f_c, velocity.copy(),
+                onset, active.admittance.ticks,
+            ))  # fmt: skip
+            upstream = self._upstream.get(link)
+            if upstream is None:
+                upstream = self._upstream[link] = robot.upstream_joints(link)
+                upstream.flags.writeable = False
+            contacts.append(ContactRows(J_star, upstream, self._axes_array, velocity))
+            self._rows.append(J_star[self._contact_index])
+        return tuple(states), tuple(contacts)
+
+
+def _snapshot(target: object) -> object:
+    """The values of an array or SE3 target (to tell an unchanged goal cheaply), else None."""
+    if isinstance(target, np.ndarray):
+        return target.tolist()
+    if isinstance(target, pin.SE3):
+        return target.translation.tolist(), target.rotation.tolist()
+    return None
