@@ -63,6 +63,7 @@ class Robot:
     _link_frame_ids: tuple[int, ...] = field(init=False, repr=False)
     _child_joint: tuple[int, ...] = field(init=False, repr=False)
     _support: tuple[np.ndarray, ...] = field(init=False, repr=False)
+    _ee_parent_joint: int = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.model.nq != self.model.nv:
@@ -80,6 +81,7 @@ class Robot:
                 f"{sorted(m for k, m in OPERATIONAL_AXES if k == self.kind)})"
             )
         self._ee_frame_id = self.model.getFrameId(self.ee_frame)
+        self._ee_parent_joint = int(self.model.frames[self._ee_frame_id].parentJoint)
         self._axes = np.array(OPERATIONAL_AXES[key], dtype=int)
         # Link i is the body whose parent joint is joint i (Pinocchio joint ids start at 1).
         ids = []
@@ -231,7 +233,7 @@ class Robot:
         child = self._child_joint[i - 1]
         if child > 0:
             return self.data.oMi[child].translation.copy()
-        if self.model.frames[self._ee_frame_id].parentJoint == i:
+        if self._ee_parent_joint == i:
             return self.data.oMf[self._ee_frame_id].translation.copy()
         return self.data.oMi[i].translation.copy()
 

@@ -102,8 +102,12 @@ class VariableStiffness:
         values = error.tolist()
         out = list(self._cap_list)
         for axes, numerator in self._group_lists:  # one or two groups (linear, angular)
-            d2 = sum(values[i] * values[i] for i in axes)
+            d2 = 0.0
+            for i in axes:  # a plain loop: a generator in sum() costs ~3× as much per tick
+                d2 += values[i] * values[i]
             if d2 > 0.0:
                 for i in axes:
-                    out[i] = min(numerator[i] / d2, out[i])
+                    k = numerator[i] / d2
+                    if k < out[i]:
+                        out[i] = k
         return out

@@ -35,7 +35,9 @@ def intention_damping(
     out = np.multiply(np.sign(velocity), force_rate, out=out)
     out *= -gain
     out += nominal
-    return np.clip(out, lower, upper, out=out)
+    # np.maximum/np.minimum, not np.clip: the same values at a fraction of the call cost.
+    np.maximum(out, lower, out=out)
+    return np.minimum(out, upper, out=out)
 
 
 class ForceRateFilter:
@@ -105,6 +107,7 @@ class HumanStiffnessEstimator:
         self._phi = np.zeros(size)
         self._gain = np.zeros(size)
         self._err = np.zeros(size)
+        self._scratch = np.zeros(size)
 
     def reset(self) -> None:
         self.estimate[:] = self._initial
@@ -116,12 +119,17 @@ class HumanStiffnessEstimator:
             phi, gain, err = self._phi, self._gain, self._err
             np.subtract(self._prev_p, position, out=phi)  # φ = −Δp
             np.subtract(force, self._prev_f, out=err)  # Δf
-            err -= phi * self.estimate
+            err -= np.multiply(phi, self.estimate, out=self._scratch)
             np.multiply(self._P, phi, out=gain)
-            gain /= self._lambda + phi * gain
-            self.estimate += gain * err
-            np.clip(self.estimate, self._lower, self._upper, out=self.estimate)
-            self._P *= 1.0 - gain * phi
+            denominator = np.multiply(phi, gain, out=self._scratch)
+            denominator += self._lambda
+            gain /= denominator
+            self.estimate += np.multiply(gain, err, out=self._scratch)
+            np.maximum(self.estimate, self._lower, out=self.estimate)  # clamp (not np.clip:
+            np.minimum(self.estimate, self._upper, out=self.estimate)  # ~10× its call cost)
+            decay = np.multiply(gain, phi, out=self._scratch)
+            np.subtract(1.0, decay, out=decay)
+            self._P *= decay
             self._P /= self._lambda
             np.minimum(self._P, self._p_max, out=self._P)
         self._prev_p[:] = position

@@ -308,8 +308,11 @@ class UnifiedController:
             link = self._link_index.get(c.link)
             if link is None:
                 link = new_links[c.link] = self.robot.link_index(c.link)
-            self._vector(c.force, f"contact force on link {c.link!r}", 3)
-            if c.point is not None:
+            # Contact already checked shape and finiteness; the magnitude check is inlined so
+            # that the error's name is formatted only on the way out.
+            if not np.abs(c.force).max() <= MAGNITUDE_LIMIT:
+                self._vector(c.force, f"contact force on link {c.link!r}", 3)
+            if c.point is not None and not np.abs(c.point).max() <= MAGNITUDE_LIMIT:
                 self._vector(c.point, f"contact point on link {c.link!r}", 3)
             if link in reports:
                 raise ValueError(f"link {c.link!r} reported twice: give one resultant per link")
@@ -406,9 +409,12 @@ class UnifiedController:
 
 
 def _snapshot(target: object) -> object:
-    """The values of an array or SE3 target (to tell an unchanged goal cheaply), else None."""
+    """The values of an array or SE3 target (to tell an unchanged goal cheaply), else None.
+
+    An SE3 snapshot is a copy, compared with Pinocchio's exact ``==`` (~0.1 µs).
+    """
     if isinstance(target, np.ndarray):
         return target.tolist()
     if isinstance(target, pin.SE3):
-        return target.translation.tolist(), target.rotation.tolist()
+        return target.copy()
     return None

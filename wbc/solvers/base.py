@@ -118,10 +118,11 @@ def scale_into_bounds(
     and the EE velocities (``S (α q̇) = α ṗ_c``): the reaction slows down but does not turn.
     If the bounds exclude zero (no ``α`` works) the command is clipped instead.
     """
+    # The usual tick is inside: two comparisons decide it before any array is built.
+    if (lower is None or (qdot >= lower).all()) and (upper is None or (qdot <= upper).all()):
+        return qdot, 1.0, ""
     lo = np.full_like(qdot, -np.inf) if lower is None else lower
     hi = np.full_like(qdot, np.inf) if upper is None else upper
-    if np.all(qdot >= lo) and np.all(qdot <= hi):
-        return qdot, 1.0, ""
     if np.any(lo > 0.0) or np.any(hi < 0.0):
         return np.clip(qdot, lo, hi), 0.0, "bounds exclude zero velocity: command clipped"
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -4,10 +4,11 @@ The QP (DESIGN §5, the user's variant of Eq. 40) is
 
     min_q̇  ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²   s.t.   S q̇ = ṗ_c,     S = Vᵀ J*.
 
-Write the SVD of the constraint rows ``S = U_r Σ_r V_rᵀ`` (rank ``r``, numerical threshold
-``rcond``) and ``N`` an orthonormal basis of ``ker S``. Every solution of the least-squares
-constraint ``min ‖S q̇ − ṗ_c‖`` is ``q̇ = q̇₀ + N z`` with ``q̇₀ = S⁺ ṗ_c = V_r Σ_r⁻¹ U_rᵀ ṗ_c``;
-when ``ṗ_c ∈ range(S)`` (always, if ``S`` has full row rank) this is the exact constraint.
+Write the (thin) SVD of the constraint rows ``S = U_r Σ_r V_rᵀ`` (rank ``r``, numerical
+threshold ``rcond``) and ``N`` an orthonormal basis of ``ker S``. Every solution of the
+least-squares constraint ``min ‖S q̇ − ṗ_c‖`` is ``q̇ = q̇₀ + N z`` with
+``q̇₀ = S⁺ ṗ_c = V_r Σ_r⁻¹ U_rᵀ ṗ_c``; when ``ṗ_c ∈ range(S)`` (always, if ``S`` has full
+row rank) this is the exact constraint.
 Because ``q̇₀ ⊥ N z``, ``‖q̇‖² = ‖q̇₀‖² + ‖z‖²`` and the cost becomes
 
     min_z  ½‖(J N) z − (ṗ_o − J q̇₀)‖² + ½ε‖z‖²   →   z = (J N)^I (ṗ_o − J q̇₀),
@@ -24,6 +25,7 @@ The same function solves the task-priority variant with the roles swapped
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.linalg.lapack import dlange, dpocon, dpotrf
@@ -44,14 +46,14 @@ class ConstraintSplit:
         range_basis: ``U_r`` (K × r), orthonormal basis of ``range(C)``.
         singular_values: ``σ_1 ≥ … ≥ σ_r > 0``.
         row_basis: ``V_r`` (n × r), orthonormal basis of ``C``'s row space.
-        null_basis: ``N`` (n × (n − r)), orthonormal basis of ``ker C``.
+        matrix: ``C`` itself (the null-space basis is derived from it on demand).
     """
 
     rank: int
     range_basis: np.ndarray
     singular_values: np.ndarray
     row_basis: np.ndarray
-    null_basis: np.ndarray
+    matrix: np.ndarray
 
     @property
     def rows(self) -> int:
@@ -60,6 +62,14 @@ class ConstraintSplit:
     @property
     def rank_deficient(self) -> bool:
         return self.rank < self.rows
+
+    @cached_property
+    def null_basis(self) -> np.ndarray:
+        """``N`` (n × (n − r)), orthonormal basis of ``ker C`` (a full SVD, on first use)."""
+        n = self.matrix.shape[1]
+        if self.matrix.shape[0] == 0:
+            return np.eye(n)
+        return np.linalg.svd(self.matrix, full_matrices=True)[2][self.rank :].T
 
     def min_norm_solution(self, rhs: np.ndarray) -> np.ndarray:
         """``C⁺ d``: the minimum-norm least-squares solution of ``C x = d``."""
@@ -76,6 +86,10 @@ class ConstraintSplit:
         orthonormal its residual equals the residual on the feasible part.
         """
         return self.range_basis.T @ C, self.range_basis.T @ rhs
+
+    def project_out(self, A: np.ndarray) -> np.ndarray:
+        """``A P`` with ``P = I − V_r V_rᵀ`` the projector onto ``ker C`` (= ``A N Nᵀ``)."""
+        return A - (A @ self.row_basis) @ self.row_basis.T
 
 
 def full_row_rank(C: np.ndarray) -> bool:
@@ -96,13 +110,13 @@ def full_row_rank(C: np.ndarray) -> bool:
 
 
 def split_constraint(C: np.ndarray, rcond: float = DEFAULT_RCOND) -> ConstraintSplit:
-    """SVD split of ``C`` (K × n); ``K = 0`` gives rank 0 and ``N = I``."""
+    """Thin SVD split of ``C`` (K × n); ``K = 0`` gives rank 0 (and ``N = I``)."""
     K, n = C.shape
     if K == 0:
-        return ConstraintSplit(0, np.zeros((0, 0)), np.zeros(0), np.zeros((n, 0)), np.eye(n))
-    U, s, Vt = np.linalg.svd(C, full_matrices=True)
+        return ConstraintSplit(0, np.zeros((0, 0)), np.zeros(0), np.zeros((n, 0)), C)
+    U, s, Vt = np.linalg.svd(C, full_matrices=False)
     r = numerical_rank(s, rcond)
-    return ConstraintSplit(r, U[:, :r], s[:r], Vt[:r].T, Vt[r:].T)
+    return ConstraintSplit(r, U[:, :r], s[:r], Vt[:r].T, C)
 
 
 def solve_constrained_lsq(
@@ -116,6 +130,10 @@ def solve_constrained_lsq(
 ) -> np.ndarray:
     """``argmin ½‖A x − b‖² + ½ε‖x‖²`` over the least-squares solutions of ``C x = d``.
 
+    The null-space step ``N (A N)^I r`` is computed as ``(A P)^I r`` with the projector
+    ``P = N Nᵀ = I − V_r V_rᵀ``: the same singular values (``A P = (A N) Nᵀ``, plus exact
+    zeros that the rank threshold drops), the same minimiser, and no ``n × n`` basis.
+
     Args:
         A, b: soft task (cost) rows and target.
         C, d: hard constraint rows and target.
@@ -125,8 +143,7 @@ def solve_constrained_lsq(
     """
     sp = split if split is not None else split_constraint(C, rcond)
     x0 = sp.min_norm_solution(d)
-    N = sp.null_basis
-    if N.shape[1] == 0:
+    if sp.rank == A.shape[1]:
         return x0
-    z = damped_lstsq(A @ N, b - A @ x0, damping, rcond)
-    return x0 + N @ z
+    z = damped_lstsq(sp.project_out(A), b - A @ x0, damping, rcond)
+    return x0 + z

@@ -225,9 +225,6 @@ class SafetyProblem:
             qdot_lower, qdot_upper: bounds (n) or ``None``; ``lower ≤ upper``, no NaN.
         """
         problem = object.__new__(cls)
-        put = object.__setattr__
-        put(problem, "J", J)
-        put(problem, "v_task", v_task)
         if len(contacts) == 1:
             c = contacts[0]
             fields = (c.J_contact, c.upstream, c.axes, c.v_contact)
@@ -235,17 +232,15 @@ class SafetyProblem:
             fields = tuple(tuple(getattr(c, f) for c in contacts) for f in _CONTACT_FIELDS)
         else:
             fields = (None, None, None, None)
-        names = ("J_contact", "n_upstream", "contact_axes", "v_contact")
-        for name, value in zip(names, fields, strict=True):
-            put(problem, name, value)
-        put(problem, "regularization", regularization)
-        put(problem, "qdot_lower", qdot_lower)
-        put(problem, "qdot_upper", qdot_upper)
-        put(problem, "contacts", contacts)
         rows.flags.writeable = False
         rhs.flags.writeable = False
-        put(problem, "_contact_rows", rows)
-        put(problem, "_contact_rhs", rhs)
+        # One dict update instead of a frozen __setattr__ per field (same attributes).
+        vars(problem).update(
+            J=J, v_task=v_task, J_contact=fields[0], n_upstream=fields[1],
+            contact_axes=fields[2], v_contact=fields[3], regularization=regularization,
+            qdot_lower=qdot_lower, qdot_upper=qdot_upper, contacts=contacts,
+            _contact_rows=rows, _contact_rhs=rhs,
+        )  # fmt: skip
         return problem
 
     # ------------------------------------------------------------------ shorthands
