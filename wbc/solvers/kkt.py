@@ -4,7 +4,7 @@ The QP (DESIGN §5, the user's variant of Eq. 40) is
 
     min_q̇  ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²   s.t.   S q̇ = ṗ_c,     S = Vᵀ J*.
 
-Write the (thin) SVD of the constraint rows ``S = U_r Σ_r V_rᵀ`` (rank ``r``, numerical
+Write the SVD of the constraint rows ``S = U_r Σ_r V_rᵀ`` (rank ``r``, numerical
 threshold ``rcond``) and ``N`` an orthonormal basis of ``ker S``. Every solution of the
 least-squares constraint ``min ‖S q̇ − ṗ_c‖`` is ``q̇ = q̇₀ + N z`` with
 ``q̇₀ = S⁺ ṗ_c = V_r Σ_r⁻¹ U_rᵀ ṗ_c``; when ``ṗ_c ∈ range(S)`` (always, if ``S`` has full
@@ -13,10 +13,11 @@ Because ``q̇₀ ⊥ N z``, ``‖q̇‖² = ‖q̇₀‖² + ‖z‖²`` and the
 
     min_z  ½‖(J N) z − (ṗ_o − J q̇₀)‖² + ½ε‖z‖²   →   z = (J N)^I (ṗ_o − J q̇₀),
 
-with ``(·)^I`` the singularity-robust inverse of :mod:`wbc.linalg`. This is the KKT solution
-of the QP; for ``ε = 0`` and a non-unique minimiser (``J`` not injective on ``ker S``) it is the
-minimum-norm one. A rank-deficient ``S`` never blows up: only the feasible part
-``U_r U_rᵀ ṗ_c`` of the contact velocity is met, and the split reports the rank.
+with ``(·)^I`` the singularity-robust inverse of :mod:`wbc.linalg` (here
+:func:`damped_lstsq_svd`). This is the KKT solution of the QP; for ``ε = 0`` and a
+non-unique minimiser (``J`` not injective on ``ker S``) it is the minimum-norm one. A
+rank-deficient ``S`` never blows up: only the feasible part ``U_r U_rᵀ ṗ_c`` of the contact
+velocity is met, and the split reports the rank.
 
 The same function solves the task-priority variant with the roles swapped
 (``J q̇ = ṗ_o`` hard, ``‖S q̇ − ṗ_c‖`` soft).
@@ -25,12 +26,11 @@ The same function solves the task-priority variant with the roles swapped
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
-from scipy.linalg.lapack import dlange, dpocon, dpotrf
+from scipy.linalg.lapack import dgesdd, dlange, dpocon, dpotrf
 
-from wbc.linalg import DEFAULT_RCOND, damped_lstsq, numerical_rank
+from wbc.linalg import DEFAULT_RCOND, numerical_rank
 
 #: A Gram matrix ``C Cᵀ`` whose reciprocal condition estimate is at least this has
 #: ``cond(C) ≲ 10⁶``, far from the rank threshold ``rcond`` (≤ 10⁻⁹ by default) of the SVD.
@@ -46,14 +46,14 @@ class ConstraintSplit:
         range_basis: ``U_r`` (K × r), orthonormal basis of ``range(C)``.
         singular_values: ``σ_1 ≥ … ≥ σ_r > 0``.
         row_basis: ``V_r`` (n × r), orthonormal basis of ``C``'s row space.
-        matrix: ``C`` itself (the null-space basis is derived from it on demand).
+        null_basis: ``N`` (n × (n − r)), orthonormal basis of ``ker C``.
     """
 
     rank: int
     range_basis: np.ndarray
     singular_values: np.ndarray
     row_basis: np.ndarray
-    matrix: np.ndarray
+    null_basis: np.ndarray
 
     @property
     def rows(self) -> int:
@@ -62,14 +62,6 @@ class ConstraintSplit:
     @property
     def rank_deficient(self) -> bool:
         return self.rank < self.rows
-
-    @cached_property
-    def null_basis(self) -> np.ndarray:
-        """``N`` (n × (n − r)), orthonormal basis of ``ker C`` (a full SVD, on first use)."""
-        n = self.matrix.shape[1]
-        if self.matrix.shape[0] == 0:
-            return np.eye(n)
-        return np.linalg.svd(self.matrix, full_matrices=True)[2][self.rank :].T
 
     def min_norm_solution(self, rhs: np.ndarray) -> np.ndarray:
         """``C⁺ d``: the minimum-norm least-squares solution of ``C x = d``."""
@@ -86,10 +78,6 @@ class ConstraintSplit:
         orthonormal its residual equals the residual on the feasible part.
         """
         return self.range_basis.T @ C, self.range_basis.T @ rhs
-
-    def project_out(self, A: np.ndarray) -> np.ndarray:
-        """``A P`` with ``P = I − V_r V_rᵀ`` the projector onto ``ker C`` (= ``A N Nᵀ``)."""
-        return A - (A @ self.row_basis) @ self.row_basis.T
 
 
 def full_row_rank(C: np.ndarray) -> bool:
@@ -110,13 +98,39 @@ def full_row_rank(C: np.ndarray) -> bool:
 
 
 def split_constraint(C: np.ndarray, rcond: float = DEFAULT_RCOND) -> ConstraintSplit:
-    """Thin SVD split of ``C`` (K × n); ``K = 0`` gives rank 0 (and ``N = I``)."""
+    """SVD split of ``C`` (K × n); ``K = 0`` gives rank 0 and ``N = I``."""
     K, n = C.shape
     if K == 0:
-        return ConstraintSplit(0, np.zeros((0, 0)), np.zeros(0), np.zeros((n, 0)), C)
-    U, s, Vt = np.linalg.svd(C, full_matrices=False)
+        return ConstraintSplit(0, np.zeros((0, 0)), np.zeros(0), np.zeros((n, 0)), np.eye(n))
+    U, s, Vt = svd(C, full=True)
     r = numerical_rank(s, rcond)
-    return ConstraintSplit(r, U[:, :r], s[:r], Vt[:r].T, C)
+    return ConstraintSplit(r, U[:, :r], s[:r], Vt[:r].T, Vt[r:].T)
+
+
+def svd(A: np.ndarray, full: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``U, σ, Vᵀ`` of ``A`` (economy size unless ``full``) by LAPACK ``dgesdd`` directly.
+
+    ``np.linalg.svd`` runs the same routine behind ~10 µs of wrapping per call (profiled on
+    the 3 × 44 and 6 × 44 Talos matrices); it is kept for a failed ``dgesdd``.
+    """
+    U, s, Vt, info = dgesdd(A, compute_uv=1, full_matrices=int(full))
+    if info != 0:
+        return np.linalg.svd(A, full_matrices=full)
+    return U, s, Vt
+
+
+def damped_lstsq_svd(
+    A: np.ndarray, b: np.ndarray, damping: float, rcond: float = DEFAULT_RCOND
+) -> np.ndarray:
+    """:func:`wbc.linalg.damped_lstsq` (``A^I b``, the same formula) on :func:`svd`."""
+    if A.size == 0:
+        return np.zeros(A.shape[1])
+    U, s, Vt = svd(A)
+    rank = numerical_rank(s, rcond)
+    inverted = np.zeros_like(s)
+    kept = s[:rank]
+    inverted[:rank] = kept / (kept * kept + damping)
+    return Vt.T @ (inverted * (U.T @ b))
 
 
 def solve_constrained_lsq(
@@ -130,10 +144,6 @@ def solve_constrained_lsq(
 ) -> np.ndarray:
     """``argmin ½‖A x − b‖² + ½ε‖x‖²`` over the least-squares solutions of ``C x = d``.
 
-    The null-space step ``N (A N)^I r`` is computed as ``(A P)^I r`` with the projector
-    ``P = N Nᵀ = I − V_r V_rᵀ``: the same singular values (``A P = (A N) Nᵀ``, plus exact
-    zeros that the rank threshold drops), the same minimiser, and no ``n × n`` basis.
-
     Args:
         A, b: soft task (cost) rows and target.
         C, d: hard constraint rows and target.
@@ -143,7 +153,8 @@ def solve_constrained_lsq(
     """
     sp = split if split is not None else split_constraint(C, rcond)
     x0 = sp.min_norm_solution(d)
-    if sp.rank == A.shape[1]:
+    N = sp.null_basis
+    if N.shape[1] == 0:
         return x0
-    z = damped_lstsq(sp.project_out(A), b - A @ x0, damping, rcond)
-    return x0 + z
+    z = damped_lstsq_svd(A @ N, b - A @ x0, damping, rcond)
+    return x0 + N @ z
