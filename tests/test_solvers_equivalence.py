@@ -285,7 +285,13 @@ def test_task_priority_meets_the_task_and_matches_kkt(method, data):
     assume(full_row_rank(problem.J))
     exact = solver("kkt", "task").solve(problem)
     result = solver(method, "task").solve(problem)
-    assert not result.fallback and result.priority == "task"
+    assert result.priority == "task"
+    if result.fallback:
+        # Near a singular pose (commands of ~100 rad/s) OSQP can stop at "solved inaccurate";
+        # the documented policy then reports it and uses kkt's command. Only there.
+        assert method == "osqp" and np.linalg.cond(problem.J) > 1e2, result.message
+        np.testing.assert_array_equal(result.qdot, exact.qdot)
+        return
     scale = max(1.0, np.linalg.norm(exact.qdot))
     assert exact.task_residual <= 1e-9 * scale
     assert result.task_residual <= 1e-6 * scale
