@@ -32,11 +32,14 @@ def header(results: dict[str, Any]) -> list[str]:
     loads = "n/a" if load is None else f"{load[0]:.2f} at start"
     if load_end is not None:
         loads += f", {load_end[0]:.2f} at end"
-    loaded = any(x is not None and x[0] >= 1.0 for x in (load, load_end))
+    # The benchmark is itself one busy process, so by its end it adds ~1 to the load average:
+    # other work shows as ≥ 1 before it starts or ≥ 2 at its end.
+    loaded = (load is not None and load[0] >= 1.0) or (load_end is not None and load_end[0] >= 2.0)
     warning = []
     if loaded:
         warning.append(
-            f"- **Taken under load** (1-min load average ≥ 1 on {machine['cores']} cores): "
+            f"- **Taken under load** (other work on {machine['cores']} cores: 1-min load "
+            "average ≥ 1 at start or ≥ 2 at end, the benchmark itself counting 1): "
             "absolute figures are inflated; the rows of one robot were interleaved, so their "
             "ratios are fair."
         )
