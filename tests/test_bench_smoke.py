@@ -90,8 +90,11 @@ def test_quick_rows_have_the_schema_and_consistent_statistics(quick_run: tuple[d
             rounds = row["rounds"]
             assert row["ticks"] == QUICK.ticks * QUICK.rounds, method
             assert len(rounds["medians_us"]) == QUICK.rounds
-            # The pooled median of equal-size rounds lies between the round medians.
-            assert 0 < rounds["min_us"] <= row["median_us"] <= rounds["max_us"], method
+            # The pooled median of equal-size rounds lies between the round medians (up to the
+            # last bit: both are ns / 1000 computed along different paths).
+            slack = 1e-9 * rounds["max_us"]
+            assert 0 < rounds["min_us"] - slack <= row["median_us"], method
+            assert row["median_us"] <= rounds["max_us"] + slack, method
             assert row["median_us"] <= row["p99_us"], method
             assert f"`{method}`" in markdown
     for row in rows["peer"].values():
