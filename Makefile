@@ -4,14 +4,17 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 OUT    ?= results
+# The exact versions the tests run with; pyproject.toml itself only declares ranges.
+CONSTRAINTS = constraints.txt
+EXTRAS      = qp,viz,sim,bench,test,docs
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench docs clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(CONSTRAINTS)
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (or make PYTHON=python3)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --upgrade pip
-	$(PY) -m pip install -e ".[test,bench]"
+	$(PY) -m pip install -c $(CONSTRAINTS) -e ".[$(EXTRAS)]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -24,5 +27,9 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(VENV)/bin/wbc bench
 
+# The API reference from the docstrings; --strict turns every warning into an error.
+docs: $(STAMP)
+	$(VENV)/bin/mkdocs build --strict --site-dir site
+
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache .hypothesis
+	rm -rf $(VENV) $(OUT) site .pytest_cache .hypothesis

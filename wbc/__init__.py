@@ -1,7 +1,14 @@
 """wbc: one variable-admittance law for cooperative motion, autonomous motion and contact
 reaction, with the safety-priority solve in closed form and as a QP."""
 
-from wbc.controller import Command, Contact, ControllerConfig, UnifiedController
+from wbc.controller import (
+    Command,
+    Contact,
+    ControllerConfig,
+    UnifiedController,
+    load_config,
+    save_config,
+)
 from wbc.robot import Robot, load_robot
 from wbc.solvers import SafetyProblem, SafetyResult, make_solver, solve_safety_priority
 
@@ -13,8 +20,10 @@ __all__ = [
     "SafetyProblem",
     "SafetyResult",
     "UnifiedController",
+    "load_config",
     "load_robot",
     "make_solver",
+    "save_config",
     "solve_safety_priority",
 ]
 __version__ = "0.1.0"

@@ -12,6 +12,7 @@ import pkgutil
 import sys
 
 import wbc.commands
+from wbc._optional import MissingDependencyError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -21,6 +22,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"wbc {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(wbc.commands.__path__), key=lambda i: i.name):
+        if info.name.startswith("_"):
+            continue
         module = importlib.import_module(f"wbc.commands.{info.name}")
         module.register(sub)
     return parser
@@ -40,9 +43,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except ValueError as exc:  # bad input: one clear line, not a traceback
+    except (ValueError, MissingDependencyError) as exc:  # bad input: one clear line
         print(f"wbc: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file that cannot be read or written: one line, not a traceback
+        print(f"wbc: error: {describe_os_error(exc)}", file=sys.stderr)
+        return 2
+
+
+def describe_os_error(exc: OSError) -> str:
+    """``"cannot write out/x.json: No such file or directory"``-style text for an OSError."""
+    if exc.filename is None:
+        return str(exc)
+    names = str(exc.filename) + (f" -> {exc.filename2}" if exc.filename2 else "")
+    return f"{names}: {exc.strerror or exc}"
 
 
 if __name__ == "__main__":

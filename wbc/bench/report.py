@@ -151,3 +151,19 @@ def plot(results: dict[str, Any], path: str | Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def short_summary(results: dict[str, Any]) -> str:
+    """The terminal default: machine, then median µs per tick per row, one line per robot."""
+    machine = results["machine"]
+    lines = [f"machine: {machine['cpu']}, {machine['cores']} cores; median µs per tick"]
+    for name, robot in results["robots"].items():
+        cells = []
+        for group, _label in GROUPS:
+            for method, row in robot["rows"].get(group, {}).items():
+                tag = {"tick": "tick", "solve": "solve", "peer": "", "parts": "part"}[group]
+                label = f"{tag} {method}".strip()
+                cells.append(f"{label} {_us(row['median_us'])}")
+        lines.append(f"{name} ({robot['dof']} DOF): " + ", ".join(cells))
+    lines.append("(--full prints the whole markdown report)")
+    return "\n".join(lines) + "\n"

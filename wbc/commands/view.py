@@ -6,9 +6,6 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from wbc.viz.animation import PlaybackConfig
-from wbc.viz.view import ViewOptions, find_log, view_log
-
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -35,6 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def resolve_run(run: str, robot: str | None = None, method: str = "kkt") -> Path:
     """A log path for ``run``: an existing file or folder, else a scenario to run now."""
     from wbc.scenarios import SCENARIOS, get_scenario
+    from wbc.viz.view import find_log
 
     path = Path(run)
     if path.exists():
@@ -52,6 +50,9 @@ def resolve_run(run: str, robot: str | None = None, method: str = "kkt") -> Path
 
 
 def run(args: argparse.Namespace) -> int:
+    from wbc.viz.animation import PlaybackConfig
+    from wbc.viz.view import ViewOptions, view_log
+
     options = ViewOptions(
         robot=args.robot,
         port=args.port,

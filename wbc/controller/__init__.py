@@ -2,6 +2,7 @@
 
 from wbc.controller.command import Command, ContactState
 from wbc.controller.config import ContactReleaseConfig, ControllerConfig, CooperativeConfig
+from wbc.controller.config_io import load_config, save_config
 from wbc.controller.contact import Contact
 from wbc.controller.controller import UnifiedController
 
@@ -13,4 +14,6 @@ __all__ = [
     "ControllerConfig",
     "CooperativeConfig",
     "UnifiedController",
+    "load_config",
+    "save_config",
 ]

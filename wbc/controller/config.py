@@ -1,7 +1,13 @@
 """Controller configuration: small frozen dataclasses, validated on construction.
 
-Units are SI throughout. Per-axis quantities accept a scalar (every axis) or a tuple with one
-entry per axis. On angular operational axes (planar ``θ``, spatial orientation) a scalar
+Units are SI throughout. Per-axis quantities accept a scalar (every axis) or a sequence (tuple,
+list, 1-D array) with one entry per axis, stored as a tuple of floats. Every field is checked
+and normalised on construction (:func:`normalise_fields`): a wrong type, a numeric *string*
+(``period="0.001"``) or a non-finite value is a ``ValueError`` that names the field. Nested
+configs may be given as dicts. :meth:`ControllerConfig.to_dict` / ``from_dict`` and
+:mod:`wbc.controller.config_io` (TOML/JSON files) round-trip exactly.
+
+On angular operational axes (planar ``θ``, spatial orientation) a scalar
 ``mass`` is replaced by ``inertia``, and the cooperative dampings and human stiffnesses are
 scaled by ``inertia / mass`` so that their time constants match the linear axes.
 """
@@ -9,10 +15,121 @@ scaled by ``inertia / mass`` so that their time constants match the linear axes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 PerAxis = float | tuple[float, ...]
+
+
+def _number(where: str, value: Any) -> float:
+    """A real number (int, float, NumPy scalar) as float; strings and bools are rejected."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        kind = "string" if isinstance(value, str) else type(value).__name__
+        raise ValueError(f"{where} must be a number, got the {kind} {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"{where} must be finite, got {value!r}")
+    return x
+
+
+def _coerce(where: str, kind: str, value: Any) -> Any:
+    """``value`` checked against the field's annotation ``kind`` and put in canonical form."""
+    if kind == "PerAxis":
+        if isinstance(value, (tuple, list, np.ndarray)):
+            items = np.asarray(value, dtype=object).reshape(-1) if isinstance(
+                value, np.ndarray) else value
+            if isinstance(value, np.ndarray) and value.ndim != 1:
+                raise ValueError(f"{where} must be a number or a 1-D sequence, got shape "
+                                 f"{value.shape}")
+            if len(items) == 0:
+                raise ValueError(f"{where} must not be empty")
+            return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(items))
+        return _number(where, value)
+    if kind == "float":
+        return _number(where, value)
+    if kind == "float | None":
+        return None if value is None else _number(where, value)
+    if kind == "bool":
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{where} must be true or false, got {value!r}")
+        return bool(value)
+    if kind == "int":
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise ValueError(f"{where} must be an integer, got {value!r}")
+        return int(value)
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ValueError(f"{where} must be a string, got {value!r}")
+        return value
+    if kind == "dict[str, Any]":
+        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+            raise ValueError(f"{where} must be a table (dict) with string keys, got {value!r}")
+        return dict(value)
+    nested = _NESTED.get(kind)
+    if nested is not None:
+        if isinstance(value, dict):
+            return nested.from_dict(value, prefix=f"{where}.")
+        if not isinstance(value, nested):
+            raise ValueError(f"{where} must be a {kind} or a dict, got {type(value).__name__}")
+        return value
+    raise TypeError(f"no rule for {where}: {kind}")  # a new field type: add a rule above
+
+
+def normalise_fields(config: Any, prefix: str = "") -> None:
+    """Check every field's type and store it in canonical form (frozen: ``object.__setattr__``).
+
+    Raises:
+        ValueError: naming the field (``prefix`` + name), e.g. ``"cooperative.min_damping"``.
+    """
+    for f in fields(config):
+        value = _coerce(prefix + f.name, str(f.type), getattr(config, f.name))
+        object.__setattr__(config, f.name, value)
+
+
+def _to_plain(value: Any) -> Any:
+    if isinstance(value, tuple):
+        return list(value)
+    if isinstance(value, dict):
+        return {k: _to_plain(v) for k, v in value.items()}
+    if hasattr(value, "to_dict"):
+        return value.to_dict()
+    return value
+
+
+class _DictIO:
+    """``to_dict`` / ``from_dict`` shared by the config dataclasses."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as plain Python (tuples become lists, nested configs dicts)."""
+        return {f.name: _to_plain(getattr(self, f.name)) for f in fields(self)}  # type: ignore[arg-type]
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], prefix: str = ""):  # noqa: ANN206
+        """Build from a (possibly partial) dict; missing fields keep their defaults.
+
+        Raises:
+            ValueError: not a dict, an unknown key, or a bad value (the message names it).
+        """
+        if not isinstance(data, dict):
+            raise ValueError(f"{prefix.rstrip('.') or cls.__name__} must be a table (dict), "
+                             f"got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown field {prefix}{unknown[0]} in {cls.__name__} "
+                             f"(known: {', '.join(sorted(known))})")
+        values = {}
+        for f in fields(cls):  # type: ignore[arg-type]
+            if f.name in data:
+                values[f.name] = _coerce(prefix + f.name, str(f.type), data[f.name])
+        try:
+            return cls(**values)
+        except ValueError as err:
+            if prefix and not str(err).startswith(prefix):
+                raise ValueError(f"{prefix}{err}") from None
+            raise
 
 
 def _values(name: str, value: PerAxis) -> tuple[float, ...]:
@@ -43,7 +160,7 @@ def _non_negative(name: str, value: PerAxis) -> None:
 
 
 @dataclass(frozen=True)
-class CooperativeConfig:
+class CooperativeConfig(_DictIO):
     """Cooperative motion (Section 2, Eqs. 2–6; a reconstruction, see DESIGN §3).
 
     Attributes:
@@ -79,6 +196,7 @@ class CooperativeConfig:
     delay_samples: int = 1
 
     def __post_init__(self) -> None:
+        normalise_fields(self)
         for name in ("nominal_damping", "min_damping", "max_damping", "intention_gain"):
             _non_negative(name, getattr(self, name))
         for name in ("force_rate_time_constant", "stability_margin", "human_damping", "robot_lag"):
@@ -100,7 +218,7 @@ class CooperativeConfig:
 
 
 @dataclass(frozen=True)
-class ContactReleaseConfig:
+class ContactReleaseConfig(_DictIO):
     """Onset and release of a contact admittance (Section 4.1; rule in DESIGN §5).
 
     Attributes:
@@ -114,12 +232,13 @@ class ContactReleaseConfig:
     release_speed: float = 5e-3
 
     def __post_init__(self) -> None:
+        normalise_fields(self)
         for name in ("force_threshold", "hold_time", "release_speed"):
             _non_negative(name, getattr(self, name))
 
 
 @dataclass(frozen=True)
-class ControllerConfig:
+class ControllerConfig(_DictIO):
     """Everything the unified controller (Eqs. 44–47) needs.
 
     Attributes:
@@ -166,6 +285,7 @@ class ControllerConfig:
     contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
 
     def __post_init__(self) -> None:
+        normalise_fields(self)
         names = ("period", "v_max", "omega_max", "zeta", "cap_distance", "angular_cap_distance")
         for name in names:
             _positive(name, getattr(self, name))
@@ -186,3 +306,9 @@ class ControllerConfig:
             raise ValueError("cooperative must be a CooperativeConfig")
         if not isinstance(self.contact_release, ContactReleaseConfig):
             raise ValueError("contact_release must be a ContactReleaseConfig")
+
+
+_NESTED: dict[str, type[Any]] = {
+    "CooperativeConfig": CooperativeConfig,
+    "ContactReleaseConfig": ContactReleaseConfig,
+}

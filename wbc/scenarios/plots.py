@@ -5,11 +5,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
+from wbc._optional import require
+
+require("matplotlib", "the scenario plots").use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 COLORS = ("#c0392b", "#2471a3", "#229954", "#8e44ad", "#d68910", "#566573")
 

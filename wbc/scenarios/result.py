@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
+from wbc._optional import require
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,7 @@ def write_summary(path: Path, summary: dict[str, Any]) -> Path:
 @contextmanager
 def progress_bar(total: int, desc: str, enabled: bool = True) -> Iterator[Callable[[int], None]]:
     """A tqdm bar over ``total`` ticks; yields ``advance(n_done)`` for :func:`run_loop`."""
+    tqdm = require("tqdm", "the scenarios' progress bars").tqdm
     bar = tqdm(total=total, desc=desc, unit="tick", disable=not enabled, leave=False,
                mininterval=0.5)
 

@@ -7,24 +7,45 @@ methods pass any other option to their solver (e.g. ``max_iter=1``, ``time_limit
 
 from __future__ import annotations
 
+import importlib
 from collections import OrderedDict
 from collections.abc import Hashable
 
+from wbc._optional import MissingDependencyError, missing_message
 from wbc.solvers.base import SafetySolver
-from wbc.solvers.closed_form import KKTSolver, PaperSolver
-from wbc.solvers.osqp_solver import OSQPSolver
 from wbc.solvers.problem import SafetyProblem, SafetyResult
-from wbc.solvers.proxsuite_solver import ProxSuiteSolver
-from wbc.solvers.qpsolvers_solver import QpsolversSolver
 
 METHODS = ("kkt", "paper", "osqp", "proxsuite", "qpsolvers:<backend>")
 
-_SOLVER_CLASSES: dict[str, type[SafetySolver]] = {
-    "kkt": KKTSolver,
-    "paper": PaperSolver,
-    "osqp": OSQPSolver,
-    "proxsuite": ProxSuiteSolver,
+#: Method → (module, class). Imported on first use, so that the QP backends (the ``qp`` extra)
+#: stay optional: ``kkt`` and ``paper`` need only NumPy and SciPy.
+_SOLVER_CLASSES: dict[str, tuple[str, str]] = {
+    "kkt": ("wbc.solvers.closed_form", "KKTSolver"),
+    "paper": ("wbc.solvers.closed_form", "PaperSolver"),
+    "osqp": ("wbc.solvers.osqp_solver", "OSQPSolver"),
+    "proxsuite": ("wbc.solvers.proxsuite_solver", "ProxSuiteSolver"),
+    "qpsolvers": ("wbc.solvers.qpsolvers_solver", "QpsolversSolver"),
 }
+
+
+def solver_class(method: str) -> type[SafetySolver]:
+    """The solver class behind ``method`` (``"qpsolvers"`` for every ``qpsolvers:<backend>``).
+
+    Raises:
+        ValueError: unknown method, or its optional backend is not installed (the message
+            names the extra to install).
+    """
+    if method not in _SOLVER_CLASSES:
+        raise ValueError(f"unknown method {method!r}; choose from {METHODS}")
+    module_name, class_name = _SOLVER_CLASSES[method]
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as err:
+        top = (err.name or "?").split(".")[0]
+        raise ValueError(missing_message(top, f"method {method!r}")) from None
+    except MissingDependencyError as err:
+        raise ValueError(str(err)) from None
+    return getattr(module, class_name)
 
 #: How many solvers the function form keeps alive (least recently used are dropped).
 CACHE_SIZE = 32
@@ -41,10 +62,11 @@ def make_solver(method: str = "kkt", **options: object) -> SafetySolver:
         raise ValueError(f"method must be a string, got {type(method).__name__}")
     try:
         if method.startswith("qpsolvers:"):
-            return QpsolversSolver(method.split(":", 1)[1], **options)  # type: ignore[arg-type]
-        if method not in _SOLVER_CLASSES:
+            backend = method.split(":", 1)[1]
+            return solver_class("qpsolvers")(backend, **options)  # type: ignore[call-arg]
+        if method == "qpsolvers":
             raise ValueError(f"unknown method {method!r}; choose from {METHODS}")
-        return _SOLVER_CLASSES[method](**options)  # type: ignore[arg-type]
+        return solver_class(method)(**options)
     except TypeError as err:
         raise ValueError(f"invalid options for method {method!r}: {err}") from None
 

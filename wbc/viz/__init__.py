@@ -1,5 +1,11 @@
 """Meshcat view of a run: the arm, the forearm it hits, the forces (``wbc view``)."""
 
+from wbc._optional import require
+
+require("meshcat", "wbc.viz (the Meshcat viewer)")
+
+# ruff: noqa: E402
+
 from wbc.viz.animation import PlaybackConfig, build_animation, send_animation
 from wbc.viz.geometry import PAIN_THRESHOLD, ArrowStyle, arrow_transforms, force_color
 from wbc.viz.runlog import Capsule, RunLog, load_log
