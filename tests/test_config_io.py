@@ -43,7 +43,8 @@ def configs(draw: st.DrawFn) -> ControllerConfig:
     )
     options = draw(st.dictionaries(st.sampled_from(["max_iter", "eps_abs", "verbose", "name"]),
                                    st.one_of(st.integers(0, 10**6), positive, st.booleans(),
-                                             st.text(max_size=8)), max_size=3))
+                                             st.text(st.characters(exclude_categories=("Cs",)),
+                                                     max_size=8)), max_size=3))
     return ControllerConfig(
         period=draw(positive),
         method=draw(st.sampled_from(["kkt", "paper", "osqp", "qpsolvers:daqp"])),
@@ -137,3 +138,7 @@ def test_written_toml_is_read_by_tomllib_with_the_same_bits():
     assert data["period"] == 0.1 + 0.2 and data["mass"] == [1 / 3, 2 / 3]
     assert data["method"] == 'we"ird\\name'
     assert "regularization" not in data  # None: left out, read back as the default None
+    odd = ControllerConfig(solver_options={"name": "a\x7fb\x00c\n\u00e9\U0001f600"})
+    assert tomllib.loads(dumps_toml(odd.to_dict()))["solver_options"] == odd.solver_options
+    with pytest.raises(ValueError, match="surrogate"):
+        dumps_toml(ControllerConfig(solver_options={"name": "\ud800"}).to_dict())

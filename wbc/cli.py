@@ -10,17 +10,25 @@ import argparse
 import importlib
 import pkgutil
 import sys
+from typing import NoReturn
 
 import wbc.commands
 from wbc._optional import MissingDependencyError
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argparse parser whose usage errors are one line (``wbc bench: error: …``), exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="wbc", description="Unified admittance control for collaborative arms."
     )
     parser.add_argument("--version", action="version", version=f"wbc {_version()}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     for info in sorted(pkgutil.iter_modules(wbc.commands.__path__), key=lambda i: i.name):
         if info.name.startswith("_"):
             continue

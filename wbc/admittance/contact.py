@@ -49,17 +49,29 @@ class ContactAdmittance:
         hold_time: float = 0.05,
         release_speed: float = 1e-3,
     ) -> None:
-        coefficients = zoh_coefficients if discretization == "zoh" else euler_coefficients
-        A, b = coefficients(mass, damping, period)
+        self._coefficients = zoh_coefficients if discretization == "zoh" else euler_coefficients
+        self._period = period
+        self.velocity = np.zeros(axes)
+        self.retune(mass, damping, force_threshold, hold_time, release_speed)
+        self.quiet_time = 0.0
+        self.ticks = 0
+
+    def retune(
+        self,
+        mass: np.ndarray | float,
+        damping: np.ndarray | float,
+        force_threshold: float,
+        hold_time: float,
+        release_speed: float,
+    ) -> None:
+        """New ``M_c``, ``C_c`` and release rule; the velocity state (and its history) is kept."""
+        A, b = self._coefficients(mass, damping, self._period)
+        axes = self.velocity.size
         self._A = np.broadcast_to(A, (axes,)).copy()
         self._b = np.broadcast_to(b, (axes,)).copy()
-        self._period = period
         self.force_threshold = force_threshold
         self.hold_time = hold_time
         self.release_speed = release_speed
-        self.velocity = np.zeros(axes)
-        self.quiet_time = 0.0
-        self.ticks = 0
 
     def start(self, velocity: np.ndarray) -> None:
         """Onset: the state takes the contact point's current velocity ``Vᵀ J_c q̇``."""

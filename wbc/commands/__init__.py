@@ -7,6 +7,7 @@ one line instead of after a whole simulation, and leaves nothing half-written.
 
 from __future__ import annotations
 
+import os
 import re
 import tempfile
 from pathlib import Path
@@ -20,9 +21,10 @@ def plain(text: str | None) -> str:
     return text.replace("``", "").strip()
 
 
-def _writable_ancestor(path: Path, what: str) -> None:
+def _writable_ancestor(path: Path, what: str, shown: Path | None = None) -> None:
     """``ValueError`` unless ``path``'s first existing ancestor is a folder we can write in."""
-    probe = path
+    # abspath folds "missing/.." lexically, as the later mkdir/open will see it.
+    probe, path = Path(os.path.abspath(path)), shown or path
     while not probe.exists():
         if probe.parent == probe:
             break
@@ -53,5 +55,5 @@ def check_output_file(path: str | Path, what: str = "output file",
         raise ValueError(f"{what} {path} must end in {' or '.join(suffixes)}")
     if path.is_dir():
         raise ValueError(f"{what} {path} is a folder, not a file")
-    _writable_ancestor(path.parent, what)
+    _writable_ancestor(path.parent, what, shown=path)
     return path

@@ -1,15 +1,23 @@
 """``wbc reproduce SCENARIO``: rerun one of the paper's experiments (or ``all``) in simulation.
 
 Writes to ``OUT/SCENARIO/``: one ``.npz`` log per run, PNG plots of what the paper plots and
-``summary.json``; prints the paper's figures beside ours.
+``summary.json`` (each log and the summary record the full controller configuration and the
+library versions); prints the paper's figures beside ours.
+
+``--config FILE`` (TOML or JSON, see ``wbc.load_config``) is the base configuration of every
+controller; each scenario then sets the fields its experiment is about (e.g. the contact mass
+and damping of each collision run), and the command says which of the file's values were
+replaced.
 """
 
 from __future__ import annotations
 
 import argparse
 import platform
+import sys
 import time
-from pathlib import Path
+
+from wbc.commands import check_output_dir, plain
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -18,14 +26,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "reproduce",
         help="rerun the paper's experiments in simulation (logs, plots, summary)",
-        description=__doc__,
+        description=plain(__doc__),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("scenario", choices=[*SCENARIOS, "all"], help="which experiment")
-    parser.add_argument("--robot", default="planar4", help="robot name (default planar4)")
+    parser.add_argument("--robot", default="planar4",
+                        help="robot name: planar4, panda, ur5 or talos (default planar4)")
     parser.add_argument("--out", default="results", help="output folder (default results)")
-    parser.add_argument("--method", default="kkt",
+    parser.add_argument("--method", default=None,
                         help="safety-priority solve: kkt, paper, osqp, proxsuite, "
-                             "qpsolvers:<backend> (default kkt)")
+                             "qpsolvers:<backend> (default: the config file's, else kkt)")
+    parser.add_argument("--config", metavar="FILE", default=None,
+                        help="base controller configuration (.toml or .json)")
     parser.add_argument("--quick", action="store_true", help="shorter runs and coarser grids")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--view", action="store_true",
@@ -47,16 +59,29 @@ def format_table(name: str, rows, elapsed: float) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from wbc._optional import require
+    from wbc.controller.config_io import load_config
     from wbc.scenarios import SCENARIOS, get_scenario
+    from wbc.scenarios.provenance import base_config, overridden
 
+    # Everything that can fail fast does, before any simulation: the output folder, the
+    # config file, the optional packages and the scenario modules.
     names = list(SCENARIOS) if args.scenario == "all" else [args.scenario]
-    out = Path(args.out)
-    for name in names:
-        reproduce = get_scenario(name)
+    out = check_output_dir(args.out, "--out")
+    config = load_config(args.config) if args.config else None
+    method = args.method or (config.method if config else "kkt")
+    require("tqdm", "wbc reproduce")
+    scenarios = {name: get_scenario(name) for name in names}
+    for name, reproduce in scenarios.items():
         start = time.perf_counter()
-        result = reproduce(out / name, robot_name=args.robot, method=args.method,
-                           quick=args.quick, progress=not args.no_progress)
+        with base_config(config):
+            result = reproduce(out / name, robot_name=args.robot, method=method,
+                               quick=args.quick, progress=not args.no_progress)
+            replaced = overridden()
         print(format_table(name, result.table, time.perf_counter() - start))
+        if replaced:
+            print(f"{name}: the scenario sets {', '.join(replaced)} itself "
+                  f"(the config file's values of these were not used)", file=sys.stderr)
         print(f"wrote {len(result.files)} files to {out / name}\n")
     if args.view:
         from wbc.viz import view_run

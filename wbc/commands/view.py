@@ -35,6 +35,9 @@ def resolve_run(run: str, robot: str | None = None, method: str = "kkt") -> Path
     from wbc.viz.view import find_log
 
     path = Path(run)
+    if path.is_file() and path.suffix.lower() != ".npz":
+        raise ValueError(f"{path} is not a run log: wbc view reads the .npz logs of "
+                         "wbc reproduce (or a run folder, or a scenario name)")
     if path.exists():
         return find_log(path)
     if path.suffix == ".npz":

@@ -44,6 +44,8 @@ def load_config(path: str | Path) -> ControllerConfig:
     suffix = path.suffix.lower()
     if suffix not in SUFFIXES:
         raise ValueError(f"config file {path} must end in {', '.join(SUFFIXES)}")
+    if not path.is_file():
+        raise ValueError(f"config file {path} not found")
     text = path.read_text(encoding="utf-8")
     try:
         if suffix == ".toml":
@@ -123,7 +125,10 @@ def _value(where: str, v: Any) -> str:
             raise ValueError(f"{where}: non-finite value {v!r} cannot be saved")
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v)  # JSON string escapes are valid TOML basic-string escapes
+        if any(0xD800 <= ord(c) <= 0xDFFF for c in v):
+            raise ValueError(f"{where}: a lone surrogate cannot be written to a UTF-8 file")
+        # JSON string escapes are valid TOML basic-string escapes; TOML also forbids raw DEL.
+        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_value(f"{where}[{i}]", x) for i, x in enumerate(v)) + "]"
     raise ValueError(f"{where}: cannot write a {type(v).__name__} to TOML")

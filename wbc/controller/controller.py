@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import fields, replace
 
 import numpy as np
 import pinocchio as pin
@@ -44,6 +45,18 @@ from wbc.solvers import SafetyProblem, make_solver
 from wbc.solvers.problem import DEFAULT_REGULARIZATION, ContactRows
 
 MODES = ("cooperative", "autonomous")
+
+#: Fields :meth:`UnifiedController.update_config` changes live (the state is kept). The others
+#: define the solver, the discretisation, the filters, the ``k_h`` estimator or the stability
+#: tables, whose state would not mean the same under new values: they need a new controller.
+LIVE_FIELDS = (
+    "v_max", "omega_max", "zeta", "cap_distance", "angular_cap_distance", "contact_mass",
+    "contact_damping", "react_to_contacts", "joint_limits", "contact_release",
+)
+LIVE_COOPERATIVE_FIELDS = (
+    "nominal_damping", "min_damping", "max_damping", "intention_gain", "stability",
+    "stability_margin", "per_axis_switch",
+)
 
 #: Inputs beyond this magnitude (rad, m, m/s, N) are rejected: no arm has them, and squares of
 #: them (RLS, norms) would overflow into a non-finite state.
@@ -120,6 +133,64 @@ class UnifiedController:
         self._critical_cache: tuple[np.ndarray, np.ndarray] = (self._zeros, self._zeros)
         self._critical_lists: tuple[list[float], list[float]] = ([], [])
         self.reset()
+
+    # ------------------------------------------------------------------ live changes
+    def update_config(self, config: ControllerConfig | None = None, **changes: object) -> None:
+        """Change gains between ticks without losing the controller's state.
+
+        Give a whole new ``config`` or the fields to change (``contact_damping=200.0``,
+        ``cooperative={"min_damping": 10.0}`` merges into the current cooperative config).
+        The EE velocity state, the force-rate filter, the ``k_h`` estimate, the goal and the
+        active contacts are kept; an active contact continues from its current velocity with
+        the new ``M_c``/``C_c`` (no jump in the command), and the new release rule applies
+        from the next tick.
+
+        Only :data:`LIVE_FIELDS` and, of ``cooperative``, :data:`LIVE_COOPERATIVE_FIELDS` may
+        change; the rest (period, method, priority, solver options, regularisation, masses,
+        discretisation, the ``k_h`` estimator and stability-table parameters) need a new
+        controller. Not thread-safe: call it from the thread that calls :meth:`step`.
+
+        Raises:
+            ValueError: an invalid value (naming the field) or a field that cannot change
+                live; the controller is then unchanged.
+        """
+        current = self.config
+        if config is None:
+            coop = changes.get("cooperative")
+            if isinstance(coop, dict):
+                changes["cooperative"] = replace(current.cooperative, **coop)
+            release = changes.get("contact_release")
+            if isinstance(release, dict):
+                changes["contact_release"] = replace(current.contact_release, **release)
+            unknown = sorted(set(changes) - {f.name for f in fields(ControllerConfig)})
+            if unknown:
+                raise ValueError(f"unknown field {unknown[0]} in ControllerConfig")
+            new = replace(current, **changes)  # validates every field
+        elif isinstance(config, ControllerConfig):
+            if changes:
+                raise ValueError("give either a config or the fields to change, not both")
+            new = config
+        else:
+            raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
+        fixed = [f.name for f in fields(ControllerConfig)
+                 if f.name not in LIVE_FIELDS and f.name != "cooperative"
+                 and getattr(new, f.name) != getattr(current, f.name)]
+        fixed += [f"cooperative.{f.name}" for f in fields(type(new.cooperative))
+                  if f.name not in LIVE_COOPERATIVE_FIELDS
+                  and getattr(new.cooperative, f.name) != getattr(current.cooperative, f.name)]
+        if fixed:
+            raise ValueError(f"{', '.join(fixed)} cannot change live (the controller's state "
+                             "depends on it): build a new UnifiedController")
+        params = AxisParameters.build(self.robot, new)  # per-axis sizes checked here
+        kept = (self._velocity, self._rate, self._human, self._contacts, self._goal,
+                self._latched, self._solver, self._tables, self._link_index, self._upstream)
+        self.__init__(self.robot, new)  # type: ignore[misc]  # rebuilds the derived constants
+        (self._velocity, self._rate, self._human, self._contacts, self._goal, self._latched,
+         self._solver, self._tables, self._link_index, self._upstream) = kept
+        rule = new.contact_release
+        for active in self._contacts.values():
+            active.admittance.retune(params.contact_mass, params.contact_damping,
+                                     rule.force_threshold, rule.hold_time, rule.release_speed)
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:

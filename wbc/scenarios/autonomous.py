@@ -25,6 +25,7 @@ import wbc
 from wbc.admittance.autonomous import reference_damping, stiffness_cap, variable_stiffness
 from wbc.admittance.discrete import spring_step
 from wbc.scenarios import plots
+from wbc.scenarios.provenance import scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import Plant, RunLog
@@ -45,7 +46,7 @@ def load(robot_name: str) -> wbc.Robot:
 
 
 def controller(robot: wbc.Robot, method: str = "kkt", v_max: float = V_MAX):
-    return wbc.UnifiedController(robot, wbc.ControllerConfig(period=1e-3, method=method,
+    return wbc.UnifiedController(robot, scenario_config(period=1e-3, method=method,
                                                              v_max=v_max))
 
 

@@ -38,6 +38,7 @@ import wbc
 from wbc.controller.config import ContactReleaseConfig
 from wbc.robot import Robot
 from wbc.scenarios import plots
+from wbc.scenarios.provenance import scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import Capsule, HuntCrossley, Obstacle, Plant, PlantConfig, RunLog
@@ -90,7 +91,7 @@ def _controller(robot: Robot, method: str, react: bool, contact_mass: float = 1.
                 contact_damping: float = 100.0,
                 release_hold: float = RELEASE_HOLD) -> wbc.UnifiedController:
     release = ContactReleaseConfig(force_threshold=RELEASE_FORCE, hold_time=release_hold)
-    return wbc.UnifiedController(robot, wbc.ControllerConfig(
+    return wbc.UnifiedController(robot, scenario_config(
         period=1e-3, method=method, react_to_contacts=react,
         contact_mass=contact_mass, contact_damping=contact_damping, contact_release=release,
     ))

@@ -27,6 +27,7 @@ import pinocchio as pin
 import wbc
 from wbc.controller.config import CooperativeConfig
 from wbc.scenarios import plots
+from wbc.scenarios.provenance import scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import Plant, PlantConfig, RunLog
@@ -80,7 +81,7 @@ def simulate(robot: wbc.Robot, kind: str, human_stiffness: float, duration: floa
              method: str = "kkt", progress=None) -> tuple[RunLog, Hand]:
     hand = Hand(robot.ee_position(START_Q), HAND_DISPLACEMENT, HAND_DURATION, human_stiffness)
     plant = Plant(robot, START_Q, config=PlantConfig(servo_gain=SERVO_GAIN), ee_force=hand)
-    ctrl = wbc.UnifiedController(robot, wbc.ControllerConfig(
+    ctrl = wbc.UnifiedController(robot, scenario_config(
         method=method, mass=VIRTUAL_MASS, cooperative=cooperative_config(kind)))
     meta = {"robot": robot.name, "scenario": "cooperative", "run": f"{kind}_kh{human_stiffness:g}",
             "method": method, "human_stiffness": human_stiffness, "controller": kind,

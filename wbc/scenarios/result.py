@@ -53,6 +53,10 @@ def _clean(value: Any) -> Any:
 
 
 def write_summary(path: Path, summary: dict[str, Any]) -> Path:
+    """Write ``summary.json`` with a ``provenance`` block: library versions, every run's config."""
+    from wbc.scenarios.provenance import drain_runs
+
+    summary = {**summary, "provenance": drain_runs()}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(_clean(summary), indent=2, sort_keys=True) + "\n")
     return path

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from wbc.robot import Robot
+from wbc.scenarios.provenance import record_run
 from wbc.simulation import ForceSensor, Plant, RunLog, SensorConfig
 
 #: ``inputs(t, plant) -> dict`` of ``step`` keyword arguments: ``mode``, ``target``,
@@ -74,9 +75,12 @@ def run_loop(
         plant: the simulated arm (its own state and obstacles).
         config: loop settings.
         inputs: per-tick mode/target/task velocity.
-        meta: run description stored in the log.
+        meta: run description stored in the log (the controller's full config and the library
+            versions are added: :func:`wbc.scenarios.provenance.record_run`).
         progress: called with the number of ticks done (for a progress bar).
     """
+    meta = dict(meta)
+    record_run(meta, controller)
     log = RunLog(meta)
     sensor = ForceSensor(robot.nv, config.period, config.sensor)
     ticks = int(round(config.duration / config.period))

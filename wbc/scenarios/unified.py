@@ -25,6 +25,7 @@ import numpy as np
 import wbc
 from wbc.scenarios import collision, plots
 from wbc.scenarios.cooperative import Hand
+from wbc.scenarios.provenance import scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import Capsule, HuntCrossley, Obstacle, Plant, RunLog
@@ -50,7 +51,7 @@ class _Hand(Hand):
 
 
 def _controller(robot: wbc.Robot, method: str) -> wbc.UnifiedController:
-    return wbc.UnifiedController(robot, wbc.ControllerConfig(method=method, v_max=V_MAX))
+    return wbc.UnifiedController(robot, scenario_config(method=method, v_max=V_MAX))
 
 
 def _run(robot, method, obstacles, duration, progress=None, meta=None) -> tuple[RunLog, dict]:

@@ -16,6 +16,7 @@ required keys or non-finite values raise ``ValueError``.
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -116,8 +117,14 @@ def load_log(path: str | Path, robot: str | None = None) -> RunLog:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"run log not found: {path}")
-    with np.load(path, allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (ValueError, OSError, zipfile.BadZipFile) as err:  # not an .npz (numpy: "pickled")
+        raise ValueError(f"{path} is not a wbc run log (.npz written by wbc reproduce): "
+                         f"{type(err).__name__}") from None
+    if not isinstance(arrays, dict):
+        raise ValueError(f"{path} is not a wbc run log (.npz written by wbc reproduce)")
     missing = [k for k in REQUIRED_KEYS if k not in arrays]
     if missing:
         raise ValueError(f"run log {path} lacks required keys {missing}")
