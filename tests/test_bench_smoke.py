@@ -84,7 +84,8 @@ def test_quick_rows_have_the_schema_and_consistent_statistics(quick_run: tuple[d
     assert {"paper", "kkt", "osqp", "proxsuite", "qpsolvers:osqp"} <= set(rows["solve"])
     assert set(rows["tick"]) == set(rows["solve"])
     assert rows["peer"], "pink is installed: its peer rows must be there"
-    assert set(rows["parts"]) >= {"pinocchio kinematics", "SafetyProblem(...)", "kkt solve"}
+    assert set(rows["parts"]) >= {"pinocchio kinematics", "SafetyProblem.trusted",
+                                  "SafetyProblem(...) validating (not in the tick)", "kkt solve"}
     for group in ("solve", "tick", "peer", "parts"):
         for method, row in rows[group].items():
             rounds = row["rounds"]
@@ -97,12 +98,24 @@ def test_quick_rows_have_the_schema_and_consistent_statistics(quick_run: tuple[d
             assert row["median_us"] <= rounds["max_us"] + slack, method
             assert row["median_us"] <= row["p99_us"], method
             assert f"`{method}`" in markdown
-    for row in rows["peer"].values():
+    simple = {k: r for k, r in rows["peer"].items() if k.startswith("pink:")}
+    alike = {k: r for k, r in rows["peer"].items() if k.startswith("pink+contact:")}
+    assert simple and alike and len(simple) + len(alike) == len(rows["peer"])
+    for row in simple.values():
         assert row["contact_residual"] is None and "simpler job" in row["job"]
-    fastest_pink = min(row["median_us"] for row in rows["peer"].values())
+    for name, row in alike.items():  # like for like: the contact met, the kkt minimiser found
+        assert "like for like" in row["job"]
+        assert row["contact_residual"] <= QP_RESIDUAL, name
+        # Active-set backends are exact; ProxQP runs at qpsolvers' default tolerances (pink
+        # passes none), which leave ~4e-5 here.
+        assert row["rel_gap_to_kkt"] <= (1e-3 if name.endswith(":proxqp") else GAP_TO_KKT), name
+    fastest_pink = min(row["median_us"] for row in simple.values())
+    fastest_alike = min(row["median_us"] for row in alike.values())
     for group in ("solve", "tick"):
         for row in rows[group].values():
             assert row["speedup_vs_pink"] == pytest.approx(fastest_pink / row["median_us"])
+            assert row["speedup_vs_pink_contact"] == pytest.approx(
+                fastest_alike / row["median_us"])
 
 
 @pytest.mark.parametrize("group", ["solve", "tick"])

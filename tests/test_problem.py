@@ -78,3 +78,30 @@ def test_bad_input_raises_a_clear_value_error(kwargs, match):
 def test_mismatched_contact_sequences_raise():
     with pytest.raises(ValueError, match="same length"):
         SafetyProblem(J, [1.0, 0.0], [J_STAR, J_STAR], [2], [(0,), (1,)], [[0.1], [0.2]])
+
+
+def test_to_qpsolvers_is_the_same_qp_as_kkt():
+    """``SafetyProblem.to_qpsolvers()`` solved by a bare backend gives the kkt minimiser."""
+    import qpsolvers
+
+    import wbc
+
+    robot = wbc.load_robot("panda")
+    q = np.array([0.1, -0.4, 0.2, -1.9, 0.1, 1.5, 0.7])
+    robot.update(q)
+    J_contact, upstream = robot.contact_jacobian(4)
+    problem = wbc.SafetyProblem(
+        J=robot.ee_jacobian(), v_task=np.array([0.05, -0.02, 0.03, 0.0, 0.1, 0.0]),
+        J_contact=J_contact, n_upstream=upstream, contact_axes=(0, 1, 2),
+        v_contact=np.array([0.0, -0.01, 0.02]),
+    )
+    qp = problem.to_qpsolvers()
+    assert isinstance(qp, qpsolvers.Problem)
+    S, rhs = problem.contact_matrix()
+    np.testing.assert_array_equal(qp.A, S)
+    np.testing.assert_array_equal(qp.b, rhs)
+    x = qpsolvers.solve_problem(qp, solver="quadprog").x
+    reference = wbc.make_solver("kkt").solve(problem).qdot
+    np.testing.assert_allclose(x, reference, rtol=1e-9, atol=1e-12)
+    free = wbc.SafetyProblem(J=robot.ee_jacobian(), v_task=np.ones(6) * 0.01).to_qpsolvers()
+    assert free.A is None and free.b is None and free.lb is None

@@ -5,7 +5,10 @@ ticks. The parts are the calls :meth:`wbc.UnifiedController.step` makes, in its 
 
 * ``pinocchio kinematics`` — ``robot.update(q)`` (joint Jacobians and frame placements);
 * ``ee_jacobian`` and ``contact_jacobian`` — ``J`` and ``J*`` (Eq. 24) from that data;
-* ``SafetyProblem(...)`` — building and validating the problem (contact, bounds);
+* ``SafetyProblem.trusted`` — building the problem the way the tick does (from inputs the
+  controller validated itself: no checks, no copies);
+* ``SafetyProblem(...) validating (not in the tick)`` — the public, validating constructor a
+  user calls with their own arrays, for comparison; the tick does not pay it;
 * ``kkt solve`` — ``make_solver("kkt").solve(problem)``;
 * ``lapack dgesv (reference)`` — not a part of the tick: the raw LAPACK solve of the same
   problem's KKT system ``[[JᵀJ + εI, Sᵀ], [S, 0]]`` (assembled beforehand), the call floor a
@@ -54,6 +57,15 @@ def part_variants(
             qdot_lower=p.qdot_lower, qdot_upper=p.qdot_upper,
         )  # fmt: skip
 
+    stacked = [p.contact_matrix() for p in problems]
+
+    def build_trusted(k: int) -> SafetyProblem:
+        p = problems[k]
+        rows, rhs = stacked[k]
+        return SafetyProblem.trusted(
+            p.J, p.v_task, p.contacts, rows, rhs, p.regularization, p.qdot_lower, p.qdot_upper
+        )
+
     def kkt_solve(k: int) -> object:
         return solve(problems[k])
 
@@ -66,7 +78,8 @@ def part_variants(
         Variant("part:pinocchio kinematics", kinematics),
         Variant("part:ee_jacobian", ee_jacobian),
         Variant("part:contact_jacobian", contact_jacobian),
-        Variant("part:SafetyProblem(...)", build_problem),
+        Variant("part:SafetyProblem.trusted", build_trusted),
+        Variant("part:SafetyProblem(...) validating (not in the tick)", build_problem),
         Variant("part:kkt solve", kkt_solve),
         Variant("part:lapack dgesv (reference)", lapack_reference),
     ]

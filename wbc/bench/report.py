@@ -10,7 +10,7 @@ from typing import Any
 GROUPS = (
     ("tick", "whole `UnifiedController.step()`"),
     ("solve", "safety-priority solve alone"),
-    ("peer", "pink `solve_ik` (a simpler job)"),
+    ("peer", "pink `solve_ik`"),
     ("parts", "part of a `kkt` tick"),
 )
 
@@ -89,18 +89,20 @@ def detail_table(name: str, robot: dict[str, Any]) -> list[str]:
         f"joints); minimiser unique: {'yes' if robot['unique_minimiser'] else 'no (ε picks it)'}.",
         "",
         "| what is timed | method | median µs | p99 µs | round medians µs | contact residual "
-        "| task residual | gap to kkt (max) | × faster than pink |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| task residual | gap to kkt (max) | × faster than pink | × faster than pink+contact |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for group, label in GROUPS:
         for method, row in robot["rows"].get(group, {}).items():
             spread = f"{_us(row['rounds']['min_us'])}–{_us(row['rounds']['max_us'])}"
             speedup = row.get("speedup_vs_pink")
+            alike = row.get("speedup_vs_pink_contact")
             lines.append(
                 f"| {label} | `{method}` | {_us(row['median_us'])} | {_us(row['p99_us'])} | "
                 f"{spread} | {_sci(row['contact_residual'])} | {_sci(row['task_residual'])} | "
                 f"{_sci(row['rel_gap_to_kkt'])} | "
-                f"{'—' if speedup is None else f'{speedup:.1f}×'} |"
+                f"{'—' if speedup is None else f'{speedup:.1f}×'} | "
+                f"{'—' if alike is None else f'{alike:.1f}×'} |"
             )
     return lines
 
@@ -109,6 +111,10 @@ def markdown(results: dict[str, Any]) -> str:
     """The whole report: header, the summary table, one detail table per robot."""
     lines = header(results)
     lines += ["", "Median µs per tick [p99]:", ""] + summary_table(results)
+    lines += ["", "`pink:<solver>`: a simpler job (unconstrained IK velocity, no contact "
+              "constraint); `pink+contact:<solver>`: like for like with the solve (the same "
+              "task, ε and contact constraint as a hard equality, pink `constraints=[...]`; no "
+              "admittance, no joint bounds)."]
     for name, robot in results["robots"].items():
         lines += [""] + detail_table(name, robot)
     return "\n".join(lines) + "\n"

@@ -41,6 +41,10 @@ ROBOTS = ("planar4", "ur5", "panda", "talos")
 
 #: Label of the peer rows' job, printed wherever they appear.
 PEER_JOB = "a simpler job: unconstrained IK velocity, no contact constraint, no admittance"
+PEER_CONTACT_JOB = (
+    "like for like with the solve: the same task, ε and contact constraint (hard equality, "
+    "pink constraints=[...]); no admittance, no joint bounds"
+)
 
 
 def bench_robot(
@@ -75,11 +79,13 @@ def bench_robot(
         variants += tick_variants
     peer_recorders: dict[str, np.ndarray] = {}
     if peer and pink_available():
-        for solver in PINK_SOLVERS:
-            store = np.full((trajectory.ticks, robot.nv), np.nan)
-            variant = pink_variant(robot, trajectory, solver, observe=_store_into(store))
-            variants.append(variant)
-            peer_recorders[variant.name] = store
+        for contact in (False, True):
+            for solver in PINK_SOLVERS:
+                store = np.full((trajectory.ticks, robot.nv), np.nan)
+                variant = pink_variant(robot, trajectory, solver, observe=_store_into(store),
+                                       contact=contact)
+                variants.append(variant)
+                peer_recorders[variant.name] = store
     part_names: list[str] = []
     if parts:
         from wbc.bench.breakdown import part_variants
@@ -108,10 +114,15 @@ def bench_robot(
             tick_rows[method] = row
 
     peer_rows: dict[str, Any] = {}
+    reference = solve_recorders["kkt"].qdot if "kkt" in solve_recorders else None
     for label, store in peer_recorders.items():
         row = timing_stats(by_name[label].samples_ns)
-        row.update(accuracy_summary(problems, store, None, enforces_contact=False))
-        row["job"] = PEER_JOB
+        if label.startswith("pink+contact:"):
+            row.update(accuracy_summary(problems, store, reference))
+            row["job"] = PEER_CONTACT_JOB
+        else:
+            row.update(accuracy_summary(problems, store, None, enforces_contact=False))
+            row["job"] = PEER_JOB
         peer_rows[label] = row
     part_rows: dict[str, Any] = {}
     for label in part_names:
@@ -142,14 +153,17 @@ def _store_into(store: np.ndarray) -> Callable[[int, np.ndarray], None]:
 
 
 def _add_speedups(*groups: dict[str, Any]) -> None:
-    """``speedup_vs_pink``: the fastest pink row's median over this row's median."""
+    """``speedup_vs_pink``: the fastest unconstrained pink row's median over this row's median;
+    ``speedup_vs_pink_contact``: the same against the fastest like-for-like (contact) row."""
     peer = groups[-1]
-    if not peer:
-        return
-    fastest = min(row["median_us"] for row in peer.values())
+    simple = [r["median_us"] for name, r in peer.items() if not name.startswith("pink+contact:")]
+    alike = [r["median_us"] for name, r in peer.items() if name.startswith("pink+contact:")]
     for group in groups[:-1]:
         for row in group.values():
-            row["speedup_vs_pink"] = fastest / row["median_us"]
+            if simple:
+                row["speedup_vs_pink"] = min(simple) / row["median_us"]
+            if alike:
+                row["speedup_vs_pink_contact"] = min(alike) / row["median_us"]
 
 
 def run_suite(

@@ -264,6 +264,36 @@ class SafetyProblem:
     def has_bounds(self) -> bool:
         return self.qdot_lower is not None or self.qdot_upper is not None
 
+    def to_qpsolvers(self):  # noqa: ANN201  (qpsolvers.Problem: an optional dependency)
+        """This problem as a ``qpsolvers.Problem``, to hand to any backend yourself.
+
+        The safety-priority QP (Eq. 40 as an equality-constrained QP)::
+
+            min ½ q̇ᵀ (JᵀJ + εI) q̇ − (Jᵀ ṗ_o)ᵀ q̇   s.t.   S q̇ = ṗ_c,   lower ≤ q̇ ≤ upper
+
+        i.e. ``P = JᵀJ + εI``, ``q = −Jᵀ ṗ_o``, ``A = S``, ``b = ṗ_c``, ``lb``/``ub`` the bounds
+        (``None`` where absent; infinite bounds are passed as they are). Without contact
+        ``A``/``b`` are ``None``. This is the raw problem: wbc's own methods also handle a
+        rank-deficient ``S`` (they meet its feasible part) and QP failures (kkt fallback),
+        which a bare backend call does not. Needs the ``qp`` extra.
+
+        Example::
+
+            import qpsolvers
+            x = qpsolvers.solve_problem(problem.to_qpsolvers(), solver="daqp").x
+        """
+        from wbc._optional import require
+
+        qpsolvers = require("qpsolvers", "SafetyProblem.to_qpsolvers")
+        J, n = self.J, self.n
+        P = J.T @ J + self.regularization * np.eye(n)
+        q = -(J.T @ self.v_task)
+        S, rhs = self.contact_matrix()
+        A, b = (np.array(S), np.array(rhs)) if S.shape[0] else (None, None)
+        lb = None if self.qdot_lower is None else np.array(self.qdot_lower, dtype=float)
+        ub = None if self.qdot_upper is None else np.array(self.qdot_upper, dtype=float)
+        return qpsolvers.Problem(P, q, A=A, b=b, lb=lb, ub=ub)
+
 
 @dataclass(frozen=True)
 class SafetyResult:
