@@ -15,6 +15,7 @@ Links are numbered like the paper's members: link ``i`` (1-based) is the body mo
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,7 +40,9 @@ class Robot:
 
     Attributes:
         model: Pinocchio model (revolute/prismatic joints, ``nq == nv``).
-        data: Pinocchio data, reused by every kinematic call (not thread-safe).
+        data: Pinocchio data, reused by every kinematic call. One ``Data`` is one workspace:
+            a thread (or a controller) that computes kinematics needs its own, see
+            :meth:`with_own_data`.
         ee_frame: name of the EE frame.
         m: operational dimension (planar 2 or 3, spatial 3 or 6).
         kind: ``"planar"`` (joints rotate about world z) or ``"spatial"``.
@@ -108,6 +111,18 @@ class Robot:
             )
         self._child_joint = tuple(children)
         self._support = tuple(support)
+
+    def with_own_data(self) -> Robot:
+        """The same robot with a fresh ``pinocchio.Data``: cheap, shares everything else.
+
+        The model, geometry and the index tables built at load time are read-only after
+        construction and shared; only ``data``, the scratch space every kinematic call writes,
+        is new. Two such views can compute kinematics in two threads at once (each controller
+        takes one, so controllers built on the same ``Robot`` never share a ``Data``).
+        """
+        view = copy.copy(self)
+        view.data = self.model.createData()
+        return view
 
     # ------------------------------------------------------------------ properties
     @property

@@ -62,7 +62,10 @@ class UnifiedController:
     """Variable-admittance control of an arm in its three modes (the paper's Fig. 1).
 
     Args:
-        robot: the arm (:func:`wbc.load_robot`).
+        robot: the arm (:func:`wbc.load_robot`). The controller keeps its own view of it
+            (:meth:`wbc.Robot.with_own_data`, :attr:`robot`): its kinematics never touch the
+            given robot's ``data``, so controllers sharing one ``Robot`` may run in parallel
+            threads.
         config: parameters; ``None`` uses the documented defaults of :class:`ControllerConfig`.
     """
 
@@ -72,7 +75,8 @@ class UnifiedController:
         cfg = ControllerConfig() if config is None else config
         if not isinstance(cfg, ControllerConfig):
             raise ValueError(f"config must be a ControllerConfig, got {type(cfg).__name__}")
-        self.robot, self.config = robot, cfg
+        # Its own pinocchio.Data: `robot.data` is scratch space (see Robot.with_own_data).
+        self.robot, self.config = robot.with_own_data(), cfg
         self._p = params = AxisParameters.build(robot, cfg)
         m, coop, T = robot.m, cfg.cooperative, cfg.period
         self._period = T
@@ -123,7 +127,11 @@ class UnifiedController:
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
-        """Forget every state: EE velocity, filters, ``k_h`` estimate, contacts, goal."""
+        """Forget every state: EE velocity, filters, ``k_h`` estimate, contacts, goal, and the
+        solver's warm starts. Afterwards the controller behaves exactly like a fresh one."""
+        self._solver.reset()
+        self._target_memo = None
+        self._critical_key = None
         self._velocity = np.zeros(self._m)
         self._rate.reset()
         self._human.reset()

@@ -168,6 +168,13 @@ class SafetySolver(ABC):
     def __repr__(self) -> str:
         return f"{type(self).__name__}(method={self.method!r}, priority={self.priority!r})"
 
+    def reset(self) -> None:
+        """Forget everything earlier ticks left behind (live solvers, warm starts, buffers).
+
+        Afterwards the solver behaves exactly like a freshly built one with the same options.
+        """
+        self._fast.clear()
+
     @abstractmethod
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         """One attempt of this method (contact present, or bounds for a QP method)."""

@@ -24,6 +24,7 @@ from wbc.linalg import DEFAULT_RCOND
 from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
 from wbc.solvers.problem import SafetyProblem
 from wbc.solvers.qp import QPWorkspace, qp_structure
+from wbc.solvers.quiet import stdout_silenced
 
 #: Settings for a safety equality; user options override them.
 OSQP_DEFAULTS: dict[str, object] = {
@@ -106,11 +107,14 @@ class _LiveOSQP:
                 (self.Ax.copy(), self.A_indices, self.A_indptr), shape=(self.n_rows, n)
             )
             self.solver = osqp.OSQP()
-            self.solver.setup(P, self.work.g, A, self.l, self.u, **self.settings)
+            with stdout_silenced():
+                self.solver.setup(P, self.work.g, A, self.l, self.u, **self.settings)
         else:
             # Same patterns: only the values change; OSQP keeps its last iterate as warm start.
             self.solver.update(q=self.work.g, l=self.l, u=self.u, Px=self.Px, Ax=self.Ax)
-        result = self.solver.solve(raise_error=False)
+        # OSQP prints its polishing notes to sys.stdout even with verbose=False.
+        with stdout_silenced():
+            result = self.solver.solve(raise_error=False)
         info = result.info
         ok = info.status_val == osqp.SolverStatus.OSQP_SOLVED
         message = "" if ok else f"OSQP status {info.status!r} after {info.iter} iterations"
@@ -141,6 +145,11 @@ class OSQPSolver(SafetySolver):
         self.settings = {**OSQP_DEFAULTS, **settings}
         _validate_settings(self.settings)
         self._live: dict[tuple[int, int, bool], _LiveOSQP] = {}
+
+    def reset(self) -> None:
+        """Drop every live solver: the next tick of each structure starts cold, as when new."""
+        super().reset()
+        self._live.clear()
 
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         structure = qp_structure(roles)

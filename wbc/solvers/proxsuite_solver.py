@@ -108,6 +108,11 @@ class ProxSuiteSolver(SafetySolver):
                 raise ValueError(f"invalid ProxSuite setting {name}={value!r}: {err}") from None
         self._live: dict[tuple[int, int, bool], _LiveProxQP] = {}
 
+    def reset(self) -> None:
+        """Drop every live solver: the next tick of each structure starts cold, as when new."""
+        super().reset()
+        self._live.clear()
+
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         structure = qp_structure(roles)
         live = self._live.get(structure)
