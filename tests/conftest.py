@@ -1,11 +1,25 @@
-"""Shared fixtures and the hypothesis profiles (derandomised in CI)."""
+"""Shared fixtures and the hypothesis profiles.
+
+Every run is derandomised (the examples are a fixed function of each test), with or without
+``CI=true``, so that ``make test`` cannot be flaky. To hunt for new counterexamples run a
+random profile with explicit seeds, e.g.::
+
+    HYPOTHESIS_PROFILE=random pytest tests --hypothesis-seed=1
+"""
 
 import os
 
 from hypothesis import HealthCheck, settings
 
 settings.register_profile(
-    "ci", derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+    "deterministic", derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )
-settings.register_profile("dev", deadline=None, suppress_health_check=[HealthCheck.too_slow])
-settings.load_profile("ci" if os.environ.get("CI") == "true" else "dev")
+settings.register_profile("ci", parent=settings.get_profile("deterministic"))
+settings.register_profile(
+    "random",
+    derandomize=False,
+    database=None,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))

@@ -1,5 +1,7 @@
 """Discrete admittance (Eqs. 21–22): exact ZOH vs the paper's forward Euler, and the spring."""
 
+import sys
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -83,10 +85,18 @@ def test_spring_zoh_matches_matrix_exponential(m, c, k, zeta):
     a_x, a_v, b = spring_zoh_coefficients(m, c, k, T)
     ref = expm_velocity_row(m, c, k)
     scale = 1.0 + abs(ref[0]) * T
-    assert float(a_x) == pytest.approx(ref[0], rel=1e-7, abs=1e-9 * scale * k / m)
+    # The floor: below the smallest normal float (k = 5e-324 gives a_x = -5e-324 here and
+    # -0.0 from expm) rounding is not relative any more, and k·T²/m underflows to 0.
+    floor = sys.float_info.min
+    assert float(a_x) == pytest.approx(ref[0], rel=1e-7, abs=1e-9 * scale * k / m + floor)
     assert float(a_v) == pytest.approx(ref[1], rel=1e-7, abs=1e-12)
     assert float(b) == pytest.approx(ref[2], rel=1e-7, abs=1e-15)
     assert spring_zoh_scalar(m, c, k, T) == pytest.approx((a_x, a_v, b), rel=1e-9, abs=1e-15)
+
+
+def test_spring_zoh_at_a_denormal_stiffness_matches_the_matrix_exponential():
+    # The case hypothesis found (k = 5e-324): must not depend on the random seed.
+    test_spring_zoh_matches_matrix_exponential.hypothesis.inner_test(2.0, 10.0, 5e-324, None)
 
 
 def test_spring_with_zero_stiffness_is_first_order_zoh():
