@@ -16,6 +16,7 @@ Links are numbered like the paper's members: link ``i`` (1-based) is the body mo
 from __future__ import annotations
 
 import copy
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,6 +68,7 @@ class Robot:
     _child_joint: tuple[int, ...] = field(init=False, repr=False)
     _support: tuple[np.ndarray, ...] = field(init=False, repr=False)
     _ee_parent_joint: int = field(init=False, repr=False)
+    _link_names: tuple[str, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.model.nq != self.model.nv:
@@ -96,6 +98,11 @@ class Robot:
             ]
             ids.append(body[0] if body else -1)
         self._link_frame_ids = tuple(ids)
+        # Constant for the model: built once (rebuilding it cost most of a contact Jacobian).
+        self._link_names = tuple(
+            self.model.frames[k].name if k >= 0 else self.model.names[i + 1]
+            for i, k in enumerate(ids)
+        )
         ee_support = set(self.model.supports[self.model.frames[self._ee_frame_id].parentJoint])
         children = []
         support = []
@@ -137,11 +144,8 @@ class Robot:
 
     @property
     def link_names(self) -> tuple[str, ...]:
-        """Names of links ``1 … n`` (the body attached to each joint)."""
-        return tuple(
-            self.model.frames[k].name if k >= 0 else self.model.names[i + 1]
-            for i, k in enumerate(self._link_frame_ids)
-        )
+        """Names of links ``1 … n`` (the body attached to each joint), built at load time."""
+        return self._link_names
 
     @property
     def velocity_limit(self) -> np.ndarray:
@@ -300,7 +304,12 @@ class Robot:
 
 
 def load_robot(
-    name_or_path: str | Path, m: int | None = None, ee_frame: str | None = None
+    name_or_path: str | Path,
+    m: int | None = None,
+    ee_frame: str | None = None,
+    *,
+    package_dirs: Sequence[str | Path] = (),
+    locked_joints: Sequence[str] = (),
 ) -> Robot:
     """Load a robot by name (``"planar4"``, ``"panda"``, ``"ur5"``, ``"talos"``) or a URDF path.
 
@@ -308,20 +317,48 @@ def load_robot(
         name_or_path: a name from :data:`wbc.robots_catalog.ROBOTS` or a path to a URDF file.
         m: operational dimension; default 2 for planar arms and 6 for spatial ones.
         ee_frame: EE frame name; default from the catalogue, or the last frame of the URDF.
+        package_dirs: extra folders in which ``package://NAME/...`` mesh paths are looked up
+            (each holds ``NAME/``), searched before the defaults: for a catalogue robot its
+            data package, for a URDF path the URDF's folder and its four parents.
+        locked_joints: joints to fix at their neutral value (e.g. gripper fingers), on top of
+            the catalogue's own; the model is reduced with ``pinocchio.buildReducedModel``.
+
+    Without its meshes a robot still loads (kinematics need none) but a ``UserWarning`` says
+    so: the viewer then draws no meshes and the plant has no collision geometry.
 
     Raises:
-        ValueError: unknown name, missing file, or a URDF Pinocchio cannot parse.
+        ValueError: unknown name, missing file, a URDF Pinocchio cannot parse, or an unknown
+            joint in ``locked_joints``.
     """
     spec = resolve_robot_spec(name_or_path)
+    dirs = [str(Path(d).expanduser()) for d in package_dirs] + list(spec.package_dirs)
     try:
         model, collision_model, visual_model = pin.buildModelsFromUrdf(
-            str(spec.urdf_path), package_dirs=list(spec.package_dirs)
+            str(spec.urdf_path), package_dirs=dirs
         )
-    except Exception:  # meshes missing: kinematics still work without geometry
-        model = pin.buildModelFromUrdf(str(spec.urdf_path))
+    except Exception as err:  # meshes missing: kinematics still work without geometry
+        try:
+            model = pin.buildModelFromUrdf(str(spec.urdf_path))
+        except Exception as parse_error:
+            raise ValueError(f"cannot parse URDF {spec.urdf_path}: {parse_error}") from None
         collision_model = visual_model = None
-    if spec.locked_joints:
-        ids = [model.getJointId(j) for j in spec.locked_joints if model.existJointName(j)]
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        warnings.warn(
+            f"robot {spec.name!r}: meshes could not be loaded ({first}); kinematics work, "
+            "but viewers show no meshes and the plant has no collision geometry. "
+            "Pass load_robot(..., package_dirs=[folder holding the mesh package]).",
+            UserWarning,
+            stacklevel=2,
+        )
+    unknown = [j for j in locked_joints if not model.existJointName(j)]
+    if unknown:
+        raise ValueError(
+            f"robot {spec.name!r}: unknown joint(s) {unknown} in locked_joints; joints: "
+            f"{list(model.names)[1:]}"
+        )
+    lock = [*spec.locked_joints, *(j for j in locked_joints if j not in spec.locked_joints)]
+    if lock:
+        ids = [model.getJointId(j) for j in lock if model.existJointName(j)]
         q0 = pin.neutral(model)
         if collision_model is not None and visual_model is not None:
             model, (collision_model, visual_model) = pin.buildReducedModel(
@@ -344,7 +381,7 @@ def load_robot(
         urdf_path=spec.urdf_path,
         visual_model=visual_model,
         collision_model=collision_model,
-        package_dirs=tuple(spec.package_dirs),
+        package_dirs=tuple(dirs),
     )
 
 

@@ -99,5 +99,11 @@ def resolve_robot_spec(name_or_path: str | Path) -> RobotSpec:
     if path.suffix.lower() == ".urdf" or path.exists():
         if not path.is_file():
             raise ValueError(f"URDF file not found: {path}")
-        return RobotSpec(name=path.stem, urdf_path=path.resolve(), package_dirs=(str(path.parent),))
+        path = path.resolve()
+        # package://NAME/... resolves against a folder holding NAME/: for the usual
+        # NAME/urdf/robot.urdf layout that is two levels up; try the URDF's folder and four
+        # parents (the Panda by path found no meshes when only the URDF's folder was given).
+        parents = (path.parent, *list(path.parents)[1:5])
+        return RobotSpec(name=path.stem, urdf_path=path,
+                         package_dirs=tuple(dict.fromkeys(str(p) for p in parents)))
     raise ValueError(f"unknown robot {key!r}: use one of {list(ROBOTS)} or a path to a URDF file")
