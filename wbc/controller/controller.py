@@ -233,7 +233,8 @@ class UnifiedController:
         """One control tick; returns the joint velocity command and its diagnostics.
 
         Args:
-            q, qdot: measured joint positions and velocities (n).
+            q: measured joint positions (n).
+            qdot: measured joint velocities (n).
             ee_force: external force (wrench for ``m = 6``) on the EE, world axes (m).
             contacts: the contacts on the body this tick (:class:`wbc.Contact`).
             mode: ``"cooperative"`` (H = 0) or ``"autonomous"`` (H = 1).

@@ -62,9 +62,10 @@ class SafetyProblem:
         v_contact: contact admittance velocity ``ṗ_c`` (k), or a sequence of them.
         regularization: ε ≥ 0 in ``½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²``; every method uses it (the
             singularity-robust inverses use it as their damping ``ε``).
-        qdot_lower, qdot_upper: optional joint-velocity bounds (n), e.g. from the velocity
-            limits and the position limits over one period. QP methods add them as inequality
-            rows; closed forms scale the command uniformly (documented in the solver).
+        qdot_lower: optional lower joint-velocity bounds (n), e.g. from the velocity limits
+            and the position limits over one period. QP methods add them as inequality rows;
+            closed forms scale the command uniformly (documented in the solver).
+        qdot_upper: optional upper joint-velocity bounds (n), likewise.
 
     Raises:
         ValueError: wrong shapes, NaN/inf, negative ε, contact axes out of range, or an
@@ -217,12 +218,14 @@ class SafetyProblem:
         validating constructor, which stays the one for user input.
 
         Args:
-            J, v_task: as for the constructor (float arrays of the right shapes).
+            J: as for the constructor (float array of the right shape).
+            v_task: as for the constructor (float array of the right shape).
             contacts: one :class:`ContactRows` per contact (``upstream``/``axes`` int arrays).
-            rows, rhs: the stacked ``S`` and ``ṗ_c`` of those contacts (``(0, n)``/``(0,)``
-                without contact).
+            rows: the stacked ``S`` of those contacts (``(0, n)`` without contact).
+            rhs: the stacked ``ṗ_c`` of those contacts (``(0,)`` without contact).
             regularization: ``ε ≥ 0``.
-            qdot_lower, qdot_upper: bounds (n) or ``None``; ``lower ≤ upper``, no NaN.
+            qdot_lower: lower bounds (n) or ``None``; ``lower ≤ upper``, no NaN.
+            qdot_upper: upper bounds (n) or ``None``.
         """
         problem = object.__new__(cls)
         if len(contacts) == 1:
