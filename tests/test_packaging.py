@@ -157,3 +157,22 @@ def test_core_works_without_the_optional_dependencies(tmp_path: Path) -> None:
     err = result.stderr.strip().splitlines()
     assert len(err) == 1 and "wbc[sim]" in err[0], result.stderr
     assert not any(tmp_path.iterdir())  # nothing written before the missing extra was found
+
+
+def test_version_is_the_same_in_pyproject_and_the_package() -> None:
+    import tomllib
+
+    import wbc
+
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert pyproject["project"]["version"] == wbc.__version__
+
+
+def test_missing_optional_module_names_the_extra() -> None:
+    from wbc._optional import MissingDependencyError, missing_message, require
+
+    assert "pip install 'wbc[sim]'" in missing_message("matplotlib", "the plots")
+    assert "pip install 'wbc[qp]'" in missing_message("osqp", "method 'osqp'")
+    assert "pip install pyyaml" in missing_message("yaml", "reading c.yaml")
+    with pytest.raises(MissingDependencyError, match="needs the optional dependency"):
+        require("wbc_no_such_module", "a test")

@@ -32,6 +32,10 @@ EXTRAS: dict[str, str] = {
 }
 
 
+#: pip names of optional modules that no extra provides (the module name differs).
+PIP_NAMES: dict[str, str] = {"yaml": "pyyaml"}
+
+
 class MissingDependencyError(ImportError):
     """An optional dependency is not installed; the message says which extra provides it."""
 
@@ -55,5 +59,5 @@ def require(module: str, purpose: str) -> ModuleType:
 def missing_message(top: str, purpose: str) -> str:
     """``"<purpose> needs <top> (pip install 'wbc[<extra>]')"``."""
     extra = EXTRAS.get(top)
-    hint = f"pip install 'wbc[{extra}]'" if extra else f"pip install {top}"
+    hint = f"pip install 'wbc[{extra}]'" if extra else f"pip install {PIP_NAMES.get(top, top)}"
     return f"{purpose} needs the optional dependency {top!r} ({hint})"

@@ -160,16 +160,17 @@ def plot(results: dict[str, Any], path: str | Path) -> None:
 
 
 def short_summary(results: dict[str, Any]) -> str:
-    """The terminal default: machine, then median µs per tick per row, one line per robot."""
+    """The terminal default: median µs per tick of each row, one line per robot and group."""
     machine = results["machine"]
-    lines = [f"machine: {machine['cpu']}, {machine['cores']} cores; median µs per tick"]
+    load = machine.get("load_average")
+    lines = [f"median µs per tick on {machine['cpu']}, {machine['cores']} cores"
+             + ("" if load is None else f" (1-min load {load[0]:.2f} at start)")]
     for name, robot in results["robots"].items():
-        cells = []
-        for group, _label in GROUPS:
-            for method, row in robot["rows"].get(group, {}).items():
-                tag = {"tick": "tick", "solve": "solve", "peer": "", "parts": "part"}[group]
-                label = f"{tag} {method}".strip()
-                cells.append(f"{label} {_us(row['median_us'])}")
-        lines.append(f"{name} ({robot['dof']} DOF): " + ", ".join(cells))
-    lines.append("(--full prints the whole markdown report)")
+        lines.append(f"{name} ({robot['dof']} DOF):")
+        for group, label in GROUPS:
+            rows = robot["rows"].get(group, {})
+            if rows:
+                cells = ", ".join(f"{m} {_us(r['median_us'])}" for m, r in rows.items())
+                lines.append(f"  {label.replace('`', '')}: {cells}")
+    lines.append("(--full prints the whole markdown report: p99, spreads, accuracy, speed-ups)")
     return "\n".join(lines) + "\n"

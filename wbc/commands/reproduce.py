@@ -71,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.config) if args.config else None
     method = args.method or (config.method if config else "kkt")
     require("tqdm", "wbc reproduce")
+    if args.view:
+        require("meshcat", "wbc reproduce --view")
     scenarios = {name: get_scenario(name) for name in names}
     for name, reproduce in scenarios.items():
         start = time.perf_counter()

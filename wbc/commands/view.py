@@ -53,6 +53,10 @@ def resolve_run(run: str, robot: str | None = None, method: str = "kkt") -> Path
 
 
 def run(args: argparse.Namespace) -> int:
+    from wbc.commands import check_output_file
+
+    if args.html is not None:
+        check_output_file(args.html, "--html", (".html", ".htm"))
     from wbc.viz.animation import PlaybackConfig
     from wbc.viz.view import ViewOptions, view_log
 
