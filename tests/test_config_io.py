@@ -142,3 +142,14 @@ def test_written_toml_is_read_by_tomllib_with_the_same_bits():
     assert tomllib.loads(dumps_toml(odd.to_dict()))["solver_options"] == odd.solver_options
     with pytest.raises(ValueError, match="surrogate"):
         dumps_toml(ControllerConfig(solver_options={"name": "\ud800"}).to_dict())
+
+
+def test_yaml_files_load_when_pyyaml_is_installed(tmp_path: Path):
+    pytest.importorskip("yaml")
+    path = tmp_path / "gains.yaml"
+    path.write_text("mass: [4.0, 6.0]\ncooperative:\n  min_damping: 2.0\n")
+    assert load_config(path) == ControllerConfig(mass=(4.0, 6.0),
+                                                 cooperative={"min_damping": 2.0})
+    path.write_text("mass: [4.0, : 6.0\n")
+    with pytest.raises(ValueError, match="gains.yaml: not valid YAML"):
+        load_config(path)
