@@ -49,7 +49,7 @@ CONTROLLERS = {
 NOT_STATE = {
     "robot", "config", "_solver", "_tables", "_p", "_stiffness", "_mass_list", "_euler",
     "_vel_lo", "_vel_hi", "_pos_lo", "_pos_hi", "_regularization", "_zeros", "_c_vi",
-    "_scratch", "_phi", "_gain", "_err", "_period", "_m",
+    "_scratch", "_phi", "_gain", "_err", "_period", "_m", "_saved", "parameters",
 }
 TOL = 1e-6  # the QP acceptance tolerance on bounds (constraint_tol)
 

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from wbc.joint_rules import check_model_limits
 from wbc.robots_catalog import resolve_robot_spec
 
 #: Operational axes (indices into Pinocchio's 6-D ``[v; ω]`` twist) by robot kind and ``m``.
@@ -69,6 +70,7 @@ class Robot:
     _ee_parent_joint: int = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        check_model_limits(self.model, self.name)  # the URDF rules of wbc.joint_rules
         if self.model.nq != self.model.nv:
             raise ValueError(
                 f"robot {self.name!r}: only nq == nv joints are supported "

@@ -61,6 +61,13 @@ class ForceRateFilter:
         self.rate[:] = 0.0
         self._primed = False
 
+    def snapshot(self) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The state, for :meth:`restore` (a rejected tick is undone)."""
+        return self.rate.copy(), self._previous.copy(), self._primed
+
+    def restore(self, saved: tuple[np.ndarray, np.ndarray, bool]) -> None:
+        self.rate[:], self._previous[:], self._primed = saved
+
     def update(self, force: np.ndarray) -> np.ndarray:
         if self._primed:
             np.subtract(force, self._previous, out=self._scratch)
@@ -113,6 +120,14 @@ class HumanStiffnessEstimator:
         self.estimate[:] = self._initial
         self._P[:] = self._p_max
         self._primed = False
+
+    def snapshot(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+        """The state, for :meth:`restore` (a rejected tick is undone)."""
+        return (self.estimate.copy(), self._P.copy(), self._prev_p.copy(), self._prev_f.copy(),
+                self._primed)
+
+    def restore(self, saved: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]) -> None:
+        self.estimate[:], self._P[:], self._prev_p[:], self._prev_f[:], self._primed = saved
 
     def update(self, position: np.ndarray, force: np.ndarray) -> np.ndarray:
         if self._primed:

@@ -14,6 +14,14 @@ from typing import Any
 
 PerAxis = float | tuple[float, ...]
 
+#: Every number of a configuration lies within ±CONFIG_LIMIT, and every positive one above
+#: 1/CONFIG_LIMIT: products and squares of such numbers (``4ζ² m v²``, ``√(K M)``, ``T/m``)
+#: stay far from overflow, so the state stays finite (a ``v_max = 1e160`` once overflowed).
+CONFIG_LIMIT = 1e9
+#: Largest ``delay_samples``: the stability frontier is an eigenvalue problem of size
+#: ``3 + delay`` solved ~2000 times at construction.
+MAX_DELAY = 100
+
 
 def _values(name: str, value: PerAxis) -> tuple[float, ...]:
     items = value if isinstance(value, tuple) else (value,)
@@ -28,6 +36,11 @@ def _values(name: str, value: PerAxis) -> tuple[float, ...]:
                 from exc
         if not math.isfinite(x):
             raise ValueError(f"{name} must be finite, got {value!r}")
+        if abs(x) > CONFIG_LIMIT:
+            raise ValueError(
+                f"{name}={value!r} is beyond ±{CONFIG_LIMIT:g}: no arm needs it, and the "
+                "controller's products of such numbers would overflow"
+            )
         out.append(x)
     return tuple(out)
 
@@ -35,6 +48,10 @@ def _values(name: str, value: PerAxis) -> tuple[float, ...]:
 def _positive(name: str, value: PerAxis) -> None:
     if any(v <= 0.0 for v in _values(name, value)):
         raise ValueError(f"{name} must be > 0, got {value!r}")
+    if any(v < 1.0 / CONFIG_LIMIT for v in _values(name, value)):
+        raise ValueError(
+            f"{name}={value!r} is below {1.0 / CONFIG_LIMIT:g}: its inverse would overflow"
+        )
 
 
 def _non_negative(name: str, value: PerAxis) -> None:
@@ -84,6 +101,8 @@ class CooperativeConfig:
         for name in ("force_rate_time_constant", "stability_margin", "human_damping", "robot_lag"):
             _non_negative(name, getattr(self, name))
         _positive("human_stiffness_min", self.human_stiffness_min)
+        _positive("human_stiffness_max", self.human_stiffness_max)
+        _positive("human_stiffness_initial", self.human_stiffness_initial)
         if not self.human_stiffness_min < self.human_stiffness_max:
             raise ValueError("human_stiffness_max must be > human_stiffness_min")
         if not self.human_stiffness_min <= self.human_stiffness_initial <= self.human_stiffness_max:
@@ -92,8 +111,10 @@ class CooperativeConfig:
             raise ValueError(
                 f"stiffness_forgetting must be in (0, 1], got {self.stiffness_forgetting}"
             )
-        if not isinstance(self.delay_samples, int) or self.delay_samples < 0:
-            raise ValueError(f"delay_samples must be an int ≥ 0, got {self.delay_samples!r}")
+        if not isinstance(self.delay_samples, int) or not 0 <= self.delay_samples <= MAX_DELAY:
+            raise ValueError(
+                f"delay_samples must be an int in [0, {MAX_DELAY}], got {self.delay_samples!r}"
+            )
         lo, hi = _values("min_damping", self.min_damping), _values("max_damping", self.max_damping)
         if len(lo) == len(hi) and any(a > b for a, b in zip(lo, hi, strict=True)):
             raise ValueError("min_damping must be ≤ max_damping")

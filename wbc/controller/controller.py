@@ -25,20 +25,14 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from wbc.admittance.autonomous import VariableStiffness
 from wbc.admittance.contact import ContactAdmittance
-from wbc.admittance.cooperative import (
-    ForceRateFilter,
-    HumanStiffnessEstimator,
-    intention_damping,
-)
-from wbc.admittance.discrete import spring_step
-from wbc.admittance.stability import StabilityDampingTable
+from wbc.admittance.ee_admittance import EEAdmittance, NonFiniteStateError
 from wbc.controller.command import Command, ContactState
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
 from wbc.controller.goal import Goal, goal_error, parse_target
-from wbc.controller.parameters import AxisParameters, joint_bounds
+from wbc.controller.parameters import AxisParameters, ee_parameters, joint_bounds
+from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
 from wbc.solvers import SafetyProblem, make_solver
 from wbc.solvers.problem import DEFAULT_REGULARIZATION, ContactRows
@@ -78,36 +72,29 @@ class UnifiedController:
         # Its own pinocchio.Data: `robot.data` is scratch space (see Robot.with_own_data).
         self.robot, self.config = robot.with_own_data(), cfg
         self._p = params = AxisParameters.build(robot, cfg)
-        m, coop, T = robot.m, cfg.cooperative, cfg.period
+        m, T = robot.m, cfg.period
         self._period = T
         self._m = m
-        lo = float(np.min(params.stiffness_min / params.mass))
-        hi = float(np.max(params.stiffness_max / params.mass))
-        b_h = np.unique(coop.human_damping * params.angular_scale / params.mass)
-        self._tables = [
-            (np.flatnonzero(np.isclose(coop.human_damping * params.angular_scale / params.mass, b)),
-             StabilityDampingTable.build((lo, hi), T, coop.robot_lag, coop.delay_samples, b))
-            for b in b_h
-        ]
-        self._rate = ForceRateFilter(m, T, coop.force_rate_time_constant)
-        self._human = HumanStiffnessEstimator(
-            m, params.stiffness_min, params.stiffness_max, params.stiffness_initial,
-            coop.stiffness_forgetting,
-        )
-        self._stiffness = VariableStiffness(params.mass, cfg.zeta, params.groups)
-        self._mass_list = params.mass.tolist()
-        self._euler = cfg.discretization == "euler"
+        self._ee = EEAdmittance(ee_parameters(params, cfg))
+        if cfg.discretization == "euler":
+            ratio = T * params.contact_damping / params.contact_mass
+            if np.any(ratio >= 2.0):
+                raise ValueError(
+                    "discretization='euler' makes the contact admittance diverge: "
+                    f"T·contact_damping/contact_mass = {ratio.max():.3g} ≥ 2 (Eq. 22); use "
+                    "'zoh', a larger contact_mass or a smaller contact_damping"
+                )
         self._vel_lo, self._vel_hi, self._pos_lo, self._pos_hi = joint_bounds(robot)
+        # Held joints (wbc.joint_rules) get zero Jacobian columns: no method asks them to move.
+        self._held = held_joints(robot.model, mimic_followers(robot.urdf_path))[0]
+        self._held_list = self._held.tolist()
         self._solver = make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
         self._eps = (
             DEFAULT_REGULARIZATION if cfg.regularization is None else float(cfg.regularization)
         )
         # Per-tick constants, built once (the tick only reads them).
         self._n = robot.nv
-        self._two_zeta = 2.0 * cfg.zeta
         self._zeros = np.zeros(m)
-        self._zero_list = [0.0] * m
-        self._c_vi = np.zeros(m)
         self._k = k = len(params.contact_axes)
         self._axes_array = np.array(params.contact_axes)
         self._axes_array.flags.writeable = False
@@ -120,9 +107,6 @@ class UnifiedController:
         self._link_index: dict[int | str, int] = {}
         self._upstream: dict[int, np.ndarray] = {}
         self._target_memo: tuple[object, object, Goal] | None = None
-        self._critical_key: list[float] | None = None
-        self._critical_cache: tuple[np.ndarray, np.ndarray] = (self._zeros, self._zeros)
-        self._critical_lists: tuple[list[float], list[float]] = ([], [])
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -131,10 +115,7 @@ class UnifiedController:
         solver's warm starts. Afterwards the controller behaves exactly like a fresh one."""
         self._solver.reset()
         self._target_memo = None
-        self._critical_key = None
-        self._velocity = np.zeros(self._m)
-        self._rate.reset()
-        self._human.reset()
+        self._ee.reset()
         self._contacts: dict[int, _ActiveContact] = {}
         self._goal: Goal | None = None
         self._latched: np.ndarray | None = None
@@ -142,7 +123,7 @@ class UnifiedController:
     @property
     def ee_velocity_state(self) -> np.ndarray:
         """The EE admittance velocity state ``ṗ`` (copy)."""
-        return self._velocity.copy()
+        return self._ee.velocity.copy()
 
     @property
     def active_contacts(self) -> tuple[int, ...]:
@@ -184,6 +165,8 @@ class UnifiedController:
         task = None if task_velocity is None else self._vector(task_velocity, "task_velocity")
         autonomous = mode == "autonomous"
         goal, memo = self._parse_goal(target) if autonomous or target is not None else (None, None)
+        if not isinstance(contacts, (tuple, list)):
+            contacts = _contact_sequence(contacts)
         reports, new_links = self._resolve(contacts) if contacts else ({}, None)
         # Every input is valid: only now may the memos learn from it.
         if memo is not None:
@@ -194,6 +177,8 @@ class UnifiedController:
         # Kinematics: touches the robot's data only.
         robot.update(q)
         J = robot.ee_jacobian()
+        if self._held_list:
+            J[:, self._held_list] = 0.0
         latched = self._latched
         if autonomous:
             placement = robot.ee_placement()
@@ -204,51 +189,27 @@ class UnifiedController:
         else:
             error = self._zeros
 
-        # ---- from here on the state changes.
+        # ---- from here on the state changes (a non-finite state is rolled back).
+        ee = self._ee.step(
+            force, self._period * (J @ qdot), error if autonomous else None, task
+        )
+        previous_goal = (self._goal, self._latched)
         if autonomous:
             self._goal, self._latched = goal, latched
-        rate = self._rate.update(force)
-        human = self._human.update(self._period * (J @ qdot), force)
-        c_vi = intention_damping(
-            self._p.nominal_damping, self._p.intention_gain, self._velocity, rate,
-            self._p.min_damping, self._p.max_damping, out=self._c_vi,
-        )  # fmt: skip
-        critical, stable = self._critical(human)
-        if autonomous:
-            stiffness = self._stiffness(error)
-            # Eq. 8 (Eq. 46 with H = 1), on Python floats: m ≤ 6 axes.
-            damping = [
-                self._two_zeta * math.sqrt(k * mass)
-                for k, mass in zip(stiffness, self._mass_list, strict=True)
-            ]
-            c_ref = np.array(damping)
-        else:
-            stiffness, c_ref = self._zero_list, np.zeros(m)
-            damping = c_vi.tolist()  # Eq. 46 with H = 0
-        delta: int | np.ndarray = 1
-        if cfg.cooperative.stability:
-            critical_list, stable_list = self._critical_lists
-            # Pivots of the diagonal D (Eqs. 2–4, G = I).
-            keep = [c >= c_c for c, c_c in zip(damping, critical_list, strict=True)]
-            if cfg.cooperative.per_axis_switch:
-                delta = np.array(keep, dtype=int)
-                damping = [
-                    c if k else c_s for c, k, c_s in zip(damping, keep, stable_list, strict=True)
-                ]
-            else:
-                delta = int(all(keep))
-                damping = damping if delta else stable_list
-        if task is not None:
-            velocity = task.copy()
-        else:
-            velocity = np.array(spring_step(
-                self._mass_list, damping, stiffness, self._period, error.tolist(),
-                self._velocity.tolist(), force.tolist(), self._euler,
-            ))  # fmt: skip
-        self._velocity = velocity
+        velocity = ee.velocity
 
         if cfg.react_to_contacts and (reports or self._contacts):
+            saved = _contact_snapshot(self._contacts)
             states, problem_contacts = self._update_contacts(reports, qdot)
+            if not all(math.isfinite(float(c.v_contact @ c.v_contact)) for c in problem_contacts):
+                self._contacts = _contact_restore(saved)
+                self._ee.undo()
+                if autonomous:
+                    self._goal, self._latched = previous_goal
+                raise NonFiniteStateError(
+                    "tick rejected and rolled back: a contact admittance state would become "
+                    "non-finite"
+                )
         else:
             states, problem_contacts = (), ()
         if len(problem_contacts) == 1:
@@ -265,10 +226,10 @@ class UnifiedController:
         result = self._solver.solve(problem)
         return Command(
             qdot=result.qdot, mode=mode, ee_velocity=velocity.copy(), heaviside=int(autonomous),
-            delta=delta, damping=np.array(damping), intention_damping=c_vi.copy(),
-            reference_damping=c_ref, critical_damping=critical.copy(),
-            stability_damping=stable.copy(), stiffness=np.array(stiffness),
-            human_stiffness=human.copy(), goal_error=np.array(error), contacts=states,
+            delta=ee.delta, damping=ee.damping, intention_damping=ee.intention_damping,
+            reference_damping=ee.reference_damping, critical_damping=ee.critical_damping,
+            stability_damping=ee.stability_damping, stiffness=ee.stiffness,
+            human_stiffness=ee.human_stiffness, goal_error=np.array(error), contacts=states,
             solve=result,
         )
 
@@ -327,23 +288,6 @@ class UnifiedController:
             reports[link] = c
         return reports, new_links
 
-    def _critical(self, human: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``C_c`` and ``C_s`` per axis; recomputed only when the ``k_h`` estimate moved."""
-        key = human.tolist()
-        if key == self._critical_key:
-            return self._critical_cache
-        if len(self._tables) == 1:
-            critical = self._tables[0][1](self._p.mass, human)
-        else:
-            critical = np.empty(self._m)
-            for axes, table in self._tables:
-                critical[axes] = table(self._p.mass[axes], human[axes])
-        stable = (1.0 + self.config.cooperative.stability_margin) * critical
-        self._critical_key = key
-        self._critical_cache = (critical, stable)
-        self._critical_lists = (critical.tolist(), stable.tolist())
-        return critical, stable
-
     def _bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Velocity bounds: URDF speed limits and the position limits over one period."""
         lower = np.subtract(self._pos_lo, q)
@@ -395,6 +339,8 @@ class UnifiedController:
                 else data.oMi[link].act(active.local_point)
             )
             J_star = robot.point_jacobian(link, point)
+            if self._held_list:
+                J_star[:, self._held_list] = 0.0  # held joints never realise a contact velocity
             if onset:
                 active.admittance.start(J_star[self._contact_index] @ qdot)  # Vᵀ J_c q̇
                 self._contacts[link] = active
@@ -414,6 +360,40 @@ class UnifiedController:
             contacts.append(ContactRows(J_star, upstream, self._axes_array, velocity))
             self._rows.append(J_star[self._contact_index])
         return tuple(states), tuple(contacts)
+
+
+def _contact_snapshot(
+    contacts: dict[int, _ActiveContact],
+) -> list[tuple[int, _ActiveContact, np.ndarray, float, int, np.ndarray | None]]:
+    """What a tick may change in the active contacts, to undo it."""
+    return [
+        (link, a, a.admittance.velocity.copy(), a.admittance.quiet_time, a.admittance.ticks,
+         a.local_point)
+        for link, a in contacts.items()
+    ]  # fmt: skip
+
+
+def _contact_restore(
+    saved: list[tuple[int, _ActiveContact, np.ndarray, float, int, np.ndarray | None]],
+) -> dict[int, _ActiveContact]:
+    contacts = {}
+    for link, active, velocity, quiet, ticks, point in saved:
+        active.admittance.velocity[:] = velocity
+        active.admittance.quiet_time, active.admittance.ticks = quiet, ticks
+        active.local_point = point
+        contacts[link] = active
+    return contacts
+
+
+def _contact_sequence(contacts: object) -> Sequence[Contact]:
+    """A lone :class:`Contact` or any iterable of them as a tuple; ``ValueError`` otherwise."""
+    if isinstance(contacts, Contact):
+        return (contacts,)
+    if isinstance(contacts, (str, bytes)) or not hasattr(contacts, "__iter__"):
+        raise ValueError(
+            f"contacts must be a sequence of wbc.Contact, got {type(contacts).__name__}"
+        )
+    return tuple(contacts)  # type: ignore[arg-type]
 
 
 def _snapshot(target: object) -> object:

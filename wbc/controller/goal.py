@@ -32,6 +32,26 @@ class Goal:
         return bool(np.array_equal(self.rotation, other.rotation))
 
 
+#: Largest accepted ``‖RᵀR − I‖∞`` of a target rotation (float32 sources are ~1e-7 off).
+ROTATION_TOLERANCE = 1e-6
+
+
+def check_rotation(rotation: np.ndarray) -> None:
+    """``ValueError`` unless ``rotation`` is a rotation: ``RᵀR ≈ I`` and ``det R = +1``.
+
+    Zeros, ``1e-300·I``, scaled, sheared or reflected matrices would give a NaN or a
+    meaningless ``log3`` in the orientation error (Eq. 14's angular counterpart).
+    """
+    gram = np.abs(rotation.T @ rotation - np.eye(3)).max()
+    if not gram <= ROTATION_TOLERANCE:
+        raise ValueError(
+            f"target rotation is not orthonormal: max|RᵀR − I| = {gram:.3g} > "
+            f"{ROTATION_TOLERANCE:g}"
+        )
+    if not np.linalg.det(rotation) > 0.0:
+        raise ValueError("target rotation is a reflection (det R = −1), not a rotation")
+
+
 def parse_target(robot: Robot, target: object) -> Goal:
     """Validate ``target`` for ``robot``; ``ValueError`` with the expected form otherwise."""
     if target is None:
@@ -43,6 +63,8 @@ def parse_target(robot: Robot, target: object) -> Goal:
         finite = finite and (rotation is None or np.all(np.isfinite(rotation)))
         if not finite:
             raise ValueError("target SE3 contains NaN or inf")
+        if rotation is not None:
+            check_rotation(rotation)
         return Goal(position, rotation)
     size = robot.m if robot.kind == "planar" else 3
     try:

@@ -10,7 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from wbc.admittance.autonomous import AxisGroup
+from wbc.admittance.ee_admittance import EEAdmittanceParameters
 from wbc.controller.config import ControllerConfig, PerAxis
+from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
 
 
@@ -86,6 +88,23 @@ class AxisParameters:
         )
 
 
+def ee_parameters(params: AxisParameters, config: ControllerConfig) -> EEAdmittanceParameters:
+    """The EE admittance stage's constants from the per-axis arrays and the config."""
+    coop = config.cooperative
+    return EEAdmittanceParameters(
+        period=config.period, mass=params.mass, nominal_damping=params.nominal_damping,
+        intention_gain=params.intention_gain, min_damping=params.min_damping,
+        max_damping=params.max_damping, stiffness_min=params.stiffness_min,
+        stiffness_max=params.stiffness_max, stiffness_initial=params.stiffness_initial,
+        human_damping=coop.human_damping * params.angular_scale, groups=params.groups,
+        zeta=config.zeta, euler=config.discretization == "euler",
+        force_rate_time_constant=coop.force_rate_time_constant,
+        stiffness_forgetting=coop.stiffness_forgetting, stability=coop.stability,
+        stability_margin=coop.stability_margin, per_axis_switch=coop.per_axis_switch,
+        robot_lag=coop.robot_lag, delay_samples=coop.delay_samples,
+    )  # fmt: skip
+
+
 def _scalar(value: PerAxis, name: str) -> float:
     if isinstance(value, tuple):
         raise ValueError(f"{name} must be a scalar when mass is a scalar")
@@ -93,9 +112,15 @@ def _scalar(value: PerAxis, name: str) -> float:
 
 
 def joint_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """URDF velocity limits (non-positive = none) and position limits (non-finite = none)."""
+    """Velocity and position bounds from the URDF, by the rules of :mod:`wbc.joint_rules`.
+
+    Infinite limits bound nothing; held joints (velocity limit 0, equal position limits, a
+    mimic follower) get the velocity bound ``[0, 0]``.
+    """
     speed = robot.velocity_limit
-    speed = np.where(speed > 0.0, speed, np.inf)
+    speed = np.where(np.isfinite(speed), speed, np.inf)
+    held, _ = held_joints(robot.model, mimic_followers(robot.urdf_path))
+    speed[held] = 0.0
     lower, upper = robot.position_lower, robot.position_upper
-    finite = np.isfinite(lower) & np.isfinite(upper) & (lower < upper)
+    finite = np.isfinite(lower) & np.isfinite(upper)
     return -speed, speed, np.where(finite, lower, -np.inf), np.where(finite, upper, np.inf)

@@ -1,0 +1,281 @@
+"""The end-effector admittance stage of the unified tick (Eqs. 44–46 with Eq. 6).
+
+Per axis, with ``H`` the Heaviside of Eq. 44 (1 autonomous, 0 cooperative)::
+
+    f = M p̈ + [δ C + (1 − δ) C_s] ṗ + H K (p − p_d),   C = H 2ζ√(K M) + (1 − H) C_vi
+
+* ``C_vi``: the intention damping, from the low-pass filtered force rate ``ḟ``
+  (:class:`~wbc.admittance.cooperative.ForceRateFilter`);
+* ``K``: the variable stiffness of Eq. 16 (:class:`~wbc.admittance.autonomous.VariableStiffness`),
+  ``2ζ√(K M)`` the reference damping of Eq. 8;
+* ``C_s = (1 + margin) C_c``: ``C_c`` at the stability frontier for the estimated human
+  stiffness ``k_h`` (:class:`~wbc.admittance.cooperative.HumanStiffnessEstimator`,
+  :class:`~wbc.admittance.stability.StabilityDampingTable`);
+* ``δ``: the switch of Eqs. 2–5 (``G = I``: ``δ = 1`` iff every ``c_i ≥ C_c,i``), one scalar as
+  in the paper or one per axis (``per_axis_switch``).
+
+The step is the exact ZOH of the mass–spring–damper (or forward Euler, Eq. 22 extended by
+the spring). A tick whose state would become non-finite is rolled back and rejected with a
+``ValueError`` (:class:`NonFiniteStateError`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from wbc.admittance.autonomous import AxisGroup, VariableStiffness
+from wbc.admittance.cooperative import ForceRateFilter, HumanStiffnessEstimator, intention_damping
+from wbc.admittance.discrete import spring_step
+from wbc.admittance.stability import StabilityDampingTable
+
+
+class NonFiniteStateError(ValueError):
+    """A tick would have made the admittance state non-finite; it was rolled back."""
+
+
+@dataclass(frozen=True)
+class EEAdmittanceParameters:
+    """Per-axis constants of the EE admittance (``m`` axes, arrays of shape ``(m,)``)."""
+
+    period: float
+    mass: np.ndarray
+    nominal_damping: np.ndarray
+    intention_gain: np.ndarray
+    min_damping: np.ndarray
+    max_damping: np.ndarray
+    stiffness_min: np.ndarray  # k_h clamp
+    stiffness_max: np.ndarray
+    stiffness_initial: np.ndarray
+    human_damping: np.ndarray  # b_h assumed at the frontier
+    groups: tuple[AxisGroup, ...]
+    zeta: float = 1.0
+    euler: bool = False
+    force_rate_time_constant: float = 0.02
+    stiffness_forgetting: float = 0.99
+    stability: bool = True
+    stability_margin: float = 0.1
+    per_axis_switch: bool = False
+    robot_lag: float = 0.0
+    delay_samples: int = 1
+
+
+@dataclass(frozen=True)
+class EEAdmittanceOutput:
+    """One tick of the stage: the task velocity ``ṗ_o`` and every term of Eq. 45."""
+
+    velocity: np.ndarray
+    delta: int | np.ndarray
+    damping: np.ndarray
+    intention_damping: np.ndarray
+    reference_damping: np.ndarray
+    critical_damping: np.ndarray
+    stability_damping: np.ndarray
+    stiffness: np.ndarray
+    human_stiffness: np.ndarray
+
+
+class EEAdmittance:
+    """The EE admittance with its state: ``ṗ``, the ``ḟ`` filter and the ``k_h`` estimate."""
+
+    def __init__(self, p: EEAdmittanceParameters) -> None:
+        self.parameters = p
+        m = p.mass.size
+        self._m = m
+        lo = float(np.min(p.stiffness_min / p.mass))
+        hi = float(np.max(p.stiffness_max / p.mass))
+        # One frontier table per distinct b_h/m (axes sharing it share the table).
+        b_h = p.human_damping / p.mass
+        self._tables = [
+            (np.flatnonzero(np.isclose(b_h, b)),
+             StabilityDampingTable.build((lo, hi), p.period, p.robot_lag, p.delay_samples, b))
+            for b in np.unique(b_h)
+        ]  # fmt: skip
+        self._rate = ForceRateFilter(m, p.period, p.force_rate_time_constant)
+        self._human = HumanStiffnessEstimator(
+            m, p.stiffness_min, p.stiffness_max, p.stiffness_initial, p.stiffness_forgetting
+        )
+        self._stiffness = VariableStiffness(p.mass, p.zeta, p.groups)
+        if p.euler:
+            self._check_euler_bounded()
+        self._mass_list = p.mass.tolist()
+        self._two_zeta = 2.0 * p.zeta
+        self._zero_list = [0.0] * m
+        self._c_vi = np.zeros(m)
+        self._critical_key: list[float] | None = None
+        self._critical_cache = (np.zeros(m), np.zeros(m))
+        self._critical_lists: tuple[list[float], list[float]] = ([], [])
+        self.reset()
+        self._saved = self.snapshot()
+
+    def _check_euler_bounded(self) -> None:
+        """``ValueError`` if forward Euler can diverge with the dampings and stiffness in use.
+
+        Per axis, Euler's ``v⁺ = v + T/m (f − c v − k x)`` with the kinematic plant
+        ``x⁺ = x + T v⁺`` has the transition matrix of trace ``2 − a − b`` and determinant
+        ``1 − a`` (``a = T c/m``, ``b = T² k/m``); by Jury's criterion it is stable iff
+        ``0 < a < 2`` and ``2a + b < 4``. Checked for the largest damping the stage may use
+        (``max_damping``, ``C_s`` at ``k_h,max``, Eq. 8 at the cap) with the stiffness cap.
+        """
+        p = self.parameters
+        stable_max = (1.0 + p.stability_margin) * self._frontier(p.stiffness_max)
+        cap = self._stiffness.cap
+        c = np.maximum.reduce([p.max_damping, stable_max, 2.0 * p.zeta * np.sqrt(cap * p.mass)])
+        a, b = p.period * c / p.mass, p.period**2 * cap / p.mass
+        bad = np.flatnonzero(~((a < 2.0) & (2.0 * a + b < 4.0)))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(
+                f"discretization='euler' cannot keep the EE admittance bounded on axis {i}: "
+                f"2·T c/m + T² K/m = {2 * a[i] + b[i]:.3g} ≥ 4 with c up to {c[i]:.3g} "
+                f"(max_damping, the stability damping at human_stiffness_max, Eq. 8) and K up "
+                f"to {cap[i]:.3g} (v_max, zeta, cap_distance); use discretization='zoh', a "
+                "larger mass or smaller dampings"
+            )
+
+    def _frontier(self, human: np.ndarray) -> np.ndarray:
+        """``C_c`` per axis at the estimates ``human`` (the frontier tables)."""
+        mass = self.parameters.mass
+        critical = np.empty(self._m)
+        for axes, table in self._tables:
+            critical[axes] = table(mass[axes], human[axes])
+        return critical
+
+    def reset(self) -> None:
+        """Back to the state of a fresh stage."""
+        self._velocity = np.zeros(self._m)
+        self._rate.reset()
+        self._human.reset()
+        self._critical_key = None
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The velocity state ``ṗ`` (not a copy: read only)."""
+        return self._velocity
+
+    # ------------------------------------------------------------------ rollback
+    def snapshot(self) -> tuple[object, ...]:
+        """Everything :meth:`step` changes, to undo a rejected tick (:meth:`restore`)."""
+        return (self._velocity, self._rate.snapshot(), self._human.snapshot())
+
+    def undo(self) -> None:
+        """Undo the last :meth:`step` (a later stage of the same tick was rejected)."""
+        self.restore(self._saved)
+
+    def restore(self, saved: tuple[object, ...]) -> None:
+        velocity, rate, human = saved
+        self._velocity = velocity  # type: ignore[assignment]
+        self._rate.restore(rate)
+        self._human.restore(human)
+
+    # ------------------------------------------------------------------ tick
+    def step(
+        self,
+        force: np.ndarray,
+        displacement: np.ndarray,
+        error: np.ndarray | None,
+        task: np.ndarray | None = None,
+    ) -> EEAdmittanceOutput:
+        """Advance one period.
+
+        Args:
+            force: measured EE force ``f`` (m).
+            displacement: EE motion over the last period ``T_s J q̇`` (m), for ``k_h``.
+            error: ``Δ = p − p_d`` in autonomous mode (``H = 1``), ``None`` in cooperative.
+            task: if given, ``ṗ_o`` itself: the stage takes it as its velocity state.
+
+        Raises:
+            NonFiniteStateError: the new state would not be finite; the stage is unchanged.
+        """
+        saved = self._saved = self.snapshot()
+        try:
+            out = self._advance(force, displacement, error, task)
+        except (ArithmeticError, ValueError) as err:  # e.g. a math-domain/overflow error
+            self.restore(saved)
+            message = f"EE admittance tick rejected and rolled back: {err}"
+            raise NonFiniteStateError(message) from err
+        if not (math.isfinite(float(out.velocity @ out.velocity))
+                and math.isfinite(float(out.human_stiffness.sum()))
+                and math.isfinite(float(self._rate.rate @ self._rate.rate))):  # fmt: skip
+            self.restore(saved)
+            raise NonFiniteStateError(
+                "EE admittance tick rejected and rolled back: its state would become "
+                f"non-finite (ṗ = {out.velocity})"
+            )
+        return out
+
+    def _advance(
+        self,
+        force: np.ndarray,
+        displacement: np.ndarray,
+        error: np.ndarray | None,
+        task: np.ndarray | None,
+    ) -> EEAdmittanceOutput:
+        p = self.parameters
+        rate = self._rate.update(force)
+        human = self._human.update(displacement, force)
+        c_vi = intention_damping(
+            p.nominal_damping, p.intention_gain, self._velocity, rate,
+            p.min_damping, p.max_damping, out=self._c_vi,
+        )  # fmt: skip
+        critical, stable = self._critical(human)
+        if error is not None:
+            stiffness = self._stiffness(error)
+            # Eq. 8 (Eq. 46 with H = 1), on Python floats: m ≤ 6 axes.
+            damping = [
+                self._two_zeta * math.sqrt(k * mass)
+                for k, mass in zip(stiffness, self._mass_list, strict=True)
+            ]
+            c_ref = np.array(damping)
+            error_list = error.tolist()
+        else:
+            stiffness, c_ref = self._zero_list, np.zeros(self._m)
+            damping = c_vi.tolist()  # Eq. 46 with H = 0
+            error_list = self._zero_list
+        delta: int | np.ndarray = 1
+        if p.stability:
+            critical_list, stable_list = self._critical_lists
+            # Pivots of the diagonal D (Eqs. 2–4, G = I).
+            keep = [c >= c_c for c, c_c in zip(damping, critical_list, strict=True)]
+            if p.per_axis_switch:
+                delta = np.array(keep, dtype=int)
+                damping = [
+                    c if k else c_s for c, k, c_s in zip(damping, keep, stable_list, strict=True)
+                ]
+            else:
+                delta = int(all(keep))
+                damping = damping if delta else stable_list
+        if task is not None:
+            velocity = task.copy()
+        else:
+            velocity = np.array(spring_step(
+                self._mass_list, damping, stiffness, p.period, error_list,
+                self._velocity.tolist(), force.tolist(), p.euler,
+            ))  # fmt: skip
+        self._velocity = velocity
+        return EEAdmittanceOutput(
+            velocity=velocity, delta=delta, damping=np.array(damping),
+            intention_damping=c_vi.copy(), reference_damping=c_ref,
+            critical_damping=critical.copy(), stability_damping=stable.copy(),
+            stiffness=np.array(stiffness), human_stiffness=human.copy(),
+        )  # fmt: skip
+
+    def _critical(self, human: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``C_c`` and ``C_s`` per axis; recomputed only when the ``k_h`` estimate moved."""
+        key = human.tolist()
+        if key == self._critical_key:
+            return self._critical_cache
+        mass = self.parameters.mass
+        if len(self._tables) == 1:
+            critical = self._tables[0][1](mass, human)
+        else:
+            critical = np.empty(self._m)
+            for axes, table in self._tables:
+                critical[axes] = table(mass[axes], human[axes])
+        stable = (1.0 + self.parameters.stability_margin) * critical
+        self._critical_key = key
+        self._critical_cache = (critical, stable)
+        self._critical_lists = (critical.tolist(), stable.tolist())
+        return critical, stable
