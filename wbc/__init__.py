@@ -2,13 +2,17 @@
 reaction, with the safety-priority solve in closed form and as a QP."""
 
 from wbc.controller import Command, Contact, ControllerConfig, UnifiedController
+from wbc.estimation import ContactEstimate, ContactEstimator, EstimatorConfig
 from wbc.robot import Robot, load_robot
 from wbc.solvers import SafetyProblem, SafetyResult, make_solver, solve_safety_priority
 
 __all__ = [
     "Command",
     "Contact",
+    "ContactEstimate",
+    "ContactEstimator",
     "ControllerConfig",
+    "EstimatorConfig",
     "Robot",
     "SafetyProblem",
     "SafetyResult",
