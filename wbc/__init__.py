@@ -9,13 +9,17 @@ from wbc.controller import (
     load_config,
     save_config,
 )
+from wbc.estimation import ContactEstimate, ContactEstimator, EstimatorConfig
 from wbc.robot import Robot, load_robot
 from wbc.solvers import SafetyProblem, SafetyResult, make_solver, solve_safety_priority
 
 __all__ = [
     "Command",
     "Contact",
+    "ContactEstimate",
+    "ContactEstimator",
     "ControllerConfig",
+    "EstimatorConfig",
     "Robot",
     "SafetyProblem",
     "SafetyResult",
