@@ -2,7 +2,7 @@
 
 4-DOF planar arm (0.4 m links), EE task 2.5 m/s along x and 0 along y, contact at the tip of
 link 2 (its equivalent point, the origin of joint 3) with a 2-D contact velocity (contact axes
-x and y, k = 2 = m). This case meets DESIGN §5.2, so the paper's closed form equals the
+x and y, k = 2 = m). This case meets docs/equivalences.md §2, so the paper's closed form equals the
 exact solution of the QP. Run: ``.venv/bin/python examples/paper_example.py``.
 """
 

@@ -1,4 +1,4 @@
-"""Cooperative motion (Section 2, Eqs. 2–6; DESIGN §3 reconstruction)."""
+"""Cooperative motion (Section 2, Eqs. 2–6; the reconstruction of docs/cooperative.md)."""
 
 import numpy as np
 import pytest
@@ -174,7 +174,7 @@ def minimum_jerk(t, duration, distance):
 def guide(cooperative, k_h=10000.0, mass=2.0, duration=5.0):
     """A hand pulls the EE 0.3 m along x (minimum jerk, 2 s) through a spring ``k_h``.
 
-    Plant: kinematic, the command applied one tick late (the loop of DESIGN §3 with
+    Plant: kinematic, the command applied one tick late (the loop of docs/cooperative.md §4 with
     ``delay_samples = 1``). Returns the spring energy per 0.5 s window and the human work.
     """
     robot = wbc.load_robot("planar4")

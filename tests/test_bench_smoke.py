@@ -2,7 +2,7 @@
 
 No timing is asserted (the machine is shared); what is asserted could fail: the interleaving
 and statistics of the harness, the schema of the result, and that every method meets the
-equivalence tolerances of DESIGN §5 on the planar arm, whose minimiser is unique.
+equivalence tolerances of docs/equivalences.md on the planar arm, whose minimiser is unique.
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ import pytest
 from wbc.bench.harness import QUICK, TimingConfig, Variant, run_interleaved, timing_stats
 from wbc.cli import main
 
-#: Equivalence tolerances (DESIGN §5): contact residual of exact forms and of QPs, gap to kkt.
+#: Equivalence tolerances (docs/equivalences.md): contact residual of exact forms and of QPs,
+#: gap to kkt.
 EXACT_RESIDUAL = 1e-10
 QP_RESIDUAL = 1e-6
 GAP_TO_KKT = 1e-5

@@ -1,4 +1,4 @@
-"""The paper's experiments, reduced: each test asserts on the run logs (DESIGN §7)."""
+"""The paper's experiments, reduced: each test asserts on the run logs (docs/conventions.md §6)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The equivalence checks between the solves (DESIGN §5, "Equivalences the tests must pin down").
+"""The equivalence checks between the solves (docs/equivalences.md).
 
 Random configurations ``q`` and velocities on planar4 and the Panda. The QP solvers are held
 across examples (live OSQP/ProxSuite: update + warm start), as the controller holds them.
@@ -20,11 +20,11 @@ QP_METHODS = ["osqp", "proxsuite"] + [
 ]
 ALL_METHODS = ["kkt", "paper", *QP_METHODS]
 
-# Fresh-call backends at ε = 1e-9 (H = JᵀJ + εI nearly singular) sometimes stop short:
-# qpsolvers cannot pass ProxQP's eps_dual_inf (PROXQP_DUAL_INFEASIBLE, DESIGN §9), Clarabel
-# reports AlmostSolved/NumericalError on a redundant arm, a cold OSQP may hit its limit. For
-# them a *reported* fallback is the policy working (test_fresh_backends_rarely_fall_back bounds
-# how often); the live OSQP/ProxSuite solvers must always solve.
+# Fresh-call backends at ε = 1e-9 (H = JᵀJ + εI nearly singular) sometimes stop short: qpsolvers
+# cannot pass ProxQP's eps_dual_inf (PROXQP_DUAL_INFEASIBLE, docs/equivalences.md §6), Clarabel
+# reports AlmostSolved/NumericalError on a redundant arm, a cold OSQP may hit its limit. For them a
+# *reported* fallback is the policy working (test_fresh_backends_rarely_fall_back bounds how often);
+# the live OSQP/ProxSuite solvers must always solve.
 MAY_FALL_BACK = {m for m in QP_METHODS if m.startswith("qpsolvers:")}
 
 velocity = st.floats(-2.5, 2.5, allow_nan=False)
@@ -159,8 +159,8 @@ def test_live_solvers_are_updated_not_recreated():
 
 
 # ---------------------------------------------------------------- 2. paper = kkt
-# Cases meeting DESIGN §5.2: n_c = m, J_c invertible, (m − k) + (n − n_c) ≤ m. On the Panda
-# (contact at the joint-7 origin) Eq. 40 never has one solution ([J; S] has rank 6 < 7): both
+# Cases meeting docs/equivalences.md §2: n_c = m, J_c invertible, (m − k) + (n − n_c) ≤ m. On the
+# Panda (contact at the joint-7 origin) Eq. 40 never has one solution ([J; S] has rank 6 < 7): both
 # forms then meet the constraint with the same EE error, and q̇ is compared only where unique.
 PAPER_EXACT = [
     ("planar4", 2, 2, (0, 1)),  # the paper's experiment: tip of link 2, k = 2

@@ -1,7 +1,7 @@
 """Where robot descriptions live: the shipped planar arm and ``example-robot-data``'s arms.
 
 ``example-robot-data`` 6 has no Python loader; its URDFs sit under
-``cmeel.prefix/share/example-robot-data/robots/`` in site-packages (DESIGN §8).
+``cmeel.prefix/share/example-robot-data/robots/`` in site-packages (docs/conventions.md §5).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ discretised like the EE admittance (exact ZOH by default, the paper's Eq. 21–2
 option; :mod:`wbc.admittance.discrete`). ``M_c`` and ``C_c`` are the *contact* mass and
 damping (``contact_mass``, ``contact_damping``) — not the cooperative stability damping.
 
-Life cycle of one contact (DESIGN §5):
+Life cycle of one contact (docs/departures.md §7):
 
 * **onset** — the first tick its force exceeds ``force_threshold``: the state starts at the
   contact point's current velocity in contact space, ``ṗ_c = Vᵀ J_c q̇`` (no jump in the

@@ -1,7 +1,7 @@
 """Cooperative-motion damping (Section 2, Eqs. 2–6): intention, human stiffness, the switch.
 
 The exact laws of the authors' earlier paper (the paper's ref. [9]) are not available; what
-follows is the reconstruction fixed by DESIGN §3, which follows the paper's description:
+follows is the reconstruction written up in docs/cooperative.md, after the paper's description:
 
 * **Intention damping** (per axis) ``c_vi = c_0 − α · sign(ṗ) · ḟ`` clamped to
   ``[c_min, c_max]``: a force rising along the motion (wish to accelerate) lowers the

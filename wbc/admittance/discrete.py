@@ -1,7 +1,7 @@
 """Discrete admittance per axis (Eqs. 21–22) and its stiffness-capable counterpart.
 
 The continuous law on one axis is ``m v̇ + c v + k (p − p_d) = f`` (Eq. 1 with the sign of
-DESIGN §1). With the force held over one period ``T_s`` (zero-order hold):
+docs/conventions.md §2). With the force held over one period ``T_s`` (zero-order hold):
 
 * ``k = 0`` — exact ZOH: ``v(k+1) = A v(k) + b f(k)`` with ``A = exp(−T_s c/m)`` and
   ``b = (1 − A)/c`` (→ ``T_s/m`` as ``c → 0``). Stable (``0 < A ≤ 1``) for every positive

@@ -1,7 +1,7 @@
 """Stability damping ``C_c`` at the frontier of the sampled cooperative loop (Section 2).
 
 The exact formula of the authors' earlier paper (the paper's ref. [9]) is not available; this
-is a documented reconstruction (DESIGN §3). The loop, per axis, is
+is a documented reconstruction (docs/cooperative.md §4). The loop, per axis, is
 
 * admittance at ``T_s`` (exact ZOH, :func:`~wbc.admittance.discrete.zoh_coefficients`):
   ``v_a(k+1) = A v_a(k) + b f(k)``;

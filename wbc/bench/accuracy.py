@@ -6,7 +6,7 @@ For tick ``k`` with contact rows ``S = Vᵀ J*`` and right-hand side ``ṗ_c`` (
   solver's own report;
 * task residual ``‖J q̇ − ṗ_o‖₂`` — the EE deviation the safety-priority solve minimises;
 * relative gap to ``kkt`` ``‖q̇ − q̇_kkt‖₂ / ‖q̇_kkt‖₂`` — meaningful as an equivalence check
-  only where the minimiser is unique (``[J; S]`` of full column rank, DESIGN §5).
+  only where the minimiser is unique (``[J; S]`` of full column rank, docs/equivalences.md §1).
 
 Each figure is reported as its worst case (max) over the ticks.
 """

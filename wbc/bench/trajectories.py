@@ -50,7 +50,7 @@ HOME = {
 }
 
 #: The benchmark's contact link per robot: away from the rank-deficient joint-4 origin of the
-#: Panda (DESIGN §5, case 4), on Talos' left arm chain (the EE's chain).
+#: Panda (docs/equivalences.md §4), on Talos' left arm chain (the EE's chain).
 CONTACT_LINK = {"planar4": 2, "ur5": 3, "panda": 4, "talos": "arm_left_4_link"}
 
 
@@ -185,7 +185,7 @@ def safety_problems(
 
 
 def minimiser_is_unique(problem: SafetyProblem, tol: float = 1e-9) -> bool:
-    """``[J; S]`` has full column rank: ``J`` is injective on ``ker S`` (DESIGN §5, case 1)."""
+    """``[J; S]`` has full column rank, ``J`` injective on ``ker S`` (docs/equivalences.md §1)."""
     S, _ = problem.contact_matrix()
     stacked = np.vstack([problem.J, S])
     singular = np.linalg.svd(stacked, compute_uv=False)

@@ -44,7 +44,7 @@ def _non_negative(name: str, value: PerAxis) -> None:
 
 @dataclass(frozen=True)
 class CooperativeConfig:
-    """Cooperative motion (Section 2, Eqs. 2–6; a reconstruction, see DESIGN §3).
+    """Cooperative motion (Section 2, Eqs. 2–6; a reconstruction, see docs/cooperative.md).
 
     Attributes:
         nominal_damping: ``c_0`` of the intention damping (N·s/m).
@@ -101,7 +101,7 @@ class CooperativeConfig:
 
 @dataclass(frozen=True)
 class ContactReleaseConfig:
-    """Onset and release of a contact admittance (Section 4.1; rule in DESIGN §5).
+    """Onset and release of a contact admittance (Section 4.1; rule in docs/departures.md §7).
 
     Attributes:
         force_threshold: a contact starts when ``‖f_c‖`` exceeds it (N).

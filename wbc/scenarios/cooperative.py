@@ -1,4 +1,4 @@
-"""Cooperative motion with a stiff human (Section 2, DESIGN §3): energy and human effort.
+"""Cooperative motion with a stiff human (Section 2, docs/cooperative.md): energy and human effort.
 
 A simulated hand pulls the EE along a minimum-jerk path (:data:`HAND_DISPLACEMENT` in
 :data:`HAND_DURATION`) through a spring of stiffness ``k_h`` (the human arm):

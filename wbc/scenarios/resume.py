@@ -1,4 +1,4 @@
-"""Time-free resume (Section 3, DESIGN §4): the arm is held mid-motion, then released.
+"""Time-free resume (the paper's Section 3): the arm is held mid-motion, then released.
 
 The autonomous motion of :mod:`wbc.scenarios.autonomous` is run twice on the plant: by the
 variable-stiffness controller and by a time-indexed trajectory tracker

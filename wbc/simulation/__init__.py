@@ -1,8 +1,8 @@
 """The simulated plant: Pinocchio forward dynamics, capsule contacts, force sensing, logs.
 
-The plant is not the controller (DESIGN §7): :class:`Plant` integrates a velocity-servoed
-arm at a finer step than the control period, :mod:`~wbc.simulation.contact_model` gives
-the Hunt–Crossley force between link capsules and :class:`Obstacle` capsules,
+The plant is not the controller (docs/conventions.md §6): :class:`Plant` integrates a
+velocity-servoed arm at a finer step than the control period, :mod:`~wbc.simulation.contact_model`
+gives the Hunt–Crossley force between link capsules and :class:`Obstacle` capsules,
 :class:`ForceSensor` turns true forces into the controller's ``wbc.Contact`` readings and
 :class:`RunLog` records each run as an ``.npz``.
 """

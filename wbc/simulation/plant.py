@@ -1,7 +1,7 @@
 """The simulated arm: Pinocchio forward dynamics under a joint velocity servo.
 
-The plant is not the controller (DESIGN §7). Every control period ``T_s`` it receives a joint
-velocity command ``q̇_cmd`` (held, zero-order) and integrates the rigid-body dynamics at a
+The plant is not the controller (docs/conventions.md §6). Every control period ``T_s`` it receives a
+joint velocity command ``q̇_cmd`` (held, zero-order) and integrates the rigid-body dynamics at a
 finer step ``dt`` (default 0.1 ms vs 1 ms):
 
     M(q) q̈ + h(q, q̇) = τ + J_cᵀ F_c + J_eeᵀ F_ee          (ABA, ``pinocchio.aba``)

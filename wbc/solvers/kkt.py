@@ -1,6 +1,6 @@
 """Exact closed form of the safety-priority QP, by null-space projection.
 
-The QP (DESIGN §5, the user's variant of Eq. 40) is
+The QP (the user's variant of Eq. 40, docs/departures.md §8) is
 
     min_q̇  ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²   s.t.   S q̇ = ṗ_c,     S = Vᵀ J*.
 

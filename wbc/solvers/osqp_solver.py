@@ -9,8 +9,8 @@ solution; a structure change (contact onset, rank loss) gets its own live solver
 warm solve is retried once from a cold setup before it counts as a failure.
 
 OSQP's default tolerances (1e-3) are far too loose for an equality that carries safety
-(DESIGN §9): the defaults here are ``eps_abs = eps_rel = 1e-7`` with polishing on, and a
-tight ``eps_dual_inf`` (a nearly singular ``H`` is otherwise reported dual infeasible). Any status
+(docs/equivalences.md §6): the defaults here are ``eps_abs = eps_rel = 1e-7`` with polishing on, and
+a tight ``eps_dual_inf`` (a nearly singular ``H`` is otherwise reported dual infeasible). Any status
 other than ``OSQP_SOLVED`` counts as a failure (the pipeline then falls back to ``kkt``).
 """
 

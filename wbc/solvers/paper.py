@@ -8,7 +8,8 @@ components ``a`` (m − k) of the contact-point velocity:
 
 Eq. 32 prints ``J_cᵀ``; with a transpose the contact constraint is not met, so the
 singularity-robust inverse ``J_c^I`` (damping ``ε``, :func:`wbc.linalg.damped_pinv`) is used,
-as DESIGN §5 prescribes. Then ``q̇ = B q̇_c + L q̇_r`` (Eq. 33), ``u = [a; q̇_r]`` (Eq. 36),
+as docs/departures.md §1 explains. Then ``q̇ = B q̇_c + L q̇_r`` (Eq. 33),
+``u = [a; q̇_r]`` (Eq. 36),
 
     M = [J B J_c^I W   J L]                                           (Eq. 38)
     u = −M⁺ (J B J_c^I V ṗ_c − ṗ_o)                                   (Eq. 40)
@@ -21,7 +22,7 @@ rank; the minimum-norm ``u`` when ``MᵀM`` is singular; singular values under
 
 This meets the constraint whenever ``J_c`` has full row rank (``J_c J_c^I ≈ I``) and equals
 the exact QP solution when Eq. 32 spans the whole feasible set and Eq. 40 has one solution:
-``n_c = m``, ``J_c`` invertible and ``(m − k) + (n − n_c) ≤ m`` (DESIGN §5.2).
+``n_c = m``, ``J_c`` invertible and ``(m − k) + (n − n_c) ≤ m`` (docs/equivalences.md §2).
 
 Several contacts (stacked generalisation): stack the contact Jacobians
 ``Ĵ = [J*_1; …; J*_N]`` (Nm × n), let ``B``/``L`` select the union of the contacts' upstream

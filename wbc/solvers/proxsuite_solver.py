@@ -6,8 +6,8 @@ lives per structure ``(n, n_eq, bounded)``; every tick is ``update(H, g, A, b, C
 a solve warm-started from the previous result (``WARM_START_WITH_PREVIOUS_RESULT``, set
 explicitly: it is not ProxSuite's default).
 
-DESIGN §9: with a small regularisation (``H = JᵀJ + 1e-6 I``) ProxQP at default settings
-reports ``PROXQP_DUAL_INFEASIBLE`` after one iteration; with ``eps_dual_inf`` and
+docs/equivalences.md §6: with a small regularisation (``H = JᵀJ + 1e-6 I``) ProxQP at default
+settings reports ``PROXQP_DUAL_INFEASIBLE`` after one iteration; with ``eps_dual_inf`` and
 ``eps_primal_inf`` tightened it solves. The defaults here tighten them and ``eps_abs``, and
 the status is always checked: anything but ``PROXQP_SOLVED`` is a failure.
 """

@@ -3,8 +3,8 @@
     min_x  ½ xᵀ H x + gᵀ x   s.t.   A x = b,   lower ≤ x ≤ upper,
 
 with ``H = JᵀJ + εI`` and ``g = −Jᵀ ṗ_o`` (the EE deviation ``½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²`` up to
-a constant) and ``A = S``, ``b = ṗ_c`` (the contact rows, DESIGN §5). Task priority swaps the
-roles. A rank-deficient hard constraint is replaced by its equivalent full-row-rank form
+a constant) and ``A = S``, ``b = ṗ_c`` (the contact rows, docs/departures.md §8). Task priority
+swaps the roles. A rank-deficient hard constraint is replaced by its equivalent full-row-rank form
 ``U_rᵀ C x = U_rᵀ d`` (:meth:`~wbc.solvers.kkt.ConstraintSplit.reduced`): the same
 least-squares solution set, so a QP solver meets the feasible part of the constraint instead
 of reporting it infeasible, and no solver sees linearly dependent equality rows.
