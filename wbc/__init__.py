@@ -1,18 +1,25 @@
 """wbc: one variable-admittance law for cooperative motion, autonomous motion and contact
 reaction, with the safety-priority solve in closed form and as a QP."""
 
-from wbc.controller import Command, Contact, ControllerConfig, UnifiedController
+from wbc.contact import Contact
+from wbc.controller import Command, ControllerConfig, UnifiedController
+from wbc.errors import ConfigError, InvalidInputError, RobotModelError, SolverError, WbcError
 from wbc.robot import Robot, load_robot
 from wbc.solvers import SafetyProblem, SafetyResult, make_solver, solve_safety_priority
 
 __all__ = [
     "Command",
+    "ConfigError",
     "Contact",
     "ControllerConfig",
+    "InvalidInputError",
     "Robot",
+    "RobotModelError",
     "SafetyProblem",
     "SafetyResult",
+    "SolverError",
     "UnifiedController",
+    "WbcError",
     "load_robot",
     "make_solver",
     "solve_safety_priority",

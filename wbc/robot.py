@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError, RobotModelError
 from wbc.robots_catalog import resolve_robot_spec
 
 #: Operational axes (indices into Pinocchio's 6-D ``[v; ω]`` twist) by robot kind and ``m``.
@@ -67,15 +68,15 @@ class Robot:
 
     def __post_init__(self) -> None:
         if self.model.nq != self.model.nv:
-            raise ValueError(
+            raise RobotModelError(
                 f"robot {self.name!r}: only nq == nv joints are supported "
                 f"(got nq={self.model.nq}, nv={self.model.nv})"
             )
         if not self.model.existFrame(self.ee_frame):
-            raise ValueError(f"robot {self.name!r}: unknown EE frame {self.ee_frame!r}")
+            raise RobotModelError(f"robot {self.name!r}: unknown EE frame {self.ee_frame!r}")
         key = (self.kind, self.m)
         if key not in OPERATIONAL_AXES:
-            raise ValueError(
+            raise RobotModelError(
                 f"robot {self.name!r}: operational dimension m={self.m} is not supported "
                 f"for a {self.kind} arm (choose from "
                 f"{sorted(m for k, m in OPERATIONAL_AXES if k == self.kind)})"
@@ -154,16 +155,16 @@ class Robot:
         """Return ``q`` as a float vector of length ``n``; ``ValueError`` if not finite."""
         arr = np.asarray(q, dtype=float)
         if arr.shape != (self.nv,):
-            raise ValueError(f"{name} must have shape ({self.nv},), got {arr.shape}")
+            raise InvalidInputError(f"{name} must have shape ({self.nv},), got {arr.shape}")
         if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} contains NaN or inf: {arr}")
+            raise InvalidInputError(f"{name} contains NaN or inf: {arr}")
         return arr
 
     def link_index(self, link: int | str) -> int:
         """Resolve a link given by 1-based index or URDF link name to its 1-based index."""
         if isinstance(link, (int, np.integer)) and not isinstance(link, bool):
             if not 1 <= int(link) <= self.nv:
-                raise ValueError(
+                raise RobotModelError(
                     f"link index {link} out of range: links are numbered 1..{self.nv}"
                 )
             return int(link)
@@ -176,8 +177,10 @@ class Robot:
                 frame = self.model.frames[self.model.getFrameId(link)]
                 if frame.parentJoint >= 1:
                     return int(frame.parentJoint)
-            raise ValueError(f"unknown link {link!r}; known links: {list(names)}")
-        raise ValueError(f"link must be an int index or a link name, got {type(link).__name__}")
+            raise RobotModelError(f"unknown link {link!r}; known links: {list(names)}")
+        raise InvalidInputError(
+            f"link must be an int index or a link name, got {type(link).__name__}"
+        )
 
     # ------------------------------------------------------------------ kinematics
     def update(self, q: np.ndarray) -> None:
@@ -267,7 +270,7 @@ class Robot:
         else:
             point_world = np.asarray(point, dtype=float)
             if point_world.shape != (3,) or not np.all(np.isfinite(point_world)):
-                raise ValueError(f"contact point must be a finite 3-vector, got {point!r}")
+                raise InvalidInputError(f"contact point must be a finite 3-vector, got {point!r}")
         return self.point_jacobian(i, point_world), self._support[i - 1].copy()
 
     def point_jacobian(self, joint: int, point: np.ndarray) -> np.ndarray:

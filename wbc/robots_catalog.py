@@ -11,6 +11,8 @@ import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
+from wbc.errors import RobotModelError
+
 #: The repository's ``robots/`` folder (also shipped inside the package as ``wbc/_robots``).
 _REPO_ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 _PKG_ROBOTS = Path(__file__).resolve().parent / "_robots"
@@ -98,6 +100,8 @@ def resolve_robot_spec(name_or_path: str | Path) -> RobotSpec:
     path = Path(key).expanduser()
     if path.suffix.lower() == ".urdf" or path.exists():
         if not path.is_file():
-            raise ValueError(f"URDF file not found: {path}")
+            raise RobotModelError(f"URDF file not found: {path}")
         return RobotSpec(name=path.stem, urdf_path=path.resolve(), package_dirs=(str(path.parent),))
-    raise ValueError(f"unknown robot {key!r}: use one of {list(ROBOTS)} or a path to a URDF file")
+    raise RobotModelError(
+        f"unknown robot {key!r}: use one of {list(ROBOTS)} or a path to a URDF file"
+    )

@@ -12,34 +12,36 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from wbc.errors import ConfigError
+
 PerAxis = float | tuple[float, ...]
 
 
 def _values(name: str, value: PerAxis) -> tuple[float, ...]:
     items = value if isinstance(value, tuple) else (value,)
     if not items:
-        raise ValueError(f"{name} must not be empty")
+        raise ConfigError(f"{name} must not be empty")
     out = []
     for v in items:
         try:
             x = float(v)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be a number or a tuple of numbers, got {value!r}") \
+            raise ConfigError(f"{name} must be a number or a tuple of numbers, got {value!r}") \
                 from exc
         if not math.isfinite(x):
-            raise ValueError(f"{name} must be finite, got {value!r}")
+            raise ConfigError(f"{name} must be finite, got {value!r}")
         out.append(x)
     return tuple(out)
 
 
 def _positive(name: str, value: PerAxis) -> None:
     if any(v <= 0.0 for v in _values(name, value)):
-        raise ValueError(f"{name} must be > 0, got {value!r}")
+        raise ConfigError(f"{name} must be > 0, got {value!r}")
 
 
 def _non_negative(name: str, value: PerAxis) -> None:
     if any(v < 0.0 for v in _values(name, value)):
-        raise ValueError(f"{name} must be ≥ 0, got {value!r}")
+        raise ConfigError(f"{name} must be ≥ 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -85,18 +87,18 @@ class CooperativeConfig:
             _non_negative(name, getattr(self, name))
         _positive("human_stiffness_min", self.human_stiffness_min)
         if not self.human_stiffness_min < self.human_stiffness_max:
-            raise ValueError("human_stiffness_max must be > human_stiffness_min")
+            raise ConfigError("human_stiffness_max must be > human_stiffness_min")
         if not self.human_stiffness_min <= self.human_stiffness_initial <= self.human_stiffness_max:
-            raise ValueError("human_stiffness_initial must lie in [human_stiffness_min, max]")
+            raise ConfigError("human_stiffness_initial must lie in [human_stiffness_min, max]")
         if not 0.0 < self.stiffness_forgetting <= 1.0:
-            raise ValueError(
+            raise ConfigError(
                 f"stiffness_forgetting must be in (0, 1], got {self.stiffness_forgetting}"
             )
         if not isinstance(self.delay_samples, int) or self.delay_samples < 0:
-            raise ValueError(f"delay_samples must be an int ≥ 0, got {self.delay_samples!r}")
+            raise ConfigError(f"delay_samples must be an int ≥ 0, got {self.delay_samples!r}")
         lo, hi = _values("min_damping", self.min_damping), _values("max_damping", self.max_damping)
         if len(lo) == len(hi) and any(a > b for a, b in zip(lo, hi, strict=True)):
-            raise ValueError("min_damping must be ≤ max_damping")
+            raise ConfigError("min_damping must be ≤ max_damping")
 
 
 @dataclass(frozen=True)
@@ -175,14 +177,14 @@ class ControllerConfig:
         if self.regularization is not None:
             _non_negative("regularization", self.regularization)
         if self.discretization not in ("zoh", "euler"):
-            raise ValueError(
+            raise ConfigError(
                 f"discretization must be 'zoh' or 'euler', got {self.discretization!r}"
             )
         if self.priority not in ("safety", "task"):
-            raise ValueError(f"priority must be 'safety' or 'task', got {self.priority!r}")
+            raise ConfigError(f"priority must be 'safety' or 'task', got {self.priority!r}")
         if not isinstance(self.method, str) or not self.method:
-            raise ValueError(f"method must be a non-empty string, got {self.method!r}")
+            raise ConfigError(f"method must be a non-empty string, got {self.method!r}")
         if not isinstance(self.cooperative, CooperativeConfig):
-            raise ValueError("cooperative must be a CooperativeConfig")
+            raise ConfigError("cooperative must be a CooperativeConfig")
         if not isinstance(self.contact_release, ContactReleaseConfig):
-            raise ValueError("contact_release must be a ContactReleaseConfig")
+            raise ConfigError("contact_release must be a ContactReleaseConfig")

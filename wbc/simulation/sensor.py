@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.contact import Contact
 from wbc.simulation.plant import LinkForce
 
 
@@ -79,8 +80,6 @@ class ForceSensor:
             use_point: pass the true contact point (else the controller uses the paper's
                 equivalent point).
         """
-        from wbc import Contact  # the controller's type; imported late (it lands separately)
-
         forces = np.zeros_like(self._state)
         points: dict[int, np.ndarray] = {}
         for lf in link_forces:

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 ArrayLike = np.ndarray | Sequence[float]
 
 #: Upper bound for the default regularisation ε (the brief asks for ≤ 1e-6).
@@ -24,7 +26,7 @@ DEFAULT_REGULARIZATION = 1e-9
 
 def _finite(name: str, arr: np.ndarray) -> None:
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains NaN or inf")
+        raise InvalidInputError(f"{name} contains NaN or inf")
 
 
 _CONTACT_FIELDS = ("J_contact", "upstream", "axes", "v_contact")
@@ -87,16 +89,16 @@ class SafetyProblem:
     def __post_init__(self) -> None:
         J = np.array(self.J, dtype=float, copy=True)
         if J.ndim != 2 or J.shape[0] == 0 or J.shape[1] == 0:
-            raise ValueError(f"J must be a non-empty 2-D array (m × n), got shape {J.shape}")
+            raise InvalidInputError(f"J must be a non-empty 2-D array (m × n), got shape {J.shape}")
         _finite("J", J)
         m, n = J.shape
         v_task = np.array(self.v_task, dtype=float, copy=True).reshape(-1)
         if v_task.shape != (m,):
-            raise ValueError(f"v_task must have shape ({m},) to match J, got {v_task.shape}")
+            raise InvalidInputError(f"v_task must have shape ({m},) to match J, got {v_task.shape}")
         _finite("v_task", v_task)
         eps = float(self.regularization)
         if not np.isfinite(eps) or eps < 0.0:
-            raise ValueError(
+            raise InvalidInputError(
                 f"regularization must be a finite number ≥ 0, got {self.regularization}"
             )
         object.__setattr__(self, "J", J)
@@ -107,16 +109,18 @@ class SafetyProblem:
             if bound is not None:
                 b = np.array(bound, dtype=float, copy=True).reshape(-1)
                 if b.shape != (n,):
-                    raise ValueError(f"{name} must have shape ({n},), got {b.shape}")
+                    raise InvalidInputError(f"{name} must have shape ({n},), got {b.shape}")
                 if np.any(np.isnan(b)):
-                    raise ValueError(f"{name} contains NaN")
+                    raise InvalidInputError(f"{name} contains NaN")
                 unbounded_wrong_way = np.inf if name == "qdot_lower" else -np.inf
                 if np.any(b == unbounded_wrong_way):
-                    raise ValueError(f"{name} contains {unbounded_wrong_way} (no velocity allowed)")
+                    raise InvalidInputError(
+                        f"{name} contains {unbounded_wrong_way} (no velocity allowed)"
+                    )
                 object.__setattr__(self, name, b)
         if self.qdot_lower is not None and self.qdot_upper is not None:
             if np.any(self.qdot_lower > self.qdot_upper):
-                raise ValueError("qdot_lower must be ≤ qdot_upper on every joint")
+                raise InvalidInputError("qdot_lower must be ≤ qdot_upper on every joint")
         contacts = self._parse_contacts(m, n)
         object.__setattr__(self, "contacts", contacts)
         if contacts:
@@ -135,7 +139,7 @@ class SafetyProblem:
         if all(f is None for f in fields):
             return ()
         if any(f is None for f in fields):
-            raise ValueError(
+            raise InvalidInputError(
                 "J_contact, n_upstream, contact_axes and v_contact must all be given "
                 "(or all be None for no contact)"
             )
@@ -149,7 +153,7 @@ class SafetyProblem:
                     zip(Jc, self.n_upstream, self.contact_axes, self.v_contact, strict=True)
                 )
             except (TypeError, ValueError) as err:
-                raise ValueError(
+                raise InvalidInputError(
                     "several contacts: J_contact, n_upstream, contact_axes and v_contact must "
                     f"be sequences of the same length ({err})"
                 ) from None
@@ -160,37 +164,39 @@ class SafetyProblem:
             tag = f"contact {c}" if several else "contact"
             Jstar = np.array(Jstar, dtype=float, copy=True)
             if Jstar.shape != (m, n):
-                raise ValueError(f"{tag}: J_contact must have shape ({m}, {n}), got {Jstar.shape}")
+                raise InvalidInputError(
+                    f"{tag}: J_contact must have shape ({m}, {n}), got {Jstar.shape}"
+                )
             _finite(f"{tag}: J_contact", Jstar)
             if np.ndim(up) == 0:
                 n_c = int(up)
                 if not 0 < n_c <= n:
-                    raise ValueError(f"{tag}: n_upstream must be in 1..{n}, got {up}")
+                    raise InvalidInputError(f"{tag}: n_upstream must be in 1..{n}, got {up}")
                 upstream = np.arange(n_c)
             else:
                 upstream = np.array(up, dtype=int).reshape(-1)
                 if upstream.size == 0 or upstream.min() < 0 or upstream.max() >= n:
-                    raise ValueError(f"{tag}: upstream joint indices must lie in 0..{n - 1}")
+                    raise InvalidInputError(f"{tag}: upstream joint indices must lie in 0..{n - 1}")
                 if len(set(upstream.tolist())) != upstream.size:
-                    raise ValueError(f"{tag}: upstream joint indices repeat")
+                    raise InvalidInputError(f"{tag}: upstream joint indices repeat")
             # A boolean mask, not np.setdiff1d: the latter costs ~50 µs per tick (profiled).
             downstream = np.ones(n, dtype=bool)
             downstream[upstream] = False
             if np.any(Jstar[:, downstream] != 0.0):
-                raise ValueError(
+                raise InvalidInputError(
                     f"{tag}: J_contact has non-zero columns for joints downstream of the "
                     "contact (Eq. 24 requires them zero)"
                 )
             ax = np.array(axes, dtype=int).reshape(-1)
             if ax.size == 0 or ax.size > m or ax.min() < 0 or ax.max() >= m:
-                raise ValueError(
+                raise InvalidInputError(
                     f"{tag}: contact_axes must be 1..{m} distinct indices in 0..{m - 1}"
                 )
             if len(set(ax.tolist())) != ax.size:
-                raise ValueError(f"{tag}: contact_axes repeat an axis")
+                raise InvalidInputError(f"{tag}: contact_axes repeat an axis")
             vc = np.array(vc, dtype=float, copy=True).reshape(-1)
             if vc.shape != (ax.size,):
-                raise ValueError(
+                raise InvalidInputError(
                     f"{tag}: v_contact must have one entry per contact axis ({ax.size}), "
                     f"got {vc.shape}"
                 )
