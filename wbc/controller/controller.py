@@ -188,6 +188,7 @@ class UnifiedController:
         J = robot.ee_jacobian()
         latched = self._latched
         if autonomous:
+            assert goal is not None  # parsed above: autonomous mode requires a target
             placement = robot.ee_placement()
             same_goal = goal is self._goal or goal.same_as(self._goal)
             if m == 6 and goal.rotation is None and not (same_goal and latched is not None):
@@ -411,7 +412,7 @@ class UnifiedController:
 def _snapshot(target: object) -> object:
     """The values of an array or SE3 target (to tell an unchanged goal cheaply), else None.
 
-    An SE3 snapshot is a copy, compared with Pinocchio's exact ``==`` (~0.1 µs).
+    An SE3 snapshot is a copy, compared with Pinocchio's exact ``==`` (cheap: benchmarks/README.md).
     """
     if isinstance(target, np.ndarray):
         return target.tolist()

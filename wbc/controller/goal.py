@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.admittance.autonomous import orientation_error, wrap_angle
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 
 
@@ -39,8 +40,8 @@ def parse_target(robot: Robot, target: object) -> Goal:
     if robot.kind == "spatial" and isinstance(target, pin.SE3):
         position = np.array(target.translation, dtype=float)
         rotation = np.array(target.rotation, dtype=float) if robot.m == 6 else None
-        finite = np.all(np.isfinite(position))
-        finite = finite and (rotation is None or np.all(np.isfinite(rotation)))
+        finite = bool(np.all(np.isfinite(position)))
+        finite = finite and (rotation is None or bool(np.all(np.isfinite(rotation))))
         if not finite:
             raise ValueError("target SE3 contains NaN or inf")
         return Goal(position, rotation)
@@ -72,4 +73,6 @@ def goal_error(
     if robot.m == 3:
         return error
     goal_rotation = goal.rotation if goal.rotation is not None else latched
+    if goal_rotation is None:
+        raise InvalidInputError("a 6-D goal needs a rotation, or the latched one (none given)")
     return np.concatenate((error, orientation_error(placement.rotation, goal_rotation)))

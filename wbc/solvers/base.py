@@ -38,7 +38,7 @@ class Roles:
     Safety priority: ``C = S``, ``d = ṗ_c``, ``A = J``, ``b = ṗ_o``; task priority swaps them.
     The rank of ``C`` is decided lazily: a cheap Cholesky test (or a well-conditioned fast
     ``kkt`` solve, :meth:`mark_full_rank`) proves full row rank on the usual tick; only
-    otherwise is the SVD :attr:`split` computed (the per-tick SVD cost ~20 µs, profiled).
+    otherwise is the SVD :attr:`split` computed (its cost: benchmarks/README.md, code choices).
     """
 
     __slots__ = (

@@ -110,8 +110,8 @@ def split_constraint(C: np.ndarray, rcond: float = DEFAULT_RCOND) -> ConstraintS
 def svd(A: np.ndarray, full: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``U, σ, Vᵀ`` of ``A`` (economy size unless ``full``) by LAPACK ``dgesdd`` directly.
 
-    ``np.linalg.svd`` runs the same routine behind ~10 µs of wrapping per call (profiled on
-    the 3 × 44 and 6 × 44 Talos matrices); it is kept for a failed ``dgesdd``.
+    ``np.linalg.svd`` runs the same routine behind a costly wrapper (timed on Talos-sized
+    3 × 44 and 6 × 44 matrices in benchmarks/README.md); it is kept for a failed ``dgesdd``.
     """
     U, s, Vt, info = dgesdd(A, compute_uv=1, full_matrices=int(full))
     if info != 0:

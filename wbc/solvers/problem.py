@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -135,7 +136,9 @@ class SafetyProblem:
 
     # ------------------------------------------------------------------ contacts
     def _parse_contacts(self, m: int, n: int) -> tuple[ContactRows, ...]:
-        fields = (self.J_contact, self.n_upstream, self.contact_axes, self.v_contact)
+        fields: tuple[Any, ...] = (
+            self.J_contact, self.n_upstream, self.contact_axes, self.v_contact
+        )
         if all(f is None for f in fields):
             return ()
         if any(f is None for f in fields):
@@ -143,14 +146,14 @@ class SafetyProblem:
                 "J_contact, n_upstream, contact_axes and v_contact must all be given "
                 "(or all be None for no contact)"
             )
-        Jc = self.J_contact
+        Jc = fields[0]
         several = not (isinstance(Jc, np.ndarray) and Jc.ndim == 2) and not (
             len(Jc) > 0 and np.ndim(Jc[0]) == 1
         )
         if several:
             try:
                 items = list(
-                    zip(Jc, self.n_upstream, self.contact_axes, self.v_contact, strict=True)
+                    zip(*fields, strict=True)
                 )
             except (TypeError, ValueError) as err:
                 raise InvalidInputError(
@@ -179,7 +182,7 @@ class SafetyProblem:
                     raise InvalidInputError(f"{tag}: upstream joint indices must lie in 0..{n - 1}")
                 if len(set(upstream.tolist())) != upstream.size:
                     raise InvalidInputError(f"{tag}: upstream joint indices repeat")
-            # A boolean mask, not np.setdiff1d: the latter costs ~50 µs per tick (profiled).
+            # A boolean mask, not np.setdiff1d: far cheaper per tick (benchmarks/README.md).
             downstream = np.ones(n, dtype=bool)
             downstream[upstream] = False
             if np.any(Jstar[:, downstream] != 0.0):
@@ -219,8 +222,8 @@ class SafetyProblem:
         """A problem from inputs the caller has already validated: no checks, no copies.
 
         For the controller's per-tick problem (its ``J``, ``J*`` come from Pinocchio, its
-        velocities and bounds from its own validated state); ~1 µs instead of ~50 µs for the
-        validating constructor, which stays the one for user input.
+        velocities and bounds from its own validated state); far cheaper than the validating
+        constructor (benchmarks/README.md), which stays the one for user input.
 
         Args:
             J, v_task: as for the constructor (float arrays of the right shapes).
@@ -233,7 +236,7 @@ class SafetyProblem:
         problem = object.__new__(cls)
         if len(contacts) == 1:
             c = contacts[0]
-            fields = (c.J_contact, c.upstream, c.axes, c.v_contact)
+            fields: tuple[Any, ...] = (c.J_contact, c.upstream, c.axes, c.v_contact)
         elif contacts:
             fields = tuple(tuple(getattr(c, f) for c in contacts) for f in _CONTACT_FIELDS)
         else:

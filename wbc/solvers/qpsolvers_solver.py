@@ -12,6 +12,7 @@ non-finite ``x`` is a failure (the pipeline falls back to ``kkt``).
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 import qpsolvers
@@ -74,7 +75,7 @@ class QpsolversSolver(SafetySolver):
             )
         self.backend = backend
         self.method = f"qpsolvers:{backend}"
-        self.options = {**BACKEND_DEFAULTS.get(backend, {}), **options}
+        self.options: dict[str, Any] = {**BACKEND_DEFAULTS.get(backend, {}), **options}
         self._work: dict[tuple[int, int, bool], QPWorkspace] = {}
 
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
