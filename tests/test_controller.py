@@ -13,27 +13,22 @@ T = 1e-3
 Q0 = np.array([0.3, 0.6, 0.5, 0.4])
 
 
-@pytest.fixture
-def planar():
-    return wbc.load_robot("planar4")
-
-
-def test_without_contact_the_command_is_eq_47(planar):
-    ctrl = wbc.UnifiedController(planar)
+def test_without_contact_the_command_is_eq_47(planar4):
+    ctrl = wbc.UnifiedController(planar4)
     cmd = ctrl.step(Q0, np.zeros(4), ee_force=np.array([8.0, -3.0]))
-    J = planar.ee_jacobian(Q0)
+    J = planar4.ee_jacobian(Q0)
     np.testing.assert_allclose(J @ cmd.qdot, cmd.ee_velocity, atol=1e-12)
     np.testing.assert_allclose(cmd.qdot, np.linalg.pinv(J) @ cmd.ee_velocity, atol=1e-9)
     assert cmd.mode == "cooperative" and cmd.heaviside == 0 and cmd.delta == 1
     assert np.all(cmd.stiffness == 0.0)
 
 
-def test_mode_switches_are_bumpless(planar):
+def test_mode_switches_are_bumpless(planar4):
     """cooperative → autonomous → contact → autonomous: ṗ_o moves by at most one tick's worth."""
     cfg = ControllerConfig()
-    ctrl = wbc.UnifiedController(planar, cfg)
+    ctrl = wbc.UnifiedController(planar4, cfg)
     q, qdot = Q0.copy(), np.zeros(4)
-    goal = planar.ee_pose(q) + np.array([0.25, -0.1])
+    goal = planar4.ee_pose(q) + np.array([0.25, -0.1])
     history, steps = [], []
     for k in range(3000):
         mode = "cooperative" if k < 500 else "autonomous"
@@ -53,11 +48,11 @@ def test_mode_switches_are_bumpless(planar):
         assert jumps[switch - 1] <= 2.0 * max(steps[switch - 1], steps[switch]) + 1e-12
     assert np.linalg.norm(v[499]) > 0.1  # the hand had the arm moving when the mode changed
     assert jumps.max() < 5e-3
-    assert np.linalg.norm(planar.ee_pose(q) - goal) < 1e-3
+    assert np.linalg.norm(planar4.ee_pose(q) - goal) < 1e-3
 
 
-def test_task_velocity_replaces_the_admittance_and_seeds_its_state(planar):
-    ctrl = wbc.UnifiedController(planar)
+def test_task_velocity_replaces_the_admittance_and_seeds_its_state(planar4):
+    ctrl = wbc.UnifiedController(planar4)
     task = np.array([0.5, -0.2])
     cmd = ctrl.step(Q0, np.zeros(4), task_velocity=task)
     np.testing.assert_array_equal(cmd.ee_velocity, task)
@@ -67,15 +62,15 @@ def test_task_velocity_replaces_the_admittance_and_seeds_its_state(planar):
     assert np.abs(nxt.ee_velocity - task).max() < 0.01
 
 
-def test_joint_limits_bound_the_command(planar):
-    ctrl = wbc.UnifiedController(planar)
+def test_joint_limits_bound_the_command(planar4):
+    ctrl = wbc.UnifiedController(planar4)
     q = np.array([2.9 - 1e-4, 0.6, 0.5, 0.4])  # joint 1 a hair below its upper limit
-    task = 4.0 * planar.ee_jacobian(q)[:, 0]  # mostly joint 1 turning up
-    free = wbc.UnifiedController(planar, ControllerConfig(joint_limits=False))
+    task = 4.0 * planar4.ee_jacobian(q)[:, 0]  # mostly joint 1 turning up
+    free = wbc.UnifiedController(planar4, ControllerConfig(joint_limits=False))
     assert free.step(q, np.zeros(4), task_velocity=task).qdot[0] > 1e-4 / T
     cmd = ctrl.step(q, np.zeros(4), task_velocity=task)
     assert cmd.qdot[0] <= 1e-4 / T + 1e-9
-    assert np.all(np.abs(cmd.qdot) <= planar.velocity_limit + 1e-9)
+    assert np.all(np.abs(cmd.qdot) <= planar4.velocity_limit + 1e-9)
 
 
 def snapshot(ctrl):
@@ -110,8 +105,8 @@ BAD_CALLS = [
 
 
 @pytest.mark.parametrize(("kwargs", "word"), BAD_CALLS)
-def test_bad_input_raises_and_leaves_state_unchanged(planar, kwargs, word):
-    ctrl = wbc.UnifiedController(planar)
+def test_bad_input_raises_and_leaves_state_unchanged(planar4, kwargs, word):
+    ctrl = wbc.UnifiedController(planar4)
     q, qdot = Q0.copy(), np.zeros(4)
     for _ in range(20):
         cmd = ctrl.step(q, qdot, ee_force=np.array([10.0, 2.0]),
@@ -125,7 +120,7 @@ def test_bad_input_raises_and_leaves_state_unchanged(planar, kwargs, word):
         ctrl.step(**call)
     assert_same_state(before, snapshot(ctrl))
     # The next valid call continues exactly as if the bad one never happened.
-    twin = wbc.UnifiedController(planar)
+    twin = wbc.UnifiedController(planar4)
     q2, qd2 = Q0.copy(), np.zeros(4)
     for _ in range(20):
         c2 = twin.step(q2, qd2, ee_force=np.array([10.0, 2.0]),
@@ -137,8 +132,8 @@ def test_bad_input_raises_and_leaves_state_unchanged(planar, kwargs, word):
     np.testing.assert_array_equal(a.qdot, b.qdot)
 
 
-def test_unknown_or_repeated_links_raise(planar):
-    ctrl = wbc.UnifiedController(planar)
+def test_unknown_or_repeated_links_raise(planar4):
+    ctrl = wbc.UnifiedController(planar4)
     with pytest.raises(ValueError, match="unknown link"):
         ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact("elbow", [1.0, 0, 0])])
     with pytest.raises(ValueError, match="out of range"):
@@ -168,11 +163,11 @@ def test_spatial_targets_and_reset():
     assert np.all(ctrl.ee_velocity_state == 0.0)
 
 
-def test_every_solver_method_gives_the_same_command(planar):
+def test_every_solver_method_gives_the_same_command(planar4):
     contacts = [wbc.Contact(2, [0.0, 25.0, 0.0])]
     commands = {}
     for method in ("kkt", "paper", "osqp", "proxsuite"):
-        ctrl = wbc.UnifiedController(planar, ControllerConfig(method=method, joint_limits=False))
+        ctrl = wbc.UnifiedController(planar4, ControllerConfig(method=method, joint_limits=False))
         commands[method] = ctrl.step(Q0, np.zeros(4), contacts=contacts,
                                      task_velocity=np.array([0.3, 0.0]))
     for method, cmd in commands.items():

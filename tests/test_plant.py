@@ -3,15 +3,9 @@
 import numpy as np
 import pytest
 
-import wbc
 from wbc.simulation import Capsule, HuntCrossley, Obstacle, Plant, PlantConfig
 
 Q0 = np.array([0.3, 0.5, -0.2, 0.4])
-
-
-@pytest.fixture(scope="module")
-def planar4():
-    return wbc.load_robot("planar4")
 
 
 def _swing_energy(robot, integrator, steps=400):

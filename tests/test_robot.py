@@ -27,11 +27,6 @@ def planar_jacobian(q: np.ndarray, links: int, n: int = 4) -> np.ndarray:
     return J
 
 
-@pytest.fixture(scope="module")
-def planar4():
-    return wbc.load_robot("planar4")
-
-
 @settings(max_examples=30)
 @given(angles)
 def test_planar_ee_jacobian_matches_the_hand_formula(q):

@@ -154,7 +154,7 @@ def test_qp_failure_with_a_non_finite_fallback_stops(method, monkeypatch):
     ctrl = wbc.UnifiedController(
         PANDA, wbc.ControllerConfig(method=method, solver_options={"max_iter": 1})
     )
-    break_closed_forms(monkeypatch, ctrl._solver)
+    break_closed_forms(monkeypatch, ctrl.solver)
     for inputs in ticks(PANDA, Q_PANDA, 2):
         command = ctrl.step(**inputs)
         assert command.solve.status == "stopped" and command.solve.method == "stop"
@@ -165,7 +165,7 @@ def test_qp_failure_with_a_non_finite_fallback_stops(method, monkeypatch):
 
 def test_closed_form_that_cannot_be_finite_stops(monkeypatch):
     ctrl = wbc.UnifiedController(PANDA, wbc.ControllerConfig(method="kkt"))
-    monkeypatch.setattr(ctrl._solver, "_solve", lambda problem, roles: Attempt(
+    monkeypatch.setattr(ctrl.solver, "_solve", lambda problem, roles: Attempt(
         np.full(problem.n, np.nan)))
     command = ctrl.step(**next(ticks(PANDA, Q_PANDA, 1)))
     assert command.solve.status == "stopped"
@@ -179,7 +179,7 @@ def test_closed_form_that_cannot_be_finite_stops(monkeypatch):
 
 def test_no_contact_tick_that_cannot_be_finite_stops(monkeypatch):
     ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(method="kkt"))
-    break_closed_forms(monkeypatch, ctrl._solver)
+    break_closed_forms(monkeypatch, ctrl.solver)
     with np.errstate(invalid="ignore"):
         command = ctrl.step(Q_PLANAR, np.zeros(4), task_velocity=[0.1, 0.0])
     assert command.solve.status == "stopped"

@@ -3,15 +3,9 @@
 import numpy as np
 import pytest
 
-import wbc
 from wbc.scenarios import collision
 
 # ---------------------------------------------------------------------------- collision
-
-
-@pytest.fixture(scope="module")
-def planar4():
-    return wbc.load_robot("planar4")
 
 
 @pytest.fixture(scope="module")

@@ -153,7 +153,7 @@ def test_live_solvers_are_updated_not_recreated():
         for s in (osqp_solver, prox):
             result = s.solve(problem)
             np.testing.assert_allclose(result.qdot, exact, atol=1e-6)
-            seen.add((s.method, *(id(v) for v in s._live.values())))
+            seen.add((s.method, *(id(v) for v in s.live_solvers.values())))
     # One live solver per method for one structure, the same object on every tick.
     assert len(seen) == 2
 

@@ -134,9 +134,9 @@ def test_function_form_reuses_one_live_solver():
 
     problem = panda_problem()
     first = solve_safety_priority(problem, "proxsuite")
-    before = len(solve_module._cache)
+    before = solve_module.cached_solver_count()
     second = solve_safety_priority(problem, "proxsuite")
-    assert len(solve_module._cache) == before
+    assert solve_module.cached_solver_count() == before
     np.testing.assert_allclose(first.qdot, second.qdot, atol=1e-9)
     # Warm-started from the previous identical tick: no more iterations than the first one.
     assert second.iterations <= first.iterations

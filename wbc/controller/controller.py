@@ -40,7 +40,7 @@ from wbc.controller.contact import Contact
 from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.parameters import AxisParameters, joint_bounds
 from wbc.robot import Robot
-from wbc.solvers import SafetyProblem, make_solver
+from wbc.solvers import SafetyProblem, SafetySolver, make_solver
 from wbc.solvers.problem import DEFAULT_REGULARIZATION, ContactRows
 
 MODES = ("cooperative", "autonomous")
@@ -139,6 +139,11 @@ class UnifiedController:
     @property
     def active_contacts(self) -> tuple[int, ...]:
         return tuple(self._contacts)
+
+    @property
+    def solver(self) -> SafetySolver:
+        """The safety-priority solver this controller holds (built once, from the config)."""
+        return self._solver
 
     # ------------------------------------------------------------------ tick
     def step(

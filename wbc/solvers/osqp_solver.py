@@ -16,6 +16,9 @@ other than ``OSQP_SOLVED`` counts as a failure (the pipeline then falls back to 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from types import MappingProxyType
+
 import numpy as np
 import osqp
 import scipy.sparse as sp
@@ -149,6 +152,11 @@ class OSQPSolver(SafetySolver):
             live = self._live[structure] = _LiveOSQP(structure, self.settings)
         live.load(roles)
         return live.run()
+
+    @property
+    def live_solvers(self) -> Mapping[tuple[int, int, bool], object]:
+        """The live OSQP instances by structure ``(n, n_eq, bounded)`` (read-only view)."""
+        return MappingProxyType(self._live)
 
 
 def _validate_settings(settings: dict[str, object]) -> None:

@@ -14,6 +14,9 @@ the status is always checked: anything but ``PROXQP_SOLVED`` is a failure.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from types import MappingProxyType
+
 import numpy as np
 from proxsuite import proxqp
 
@@ -114,3 +117,8 @@ class ProxSuiteSolver(SafetySolver):
         if live is None:
             live = self._live[structure] = _LiveProxQP(structure, self.settings)
         return live.run(roles)
+
+    @property
+    def live_solvers(self) -> Mapping[tuple[int, int, bool], object]:
+        """The live ProxQP instances by structure ``(n, n_eq, bounded)`` (read-only view)."""
+        return MappingProxyType(self._live)

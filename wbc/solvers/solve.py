@@ -79,3 +79,8 @@ def _freeze(options: dict[str, object]) -> Hashable:
         except TypeError:
             items.append((name, repr(value)))
     return tuple(items)
+
+
+def cached_solver_count() -> int:
+    """How many solvers :func:`solve_safety_priority` keeps alive (at most :data:`CACHE_SIZE`)."""
+    return len(_cache)
