@@ -23,6 +23,12 @@ import numpy as np
 
 from wbc.admittance.discrete import euler_coefficients, zoh_coefficients
 
+#: Defaults of the onset/release rule: the one source for :class:`ContactAdmittance` and
+#: :class:`wbc.controller.config.ContactReleaseConfig`.
+DEFAULT_FORCE_THRESHOLD = 1.0  # N
+DEFAULT_HOLD_TIME = 0.05  # s
+DEFAULT_RELEASE_SPEED = 5e-3  # m/s
+
 
 class ContactAdmittance:
     """The state of one contact admittance on ``k`` contact-space axes.
@@ -45,9 +51,9 @@ class ContactAdmittance:
         period: float,
         axes: int,
         discretization: str = "zoh",
-        force_threshold: float = 1.0,
-        hold_time: float = 0.05,
-        release_speed: float = 1e-3,
+        force_threshold: float = DEFAULT_FORCE_THRESHOLD,
+        hold_time: float = DEFAULT_HOLD_TIME,
+        release_speed: float = DEFAULT_RELEASE_SPEED,
     ) -> None:
         coefficients = zoh_coefficients if discretization == "zoh" else euler_coefficients
         A, b = coefficients(mass, damping, period)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.controller.config import DEFAULT_PERIOD
 from wbc.controller.parameters import joint_bounds
 from wbc.robot import Robot
 from wbc.solvers.problem import SafetyProblem
@@ -87,7 +88,7 @@ def home_configuration(robot: Robot) -> np.ndarray:
 def make_trajectory(
     robot: Robot,
     ticks: int,
-    period: float = 1e-3,
+    period: float = DEFAULT_PERIOD,
     amplitude: float = 0.1,
     joint_speed: float = 0.3,
     task_speed: float = 0.05,

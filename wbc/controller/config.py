@@ -12,7 +12,16 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from wbc.admittance.contact import (
+    DEFAULT_FORCE_THRESHOLD,
+    DEFAULT_HOLD_TIME,
+    DEFAULT_RELEASE_SPEED,
+)
 from wbc.errors import ConfigError
+
+#: The control period ``T_s`` (s) unless told otherwise: the one default for the controller,
+#: the scenarios' loop and the trajectory tracker (docs/conventions.md §3).
+DEFAULT_PERIOD = 1e-3
 
 PerAxis = float | tuple[float, ...]
 
@@ -111,9 +120,9 @@ class ContactReleaseConfig:
         release_speed: ... and its admittance state decayed under this speed (m/s).
     """
 
-    force_threshold: float = 1.0
-    hold_time: float = 0.05
-    release_speed: float = 5e-3
+    force_threshold: float = DEFAULT_FORCE_THRESHOLD
+    hold_time: float = DEFAULT_HOLD_TIME
+    release_speed: float = DEFAULT_RELEASE_SPEED
 
     def __post_init__(self) -> None:
         for name in ("force_threshold", "hold_time", "release_speed"):
@@ -147,7 +156,7 @@ class ControllerConfig:
         contact_release: contact onset/release rule.
     """
 
-    period: float = 1e-3
+    period: float = DEFAULT_PERIOD
     method: str = "kkt"
     priority: str = "safety"
     solver_options: dict[str, Any] = field(default_factory=dict)

@@ -24,6 +24,7 @@ import numpy as np
 import wbc
 from wbc.admittance.autonomous import reference_damping, stiffness_cap, variable_stiffness
 from wbc.admittance.discrete import spring_step
+from wbc.controller.config import DEFAULT_PERIOD
 from wbc.scenarios import plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
@@ -45,7 +46,7 @@ def load(robot_name: str) -> wbc.Robot:
 
 
 def controller(robot: wbc.Robot, method: str = "kkt", v_max: float = V_MAX):
-    return wbc.UnifiedController(robot, wbc.ControllerConfig(period=1e-3, method=method,
+    return wbc.UnifiedController(robot, wbc.ControllerConfig(period=DEFAULT_PERIOD, method=method,
                                                              v_max=v_max))
 
 
@@ -67,7 +68,7 @@ def simulate_motion(
 
 def per_axis_limited(
     offset: np.ndarray, duration: float, mass: float = 5.0, zeta: float = 1.0,
-    cap_distance: float = 0.02, period: float = 1e-3,
+    cap_distance: float = 0.02, period: float = DEFAULT_PERIOD,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each axis on its own law, ``|Δ_i|`` for ``‖Δ‖`` (no Eq. 15): positions and velocities."""
     cap = float(stiffness_cap(mass, V_MAX, zeta, cap_distance))
@@ -142,7 +143,7 @@ def reproduce(
     """Fig. 2 and Fig. 3 from one plant run plus the comparison profiles."""
     robot = load(robot_name)
     duration = 2.6 if quick else 3.6
-    with progress_bar(int(duration / 1e-3), "autonomous", progress) as advance:
+    with progress_bar(int(duration / DEFAULT_PERIOD), "autonomous", progress) as advance:
         log, goal = simulate_motion(robot, duration, method, advance)
     files = [log.save(out_dir / "variable_stiffness.npz")]
     arrays = log.arrays()

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 import wbc
-from wbc.controller.config import ContactReleaseConfig
+from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig
 from wbc.robot import Robot
 from wbc.scenarios import plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
@@ -91,7 +91,7 @@ def _controller(robot: Robot, method: str, react: bool, contact_mass: float = 1.
                 release_hold: float = RELEASE_HOLD) -> wbc.UnifiedController:
     release = ContactReleaseConfig(force_threshold=RELEASE_FORCE, hold_time=release_hold)
     return wbc.UnifiedController(robot, wbc.ControllerConfig(
-        period=1e-3, method=method, react_to_contacts=react,
+        period=DEFAULT_PERIOD, method=method, react_to_contacts=react,
         contact_mass=contact_mass, contact_damping=contact_damping, contact_release=release,
     ))
 
@@ -119,7 +119,7 @@ def place_forearm(
     plant = Plant(robot, START_Q, _initial_velocity(robot, method))
     controller = _controller(robot, method, False)
     reach = plant.geometry.radii[CONTACT_LINK - 1] + FOREARM_RADIUS
-    for k in range(int(round(horizon / 1e-3))):
+    for k in range(int(round(horizon / DEFAULT_PERIOD))):
         J, _ = robot.contact_jacobian(CONTACT_LINK, q=plant.q)
         tip_velocity = J @ plant.qdot
         tip_speed = float(np.linalg.norm(tip_velocity))
@@ -128,9 +128,9 @@ def place_forearm(
             direction = np.append(tip_velocity / tip_speed, 0.0)
             centre = tip + reach * direction
             forearm = Capsule(centre - [0, 0, 0.15], centre + [0, 0, 0.15], FOREARM_RADIUS)
-            return CollisionSetup(forearm, k * 1e-3, tip_speed)
+            return CollisionSetup(forearm, k * DEFAULT_PERIOD, tip_speed)
         cmd = controller.step(plant.q, plant.qdot, task_velocity=TASK_VELOCITY)
-        plant.advance(cmd.qdot, 1e-3)
+        plant.advance(cmd.qdot, DEFAULT_PERIOD)
     raise ValueError(f"the link-2 tip never reached {speed} m/s within {horizon} s")
 
 
@@ -265,7 +265,7 @@ def reproduce(
     runs = [("no_reaction", False, 1.0, 100.0)] + [
         (f"reaction_{i}", True, m, c) for i, (m, c) in enumerate(REACTION_SETS, start=1)
     ]
-    ticks = int(round((setup.impact_time + after) / 1e-3)) * len(runs)
+    ticks = int(round((setup.impact_time + after) / DEFAULT_PERIOD)) * len(runs)
     logs, metrics, files = [], {}, []
     with progress_bar(ticks, "collision", progress) as advance:
         for name, react, m_c, c_c in runs:

@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 import wbc
-from wbc.controller.config import CooperativeConfig
+from wbc.controller.config import DEFAULT_PERIOD, CooperativeConfig
 from wbc.scenarios import plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
@@ -129,7 +129,7 @@ def reproduce(
     stiffnesses = QUICK_STIFFNESSES if quick else HUMAN_STIFFNESSES
     results: dict[str, dict[float, dict]] = {kind: {} for kind in CONTROLLERS}
     files = []
-    ticks = int(DURATION / 1e-3) * len(stiffnesses) * len(CONTROLLERS)
+    ticks = int(DURATION / DEFAULT_PERIOD) * len(stiffnesses) * len(CONTROLLERS)
     with progress_bar(ticks, "cooperative", progress) as advance:
         for k_h in stiffnesses:
             for kind in CONTROLLERS:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wbc.controller.config import DEFAULT_PERIOD
 from wbc.scenarios import autonomous, plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
@@ -95,7 +96,7 @@ def reproduce(
     robot = autonomous.load(robot_name)
     duration = 3.0 if quick else 4.0
     logs, metrics, files = {}, {}, []
-    with progress_bar(2 * int(duration / 1e-3), "resume", progress) as advance:
+    with progress_bar(2 * int(duration / DEFAULT_PERIOD), "resume", progress) as advance:
         for which in ("variable_stiffness", "tracker"):
             log, _ = simulate(robot, which, duration, method, advance)
             files.append(log.save(out_dir / f"{which}.npz"))

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from wbc.controller.config import DEFAULT_PERIOD
 from wbc.robot import Robot
 from wbc.simulation import ForceSensor, Plant, RunLog, SensorConfig
 
@@ -42,7 +43,7 @@ class LoopConfig:
             robot's bus latency; the cooperative stability frontier assumes one).
     """
 
-    period: float = 1e-3
+    period: float = DEFAULT_PERIOD
     duration: float = 1.0
     sensor: SensorConfig = field(default_factory=SensorConfig)
     use_contact_point: bool = False

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import wbc
+from wbc.controller.config import DEFAULT_PERIOD
 from wbc.scenarios import collision, plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 
@@ -44,7 +45,7 @@ def sweep(
     setup = collision.collision_setup(robot, method)
     peak = np.zeros((len(masses), len(dampings)))
     saturated = np.zeros_like(peak, dtype=int)
-    ticks = int(round((setup.impact_time + AFTER_IMPACT) / 1e-3)) * peak.size
+    ticks = int(round((setup.impact_time + AFTER_IMPACT) / DEFAULT_PERIOD)) * peak.size
     with progress_bar(ticks, "sweep", progress) as advance:
         for i, m_c in enumerate(masses):
             for j, c_c in enumerate(dampings):

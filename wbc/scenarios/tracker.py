@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.controller.config import DEFAULT_PERIOD
 from wbc.robot import Robot
 
 
@@ -40,7 +41,7 @@ class TrajectoryTracker:
     """
 
     def __init__(self, robot: Robot, start: np.ndarray, goal: np.ndarray, v_max: float,
-                 gain: float = 20.0, period: float = 1e-3) -> None:
+                 gain: float = 20.0, period: float = DEFAULT_PERIOD) -> None:
         self.robot = robot
         self.start = np.asarray(start, dtype=float)
         self.delta = np.asarray(goal, dtype=float) - self.start

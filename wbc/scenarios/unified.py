@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import wbc
+from wbc.controller.config import DEFAULT_PERIOD
 from wbc.scenarios import collision, plots
 from wbc.scenarios.cooperative import Hand
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
@@ -72,7 +73,7 @@ def _run(robot, method, obstacles, duration, progress=None, meta=None) -> tuple[
 
 def place_forearm(robot: wbc.Robot, method: str = "kkt") -> Capsule:
     """Rehearse without the forearm; put it ahead of the EE at :data:`IMPACT_TIME`."""
-    log, _ = _run(robot, method, (), IMPACT_TIME + 1e-3)
+    log, _ = _run(robot, method, (), IMPACT_TIME + DEFAULT_PERIOD)
     arrays = log.arrays()
     p, v = arrays["ee_pos"][-1], arrays["ee_vel"][-1]
     reach = 0.04 + collision.FOREARM_RADIUS
@@ -128,7 +129,7 @@ def reproduce(
     if robot_name != "planar4":
         raise ValueError("the unified scenario runs on planar4")
     robot = wbc.load_robot(robot_name)
-    with progress_bar(int(DURATION / 1e-3), "unified", progress) as advance:
+    with progress_bar(int(DURATION / DEFAULT_PERIOD), "unified", progress) as advance:
         log, target = simulate(robot, method, DURATION, advance)
     files = [log.save(out_dir / "unified.npz")]
     arrays = log.arrays()
