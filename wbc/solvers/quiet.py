@@ -39,7 +39,7 @@ def stdout_silenced() -> Iterator[None]:
     """``sys.stdout`` discards what is written to it inside the block."""
     with _LOCK:
         saved: TextIO = sys.stdout
-        sys.stdout = _SINK  # type: ignore[assignment]
+        sys.stdout = _SINK
         try:
             yield
         finally:
