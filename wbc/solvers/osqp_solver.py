@@ -23,6 +23,7 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
+from wbc.errors import SolverError
 from wbc.linalg import DEFAULT_RCOND
 from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
 from wbc.solvers.problem import SafetyProblem
@@ -177,4 +178,4 @@ def _validate_settings(settings: dict[str, object]) -> None:
             -np.ones(1), np.ones(1), **settings,
         )
     except (ValueError, TypeError) as err:
-        raise ValueError(f"invalid OSQP settings: {err}") from None
+        raise SolverError(f"invalid OSQP settings: {err}") from None
