@@ -28,8 +28,8 @@ settings.register_profile(
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def planar4() -> wbc.Robot:
-    """The paper's 4-DOF planar arm (``m = 2``), loaded fresh for each test (~10 ms): no test
-    sees another's Pinocchio ``data``."""
+    """The paper's 4-DOF planar arm (``m = 2``), one per test module (module-scoped fixtures use
+    it). Tests only read it; every controller takes its own Pinocchio ``data``."""
     return wbc.load_robot("planar4")
