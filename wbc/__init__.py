@@ -4,6 +4,7 @@ reaction, with the safety-priority solve in closed form and as a QP."""
 from wbc.contact import Contact
 from wbc.controller import Command, ControllerConfig, UnifiedController
 from wbc.errors import ConfigError, InvalidInputError, RobotModelError, SolverError, WbcError
+from wbc.estimation import ContactEstimate, ContactEstimator, EstimatorConfig
 from wbc.robot import Robot, load_robot
 from wbc.solvers import SafetyProblem, SafetyResult, make_solver, solve_safety_priority
 
@@ -11,7 +12,10 @@ __all__ = [
     "Command",
     "ConfigError",
     "Contact",
+    "ContactEstimate",
+    "ContactEstimator",
     "ControllerConfig",
+    "EstimatorConfig",
     "InvalidInputError",
     "Robot",
     "RobotModelError",
