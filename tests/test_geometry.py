@@ -35,7 +35,7 @@ def test_point_jacobian_matches_finite_differences(q, s):
     pin.framesForwardKinematics(model, data, q)
     a, b = LinkGeometry(ROBOT).segments(data)[2]
     point = a + s * (b - a)
-    J = point_jacobian(ROBOT, data, 3, point)
+    J = point_jacobian(model, data, 3, point)
     local = data.oMi[3].actInv(point)
     h = 1e-6
     for j in range(4):

@@ -14,6 +14,7 @@ from pathlib import Path
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from wbc.scenarios import SCENARIOS
+    from wbc.simulation.interface import PLANTS
 
     parser = subparsers.add_parser(
         "reproduce",
@@ -26,6 +27,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--method", default="kkt",
                         help="safety-priority solve: kkt, paper, osqp, proxsuite, "
                              "qpsolvers:<backend> (default kkt)")
+    parser.add_argument("--plant", default="pinocchio", choices=list(PLANTS),
+                        help="simulator: pinocchio (ours) or mujoco (default pinocchio)")
     parser.add_argument("--quick", action="store_true", help="shorter runs and coarser grids")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--view", action="store_true",
@@ -55,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
         reproduce = get_scenario(name)
         start = time.perf_counter()
         result = reproduce(out / name, robot_name=args.robot, method=args.method,
-                           quick=args.quick, progress=not args.no_progress)
+                           quick=args.quick, progress=not args.no_progress,
+                           plant=args.plant)
         print(format_table(name, result.table, time.perf_counter() - start))
         print(f"wrote {len(result.files)} files to {out / name}\n")
     if args.view:

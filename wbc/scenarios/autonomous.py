@@ -27,7 +27,7 @@ from wbc.admittance.discrete import spring_step
 from wbc.scenarios import plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
-from wbc.simulation import Plant, RunLog
+from wbc.simulation import RunLog, make_plant
 
 V_MAX = 0.25
 ARRIVAL_TOLERANCE = 1e-3
@@ -51,15 +51,15 @@ def controller(robot: wbc.Robot, method: str = "kkt", v_max: float = V_MAX):
 
 def simulate_motion(
     robot: wbc.Robot, duration: float, method: str = "kkt", progress=None,
-    name: str = "variable_stiffness",
+    name: str = "variable_stiffness", plant_kind: str = "pinocchio",
 ) -> tuple[RunLog, np.ndarray]:
     """The controller drives the plant from the start to the goal; returns (log, goal)."""
     q0, offset = STARTS[robot.name]
     goal = robot.ee_pose(q0) + offset
-    plant = Plant(robot, q0)
+    plant = make_plant(plant_kind, robot, q0)
     meta = {"robot": robot.name, "scenario": "autonomous", "run": name, "method": method,
             "v_max": V_MAX, "target": goal.tolist(), "start": robot.ee_pose(q0).tolist(),
-            "obstacles": []}
+            "obstacles": [], "plant": plant_kind}
     log = run_loop(robot, controller(robot, method), plant, LoopConfig(duration=duration),
                    lambda t, p: {"mode": "autonomous", "target": goal}, meta, progress)
     return log, goal
@@ -137,13 +137,13 @@ def motion_metrics(arrays: dict[str, np.ndarray], goal: np.ndarray, start: np.nd
 
 def reproduce(
     out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True,
+    progress: bool = True, plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Fig. 2 and Fig. 3 from one plant run plus the comparison profiles."""
     robot = load(robot_name)
     duration = 2.6 if quick else 3.6
     with progress_bar(int(duration / 1e-3), "autonomous", progress) as advance:
-        log, goal = simulate_motion(robot, duration, method, advance)
+        log, goal = simulate_motion(robot, duration, method, advance, plant_kind=plant)
     files = [log.save(out_dir / "variable_stiffness.npz")]
     arrays = log.arrays()
     q0, offset = STARTS[robot_name]

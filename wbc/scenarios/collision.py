@@ -40,7 +40,17 @@ from wbc.robot import Robot
 from wbc.scenarios import plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
-from wbc.simulation import Capsule, HuntCrossley, Obstacle, Plant, PlantConfig, RunLog
+from wbc.simulation import (
+    Capsule,
+    HuntCrossley,
+    Obstacle,
+    Plant,
+    PlantConfig,
+    RunLog,
+    SimulatedPlant,
+    make_plant,
+)
+from wbc.simulation.geometry import link_radii
 
 #: The paper's numbers (Section 6.3).
 PAPER_PEAK_NO_REACTION = 67.78
@@ -104,21 +114,22 @@ def _initial_velocity(robot: Robot, method: str) -> np.ndarray:
     return cmd.qdot
 
 
-def _inputs(t: float, plant: Plant) -> dict:
+def _inputs(t: float, plant: SimulatedPlant) -> dict:
     return {"mode": "cooperative", "task_velocity": TASK_VELOCITY}
 
 
 def place_forearm(
-    robot: Robot, method: str = "kkt", speed: float = IMPACT_SPEED, horizon: float = 0.3
+    robot: Robot, method: str = "kkt", speed: float = IMPACT_SPEED, horizon: float = 0.3,
+    plant_kind: str = "pinocchio",
 ) -> CollisionSetup:
     """Rehearse the no-reaction loop without the forearm and place it in the tip's way.
 
     The forearm's axis is set one ``link radius + forearm radius`` ahead of the link-2 tip
     along its velocity, at the first tick the tip's speed reaches ``speed``.
     """
-    plant = Plant(robot, START_Q, _initial_velocity(robot, method))
+    plant = make_plant(plant_kind, robot, START_Q, _initial_velocity(robot, method))
     controller = _controller(robot, method, False)
-    reach = plant.geometry.radii[CONTACT_LINK - 1] + FOREARM_RADIUS
+    reach = link_radii(robot)[CONTACT_LINK - 1] + FOREARM_RADIUS
     for k in range(int(round(horizon / 1e-3))):
         J, _ = robot.contact_jacobian(CONTACT_LINK, q=plant.q)
         tip_velocity = J @ plant.qdot
@@ -134,16 +145,17 @@ def place_forearm(
     raise ValueError(f"the link-2 tip never reached {speed} m/s within {horizon} s")
 
 
-def collision_setup(robot: Robot, method: str = "kkt") -> CollisionSetup:
+def collision_setup(robot: Robot, method: str = "kkt", plant: str = "pinocchio") -> CollisionSetup:
     """:func:`place_forearm`, corrected once so that the *measured* impact speed is 0.89 m/s.
 
     The side of link 2 near its tip touches a few ticks before the tip's sphere would, while
     the tip is still speeding up; one secant step on the placement speed absorbs that.
     """
-    first = place_forearm(robot, method)
-    log = simulate_run(robot, first, "placement", False, method=method, after_impact=0.01)
+    first = place_forearm(robot, method, plant_kind=plant)
+    log = simulate_run(robot, first, "placement", False, method=method, after_impact=0.01,
+                       plant_kind=plant)
     measured = run_metrics(log.arrays(), robot)["impact_speed"]
-    return place_forearm(robot, method, speed=2 * IMPACT_SPEED - measured)
+    return place_forearm(robot, method, speed=2 * IMPACT_SPEED - measured, plant_kind=plant)
 
 
 def forearm_obstacle(setup: CollisionSetup, stiffness: float = FOREARM_STIFFNESS) -> Obstacle:
@@ -167,11 +179,12 @@ def simulate_run(
     after_impact: float = AFTER_IMPACT,
     plant_config: PlantConfig | None = None,
     progress: Callable[[int], None] | None = None,
+    plant_kind: str = "pinocchio",
 ) -> RunLog:
     """One collision run; the log's ``meta`` holds the forearm and the admittance."""
     obstacle = forearm_obstacle(setup, stiffness)
-    plant = Plant(robot, START_Q, _initial_velocity(robot, method), plant_config,
-                  obstacles=[obstacle])
+    plant = make_plant(plant_kind, robot, START_Q, _initial_velocity(robot, method),
+                       plant_config, obstacles=[obstacle])
     controller = _controller(robot, method, react, contact_mass, contact_damping)
     meta = {
         "robot": robot.name, "scenario": "collision", "run": name, "method": method,
@@ -179,7 +192,7 @@ def simulate_run(
         "contact_damping": contact_damping, "task_velocity": TASK_VELOCITY.tolist(),
         "contact_link": CONTACT_LINK, "impact_time_planned": setup.impact_time,
         "impact_speed_planned": setup.impact_speed, "obstacles": [obstacle.to_dict()],
-        "pain_threshold": PAIN_THRESHOLD,
+        "pain_threshold": PAIN_THRESHOLD, "plant": plant_kind,
     }
     loop = LoopConfig(duration=setup.impact_time + after_impact)
     return run_loop(robot, controller, plant, loop, _inputs, meta, progress)
@@ -251,7 +264,7 @@ def _fmt(value: float, unit: str = "", digits: int = 1) -> str:
 
 def reproduce(
     out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True,
+    progress: bool = True, plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Fig. 6: the three runs, their logs, the plot and the summary, under ``out_dir``.
 
@@ -260,7 +273,7 @@ def reproduce(
     if robot_name != "planar4":
         raise ValueError("the collision experiment is the paper's planar one: use --robot planar4")
     robot = wbc.load_robot(robot_name)
-    setup = collision_setup(robot, method)
+    setup = collision_setup(robot, method, plant)
     after = 0.5 if quick else AFTER_IMPACT
     runs = [("no_reaction", False, 1.0, 100.0)] + [
         (f"reaction_{i}", True, m, c) for i, (m, c) in enumerate(REACTION_SETS, start=1)
@@ -270,7 +283,7 @@ def reproduce(
     with progress_bar(ticks, "collision", progress) as advance:
         for name, react, m_c, c_c in runs:
             log = simulate_run(robot, setup, name, react, m_c, c_c, method=method,
-                               after_impact=after, progress=advance)
+                               after_impact=after, progress=advance, plant_kind=plant)
             files.append(log.save(out_dir / f"{name}.npz"))
             arrays = log.arrays()
             logs.append((name, arrays))
@@ -291,7 +304,7 @@ def reproduce(
         no_reaction["ee_pos"], out_dir / "fig6_collision_force.png",
     ))
     summary = {
-        "robot": robot_name, "method": method, "pain_threshold": PAIN_THRESHOLD,
+        "robot": robot_name, "method": method, "plant": plant, "pain_threshold": PAIN_THRESHOLD,
         "forearm_stiffness": FOREARM_STIFFNESS, "impact_speed_paper": IMPACT_SPEED,
         "paper_peak_no_reaction": PAPER_PEAK_NO_REACTION, "runs": metrics,
     }

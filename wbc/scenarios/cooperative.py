@@ -29,7 +29,7 @@ from wbc.controller.config import CooperativeConfig
 from wbc.scenarios import plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
-from wbc.simulation import Plant, PlantConfig, RunLog
+from wbc.simulation import PlantConfig, RunLog, make_plant
 
 START_Q = np.array([0.3, 0.9, 0.6, 0.3])
 HAND_DISPLACEMENT = np.array([0.3, -0.1, 0.0])
@@ -77,14 +77,17 @@ def cooperative_config(kind: str) -> CooperativeConfig:
 
 
 def simulate(robot: wbc.Robot, kind: str, human_stiffness: float, duration: float = DURATION,
-             method: str = "kkt", progress=None) -> tuple[RunLog, Hand]:
+             method: str = "kkt", progress=None,
+             plant_kind: str = "pinocchio") -> tuple[RunLog, Hand]:
     hand = Hand(robot.ee_position(START_Q), HAND_DISPLACEMENT, HAND_DURATION, human_stiffness)
-    plant = Plant(robot, START_Q, config=PlantConfig(servo_gain=SERVO_GAIN), ee_force=hand)
+    plant = make_plant(plant_kind, robot, START_Q, config=PlantConfig(servo_gain=SERVO_GAIN),
+                       ee_force=hand)
     ctrl = wbc.UnifiedController(robot, wbc.ControllerConfig(
         method=method, mass=VIRTUAL_MASS, cooperative=cooperative_config(kind)))
     meta = {"robot": robot.name, "scenario": "cooperative", "run": f"{kind}_kh{human_stiffness:g}",
             "method": method, "human_stiffness": human_stiffness, "controller": kind,
             "virtual_mass": VIRTUAL_MASS, "servo_gain": SERVO_GAIN, "obstacles": [],
+            "plant": plant_kind,
             "hand": {"start": hand.start.tolist(), "displacement": HAND_DISPLACEMENT.tolist(),
                      "duration": HAND_DURATION}}
     loop = LoopConfig(duration=duration, command_delay=COMMAND_DELAY)
@@ -120,7 +123,7 @@ def energy_and_effort(robot: wbc.Robot, arrays: dict[str, np.ndarray], hand: Han
 
 def reproduce(
     out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True,
+    progress: bool = True, plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Every controller at every human stiffness: logs, energy/effort plot, summary."""
     if robot_name != "planar4":
@@ -133,13 +136,14 @@ def reproduce(
     with progress_bar(ticks, "cooperative", progress) as advance:
         for k_h in stiffnesses:
             for kind in CONTROLLERS:
-                log, hand = simulate(robot, kind, k_h, method=method, progress=advance)
+                log, hand = simulate(robot, kind, k_h, method=method, progress=advance,
+                                     plant_kind=plant)
                 files.append(log.save(out_dir / f"{kind}_kh{k_h:g}.npz"))
                 arrays = log.arrays()
                 results[kind][k_h] = energy_and_effort(robot, arrays, hand) | {"t": arrays["t"]}
     files.append(plots.cooperative_figure(results, stiffnesses, HAND_DURATION,
                                           out_dir / "cooperative.png"))
-    summary = {"robot": robot_name, "method": method, "virtual_mass": VIRTUAL_MASS,
+    summary = {"robot": robot_name, "method": method, "plant": plant, "virtual_mass": VIRTUAL_MASS,
                "low_damping": LOW_DAMPING, "high_damping": HIGH_DAMPING,
                "runs": {kind: {f"{k:g}": {n: v for n, v in r.items() if n not in ("energy", "t")}
                                for k, r in per.items()} for kind, per in results.items()}}

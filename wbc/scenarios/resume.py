@@ -23,7 +23,7 @@ from wbc.scenarios import autonomous, plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.scenarios.tracker import TrajectoryTracker
-from wbc.simulation import Plant, RunLog
+from wbc.simulation import RunLog, make_plant
 
 HOLD_START = 0.8
 HOLD_END = 1.8
@@ -48,12 +48,13 @@ class Hold:
 
 
 def simulate(robot, which: str, duration: float, method: str = "kkt",
-             progress=None) -> tuple[RunLog, np.ndarray]:
+             progress=None, plant_kind: str = "pinocchio") -> tuple[RunLog, np.ndarray]:
     """``which`` = ``"variable_stiffness"`` or ``"tracker"``; returns (log, goal)."""
     q0, offset = autonomous.STARTS[robot.name]
     start = robot.ee_pose(q0)
     goal = start + offset
-    plant = Plant(robot, q0, ee_force=Hold(HOLD_START, HOLD_END, HOLD_STIFFNESS, HOLD_DAMPING))
+    plant = make_plant(plant_kind, robot, q0,
+                       ee_force=Hold(HOLD_START, HOLD_END, HOLD_STIFFNESS, HOLD_DAMPING))
     if which == "variable_stiffness":
         policy = autonomous.controller(robot, method)
     elif which == "tracker":
@@ -62,6 +63,7 @@ def simulate(robot, which: str, duration: float, method: str = "kkt",
         raise ValueError(f"unknown resume run {which!r}")
     meta = {"robot": robot.name, "scenario": "resume", "run": which, "method": method,
             "target": goal.tolist(), "v_max": autonomous.V_MAX, "obstacles": [],
+            "plant": plant_kind,
             "hold": {"start": HOLD_START, "end": HOLD_END, "stiffness": HOLD_STIFFNESS,
                      "damping": HOLD_DAMPING}}
     loop = LoopConfig(duration=duration, sense_ee_force=False)
@@ -89,7 +91,7 @@ def resume_metrics(arrays: dict[str, np.ndarray], m: int) -> dict[str, float]:
 
 def reproduce(
     out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True,
+    progress: bool = True, plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Both runs, their logs, the force/speed plot and the summary."""
     robot = autonomous.load(robot_name)
@@ -97,13 +99,13 @@ def reproduce(
     logs, metrics, files = {}, {}, []
     with progress_bar(2 * int(duration / 1e-3), "resume", progress) as advance:
         for which in ("variable_stiffness", "tracker"):
-            log, _ = simulate(robot, which, duration, method, advance)
+            log, _ = simulate(robot, which, duration, method, advance, plant_kind=plant)
             files.append(log.save(out_dir / f"{which}.npz"))
             logs[which] = log.arrays()
             metrics[which] = resume_metrics(logs[which], robot.m if robot.m <= 3 else 3)
     files.append(plots.resume_figure(logs, HOLD_START, HOLD_END, autonomous.V_MAX,
                                      out_dir / "resume.png"))
-    summary = {"robot": robot_name, "method": method, "v_max": autonomous.V_MAX,
+    summary = {"robot": robot_name, "method": method, "plant": plant, "v_max": autonomous.V_MAX,
                "hold": [HOLD_START, HOLD_END], "runs": metrics}
     files.append(write_summary(out_dir / "summary.json", summary))
     vs, tr = metrics["variable_stiffness"], metrics["tracker"]

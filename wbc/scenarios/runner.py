@@ -21,11 +21,11 @@ from typing import Any
 import numpy as np
 
 from wbc.robot import Robot
-from wbc.simulation import ForceSensor, Plant, RunLog, SensorConfig
+from wbc.simulation import ForceSensor, RunLog, SensorConfig, SimulatedPlant
 
 #: ``inputs(t, plant) -> dict`` of ``step`` keyword arguments: ``mode``, ``target``,
 #: ``task_velocity`` (any may be omitted).
-Inputs = Callable[[float, Plant], dict[str, Any]]
+Inputs = Callable[[float, SimulatedPlant], dict[str, Any]]
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ def ee_force_on_axes(robot: Robot, force3: np.ndarray) -> np.ndarray:
 def run_loop(
     robot: Robot,
     controller: Any,
-    plant: Plant,
+    plant: SimulatedPlant,
     config: LoopConfig,
     inputs: Inputs,
     meta: dict[str, Any],
@@ -71,7 +71,8 @@ def run_loop(
     Args:
         robot: the arm (the controller's model).
         controller: a :class:`wbc.UnifiedController` or an object with the same ``step``.
-        plant: the simulated arm (its own state and obstacles).
+        plant: the simulated arm, any :class:`~wbc.simulation.SimulatedPlant` (Pinocchio,
+            MuJoCo): its own state and obstacles.
         config: loop settings.
         inputs: per-tick mode/target/task velocity.
         meta: run description stored in the log.

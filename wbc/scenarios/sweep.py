@@ -35,13 +35,14 @@ def sweep(
     method: str = "kkt",
     out_dir: Path | None = None,
     progress: bool = True,
+    plant: str = "pinocchio",
 ) -> dict[str, np.ndarray]:
     """Peak force (N) and saturated ticks over the ``masses × dampings`` grid.
 
     Returns arrays ``peak`` and ``saturated_ticks`` of shape ``(len(masses), len(dampings))``;
     with ``out_dir`` each run's log is saved as ``M{m}_C{c}.npz``.
     """
-    setup = collision.collision_setup(robot, method)
+    setup = collision.collision_setup(robot, method, plant)
     peak = np.zeros((len(masses), len(dampings)))
     saturated = np.zeros_like(peak, dtype=int)
     ticks = int(round((setup.impact_time + AFTER_IMPACT) / 1e-3)) * peak.size
@@ -50,7 +51,7 @@ def sweep(
             for j, c_c in enumerate(dampings):
                 log = collision.simulate_run(
                     robot, setup, f"M{m_c:g}_C{c_c:g}", True, m_c, c_c, method=method,
-                    after_impact=AFTER_IMPACT, progress=advance,
+                    after_impact=AFTER_IMPACT, progress=advance, plant_kind=plant,
                 )
                 log.meta["scenario"] = "sweep"
                 if out_dir is not None:
@@ -63,7 +64,7 @@ def sweep(
 
 def reproduce(
     out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True,
+    progress: bool = True, plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Fig. 7 over the grid (3 × 3 with ``quick``): logs, heat map + line plot, summary."""
     if robot_name != "planar4":
@@ -71,13 +72,13 @@ def reproduce(
     robot = wbc.load_robot(robot_name)
     masses = QUICK_MASSES if quick else CONTACT_MASSES
     dampings = QUICK_DAMPINGS if quick else CONTACT_DAMPINGS
-    grid = sweep(robot, masses, dampings, method, out_dir, progress)
+    grid = sweep(robot, masses, dampings, method, out_dir, progress, plant)
     files = list(sorted(out_dir.glob("M*_C*.npz")))
     files.append(plots.sweep_figure(masses, dampings, grid["peak"], grid["saturated_ticks"],
                                     collision.PAIN_THRESHOLD, out_dir / "fig7_sweep.png"))
     peak, sat = grid["peak"], grid["saturated_ticks"]
     summary = {
-        "robot": robot_name, "method": method, "contact_masses": list(masses),
+        "robot": robot_name, "method": method, "plant": plant, "contact_masses": list(masses),
         "contact_dampings": list(dampings), "peak_force": peak.tolist(),
         "servo_saturated_ticks": sat.tolist(), "pain_threshold": collision.PAIN_THRESHOLD,
     }

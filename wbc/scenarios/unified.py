@@ -27,7 +27,7 @@ from wbc.scenarios import collision, plots
 from wbc.scenarios.cooperative import Hand
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
-from wbc.simulation import Capsule, HuntCrossley, Obstacle, Plant, RunLog
+from wbc.simulation import Capsule, HuntCrossley, Obstacle, RunLog, SimulatedPlant, make_plant
 
 START_Q = np.array([0.3, 0.9, 0.6, 0.3])
 HAND_DISPLACEMENT = np.array([0.2, 0.0, 0.0])
@@ -53,12 +53,13 @@ def _controller(robot: wbc.Robot, method: str) -> wbc.UnifiedController:
     return wbc.UnifiedController(robot, wbc.ControllerConfig(method=method, v_max=V_MAX))
 
 
-def _run(robot, method, obstacles, duration, progress=None, meta=None) -> tuple[RunLog, dict]:
+def _run(robot, method, obstacles, duration, progress=None, meta=None,
+         plant_kind: str = "pinocchio") -> tuple[RunLog, dict]:
     hand = _Hand(robot.ee_position(START_Q), HAND_DISPLACEMENT, HAND_DURATION, HUMAN_STIFFNESS)
-    plant = Plant(robot, START_Q, obstacles=obstacles, ee_force=hand)
+    plant = make_plant(plant_kind, robot, START_Q, obstacles=obstacles, ee_force=hand)
     state: dict = {"target": None}
 
-    def inputs(t: float, p: Plant) -> dict:
+    def inputs(t: float, p: SimulatedPlant) -> dict:
         if t < HAND_RELEASE:
             return {"mode": "cooperative"}
         if state["target"] is None:  # the goal is set when the hand lets go
@@ -70,9 +71,9 @@ def _run(robot, method, obstacles, duration, progress=None, meta=None) -> tuple[
     return log, state
 
 
-def place_forearm(robot: wbc.Robot, method: str = "kkt") -> Capsule:
+def place_forearm(robot: wbc.Robot, method: str = "kkt", plant_kind: str = "pinocchio") -> Capsule:
     """Rehearse without the forearm; put it ahead of the EE at :data:`IMPACT_TIME`."""
-    log, _ = _run(robot, method, (), IMPACT_TIME + 1e-3)
+    log, _ = _run(robot, method, (), IMPACT_TIME + 1e-3, plant_kind=plant_kind)
     arrays = log.arrays()
     p, v = arrays["ee_pos"][-1], arrays["ee_vel"][-1]
     reach = 0.04 + collision.FOREARM_RADIUS
@@ -81,10 +82,10 @@ def place_forearm(robot: wbc.Robot, method: str = "kkt") -> Capsule:
 
 
 def simulate(robot: wbc.Robot, method: str = "kkt", duration: float = DURATION,
-             progress=None) -> tuple[RunLog, np.ndarray]:
+             progress=None, plant_kind: str = "pinocchio") -> tuple[RunLog, np.ndarray]:
     """The full run; returns (log, target)."""
     forearm = Obstacle(
-        "forearm", place_forearm(robot, method),
+        "forearm", place_forearm(robot, method, plant_kind),
         HuntCrossley(collision.FOREARM_STIFFNESS, collision.FOREARM_EXPONENT,
                      collision.FOREARM_ALPHA),
         mass=collision.FOREARM_MASS, hold_stiffness=collision.FOREARM_HOLD_STIFFNESS,
@@ -93,8 +94,8 @@ def simulate(robot: wbc.Robot, method: str = "kkt", duration: float = DURATION,
     )
     meta = {"robot": robot.name, "scenario": "unified", "run": "unified", "method": method,
             "obstacles": [forearm.to_dict()], "hand_release": HAND_RELEASE, "v_max": V_MAX,
-            "human_stiffness": HUMAN_STIFFNESS}
-    log, state = _run(robot, method, [forearm], duration, progress, meta)
+            "human_stiffness": HUMAN_STIFFNESS, "plant": plant_kind}
+    log, state = _run(robot, method, [forearm], duration, progress, meta, plant_kind)
     log.meta["target"] = state["target"].tolist()
     return log, state["target"]
 
@@ -123,19 +124,20 @@ def unified_metrics(arrays: dict[str, np.ndarray], target: np.ndarray) -> dict:
 
 def reproduce(
     out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True,
+    progress: bool = True, plant: str = "pinocchio",
 ) -> ScenarioResult:
     if robot_name != "planar4":
         raise ValueError("the unified scenario runs on planar4")
     robot = wbc.load_robot(robot_name)
     with progress_bar(int(DURATION / 1e-3), "unified", progress) as advance:
-        log, target = simulate(robot, method, DURATION, advance)
+        log, target = simulate(robot, method, DURATION, advance, plant)
     files = [log.save(out_dir / "unified.npz")]
     arrays = log.arrays()
     metrics = unified_metrics(arrays, target)
     files.append(plots.unified_figure(arrays, target, log.meta["obstacles"][0],
                                       collision.PAIN_THRESHOLD, out_dir / "unified.png"))
-    summary = {"robot": robot_name, "method": method, "target": target.tolist(), **metrics}
+    summary = {"robot": robot_name, "method": method, "plant": plant, "target": target.tolist(),
+               **metrics}
     files.append(write_summary(out_dir / "summary.json", summary))
     table = (
         TableRow("cooperative → autonomous: command jump (rad/s)", "bumpless",

@@ -138,11 +138,12 @@ class LinkGeometry:
         return [Capsule(a, b, float(r)) for (a, b), r in pairs]
 
 
-def point_jacobian(robot: Robot, data: pin.Data, link: int, point: np.ndarray) -> np.ndarray:
-    """Linear Jacobian (3 × n, world axes) of a world point fixed on link ``link``.
+def point_jacobian(model: pin.Model, data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
+    """Linear Jacobian (3 × n, world axes) of a world point fixed on the body of ``joint``.
 
-    ``v_point = v_joint + ω × (point − joint origin)``; downstream columns are zero.
+    Pinocchio's ``LOCAL_WORLD_ALIGNED`` joint Jacobian (``data`` after
+    ``computeJointJacobians``) moved to the point, ``v_p = v_j − [p − o_j]× ω`` — the same
+    shift as :meth:`wbc.Robot.point_jacobian`; downstream columns are zero.
     """
-    J6 = pin.getJointJacobian(robot.model, data, link, pin.LOCAL_WORLD_ALIGNED)
-    offset = point - data.oMi[link].translation
-    return J6[:3] + np.cross(J6[3:].T, offset).T
+    J6 = pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
+    return J6[:3] - pin.skew(point - data.oMi[joint].translation) @ J6[3:]

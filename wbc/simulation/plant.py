@@ -17,14 +17,15 @@ reported every tick. ``F_c`` are the Hunt–Crossley forces of the obstacles on 
 capsules; ``F_ee`` an optional force on the end effector (a simulated hand, a hold).
 
 Integrators: ``"symplectic_euler"`` (default; semi-implicit: ``q̇ ← q̇ + dt q̈(q, q̇)`` then
-``q ← q + dt q̇``, first order, energy error bounded without drift on conservative systems)
-or ``"rk4"`` (classical Runge–Kutta, fourth order; the servo and contacts are evaluated at
-every stage). Gravity is off for planar arms by default (their plane is horizontal).
+``q ← q ⊕ dt q̇`` with ``pinocchio.integrate``; first order, energy error bounded without
+drift on conservative systems) or ``"rk4"`` (classical Runge–Kutta, fourth order; the servo
+and contacts are evaluated at every stage). Gravity is off for planar arms by default (their
+plane is horizontal).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,10 +34,10 @@ import pinocchio as pin
 from wbc.robot import Robot
 from wbc.simulation.contact_model import capsule_contact
 from wbc.simulation.geometry import Capsule, LinkGeometry, point_jacobian
+from wbc.simulation.interface import EEForce, LinkForce, TickResult
 from wbc.simulation.obstacle import Obstacle, ObstacleState
 
-#: ``f(t, p_ee, v_ee) -> F_ee``: a world force (N) on the end effector, given its position/velocity.
-EEForce = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+__all__ = ["EEForce", "LinkForce", "Plant", "PlantConfig", "TickResult"]
 
 
 @dataclass(frozen=True)
@@ -66,38 +67,10 @@ class PlantConfig:
             raise ValueError(f"unknown integrator {self.integrator!r} (symplectic_euler, rk4)")
 
 
-@dataclass(frozen=True)
-class LinkForce:
-    """Force of the obstacles on one link: total world force (N) and its application point."""
-
-    link: int
-    force: np.ndarray
-    point: np.ndarray
-
-
-@dataclass(frozen=True)
-class TickResult:
-    """What happened during one control period.
-
-    Attributes:
-        tau: servo torque at the end of the tick (N·m), after saturation.
-        tau_saturated: per joint, whether the effort limit was hit at any sub-step.
-        contact_force: total obstacle force on the robot at the end of the tick (3, N).
-        contact_force_peak: largest ``‖contact_force‖`` over the tick's sub-steps (N).
-        link_forces: per touching link, the force at the end of the tick.
-        ee_force: the end-effector force at the end of the tick (3, N).
-    """
-
-    tau: np.ndarray
-    tau_saturated: np.ndarray
-    contact_force: np.ndarray
-    contact_force_peak: float
-    link_forces: tuple[LinkForce, ...]
-    ee_force: np.ndarray
-
-
 class Plant:
-    """A velocity-servoed arm with capsule links among obstacles.
+    """A velocity-servoed arm with capsule links among obstacles (Pinocchio dynamics).
+
+    Implements :class:`wbc.simulation.interface.SimulatedPlant`.
 
     Args:
         robot: the arm (its model is copied; the controller's ``robot.data`` is untouched).
@@ -133,6 +106,12 @@ class Plant:
         self._ee_id = self.model.getFrameId(robot.ee_frame)
         self._tau_max = robot.effort_limit
         self._v_max = robot.velocity_limit
+        self._tau = np.zeros(robot.nv)
+
+    @property
+    def joint_torque(self) -> np.ndarray:
+        """Joint torque the servo applied during the last sub-step (N·m, after saturation)."""
+        return self._tau.copy()
 
     # ------------------------------------------------------------------ dynamics
     def _evaluate(
@@ -175,7 +154,7 @@ class Plant:
                         nxt is not None and nxt.depth > hit.depth
                     ):
                         continue
-                    J = point_jacobian(self.robot, data, link, hit.point)
+                    J = point_jacobian(model, data, link, hit.point)
                     rate = -float((J @ v - ob_vel) @ hit.normal)
                     f = states[k].obstacle.contact.force(hit.depth, rate) * hit.normal
                     tau_ext += J.T @ f
@@ -214,7 +193,7 @@ class Plant:
         a, acc, tau, sat, lf, fee = deriv(q, v, disp, vel, self.t)
         if self.config.integrator == "symplectic_euler":
             v_new = v + dt * a
-            q_new = q + dt * v_new
+            q_new = pin.integrate(self.model, q, dt * v_new)
             vel_new = vel + dt * acc
             disp_new = disp + dt * vel_new
         else:  # classical RK4 on (q, q̇, u, u̇)
@@ -222,10 +201,13 @@ class Plant:
             k2 = self._rk_stage(deriv, (q, v, disp, vel), k1, dt / 2)
             k3 = self._rk_stage(deriv, (q, v, disp, vel), k2, dt / 2)
             k4 = self._rk_stage(deriv, (q, v, disp, vel), k3, dt)
-            q_new, v_new, disp_new, vel_new = (
-                x + dt / 6 * (d1 + 2 * d2 + 2 * d3 + d4)
-                for x, d1, d2, d3, d4 in zip((q, v, disp, vel), k1, k2, k3, k4, strict=True)
+            dq, v_new, disp_new, vel_new = (
+                dt / 6 * (d1 + 2 * d2 + 2 * d3 + d4)
+                for d1, d2, d3, d4 in zip(k1, k2, k3, k4, strict=True)
             )
+            # q on its manifold (pin.integrate: continuous joints, nq ≠ nv); the rest in R^n.
+            q_new = pin.integrate(self.model, q, dq)
+            v_new, disp_new, vel_new = v + v_new, disp + disp_new, vel + vel_new
         self.q, self.qdot = q_new, v_new
         for i, s in enumerate(states):
             s.displacement, s.velocity = disp_new[i], vel_new[i]
@@ -234,7 +216,8 @@ class Plant:
 
     def _rk_stage(self, deriv, state, k, h):
         """One RK4 stage: the derivative at ``state + h k``."""
-        q, v, disp, vel = (x + h * d for x, d in zip(state, k, strict=True))
+        q = pin.integrate(self.model, state[0], h * k[0])
+        v, disp, vel = (x + h * d for x, d in zip(state[1:], k[1:], strict=True))
         a, acc, *_ = deriv(q, v, disp, vel, self.t + h)
         return (v, a, vel, acc)
 
@@ -251,6 +234,7 @@ class Plant:
         fee = np.zeros(3)
         for _ in range(steps):
             tau, sat, link_forces, fee = self._substep(qdot_cmd)
+            self._tau = tau
             saturated |= sat
             if link_forces:
                 peak = max(peak, float(np.linalg.norm(sum(f.force for f in link_forces))))

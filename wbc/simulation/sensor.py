@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wbc.simulation.plant import LinkForce
+from wbc.simulation.interface import LinkForce
 
 
 @dataclass(frozen=True)
@@ -83,8 +83,8 @@ class ForceSensor:
 
         forces = np.zeros_like(self._state)
         points: dict[int, np.ndarray] = {}
-        for lf in link_forces:
-            forces[lf.link - 1] = lf.force
+        for lf in link_forces:  # a link may carry several contact reports: their sum
+            forces[lf.link - 1] += lf.force
             points[lf.link] = lf.point
         readings = self.read(forces)
         out = []
