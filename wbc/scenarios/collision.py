@@ -294,8 +294,8 @@ def reproduce(
     no_reaction = logs[0][1]
     impact = metrics["no_reaction"]["impact_time"]
     k = int(np.argmin(np.abs(no_reaction["t"] - impact)))
-    plant = Plant(robot, no_reaction["q"][k])
-    arm = plant.geometry.segments(_placed(plant))
+    drawn = Plant(robot, no_reaction["q"][k])  # the arm at impact, for the figure
+    arm = drawn.geometry.segments(_placed(drawn))
     labels = ["no reaction"] + [f"reaction {i}: M_c={m:g} kg, C_c={c:g} N·s/m"
                                 for i, (m, c) in enumerate(REACTION_SETS, start=1)]
     files.append(plots.collision_figure(
