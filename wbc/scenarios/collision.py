@@ -51,6 +51,7 @@ from wbc.simulation import (
     make_plant,
 )
 from wbc.simulation.geometry import link_radii
+from wbc.simulation.soft_contact import SoftContact
 
 #: The paper's numbers (Section 6.3).
 PAPER_PEAK_NO_REACTION = 67.78
@@ -71,6 +72,13 @@ FOREARM_ALPHA = 0.4  # s/m, Hunt–Crossley damping factor (restitution ≈ 0.64
 FOREARM_EXPONENT = 1.5
 #: Calibrated with :func:`calibrate_stiffness` (no-reaction peak = 67.78 N), N/m^1.5.
 FOREARM_STIFFNESS = 6.13e3
+
+#: The forearm's surface in the MuJoCo plant. MuJoCo takes no force law: the impedance rises
+#: linearly from 0.001 at the surface to 0.95 at 5 cm (``solimp``), so that, like the
+#: Hunt–Crossley law, the force starts at zero and stiffens with depth; the time constant
+#: (``solref``, critically damped) was fitted by hand on the no-reaction run for the same
+#: 67.78 N peak. See docs/mujoco.md.
+FOREARM_SOFT = SoftContact(solref=(0.0156, 1.0), solimp=(0.001, 0.95, 0.05, 0.5, 1.0))
 
 #: Contact admittances ``(M_c kg, C_c N·s/m)`` of the two reaction runs (Fig. 6).
 REACTION_SETS = ((2.0, 50.0), (0.5, 200.0))
@@ -163,7 +171,7 @@ def forearm_obstacle(setup: CollisionSetup, stiffness: float = FOREARM_STIFFNESS
         "forearm", setup.forearm,
         HuntCrossley(stiffness, FOREARM_EXPONENT, FOREARM_ALPHA),
         mass=FOREARM_MASS, hold_stiffness=FOREARM_HOLD_STIFFNESS,
-        hold_damping=FOREARM_HOLD_DAMPING,
+        hold_damping=FOREARM_HOLD_DAMPING, soft=FOREARM_SOFT,
     )
 
 

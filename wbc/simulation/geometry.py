@@ -114,6 +114,23 @@ class LinkGeometry:
                 ends.append(0 if ee_joint == i else -1)
         self._ends = tuple(ends)
 
+    def local_segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Segments ``(start, end)`` of links ``1 … n`` in their own joint frames (m).
+
+        What :meth:`segments` places in the world, and what the MuJoCo model's capsules are.
+        """
+        model = self.robot.model
+        out = []
+        for end in self._ends:
+            if end > 0:
+                stop = model.jointPlacements[end].translation.copy()
+            elif end == 0:
+                stop = model.frames[self._ee_id].placement.translation.copy()
+            else:
+                stop = np.zeros(3)
+            out.append((np.zeros(3), stop))
+        return out
+
     def segments(self, data: pin.Data) -> list[tuple[np.ndarray, np.ndarray]]:
         """World segments ``(start, end)`` of links ``1 … n`` from already updated ``data``.
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from wbc.simulation.contact_model import HuntCrossley
 from wbc.simulation.geometry import Capsule
+from wbc.simulation.soft_contact import SoftContact
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,8 @@ class Obstacle:
         hold_stiffness: spring to the rest pose (N/m), held obstacles only.
         hold_damping: damper to the world (N·s/m), held obstacles only.
         active_from, active_until: time window (s) in which the obstacle exists.
+        soft: the surface in the MuJoCo plant (``solref``/``solimp``), which does not take
+            a force law; ``None``: MuJoCo's defaults.
     """
 
     name: str
@@ -44,6 +47,7 @@ class Obstacle:
     hold_damping: float = 0.0
     active_from: float = 0.0
     active_until: float = math.inf
+    soft: SoftContact | None = None
 
     def __post_init__(self) -> None:
         if self.mass is not None and (not np.isfinite(self.mass) or self.mass <= 0.0):
@@ -73,6 +77,7 @@ class Obstacle:
             "hold_damping": self.hold_damping,
             "active_from": self.active_from,
             "active_until": None if math.isinf(self.active_until) else self.active_until,
+            "mujoco": None if self.soft is None else self.soft.to_dict(),
         }
 
 
