@@ -117,3 +117,34 @@ def test_reproduce_collision_prints_the_same_table_on_both_plants(tmp_path, caps
 
     summary = json.loads((tmp_path / "mujoco" / "collision" / "summary.json").read_text())
     assert summary["plant"] == "mujoco"
+
+
+def test_an_mjcf_robot_is_loaded_by_pinocchio_and_simulated_as_is(planar4, tmp_path):
+    from wbc.simulation.mjcf import robot_mjcf
+
+    # A user's file: our generated arm plus a position actuator of their own on joint 1.
+    text = robot_mjcf(planar4).replace(
+        "</mujoco>", '<actuator><position joint="joint1" kp="500"/></actuator>\n</mujoco>')
+    path = tmp_path / "my_arm.xml"
+    path.write_text(text)
+    robot = wbc.load_robot(path)
+    assert (robot.nv, robot.kind, robot.ee_frame) == (4, "planar", "ee")
+    plant = make_plant("mujoco", robot, Q0)
+    assert plant.mjcf_path == path  # the file itself, not a regenerated one
+    # MJCF keeps no effort limits on joints: both plants see unbounded ones here.
+    assert np.isinf(robot.effort_limit).all()
+    reference = make_plant("pinocchio", robot, Q0)
+    cmd = np.array([1.0, -1.0, 0.5, 0.2])
+    for _ in range(100):
+        plant.advance(cmd, 1e-3)
+        reference.advance(cmd, 1e-3)
+    # MuJoCo's own actuators are off: the servo alone drives the arm, as in our plant.
+    assert np.abs(plant.q - reference.q).max() <= FREE_MOTION_TOLERANCE
+    assert np.allclose(plant.qdot, cmd, atol=1e-6)
+
+
+def test_a_broken_mjcf_file_is_a_clear_error(tmp_path):
+    path = tmp_path / "broken.xml"
+    path.write_text("<mujoco><worldbody><body></mujoco>")
+    with pytest.raises(ValueError, match="MJCF"):
+        wbc.load_robot(path)

@@ -302,10 +302,12 @@ class Robot:
 def load_robot(
     name_or_path: str | Path, m: int | None = None, ee_frame: str | None = None
 ) -> Robot:
-    """Load a robot by name (``"planar4"``, ``"panda"``, ``"ur5"``, ``"talos"``) or a URDF path.
+    """Load a robot by name (``"planar4"``, ``"panda"``, ``"ur5"``, ``"talos"``) or a file path.
 
     Args:
-        name_or_path: a name from :data:`wbc.robots_catalog.ROBOTS` or a path to a URDF file.
+        name_or_path: a name from :data:`wbc.robots_catalog.ROBOTS`, a path to a URDF file, or
+            a path to an MJCF file (``.xml``/``.mjcf``; :class:`wbc.simulation.MujocoPlant`
+            then simulates that file as is).
         m: operational dimension; default 2 for planar arms and 6 for spatial ones.
         ee_frame: EE frame name; default from the catalogue, or the last frame of the URDF.
 
@@ -313,13 +315,16 @@ def load_robot(
         ValueError: unknown name, missing file, or a URDF Pinocchio cannot parse.
     """
     spec = resolve_robot_spec(name_or_path)
-    try:
-        model, collision_model, visual_model = pin.buildModelsFromUrdf(
-            str(spec.urdf_path), package_dirs=list(spec.package_dirs)
-        )
-    except Exception:  # meshes missing: kinematics still work without geometry
-        model = pin.buildModelFromUrdf(str(spec.urdf_path))
-        collision_model = visual_model = None
+    if spec.urdf_path.suffix.lower() in MJCF_SUFFIXES:
+        model, collision_model, visual_model = _models_from_mjcf(spec.urdf_path)
+    else:
+        try:
+            model, collision_model, visual_model = pin.buildModelsFromUrdf(
+                str(spec.urdf_path), package_dirs=list(spec.package_dirs)
+            )
+        except Exception:  # meshes missing: kinematics still work without geometry
+            model = pin.buildModelFromUrdf(str(spec.urdf_path))
+            collision_model = visual_model = None
     if spec.locked_joints:
         ids = [model.getJointId(j) for j in spec.locked_joints if model.existJointName(j)]
         q0 = pin.neutral(model)
@@ -346,6 +351,23 @@ def load_robot(
         collision_model=collision_model,
         package_dirs=tuple(spec.package_dirs),
     )
+
+
+#: Robot files read as MJCF (Pinocchio's MJCF parser); the MuJoCo plant then uses the file as is.
+MJCF_SUFFIXES = (".xml", ".mjcf")
+
+
+def _models_from_mjcf(path: Path) -> tuple[pin.Model, None, None]:
+    """A fixed-base model from an MJCF file (its geometry is MuJoCo's, not loaded here).
+
+    MJCF has no joint velocity limit and keeps effort limits on actuators, so both come out
+    unbounded (``inf``) unless the file's joints say otherwise.
+    """
+    try:
+        model = pin.buildModelFromMJCF(str(path))
+    except Exception as exc:
+        raise ValueError(f"Pinocchio cannot read the MJCF file {path}: {exc}") from exc
+    return model, None, None
 
 
 def _guess_kind(model: pin.Model) -> str:
