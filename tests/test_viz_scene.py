@@ -273,3 +273,43 @@ def test_view_of_an_unknown_name_is_a_clear_error(capsys):
 
     assert main(["view", "no-such-scenario-or-log"]) == 2
     assert "neither a run log" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["planar4", "panda"])
+def test_camera_frames_the_whole_arm_over_the_whole_run(name):
+    from wbc.viz.scene import CAMERA_FOV_DEG, camera_position, run_points, scene_offset
+
+    robot = load_robot(name)
+    t = np.linspace(0.0, 2.0, 41)
+    sweep = np.outer(np.sin(np.pi * t / 2.0), np.linspace(0.6, -0.6, robot.nv))
+    log = log_from_arrays({"t": t, "q": robot.neutral() + sweep}, {"robot": name})
+    ee = np.array([robot.ee_position(q) for q in log.q])
+    offset = scene_offset(robot, log, ee)
+    cam = np.array(camera_position(robot, log, ee, offset))
+    eye = np.array([cam[0], -cam[2], cam[1]])  # Meshcat's Y-up camera frame → Z-up world
+    # Every joint origin of every pose, seen from the eye, is inside the vertical field of
+    # view around the line of sight to the origin (the orbit target) — with a margin.
+    points = run_points(robot, log, ee) + offset
+    rays = points - eye
+    cosines = rays @ (-eye) / (np.linalg.norm(rays, axis=1) * np.linalg.norm(eye))
+    assert np.degrees(np.arccos(cosines.clip(-1, 1))).max() < 0.9 * CAMERA_FOV_DEG / 2
+    if name == "panda":  # the arm stands ~1 m tall: its height is centred, not kept
+        assert offset[2] < -0.2
+
+
+@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
+def test_view_replays_a_collision_log_from_either_plant(plant, tmp_path):
+    from wbc.scenarios import collision
+
+    robot = load_robot("planar4")
+    setup = collision.collision_setup(robot, plant=plant)
+    path = collision.simulate_run(robot, setup, "no_reaction", False, after_impact=0.05,
+                                  plant_kind=plant).save(tmp_path / "run.npz")
+    log = load_log(path)
+    assert log.meta["plant"] == plant
+    vis, window = recording_visualizer()
+    scene = build_scene(vis, robot, log)
+    send_animation(vis, build_animation(vis, robot, log, scene))
+    assert scene.obstacles == 1
+    scale = tracks_of(window.commands[-1])[("/meshcat/wbc/forces/contact/shaft", ".scale")]
+    assert scale.max() > 0.1  # the contact arrow is drawn once the forearm is hit

@@ -6,9 +6,10 @@ intrinsic transform it was built with (Pinocchio's cylinders are rotated from Th
 to the URDF's ``z``) and a viewer that replays the scene in any order still animates the
 right objects.
 
-Everything sits under :data:`ROOT`, shifted so that the centre of the run is at the
-viewer's origin: Meshcat's orbit camera looks at the origin and the Python API cannot move
-its target, so moving the scene is the way to frame it on any Meshcat page.
+Everything sits under :data:`ROOT`, shifted so that the centre of the run (the whole arm
+over the run, the EE trace, obstacles and target) is at the viewer's origin: Meshcat's orbit
+camera looks at the origin and the Python API cannot move its target, so moving the scene is
+the way to frame it on any Meshcat page.
 """
 
 from __future__ import annotations
@@ -92,16 +93,32 @@ def robot_placements(robot: Robot, geometry_data: pin.GeometryData, q: np.ndarra
     return [M.homogeneous for M in geometry_data.oMg]
 
 
-def scene_offset(robot: Robot, log: RunLog, ee_positions: np.ndarray) -> np.ndarray:
-    """Translation putting the centre of the run's bounding box at the origin (``z`` kept)."""
-    points = [ee_positions, robot_joint_positions(robot, log.q[0])]
+#: Arm poses sampled over the run when framing it (every joint origin and the EE of each).
+FRAMING_POSES = 60
+GRID = "/Grid"
+
+
+def run_points(robot: Robot, log: RunLog, ee_positions: np.ndarray) -> np.ndarray:
+    """Every point the view must show: the whole arm at poses spread over the run, the EE
+    trace, the obstacles' capsules (radius included) and the target (world, m)."""
+    ticks = np.unique(np.linspace(0, len(log.q) - 1, FRAMING_POSES).round().astype(int))
+    points = [ee_positions] + [robot_joint_positions(robot, log.q[k]) for k in ticks]
     for ob in log.obstacles:
-        points.append(np.vstack([ob.p0, ob.p1]))
+        ends = np.vstack([ob.p0, ob.p1])
+        points += [ends - ob.radius, ends + ob.radius]
     if log.target is not None:
         points.append(log.target[None, :])
-    allp = np.vstack(points)
-    centre = 0.5 * (allp.min(axis=0) + allp.max(axis=0))
-    return np.array([-centre[0], -centre[1], 0.0])
+    return np.vstack(points)
+
+
+def scene_offset(robot: Robot, log: RunLog, ee_positions: np.ndarray) -> np.ndarray:
+    """Translation putting the centre of the run's bounding box at the origin.
+
+    All three axes: Meshcat's orbit camera looks at the origin, so a tall arm (the Panda
+    stands 1 m high) must be centred in height too or its top leaves the page.
+    """
+    allp = run_points(robot, log, ee_positions)
+    return -0.5 * (allp.min(axis=0) + allp.max(axis=0))
 
 
 def robot_joint_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -110,20 +127,25 @@ def robot_joint_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
     return np.vstack([joints, robot.ee_position()[None, :]])
 
 
+#: Margin on the bounding sphere, for link thickness and the page's aspect ratio.
+FRAMING_MARGIN = 1.25
+
+
 def camera_position(robot: Robot, log: RunLog, ee_positions: np.ndarray, offset: np.ndarray):
     """Camera position in Meshcat's camera frame (Three.js ``y`` up) that frames the run.
 
     Planar arms are seen from above and a little in front, spatial arms from a front corner;
-    the distance fits the run's bounding sphere in the field of view.
+    the camera looks at the origin (the run's centre, :func:`scene_offset`) from the distance
+    at which the run's bounding sphere fits the vertical field of view.
     """
-    points = np.vstack([ee_positions, robot_joint_positions(robot, log.q[0])]) + offset
-    radius = max(float(np.max(np.linalg.norm(points[:, :2], axis=1))), 0.4)
+    points = run_points(robot, log, ee_positions) + offset
+    radius = max(float(np.max(np.linalg.norm(points, axis=1))), 0.3)
     direction = np.array([0.0, -0.4, 1.0]) if robot.kind == "planar" else np.array(
         [1.0, -0.9, 0.7]
     )
     direction /= np.linalg.norm(direction)
-    distance = 1.4 * radius / np.tan(np.radians(CAMERA_FOV_DEG / 2))
-    a, b, c = direction * distance + np.array([0.0, 0.0, 0.5 * np.max(points[:, 2])])
+    distance = FRAMING_MARGIN * radius / np.sin(np.radians(CAMERA_FOV_DEG / 2))
+    a, b, c = direction * distance
     return [float(a), float(c), float(-b)]  # Z-up world → Y-up camera frame
 
 
@@ -183,6 +205,9 @@ def build_scene(
     for name in ARROWS:
         _add_arrow(vis, name, style.arrows)
     vis[CAMERA].set_property("position", camera_position(robot, log, ee_positions, offset))
+    grid_T = np.eye(4)
+    grid_T[2, 3] = offset[2]  # the floor grid stays under the robot's base
+    vis[GRID].set_transform(grid_T)
     vis[BACKGROUND].set_property("top_color", list(style.background_top))
     vis[BACKGROUND].set_property("bottom_color", list(style.background_bottom))
     return Scene(
