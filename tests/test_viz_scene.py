@@ -100,9 +100,9 @@ def test_obstacle_cylinder_spans_the_capsule_axis(planar_log):
     ob = planar_log.obstacle
     M = np.array(window.of("set_transform")["/meshcat/wbc/obstacle/0/cylinder"]["matrix"])
     M = M.reshape(4, 4).T  # Meshcat sends column-major
-    np.testing.assert_allclose(M[:3, 3], 0.5 * (ob.p0 + ob.p1), atol=1e-12)
+    np.testing.assert_allclose(M[:3, 3], 0.5 * (ob.a + ob.b), atol=1e-12)
     axis = M[:3, 1]  # the unit cylinder's y axis, scaled to the capsule's length
-    np.testing.assert_allclose(axis, ob.p1 - ob.p0, atol=1e-12)
+    np.testing.assert_allclose(axis, ob.b - ob.a, atol=1e-12)
 
 
 def test_contact_arrow_length_follows_the_logged_force(planar_log):
@@ -194,8 +194,8 @@ def test_contact_point_estimated_on_link2_at_the_forearm(planar_log, tmp_path):
     p = contact_point(robot, log, k)
     np.testing.assert_allclose(p, planar_log.contact_point[k], atol=1e-9)
     ob = log.obstacle
-    axis_point = ob.p0 + np.clip((p - ob.p0) @ (ob.p1 - ob.p0) / np.sum((ob.p1 - ob.p0) ** 2),
-                                 0, 1) * (ob.p1 - ob.p0)
+    axis_point = ob.a + np.clip((p - ob.a) @ (ob.b - ob.a) / np.sum((ob.b - ob.a) ** 2),
+                                 0, 1) * (ob.b - ob.a)
     assert np.linalg.norm(p - axis_point) < FOREARM_RADIUS + LINK_RADIUS
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from wbc.robot import load_robot
-from wbc.viz.geometry import closest_points
+from wbc.simulation.geometry import closest_points_segments
 
 Q_START = np.array([0.9, -0.6, -0.5, -0.4])
 Q_HIT = np.array([0.2, 0.5, 0.3, 0.2])
@@ -47,7 +47,7 @@ def write_planar4_log(path: Path, dt: float = 0.002, optional: bool = True) -> P
         ee_pos[k] = robot.ee_position()
         ee_vel[k, :2] = robot.ee_jacobian() @ qdot[k]
         a0, a1 = robot.data.oMi[2].translation, robot.equivalent_point(2)
-        on_link, on_axis = closest_points(a0, a1, p0, p1)
+        on_link, on_axis, _, _ = closest_points_segments(a0, a1, p0, p1)
         gap = np.linalg.norm(on_link - on_axis)
         depth[k] = max(FOREARM_RADIUS + LINK_RADIUS - gap, 0.0)
         normal[k] = (on_link - on_axis) / gap

@@ -18,7 +18,8 @@ from meshcat.commands import SetAnimation
 from meshcat.transformations import quaternion_from_matrix
 
 from wbc.robot import Robot
-from wbc.viz.geometry import HIDDEN_SCALE, arrow_transforms, closest_points, force_color
+from wbc.simulation.geometry import closest_points_segments
+from wbc.viz.geometry import HIDDEN_SCALE, arrow_transforms, force_color
 from wbc.viz.runlog import RunLog
 from wbc.viz.scene import ROOT, TARGET, Scene, arrow_nodes, robot_placements
 
@@ -89,7 +90,7 @@ def contact_point(robot: Robot, log: RunLog, k: int) -> np.ndarray:
         for link in range(1, robot.nv + 1):
             a0 = robot.data.oMi[link].translation
             a1 = robot.equivalent_point(link)
-            p, o = closest_points(a0, a1, ob.p0, ob.p1)
+            p, o, _, _ = closest_points_segments(a0, a1, ob.a, ob.b)
             gap = float(np.linalg.norm(p - o)) - ob.radius
             if gap < best_gap:
                 best, best_gap = p, gap

@@ -1,4 +1,7 @@
-"""Plain geometry for the viewer: arrow placements, colours, closest points between segments.
+"""Plain geometry for the viewer: arrow placements and colours.
+
+Closest points between segments are :func:`wbc.simulation.geometry.closest_points_segments`
+(the plant's own).
 
 Three.js builds cylinders and cones along their local ``y`` axis, so every placement here
 maps local ``y`` onto the direction being drawn.
@@ -96,31 +99,3 @@ def segment_transform(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
     T[:3, :3] = R @ np.diag([1.0, max(length, HIDDEN_SCALE), 1.0])
     T[:3, 3] = 0.5 * (np.asarray(p0) + np.asarray(p1))
     return T
-
-
-def closest_points(
-    a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Closest points between segments ``a0a1`` and ``b0b1`` (Ericson, *Real-Time Collision
-    Detection*, §5.1.9), degenerate segments included."""
-    d1, d2, r = a1 - a0, b1 - b0, a0 - b0
-    a, e, f = d1 @ d1, d2 @ d2, d2 @ r
-    eps = 1e-12
-    if a <= eps and e <= eps:
-        return a0.copy(), b0.copy()
-    if a <= eps:
-        s, u = 0.0, float(np.clip(f / e, 0.0, 1.0))
-    else:
-        c = d1 @ r
-        if e <= eps:
-            s, u = float(np.clip(-c / a, 0.0, 1.0)), 0.0
-        else:
-            b = d1 @ d2
-            denom = a * e - b * b
-            s = float(np.clip((b * f - c * e) / denom, 0.0, 1.0)) if denom > eps else 0.0
-            u = (b * s + f) / e
-            if u < 0.0:
-                s, u = float(np.clip(-c / a, 0.0, 1.0)), 0.0
-            elif u > 1.0:
-                s, u = float(np.clip((b - c) / a, 0.0, 1.0)), 1.0
-    return a0 + d1 * s, b0 + d2 * u

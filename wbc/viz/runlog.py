@@ -22,16 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from wbc.simulation.geometry import Capsule
+
 REQUIRED_KEYS = ("t", "q")
-
-
-@dataclass(frozen=True)
-class Capsule:
-    """A capsule: the segment ``p0 → p1`` swept by a sphere of ``radius`` (m)."""
-
-    p0: np.ndarray
-    p1: np.ndarray
-    radius: float
 
 
 @dataclass(frozen=True)

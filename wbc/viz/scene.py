@@ -104,7 +104,7 @@ def run_points(robot: Robot, log: RunLog, ee_positions: np.ndarray) -> np.ndarra
     ticks = np.unique(np.linspace(0, len(log.q) - 1, FRAMING_POSES).round().astype(int))
     points = [ee_positions] + [robot_joint_positions(robot, log.q[k]) for k in ticks]
     for ob in log.obstacles:
-        ends = np.vstack([ob.p0, ob.p1])
+        ends = np.vstack([ob.a, ob.b])
         points += [ends - ob.radius, ends + ob.radius]
     if log.target is not None:
         points.append(log.target[None, :])
@@ -192,7 +192,7 @@ def build_scene(
         nodes.append(node)
 
     for i, ob in enumerate(log.obstacles):
-        _add_capsule(vis, f"{OBSTACLE}/{i}", ob.p0, ob.p1, ob.radius, style)
+        _add_capsule(vis, f"{OBSTACLE}/{i}", ob.a, ob.b, ob.radius, style)
     if log.target is not None:
         material = mg.MeshPhongMaterial(color=rgb_hex(style.target_rgb))
         vis[f"{TARGET}/mesh"].set_object(mg.Sphere(style.target_radius), material)
