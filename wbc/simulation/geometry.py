@@ -114,6 +114,23 @@ class LinkGeometry:
                 ends.append(0 if ee_joint == i else -1)
         self._ends = tuple(ends)
 
+    def local_segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Segments ``(start, end)`` of links ``1 … n`` in their own joint frames (m).
+
+        What :meth:`segments` places in the world, and what the MuJoCo model's capsules are.
+        """
+        model = self.robot.model
+        out = []
+        for end in self._ends:
+            if end > 0:
+                stop = model.jointPlacements[end].translation.copy()
+            elif end == 0:
+                stop = model.frames[self._ee_id].placement.translation.copy()
+            else:
+                stop = np.zeros(3)
+            out.append((np.zeros(3), stop))
+        return out
+
     def segments(self, data: pin.Data) -> list[tuple[np.ndarray, np.ndarray]]:
         """World segments ``(start, end)`` of links ``1 … n`` from already updated ``data``.
 
@@ -138,11 +155,12 @@ class LinkGeometry:
         return [Capsule(a, b, float(r)) for (a, b), r in pairs]
 
 
-def point_jacobian(robot: Robot, data: pin.Data, link: int, point: np.ndarray) -> np.ndarray:
-    """Linear Jacobian (3 × n, world axes) of a world point fixed on link ``link``.
+def point_jacobian(model: pin.Model, data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
+    """Linear Jacobian (3 × n, world axes) of a world point fixed on the body of ``joint``.
 
-    ``v_point = v_joint + ω × (point − joint origin)``; downstream columns are zero.
+    Pinocchio's ``LOCAL_WORLD_ALIGNED`` joint Jacobian (``data`` after
+    ``computeJointJacobians``) moved to the point, ``v_p = v_j − [p − o_j]× ω`` — the same
+    shift as :meth:`wbc.Robot.point_jacobian`; downstream columns are zero.
     """
-    J6 = pin.getJointJacobian(robot.model, data, link, pin.LOCAL_WORLD_ALIGNED)
-    offset = point - data.oMi[link].translation
-    return J6[:3] + np.cross(J6[3:].T, offset).T
+    J6 = pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
+    return J6[:3] - pin.skew(point - data.oMi[joint].translation) @ J6[3:]
