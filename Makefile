@@ -8,7 +8,7 @@ OUT    ?= results
 CONSTRAINTS = constraints.txt
 EXTRAS      = qp,viz,sim,bench,test,docs
 
-.PHONY: demo test lint bench docs clean
+.PHONY: demo test typecheck lint bench docs clean
 
 $(STAMP): pyproject.toml $(CONSTRAINTS)
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (or make PYTHON=python3)"; exit 1; }
@@ -23,6 +23,10 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m ruff check wbc tests benchmarks examples
 	$(PY) -m pytest
+
+# Static types of admittance/, solvers/, controller/ (config in pyproject.toml [tool.mypy]).
+typecheck: $(STAMP)
+	$(PY) -m mypy
 
 bench: $(STAMP)
 	$(VENV)/bin/wbc bench

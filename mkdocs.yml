@@ -7,8 +7,15 @@ nav:
   - Home: index.md
   - Frames and units: frames-and-units.md
   - Configuration: configuration.md
-  - ISO/TS 15066: iso15066.md
   - API reference: api.md
+  - Design:
+      - Conventions: conventions.md
+      - Departures from the paper: departures.md
+      - Equivalences: equivalences.md
+      - Cooperative motion: cooperative.md
+      - Contact estimation: estimation.md
+      - MuJoCo plant: mujoco.md
+      - ISO/TS 15066: iso15066.md
 theme:
   name: mkdocs
 plugins:

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError, RobotModelError
 from wbc.joint_rules import check_model_limits
 from wbc.robots_catalog import resolve_robot_spec
 
@@ -74,15 +75,15 @@ class Robot:
     def __post_init__(self) -> None:
         check_model_limits(self.model, self.name)  # the URDF rules of wbc.joint_rules
         if self.model.nq != self.model.nv:
-            raise ValueError(
+            raise RobotModelError(
                 f"robot {self.name!r}: only nq == nv joints are supported "
                 f"(got nq={self.model.nq}, nv={self.model.nv})"
             )
         if not self.model.existFrame(self.ee_frame):
-            raise ValueError(f"robot {self.name!r}: unknown EE frame {self.ee_frame!r}")
+            raise RobotModelError(f"robot {self.name!r}: unknown EE frame {self.ee_frame!r}")
         key = (self.kind, self.m)
         if key not in OPERATIONAL_AXES:
-            raise ValueError(
+            raise RobotModelError(
                 f"robot {self.name!r}: operational dimension m={self.m} is not supported "
                 f"for a {self.kind} arm (choose from "
                 f"{sorted(m for k, m in OPERATIONAL_AXES if k == self.kind)})"
@@ -175,16 +176,16 @@ class Robot:
         """Return ``q`` as a float vector of length ``n``; ``ValueError`` if not finite."""
         arr = np.asarray(q, dtype=float)
         if arr.shape != (self.nv,):
-            raise ValueError(f"{name} must have shape ({self.nv},), got {arr.shape}")
+            raise InvalidInputError(f"{name} must have shape ({self.nv},), got {arr.shape}")
         if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} contains NaN or inf: {arr}")
+            raise InvalidInputError(f"{name} contains NaN or inf: {arr}")
         return arr
 
     def link_index(self, link: int | str) -> int:
         """Resolve a link given by 1-based index or URDF link name to its 1-based index."""
         if isinstance(link, (int, np.integer)) and not isinstance(link, bool):
             if not 1 <= int(link) <= self.nv:
-                raise ValueError(
+                raise RobotModelError(
                     f"link index {link} out of range: links are numbered 1..{self.nv}"
                 )
             return int(link)
@@ -197,8 +198,10 @@ class Robot:
                 frame = self.model.frames[self.model.getFrameId(link)]
                 if frame.parentJoint >= 1:
                     return int(frame.parentJoint)
-            raise ValueError(f"unknown link {link!r}; known links: {list(names)}")
-        raise ValueError(f"link must be an int index or a link name, got {type(link).__name__}")
+            raise RobotModelError(f"unknown link {link!r}; known links: {list(names)}")
+        raise InvalidInputError(
+            f"link must be an int index or a link name, got {type(link).__name__}"
+        )
 
     # ------------------------------------------------------------------ kinematics
     def update(self, q: np.ndarray) -> None:
@@ -288,7 +291,7 @@ class Robot:
         else:
             point_world = np.asarray(point, dtype=float)
             if point_world.shape != (3,) or not np.all(np.isfinite(point_world)):
-                raise ValueError(f"contact point must be a finite 3-vector, got {point!r}")
+                raise InvalidInputError(f"contact point must be a finite 3-vector, got {point!r}")
         return self.point_jacobian(i, point_world), self._support[i - 1].copy()
 
     def point_jacobian(self, joint: int, point: np.ndarray) -> np.ndarray:
@@ -313,10 +316,12 @@ def load_robot(
     package_dirs: Sequence[str | Path] = (),
     locked_joints: Sequence[str] = (),
 ) -> Robot:
-    """Load a robot by name (``"planar4"``, ``"panda"``, ``"ur5"``, ``"talos"``) or a URDF path.
+    """Load a robot by name (``"planar4"``, ``"panda"``, ``"ur5"``, ``"talos"``) or a file path.
 
     Args:
-        name_or_path: a name from :data:`wbc.robots_catalog.ROBOTS` or a path to a URDF file.
+        name_or_path: a name from :data:`wbc.robots_catalog.ROBOTS`, a path to a URDF file, or
+            a path to an MJCF file (``.xml``/``.mjcf``; :class:`wbc.simulation.MujocoPlant`
+            then simulates that file as is).
         m: operational dimension; default 2 for planar arms and 6 for spatial ones.
         ee_frame: EE frame name; default from the catalogue, or the last frame of the URDF.
         package_dirs: extra folders in which ``package://NAME/...`` mesh paths are looked up
@@ -334,27 +339,32 @@ def load_robot(
     """
     spec = resolve_robot_spec(name_or_path)
     dirs = [str(Path(d).expanduser()) for d in package_dirs] + list(spec.package_dirs)
-    try:
-        model, collision_model, visual_model = pin.buildModelsFromUrdf(
-            str(spec.urdf_path), package_dirs=dirs
-        )
-    except Exception as err:  # meshes missing: kinematics still work without geometry
+    if spec.urdf_path.suffix.lower() in MJCF_SUFFIXES:
+        model, collision_model, visual_model = _models_from_mjcf(spec.urdf_path)
+    else:
         try:
-            model = pin.buildModelFromUrdf(str(spec.urdf_path))
-        except Exception as parse_error:
-            raise ValueError(f"cannot parse URDF {spec.urdf_path}: {parse_error}") from None
-        collision_model = visual_model = None
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        warnings.warn(
-            f"robot {spec.name!r}: meshes could not be loaded ({first}); kinematics work, "
-            "but viewers show no meshes and the plant has no collision geometry. "
-            "Pass load_robot(..., package_dirs=[folder holding the mesh package]).",
-            UserWarning,
-            stacklevel=2,
-        )
+            model, collision_model, visual_model = pin.buildModelsFromUrdf(
+                str(spec.urdf_path), package_dirs=dirs
+            )
+        except Exception as err:  # meshes missing: kinematics still work without geometry
+            try:
+                model = pin.buildModelFromUrdf(str(spec.urdf_path))
+            except Exception as parse_error:
+                raise RobotModelError(
+                    f"cannot parse URDF {spec.urdf_path}: {parse_error}"
+                ) from None
+            collision_model = visual_model = None
+            first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+            warnings.warn(
+                f"robot {spec.name!r}: meshes could not be loaded ({first}); kinematics work, "
+                "but viewers show no meshes and the plant has no collision geometry. "
+                "Pass load_robot(..., package_dirs=[folder holding the mesh package]).",
+                UserWarning,
+                stacklevel=2,
+            )
     unknown = [j for j in locked_joints if not model.existJointName(j)]
     if unknown:
-        raise ValueError(
+        raise RobotModelError(
             f"robot {spec.name!r}: unknown joint(s) {unknown} in locked_joints; joints: "
             f"{list(model.names)[1:]}"
         )
@@ -385,6 +395,23 @@ def load_robot(
         collision_model=collision_model,
         package_dirs=tuple(dirs),
     )
+
+
+#: Robot files read as MJCF (Pinocchio's MJCF parser); the MuJoCo plant then uses the file as is.
+MJCF_SUFFIXES = (".xml", ".mjcf")
+
+
+def _models_from_mjcf(path: Path) -> tuple[pin.Model, None, None]:
+    """A fixed-base model from an MJCF file (its geometry is MuJoCo's, not loaded here).
+
+    MJCF has no joint velocity limit and keeps effort limits on actuators, so both come out
+    unbounded (``inf``) unless the file's joints say otherwise.
+    """
+    try:
+        model = pin.buildModelFromMJCF(str(path))
+    except Exception as exc:
+        raise ValueError(f"Pinocchio cannot read the MJCF file {path}: {exc}") from exc
+    return model, None, None
 
 
 def _guess_kind(model: pin.Model) -> str:

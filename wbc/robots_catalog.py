@@ -1,7 +1,7 @@
 """Where robot descriptions live: the shipped planar arm and ``example-robot-data``'s arms.
 
 ``example-robot-data`` 6 has no Python loader; its URDFs sit under
-``cmeel.prefix/share/example-robot-data/robots/`` in site-packages (DESIGN §8).
+``cmeel.prefix/share/example-robot-data/robots/`` in site-packages (docs/conventions.md §5).
 """
 
 from __future__ import annotations
@@ -10,6 +10,8 @@ import sys
 import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
+
+from wbc.errors import RobotModelError
 
 #: The repository's ``robots/`` folder (also shipped inside the package as ``wbc/_robots``).
 _REPO_ROBOTS = Path(__file__).resolve().parent.parent / "robots"
@@ -98,7 +100,7 @@ def resolve_robot_spec(name_or_path: str | Path) -> RobotSpec:
     path = Path(key).expanduser()
     if path.suffix.lower() == ".urdf" or path.exists():
         if not path.is_file():
-            raise ValueError(f"URDF file not found: {path}")
+            raise RobotModelError(f"URDF file not found: {path}")
         path = path.resolve()
         # package://NAME/... resolves against a folder holding NAME/: for the usual
         # NAME/urdf/robot.urdf layout that is two levels up; try the URDF's folder and four
@@ -106,4 +108,6 @@ def resolve_robot_spec(name_or_path: str | Path) -> RobotSpec:
         parents = (path.parent, *list(path.parents)[1:5])
         return RobotSpec(name=path.stem, urdf_path=path,
                          package_dirs=tuple(dict.fromkeys(str(p) for p in parents)))
-    raise ValueError(f"unknown robot {key!r}: use one of {list(ROBOTS)} or a path to a URDF file")
+    raise RobotModelError(
+        f"unknown robot {key!r}: use one of {list(ROBOTS)} or a path to a URDF file"
+    )

@@ -22,6 +22,7 @@ from wbc.commands import check_output_dir, plain
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from wbc.scenarios import SCENARIOS
+    from wbc.simulation.interface import PLANTS
 
     parser = subparsers.add_parser(
         "reproduce",
@@ -38,6 +39,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "qpsolvers:<backend> (default: the config file's, else kkt)")
     parser.add_argument("--config", metavar="FILE", default=None,
                         help="base controller configuration (.toml or .json)")
+    parser.add_argument("--plant", default="pinocchio", choices=list(PLANTS),
+                        help="simulator: pinocchio (ours) or mujoco (default pinocchio)")
     parser.add_argument("--quick", action="store_true", help="shorter runs and coarser grids")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--view", action="store_true",
@@ -78,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
         start = time.perf_counter()
         with base_config(config):
             result = reproduce(out / name, robot_name=args.robot, method=method,
-                               quick=args.quick, progress=not args.no_progress)
+                               quick=args.quick, progress=not args.no_progress,
+                               plant=args.plant)
             replaced = overridden()
         print(format_table(name, result.table, time.perf_counter() - start))
         if replaced:

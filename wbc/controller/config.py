@@ -20,6 +20,17 @@ from typing import Any
 
 import numpy as np
 
+from wbc.admittance.contact import (
+    DEFAULT_FORCE_THRESHOLD,
+    DEFAULT_HOLD_TIME,
+    DEFAULT_RELEASE_SPEED,
+)
+from wbc.errors import ConfigError
+
+#: The control period ``T_s`` (s) unless told otherwise: the one default for the controller,
+#: the scenarios' loop and the trajectory tracker (docs/conventions.md §3).
+DEFAULT_PERIOD = 1e-3
+
 PerAxis = float | tuple[float, ...]
 
 #: Every number of a configuration lies within ±CONFIG_LIMIT, and every positive one above
@@ -35,10 +46,10 @@ def _number(where: str, value: Any) -> float:
     """A real number (int, float, NumPy scalar) as float; strings and bools are rejected."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
         kind = "string" if isinstance(value, str) else type(value).__name__
-        raise ValueError(f"{where} must be a number, got the {kind} {value!r}")
+        raise ConfigError(f"{where} must be a number, got the {kind} {value!r}")
     x = float(value)
     if not math.isfinite(x):
-        raise ValueError(f"{where} must be finite, got {value!r}")
+        raise ConfigError(f"{where} must be finite, got {value!r}")
     return x
 
 
@@ -49,10 +60,10 @@ def _coerce(where: str, kind: str, value: Any) -> Any:
             items = np.asarray(value, dtype=object).reshape(-1) if isinstance(
                 value, np.ndarray) else value
             if isinstance(value, np.ndarray) and value.ndim != 1:
-                raise ValueError(f"{where} must be a number or a 1-D sequence, got shape "
+                raise ConfigError(f"{where} must be a number or a 1-D sequence, got shape "
                                  f"{value.shape}")
             if len(items) == 0:
-                raise ValueError(f"{where} must not be empty")
+                raise ConfigError(f"{where} must not be empty")
             return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(items))
         return _number(where, value)
     if kind == "float":
@@ -61,26 +72,26 @@ def _coerce(where: str, kind: str, value: Any) -> Any:
         return None if value is None else _number(where, value)
     if kind == "bool":
         if not isinstance(value, (bool, np.bool_)):
-            raise ValueError(f"{where} must be true or false, got {value!r}")
+            raise ConfigError(f"{where} must be true or false, got {value!r}")
         return bool(value)
     if kind == "int":
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-            raise ValueError(f"{where} must be an integer, got {value!r}")
+            raise ConfigError(f"{where} must be an integer, got {value!r}")
         return int(value)
     if kind == "str":
         if not isinstance(value, str):
-            raise ValueError(f"{where} must be a string, got {value!r}")
+            raise ConfigError(f"{where} must be a string, got {value!r}")
         return value
     if kind == "dict[str, Any]":
         if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
-            raise ValueError(f"{where} must be a table (dict) with string keys, got {value!r}")
+            raise ConfigError(f"{where} must be a table (dict) with string keys, got {value!r}")
         return dict(value)
     nested = _NESTED.get(kind)
     if nested is not None:
         if isinstance(value, dict):
             return nested.from_dict(value, prefix=f"{where}.")
         if not isinstance(value, nested):
-            raise ValueError(f"{where} must be a {kind} or a dict, got {type(value).__name__}")
+            raise ConfigError(f"{where} must be a {kind} or a dict, got {type(value).__name__}")
         return value
     raise TypeError(f"no rule for {where}: {kind}")  # a new field type: add a rule above
 
@@ -121,12 +132,12 @@ class _DictIO:
             ValueError: not a dict, an unknown key, or a bad value (the message names it).
         """
         if not isinstance(data, dict):
-            raise ValueError(f"{prefix.rstrip('.') or cls.__name__} must be a table (dict), "
+            raise ConfigError(f"{prefix.rstrip('.') or cls.__name__} must be a table (dict), "
                              f"got {type(data).__name__}")
         known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
         unknown = sorted(set(data) - known)
         if unknown:
-            raise ValueError(f"unknown field {prefix}{unknown[0]} in {cls.__name__} "
+            raise ConfigError(f"unknown field {prefix}{unknown[0]} in {cls.__name__} "
                              f"(known: {', '.join(sorted(known))})")
         values = {}
         for f in fields(cls):  # type: ignore[arg-type]
@@ -136,25 +147,25 @@ class _DictIO:
             return cls(**values)
         except ValueError as err:
             if prefix and not str(err).startswith(prefix):
-                raise ValueError(f"{prefix}{err}") from None
+                raise ConfigError(f"{prefix}{err}") from None
             raise
 
 
 def _values(name: str, value: PerAxis) -> tuple[float, ...]:
     items = value if isinstance(value, tuple) else (value,)
     if not items:
-        raise ValueError(f"{name} must not be empty")
+        raise ConfigError(f"{name} must not be empty")
     out = []
     for v in items:
         try:
             x = float(v)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be a number or a tuple of numbers, got {value!r}") \
+            raise ConfigError(f"{name} must be a number or a tuple of numbers, got {value!r}") \
                 from exc
         if not math.isfinite(x):
-            raise ValueError(f"{name} must be finite, got {value!r}")
+            raise ConfigError(f"{name} must be finite, got {value!r}")
         if abs(x) > CONFIG_LIMIT:
-            raise ValueError(
+            raise ConfigError(
                 f"{name}={value!r} is beyond ±{CONFIG_LIMIT:g}: no arm needs it, and the "
                 "controller's products of such numbers would overflow"
             )
@@ -164,21 +175,21 @@ def _values(name: str, value: PerAxis) -> tuple[float, ...]:
 
 def _positive(name: str, value: PerAxis) -> None:
     if any(v <= 0.0 for v in _values(name, value)):
-        raise ValueError(f"{name} must be > 0, got {value!r}")
+        raise ConfigError(f"{name} must be > 0, got {value!r}")
     if any(v < 1.0 / CONFIG_LIMIT for v in _values(name, value)):
-        raise ValueError(
+        raise ConfigError(
             f"{name}={value!r} is below {1.0 / CONFIG_LIMIT:g}: its inverse would overflow"
         )
 
 
 def _non_negative(name: str, value: PerAxis) -> None:
     if any(v < 0.0 for v in _values(name, value)):
-        raise ValueError(f"{name} must be ≥ 0, got {value!r}")
+        raise ConfigError(f"{name} must be ≥ 0, got {value!r}")
 
 
 @dataclass(frozen=True)
 class CooperativeConfig(_DictIO):
-    """Cooperative motion (Section 2, Eqs. 2–6; a reconstruction, see DESIGN §3).
+    """Cooperative motion (Section 2, Eqs. 2–6; a reconstruction, see docs/cooperative.md).
 
     Attributes:
         nominal_damping: ``c_0`` of the intention damping (N·s/m).
@@ -222,25 +233,25 @@ class CooperativeConfig(_DictIO):
         _positive("human_stiffness_max", self.human_stiffness_max)
         _positive("human_stiffness_initial", self.human_stiffness_initial)
         if not self.human_stiffness_min < self.human_stiffness_max:
-            raise ValueError("human_stiffness_max must be > human_stiffness_min")
+            raise ConfigError("human_stiffness_max must be > human_stiffness_min")
         if not self.human_stiffness_min <= self.human_stiffness_initial <= self.human_stiffness_max:
-            raise ValueError("human_stiffness_initial must lie in [human_stiffness_min, max]")
+            raise ConfigError("human_stiffness_initial must lie in [human_stiffness_min, max]")
         if not 0.0 < self.stiffness_forgetting <= 1.0:
-            raise ValueError(
+            raise ConfigError(
                 f"stiffness_forgetting must be in (0, 1], got {self.stiffness_forgetting}"
             )
         if not isinstance(self.delay_samples, int) or not 0 <= self.delay_samples <= MAX_DELAY:
-            raise ValueError(
+            raise ConfigError(
                 f"delay_samples must be an int in [0, {MAX_DELAY}], got {self.delay_samples!r}"
             )
         lo, hi = _values("min_damping", self.min_damping), _values("max_damping", self.max_damping)
         if len(lo) == len(hi) and any(a > b for a, b in zip(lo, hi, strict=True)):
-            raise ValueError("min_damping must be ≤ max_damping")
+            raise ConfigError("min_damping must be ≤ max_damping")
 
 
 @dataclass(frozen=True)
 class ContactReleaseConfig(_DictIO):
-    """Onset and release of a contact admittance (Section 4.1; rule in DESIGN §5).
+    """Onset and release of a contact admittance (Section 4.1; rule in docs/departures.md §7).
 
     Attributes:
         force_threshold: a contact starts when ``‖f_c‖`` exceeds it (N).
@@ -248,9 +259,9 @@ class ContactReleaseConfig(_DictIO):
         release_speed: ... and its admittance state decayed under this speed (m/s).
     """
 
-    force_threshold: float = 1.0
-    hold_time: float = 0.05
-    release_speed: float = 5e-3
+    force_threshold: float = DEFAULT_FORCE_THRESHOLD
+    hold_time: float = DEFAULT_HOLD_TIME
+    release_speed: float = DEFAULT_RELEASE_SPEED
 
     def __post_init__(self) -> None:
         normalise_fields(self)
@@ -285,7 +296,7 @@ class ControllerConfig(_DictIO):
         contact_release: contact onset/release rule.
     """
 
-    period: float = 1e-3
+    period: float = DEFAULT_PERIOD
     method: str = "kkt"
     priority: str = "safety"
     solver_options: dict[str, Any] = field(default_factory=dict)
@@ -316,17 +327,17 @@ class ControllerConfig(_DictIO):
         if self.regularization is not None:
             _non_negative("regularization", self.regularization)
         if self.discretization not in ("zoh", "euler"):
-            raise ValueError(
+            raise ConfigError(
                 f"discretization must be 'zoh' or 'euler', got {self.discretization!r}"
             )
         if self.priority not in ("safety", "task"):
-            raise ValueError(f"priority must be 'safety' or 'task', got {self.priority!r}")
+            raise ConfigError(f"priority must be 'safety' or 'task', got {self.priority!r}")
         if not isinstance(self.method, str) or not self.method:
-            raise ValueError(f"method must be a non-empty string, got {self.method!r}")
+            raise ConfigError(f"method must be a non-empty string, got {self.method!r}")
         if not isinstance(self.cooperative, CooperativeConfig):
-            raise ValueError("cooperative must be a CooperativeConfig")
+            raise ConfigError("cooperative must be a CooperativeConfig")
         if not isinstance(self.contact_release, ContactReleaseConfig):
-            raise ValueError("contact_release must be a ContactReleaseConfig")
+            raise ConfigError("contact_release must be a ContactReleaseConfig")
 
 
 _NESTED: dict[str, type[Any]] = {

@@ -24,11 +24,12 @@ import numpy as np
 import wbc
 from wbc.admittance.autonomous import reference_damping, stiffness_cap, variable_stiffness
 from wbc.admittance.discrete import spring_step
+from wbc.controller.config import DEFAULT_PERIOD
 from wbc.scenarios import plots
 from wbc.scenarios.provenance import scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
-from wbc.simulation import Plant, RunLog
+from wbc.simulation import RunLog, make_plant
 
 V_MAX = 0.25
 ARRIVAL_TOLERANCE = 1e-3
@@ -46,21 +47,21 @@ def load(robot_name: str) -> wbc.Robot:
 
 
 def controller(robot: wbc.Robot, method: str = "kkt", v_max: float = V_MAX):
-    return wbc.UnifiedController(robot, scenario_config(period=1e-3, method=method,
+    return wbc.UnifiedController(robot, scenario_config(period=DEFAULT_PERIOD, method=method,
                                                              v_max=v_max))
 
 
 def simulate_motion(
     robot: wbc.Robot, duration: float, method: str = "kkt", progress=None,
-    name: str = "variable_stiffness",
+    name: str = "variable_stiffness", plant_kind: str = "pinocchio",
 ) -> tuple[RunLog, np.ndarray]:
     """The controller drives the plant from the start to the goal; returns (log, goal)."""
     q0, offset = STARTS[robot.name]
     goal = robot.ee_pose(q0) + offset
-    plant = Plant(robot, q0)
+    plant = make_plant(plant_kind, robot, q0)
     meta = {"robot": robot.name, "scenario": "autonomous", "run": name, "method": method,
             "v_max": V_MAX, "target": goal.tolist(), "start": robot.ee_pose(q0).tolist(),
-            "obstacles": []}
+            "obstacles": [], "plant": plant_kind}
     log = run_loop(robot, controller(robot, method), plant, LoopConfig(duration=duration),
                    lambda t, p: {"mode": "autonomous", "target": goal}, meta, progress)
     return log, goal
@@ -68,7 +69,7 @@ def simulate_motion(
 
 def per_axis_limited(
     offset: np.ndarray, duration: float, mass: float = 5.0, zeta: float = 1.0,
-    cap_distance: float = 0.02, period: float = 1e-3,
+    cap_distance: float = 0.02, period: float = DEFAULT_PERIOD,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each axis on its own law, ``|Δ_i|`` for ``‖Δ‖`` (no Eq. 15): positions and velocities."""
     cap = float(stiffness_cap(mass, V_MAX, zeta, cap_distance))
@@ -138,13 +139,13 @@ def motion_metrics(arrays: dict[str, np.ndarray], goal: np.ndarray, start: np.nd
 
 def reproduce(
     out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True,
+    progress: bool = True, plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Fig. 2 and Fig. 3 from one plant run plus the comparison profiles."""
     robot = load(robot_name)
     duration = 2.6 if quick else 3.6
-    with progress_bar(int(duration / 1e-3), "autonomous", progress) as advance:
-        log, goal = simulate_motion(robot, duration, method, advance)
+    with progress_bar(int(duration / DEFAULT_PERIOD), "autonomous", progress) as advance:
+        log, goal = simulate_motion(robot, duration, method, advance, plant_kind=plant)
     files = [log.save(out_dir / "variable_stiffness.npz")]
     arrays = log.arrays()
     q0, offset = STARTS[robot_name]

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wbc.simulation.plant import LinkForce
+from wbc.contact import Contact
+from wbc.simulation.interface import LinkForce
 
 
 @dataclass(frozen=True)
@@ -79,12 +80,10 @@ class ForceSensor:
             use_point: pass the true contact point (else the controller uses the paper's
                 equivalent point).
         """
-        from wbc import Contact  # the controller's type; imported late (it lands separately)
-
         forces = np.zeros_like(self._state)
         points: dict[int, np.ndarray] = {}
-        for lf in link_forces:
-            forces[lf.link - 1] = lf.force
+        for lf in link_forces:  # a link may carry several contact reports: their sum
+            forces[lf.link - 1] += lf.force
             points[lf.link] = lf.point
         readings = self.read(forces)
         out = []

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib
 from collections import OrderedDict
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 
 from wbc._optional import MissingDependencyError, missing_message
 from wbc.solvers.base import SafetySolver
@@ -28,7 +28,7 @@ _SOLVER_CLASSES: dict[str, tuple[str, str]] = {
 }
 
 
-def solver_class(method: str) -> type[SafetySolver]:
+def solver_class(method: str) -> Callable[..., SafetySolver]:
     """The solver class behind ``method`` (``"qpsolvers"`` for every ``qpsolvers:<backend>``).
 
     Raises:
@@ -63,7 +63,7 @@ def make_solver(method: str = "kkt", **options: object) -> SafetySolver:
     try:
         if method.startswith("qpsolvers:"):
             backend = method.split(":", 1)[1]
-            return solver_class("qpsolvers")(backend, **options)  # type: ignore[call-arg]
+            return solver_class("qpsolvers")(backend, **options)
         if method == "qpsolvers":
             raise ValueError(f"unknown method {method!r}; choose from {METHODS}")
         return solver_class(method)(**options)
@@ -101,3 +101,8 @@ def _freeze(options: dict[str, object]) -> Hashable:
         except TypeError:
             items.append((name, repr(value)))
     return tuple(items)
+
+
+def cached_solver_count() -> int:
+    """How many solvers :func:`solve_safety_priority` keeps alive (at most :data:`CACHE_SIZE`)."""
+    return len(_cache)
