@@ -78,3 +78,30 @@ def test_bad_input_raises_a_clear_value_error(kwargs, match):
 def test_mismatched_contact_sequences_raise():
     with pytest.raises(ValueError, match="same length"):
         SafetyProblem(J, [1.0, 0.0], [J_STAR, J_STAR], [2], [(0,), (1,)], [[0.1], [0.2]])
+
+
+def test_normal_rows_are_validated_copied_and_read_only():
+    G = np.array([[0.7, 0.3, 0.0, 0.0]])
+    problem = SafetyProblem(J, [1.0, 0.0], normal_rows=G, normal_lower=[-0.1])
+    G[0, 0] = 9.0
+    assert problem.has_normal_rows and problem.normal_rows[0, 0] == 0.7
+    assert not problem.normal_rows.flags.writeable and not problem.normal_lower.flags.writeable
+    one_row = SafetyProblem(J, [1.0, 0.0], normal_rows=[0.0, 1.0, 0.0, 0.0], normal_lower=0.0)
+    assert one_row.normal_rows.shape == (1, 4) and one_row.normal_lower.shape == (1,)
+    assert not SafetyProblem(J, [1.0, 0.0]).has_normal_rows
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"normal_rows": np.ones((1, 4))}, "together"),
+        ({"normal_lower": [0.0]}, "together"),
+        ({"normal_rows": np.ones((1, 3)), "normal_lower": [0.0]}, "shape"),
+        ({"normal_rows": np.ones((2, 4)), "normal_lower": [0.0]}, "one entry per normal row"),
+        ({"normal_rows": np.full((1, 4), np.nan), "normal_lower": [0.0]}, "NaN"),
+        ({"normal_rows": np.ones((1, 4)), "normal_lower": [np.inf]}, "NaN or inf"),
+    ],
+)
+def test_bad_normal_rows_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        SafetyProblem(J, [1.0, 0.0], **kwargs)

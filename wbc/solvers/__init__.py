@@ -24,13 +24,16 @@ Policy (every method, every tick):
 3. **Velocity bounds**: QP methods add them as box rows and keep the contact equality exact;
    ``paper``/``kkt`` scale the whole command by the largest ``α ∈ [0, 1]`` that fits (direction
    kept, reaction slowed), ``status="scaled"``; if the bounds exclude zero they clip.
-4. **QP failure** — a non-``SOLVED`` status (iteration or time limit, infeasible, e.g. bounds
+4. **Non-penetration rows** ``G q̇ ≥ h`` (``SafetyProblem.normal_rows``/``normal_lower``):
+   QP methods hold them as inequality rows beside the contact equality;
+   ``SafetyResult.normal_violation`` reports any inward excess.
+5. **QP failure** — a non-``SOLVED`` status (iteration or time limit, infeasible, e.g. bounds
    jointly infeasible with the contact equality), an exception, a non-finite ``x``, or a
    solution whose hard-constraint residual or bound violation exceeds ``constraint_tol`` —
    is reported (``status="fallback"``, ``fallback=True``, ``message`` says why,
    ``requested_method`` kept) and the ``kkt`` closed form provides ``q̇`` (scaled into the
    bounds, if any).
-5. **Stop**: if even that is not finite, ``status="stopped"`` and ``q̇ = 0``.
+6. **Stop**: if even that is not finite, ``status="stopped"`` and ``q̇ = 0``.
 
 A :class:`SafetyResult` therefore never carries a NaN command.
 """

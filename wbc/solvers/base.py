@@ -43,7 +43,7 @@ class Roles:
 
     __slots__ = (
         "cost_rows", "cost_target", "constraint_rows", "constraint_target", "damping",
-        "lower", "upper", "_rcond", "_split", "_full_rank",
+        "lower", "upper", "ineq_rows", "ineq_lower", "_rcond", "_split", "_full_rank",
     )  # fmt: skip
 
     def __init__(
@@ -56,10 +56,16 @@ class Roles:
         lower: np.ndarray | None,
         upper: np.ndarray | None,
         rcond: float = DEFAULT_RCOND,
+        ineq_rows: np.ndarray | None = None,
+        ineq_lower: np.ndarray | None = None,
     ) -> None:
         self.cost_rows, self.cost_target = cost_rows, cost_target
         self.constraint_rows, self.constraint_target = constraint_rows, constraint_target
         self.damping, self.lower, self.upper = damping, lower, upper
+        # Inequality rows G x ≥ h (non-penetration), held above the hard constraint.
+        n = cost_rows.shape[1]
+        self.ineq_rows = np.zeros((0, n)) if ineq_rows is None else ineq_rows
+        self.ineq_lower = np.zeros(0) if ineq_lower is None else ineq_lower
         self._rcond = rcond
         self._split: ConstraintSplit | None = None
         self._full_rank: bool | None = None
@@ -85,6 +91,10 @@ class Roles:
     @property
     def rows(self) -> int:
         return self.constraint_rows.shape[0]
+
+    @property
+    def n_ineq(self) -> int:
+        return self.ineq_rows.shape[0]
 
     @property
     def rank(self) -> int:
@@ -185,7 +195,8 @@ class SafetySolver(ABC):
         bounded = lower is not None or upper is not None
         roles: Roles | None = None
 
-        if not problem.contacts and (not self.is_qp or not bounded):
+        normal = problem.normal_rows is not None and problem.normal_rows.shape[0] > 0
+        if not problem.contacts and not normal and (not self.is_qp or not bounded):
             qdot = self.fast_solve(problem.J, problem.v_task, S, v_contact, eps)
             if qdot is None:
                 qdot = damped_lstsq(problem.J, problem.v_task, eps, self.rcond)  # Eq. 47
@@ -253,6 +264,13 @@ class SafetySolver(ABC):
             split = roles.split if self.priority == "safety" else split_constraint(S, self.rcond)
             feasible_residual = float(np.abs(S @ qdot - split.feasible_rhs(v_contact)).max())
         task_error = problem.J @ qdot - problem.v_task
+        normal_violation = 0.0
+        if normal:
+            inward = problem.normal_lower - problem.normal_rows @ qdot
+            normal_violation = max(0.0, float(inward.max()))
+        bound_violation = 0.0
+        if bounded:
+            bound_violation = _bound_excess(qdot, lower, upper)
         return SafetyResult(
             qdot=qdot,
             method=method,
@@ -268,6 +286,8 @@ class SafetySolver(ABC):
             message="; ".join(n for n in notes if n),
             feasible_contact_residual=float(feasible_residual),
             priority=self.priority,
+            normal_violation=normal_violation,
+            bound_violation=bound_violation,
         )
 
     def fast_solve(
@@ -292,6 +312,7 @@ class SafetySolver(ABC):
         return Roles(
             soft, soft_target, hard, target, problem.regularization,
             problem.qdot_lower, problem.qdot_upper, self.rcond,
+            problem.normal_rows, problem.normal_lower,
         )  # fmt: skip
 
     def _attempt(self, problem: SafetyProblem, roles: Roles) -> Attempt:
@@ -320,4 +341,16 @@ class SafetySolver(ABC):
             return "velocity lower bound violated"
         if roles.upper is not None and np.any(x > roles.upper + self.constraint_tol):
             return "velocity upper bound violated"
+        if roles.n_ineq and np.any(roles.ineq_rows @ x < roles.ineq_lower - self.constraint_tol):
+            return "non-penetration row violated"
         return ""
+
+
+def _bound_excess(x: np.ndarray, lower: np.ndarray | None, upper: np.ndarray | None) -> float:
+    """Largest excess of ``x`` over its bounds (0 inside)."""
+    excess = 0.0
+    if lower is not None:
+        excess = max(excess, float((lower - x).max()))
+    if upper is not None:
+        excess = max(excess, float((x - upper).max()))
+    return excess

@@ -1,9 +1,10 @@
 """OSQP, kept alive across ticks: set up once per structure, then ``update`` + warm start.
 
 OSQP solves ``min ½xᵀPx + qᵀx s.t. l ≤ Ax ≤ u``. Here ``P = H`` (upper triangle, dense
-pattern), ``A = [C; I]`` with ``l = u = d`` on the hard-constraint rows ``C`` and the velocity
-bounds on the identity rows (present only when the problem has bounds). The CSC sparsity
-patterns are fixed per structure ``(n, n_eq, bounded)`` so that every tick is an
+pattern), ``A = [C; G; I]`` with ``l = u = d`` on the hard-constraint rows ``C``, ``l = h``,
+``u = ∞`` on the non-penetration rows ``G`` and the velocity bounds on the identity rows (each
+block present only when the problem has it). The CSC sparsity patterns are fixed per
+structure ``(n, n_eq, bounded, n_ineq)`` so that every tick is an
 ``update(q, l, u, Px, Ax)`` of the live solver, warm-started from its previous primal/dual
 solution; a structure change (contact onset, rank loss) gets its own live solver. A failed
 warm solve is retried once from a cold setup before it counts as a failure.
@@ -23,7 +24,7 @@ import scipy.sparse as sp
 from wbc.linalg import DEFAULT_RCOND
 from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
 from wbc.solvers.problem import SafetyProblem
-from wbc.solvers.qp import QPWorkspace, qp_structure
+from wbc.solvers.qp import QP_INFINITY, QPWorkspace, qp_structure
 
 #: Settings for a safety equality; user options override them.
 OSQP_DEFAULTS: dict[str, object] = {
@@ -44,29 +45,33 @@ OSQP_DEFAULTS: dict[str, object] = {
 class _LiveOSQP:
     """One OSQP instance with fixed CSC patterns and its data buffers."""
 
-    def __init__(self, structure: tuple[int, int, bool], settings: dict[str, object]) -> None:
-        n, n_eq, bounded = structure
-        self.work = QPWorkspace(n, n_eq, bounded)
+    def __init__(
+        self, structure: tuple[int, int, bool, int], settings: dict[str, object]
+    ) -> None:
+        n, n_eq, bounded, n_ineq = structure
+        self.work = QPWorkspace(n, n_eq, bounded, n_ineq)
+        n_rows_c = n_eq + n_ineq  # dense rows: the equality, then the inequalities
         rows, cols = np.triu_indices(n)
         order = np.lexsort((rows, cols))  # CSC: column by column, rows ascending
         self._P_index = rows[order] * n + cols[order]
         self.Px = np.zeros(self._P_index.size)
         self.P_indices = rows[order].astype(np.int64)
         self.P_indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))]).astype(np.int64)
-        per_column = n_eq + (1 if bounded else 0)
+        per_column = n_rows_c + (1 if bounded else 0)
         self.Ax = np.zeros(n * per_column)
         self._Ax_columns = self.Ax.reshape(n, per_column)  # a view: one row per CSC column
         if bounded:
-            self._Ax_columns[:, n_eq] = 1.0
-        col_rows = [np.arange(n_eq)] * n if not bounded else [
-            np.append(np.arange(n_eq), n_eq + j) for j in range(n)
+            self._Ax_columns[:, n_rows_c] = 1.0
+        col_rows = [np.arange(n_rows_c)] * n if not bounded else [
+            np.append(np.arange(n_rows_c), n_rows_c + j) for j in range(n)
         ]
         self.A_indices = np.concatenate(col_rows).astype(np.int64) if n else np.zeros(0, int)
         # Not arange(0, ·, per_column): a rank-0 constraint without bounds has no rows at all.
         self.A_indptr = np.arange(n + 1, dtype=np.int64) * per_column
-        self.n_rows = n_eq + (n if bounded else 0)
+        self.n_rows = n_rows_c + (n if bounded else 0)
         self.l = np.zeros(self.n_rows)
         self.u = np.zeros(self.n_rows)
+        self.u[n_eq:n_rows_c] = QP_INFINITY  # G x ≥ h: no upper side
         self.settings = settings
         self.solver: osqp.OSQP | None = None
 
@@ -74,13 +79,16 @@ class _LiveOSQP:
         work = self.work
         work.fill(roles)
         np.take(work.H.reshape(-1), self._P_index, out=self.Px)
-        n_eq = work.b.size
+        n_eq, n_rows_c = work.b.size, work.b.size + work.h.size
         self._Ax_columns[:, :n_eq] = work.A.T
         self.l[:n_eq] = work.b
         self.u[:n_eq] = work.b
+        if n_rows_c > n_eq:
+            self._Ax_columns[:, n_eq:n_rows_c] = work.G.T
+            self.l[n_eq:n_rows_c] = work.h
         if work.structure[2]:
-            self.l[n_eq:] = work.lower
-            self.u[n_eq:] = work.upper
+            self.l[n_rows_c:] = work.lower
+            self.u[n_rows_c:] = work.upper
 
     def run(self) -> Attempt:
         attempt = self._run_once()
@@ -140,7 +148,7 @@ class OSQPSolver(SafetySolver):
         super().__init__(priority=priority, rcond=rcond, constraint_tol=constraint_tol)
         self.settings = {**OSQP_DEFAULTS, **settings}
         _validate_settings(self.settings)
-        self._live: dict[tuple[int, int, bool], _LiveOSQP] = {}
+        self._live: dict[tuple[int, int, bool, int], _LiveOSQP] = {}
 
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         structure = qp_structure(roles)

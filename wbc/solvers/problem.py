@@ -7,6 +7,12 @@ selection of the ``k`` contact-space axes (Eq. 25), ``ṗ_c`` the contact admitt
 (Eq. 21). The contact rows are ``S = Vᵀ J*`` and the constraint is ``S q̇ = ṗ_c``.
 
 Several simultaneous contacts stack their rows: pass sequences for the four contact fields.
+
+Non-penetration (``normal_rows`` ``G``, ``normal_lower`` ``h``): row ``i`` is ``n_iᵀ J_{p_i}``,
+the normal velocity of a protected point ``p_i`` along the unit normal ``n_i`` of the force on
+the robot (out of the obstacle); the constraint is ``G q̇ ≥ h``. The priority order every
+method holds is documented in ``docs/safety_model.md``: joint velocity bounds, then these
+rows, then the contact equality, then the EE task.
 """
 
 from __future__ import annotations
@@ -64,11 +70,20 @@ class SafetyProblem:
             singularity-robust inverses use it as their damping ``ε``).
         qdot_lower, qdot_upper: optional joint-velocity bounds (n), e.g. from the velocity
             limits and the position limits over one period. QP methods add them as inequality
-            rows; closed forms scale the command uniformly (documented in the solver).
+            rows; closed forms keep their exact form when it fits, else scale only the task
+            part (see ``docs/safety_model.md``). A bound that excludes zero velocity
+            (``qdot_lower > 0`` or ``qdot_upper < 0``: a position-limit recovery) is held
+            below the non-penetration rows.
+        normal_rows: non-penetration rows ``G`` (r × n), ``n_iᵀ J_{p_i}`` per protected point,
+            or ``None``. Any other inequality ``G q̇ ≥ h`` of the same priority (e.g. a speed
+            limit along a direction) may be stacked here too.
+        normal_lower: ``h`` (r): the least normal velocity allowed per row (m/s), typically
+            ``min(0, n_iᵀ v_adm)`` or ``0``; given together with ``normal_rows``.
 
     Raises:
-        ValueError: wrong shapes, NaN/inf, negative ε, contact axes out of range, or an
-            incomplete contact description.
+        ValueError: wrong shapes, NaN/inf, negative ε, contact axes out of range, an
+            incomplete contact description, or ``normal_rows`` without ``normal_lower`` (or
+            the reverse).
     """
 
     J: np.ndarray
@@ -80,6 +95,8 @@ class SafetyProblem:
     regularization: float = DEFAULT_REGULARIZATION
     qdot_lower: np.ndarray | None = None
     qdot_upper: np.ndarray | None = None
+    normal_rows: np.ndarray | None = None
+    normal_lower: np.ndarray | None = None
     contacts: tuple[ContactRows, ...] = field(init=False, repr=False)
     _contact_rows: np.ndarray = field(init=False, repr=False)
     _contact_rhs: np.ndarray = field(init=False, repr=False)
@@ -117,6 +134,7 @@ class SafetyProblem:
         if self.qdot_lower is not None and self.qdot_upper is not None:
             if np.any(self.qdot_lower > self.qdot_upper):
                 raise ValueError("qdot_lower must be ≤ qdot_upper on every joint")
+        self._parse_normal_rows(n)
         contacts = self._parse_contacts(m, n)
         object.__setattr__(self, "contacts", contacts)
         if contacts:
@@ -128,6 +146,29 @@ class SafetyProblem:
         rhs.flags.writeable = False
         object.__setattr__(self, "_contact_rows", rows)
         object.__setattr__(self, "_contact_rhs", rhs)
+
+    def _parse_normal_rows(self, n: int) -> None:
+        G, h = self.normal_rows, self.normal_lower
+        if G is None and h is None:
+            return
+        if G is None or h is None:
+            raise ValueError("normal_rows and normal_lower must be given together")
+        G = np.array(G, dtype=float, copy=True)
+        if G.ndim == 1 and G.size == n:
+            G = G.reshape(1, n)
+        if G.ndim != 2 or G.shape[1] != n:
+            raise ValueError(f"normal_rows must have shape (r, {n}), got {G.shape}")
+        _finite("normal_rows", G)
+        h = np.array(h, dtype=float, copy=True).reshape(-1)
+        if h.shape != (G.shape[0],):
+            raise ValueError(
+                f"normal_lower must have one entry per normal row ({G.shape[0]}), got {h.shape}"
+            )
+        _finite("normal_lower", h)
+        G.flags.writeable = False
+        h.flags.writeable = False
+        object.__setattr__(self, "normal_rows", G)
+        object.__setattr__(self, "normal_lower", h)
 
     # ------------------------------------------------------------------ contacts
     def _parse_contacts(self, m: int, n: int) -> tuple[ContactRows, ...]:
@@ -209,6 +250,8 @@ class SafetyProblem:
         regularization: float,
         qdot_lower: np.ndarray | None = None,
         qdot_upper: np.ndarray | None = None,
+        normal_rows: np.ndarray | None = None,
+        normal_lower: np.ndarray | None = None,
     ) -> SafetyProblem:
         """A problem from inputs the caller has already validated: no checks, no copies.
 
@@ -223,6 +266,7 @@ class SafetyProblem:
                 without contact).
             regularization: ``ε ≥ 0``.
             qdot_lower, qdot_upper: bounds (n) or ``None``; ``lower ≤ upper``, no NaN.
+            normal_rows, normal_lower: ``G`` (r × n) and ``h`` (r), finite, or both ``None``.
         """
         problem = object.__new__(cls)
         if len(contacts) == 1:
@@ -238,8 +282,8 @@ class SafetyProblem:
         vars(problem).update(
             J=J, v_task=v_task, J_contact=fields[0], n_upstream=fields[1],
             contact_axes=fields[2], v_contact=fields[3], regularization=regularization,
-            qdot_lower=qdot_lower, qdot_upper=qdot_upper, contacts=contacts,
-            _contact_rows=rows, _contact_rhs=rhs,
+            qdot_lower=qdot_lower, qdot_upper=qdot_upper, normal_rows=normal_rows,
+            normal_lower=normal_lower, contacts=contacts, _contact_rows=rows, _contact_rhs=rhs,
         )  # fmt: skip
         return problem
 
@@ -263,6 +307,10 @@ class SafetyProblem:
     @property
     def has_bounds(self) -> bool:
         return self.qdot_lower is not None or self.qdot_upper is not None
+
+    @property
+    def has_normal_rows(self) -> bool:
+        return self.normal_rows is not None and self.normal_rows.shape[0] > 0
 
 
 @dataclass(frozen=True)
@@ -290,6 +338,16 @@ class SafetyResult:
             ``range(S)``: the residual on the part of the constraint that can be met (equal to
             ``contact_residual`` when ``S`` has full row rank).
         priority: ``"safety"`` (contact hard, EE task soft) or ``"task"`` (the reverse).
+        normal_violation: ``max(0, max_i(h_i − G_i q̇))`` (m/s): how far the command goes
+            into an obstacle beyond what ``normal_lower`` allows (0 without normal rows).
+        bound_violation: largest excess of ``q̇`` over ``qdot_lower``/``qdot_upper`` (rad/s);
+            non-zero only where a position-limit recovery bound gave way to (b).
+        task_scale: the factor ``α ∈ [0, 1]`` on the task part of a closed form's command
+            (1 when the exact form was kept).
+        relaxed_level: the highest level of the priority order that gave way: ``""`` (none),
+            ``"task"`` (task part scaled), ``"contact"`` (the equality missed by more than
+            the tolerance), ``"recovery"`` (a position-limit recovery bound), or
+            ``"non_penetration"`` (see ``docs/safety_model.md``).
     """
 
     qdot: np.ndarray
@@ -306,3 +364,7 @@ class SafetyResult:
     message: str = ""
     feasible_contact_residual: float = 0.0
     priority: str = "safety"
+    normal_violation: float = 0.0
+    bound_violation: float = 0.0
+    task_scale: float = 1.0
+    relaxed_level: str = ""

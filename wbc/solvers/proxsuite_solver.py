@@ -1,8 +1,10 @@
 """ProxSuite (ProxQP, dense backend), kept alive across ticks: init once, then update.
 
 ProxQP solves ``min ½xᵀHx + gᵀx s.t. A x = b, l ≤ C x ≤ u``. Here ``A = C_hard``, ``b = d``
-and, when the problem has velocity bounds, ``C = I`` with the bounds. One dense ``QP`` object
-lives per structure ``(n, n_eq, bounded)``; every tick is ``update(H, g, A, b, C, l, u)`` and
+and ``C = [G; I]``: the non-penetration rows ``G x ≥ h`` (``l = h``, no upper side) and, when
+the problem has velocity bounds, the identity with the bounds. One dense ``QP`` object
+lives per structure ``(n, n_eq, bounded, n_ineq)``; every tick is
+``update(H, g, A, b, C, l, u)`` and
 a solve warm-started from the previous result (``WARM_START_WITH_PREVIOUS_RESULT``, set
 explicitly: it is not ProxSuite's default).
 
@@ -20,7 +22,7 @@ from proxsuite import proxqp
 from wbc.linalg import DEFAULT_RCOND
 from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
 from wbc.solvers.problem import SafetyProblem
-from wbc.solvers.qp import QPWorkspace, qp_structure
+from wbc.solvers.qp import QP_INFINITY, QPWorkspace, qp_structure
 
 #: Settings for a safety equality; user options override them.
 PROXSUITE_DEFAULTS: dict[str, object] = {
@@ -37,16 +39,23 @@ PROXSUITE_DEFAULTS: dict[str, object] = {
 class _LiveProxQP:
     """One dense ProxQP instance and its data buffers."""
 
-    def __init__(self, structure: tuple[int, int, bool], settings: dict[str, object]) -> None:
-        n, n_eq, bounded = structure
-        self.work = QPWorkspace(n, n_eq, bounded)
-        self.C = np.eye(n) if bounded else None
+    def __init__(
+        self, structure: tuple[int, int, bool, int], settings: dict[str, object]
+    ) -> None:
+        n, n_eq, bounded, n_ineq = structure
+        self.work = QPWorkspace(n, n_eq, bounded, n_ineq)
+        n_in = n_ineq + (n if bounded else 0)
+        self.C = np.zeros((n_in, n)) if n_in else None
+        self.l = np.zeros(n_in)
+        self.u = np.full(n_in, QP_INFINITY)
+        if bounded:
+            self.C[n_ineq:] = np.eye(n)
         self._settings = settings
         self._fresh_qp()
 
     def _fresh_qp(self) -> None:
-        n, n_eq, bounded = self.work.structure
-        self.qp = proxqp.dense.QP(n, n_eq, n if bounded else 0)
+        n, n_eq, bounded, n_ineq = self.work.structure
+        self.qp = proxqp.dense.QP(n, n_eq, n_ineq + (n if bounded else 0))
         for name, value in self._settings.items():
             setattr(self.qp.settings, name, value)
         self.initialised = False
@@ -56,13 +65,21 @@ class _LiveProxQP:
         work.fill(roles)
         has_eq = work.b.size > 0
         A, b = (work.A, work.b) if has_eq else (None, None)
-        bounded = self.C is not None
-        l, u = (work.lower, work.upper) if bounded else (None, None)
+        C, l, u = self.C, None, None
+        if C is not None:
+            n_ineq = work.h.size
+            if n_ineq:
+                C[:n_ineq] = work.G
+                self.l[:n_ineq] = work.h
+            if work.structure[2]:
+                self.l[n_ineq:] = work.lower
+                self.u[n_ineq:] = work.upper
+            l, u = self.l, self.u
         if not self.initialised:
-            self.qp.init(work.H, work.g, A, b, self.C, l, u)
+            self.qp.init(work.H, work.g, A, b, C, l, u)
             self.initialised = True
         else:
-            self.qp.update(work.H, work.g, A, b, self.C, l, u)
+            self.qp.update(work.H, work.g, A, b, C, l, u)
         self.qp.solve()
         info = self.qp.results.info
         ok = info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
@@ -106,7 +123,7 @@ class ProxSuiteSolver(SafetySolver):
                 setattr(probe.settings, name, value)
             except TypeError as err:
                 raise ValueError(f"invalid ProxSuite setting {name}={value!r}: {err}") from None
-        self._live: dict[tuple[int, int, bool], _LiveProxQP] = {}
+        self._live: dict[tuple[int, int, bool, int], _LiveProxQP] = {}
 
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         structure = qp_structure(roles)

@@ -1,15 +1,17 @@
 """The QP every QP method solves, in preallocated dense arrays.
 
-    min_x  ½ xᵀ H x + gᵀ x   s.t.   A x = b,   lower ≤ x ≤ upper,
+    min_x  ½ xᵀ H x + gᵀ x   s.t.   A x = b,   G x ≥ h,   lower ≤ x ≤ upper,
 
 with ``H = JᵀJ + εI`` and ``g = −Jᵀ ṗ_o`` (the EE deviation ``½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²`` up to
-a constant) and ``A = S``, ``b = ṗ_c`` (the contact rows, DESIGN §5). Task priority swaps the
-roles. A rank-deficient hard constraint is replaced by its equivalent full-row-rank form
+a constant), ``A = S``, ``b = ṗ_c`` (the contact rows, Eq. 40) and ``G``, ``h`` the
+non-penetration rows (``docs/safety_model.md``). Task priority swaps the roles of the cost and
+the equality. A rank-deficient hard constraint is replaced by its equivalent full-row-rank form
 ``U_rᵀ C x = U_rᵀ d`` (:meth:`~wbc.solvers.kkt.ConstraintSplit.reduced`): the same
 least-squares solution set, so a QP solver meets the feasible part of the constraint instead
 of reporting it infeasible, and no solver sees linearly dependent equality rows.
 
-A :class:`QPWorkspace` is allocated once per structure ``(n, n_eq, bounded)`` and refilled in
+A :class:`QPWorkspace` is allocated once per structure ``(n, n_eq, bounded, n_ineq)`` and
+refilled in
 place every tick, so that a live solver only receives ``update`` calls.
 """
 
@@ -23,22 +25,24 @@ from wbc.solvers.base import Roles
 QP_INFINITY = 1e20
 
 
-def qp_structure(roles: Roles) -> tuple[int, int, bool]:
-    """``(n, n_eq, bounded)``: what fixes the shapes (and sparsity) of the QP."""
+def qp_structure(roles: Roles) -> tuple[int, int, bool, int]:
+    """``(n, n_eq, bounded, n_ineq)``: what fixes the shapes (and sparsity) of the QP."""
     n = roles.cost_rows.shape[1]
     n_eq = roles.rank
-    return n, n_eq, roles.lower is not None or roles.upper is not None
+    return n, n_eq, roles.lower is not None or roles.upper is not None, roles.n_ineq
 
 
 class QPWorkspace:
-    """Dense ``H, g, A, b, lower, upper`` for one structure, refilled in place."""
+    """Dense ``H, g, A, b, G, h, lower, upper`` for one structure, refilled in place."""
 
-    def __init__(self, n: int, n_eq: int, bounded: bool) -> None:
-        self.structure = (n, n_eq, bounded)
+    def __init__(self, n: int, n_eq: int, bounded: bool, n_ineq: int = 0) -> None:
+        self.structure = (n, n_eq, bounded, n_ineq)
         self.H = np.zeros((n, n))
         self.g = np.zeros(n)
         self.A = np.zeros((n_eq, n))
         self.b = np.zeros(n_eq)
+        self.G = np.zeros((n_ineq, n))
+        self.h = np.zeros(n_ineq)
         self.lower = np.full(n if bounded else 0, -QP_INFINITY)
         self.upper = np.full(n if bounded else 0, QP_INFINITY)
         self._diagonal = self.H.reshape(-1)[:: n + 1]  # a view: ε goes on it
@@ -55,6 +59,9 @@ class QPWorkspace:
             C, d = roles.split.reduced(C, d)
         self.A[...] = C
         self.b[...] = d
+        if self.h.size:
+            self.G[...] = roles.ineq_rows
+            self.h[...] = roles.ineq_lower
         if self.structure[2]:
             self._set_bound(self.lower, roles.lower, -QP_INFINITY)
             self._set_bound(self.upper, roles.upper, QP_INFINITY)

@@ -75,7 +75,7 @@ class QpsolversSolver(SafetySolver):
         self.backend = backend
         self.method = f"qpsolvers:{backend}"
         self.options = {**BACKEND_DEFAULTS.get(backend, {}), **options}
-        self._work: dict[tuple[int, int, bool], QPWorkspace] = {}
+        self._work: dict[tuple[int, int, bool, int], QPWorkspace] = {}
 
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         structure = qp_structure(roles)
@@ -89,9 +89,15 @@ class QpsolversSolver(SafetySolver):
             P = sp.csc_matrix(work.H)
             A = sp.csc_matrix(work.A) if A is not None else None
         bounded = structure[2]
+        # qpsolvers takes G x ≤ h: the non-penetration rows G x ≥ h enter negated.
+        G: np.ndarray | sp.csc_matrix | None = -work.G if work.h.size else None
+        if G is not None and self.backend in _SPARSE_BACKENDS:
+            G = sp.csc_matrix(G)
         qp = qpsolvers.Problem(
             P,
             work.g,
+            G=G,
+            h=-work.h if G is not None else None,
             A=A,
             b=work.b if A is not None else None,
             lb=work.lower if bounded else None,
