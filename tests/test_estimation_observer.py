@@ -115,3 +115,20 @@ def test_observer_rejects_unstable_gains_and_bad_input():
         obs.update(np.zeros(4), np.array([0.0, np.nan, 0.0, 0.0]), np.zeros(4))
     with pytest.raises(ValueError, match="shape"):
         obs.update(np.zeros(3), np.zeros(4), np.zeros(4))
+
+
+def test_observe_then_hold_is_update():
+    """The split interface (torque known after the period) gives the same residuals."""
+    robot = wbc.load_robot("panda")
+    ref = sinusoid_reference(np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]), 0.2, 0.7)
+    log = rehearse(robot, ref, 0.1, substeps=2)
+    a = MomentumObserver(robot.model, 200.0, T, default_gravity(robot))
+    b = MomentumObserver(robot.model, 200.0, T, default_gravity(robot))
+    for k in range(len(log.t)):
+        ra = a.update(log.q[k], log.qdot[k], log.tau_measured[k])
+        if k > 0:
+            b.hold(log.tau_measured[k - 1])
+        rb = b.observe(log.q[k], log.qdot[k])
+        assert np.array_equal(ra, rb)
+    with pytest.raises(ValueError, match="hold"):
+        b.observe(log.q[0], log.qdot[0])

@@ -21,6 +21,7 @@ from wbc.estimation.rehearsal import (
 from wbc.estimation.sensing import ModelMismatch, TorqueNoise, mismatch_corners
 from wbc.estimation.thresholds import (
     CALIBRATED_THRESHOLDS,
+    MASS_ERROR_LEVELS,
     calibrate_thresholds,
     default_thresholds,
 )
@@ -28,6 +29,7 @@ from wbc.estimation.thresholds import (
 __all__ = [
     "CALIBRATED_THRESHOLDS",
     "DEFAULT_GAIN",
+    "MASS_ERROR_LEVELS",
     "ContactDetector",
     "ContactEstimate",
     "ContactEstimator",

@@ -27,12 +27,16 @@ from wbc.estimation.identification import Identification, identify_contact
 from wbc.estimation.isolation import ContactDetector
 from wbc.estimation.observer import MomentumObserver
 from wbc.estimation.rehearsal import default_gravity
-from wbc.estimation.thresholds import TORQUE_RATIO, default_thresholds
+from wbc.estimation.thresholds import (
+    TORQUE_RATIO_PER_MASS_ERROR,
+    default_thresholds,
+    mass_error_level,
+)
 from wbc.robot import Robot
 from wbc.simulation.geometry import LinkGeometry
 
-#: Default observer gain ``k_i`` (1/s): a 5 ms time constant, ``k T = 0.2`` at 1 kHz.
-DEFAULT_GAIN = 200.0
+#: Default observer gain ``k_i`` (1/s): a 2 ms time constant, ``k T = 0.5`` at 1 kHz.
+DEFAULT_GAIN = 500.0
 
 
 @dataclass(frozen=True)
@@ -42,11 +46,14 @@ class EstimatorConfig:
     Args:
         period: sampling period ``T`` (s), the controller's.
         gain: observer gain ``k_i`` (1/s), one value or one per joint; ``k_i T < 1``.
+        mass_error: the relative error ``δ`` of the model's link masses the thresholds must
+            tolerate (calibrated levels 0, 2, 5 and 10 %; a value in between takes the next
+            level up).
         thresholds: fixed part ``ε_{0,j}`` of the detection thresholds (N·m), one per joint;
             ``None`` takes the calibrated defaults of :mod:`wbc.estimation.thresholds` for
-            the shipped robots.
+            the shipped robots at ``mass_error``.
         torque_ratio: ``ρ``, the part of the threshold that follows the low-passed joint
-            torque, ``ε_j = ε_{0,j} + ρ |τ̄_j|`` (covers relative mass errors up to ``ρ``).
+            torque, ``ε_j = ε_{0,j} + ρ |τ̄_j|``; ``None``: ``1.5 · mass_error``.
         release_ratio: hysteresis, the contact is released below ``release_ratio · ε_j``.
         link_radius: capsule radius of every link or one per link (m), as in the plant.
         gravity: the model's gravity (m/s²); ``None``: off for planar arms, ``−9.81 z`` else.
@@ -57,8 +64,9 @@ class EstimatorConfig:
 
     period: float = 1e-3
     gain: float | tuple[float, ...] = DEFAULT_GAIN
+    mass_error: float = 0.10
     thresholds: tuple[float, ...] | None = None
-    torque_ratio: float = TORQUE_RATIO
+    torque_ratio: float | None = None
     release_ratio: float = 0.5
     link_radius: float | tuple[float, ...] | None = None
     gravity: tuple[float, float, float] | None = None
@@ -117,7 +125,15 @@ class ContactEstimator:
             )
         gravity = cfg.gravity if cfg.gravity is not None else default_gravity(robot)
         self.observer = MomentumObserver(model, cfg.gain, cfg.period, gravity)
-        eps = cfg.thresholds if cfg.thresholds is not None else default_thresholds(robot.name)
+        if not (np.isfinite(cfg.mass_error) and cfg.mass_error >= 0.0):
+            raise ValueError(f"mass_error must be ≥ 0, got {cfg.mass_error}")
+        eps = cfg.thresholds
+        if eps is None:
+            eps = default_thresholds(robot.name, cfg.mass_error)
+        self.torque_ratio = cfg.torque_ratio
+        if self.torque_ratio is None:
+            level = mass_error_level(cfg.mass_error) if cfg.thresholds is None else cfg.mass_error
+            self.torque_ratio = TORQUE_RATIO_PER_MASS_ERROR * level
         if eps is None:
             raise ValueError(
                 f"robot {robot.name!r} has no calibrated detection thresholds: pass "
@@ -131,9 +147,10 @@ class ContactEstimator:
         self._ee = model.getFrameId(robot.ee_frame)
         self._fv = np.broadcast_to(np.asarray(cfg.viscous, dtype=float), (robot.nv,)).copy()
         self._fc = np.broadcast_to(np.asarray(cfg.coulomb, dtype=float), (robot.nv,)).copy()
-        if not (np.isfinite(cfg.torque_ratio) and 0.0 <= cfg.torque_ratio < 1.0):
-            raise ValueError(f"torque_ratio must be in [0, 1), got {cfg.torque_ratio}")
+        if not (np.isfinite(self.torque_ratio) and 0.0 <= self.torque_ratio < 1.0):
+            raise ValueError(f"torque_ratio must be in [0, 1), got {self.torque_ratio}")
         self._tau_filtered: np.ndarray | None = None
+        self._qdot = np.zeros(robot.nv)
         self.last: ContactEstimate | None = None
 
     @property
@@ -156,6 +173,8 @@ class ContactEstimator:
     ) -> ContactEstimate:
         """One sample: measured ``q``, ``q̇``, joint torque ``τ`` and the wrist sensor's force.
 
+        Same as :meth:`observe` then :meth:`hold`.
+
         Args:
             q, qdot: measured joint state.
             tau: measured joint torque applied by the drives (N·m), held until the next call.
@@ -163,27 +182,29 @@ class ContactEstimator:
                 hand; it is added to the known torques so that it is not taken for a
                 collision. ``None``: no wrist sensor.
         """
+        # Validate everything first so that a bad input leaves the estimator untouched.
+        self.robot.check_q(tau, "tau")
+        _check_force(ee_force)
+        estimate = self.observe(q, qdot)
+        self.hold(tau, ee_force)
+        return estimate
+
+    def observe(self, q: np.ndarray, qdot: np.ndarray) -> ContactEstimate:
+        """The estimate at a new sample, from the torques :meth:`hold` gave for the period.
+
+        For a loop that knows a period's torque only once it is over (a simulated tick's
+        mean torque): ``hold(τ over the tick, F_ee)`` then ``observe(q, q̇)`` at its end.
+        """
         q = self.robot.check_q(q)
         qdot = self.robot.check_q(qdot, "qdot")
-        tau = self.robot.check_q(tau, "tau")
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        known = tau - self._fv * qdot - self._fc * np.tanh(qdot / self.config.coulomb_speed)
-        if ee_force is not None:
-            f = np.asarray(ee_force, dtype=float).reshape(-1)
-            if f.shape != (3,) or not np.all(np.isfinite(f)):
-                raise ValueError(f"ee_force must be a finite 3-vector (N), got {ee_force!r}")
-            J = pin.getFrameJacobian(model, data, self._ee, pin.LOCAL_WORLD_ALIGNED)[:3]
-            known = known + J.T @ f
-        residual = self.observer.update(q, qdot, known)
-        # τ̄: the known torque through the residual's own lag, for ε = ε_0 + ρ |τ̄|.
-        if self._tau_filtered is None:
-            self._tau_filtered = known.copy()
-        else:
-            a = self.observer.gains * self.observer.period
-            self._tau_filtered = (1.0 - a) * self._tau_filtered + a * known
-        extra = self.config.torque_ratio * np.abs(self._tau_filtered)
+        self._qdot = qdot
+        residual = self.observer.observe(q, qdot)
+        extra = None
+        if self._tau_filtered is not None:
+            extra = self.torque_ratio * np.abs(self._tau_filtered)
         link = self.detector.update(residual, extra)
         ident = None
         if link > 0:
@@ -198,6 +219,28 @@ class ContactEstimator:
             link = ident.link
         self.last = ContactEstimate(residual, link > 0, link, ident)
         return self.last
+
+    def hold(
+        self, tau: np.ndarray, ee_force: Sequence[float] | np.ndarray | None = None
+    ) -> None:
+        """The measured drive torque (and wrist force) from the last :meth:`observe` on.
+
+        The known torque is ``τ − τ_f,nominal(q̇) + J_eeᵀ F_ee`` at the observed sample.
+        """
+        tau = self.robot.check_q(tau, "tau")
+        qdot = self._qdot
+        known = tau - self._fv * qdot - self._fc * np.tanh(qdot / self.config.coulomb_speed)
+        f = _check_force(ee_force)
+        if f is not None:
+            J = pin.getFrameJacobian(self.model, self.data, self._ee, pin.LOCAL_WORLD_ALIGNED)
+            known = known + J[:3].T @ f
+        self.observer.hold(known)
+        # τ̄: the known torque through the residual's own lag, for ε = ε_0 + ρ |τ̄|.
+        if self._tau_filtered is None:
+            self._tau_filtered = known.copy()
+        else:
+            a = self.observer.gains * self.observer.period
+            self._tau_filtered = (1.0 - a) * self._tau_filtered + a * known
 
     def _axial_links_after(self, link: int) -> list[int]:
         """Links ``j > link`` reached through capsules that lie on their joints' axes."""
@@ -224,3 +267,12 @@ class ContactEstimator:
             J6, data.oMi[link].translation.copy(), self.robot.upstream_joints(link), residual,
             segment, float(self.geometry.radii[link - 1]), self.robot.kind == "planar", link,
         )
+
+
+def _check_force(ee_force: Sequence[float] | np.ndarray | None) -> np.ndarray | None:
+    if ee_force is None:
+        return None
+    f = np.asarray(ee_force, dtype=float).reshape(-1)
+    if f.shape != (3,) or not np.all(np.isfinite(f)):
+        raise ValueError(f"ee_force must be a finite 3-vector (N), got {ee_force!r}")
+    return f

@@ -84,6 +84,7 @@ class MomentumObserver:
         self.momentum = np.zeros(self.n)
         self._beta = np.zeros(self.n)
         self._balance: np.ndarray | None = None  # τ + Cᵀq̇ − g + r at the previous sample
+        self._model_part = np.zeros(self.n)
         self.samples = 0
 
     def momentum_balance(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -101,20 +102,40 @@ class MomentumObserver:
         ``τ`` is every torque the observer knows acts on the joints over the coming period:
         the drives' torque, plus ``J_eeᵀ F_ee`` of a measured end-effector wrench if that
         force is not to be counted as a contact. Returns the residual ``r_k`` (a copy).
+        Same as :meth:`observe` then :meth:`hold`.
+        """
+        residual = self.observe(q, qdot)
+        self.hold(tau)
+        return residual
+
+    def observe(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """The residual at a new sample, with the torque :meth:`hold` gave for the period.
+
+        For loops that learn the torque of a period only when it is over (a simulated tick's
+        mean torque): ``hold(τ over [t_{k−1}, t_k])`` then ``observe(q_k, q̇_k)``.
         """
         q = _finite(q, self.n, "q")
         qdot = _finite(qdot, self.n, "qdot")
-        tau = _finite(tau, self.n, "tau")
         p, model_part = self.momentum_balance(q, qdot)
-        if self._balance is None:
+        if self.samples == 0:
             self._beta = p.copy()
         else:
+            if self._balance is None:
+                raise ValueError("observe() twice without hold(): the period's torque is missing")
             self._beta = self._beta + self.period * self._balance
         self.residual = self.gains * (p - self._beta)
         self.momentum = p
-        self._balance = tau + model_part + self.residual
+        self._model_part = model_part
+        self._balance = None
         self.samples += 1
         return self.residual.copy()
+
+    def hold(self, tau: np.ndarray) -> None:
+        """The joint torque applied from the last :meth:`observe` until the next one."""
+        if self.samples == 0:
+            raise ValueError("hold() before the first observe(): no sample to start from")
+        tau = _finite(tau, self.n, "tau")
+        self._balance = tau + self._model_part + self.residual
 
 
 def _finite(x: np.ndarray, n: int, name: str) -> np.ndarray:

@@ -9,14 +9,18 @@ runs the observer on each, and returns per joint
     ε_{0,j} = margin · max_t (|r_j(t)| − ρ |τ̄_j(t)|)⁺ + floor,
 
 the fixed part of the thresholds ``ε_j(t) = ε_{0,j} + ρ |τ̄_j(t)|`` used by the estimator
-(``τ̄``: the measured torque through the residual's lag, ``ρ`` = :data:`TORQUE_RATIO`).
+(``τ̄``: the measured torque through the residual's lag, ``ρ = 1.5 δ`` for mass errors up to
+``δ``).
 
-The shipped defaults (:data:`CALIBRATED_THRESHOLDS`) were printed by
-``python -m wbc.estimation.thresholds`` with :func:`calibration_motions` (joint speeds and
-accelerations above those of the shipped scenarios), mass errors of ±10 % (uniform and
-alternating per link), an unmodelled friction of ``f_v = 0.2 N·m·s/rad``,
-``f_c = 0.3 N·m`` on every joint, the default noise (``σ = 0.05 N·m``), ``margin = 1.5`` and
-``floor = 0.5 N·m``. They are fitted to those assumptions, not to a particular robot.
+The shipped defaults (:data:`CALIBRATED_THRESHOLDS`, one set per robot and per mass-error
+level ``δ`` of :data:`MASS_ERROR_LEVELS`) were printed by
+``python -c "from wbc.estimation.thresholds import _main; _main()"`` with
+:func:`calibration_motions` (joint speeds and accelerations above those of the shipped
+scenarios), mass errors of ``±δ`` (uniform and alternating per link), an unmodelled friction
+of ``f_v = 0.2 N·m·s/rad``, ``f_c = 0.3 N·m`` on every joint, the default noise
+(``σ = 0.05 N·m``), the default gain, ``margin = 1.5`` and ``floor = 0.5 N·m``. They are
+fitted to those assumptions, not to a particular robot. The smaller the model error the
+estimator is told to expect, the lower the thresholds and the earlier the detection.
 """
 
 from __future__ import annotations
@@ -30,24 +34,58 @@ from wbc.estimation.rehearsal import Reference, default_gravity, rehearse, sinus
 from wbc.estimation.sensing import ModelMismatch, TorqueNoise, mismatch_corners
 from wbc.robot import Robot
 
-#: ``ε_j`` (N·m) per robot, printed by ``python -m wbc.estimation.thresholds`` (see above).
-CALIBRATED_THRESHOLDS: dict[str, tuple[float, ...]] = {
-    "planar4": (2.42, 2.49, 2.09, 2.22),
-    "panda": (1.38, 1.47, 1.51, 0.94, 1.64, 1.71, 1.44),
+#: Mass-error levels ``δ`` with calibrated thresholds.
+MASS_ERROR_LEVELS: tuple[float, ...] = (0.0, 0.02, 0.05, 0.10)
+
+#: ``ε_0`` (N·m) per robot and ``δ``, printed by ``_main()`` (see above). Fitted.
+CALIBRATED_THRESHOLDS: dict[str, dict[float, tuple[float, ...]]] = {
+    "planar4": {
+        0.0: (1.83, 1.81, 2.06, 2.19),
+        0.02: (1.83, 1.95, 2.01, 2.17),
+        0.05: (2.07, 2.19, 2.05, 2.22),
+        0.1: (2.48, 2.54, 2.15, 2.33),
+    },
+    "panda": {
+        0.0: (1.38, 1.45, 1.54, 1.61, 1.64, 1.66, 1.59),
+        0.02: (1.40, 1.47, 1.52, 1.36, 1.63, 1.71, 1.57),
+        0.05: (1.39, 1.50, 1.52, 1.23, 1.66, 1.74, 1.57),
+        0.1: (1.43, 1.53, 1.55, 0.98, 1.70, 1.80, 1.61),
+    },
 }
 
-#: ``ρ``: the threshold part proportional to the low-passed torque (1.5 × a 10 % mass error).
-TORQUE_RATIO = 0.15
+#: ``ρ = TORQUE_RATIO_PER_MASS_ERROR · δ``: the threshold part that follows the torque.
+TORQUE_RATIO_PER_MASS_ERROR = 1.5
 
 #: Friction the calibration assumes the observer does not know (every joint).
 CALIBRATION_VISCOUS = 0.2
 CALIBRATION_COULOMB = 0.3
-CALIBRATION_MASS_ERROR = 0.10
 
 
-def default_thresholds(robot_name: str) -> tuple[float, ...] | None:
-    """The calibrated thresholds of a shipped robot, ``None`` for any other."""
-    return CALIBRATED_THRESHOLDS.get(robot_name)
+def mass_error_level(mass_error: float) -> float:
+    """The smallest calibrated level ``≥ mass_error``; ``ValueError`` above the largest."""
+    for level in MASS_ERROR_LEVELS:
+        if mass_error <= level + 1e-12:
+            return level
+    raise ValueError(
+        f"mass_error {mass_error} is above the calibrated levels {MASS_ERROR_LEVELS}: pass "
+        "EstimatorConfig(thresholds=..., torque_ratio=...) from calibrate_thresholds"
+    )
+
+
+def default_thresholds(robot_name: str, mass_error: float = 0.10) -> tuple[float, ...] | None:
+    """The calibrated ``ε_0`` of a shipped robot for mass errors up to ``mass_error``.
+
+    ``None`` for a robot without calibration.
+    """
+    table = CALIBRATED_THRESHOLDS.get(robot_name)
+    return None if table is None else table[mass_error_level(mass_error)]
+
+
+def corners(n: int, mass_error: float) -> list[ModelMismatch]:
+    """The mismatched models a level is calibrated on (friction always unmodelled)."""
+    if mass_error == 0.0:
+        return [ModelMismatch(1.0, CALIBRATION_VISCOUS, CALIBRATION_COULOMB)]
+    return mismatch_corners(n, mass_error, CALIBRATION_VISCOUS, CALIBRATION_COULOMB)
 
 
 def calibration_motions(robot: Robot) -> list[tuple[Reference, float]]:
@@ -72,11 +110,11 @@ def residual_history(
     observer = MomentumObserver(robot.model, gain, period, default_gravity(robot))
     a = gain * period
     residuals, filtered = [], []
-    tau_bar = log.tau_measured[0].copy()
-    for q, v, tau in zip(log.q, log.qdot, log.tau_measured, strict=True):
+    tau_bar = np.zeros(robot.nv)  # as in the estimator: the torques held before this sample
+    for k, (q, v, tau) in enumerate(zip(log.q, log.qdot, log.tau_measured, strict=True)):
         residuals.append(observer.update(q, v, tau))
-        tau_bar = (1.0 - a) * tau_bar + a * tau
         filtered.append(tau_bar.copy())
+        tau_bar = tau.copy() if k == 0 else (1.0 - a) * tau_bar + a * tau
     return np.array(residuals), np.array(filtered)
 
 
@@ -89,13 +127,19 @@ def calibrate_thresholds(
     margin: float = 1.5,
     floor: float = 0.5,
     period: float = 1e-3,
-    torque_ratio: float = TORQUE_RATIO,
+    mass_error: float = 0.10,
+    torque_ratio: float | None = None,
 ) -> np.ndarray:
-    """``ε_0 = margin · max (|r| − ρ|τ̄|)⁺ + floor`` over free motions and mismatched models."""
+    """``ε_0 = margin · max (|r| − ρ|τ̄|)⁺ + floor`` over free motions and mismatched models.
+
+    ``mismatches`` default to :func:`corners` of ``mass_error``; ``torque_ratio`` to
+    ``1.5 · mass_error``.
+    """
     motions = list(motions) if motions is not None else calibration_motions(robot)
     if mismatches is None:
-        mismatches = mismatch_corners(robot.nv, CALIBRATION_MASS_ERROR,
-                                      CALIBRATION_VISCOUS, CALIBRATION_COULOMB)
+        mismatches = corners(robot.nv, mass_error)
+    if torque_ratio is None:
+        torque_ratio = TORQUE_RATIO_PER_MASS_ERROR * mass_error
     peak = np.zeros(robot.nv)
     for i, mismatch in enumerate(mismatches):
         for j, (reference, duration) in enumerate(motions):
@@ -112,8 +156,12 @@ def _main() -> None:  # pragma: no cover - prints the table pasted into CALIBRAT
     from wbc.estimation.estimator import DEFAULT_GAIN
 
     for name in ("planar4", "panda"):
-        eps = calibrate_thresholds(wbc.load_robot(name), DEFAULT_GAIN)
-        print(f"{name!r}: ({', '.join(f'{e:.2f}' for e in eps)}),")
+        robot = wbc.load_robot(name)
+        print(f"    {name!r}: {{")
+        for level in MASS_ERROR_LEVELS:
+            eps = calibrate_thresholds(robot, DEFAULT_GAIN, mass_error=level)
+            print(f"        {level}: ({', '.join(f'{e:.2f}' for e in eps)}),", flush=True)
+        print("    },")
 
 
 if __name__ == "__main__":  # pragma: no cover
