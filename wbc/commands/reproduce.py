@@ -29,6 +29,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "qpsolvers:<backend> (default kkt)")
     parser.add_argument("--plant", default="pinocchio", choices=list(PLANTS),
                         help="simulator: pinocchio (ours) or mujoco (default pinocchio)")
+    parser.add_argument("--sensing", default="ideal", choices=["ideal", "observer"],
+                        help="contact sensing: ideal force sensor, or the momentum observer "
+                             "on the joint torques (collision only; default ideal)")
     parser.add_argument("--quick", action="store_true", help="shorter runs and coarser grids")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--view", action="store_true",
@@ -57,9 +60,16 @@ def run(args: argparse.Namespace) -> int:
     for name in names:
         reproduce = get_scenario(name)
         start = time.perf_counter()
+        extra = {}
+        if getattr(args, "sensing", "ideal") != "ideal":
+            if name != "collision":
+                if args.scenario == "all":
+                    continue
+                raise SystemExit(f"--sensing {args.sensing} is available for collision only")
+            extra["sensing"] = args.sensing
         result = reproduce(out / name, robot_name=args.robot, method=args.method,
                            quick=args.quick, progress=not args.no_progress,
-                           plant=args.plant)
+                           plant=args.plant, **extra)
         print(format_table(name, result.table, time.perf_counter() - start))
         print(f"wrote {len(result.files)} files to {out / name}\n")
     if args.view:

@@ -41,7 +41,8 @@ class SensingConfig:
             the plant does not have (N·m·s/rad, N·m).
         noise_std: white noise on the measured joint torques (N·m).
         wrist_noise_std: white noise on the wrist sensor's force (N).
-        estimator: the estimator's settings (its thresholds' mass-error level included).
+        estimator: the estimator's settings; by default its thresholds tolerate the 5 %
+            mass error they face.
         seed: noise seed.
     """
 
@@ -50,7 +51,7 @@ class SensingConfig:
     believed_coulomb: float = 0.3
     noise_std: float = NOISE_STD
     wrist_noise_std: float = 0.2
-    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    estimator: EstimatorConfig = field(default_factory=lambda: EstimatorConfig(mass_error=0.05))
     seed: int = 0
 
     def describe(self) -> dict[str, float]:

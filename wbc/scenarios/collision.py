@@ -36,6 +36,9 @@ import numpy as np
 
 import wbc
 from wbc.controller.config import ContactReleaseConfig
+from wbc.estimation.comparison import compare_sensing
+from wbc.estimation.estimator import EstimatorConfig
+from wbc.estimation.sensed import ObserverSensing, SensingConfig
 from wbc.robot import Robot
 from wbc.scenarios import plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
@@ -91,6 +94,8 @@ RELEASE_FORCE = 1.0
 #: than the first time (the arm re-accelerates toward it); the paper's Fig. 6 shows the first
 #: contact only.
 RELEASE_HOLD = 1.0
+#: Model mass errors of the observer sweep (signed; thresholds set for each one's size).
+MASS_ERROR_SWEEP = (0.0, 0.02, -0.02, -0.05, 0.10, -0.10)
 #: Time after impact every run lasts (s).
 AFTER_IMPACT = 0.55
 
@@ -188,8 +193,13 @@ def simulate_run(
     plant_config: PlantConfig | None = None,
     progress: Callable[[int], None] | None = None,
     plant_kind: str = "pinocchio",
+    sensing: SensingConfig | None = None,
 ) -> RunLog:
-    """One collision run; the log's ``meta`` holds the forearm and the admittance."""
+    """One collision run; the log's ``meta`` holds the forearm and the admittance.
+
+    ``sensing``: ``None`` for the ideal force sensor, else the momentum observer's set-up
+    (:class:`wbc.estimation.sensed.SensingConfig`): contacts come from joint torques.
+    """
     obstacle = forearm_obstacle(setup, stiffness)
     plant = make_plant(plant_kind, robot, START_Q, _initial_velocity(robot, method),
                        plant_config, obstacles=[obstacle])
@@ -201,9 +211,14 @@ def simulate_run(
         "contact_link": CONTACT_LINK, "impact_time_planned": setup.impact_time,
         "impact_speed_planned": setup.impact_speed, "obstacles": [obstacle.to_dict()],
         "pain_threshold": PAIN_THRESHOLD, "plant": plant_kind,
+        "sensing": "ideal" if sensing is None else "observer",
     }
+    observer = None
+    if sensing is not None:
+        meta["observer"] = sensing.describe()
+        observer = ObserverSensing(robot, sensing)
     loop = LoopConfig(duration=setup.impact_time + after_impact)
-    return run_loop(robot, controller, plant, loop, _inputs, meta, progress)
+    return run_loop(robot, controller, plant, loop, _inputs, meta, progress, sensing=observer)
 
 
 def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> dict[str, float]:
@@ -272,12 +287,17 @@ def _fmt(value: float, unit: str = "", digits: int = 1) -> str:
 
 def reproduce(
     out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True, plant: str = "pinocchio",
+    progress: bool = True, plant: str = "pinocchio", sensing: str = "ideal",
 ) -> ScenarioResult:
     """Fig. 6: the three runs, their logs, the plot and the summary, under ``out_dir``.
 
     ``quick`` shortens the runs to 0.5 s after impact (the minimum the logs promise).
+    ``sensing="observer"`` also reruns the three with contacts estimated from the joint
+    torques (``*_observer.npz``) and compares them with ideal sensing
+    (:mod:`wbc.estimation.comparison`); ideal sensing stays the default.
     """
+    if sensing not in ("ideal", "observer"):
+        raise ValueError(f"unknown sensing {sensing!r}: use ideal or observer")
     if robot_name != "planar4":
         raise ValueError("the collision experiment is the paper's planar one: use --robot planar4")
     robot = wbc.load_robot(robot_name)
@@ -299,6 +319,11 @@ def reproduce(
                 "contact_mass": m_c if react else None,
                 "contact_damping": c_c if react else None,
             }
+    comparison: dict[str, dict] = {}
+    if sensing == "observer":
+        observer_rows, comparison, observer_files = _observer_runs(
+            robot, setup, runs, dict(logs), method, after, plant, out_dir, progress, quick)
+        files += observer_files
     no_reaction = logs[0][1]
     impact = metrics["no_reaction"]["impact_time"]
     k = int(np.argmin(np.abs(no_reaction["t"] - impact)))
@@ -315,7 +340,10 @@ def reproduce(
         "robot": robot_name, "method": method, "plant": plant, "pain_threshold": PAIN_THRESHOLD,
         "forearm_stiffness": FOREARM_STIFFNESS, "impact_speed_paper": IMPACT_SPEED,
         "paper_peak_no_reaction": PAPER_PEAK_NO_REACTION, "runs": metrics,
+        "sensing": sensing,
     }
+    if comparison:
+        summary["observer"] = comparison
     files.append(write_summary(out_dir / "summary.json", summary))
     nr = metrics["no_reaction"]
     table = [
@@ -334,7 +362,70 @@ def reproduce(
             TableRow(f"reaction {i}: back under {RELEASE_FORCE:g} N after the peak (s)",
                      "soon (no clamping)", _fmt(r["time_to_release"], digits=3)),
         ]
+    if sensing == "observer":
+        table += observer_rows
     return ScenarioResult("collision", summary, tuple(table), tuple(files))
+
+
+def _observer_runs(robot, setup, runs, ideal_logs, method, after, plant, out_dir, progress,
+                   quick) -> tuple[list[TableRow], dict[str, dict], list[Path]]:
+    """The runs again with observer sensing, their logs and the comparison rows.
+
+    The shipped set-up (:class:`~wbc.estimation.sensed.SensingConfig`): the estimator's
+    masses 5 % heavy, a believed friction the plant lacks, torque noise, thresholds for 5 %.
+    Unless ``quick``, reaction 1 is rerun for the model errors of :data:`MASS_ERROR_SWEEP`.
+    """
+    config = SensingConfig()
+    ticks = int(round((setup.impact_time + after) / 1e-3)) * len(runs)
+    rows: list[TableRow] = []
+    comparison: dict[str, dict] = {}
+    files: list[Path] = []
+    with progress_bar(ticks, "collision (observer)", progress) as advance:
+        for name, react, m_c, c_c in runs:
+            log = simulate_run(robot, setup, name, react, m_c, c_c, method=method,
+                               after_impact=after, progress=advance, plant_kind=plant,
+                               sensing=config)
+            files.append(log.save(out_dir / f"{name}_observer.npz"))
+            comparison[name] = compare_sensing(ideal_logs[name], log.arrays())
+    comparison["config"] = config.describe()
+    label = {"no_reaction": "no reaction"} | {
+        f"reaction_{i}": f"reaction {i}" for i in range(1, len(REACTION_SETS) + 1)}
+    for name, *_ in runs:
+        c = comparison[name]
+        rows.append(TableRow(f"observer, {label[name]}: peak force, ideal → observer (N)",
+                             "—", f"{c['ideal_peak_force']:.1f} → {c['observer_peak_force']:.1f}"
+                             f" ({100 * (c['peak_ratio'] - 1):+.0f} %)"))
+        rows.append(TableRow(f"observer, {label[name]}: detection delay (ms)", "—",
+                             _fmt(1e3 * c["detection_delay"])))
+        rows.append(TableRow(
+            f"observer, {label[name]}: right link / point error / force error (median)", "—",
+            f"{100 * c.get('right_link_share', math.nan):.0f} % / "
+            f"{1e3 * c.get('point_error_median', math.nan):.1f} mm / "
+            f"{c.get('force_error_median', math.nan):.1f} N"))
+        rows.append(TableRow(
+            f"observer, {label[name]}: re-strikes ideal / observer (largest, N)", "—",
+            f"{c['ideal_restrikes']} ({c['ideal_restrike_peak']:.1f}) / "
+            f"{c['observer_restrikes']} ({c['observer_restrike_peak']:.1f})"))
+        rows.append(TableRow(f"observer, {label[name]}: false detections", "0",
+                             f"{c['false_detections']}"))
+    if not quick:
+        # Reaction 1 under other model errors, thresholds set for each error's size.
+        name, react, m_c, c_c = runs[1]
+        sweep = {}
+        for error in MASS_ERROR_SWEEP:
+            sweep_config = SensingConfig(mass_error=error,
+                                         estimator=EstimatorConfig(mass_error=abs(error)))
+            log = simulate_run(robot, setup, name, react, m_c, c_c, method=method,
+                               after_impact=after, plant_kind=plant, sensing=sweep_config)
+            c = compare_sensing(ideal_logs[name], log.arrays())
+            sweep[f"{error:+.2f}"] = c
+            rows.append(TableRow(
+                f"observer, reaction 1, model masses {100 * error:+.0f} %: delay / peak / "
+                "false detections", "—",
+                f"{_fmt(1e3 * c['detection_delay'])} ms / {c['observer_peak_force']:.1f} N / "
+                f"{c['false_detections']}"))
+        comparison["mass_error_sweep"] = sweep
+    return rows, comparison, files
 
 
 def _placed(plant: Plant):

@@ -65,6 +65,7 @@ def run_loop(
     inputs: Inputs,
     meta: dict[str, Any],
     progress: Callable[[int], None] | None = None,
+    sensing: Any | None = None,
 ) -> RunLog:
     """Simulate ``config.duration`` seconds and return the log.
 
@@ -77,6 +78,10 @@ def run_loop(
         inputs: per-tick mode/target/task velocity.
         meta: run description stored in the log.
         progress: called with the number of ticks done (for a progress bar).
+        sensing: ``None`` for the ideal force sensor, or a sensorless estimator such as
+            :class:`wbc.estimation.sensed.ObserverSensing` (``start``, ``contacts``,
+            ``after_tick``, ``log_fields``): the controller then gets its contacts, and the
+            log gains its fields and the true ``contact_point``.
     """
     log = RunLog(meta)
     sensor = ForceSensor(robot.nv, config.period, config.sensor)
@@ -84,9 +89,14 @@ def run_loop(
     last_links: tuple = ()
     last_ee = np.zeros(3)
     pending = [plant.qdot.copy() for _ in range(config.command_delay)]
+    if sensing is not None:
+        sensing.start(plant.q, plant.qdot)
     for k in range(ticks):
         t = k * config.period
-        contacts = sensor.contacts(last_links, use_point=config.use_contact_point)
+        if sensing is None:
+            contacts = sensor.contacts(last_links, use_point=config.use_contact_point)
+        else:
+            contacts = sensing.contacts()
         ee_force = ee_force_on_axes(robot, last_ee) if config.sense_ee_force else None
         step_inputs = inputs(t, plant)
         cmd = controller.step(plant.q, plant.qdot, ee_force=ee_force, contacts=contacts,
@@ -97,6 +107,13 @@ def run_loop(
         strongest = max(tick.link_forces, key=lambda f: float(np.linalg.norm(f.force)),
                         default=None)
         delta = np.atleast_1d(np.asarray(getattr(cmd, "delta", 1), dtype=float))
+        extra: dict[str, Any] = {}
+        if sensing is not None:
+            tau_mean = tick.tau if tick.tau_mean is None else tick.tau_mean
+            sensing.after_tick(tau_mean, tick.ee_force if config.sense_ee_force else None,
+                               plant.q, plant.qdot)
+            extra = sensing.log_fields()
+            extra["contact_point"] = np.full(3, np.nan) if strongest is None else strongest.point
         log.append(
             t=plant.t,
             q=plant.q,
@@ -116,6 +133,7 @@ def run_loop(
             delta=float(np.min(delta)),
             stiffness=np.asarray(getattr(cmd, "stiffness", np.zeros(robot.m)), dtype=float),
             damping=np.asarray(getattr(cmd, "damping", np.zeros(robot.m)), dtype=float),
+            **extra,
         )
         if progress is not None:
             progress(k + 1)

@@ -60,6 +60,8 @@ class TickResult:
         contact_force_peak: largest ``‖contact_force‖`` over the tick's sub-steps (N).
         link_forces: the contact reports at the end of the tick (several may share a link).
         ee_force: the external end-effector force at the end of the tick (3, N).
+        tau_mean: the applied joint torque averaged over the tick's sub-steps (N·m): its
+            integral over the tick divided by the tick, what a momentum observer needs.
     """
 
     tau: np.ndarray
@@ -68,6 +70,7 @@ class TickResult:
     contact_force_peak: float
     link_forces: tuple[LinkForce, ...]
     ee_force: np.ndarray
+    tau_mean: np.ndarray | None = None
 
 
 @runtime_checkable

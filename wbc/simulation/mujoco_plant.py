@@ -265,9 +265,11 @@ class MujocoPlant:
         tau = np.zeros(self.robot.nv)
         reports: tuple[LinkForce, ...] = ()
         fee = np.zeros(3)
+        tau_sum = np.zeros(self.robot.nv)
         for _ in range(steps):
             tau, sat, reports, fee = self._substep(qdot_cmd)
             self._tau = tau
+            tau_sum += tau
             saturated |= sat
             if reports:
                 total = float(np.linalg.norm(sum(r.force for r in reports)))
@@ -277,7 +279,7 @@ class MujocoPlant:
         total = sum((r.force for r in reports), np.zeros(3))
         if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
             raise ValueError("MuJoCo plant state diverged (NaN/inf): reduce dt or solref")
-        return TickResult(tau, saturated, total, peak, reports, fee)
+        return TickResult(tau, saturated, total, peak, reports, fee, tau_sum / steps)
 
     def ee_position(self) -> np.ndarray:
         """EE position (world, m) at the measured ``q`` (the robot's kinematic model)."""

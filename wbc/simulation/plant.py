@@ -232,16 +232,18 @@ class Plant:
         tau = np.zeros(self.robot.nv)
         link_forces: list[LinkForce] = []
         fee = np.zeros(3)
+        tau_sum = np.zeros(self.robot.nv)
         for _ in range(steps):
             tau, sat, link_forces, fee = self._substep(qdot_cmd)
             self._tau = tau
+            tau_sum += tau
             saturated |= sat
             if link_forces:
                 peak = max(peak, float(np.linalg.norm(sum(f.force for f in link_forces))))
         total = sum((f.force for f in link_forces), np.zeros(3))
         if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.qdot))):
             raise ValueError("plant state diverged (NaN/inf): reduce dt or the contact stiffness")
-        return TickResult(tau, saturated, total, peak, tuple(link_forces), fee)
+        return TickResult(tau, saturated, total, peak, tuple(link_forces), fee, tau_sum / steps)
 
     def ee_position(self) -> np.ndarray:
         """EE position (world, m) at the current state."""
