@@ -9,7 +9,10 @@ random profile with explicit seeds, e.g.::
 
 import os
 
+import pytest
 from hypothesis import HealthCheck, settings
+
+import wbc
 
 settings.register_profile(
     "deterministic", derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]
@@ -23,3 +26,10 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
+
+
+@pytest.fixture(scope="module")
+def planar4() -> wbc.Robot:
+    """The paper's 4-DOF planar arm (``m = 2``), one per test module (module-scoped fixtures use
+    it). Tests only read it; every controller takes its own Pinocchio ``data``."""
+    return wbc.load_robot("planar4")

@@ -1,17 +1,11 @@
-"""The paper's experiments, reduced: each test asserts on the run logs (DESIGN §7)."""
+"""The paper's experiments, reduced: each test asserts on the run logs (docs/conventions.md §6)."""
 
 import numpy as np
 import pytest
 
-import wbc
 from wbc.scenarios import collision
 
 # ---------------------------------------------------------------------------- collision
-
-
-@pytest.fixture(scope="module")
-def planar4():
-    return wbc.load_robot("planar4")
 
 
 @pytest.fixture(scope="module")

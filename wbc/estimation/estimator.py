@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from wbc.controller.contact import Contact
+from wbc.contact import Contact
 from wbc.estimation.identification import Identification, identify_contact
 from wbc.estimation.isolation import ContactDetector
 from wbc.estimation.observer import MomentumObserver

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from wbc.controller.contact import Contact
+from wbc.contact import Contact
 from wbc.estimation.estimator import ContactEstimate, ContactEstimator, EstimatorConfig
 from wbc.estimation.sensing import NOISE_STD, ModelMismatch, TorqueNoise
 from wbc.robot import Robot

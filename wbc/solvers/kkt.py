@@ -1,6 +1,6 @@
 """Exact closed form of the safety-priority QP, by null-space projection.
 
-The QP (DESIGN §5, the user's variant of Eq. 40) is
+The QP (the user's variant of Eq. 40, docs/departures.md §8) is
 
     min_q̇  ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²   s.t.   S q̇ = ṗ_c,     S = Vᵀ J*.
 
@@ -110,8 +110,8 @@ def split_constraint(C: np.ndarray, rcond: float = DEFAULT_RCOND) -> ConstraintS
 def svd(A: np.ndarray, full: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``U, σ, Vᵀ`` of ``A`` (economy size unless ``full``) by LAPACK ``dgesdd`` directly.
 
-    ``np.linalg.svd`` runs the same routine behind ~10 µs of wrapping per call (profiled on
-    the 3 × 44 and 6 × 44 Talos matrices); it is kept for a failed ``dgesdd``.
+    ``np.linalg.svd`` runs the same routine behind a costly wrapper (timed on Talos-sized
+    3 × 44 and 6 × 44 matrices in benchmarks/README.md); it is kept for a failed ``dgesdd``.
     """
     U, s, Vt, info = dgesdd(A, compute_uv=1, full_matrices=int(full))
     if info != 0:
