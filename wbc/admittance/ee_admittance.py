@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -164,9 +165,9 @@ class EEAdmittance:
         """Undo the last :meth:`step` (a later stage of the same tick was rejected)."""
         self.restore(self._saved)
 
-    def restore(self, saved: tuple[object, ...]) -> None:
+    def restore(self, saved: tuple[Any, ...]) -> None:
         velocity, rate, human = saved
-        self._velocity = velocity  # type: ignore[assignment]
+        self._velocity = velocity
         self._rate.restore(rate)
         self._human.restore(human)
 

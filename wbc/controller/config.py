@@ -12,6 +12,17 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from wbc.admittance.contact import (
+    DEFAULT_FORCE_THRESHOLD,
+    DEFAULT_HOLD_TIME,
+    DEFAULT_RELEASE_SPEED,
+)
+from wbc.errors import ConfigError
+
+#: The control period ``T_s`` (s) unless told otherwise: the one default for the controller,
+#: the scenarios' loop and the trajectory tracker (docs/conventions.md §3).
+DEFAULT_PERIOD = 1e-3
+
 PerAxis = float | tuple[float, ...]
 
 #: Every number of a configuration lies within ±CONFIG_LIMIT, and every positive one above
@@ -26,18 +37,18 @@ MAX_DELAY = 100
 def _values(name: str, value: PerAxis) -> tuple[float, ...]:
     items = value if isinstance(value, tuple) else (value,)
     if not items:
-        raise ValueError(f"{name} must not be empty")
+        raise ConfigError(f"{name} must not be empty")
     out = []
     for v in items:
         try:
             x = float(v)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be a number or a tuple of numbers, got {value!r}") \
+            raise ConfigError(f"{name} must be a number or a tuple of numbers, got {value!r}") \
                 from exc
         if not math.isfinite(x):
-            raise ValueError(f"{name} must be finite, got {value!r}")
+            raise ConfigError(f"{name} must be finite, got {value!r}")
         if abs(x) > CONFIG_LIMIT:
-            raise ValueError(
+            raise ConfigError(
                 f"{name}={value!r} is beyond ±{CONFIG_LIMIT:g}: no arm needs it, and the "
                 "controller's products of such numbers would overflow"
             )
@@ -47,21 +58,21 @@ def _values(name: str, value: PerAxis) -> tuple[float, ...]:
 
 def _positive(name: str, value: PerAxis) -> None:
     if any(v <= 0.0 for v in _values(name, value)):
-        raise ValueError(f"{name} must be > 0, got {value!r}")
+        raise ConfigError(f"{name} must be > 0, got {value!r}")
     if any(v < 1.0 / CONFIG_LIMIT for v in _values(name, value)):
-        raise ValueError(
+        raise ConfigError(
             f"{name}={value!r} is below {1.0 / CONFIG_LIMIT:g}: its inverse would overflow"
         )
 
 
 def _non_negative(name: str, value: PerAxis) -> None:
     if any(v < 0.0 for v in _values(name, value)):
-        raise ValueError(f"{name} must be ≥ 0, got {value!r}")
+        raise ConfigError(f"{name} must be ≥ 0, got {value!r}")
 
 
 @dataclass(frozen=True)
 class CooperativeConfig:
-    """Cooperative motion (Section 2, Eqs. 2–6; a reconstruction, see DESIGN §3).
+    """Cooperative motion (Section 2, Eqs. 2–6; a reconstruction, see docs/cooperative.md).
 
     Attributes:
         nominal_damping: ``c_0`` of the intention damping (N·s/m).
@@ -104,25 +115,25 @@ class CooperativeConfig:
         _positive("human_stiffness_max", self.human_stiffness_max)
         _positive("human_stiffness_initial", self.human_stiffness_initial)
         if not self.human_stiffness_min < self.human_stiffness_max:
-            raise ValueError("human_stiffness_max must be > human_stiffness_min")
+            raise ConfigError("human_stiffness_max must be > human_stiffness_min")
         if not self.human_stiffness_min <= self.human_stiffness_initial <= self.human_stiffness_max:
-            raise ValueError("human_stiffness_initial must lie in [human_stiffness_min, max]")
+            raise ConfigError("human_stiffness_initial must lie in [human_stiffness_min, max]")
         if not 0.0 < self.stiffness_forgetting <= 1.0:
-            raise ValueError(
+            raise ConfigError(
                 f"stiffness_forgetting must be in (0, 1], got {self.stiffness_forgetting}"
             )
         if not isinstance(self.delay_samples, int) or not 0 <= self.delay_samples <= MAX_DELAY:
-            raise ValueError(
+            raise ConfigError(
                 f"delay_samples must be an int in [0, {MAX_DELAY}], got {self.delay_samples!r}"
             )
         lo, hi = _values("min_damping", self.min_damping), _values("max_damping", self.max_damping)
         if len(lo) == len(hi) and any(a > b for a, b in zip(lo, hi, strict=True)):
-            raise ValueError("min_damping must be ≤ max_damping")
+            raise ConfigError("min_damping must be ≤ max_damping")
 
 
 @dataclass(frozen=True)
 class ContactReleaseConfig:
-    """Onset and release of a contact admittance (Section 4.1; rule in DESIGN §5).
+    """Onset and release of a contact admittance (Section 4.1; rule in docs/departures.md §7).
 
     Attributes:
         force_threshold: a contact starts when ``‖f_c‖`` exceeds it (N).
@@ -130,9 +141,9 @@ class ContactReleaseConfig:
         release_speed: ... and its admittance state decayed under this speed (m/s).
     """
 
-    force_threshold: float = 1.0
-    hold_time: float = 0.05
-    release_speed: float = 5e-3
+    force_threshold: float = DEFAULT_FORCE_THRESHOLD
+    hold_time: float = DEFAULT_HOLD_TIME
+    release_speed: float = DEFAULT_RELEASE_SPEED
 
     def __post_init__(self) -> None:
         for name in ("force_threshold", "hold_time", "release_speed"):
@@ -166,7 +177,7 @@ class ControllerConfig:
         contact_release: contact onset/release rule.
     """
 
-    period: float = 1e-3
+    period: float = DEFAULT_PERIOD
     method: str = "kkt"
     priority: str = "safety"
     solver_options: dict[str, Any] = field(default_factory=dict)
@@ -196,14 +207,14 @@ class ControllerConfig:
         if self.regularization is not None:
             _non_negative("regularization", self.regularization)
         if self.discretization not in ("zoh", "euler"):
-            raise ValueError(
+            raise ConfigError(
                 f"discretization must be 'zoh' or 'euler', got {self.discretization!r}"
             )
         if self.priority not in ("safety", "task"):
-            raise ValueError(f"priority must be 'safety' or 'task', got {self.priority!r}")
+            raise ConfigError(f"priority must be 'safety' or 'task', got {self.priority!r}")
         if not isinstance(self.method, str) or not self.method:
-            raise ValueError(f"method must be a non-empty string, got {self.method!r}")
+            raise ConfigError(f"method must be a non-empty string, got {self.method!r}")
         if not isinstance(self.cooperative, CooperativeConfig):
-            raise ValueError("cooperative must be a CooperativeConfig")
+            raise ConfigError("cooperative must be a CooperativeConfig")
         if not isinstance(self.contact_release, ContactReleaseConfig):
-            raise ValueError("contact_release must be a ContactReleaseConfig")
+            raise ConfigError("contact_release must be a ContactReleaseConfig")

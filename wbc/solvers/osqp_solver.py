@@ -10,17 +10,21 @@ solution; a structure change (contact onset, rank loss) gets its own live solver
 warm solve is retried once from a cold setup before it counts as a failure.
 
 OSQP's default tolerances (1e-3) are far too loose for an equality that carries safety
-(DESIGN §9): the defaults here are ``eps_abs = eps_rel = 1e-7`` with polishing on, and a
-tight ``eps_dual_inf`` (a nearly singular ``H`` is otherwise reported dual infeasible). Any status
+(docs/equivalences.md §6): the defaults here are ``eps_abs = eps_rel = 1e-7`` with polishing on, and
+a tight ``eps_dual_inf`` (a nearly singular ``H`` is otherwise reported dual infeasible). Any status
 other than ``OSQP_SOLVED`` counts as a failure (the pipeline then falls back to ``kkt``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from types import MappingProxyType
+
 import numpy as np
 import osqp
 import scipy.sparse as sp
 
+from wbc.errors import SolverError
 from wbc.linalg import DEFAULT_RCOND
 from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
 from wbc.solvers.problem import SafetyProblem
@@ -167,6 +171,11 @@ class OSQPSolver(SafetySolver):
         live.load(roles)
         return live.run()
 
+    @property
+    def live_solvers(self) -> Mapping[tuple[int, int, bool], object]:
+        """The live OSQP instances by structure ``(n, n_eq, bounded)`` (read-only view)."""
+        return MappingProxyType(self._live)
+
 
 def _validate_settings(settings: dict[str, object]) -> None:
     """Reject unknown OSQP settings now, not at the first contact."""
@@ -177,4 +186,4 @@ def _validate_settings(settings: dict[str, object]) -> None:
             -np.ones(1), np.ones(1), **settings,
         )
     except (ValueError, TypeError) as err:
-        raise ValueError(f"invalid OSQP settings: {err}") from None
+        raise SolverError(f"invalid OSQP settings: {err}") from None
