@@ -80,6 +80,33 @@ def test_mismatched_contact_sequences_raise():
         SafetyProblem(J, [1.0, 0.0], [J_STAR, J_STAR], [2], [(0,), (1,)], [[0.1], [0.2]])
 
 
+def test_normal_rows_are_validated_copied_and_read_only():
+    G = np.array([[0.7, 0.3, 0.0, 0.0]])
+    problem = SafetyProblem(J, [1.0, 0.0], normal_rows=G, normal_lower=[-0.1])
+    G[0, 0] = 9.0
+    assert problem.has_normal_rows and problem.normal_rows[0, 0] == 0.7
+    assert not problem.normal_rows.flags.writeable and not problem.normal_lower.flags.writeable
+    one_row = SafetyProblem(J, [1.0, 0.0], normal_rows=[0.0, 1.0, 0.0, 0.0], normal_lower=0.0)
+    assert one_row.normal_rows.shape == (1, 4) and one_row.normal_lower.shape == (1,)
+    assert not SafetyProblem(J, [1.0, 0.0]).has_normal_rows
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"normal_rows": np.ones((1, 4))}, "together"),
+        ({"normal_lower": [0.0]}, "together"),
+        ({"normal_rows": np.ones((1, 3)), "normal_lower": [0.0]}, "shape"),
+        ({"normal_rows": np.ones((2, 4)), "normal_lower": [0.0]}, "one entry per normal row"),
+        ({"normal_rows": np.full((1, 4), np.nan), "normal_lower": [0.0]}, "NaN"),
+        ({"normal_rows": np.ones((1, 4)), "normal_lower": [np.inf]}, "NaN or inf"),
+    ],
+)
+def test_bad_normal_rows_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        SafetyProblem(J, [1.0, 0.0], **kwargs)
+
+
 def test_to_qpsolvers_is_the_same_qp_as_kkt():
     """``SafetyProblem.to_qpsolvers()`` solved by a bare backend gives the kkt minimiser."""
     import qpsolvers
@@ -104,4 +131,12 @@ def test_to_qpsolvers_is_the_same_qp_as_kkt():
     reference = wbc.make_solver("kkt").solve(problem).qdot
     np.testing.assert_allclose(x, reference, rtol=1e-9, atol=1e-12)
     free = wbc.SafetyProblem(J=robot.ee_jacobian(), v_task=np.ones(6) * 0.01).to_qpsolvers()
-    assert free.A is None and free.b is None and free.lb is None
+    assert free.A is None and free.b is None and free.lb is None and free.G is None
+    # Non-penetration rows G q̇ ≥ h go to qpsolvers as −G q̇ ≤ −h and are met by the backend.
+    G = J_contact[:1]
+    guarded = wbc.SafetyProblem(J=robot.ee_jacobian(), v_task=np.ones(6) * 0.01,
+                                normal_rows=G, normal_lower=[0.02]).to_qpsolvers()
+    np.testing.assert_array_equal(guarded.G, -G)
+    np.testing.assert_array_equal(guarded.h, [-0.02])
+    x = qpsolvers.solve_problem(guarded, solver="quadprog").x
+    assert float(G[0] @ x) >= 0.02 - 1e-9

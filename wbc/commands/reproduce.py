@@ -41,6 +41,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="base controller configuration (.toml or .json)")
     parser.add_argument("--plant", default="pinocchio", choices=list(PLANTS),
                         help="simulator: pinocchio (ours) or mujoco (default pinocchio)")
+    parser.add_argument("--sensing", default="ideal", choices=["ideal", "observer"],
+                        help="contact sensing: ideal force sensor, or the momentum observer "
+                             "on the joint torques (collision only; default ideal)")
     parser.add_argument("--quick", action="store_true", help="shorter runs and coarser grids")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--view", action="store_true",
@@ -76,13 +79,21 @@ def run(args: argparse.Namespace) -> int:
     require("tqdm", "wbc reproduce")
     if args.view:
         require("meshcat", "wbc reproduce --view")
+    sensing = getattr(args, "sensing", "ideal")
+    if sensing != "ideal" and args.scenario not in ("collision", "all"):
+        raise ValueError(f"--sensing {sensing} is available for collision only")
     scenarios = {name: get_scenario(name) for name in names}
     for name, reproduce in scenarios.items():
         start = time.perf_counter()
+        extra = {}
+        if sensing != "ideal":
+            if name != "collision":
+                continue  # `all` with --sensing: only the collision scenario has sensing
+            extra["sensing"] = sensing
         with base_config(config):
             result = reproduce(out / name, robot_name=args.robot, method=method,
                                quick=args.quick, progress=not args.no_progress,
-                               plant=args.plant)
+                               plant=args.plant, **extra)
             replaced = overridden()
         print(format_table(name, result.table, time.perf_counter() - start))
         if replaced:
