@@ -69,11 +69,15 @@ def test_contact_episodes_and_restrikes():
     assert contact_episodes(t, peak) == [(10, 26), (60, 69)]
 
 
-def test_sensing_is_collision_only_and_ideal_by_default(tmp_path):
+def test_sensing_is_collision_only_and_ideal_by_default(tmp_path, capsys):
     from wbc.cli import main
 
-    with pytest.raises(SystemExit, match="collision only"):
-        main(["reproduce", "autonomous", "--sensing", "observer", "--quick", "--no-progress",
-              "--out", str(tmp_path)])
+    # A CLI usage error: one line, exit code 2, before anything runs or is written.
+    out = tmp_path / "out"
+    code = main(["reproduce", "autonomous", "--sensing", "observer", "--quick", "--no-progress",
+                 "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "collision only" in err[0]
+    assert not out.exists()
     with pytest.raises(ValueError, match="unknown sensing"):
         collision.reproduce(tmp_path, sensing="skin")
