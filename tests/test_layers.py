@@ -7,8 +7,8 @@ so it counts as importing every layer.
 
 The contract (lower layers never depend on higher ones):
 
-* ``errors`` imports nothing of ``wbc``; ``contact`` (the report shared by sensing and
-  control) only ``errors``;
+* ``errors`` and ``defaults`` import nothing of ``wbc``; ``contact`` (the report shared by
+  sensing and control) only ``errors``;
 * ``admittance``, ``linalg`` and ``projection`` import nothing above them;
 * ``solvers`` never import ``controller``, ``simulation``, ``scenarios`` or ``viz``;
 * ``controller`` never imports ``simulation``, ``scenarios`` or ``viz``;
@@ -28,10 +28,11 @@ ROOT = "<wbc root>"  # ``from wbc import X`` where X is a re-export, not a submo
 #: Layer → the only top-level parts of ``wbc`` it may import (itself included).
 ALLOWED = {
     "errors": {"errors"},
+    "defaults": {"defaults"},
     "contact": {"contact", "errors"},
-    "linalg": {"linalg", "errors"},
-    "projection": {"projection", "linalg", "errors"},
-    "admittance": {"admittance", "errors"},
+    "linalg": {"linalg", "errors", "defaults"},
+    "projection": {"projection", "linalg", "errors", "defaults"},
+    "admittance": {"admittance", "errors", "defaults"},
 }
 #: Layer → the top-level parts of ``wbc`` it must never import.
 FORBIDDEN = {

@@ -17,11 +17,8 @@ from wbc.admittance.contact import (
     DEFAULT_HOLD_TIME,
     DEFAULT_RELEASE_SPEED,
 )
+from wbc.defaults import DEFAULT_PERIOD  # also importable from here (the scenarios do)
 from wbc.errors import ConfigError
-
-#: The control period ``T_s`` (s) unless told otherwise: the one default for the controller,
-#: the scenarios' loop and the trajectory tracker (docs/conventions.md §3).
-DEFAULT_PERIOD = 1e-3
 
 PerAxis = float | tuple[float, ...]
 

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.contact import Contact
+from wbc.defaults import DEFAULT_PERIOD
 from wbc.estimation.identification import Identification, identify_contact
 from wbc.estimation.isolation import ContactDetector
 from wbc.estimation.observer import MomentumObserver
@@ -62,7 +63,7 @@ class EstimatorConfig:
         coulomb_speed: ``v_s`` (rad/s).
     """
 
-    period: float = 1e-3
+    period: float = DEFAULT_PERIOD
     gain: float | tuple[float, ...] = DEFAULT_GAIN
     mass_error: float = 0.10
     thresholds: tuple[float, ...] | None = None

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from wbc.defaults import DEFAULT_PERIOD
 from wbc.estimation.sensing import ModelMismatch, TorqueNoise
 from wbc.robot import Robot
 
@@ -101,7 +102,7 @@ def rehearse(
     robot: Robot,
     reference: Reference,
     duration: float,
-    period: float = 1e-3,
+    period: float = DEFAULT_PERIOD,
     substeps: int = 10,
     mismatch: ModelMismatch | None = None,
     noise: TorqueNoise | None = None,

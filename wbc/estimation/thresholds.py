@@ -29,6 +29,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from wbc.defaults import DEFAULT_PERIOD
 from wbc.estimation.observer import MomentumObserver
 from wbc.estimation.rehearsal import Reference, default_gravity, rehearse, sinusoid_reference
 from wbc.estimation.sensing import ModelMismatch, TorqueNoise, mismatch_corners
@@ -103,7 +104,7 @@ def calibration_motions(robot: Robot) -> list[tuple[Reference, float]]:
 
 def residual_history(
     robot: Robot, reference: Reference, duration: float, mismatch: ModelMismatch,
-    noise: TorqueNoise | None, gain: float, period: float = 1e-3, substeps: int = 5,
+    noise: TorqueNoise | None, gain: float, period: float = DEFAULT_PERIOD, substeps: int = 5,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Observer residuals and low-passed torques ``τ̄`` (T × n each) over one free motion."""
     log = rehearse(robot, reference, duration, period, substeps, mismatch, noise)
@@ -126,7 +127,7 @@ def calibrate_thresholds(
     noise_std: float = 0.05,
     margin: float = 1.5,
     floor: float = 0.5,
-    period: float = 1e-3,
+    period: float = DEFAULT_PERIOD,
     mass_error: float = 0.10,
     torque_ratio: float | None = None,
 ) -> np.ndarray:

@@ -32,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 import wbc
+from wbc.defaults import DEFAULT_PERIOD
 from wbc.estimation.comparison import contact_episodes
 from wbc.estimation.rehearsal import default_gravity
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
@@ -70,7 +71,7 @@ class ReflexPolicy:
     sensing: ObserverSensing
     task: wbc.UnifiedController
     servo_gain: float
-    period: float = 1e-3
+    period: float = DEFAULT_PERIOD
 
     def __post_init__(self) -> None:
         self.model = pin.Model(self.robot.model)
@@ -194,11 +195,11 @@ def reproduce(out_dir: Path, robot_name: str = "planar4", method: str = "kkt",
     after = 0.6 if quick else AFTER_IMPACT
     free = make_plant(plant, robot, collision.START_Q, collision._initial_velocity(robot, method))
     task = collision._controller(robot, method, False)
-    for _ in range(int(round((setup.impact_time + after) / 1e-3))):
+    for _ in range(int(round((setup.impact_time + after) / DEFAULT_PERIOD))):
         free.advance(task.step(free.q, free.qdot, task_velocity=collision.TASK_VELOCITY).qdot,
                      1e-3)
     free_x = float(free.ee_position()[0])
-    ticks = int(round((setup.impact_time + after) / 1e-3)) * len(STRATEGIES)
+    ticks = int(round((setup.impact_time + after) / DEFAULT_PERIOD)) * len(STRATEGIES)
     metrics, files, logs = {}, [], []
     with progress_bar(ticks, "reflexes", progress) as advance:
         for strategy in STRATEGIES:

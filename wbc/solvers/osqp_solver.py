@@ -172,8 +172,8 @@ class OSQPSolver(SafetySolver):
         return live.run()
 
     @property
-    def live_solvers(self) -> Mapping[tuple[int, int, bool], object]:
-        """The live OSQP instances by structure ``(n, n_eq, bounded)`` (read-only view)."""
+    def live_solvers(self) -> Mapping[tuple[int, int, bool, int], object]:
+        """The live OSQP instances by QP structure (read-only view)."""
         return MappingProxyType(self._live)
 
 

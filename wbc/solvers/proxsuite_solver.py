@@ -141,6 +141,6 @@ class ProxSuiteSolver(SafetySolver):
         return live.run(roles)
 
     @property
-    def live_solvers(self) -> Mapping[tuple[int, int, bool], object]:
-        """The live ProxQP instances by structure ``(n, n_eq, bounded)`` (read-only view)."""
+    def live_solvers(self) -> Mapping[tuple[int, int, bool, int], object]:
+        """The live ProxQP instances by QP structure (read-only view)."""
         return MappingProxyType(self._live)
