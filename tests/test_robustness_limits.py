@@ -37,7 +37,9 @@ def controller(robot, method, limits=True) -> wbc.UnifiedController:
     """A reset controller (built once per robot, method and limits: construction is slow)."""
     key = (id(robot), method, limits)
     if key not in _CONTROLLERS:
-        config = wbc.ControllerConfig(method=method, joint_limits=limits)
+        # The QP's answer, not its timing: no per-tick time budget (tested on its own).
+        options = {"time_budget": None} if method in ("osqp", "proxsuite") else {}
+        config = wbc.ControllerConfig(method=method, joint_limits=limits, solver_options=options)
         _CONTROLLERS[key] = wbc.UnifiedController(robot, config)
     ctrl = _CONTROLLERS[key]
     ctrl.reset()

@@ -36,9 +36,16 @@ def robot(name: str, m: int | None = None) -> wbc.Robot:
     return wbc.load_robot(name, m=m)
 
 
+#: These tests check the QP's answer, not its timing: without the per-tick time budget
+#: (a warm start from an unrelated random problem may need ~3000 iterations, ~16 ms).
+#: The budget has its own tests (test_robustness_time_budget.py).
+UNTIMED = {"time_budget": None}
+
+
 @cache
 def solver(method: str, priority: str = "safety") -> wbc.solvers.SafetySolver:
-    return make_solver(method, priority=priority)
+    options = UNTIMED if method in ("osqp", "proxsuite") else {}
+    return make_solver(method, priority=priority, **options)
 
 
 def configuration(data, rob: wbc.Robot, **fixed: float) -> np.ndarray:
@@ -142,7 +149,7 @@ def test_fresh_backends_rarely_fall_back(method):
 
 def test_live_solvers_are_updated_not_recreated():
     rob = robot("panda", 6)
-    osqp_solver, prox = make_solver("osqp"), make_solver("proxsuite")
+    osqp_solver, prox = make_solver("osqp", **UNTIMED), make_solver("proxsuite", **UNTIMED)
     seen = set()
     for k, q2 in enumerate((0.3, 0.5, 0.7)):
         q = np.array([0.1, q2, 0.2, -1.5, 0.3, 1.2, 0.4])

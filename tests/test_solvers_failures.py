@@ -68,7 +68,9 @@ def test_qp_velocity_bounds_hold_with_the_contact_exact(method, margin, tighten)
     bound = np.maximum(margin * np.abs(feasible), tighten * np.abs(free.qdot))
     problem = panda_problem(qdot_lower=-bound, qdot_upper=bound)
     assert np.any(np.abs(free.qdot) > bound)  # the unbounded optimum violates them
-    result = make_solver(method).solve(problem)
+    # The QP's answer, not its timing (a cold start on a loaded machine can pass 2 ms).
+    options = {"time_budget": None} if method in ("osqp", "proxsuite") else {}
+    result = make_solver(method, **options).solve(problem)
     assert not result.fallback, result.message
     assert np.all(np.abs(result.qdot) <= bound + 1e-6)
     assert result.contact_residual <= 1e-6

@@ -33,10 +33,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--json", metavar="OUT", help="write the results as JSON")
     parser.add_argument("--markdown", metavar="OUT.md", help="write the markdown report")
     parser.add_argument("--plot", metavar="OUT.png", help="write the µs-vs-DOF plot")
+    parser.add_argument(
+        "--worst-case", action="store_true",
+        help="only the worst-case tick on adversarial infeasible ticks (every robot and method)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.worst_case:
+        from wbc.bench import worst_case
+
+        methods = [m for m in args.methods if m in worst_case.METHODS] or worst_case.METHODS
+        rows = worst_case.run(
+            args.robots, methods, ticks=args.ticks or 40,
+            progress=lambda line: print(line, file=sys.stderr, flush=True),
+        )
+        text = worst_case.markdown(rows)
+        print(text, end="")
+        if args.markdown:
+            with open(args.markdown, "w", encoding="utf-8") as handle:
+                handle.write(text)
+        return 0
     from wbc.bench import report
     from wbc.bench.harness import QUICK, TimingConfig
     from wbc.bench.suite import run_suite

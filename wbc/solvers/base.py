@@ -129,7 +129,19 @@ def scale_into_bounds(
         ratio_hi = np.where(qdot > hi, hi / qdot, 1.0)
         ratio_lo = np.where(qdot < lo, lo / qdot, 1.0)
     alpha = float(min(ratio_hi.min(), ratio_lo.min(), 1.0))
-    return alpha * qdot, alpha, f"command scaled by {alpha:.6g} into the velocity bounds"
+    # α = hi/q̇ can round α q̇ one ulp past hi: the projection makes it exact.
+    scaled = project_into_bounds(alpha * qdot, lower, upper)
+    return scaled, alpha, f"command scaled by {alpha:.6g} into the velocity bounds"
+
+
+def project_into_bounds(
+    qdot: np.ndarray, lower: np.ndarray | None, upper: np.ndarray | None
+) -> np.ndarray:
+    """``min(max(q̇, lower), upper)``: the nearest point of the box (a copy only if needed)."""
+    if (lower is None or (qdot >= lower).all()) and (upper is None or (qdot <= upper).all()):
+        return qdot
+    out = qdot if lower is None else np.maximum(qdot, lower)
+    return out if upper is None else np.minimum(out, upper)
 
 
 class SafetySolver(ABC):
@@ -222,6 +234,11 @@ class SafetySolver(ABC):
                     )  # fmt: skip
                 else:
                     roles.mark_full_rank()
+            elif bounded and self.is_qp:
+                # An accepted QP solution may sit outside a bound by up to the solver's
+                # tolerance (7.7e-10 rad/s seen with ProxSuite): projected into the box, so
+                # that every command is within its limits bit for bit.
+                qdot = project_into_bounds(qdot, lower, upper)
             if bounded and (not self.is_qp or fallback):
                 qdot, alpha, note = scale_into_bounds(qdot, lower, upper)
                 if alpha < 1.0 and not fallback:

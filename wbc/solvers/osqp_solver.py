@@ -16,6 +16,8 @@ other than ``OSQP_SOLVED`` counts as a failure (the pipeline then falls back to 
 
 from __future__ import annotations
 
+from time import perf_counter
+
 import numpy as np
 import osqp
 import scipy.sparse as sp
@@ -23,7 +25,7 @@ import scipy.sparse as sp
 from wbc.linalg import DEFAULT_RCOND
 from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
 from wbc.solvers.problem import SafetyProblem
-from wbc.solvers.qp import QPWorkspace, qp_structure
+from wbc.solvers.qp import DEFAULT_TIME_BUDGET, QPWorkspace, check_time_budget, qp_structure
 from wbc.solvers.quiet import stdout_silenced
 
 #: Settings for a safety equality; user options override them.
@@ -42,10 +44,19 @@ OSQP_DEFAULTS: dict[str, object] = {
 }
 
 
+#: Iterations per chunk between two looks at the clock (a multiple of OSQP's check interval).
+CHUNK_ITERATIONS = 200
+
+
 class _LiveOSQP:
     """One OSQP instance with fixed CSC patterns and its data buffers."""
 
-    def __init__(self, structure: tuple[int, int, bool], settings: dict[str, object]) -> None:
+    def __init__(
+        self,
+        structure: tuple[int, int, bool],
+        settings: dict[str, object],
+        time_budget: float | None = None,
+    ) -> None:
         n, n_eq, bounded = structure
         self.work = QPWorkspace(n, n_eq, bounded)
         rows, cols = np.triu_indices(n)
@@ -68,7 +79,11 @@ class _LiveOSQP:
         self.n_rows = n_eq + (n if bounded else 0)
         self.l = np.zeros(self.n_rows)
         self.u = np.zeros(self.n_rows)
+        self._max_iter = int(settings["max_iter"])  # type: ignore[call-overload]
+        self._budget = time_budget
         self.settings = settings
+        if time_budget is not None:
+            self.settings = {**settings, "max_iter": min(CHUNK_ITERATIONS, self._max_iter)}
         self.solver: osqp.OSQP | None = None
 
     def load(self, roles: Roles) -> None:
@@ -84,8 +99,9 @@ class _LiveOSQP:
             self.u[n_eq:] = work.upper
 
     def run(self) -> Attempt:
+        self._start = perf_counter()
         attempt = self._run_once()
-        if not attempt.converged and self.warm:
+        if not attempt.converged and self.warm and not self._out_of_time():
             # A warm start from a very different previous tick can mislead OSQP (seen as
             # "non convex" or an iteration limit near singular configurations): one cold
             # re-setup before the failure is reported.
@@ -115,10 +131,33 @@ class _LiveOSQP:
         # OSQP prints its polishing notes to sys.stdout even with verbose=False.
         with stdout_silenced():
             result = self.solver.solve(raise_error=False)
+        iterations, chunks = int(result.info.iter), 1
+        # Within the budget an unconverged chunk continues from its last iterate (OSQP warm
+        # starts from it); the clock is read only here, between chunks.
+        while (
+            self._budget is not None
+            and result.info.status_val == osqp.SolverStatus.OSQP_MAX_ITER_REACHED
+            and iterations < self._max_iter
+            and not self._out_of_time()
+        ):
+            with stdout_silenced():
+                result = self.solver.solve(raise_error=False)
+            iterations, chunks = iterations + int(result.info.iter), chunks + 1
         info = result.info
         ok = info.status_val == osqp.SolverStatus.OSQP_SOLVED
-        message = "" if ok else f"OSQP status {info.status!r} after {info.iter} iterations"
-        return Attempt(np.array(result.x, dtype=float), ok, int(info.iter), message)
+        if ok:
+            message = ""
+        elif (info.status_val == osqp.SolverStatus.OSQP_MAX_ITER_REACHED
+              and iterations < self._max_iter):
+            budget_ms = 1e3 * (self._budget or 0.0)
+            message = (f"OSQP stopped by its time budget ({budget_ms:g} ms) after {chunks} "
+                       f"chunk(s), {iterations} iterations")
+        else:
+            message = f"OSQP status {info.status!r} after {iterations} iterations"
+        return Attempt(np.array(result.x, dtype=float), ok, iterations, message)
+
+    def _out_of_time(self) -> bool:
+        return self._budget is not None and perf_counter() - self._start >= self._budget
 
 
 class OSQPSolver(SafetySolver):
@@ -126,6 +165,9 @@ class OSQPSolver(SafetySolver):
 
     Args:
         priority, rcond, constraint_tol: see :class:`~wbc.solvers.base.SafetySolver`.
+        time_budget: wall-clock budget of one solve in seconds (default
+            :data:`~wbc.solvers.qp.DEFAULT_TIME_BUDGET`), ``None`` for none; past it the
+            solve stops at the next chunk of :data:`CHUNK_ITERATIONS` and the tick falls back.
         **settings: OSQP settings overriding :data:`OSQP_DEFAULTS` (e.g. ``max_iter=1``,
             ``time_limit=1e-6``); unknown names raise ``ValueError``.
     """
@@ -139,9 +181,11 @@ class OSQPSolver(SafetySolver):
         priority: str = "safety",
         rcond: float = DEFAULT_RCOND,
         constraint_tol: float = DEFAULT_CONSTRAINT_TOL,
+        time_budget: float | None = DEFAULT_TIME_BUDGET,
         **settings: object,
     ) -> None:
         super().__init__(priority=priority, rcond=rcond, constraint_tol=constraint_tol)
+        self.time_budget = check_time_budget(time_budget)
         self.settings = {**OSQP_DEFAULTS, **settings}
         _validate_settings(self.settings)
         self._live: dict[tuple[int, int, bool], _LiveOSQP] = {}
@@ -155,7 +199,7 @@ class OSQPSolver(SafetySolver):
         structure = qp_structure(roles)
         live = self._live.get(structure)
         if live is None:
-            live = self._live[structure] = _LiveOSQP(structure, self.settings)
+            live = self._live[structure] = _LiveOSQP(structure, self.settings, self.time_budget)
         live.load(roles)
         return live.run()
 

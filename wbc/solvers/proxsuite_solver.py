@@ -14,13 +14,21 @@ the status is always checked: anything but ``PROXQP_SOLVED`` is a failure.
 
 from __future__ import annotations
 
+from time import perf_counter
+
 import numpy as np
 from proxsuite import proxqp
 
 from wbc.linalg import DEFAULT_RCOND
 from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
 from wbc.solvers.problem import SafetyProblem
-from wbc.solvers.qp import QPWorkspace, qp_structure
+from wbc.solvers.qp import DEFAULT_TIME_BUDGET, QPWorkspace, check_time_budget, qp_structure
+
+#: ProxQP's ``max_iter`` per chunk between two looks at the clock (it caps the outer
+#: iterations). Every feasible controller tick measured converged within one chunk (≤ 13
+#: iterations); a chunk of an infeasible tick costs ~1 ms on the Panda and ~15 ms on Talos
+#: (benchmarks/README.md, worst case).
+CHUNK_ITERATIONS = 10
 
 #: Settings for a safety equality; user options override them.
 PROXSUITE_DEFAULTS: dict[str, object] = {
@@ -37,11 +45,18 @@ PROXSUITE_DEFAULTS: dict[str, object] = {
 class _LiveProxQP:
     """One dense ProxQP instance and its data buffers."""
 
-    def __init__(self, structure: tuple[int, int, bool], settings: dict[str, object]) -> None:
+    def __init__(
+        self,
+        structure: tuple[int, int, bool],
+        settings: dict[str, object],
+        time_budget: float | None = None,
+    ) -> None:
         n, n_eq, bounded = structure
         self.work = QPWorkspace(n, n_eq, bounded)
         self.C = np.eye(n) if bounded else None
         self._settings = settings
+        self._max_iter = int(settings["max_iter"])  # type: ignore[call-overload]
+        self._budget = time_budget
         self._fresh_qp()
 
     def _fresh_qp(self) -> None:
@@ -49,6 +64,8 @@ class _LiveProxQP:
         self.qp = proxqp.dense.QP(n, n_eq, n if bounded else 0)
         for name, value in self._settings.items():
             setattr(self.qp.settings, name, value)
+        if self._budget is not None:
+            self.qp.settings.max_iter = min(CHUNK_ITERATIONS, self._max_iter)
         self.initialised = False
 
     def run(self, roles: Roles) -> Attempt:
@@ -63,11 +80,31 @@ class _LiveProxQP:
             self.initialised = True
         else:
             self.qp.update(work.H, work.g, A, b, self.C, l, u)
+        start = perf_counter()
         self.qp.solve()
         info = self.qp.results.info
+        iterations, chunks = int(info.iter), 1
+        # Within the budget, an unconverged chunk continues from where it stopped (warm start
+        # from the previous result); the clock is read only here, between chunks.
+        while (
+            self._budget is not None
+            and info.status == proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
+            and iterations < self._max_iter
+            and perf_counter() - start < self._budget
+        ):
+            self.qp.solve()
+            info = self.qp.results.info
+            iterations, chunks = iterations + int(info.iter), chunks + 1
         ok = info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
-        message = "" if ok else f"ProxSuite status {info.status.name} after {info.iter} iterations"
-        attempt = Attempt(np.array(self.qp.results.x, dtype=float), ok, int(info.iter), message)
+        if ok:
+            message = ""
+        elif (self._budget is not None and iterations < self._max_iter
+              and info.status == proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED):
+            message = (f"ProxSuite stopped by its time budget ({1e3 * self._budget:g} ms) "
+                       f"after {chunks} chunk(s), {iterations} iterations")
+        else:
+            message = f"ProxSuite status {info.status.name} after {iterations} iterations"
+        attempt = Attempt(np.array(self.qp.results.x, dtype=float), ok, iterations, message)
         if not ok:
             # Never warm-start from a failed solve: after an infeasible tick (e.g. a huge
             # contact velocity against the bounds) its iterates and duals are far off, and the
@@ -81,6 +118,9 @@ class ProxSuiteSolver(SafetySolver):
 
     Args:
         priority, rcond, constraint_tol: see :class:`~wbc.solvers.base.SafetySolver`.
+        time_budget: wall-clock budget of one solve in seconds (default
+            :data:`~wbc.solvers.qp.DEFAULT_TIME_BUDGET`), ``None`` for none; past it the
+            solve stops at the next chunk of :data:`CHUNK_ITERATIONS` and the tick falls back.
         **settings: ProxQP settings (attributes of ``qp.settings``) overriding
             :data:`PROXSUITE_DEFAULTS`, e.g. ``max_iter=1``; unknown names raise ``ValueError``.
     """
@@ -94,9 +134,11 @@ class ProxSuiteSolver(SafetySolver):
         priority: str = "safety",
         rcond: float = DEFAULT_RCOND,
         constraint_tol: float = DEFAULT_CONSTRAINT_TOL,
+        time_budget: float | None = DEFAULT_TIME_BUDGET,
         **settings: object,
     ) -> None:
         super().__init__(priority=priority, rcond=rcond, constraint_tol=constraint_tol)
+        self.time_budget = check_time_budget(time_budget)
         self.settings = {**PROXSUITE_DEFAULTS, **settings}
         probe = proxqp.dense.QP(1, 0, 0)
         for name, value in self.settings.items():
@@ -117,5 +159,7 @@ class ProxSuiteSolver(SafetySolver):
         structure = qp_structure(roles)
         live = self._live.get(structure)
         if live is None:
-            live = self._live[structure] = _LiveProxQP(structure, self.settings)
+            live = self._live[structure] = _LiveProxQP(
+                structure, self.settings, self.time_budget
+            )
         return live.run(roles)

@@ -9,11 +9,19 @@ roles. A rank-deficient hard constraint is replaced by its equivalent full-row-r
 least-squares solution set, so a QP solver meets the feasible part of the constraint instead
 of reporting it infeasible, and no solver sees linearly dependent equality rows.
 
+**Time budget.** OSQP and ProxSuite iterate in chunks of a fixed number of iterations; the
+clock is read only between chunks, so a tick that converges within its first chunk (every
+feasible tick measured: ≤ 13 ProxSuite, ≤ 75 OSQP iterations) never depends on timing, and
+one that does not stops at the first chunk boundary past its budget (reported, ``kkt``
+fallback). The worst case is thus about the budget plus one chunk.
+
 A :class:`QPWorkspace` is allocated once per structure ``(n, n_eq, bounded)`` and refilled in
 place every tick, so that a live solver only receives ``update`` calls.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -21,6 +29,24 @@ from wbc.solvers.base import Roles
 
 #: Finite stand-in for an infinite bound (OSQP and ProxSuite treat it as unbounded).
 QP_INFINITY = 1e20
+
+#: Default wall-clock budget of one QP solve (s): past it the tick falls back to ``kkt``
+#: (reported). Two periods at 1 kHz; a feasible tick needs ~0.1 ms (benchmarks/README.md).
+DEFAULT_TIME_BUDGET = 2e-3
+
+
+def check_time_budget(budget: object) -> float | None:
+    """A positive finite number of seconds, or ``None`` (no budget); ``ValueError`` else."""
+    if budget is None:
+        return None
+    try:
+        value = float(budget)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"time_budget must be a number of seconds or None, got {budget!r}") \
+            from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"time_budget must be > 0 seconds (or None), got {budget!r}")
+    return value
 
 
 def qp_structure(roles: Roles) -> tuple[int, int, bool]:
