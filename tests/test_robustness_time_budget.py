@@ -118,3 +118,14 @@ def test_a_bad_time_budget_is_rejected_at_construction(method, budget):
     with pytest.raises(ValueError, match="time_budget"):
         wbc.UnifiedController(PLANAR, wbc.ControllerConfig(
             method=method, solver_options={"time_budget": budget}))
+
+
+def test_the_worst_case_bench_reports_every_row_it_ran():
+    from wbc.bench import worst_case
+
+    rows = worst_case.run(["planar4"], ["kkt", "proxsuite"], ticks=4)
+    assert [(r.robot, r.method) for r in rows] == [("planar4", "kkt"), ("planar4", "proxsuite")]
+    assert all(r.worst >= r.p99 >= r.median > 0.0 for r in rows)
+    assert rows[1].fallbacks == 4 and rows[0].fallbacks == 0  # infeasible: every QP tick
+    text = worst_case.markdown(rows)
+    assert "| planar4 (4) | proxsuite |" in text and "4/4" in text
