@@ -5,7 +5,7 @@ discretised like the EE admittance (exact ZOH by default, the paper's Eq. 21–2
 option; :mod:`wbc.admittance.discrete`). ``M_c`` and ``C_c`` are the *contact* mass and
 damping (``contact_mass``, ``contact_damping``) — not the cooperative stability damping.
 
-Life cycle of one contact (DESIGN §5):
+Life cycle of one contact (docs/departures.md §7):
 
 * **onset** — the first tick its force exceeds ``force_threshold``: the state starts at the
   contact point's current velocity in contact space, ``ṗ_c = Vᵀ J_c q̇`` (no jump in the
@@ -22,6 +22,12 @@ from __future__ import annotations
 import numpy as np
 
 from wbc.admittance.discrete import euler_coefficients, zoh_coefficients
+
+#: Defaults of the onset/release rule: the one source for :class:`ContactAdmittance` and
+#: :class:`wbc.controller.config.ContactReleaseConfig`.
+DEFAULT_FORCE_THRESHOLD = 1.0  # N
+DEFAULT_HOLD_TIME = 0.05  # s
+DEFAULT_RELEASE_SPEED = 5e-3  # m/s
 
 
 class ContactAdmittance:
@@ -45,9 +51,9 @@ class ContactAdmittance:
         period: float,
         axes: int,
         discretization: str = "zoh",
-        force_threshold: float = 1.0,
-        hold_time: float = 0.05,
-        release_speed: float = 1e-3,
+        force_threshold: float = DEFAULT_FORCE_THRESHOLD,
+        hold_time: float = DEFAULT_HOLD_TIME,
+        release_speed: float = DEFAULT_RELEASE_SPEED,
     ) -> None:
         coefficients = zoh_coefficients if discretization == "zoh" else euler_coefficients
         A, b = coefficients(mass, damping, period)

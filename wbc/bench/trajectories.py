@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.controller.config import DEFAULT_PERIOD
 from wbc.controller.parameters import joint_bounds
 from wbc.robot import Robot
 from wbc.solvers.problem import SafetyProblem
@@ -50,7 +51,7 @@ HOME = {
 }
 
 #: The benchmark's contact link per robot: away from the rank-deficient joint-4 origin of the
-#: Panda (DESIGN §5, case 4), on Talos' left arm chain (the EE's chain).
+#: Panda (docs/equivalences.md §4), on Talos' left arm chain (the EE's chain).
 CONTACT_LINK = {"planar4": 2, "ur5": 3, "panda": 4, "talos": "arm_left_4_link"}
 
 
@@ -87,7 +88,7 @@ def home_configuration(robot: Robot) -> np.ndarray:
 def make_trajectory(
     robot: Robot,
     ticks: int,
-    period: float = 1e-3,
+    period: float = DEFAULT_PERIOD,
     amplitude: float = 0.1,
     joint_speed: float = 0.3,
     task_speed: float = 0.05,
@@ -185,7 +186,7 @@ def safety_problems(
 
 
 def minimiser_is_unique(problem: SafetyProblem, tol: float = 1e-9) -> bool:
-    """``[J; S]`` has full column rank: ``J`` is injective on ``ker S`` (DESIGN §5, case 1)."""
+    """``[J; S]`` has full column rank, ``J`` injective on ``ker S`` (docs/equivalences.md §1)."""
     S, _ = problem.contact_matrix()
     stacked = np.vstack([problem.J, S])
     singular = np.linalg.svd(stacked, compute_uv=False)
