@@ -1,8 +1,10 @@
 """ProxSuite (ProxQP, dense backend), kept alive across ticks: init once, then update.
 
 ProxQP solves ``min ½xᵀHx + gᵀx s.t. A x = b, l ≤ C x ≤ u``. Here ``A = C_hard``, ``b = d``
-and, when the problem has velocity bounds, ``C = I`` with the bounds. One dense ``QP`` object
-lives per structure ``(n, n_eq, bounded)``; every tick is ``update(H, g, A, b, C, l, u)`` and
+and ``C = [G; I]``: the non-penetration rows ``G x ≥ h`` (``l = h``, no upper side) and, when
+the problem has velocity bounds, the identity with the bounds. One dense ``QP`` object
+lives per structure ``(n, n_eq, bounded, n_ineq)``; every tick is
+``update(H, g, A, b, C, l, u)`` and
 a solve warm-started from the previous result (``WARM_START_WITH_PREVIOUS_RESULT``, set
 explicitly: it is not ProxSuite's default).
 
@@ -24,7 +26,13 @@ from proxsuite import proxqp
 from wbc.linalg import DEFAULT_RCOND
 from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
 from wbc.solvers.problem import SafetyProblem
-from wbc.solvers.qp import DEFAULT_TIME_BUDGET, QPWorkspace, check_time_budget, qp_structure
+from wbc.solvers.qp import (
+    DEFAULT_TIME_BUDGET,
+    QP_INFINITY,
+    QPWorkspace,
+    check_time_budget,
+    qp_structure,
+)
 
 #: ProxQP's ``max_iter`` per chunk between two looks at the clock (it caps the outer
 #: iterations). Every feasible controller tick measured converged within one chunk (≤ 13
@@ -49,21 +57,26 @@ class _LiveProxQP:
 
     def __init__(
         self,
-        structure: tuple[int, int, bool],
+        structure: tuple[int, int, bool, int],
         settings: dict[str, object],
         time_budget: float | None = None,
     ) -> None:
-        n, n_eq, bounded = structure
-        self.work = QPWorkspace(n, n_eq, bounded)
-        self.C = np.eye(n) if bounded else None
+        n, n_eq, bounded, n_ineq = structure
+        self.work = QPWorkspace(n, n_eq, bounded, n_ineq)
+        n_in = n_ineq + (n if bounded else 0)
+        self.C = np.zeros((n_in, n)) if n_in else None
+        self.l = np.zeros(n_in)
+        self.u = np.full(n_in, QP_INFINITY)
+        if bounded:
+            self.C[n_ineq:] = np.eye(n)
         self._settings = settings
         self._max_iter = int(settings["max_iter"])  # type: ignore[call-overload]
         self._budget = time_budget
         self._fresh_qp()
 
     def _fresh_qp(self) -> None:
-        n, n_eq, bounded = self.work.structure
-        self.qp = proxqp.dense.QP(n, n_eq, n if bounded else 0)
+        n, n_eq, bounded, n_ineq = self.work.structure
+        self.qp = proxqp.dense.QP(n, n_eq, n_ineq + (n if bounded else 0))
         for name, value in self._settings.items():
             setattr(self.qp.settings, name, value)
         if self._budget is not None:
@@ -75,13 +88,21 @@ class _LiveProxQP:
         work.fill(roles)
         has_eq = work.b.size > 0
         A, b = (work.A, work.b) if has_eq else (None, None)
-        bounded = self.C is not None
-        l, u = (work.lower, work.upper) if bounded else (None, None)
+        C, l, u = self.C, None, None
+        if C is not None:
+            n_ineq = work.h.size
+            if n_ineq:
+                C[:n_ineq] = work.G
+                self.l[:n_ineq] = work.h
+            if work.structure[2]:
+                self.l[n_ineq:] = work.lower
+                self.u[n_ineq:] = work.upper
+            l, u = self.l, self.u
         if not self.initialised:
-            self.qp.init(work.H, work.g, A, b, self.C, l, u)
+            self.qp.init(work.H, work.g, A, b, C, l, u)
             self.initialised = True
         else:
-            self.qp.update(work.H, work.g, A, b, self.C, l, u)
+            self.qp.update(work.H, work.g, A, b, C, l, u)
         start = perf_counter()
         self.qp.solve()
         info = self.qp.results.info
@@ -150,7 +171,7 @@ class ProxSuiteSolver(SafetySolver):
                 setattr(probe.settings, name, value)
             except TypeError as err:
                 raise ValueError(f"invalid ProxSuite setting {name}={value!r}: {err}") from None
-        self._live: dict[tuple[int, int, bool], _LiveProxQP] = {}
+        self._live: dict[tuple[int, int, bool, int], _LiveProxQP] = {}
 
     def reset(self) -> None:
         """Drop every live solver: the next tick of each structure starts cold, as when new."""
