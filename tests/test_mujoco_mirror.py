@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wbc
-from wbc.simulation import Capsule, HuntCrossley, Obstacle
+from wbc.simulation import Capsule, HuntCrossley, Obstacle, PlantConfig
 from wbc.simulation.geometry import point_jacobian
 from wbc.simulation.mujoco_plant import MujocoPlant
 
@@ -23,8 +23,9 @@ def _q(robot: wbc.Robot, u: np.ndarray) -> np.ndarray:
     return lo + (hi - lo) * (0.05 + 0.9 * u[: robot.nv])
 
 
-def _plant(robot: wbc.Robot, q: np.ndarray, v: np.ndarray | None = None, obstacles=()):
-    return MujocoPlant(robot, q, v, obstacles=obstacles)
+def _plant(robot: wbc.Robot, q: np.ndarray, v: np.ndarray | None = None, obstacles=(),
+           shape: str = "joints"):
+    return MujocoPlant(robot, q, v, PlantConfig(link_shape=shape), obstacles=obstacles)
 
 
 @pytest.mark.parametrize("name", list(ROBOTS))
@@ -67,13 +68,13 @@ def test_mass_matrix_and_bias_forces_mirror_pinocchio(name, u, w):
 
 
 def _touching_obstacle(robot: wbc.Robot, q: np.ndarray, link: int, s: float,
-                       angle: float) -> Obstacle:
-    """A fixed capsule 7 cm from a point on ``link`` (radii 4 + 4 cm: 1 cm deep)."""
+                       angle: float, shape: str = "joints") -> Obstacle:
+    """A fixed 4 cm capsule whose axis is 1 cm inside a point on ``link``'s capsule."""
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
-    from wbc.simulation import LinkGeometry
-
-    a, b = LinkGeometry(robot).segments(data)[link - 1]
+    geometry = PlantConfig(link_shape=shape).link_geometry(robot)
+    a, b = geometry.segments(data)[link - 1]
+    reach = geometry.radii[link - 1] + 0.04 - 0.01
     p = a + s * (b - a)
     axis = (b - a) / np.linalg.norm(b - a)
     side = np.cross(axis, [0.0, 0.0, 1.0])
@@ -81,21 +82,25 @@ def _touching_obstacle(robot: wbc.Robot, q: np.ndarray, link: int, s: float,
         side = np.cross(axis, [1.0, 0.0, 0.0])
     side /= np.linalg.norm(side)
     normal = np.cos(angle) * side + np.sin(angle) * np.cross(axis, side)
-    centre = p + 0.07 * normal
+    centre = p + reach * normal
     # The obstacle's axis crosses the link's at right angles: one contact point.
     other = np.cross(axis, normal)
     return Obstacle("wall", Capsule(centre - 0.15 * other, centre + 0.15 * other, 0.04),
                     HuntCrossley(1e4))
 
 
-@pytest.mark.parametrize("name,link", [("planar4", 2), ("planar4", 4), ("panda", 4),
-                                       ("panda", 6)])
+@pytest.mark.parametrize("name,link,shape", [
+    ("planar4", 2, "joints"), ("planar4", 4, "joints"), ("panda", 4, "joints"),
+    ("panda", 6, "joints"), ("panda", 3, "fitted"), ("panda", 5, "fitted"),
+    ("panda", 7, "fitted")])
 @given(u=unit, s=st.floats(0.3, 0.7), angle=st.floats(0.0, 2 * np.pi))
 @SETTINGS
-def test_summed_contact_jacobian_transpose_forces_are_qfrc_constraint(name, link, u, s, angle):
+def test_summed_contact_jacobian_transpose_forces_are_qfrc_constraint(name, link, shape, u, s,
+                                                                      angle):
     robot = ROBOTS[name]
     q = _q(robot, u)
-    plant = _plant(robot, q, obstacles=[_touching_obstacle(robot, q, link, s, angle)])
+    plant = _plant(robot, q, obstacles=[_touching_obstacle(robot, q, link, s, angle, shape)],
+                   shape=shape)
     reports = plant.contact_reports()
     assert reports, "the obstacle overlaps the link: MuJoCo must report a contact"
     model, data = robot.model, robot.model.createData()
@@ -106,10 +111,11 @@ def test_summed_contact_jacobian_transpose_forces_are_qfrc_constraint(name, link
     assert np.abs(generalised).max() > 1e-3  # a real force, not two zeros
     ob = plant.obstacles[0].capsule
     centre = 0.5 * (ob.a + ob.b)
-    pushes = [float(r.force @ (r.point - centre)) for r in reports]
-    # Every report pushes its link away from the obstacle (a folded arm may bring other links
-    # into touch, and MuJoCo may then carry the load on them, leaving some reports at zero).
-    assert min(pushes) >= 0.0
-    assert max(pushes) > 0.0
+    # The placed link, 1 cm inside, is pushed away from the obstacle's axis. (A folded arm or
+    # a bulky fitted capsule may bring other links in deeper, past the axis, so their
+    # direction is checked by the Jᵀf identity above, not here.)
+    # When other links touch too MuJoCo may carry the load on them, leaving this one at zero.
+    placed = [float(r.force @ (r.point - centre)) for r in reports if r.link == link]
+    assert placed and min(placed) >= 0.0
     if {r.link for r in reports} == {link}:
-        assert any(p > 0.0 for p in pushes)
+        assert max(placed) > 0.0

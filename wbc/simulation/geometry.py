@@ -94,12 +94,27 @@ class LinkGeometry:
     Args:
         robot: the arm.
         radius: one radius for every link or one per link (m); default 4 cm.
+        fitted: per link, a capsule ``(a, b, r)`` in its joint frame (e.g.
+            :func:`wbc.simulation.capsule_fit.fit_link_capsules`) instead of the joint-to-joint
+            segments; ``radius`` is then ignored.
     """
 
-    def __init__(self, robot: Robot, radius: float | tuple[float, ...] | None = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        radius: float | tuple[float, ...] | None = None,
+        fitted: tuple[tuple[np.ndarray, np.ndarray, float], ...] | None = None,
+    ) -> None:
         model = robot.model
         self.robot = robot
-        self.radii = link_radii(robot, radius)
+        self.fitted = fitted
+        if fitted is not None:
+            if len(fitted) != robot.nv:
+                raise ValueError(f"need one fitted capsule per link ({robot.nv}), "
+                                 f"got {len(fitted)}")
+            self.radii = np.array([float(r) for _, _, r in fitted])
+        else:
+            self.radii = link_radii(robot, radius)
         self._ee_id = model.getFrameId(robot.ee_frame)
         ee_joint = model.frames[self._ee_id].parentJoint
         ee_support = set(model.supports[ee_joint])
@@ -119,6 +134,9 @@ class LinkGeometry:
 
         What :meth:`segments` places in the world, and what the MuJoCo model's capsules are.
         """
+        if self.fitted is not None:
+            return [(np.array(a, dtype=float), np.array(b, dtype=float))
+                    for a, b, _ in self.fitted]
         model = self.robot.model
         out = []
         for end in self._ends:
@@ -137,6 +155,9 @@ class LinkGeometry:
         ``data`` must hold joint and frame placements for the current configuration; the
         plant keeps its own ``Data`` so that the controller's is never touched.
         """
+        if self.fitted is not None:
+            return [(data.oMi[i].act(np.asarray(a, float)), data.oMi[i].act(np.asarray(b, float)))
+                    for i, (a, b, _) in enumerate(self.fitted, start=1)]
         out = []
         for i, end in enumerate(self._ends, start=1):
             start = data.oMi[i].translation

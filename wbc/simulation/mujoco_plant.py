@@ -34,7 +34,6 @@ import pinocchio as pin
 
 from wbc.robot import Robot
 from wbc.simulation import mjcf
-from wbc.simulation.geometry import LinkGeometry
 from wbc.simulation.interface import EEForce, LinkForce, TickResult
 from wbc.simulation.obstacle import Obstacle
 from wbc.simulation.plant import PlantConfig
@@ -60,6 +59,7 @@ def add_obstacle(spec: mujoco.MjSpec, obstacle: Obstacle, index: int) -> str:
         body.mass = float(obstacle.mass)
         body.inertia = [0.4 * obstacle.mass * r * r] * 3  # slides only: rotation never excited
         body.explicitinertial = True
+        body.gravcomp = 1.0  # held: the subject carries its weight, as in the Pinocchio plant
         for axis_name, axis in zip("xyz", np.eye(3), strict=True):
             body.add_joint(name=f"{name}_slide_{axis_name}", type=mujoco.mjtJoint.mjJNT_SLIDE,
                            axis=axis, stiffness=[obstacle.hold_stiffness, 0.0, 0.0],
@@ -104,7 +104,7 @@ class MujocoPlant:
         if self.config.integrator != "symplectic_euler":
             raise ValueError("the MuJoCo plant integrates with MuJoCo's semi-implicit Euler: "
                              "use integrator='symplectic_euler'")
-        self.geometry = LinkGeometry(robot, self.config.link_radius)
+        self.geometry = self.config.link_geometry(robot)
         source = robot.urdf_path
         if source.suffix.lower() not in MJCF_SUFFIXES:
             source = mjcf.cached_mjcf(robot, self.geometry)

@@ -50,6 +50,9 @@ class PlantConfig:
         gravity: world gravity (m/s²); ``None`` = off for planar arms, ``(0, 0, −9.81)`` else.
         integrator: ``"symplectic_euler"`` or ``"rk4"``.
         link_radius: capsule radius of every link, or one per link (m).
+        link_shape: ``"joints"``: each link the capsule from its joint to the next one with
+            ``link_radius``; ``"fitted"``: capsules fitted to the URDF's collision meshes
+            (:mod:`wbc.simulation.capsule_fit`, e.g. the Panda's).
     """
 
     dt: float = 1e-4
@@ -57,6 +60,7 @@ class PlantConfig:
     gravity: tuple[float, float, float] | None = None
     integrator: str = "symplectic_euler"
     link_radius: float | tuple[float, ...] | None = None
+    link_shape: str = "joints"
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0.0):
@@ -65,6 +69,16 @@ class PlantConfig:
             raise ValueError(f"servo_gain must be ≥ 0, got {self.servo_gain}")
         if self.integrator not in ("symplectic_euler", "rk4"):
             raise ValueError(f"unknown integrator {self.integrator!r} (symplectic_euler, rk4)")
+        if self.link_shape not in ("joints", "fitted"):
+            raise ValueError(f"unknown link_shape {self.link_shape!r} (joints, fitted)")
+
+    def link_geometry(self, robot: Robot) -> LinkGeometry:
+        """The link capsules these settings give ``robot``."""
+        if self.link_shape == "fitted":
+            from wbc.simulation.capsule_fit import fit_link_capsules
+
+            return LinkGeometry(robot, fitted=fit_link_capsules(robot))
+        return LinkGeometry(robot, self.link_radius)
 
 
 class Plant:
@@ -97,7 +111,7 @@ class Plant:
             gravity = (0.0, 0.0, 0.0) if robot.kind == "planar" else (0.0, 0.0, -9.81)
         self.model.gravity.linear = np.asarray(gravity, dtype=float)
         self.data = self.model.createData()
-        self.geometry = LinkGeometry(robot, self.config.link_radius)
+        self.geometry = self.config.link_geometry(robot)
         self.q = robot.check_q(q0, "q0").copy()
         self.qdot = np.zeros(robot.nv) if qdot0 is None else robot.check_q(qdot0, "qdot0").copy()
         self.t = 0.0
