@@ -148,3 +148,20 @@ def test_a_broken_mjcf_file_is_a_clear_error(tmp_path):
     path.write_text("<mujoco><worldbody><body></mujoco>")
     with pytest.raises(ValueError, match="MJCF"):
         wbc.load_robot(path)
+
+
+@pytest.mark.parametrize("kind", ["pinocchio", "mujoco"])
+def test_panda_collision_reaction_lowers_the_peak_in_both_plants(kind):
+    panda = collision.load_arm("panda")
+    setup = collision.collision_setup(panda, plant=kind)
+    assert setup.impact_time > 0.05  # the forearm is placed ahead, not on the arm
+    peaks = {}
+    for name, react, (m_c, c_c) in (("no_reaction", False, (1.0, 100.0)),
+                                    ("reaction_2", True, collision.REACTION_SETS[1])):
+        log = collision.simulate_run(panda, setup, name, react, m_c, c_c, after_impact=0.1,
+                                     plant_kind=kind)
+        arrays = log.arrays()
+        assert log.meta["link_shape"] == "fitted"
+        peaks[name] = collision.run_metrics(arrays)["peak_force"]
+    assert peaks["no_reaction"] > 40.0  # a real strike under gravity, on fitted capsules
+    assert peaks["reaction_2"] < 0.5 * peaks["no_reaction"]

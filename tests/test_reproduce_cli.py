@@ -34,8 +34,8 @@ def test_unknown_scenario_is_an_argparse_error(capsys):
     assert exc.value.code == 2
 
 
-def test_collision_on_a_spatial_arm_is_a_clear_error(tmp_path, capsys):
-    code = main(["reproduce", "collision", "--robot", "panda", "--out", str(tmp_path),
+def test_collision_on_an_arm_without_a_setup_is_a_clear_error(tmp_path, capsys):
+    code = main(["reproduce", "collision", "--robot", "ur5", "--out", str(tmp_path),
                  "--no-progress"])
     assert code == 2
     assert "planar4" in capsys.readouterr().err

@@ -50,7 +50,6 @@ from wbc.simulation import (
     SimulatedPlant,
     make_plant,
 )
-from wbc.simulation.geometry import link_radii
 from wbc.simulation.soft_contact import SoftContact
 
 #: The paper's numbers (Section 6.3).
@@ -63,6 +62,46 @@ PAIN_THRESHOLD = 50.0
 #: speeds up through 0.89 m/s about 0.1 s later with every joint under 50 % of its limit.
 START_Q = np.array([2.37, 0.75, -0.17, -1.72])
 CONTACT_LINK = 2
+
+
+@dataclass(frozen=True)
+class Arm:
+    """Where a robot starts, the EE task it follows and the link that meets the forearm."""
+
+    start_q: np.ndarray
+    task_velocity: np.ndarray
+    contact_link: int
+    #: Link capsules: ``"joints"`` (the planar arm's rods) or ``"fitted"`` to the meshes.
+    link_shape: str = "joints"
+    #: Speed of the contact link's tip at impact (m/s): the paper's 0.89 on the planar arm.
+    impact_speed: float = IMPACT_SPEED
+
+
+#: The paper's planar arm, and the Panda (m = 3, gravity on; not in the paper): the arm
+#: reaching forward and left, sweeping its EE along +y at 1.5 m/s (joints under 61 % of their
+#: speed limits), the forearm struck by link 5 (the Panda's forearm; the origin of joint 6 is
+#: its equivalent point) at 1.15 m/s — its tip starts at 1.07 m/s —, capsules fitted to the
+#: Panda's collision meshes (:mod:`wbc.simulation.capsule_fit`).
+ARMS = {
+    "planar4": Arm(START_Q, TASK_VELOCITY, CONTACT_LINK),
+    "panda": Arm(np.array([-0.6, 0.4, 0.0, -1.6, 0.0, 2.0, 0.8]), np.array([0.0, 1.5, 0.0]),
+                 5, "fitted", 1.15),
+}
+
+
+def arm_of(robot: Robot) -> Arm:
+    """The collision setup of ``robot``; ``ValueError`` for a robot without one."""
+    if robot.name not in ARMS:
+        raise ValueError(f"the collision experiment runs on {sorted(ARMS)}, not {robot.name!r}")
+    return ARMS[robot.name]
+
+
+def load_arm(robot_name: str) -> Robot:
+    """The robot as the collision experiment drives it (the Panda's task is its EE position)."""
+    if robot_name not in ARMS:
+        raise ValueError(f"the collision experiment runs on {sorted(ARMS)}: use --robot "
+                         f"planar4 or --robot panda, not {robot_name!r}")
+    return wbc.load_robot(robot_name, m=None if robot_name == "planar4" else 3)
 
 FOREARM_RADIUS = 0.04
 FOREARM_MASS = 2.0  # kg, ISO/TS 15066 effective mass of the lower arm
@@ -116,18 +155,19 @@ def _controller(robot: Robot, method: str, react: bool, contact_mass: float = 1.
 
 def _initial_velocity(robot: Robot, method: str) -> np.ndarray:
     """``q̇ = J^I ṗ_o`` at the start (a throw-away controller, so no state leaks)."""
+    arm = arm_of(robot)
     cmd = _controller(robot, method, False).step(
-        START_Q, np.zeros(robot.nv), task_velocity=TASK_VELOCITY
+        arm.start_q, np.zeros(robot.nv), task_velocity=arm.task_velocity
     )
     return cmd.qdot
 
 
 def _inputs(t: float, plant: SimulatedPlant) -> dict:
-    return {"mode": "cooperative", "task_velocity": TASK_VELOCITY}
+    return {"mode": "cooperative", "task_velocity": arm_of(plant.robot).task_velocity}
 
 
 def place_forearm(
-    robot: Robot, method: str = "kkt", speed: float = IMPACT_SPEED, horizon: float = 0.3,
+    robot: Robot, method: str = "kkt", speed: float | None = None, horizon: float = 0.3,
     plant_kind: str = "pinocchio",
 ) -> CollisionSetup:
     """Rehearse the no-reaction loop without the forearm and place it in the tip's way.
@@ -135,20 +175,24 @@ def place_forearm(
     The forearm's axis is set one ``link radius + forearm radius`` ahead of the link-2 tip
     along its velocity, at the first tick the tip's speed reaches ``speed``.
     """
-    plant = make_plant(plant_kind, robot, START_Q, _initial_velocity(robot, method))
+    arm = arm_of(robot)
+    speed = arm.impact_speed if speed is None else speed
+    config = PlantConfig(link_shape=arm.link_shape)
+    plant = make_plant(plant_kind, robot, arm.start_q, _initial_velocity(robot, method), config)
     controller = _controller(robot, method, False)
-    reach = link_radii(robot)[CONTACT_LINK - 1] + FOREARM_RADIUS
+    reach = config.link_geometry(robot).radii[arm.contact_link - 1] + FOREARM_RADIUS
     for k in range(int(round(horizon / 1e-3))):
-        J, _ = robot.contact_jacobian(CONTACT_LINK, q=plant.q)
+        J, _ = robot.contact_jacobian(arm.contact_link, q=plant.q)
         tip_velocity = J @ plant.qdot
         tip_speed = float(np.linalg.norm(tip_velocity))
         if tip_speed >= speed:
-            tip = robot.equivalent_point(CONTACT_LINK)
-            direction = np.append(tip_velocity / tip_speed, 0.0)
+            tip = robot.equivalent_point(arm.contact_link)
+            direction = np.zeros(3)
+            direction[: tip_velocity.size] = tip_velocity[:3] / tip_speed
             centre = tip + reach * direction
             forearm = Capsule(centre - [0, 0, 0.15], centre + [0, 0, 0.15], FOREARM_RADIUS)
             return CollisionSetup(forearm, k * 1e-3, tip_speed)
-        cmd = controller.step(plant.q, plant.qdot, task_velocity=TASK_VELOCITY)
+        cmd = controller.step(plant.q, plant.qdot, task_velocity=arm.task_velocity)
         plant.advance(cmd.qdot, 1e-3)
     raise ValueError(f"the link-2 tip never reached {speed} m/s within {horizon} s")
 
@@ -163,7 +207,8 @@ def collision_setup(robot: Robot, method: str = "kkt", plant: str = "pinocchio")
     log = simulate_run(robot, first, "placement", False, method=method, after_impact=0.01,
                        plant_kind=plant)
     measured = run_metrics(log.arrays(), robot)["impact_speed"]
-    return place_forearm(robot, method, speed=2 * IMPACT_SPEED - measured, plant_kind=plant)
+    target = arm_of(robot).impact_speed
+    return place_forearm(robot, method, speed=2 * target - measured, plant_kind=plant)
 
 
 def forearm_obstacle(setup: CollisionSetup, stiffness: float = FOREARM_STIFFNESS) -> Obstacle:
@@ -191,14 +236,17 @@ def simulate_run(
 ) -> RunLog:
     """One collision run; the log's ``meta`` holds the forearm and the admittance."""
     obstacle = forearm_obstacle(setup, stiffness)
-    plant = make_plant(plant_kind, robot, START_Q, _initial_velocity(robot, method),
+    arm = arm_of(robot)
+    plant_config = plant_config or PlantConfig(link_shape=arm.link_shape)
+    plant = make_plant(plant_kind, robot, arm.start_q, _initial_velocity(robot, method),
                        plant_config, obstacles=[obstacle])
     controller = _controller(robot, method, react, contact_mass, contact_damping)
     meta = {
         "robot": robot.name, "scenario": "collision", "run": name, "method": method,
         "react_to_contacts": react, "contact_mass": contact_mass,
-        "contact_damping": contact_damping, "task_velocity": TASK_VELOCITY.tolist(),
-        "contact_link": CONTACT_LINK, "impact_time_planned": setup.impact_time,
+        "contact_damping": contact_damping, "task_velocity": arm.task_velocity.tolist(),
+        "contact_link": arm.contact_link, "link_shape": plant_config.link_shape,
+        "impact_time_planned": setup.impact_time,
         "impact_speed_planned": setup.impact_speed, "obstacles": [obstacle.to_dict()],
         "pain_threshold": PAIN_THRESHOLD, "plant": plant_kind,
     }
@@ -236,7 +284,7 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
     if robot is not None:
         # Speed of the link-2 tip at the tick before first contact.
         k = max(first - 1, 0)
-        J, _ = robot.contact_jacobian(CONTACT_LINK, q=arrays["q"][k])
+        J, _ = robot.contact_jacobian(arm_of(robot).contact_link, q=arrays["q"][k])
         out["impact_speed"] = float(np.linalg.norm(J @ arrays["qdot"][k]))
     return out
 
@@ -278,9 +326,7 @@ def reproduce(
 
     ``quick`` shortens the runs to 0.5 s after impact (the minimum the logs promise).
     """
-    if robot_name != "planar4":
-        raise ValueError("the collision experiment is the paper's planar one: use --robot planar4")
-    robot = wbc.load_robot(robot_name)
+    robot = load_arm(robot_name)
     setup = collision_setup(robot, method, plant)
     after = 0.5 if quick else AFTER_IMPACT
     runs = [("no_reaction", False, 1.0, 100.0)] + [
@@ -302,7 +348,8 @@ def reproduce(
     no_reaction = logs[0][1]
     impact = metrics["no_reaction"]["impact_time"]
     k = int(np.argmin(np.abs(no_reaction["t"] - impact)))
-    drawn = Plant(robot, no_reaction["q"][k])  # the arm at impact, for the figure
+    drawn = Plant(robot, no_reaction["q"][k],  # the arm at impact, for the figure
+                  config=PlantConfig(link_shape=arm_of(robot).link_shape))
     arm = drawn.geometry.segments(_placed(drawn))
     labels = ["no reaction"] + [f"reaction {i}: M_c={m:g} kg, C_c={c:g} N·s/m"
                                 for i, (m, c) in enumerate(REACTION_SETS, start=1)]
@@ -319,7 +366,8 @@ def reproduce(
     files.append(write_summary(out_dir / "summary.json", summary))
     nr = metrics["no_reaction"]
     table = [
-        TableRow("impact speed of the link-2 tip (m/s)", f"{IMPACT_SPEED}",
+        TableRow(f"impact speed of the link-{arm_of(robot).contact_link} tip (m/s)",
+                 f"{IMPACT_SPEED}" if robot.name == "planar4" else "—",
                  _fmt(nr.get("impact_speed"), digits=3)),
         TableRow("no reaction: peak force (N)", f"{PAPER_PEAK_NO_REACTION}",
                  _fmt(nr["peak_force"], digits=2)),
