@@ -40,3 +40,16 @@ def test_rows_must_share_keys():
     log.append(**_row(0))
     with pytest.raises(ValueError):
         log.append(**(_row(1) | {"extra": 1.0}))
+
+
+def test_one_reader_for_every_log_consumer(tmp_path):
+    """Simulation and viewer read logs through one routine, with the same clear errors."""
+    from wbc.viz.runlog import load_replay
+
+    bad = tmp_path / "notes.npz"
+    bad.write_text("not a numpy archive")
+    for reader in (load_log, load_replay):
+        with pytest.raises(ValueError, match="not a run log"):
+            reader(bad)
+        with pytest.raises(ValueError, match="run log not found"):
+            reader(tmp_path / "missing.npz")

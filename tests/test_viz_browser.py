@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from viz_logs import write_planar4_log
 
-from wbc.viz.runlog import load_log
+from wbc.viz.runlog import load_replay
 from wbc.viz.screenshot import colour_mask, find_chromium, read_rgb, screenshot
 from wbc.viz.server import MeshcatServer, write_static_page
 from wbc.viz.view import ViewOptions, show
@@ -45,7 +45,7 @@ def free_port() -> int:
 def served(tmp_path_factory):
     """A loopback Meshcat server showing the synthetic run; shut down after the module."""
     tmp = tmp_path_factory.mktemp("served")
-    log = load_log(write_planar4_log(tmp / "run.npz"))
+    log = load_replay(write_planar4_log(tmp / "run.npz"))
     server = MeshcatServer(port=free_port(), zmq_url=f"tcp://127.0.0.1:{free_port()}")
     try:
         vis = server.visualizer()

@@ -27,7 +27,7 @@ from wbc.viz.animation import (
     send_animation,
 )
 from wbc.viz.geometry import HIDDEN_SCALE, ArrowStyle, arrow_transforms, force_color
-from wbc.viz.runlog import load_log, log_from_arrays
+from wbc.viz.runlog import load_replay, replay_from_arrays
 from wbc.viz.scene import build_scene
 
 
@@ -51,7 +51,7 @@ def recording_visualizer() -> tuple[meshcat.Visualizer, RecordingWindow]:
 
 @pytest.fixture(scope="module")
 def planar_log(tmp_path_factory):
-    return load_log(write_planar4_log(tmp_path_factory.mktemp("log") / "run.npz"))
+    return load_replay(write_planar4_log(tmp_path_factory.mktemp("log") / "run.npz"))
 
 
 def tracks_of(animation_cmd: dict) -> dict[tuple[str, str], np.ndarray]:
@@ -188,7 +188,7 @@ def test_contact_point_estimated_on_link2_at_the_forearm(planar_log, tmp_path):
     """Without a logged ``contact_point`` the arrow sits where link 2 meets the forearm."""
     with np.load(write_planar4_log(tmp_path / "run.npz")) as npz:
         arrays = {k: npz[k] for k in npz.files if k != "contact_point"}
-    log = log_from_arrays(arrays, json.loads(str(arrays["meta"])))
+    log = replay_from_arrays(arrays, json.loads(str(arrays["meta"])))
     robot = load_robot("planar4")
     k = int(np.argmax(np.linalg.norm(log.contact_force, axis=1)))
     p = contact_point(robot, log, k)
@@ -200,7 +200,7 @@ def test_contact_point_estimated_on_link2_at_the_forearm(planar_log, tmp_path):
 
 
 def test_log_without_optional_keys_still_builds_a_scene(tmp_path):
-    log = load_log(write_planar4_log(tmp_path / "bare.npz", optional=False))
+    log = load_replay(write_planar4_log(tmp_path / "bare.npz", optional=False))
     assert log.obstacle is None and log.target is None and not log.contact_active.any()
     robot = load_robot("planar4")
     vis, window = recording_visualizer()
@@ -215,7 +215,7 @@ def test_panda_scene_loads_its_meshes():
     robot = load_robot("panda")
     t = np.linspace(0, 0.1, 6)
     q = robot.neutral() + np.outer(t, np.full(robot.nv, 0.5))
-    log = log_from_arrays({"t": t, "q": q}, {"robot": "panda"})
+    log = replay_from_arrays({"t": t, "q": q}, {"robot": "panda"})
     vis, window = recording_visualizer()
     scene = build_scene(vis, robot, log)
     send_animation(vis, build_animation(vis, robot, log, scene))
@@ -243,7 +243,7 @@ def test_bad_logs_raise_clear_errors(tmp_path, change, message):
     meta = json.loads(str(arrays["meta"]))
     change(arrays, meta)
     with pytest.raises(ValueError, match=message):
-        log = log_from_arrays(arrays, meta)
+        log = replay_from_arrays(arrays, meta)
         build_scene(recording_visualizer()[0], load_robot("planar4"), log)
 
 
@@ -282,7 +282,7 @@ def test_camera_frames_the_whole_arm_over_the_whole_run(name):
     robot = load_robot(name)
     t = np.linspace(0.0, 2.0, 41)
     sweep = np.outer(np.sin(np.pi * t / 2.0), np.linspace(0.6, -0.6, robot.nv))
-    log = log_from_arrays({"t": t, "q": robot.neutral() + sweep}, {"robot": name})
+    log = replay_from_arrays({"t": t, "q": robot.neutral() + sweep}, {"robot": name})
     ee = np.array([robot.ee_position(q) for q in log.q])
     offset = scene_offset(robot, log, ee)
     cam = np.array(camera_position(robot, log, ee, offset))
@@ -305,7 +305,7 @@ def test_view_replays_a_collision_log_from_either_plant(plant, tmp_path):
     setup = collision.collision_setup(robot, plant=plant)
     path = collision.simulate_run(robot, setup, "no_reaction", False, after_impact=0.05,
                                   plant_kind=plant).save(tmp_path / "run.npz")
-    log = load_log(path)
+    log = load_replay(path)
     assert log.meta["plant"] == plant
     vis, window = recording_visualizer()
     scene = build_scene(vis, robot, log)

@@ -75,9 +75,25 @@ class RunLog:
         return path
 
 
+def read_npz(path: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of a run log file (the one reader: :func:`load_log` and the viewer's
+    :func:`wbc.viz.runlog.load_replay` both use it); ``ValueError`` if it is not one."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"run log not found: {path}")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if not hasattr(npz, "files"):
+                raise ValueError("a single array, not a run log")
+            return {k: npz[k] for k in npz.files}
+    except (OSError, ValueError, EOFError) as exc:
+        raise ValueError(f"{path} is not a run log (.npz): {exc}") from exc
+
+
 def load_log(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Read a run log: the arrays and the decoded ``meta``."""
-    with np.load(path, allow_pickle=False) as npz:
-        arrays = {k: npz[k] for k in npz.files}
+    arrays = read_npz(path)
+    if "meta" not in arrays:
+        raise ValueError(f"run log {path} has no 'meta'")
     meta = json.loads(str(arrays.pop("meta")))
     return arrays, meta

@@ -2,7 +2,7 @@
 
 from wbc.viz.animation import PlaybackConfig, build_animation, send_animation
 from wbc.viz.geometry import PAIN_THRESHOLD, ArrowStyle, arrow_transforms, force_color
-from wbc.viz.runlog import Capsule, RunLog, load_log
+from wbc.viz.runlog import Capsule, Replay, load_replay
 from wbc.viz.scene import Scene, SceneStyle, build_scene
 from wbc.viz.server import MeshcatServer, static_page, write_static_page
 from wbc.viz.view import ViewOptions, find_log, show, view_log, view_run
@@ -13,7 +13,7 @@ __all__ = [
     "Capsule",
     "MeshcatServer",
     "PlaybackConfig",
-    "RunLog",
+    "Replay",
     "Scene",
     "SceneStyle",
     "ViewOptions",
@@ -22,7 +22,7 @@ __all__ = [
     "build_scene",
     "find_log",
     "force_color",
-    "load_log",
+    "load_replay",
     "send_animation",
     "show",
     "static_page",

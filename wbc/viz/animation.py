@@ -20,7 +20,7 @@ from meshcat.transformations import quaternion_from_matrix
 from wbc.robot import Robot
 from wbc.simulation.geometry import closest_points_segments
 from wbc.viz.geometry import HIDDEN_SCALE, arrow_transforms, force_color
-from wbc.viz.runlog import RunLog
+from wbc.viz.runlog import Replay
 from wbc.viz.scene import ROOT, TARGET, Scene, arrow_nodes, robot_placements
 
 #: Where the animation is stored on the Meshcat server: a node created after the scene, so a
@@ -76,7 +76,7 @@ def peak_indices(t: np.ndarray, times: np.ndarray, magnitude: np.ndarray, h: flo
     return out
 
 
-def contact_point(robot: Robot, log: RunLog, k: int) -> np.ndarray:
+def contact_point(robot: Robot, log: Replay, k: int) -> np.ndarray:
     """Where the obstacle force of tick ``k`` is drawn.
 
     The logged ``contact_point`` if any; else the point of the robot's link axes nearest the
@@ -111,7 +111,7 @@ def _set_pose(node, T: np.ndarray) -> None:
 def build_animation(
     vis: meshcat.Visualizer,
     robot: Robot,
-    log: RunLog,
+    log: Replay,
     scene: Scene,
     config: PlaybackConfig | None = None,
 ) -> Animation:

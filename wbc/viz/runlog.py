@@ -1,4 +1,6 @@
-"""Reading a simulation run log (``.npz``) into arrays the viewer can trust.
+"""A run log (``.npz``, :class:`wbc.simulation.RunLog`) as a :class:`Replay` the viewer trusts.
+
+The file is read by :func:`wbc.simulation.log.read_npz`, the one reader of run logs.
 
 A log holds, per tick ``k`` (``T`` ticks): ``t`` (s), ``q`` (T×n), ``ee_pos`` (T×3),
 ``contact_force`` (T×3, world frame, total obstacle force on the robot, N), ``mode``
@@ -23,12 +25,13 @@ from typing import Any
 import numpy as np
 
 from wbc.simulation.geometry import Capsule
+from wbc.simulation.log import read_npz
 
 REQUIRED_KEYS = ("t", "q")
 
 
 @dataclass(frozen=True)
-class RunLog:
+class Replay:
     """One run, ready to draw. Arrays share the first dimension ``T``."""
 
     t: np.ndarray
@@ -104,24 +107,20 @@ def parse_meta(raw: Any) -> dict[str, Any]:
     return meta
 
 
-def load_log(path: str | Path, robot: str | None = None) -> RunLog:
+def load_replay(path: str | Path, robot: str | None = None) -> Replay:
     """Load and check a run log; ``robot`` overrides ``meta["robot"]``."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"run log not found: {path}")
-    with np.load(path, allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
+    arrays = read_npz(path)
     missing = [k for k in REQUIRED_KEYS if k not in arrays]
     if missing:
         raise ValueError(f"run log {path} lacks required keys {missing}")
     meta = parse_meta(arrays.get("meta"))
-    return log_from_arrays(arrays, meta, robot)
+    return replay_from_arrays(arrays, meta, robot)
 
 
-def log_from_arrays(
+def replay_from_arrays(
     arrays: dict[str, np.ndarray], meta: dict[str, Any], robot: str | None = None
-) -> RunLog:
-    """Build a :class:`RunLog` from the log's arrays and decoded ``meta``."""
+) -> Replay:
+    """Build a :class:`Replay` from the log's arrays and decoded ``meta``."""
     t = np.asarray(arrays["t"], dtype=float).reshape(-1)
     T = t.shape[0]
     if T < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
@@ -159,7 +158,7 @@ def log_from_arrays(
         described = [described]
     obstacles = tuple(_capsule(ob) for ob in described)
     target = _point(meta["target"], "target") if meta.get("target") is not None else None
-    return RunLog(
+    return Replay(
         t=t,
         q=q,
         ee_pos=ee_pos,

@@ -25,7 +25,7 @@ from pinocchio.visualize.meshcat_visualizer import Cone, hasMeshFileInfo
 
 from wbc.robot import Robot
 from wbc.viz.geometry import HIDDEN_SCALE, ArrowStyle, force_color, segment_transform
-from wbc.viz.runlog import RunLog
+from wbc.viz.runlog import Replay
 
 ROOT = "wbc"
 ROBOT = f"{ROOT}/robot"
@@ -98,7 +98,7 @@ FRAMING_POSES = 60
 GRID = "/Grid"
 
 
-def run_points(robot: Robot, log: RunLog, ee_positions: np.ndarray) -> np.ndarray:
+def run_points(robot: Robot, log: Replay, ee_positions: np.ndarray) -> np.ndarray:
     """Every point the view must show: the whole arm at poses spread over the run, the EE
     trace, the obstacles' capsules (radius included) and the target (world, m)."""
     ticks = np.unique(np.linspace(0, len(log.q) - 1, FRAMING_POSES).round().astype(int))
@@ -111,7 +111,7 @@ def run_points(robot: Robot, log: RunLog, ee_positions: np.ndarray) -> np.ndarra
     return np.vstack(points)
 
 
-def scene_offset(robot: Robot, log: RunLog, ee_positions: np.ndarray) -> np.ndarray:
+def scene_offset(robot: Robot, log: Replay, ee_positions: np.ndarray) -> np.ndarray:
     """Translation putting the centre of the run's bounding box at the origin.
 
     All three axes: Meshcat's orbit camera looks at the origin, so a tall arm (the Panda
@@ -131,7 +131,7 @@ def robot_joint_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
 FRAMING_MARGIN = 1.25
 
 
-def camera_position(robot: Robot, log: RunLog, ee_positions: np.ndarray, offset: np.ndarray):
+def camera_position(robot: Robot, log: Replay, ee_positions: np.ndarray, offset: np.ndarray):
     """Camera position in Meshcat's camera frame (Three.js ``y`` up) that frames the run.
 
     Planar arms are seen from above and a little in front, spatial arms from a front corner;
@@ -149,7 +149,7 @@ def camera_position(robot: Robot, log: RunLog, ee_positions: np.ndarray, offset:
     return [float(a), float(c), float(-b)]  # Z-up world → Y-up camera frame
 
 
-def ee_positions_of(robot: Robot, log: RunLog) -> np.ndarray:
+def ee_positions_of(robot: Robot, log: Replay) -> np.ndarray:
     """The logged EE positions, or forward kinematics of ``q`` when the log has none."""
     if log.ee_pos is not None:
         return log.ee_pos
@@ -157,7 +157,7 @@ def ee_positions_of(robot: Robot, log: RunLog) -> np.ndarray:
 
 
 def build_scene(
-    vis: meshcat.Visualizer, robot: Robot, log: RunLog, style: SceneStyle | None = None
+    vis: meshcat.Visualizer, robot: Robot, log: Replay, style: SceneStyle | None = None
 ) -> Scene:
     """Replace the viewer's ``wbc`` tree by the scene of ``log``, posed at its first tick."""
     style = style or SceneStyle()

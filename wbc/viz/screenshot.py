@@ -102,7 +102,7 @@ def colour_mask(rgb: np.ndarray, colour: tuple[float, float, float], hue_tol_deg
 
 
 def main(argv: list[str] | None = None) -> int:
-    from wbc.viz.runlog import load_log
+    from wbc.viz.runlog import load_replay
     from wbc.viz.server import MeshcatServer, write_static_page
     from wbc.viz.view import ViewOptions, show
 
@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     with MeshcatServer() as server, tempfile.TemporaryDirectory() as tmp:
         vis = server.visualizer()
-        show(vis, load_log(args.log), ViewOptions())
+        show(vis, load_replay(args.log), ViewOptions())
         page = write_static_page(vis, Path(tmp) / "view.html")
         args.out.parent.mkdir(parents=True, exist_ok=True)
         screenshot(f"{page.as_uri()}?t={args.t}", args.out)

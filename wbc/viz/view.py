@@ -12,7 +12,7 @@ import meshcat
 
 from wbc.robot import load_robot
 from wbc.viz.animation import PlaybackConfig, build_animation, send_animation
-from wbc.viz.runlog import RunLog, load_log
+from wbc.viz.runlog import Replay, load_replay
 from wbc.viz.scene import Scene, SceneStyle, build_scene
 from wbc.viz.server import MeshcatServer, connect, viewer_url, write_static_page
 
@@ -33,7 +33,7 @@ class ViewOptions:
 
 def show(
     vis: meshcat.Visualizer,
-    log: RunLog,
+    log: Replay,
     options: ViewOptions,
     style: SceneStyle | None = None,
 ) -> Scene:
@@ -65,7 +65,7 @@ def view_log(
     Connects to ``options.zmq_url`` if given, else starts a server on 127.0.0.1. Writes
     ``options.html`` if given; then serves until Ctrl-C when ``options.serve``.
     """
-    log = load_log(log_path, options.robot)
+    log = load_replay(log_path, options.robot)
     server = None if options.zmq_url else MeshcatServer(port=options.port)
     try:
         vis = connect(options.zmq_url) if server is None else server.visualizer()
