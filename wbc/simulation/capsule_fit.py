@@ -84,6 +84,6 @@ def describe_fits(robot: Robot) -> str:
 
 
 if __name__ == "__main__":
-    import wbc
+    from wbc.robot import load_robot
 
-    print(describe_fits(wbc.load_robot("panda")))
+    print(describe_fits(load_robot("panda")))
