@@ -165,3 +165,14 @@ def test_panda_collision_reaction_lowers_the_peak_in_both_plants(kind):
         peaks[name] = collision.run_metrics(arrays)["peak_force"]
     assert peaks["no_reaction"] > 40.0  # a real strike under gravity, on fitted capsules
     assert peaks["reaction_2"] < 0.5 * peaks["no_reaction"]
+
+
+def test_contact_free_scenarios_print_the_same_table_on_both_plants(tmp_path, capsys):
+    """``resume`` holds the EE by a spring (the EE-force path) and never touches an obstacle:
+    both plants must print the very same numbers."""
+    tables = {}
+    for kind in ("pinocchio", "mujoco"):
+        assert main(["reproduce", "resume", "--plant", kind, "--quick", "--no-progress",
+                     "--out", str(tmp_path / kind)]) == 0
+        tables[kind] = _table(capsys.readouterr().out)
+    assert tables["pinocchio"] == tables["mujoco"]
