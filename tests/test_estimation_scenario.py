@@ -77,3 +77,22 @@ def test_sensing_is_collision_only_and_ideal_by_default(tmp_path):
               "--out", str(tmp_path)])
     with pytest.raises(ValueError, match="unknown sensing"):
         collision.reproduce(tmp_path, sensing="skin")
+
+
+def test_panda_collision_with_observer_sensing():
+    from wbc.scenarios import collision_panda
+
+    robot = wbc.load_robot("panda")
+    placed = collision_panda.place_forearm(robot)
+    log = collision_panda.simulate_run(robot, placed, "reaction_1", True,
+                                       *collision.REACTION_SETS[0], after_impact=0.12,
+                                       sensing=SensingConfig())
+    arrays = log.arrays()
+    T = len(arrays["t"])
+    assert arrays["estimated_force"].shape == (T, 3) and arrays["detected"].shape == (T,)
+    touching = arrays["contact_force_peak"] > 0
+    assert touching.any() and set(arrays["contact_link"][touching]) == {4}
+    assert arrays["detected"].any()
+    assert set(arrays["estimated_link"][arrays["detected"]]) == {4}
+    rising = arrays["detected"] & ~np.concatenate(([False], arrays["detected"][:-1]))
+    assert not np.any(rising & ~touching)  # no false detection

@@ -87,7 +87,8 @@ def observer_metrics(arrays: dict[str, np.ndarray], tolerance: float = 0.05
     first = int(onset[0])
     after = np.flatnonzero(detected[first:])
     out["detection_delay"] = float(t[first + after[0]] - t[first]) if after.size else math.nan
-    both = touching & detected
+    # A force felt within the tick but gone at its end has no reported point: skip those.
+    both = touching & detected & np.all(np.isfinite(arrays["contact_point"]), axis=1)
     out["ticks_in_contact"] = int(touching.sum())
     out["ticks_detected_in_contact"] = int(both.sum())
     if both.any():
@@ -96,7 +97,8 @@ def observer_metrics(arrays: dict[str, np.ndarray], tolerance: float = 0.05
                                    axis=1)
         force_err = np.linalg.norm(arrays["estimated_force"][both] - arrays["contact_force"][both],
                                    axis=1)
-        out["point_error_median"] = float(np.median(point_err))
+        out["point_error_median"] = float(np.nanmedian(point_err)) if np.isfinite(
+            point_err).any() else math.nan
         out["force_error_median"] = float(np.median(force_err))
         k = int(np.argmax(np.where(both, peak, -1.0)))
         out["point_error_at_peak"] = float(np.linalg.norm(

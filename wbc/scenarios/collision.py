@@ -298,8 +298,14 @@ def reproduce(
     """
     if sensing not in ("ideal", "observer"):
         raise ValueError(f"unknown sensing {sensing!r}: use ideal or observer")
+    if robot_name == "panda" and sensing == "observer":
+        # The spatial counterpart, ideal against observer sensing (wbc/scenarios/collision_panda).
+        from wbc.scenarios import collision_panda
+
+        return collision_panda.reproduce(out_dir, method, quick, progress, plant)
     if robot_name != "planar4":
-        raise ValueError("the collision experiment is the paper's planar one: use --robot planar4")
+        raise ValueError("the collision experiment is the paper's planar one: use --robot planar4"
+                         " (or --robot panda --sensing observer for its Panda counterpart)")
     robot = wbc.load_robot(robot_name)
     setup = collision_setup(robot, method, plant)
     after = 0.5 if quick else AFTER_IMPACT
