@@ -77,3 +77,4 @@ def test_sensing_is_collision_only_and_ideal_by_default(tmp_path):
               "--out", str(tmp_path)])
     with pytest.raises(ValueError, match="unknown sensing"):
         collision.reproduce(tmp_path, sensing="skin")
+
