@@ -108,8 +108,9 @@ def test_view_a_file_that_is_not_a_run_log(capsys, a_file: Path, tmp_path: Path)
     _fails_with_one_line(capsys, ["view", str(a_file), "--no-open"], "is not a run log")
     fake = tmp_path / "fake.npz"
     fake.write_bytes(b"\x80\x04 pickled?")
-    _fails_with_one_line(capsys, ["view", str(fake), "--no-open"],
-                         "is not a wbc run log")
+    _fails_with_one_line(capsys, ["view", str(fake), "--no-open"], "is not a run log (.npz)")
+    fake.write_bytes(b"PK\x03\x04 not really a zip")
+    _fails_with_one_line(capsys, ["view", str(fake), "--no-open"], "is not a run log (.npz)")
 
 
 def test_unknown_scenario_is_one_line(capsys):

@@ -81,3 +81,4 @@ def test_sensing_is_collision_only_and_ideal_by_default(tmp_path, capsys):
     assert not out.exists()
     with pytest.raises(ValueError, match="unknown sensing"):
         collision.reproduce(tmp_path, sensing="skin")
+
