@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.safety.limiter import PowerForceLimitReport
 from wbc.solvers.problem import SafetyResult
 
 
@@ -52,6 +53,8 @@ class Command:
         goal_error: ``p − p_d`` (autonomous; zeros in cooperative mode).
         contacts: the active contact admittances.
         solve: the safety-priority solve result.
+        power_force_limit: what power-and-force limiting did (which point's limit bound, by
+            how much, the task scale), ``None`` when the option is off.
     """
 
     qdot: np.ndarray
@@ -69,3 +72,4 @@ class Command:
     goal_error: np.ndarray
     contacts: tuple[ContactState, ...]
     solve: SafetyResult
+    power_force_limit: PowerForceLimitReport | None = None

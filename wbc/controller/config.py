@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from wbc.safety.pfl_config import PowerForceLimitingConfig
+
 PerAxis = float | tuple[float, ...]
 
 
@@ -143,6 +145,10 @@ class ControllerConfig:
         joint_limits: pass URDF velocity limits and position limits over one period as bounds.
         cooperative: cooperative-motion parameters.
         contact_release: contact onset/release rule.
+        power_force_limiting: ISO/TS 15066 power-and-force limiting (``None`` = off): the EE
+            task is scaled so that every monitored point stays under the speed limit of its
+            body region at the robot's effective mass there (``docs/iso15066.md``); the
+            contact reaction is never scaled. Every method, closed form or QP.
     """
 
     period: float = 1e-3
@@ -164,6 +170,7 @@ class ControllerConfig:
     joint_limits: bool = True
     cooperative: CooperativeConfig = field(default_factory=CooperativeConfig)
     contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
+    power_force_limiting: PowerForceLimitingConfig | None = None
 
     def __post_init__(self) -> None:
         names = ("period", "v_max", "omega_max", "zeta", "cap_distance", "angular_cap_distance")
@@ -186,3 +193,6 @@ class ControllerConfig:
             raise ValueError("cooperative must be a CooperativeConfig")
         if not isinstance(self.contact_release, ContactReleaseConfig):
             raise ValueError("contact_release must be a ContactReleaseConfig")
+        pfl = self.power_force_limiting
+        if pfl is not None and not isinstance(pfl, PowerForceLimitingConfig):
+            raise ValueError("power_force_limiting must be a PowerForceLimitingConfig or None")

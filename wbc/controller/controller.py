@@ -40,6 +40,7 @@ from wbc.controller.contact import Contact
 from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.parameters import AxisParameters, joint_bounds
 from wbc.robot import Robot
+from wbc.safety.limiter import PowerForceLimiter
 from wbc.solvers import SafetyProblem, make_solver
 from wbc.solvers.problem import DEFAULT_REGULARIZATION, ContactRows
 
@@ -95,6 +96,9 @@ class UnifiedController:
         self._euler = cfg.discretization == "euler"
         self._vel_lo, self._vel_hi, self._pos_lo, self._pos_hi = joint_bounds(robot)
         self._solver = make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
+        pfl = cfg.power_force_limiting
+        #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
+        self.power_force_limiter = None if pfl is None else PowerForceLimiter(robot, pfl)
         self._eps = (
             DEFAULT_REGULARIZATION if cfg.regularization is None else float(cfg.regularization)
         )
@@ -254,14 +258,30 @@ class UnifiedController:
         problem = SafetyProblem.trusted(
             J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper
         )
-        result = self._solver.solve(problem)
+        limiter, pfl = self.power_force_limiter, None
+        if limiter is None:
+            result = self._solver.solve(problem)
+        else:
+            # Power-and-force limiting scales the task only (never the reaction); the EE
+            # state keeps the scaled velocity, so that it does not wind up while held.
+            def solve_scaled(scale: float):
+                if scale == 1.0:
+                    return self._solver.solve(problem)
+                return self._solver.solve(SafetyProblem.trusted(
+                    J, scale * velocity, problem_contacts, rows, rhs, self._eps, lower, upper
+                ))  # fmt: skip
+
+            result, pfl, scale = limiter.limit(q, solve_scaled)
+            if scale < 1.0:
+                velocity = scale * velocity
+                self._velocity = velocity
         return Command(
             qdot=result.qdot, mode=mode, ee_velocity=velocity.copy(), heaviside=int(autonomous),
             delta=delta, damping=np.array(damping), intention_damping=c_vi.copy(),
             reference_damping=c_ref, critical_damping=critical.copy(),
             stability_damping=stable.copy(), stiffness=np.array(stiffness),
             human_stiffness=human.copy(), goal_error=np.array(error), contacts=states,
-            solve=result,
+            solve=result, power_force_limit=pfl,
         )
 
     # ------------------------------------------------------------------ helpers

@@ -1,0 +1,301 @@
+"""Power-and-force limiting in the controller's tick: scale the EE task, never the reaction.
+
+Each monitored point ``p`` (:class:`~wbc.safety.pfl_config.MonitoredPoint`) has the speed
+limit ``v_max = F_max / √(μ k)`` of its body region at the robot's effective mass there
+(``docs/iso15066.md``). Its speed under a command ``q̇`` is measured as
+
+* along the direction ``u`` toward the person when it is known: the approach speed
+  ``uᵀ v`` (``v = J_p q̇``) must stay under ``v_max`` at the effective mass ``m_u`` along
+  ``u``, i.e. the ratio ``r = uᵀ v / v_max(u) ≤ 1``;
+* in every direction when it is not: ``uᵀ v ≤ v_max(u)`` for every unit ``u``. With
+  ``W = J_p M⁻¹ J_pᵀ`` and ``A = I/m_H + W`` the reduced mass along ``u`` is
+  ``μ(u) = 1/(uᵀ A u)``, so the condition reads ``(uᵀ v)² ≤ (F²/k) uᵀ A u`` for all ``u``;
+  its worst ``u`` (Cauchy–Schwarz) gives the exact equivalent
+  ``r² = (k/F²) vᵀ A⁻¹ v ≤ 1``: the kinetic energy of ``v`` with the reduced operational
+  inertia ``A⁻¹`` must stay under the energy ``F²/(2k)`` the body region tolerates.
+  ``A`` is a 3 × 3 positive definite matrix (solved by its Cholesky factor), even where the
+  point cannot move along some direction (``W`` singular).
+
+The speed reported for a point is ``uᵀ v`` or ``‖v‖``, its limit that speed divided by
+``r``: the limit along its current direction of motion.
+
+The safety-priority solve is linear in the task velocity while no joint bound switches, so
+``J_p q̇(s) = a + s b`` for the task scaled by ``s`` (``a``: the reaction alone, ``s = 0``;
+``a + b``: the full task). The limiter solves at ``s = 1``; if a point is over its limit it
+solves at ``s = 0``, takes the largest ``s ∈ [0, 1]`` that keeps every point at or under
+its limit (``r`` is linear, or ``r²`` quadratic, in ``s``), solves once more and checks. If
+a bound made the solve non-linear it bisects on ``s``. The reaction (``s = 0``) is never
+slowed: where it alone exceeds a limit, the task may only not add to it (the allowed ratio
+is raised to the reaction's own there), and the report says so.
+
+Every method (closed forms and QPs) is limited this way: by scaling the task, never by an
+inequality row that could outrank the contact reaction.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_triangular
+
+from wbc.robot import Robot
+from wbc.safety.body_model import body_region
+from wbc.safety.effective_mass import (
+    MOBILITY_TOLERANCE,
+    mobility,
+    point_linear_jacobian,
+    speed_limit,
+)
+from wbc.safety.pfl_config import PowerForceLimitingConfig
+from wbc.solvers.problem import SafetyResult
+
+#: Speeds may exceed a limit by this much (m/s) before it counts as broken (round-off).
+SPEED_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class PointSpeedLimit:
+    """One monitored point this tick: where it is and how fast it may go.
+
+    ``ratio(q̇) ≤ 1`` is the limit (module docstring): with a known direction
+    ``r = uᵀ v / v_max(u)``, else ``r = ‖factor_inv L⁻¹ v‖`` with ``L Lᵀ = A = I/m_H + W``
+    and ``factor_inv = √k / (speed_factor F_max)``.
+    """
+
+    link: int
+    point: np.ndarray  # world (m)
+    region: str
+    direction: np.ndarray | None  # world unit vector toward the person, None = unknown
+    jacobian: np.ndarray  # 3 × n, world axes
+    mobility: np.ndarray  # W = J_p M⁻¹ J_pᵀ (3 × 3, 1/kg)
+    directional_limit: float  # v_max along direction (m/s); nan when unknown
+    cholesky: np.ndarray | None  # L of A (unknown direction)
+    factor_inv: float  # √k / (speed_factor F_max), s/m per √kg
+
+    def transform(self, v: np.ndarray) -> np.ndarray:
+        """The vector whose norm (or signed value, known direction) is the ratio ``r``."""
+        if self.direction is not None:
+            return np.array([float(self.direction @ v) / self.directional_limit])
+        return self.factor_inv * solve_triangular(self.cholesky, v, lower=True)
+
+    def ratio(self, qdot: np.ndarray) -> float:
+        """``r`` of a joint velocity: ≤ 1 holds the limit."""
+        t = self.transform(self.jacobian @ qdot)
+        return float(t[0]) if self.direction is not None else float(np.linalg.norm(t))
+
+    def speed(self, qdot: np.ndarray) -> float:
+        """Approach speed along ``direction``, or the full speed when it is unknown (m/s)."""
+        v = self.jacobian @ qdot
+        return float(self.direction @ v) if self.direction is not None else float(
+            np.linalg.norm(v))
+
+    def limit_along(self, qdot: np.ndarray) -> float:
+        """The speed limit along the point's direction of motion under ``qdot`` (m/s)."""
+        if self.direction is not None:
+            return self.directional_limit
+        r = self.ratio(qdot)
+        return self.speed(qdot) / r if r > 0.0 else math.nan
+
+    def effective_mass(self, qdot: np.ndarray) -> float:
+        """``m_u`` along ``direction``, or along the direction of motion when unknown (kg)."""
+        if self.direction is not None:
+            u = self.direction
+        else:
+            v = self.jacobian @ qdot
+            norm = float(np.linalg.norm(v))
+            if norm == 0.0:
+                return math.nan
+            u = v / norm
+        inverse = float(u @ self.mobility @ u)
+        return math.inf if inverse <= MOBILITY_TOLERANCE else 1.0 / inverse
+
+
+@dataclass(frozen=True)
+class PowerForceLimitReport:
+    """What power-and-force limiting did this tick (``Command.power_force_limit``).
+
+    Attributes:
+        scale: factor applied to the EE task velocity (1 = not slowed).
+        active: a limit slowed the task this tick.
+        link, region: the point whose limit bound (``None`` when not active).
+        limit: that point's speed limit (m/s).
+        unlimited_speed: its speed with the full task (m/s).
+        speed: its speed after limiting (m/s).
+        excess: ``unlimited_speed − limit`` (m/s): by how much the full task was over.
+        effective_mass: the robot's effective mass at that point (kg).
+        reaction_over_limit: the contact reaction alone exceeds some point's limit; it was
+            not slowed (priority) and the task was kept from adding to it.
+        limits, speeds: every monitored point's limit (along its direction of motion under the
+            full task; ``nan`` for a point at rest) and final speed (m/s), in order.
+    """
+
+    scale: float
+    active: bool
+    link: int | None
+    region: str | None
+    limit: float
+    unlimited_speed: float
+    speed: float
+    excess: float
+    effective_mass: float
+    reaction_over_limit: bool
+    limits: tuple[float, ...]
+    speeds: tuple[float, ...]
+
+
+class PowerForceLimiter:
+    """Holds every monitored point of ``robot`` under its ISO/TS 15066 speed limit."""
+
+    def __init__(self, robot: Robot, config: PowerForceLimitingConfig) -> None:
+        self.robot, self.config = robot, config
+        self._data = robot.model.createData()  # CRBA/Cholesky here, not in robot.data
+        points = config.points
+        specs = []
+        if not points:
+            specs = [(i, None, config.default_region, None) for i in range(1, robot.nv + 1)]
+        for p in points:
+            offset = None if p.offset is None else np.array(p.offset)
+            direction = None if p.direction is None else np.array(p.direction)
+            specs.append((robot.link_index(p.link), offset, p.region or config.default_region,
+                          direction))
+        self._links = [s[0] for s in specs]
+        self._offsets = [s[1] for s in specs]
+        self._regions = [body_region(s[2]).name for s in specs]
+        self._directions: list[np.ndarray | None] = [s[3] for s in specs]
+
+    @property
+    def links(self) -> tuple[int, ...]:
+        return tuple(self._links)
+
+    def set_direction(self, link: int | str, direction: np.ndarray | None) -> None:
+        """Set (or forget, ``None``) the world direction toward the person of ``link``'s points."""
+        index = self.robot.link_index(link)
+        if index not in self._links:
+            raise ValueError(f"link {link!r} is not monitored (monitored: {self._links})")
+        u = None
+        if direction is not None:
+            u = np.asarray(direction, dtype=float)
+            norm = float(np.linalg.norm(u)) if u.shape == (3,) else 0.0
+            if not (math.isfinite(norm) and norm > 0.0):
+                raise ValueError(f"direction must be a finite non-zero 3-vector, got {direction!r}")
+            u = u / norm
+        for k, lk in enumerate(self._links):
+            if lk == index:
+                self._directions[k] = u
+
+    def point_limits(self, q: np.ndarray) -> tuple[PointSpeedLimit, ...]:
+        """Every monitored point's Jacobian, effective mass and speed limit at ``q``."""
+        robot, model = self.robot, self.robot.model
+        robot.update(q)
+        points, jacobians = [], []
+        for link, offset in zip(self._links, self._offsets, strict=True):
+            p = robot.equivalent_point(link) if offset is None else robot.data.oMi[link].act(offset)
+            points.append(p)
+            jacobians.append(point_linear_jacobian(model, robot.data, link, p))
+        W = mobility(model, self._data, q, np.vstack(jacobians))
+        cfg = self.config
+        out = []
+        for k, (link, p, J) in enumerate(zip(self._links, points, jacobians, strict=True)):
+            block = W[3 * k:3 * k + 3, 3 * k:3 * k + 3]
+            body = body_region(self._regions[k])
+            force = cfg.speed_factor * body.force_limit(cfg.contact)
+            u = self._directions[k]
+            if u is None:
+                directional, chol = math.nan, np.linalg.cholesky(
+                    np.eye(3) / body.human_mass + block)
+            else:
+                inverse = float(u @ block @ u)
+                mass = math.inf if inverse <= MOBILITY_TOLERANCE else 1.0 / inverse
+                directional = cfg.speed_factor * speed_limit(body, mass, cfg.contact)
+                chol = None
+            out.append(PointSpeedLimit(
+                link, p, body.name, u, J, block, directional, chol,
+                math.sqrt(body.stiffness) / force,
+            ))  # fmt: skip
+        return tuple(out)
+
+    def limit(
+        self, q: np.ndarray, solve: Callable[[float], SafetyResult]
+    ) -> tuple[SafetyResult, PowerForceLimitReport, float]:
+        """Solve with the task scaled so that every monitored point holds its limit.
+
+        Args:
+            q: configuration of the tick.
+            solve: ``solve(s)`` = the tick's safety-priority solve with the task times ``s``.
+
+        Returns:
+            the solve result, the report, and the scale ``s`` applied.
+        """
+        limits = self.point_limits(q)
+        full = solve(1.0)
+        if all(p.ratio(full.qdot) <= 1.0 + SPEED_TOLERANCE for p in limits):
+            return full, self._report(limits, 1.0, full, full, None, False), 1.0
+        reaction = solve(0.0)
+        ratios_reaction = [p.ratio(reaction.qdot) for p in limits]
+        allowed = [max(1.0, r) for r in ratios_reaction]
+        over = any(r > 1.0 + SPEED_TOLERANCE for r in ratios_reaction)
+        scales = []
+        for p, c in zip(limits, allowed, strict=True):
+            a = p.transform(p.jacobian @ reaction.qdot)
+            b = p.transform(p.jacobian @ full.qdot) - a
+            scales.append(_largest_scale(p.direction is not None, a, b, c))
+        binding = int(np.argmin(scales))
+        scale = scales[binding]
+
+        def holds(result: SafetyResult) -> bool:
+            return all(p.ratio(result.qdot) <= c + SPEED_TOLERANCE
+                       for p, c in zip(limits, allowed, strict=True))
+
+        result = solve(scale) if scale > 0.0 else reaction
+        if not holds(result):  # a bound switched: the solve is not linear in s
+            lo, hi, result = 0.0, scale, reaction
+            for _ in range(self.config.refine_iterations):
+                mid = 0.5 * (lo + hi)
+                trial = solve(mid)
+                if holds(trial):
+                    lo, result = mid, trial
+                else:
+                    hi = mid
+            scale = lo
+        return result, self._report(limits, scale, result, full, binding, over), scale
+
+    @staticmethod
+    def _report(
+        limits: tuple[PointSpeedLimit, ...], scale: float, result: SafetyResult,
+        full: SafetyResult, binding: int | None, over: bool,
+    ) -> PowerForceLimitReport:
+        speeds = tuple(p.speed(result.qdot) for p in limits)
+        # Limits along each point's direction of motion under the full task.
+        bounds = tuple(p.limit_along(full.qdot) for p in limits)
+        if binding is None:
+            return PowerForceLimitReport(
+                1.0, False, None, None, math.nan, math.nan, math.nan, 0.0, math.nan, False,
+                bounds, speeds,
+            )
+        p = limits[binding]
+        unlimited = p.speed(full.qdot)
+        return PowerForceLimitReport(
+            scale, True, p.link, p.region, bounds[binding], unlimited, speeds[binding],
+            unlimited - bounds[binding], p.effective_mass(full.qdot), over, bounds, speeds,
+        )
+
+
+def _largest_scale(directional: bool, a: np.ndarray, b: np.ndarray, allowed: float) -> float:
+    """Largest ``s ∈ [0, 1]`` with ``r(a + s b) ≤ allowed``, given ``r(a) ≤ allowed``.
+
+    ``r`` is the signed value of the 1-vector (known direction) or the Euclidean norm.
+    """
+    if directional:
+        alpha, beta = float(a[0]), float(b[0])
+        if beta <= 0.0:
+            return 1.0
+        return float(min(1.0, max(0.0, (allowed - alpha) / beta)))
+    aa, ab, bb = float(a @ a), float(a @ b), float(b @ b)
+    if bb <= 0.0:
+        return 1.0
+    # ‖a + s b‖² = allowed²: the larger root (the smaller is ≤ 0 since ‖a‖ ≤ allowed).
+    disc = max(ab * ab - bb * (aa - allowed * allowed), 0.0)
+    return float(min(1.0, max(0.0, (-ab + math.sqrt(disc)) / bb)))
