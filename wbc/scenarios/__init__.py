@@ -17,6 +17,7 @@ SCENARIOS: dict[str, str] = {
     "resume": "resume",
     "cooperative": "cooperative",
     "unified": "unified",
+    "iso15066": "iso15066",
 }
 
 
