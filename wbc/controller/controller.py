@@ -102,7 +102,7 @@ class UnifiedController:
         self._solver = make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
         pfl = cfg.power_force_limiting
         #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
-        self.power_force_limiter = None if pfl is None else PowerForceLimiter(robot, pfl)
+        self.power_force_limiter = None if pfl is None else PowerForceLimiter(self.robot, pfl)
         self._eps = (
             DEFAULT_REGULARIZATION if cfg.regularization is None else float(cfg.regularization)
         )

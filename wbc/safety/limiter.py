@@ -150,8 +150,9 @@ class PowerForceLimiter:
     """Holds every monitored point of ``robot`` under its ISO/TS 15066 speed limit."""
 
     def __init__(self, robot: Robot, config: PowerForceLimitingConfig) -> None:
-        self.robot, self.config = robot, config
-        self._data = robot.model.createData()  # CRBA/Cholesky here, not in robot.data
+        # Own kinematics and dynamics scratch space: the caller's robot.data is never touched.
+        self.robot, self.config = robot.with_own_data(), config
+        self._data = robot.model.createData()  # CRBA/Cholesky
         points = config.points
         specs = []
         if not points:

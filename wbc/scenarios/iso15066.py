@@ -58,11 +58,12 @@ FOREARM_HOLD_DAMPING = 8.0
 #: EE task speed (m/s), the link whose far end meets the forearm, start, goal offset (m).
 SETUPS = {
     "planar4": (2.5, 3, np.array([2.37, 0.75, -0.17, -1.72]), np.array([1.4, 0.0])),
+    "panda": (2.0, 6, np.array([-1.0, 0.3, 0.0, -1.6, 0.0, 1.9, 0.8]), np.array([0.0, 0.9, 0.0])),
 }
 SLOW_DISTANCE = 0.1  # m: the task slows down linearly over this last stretch
 ARRIVAL_TOLERANCE = 2e-3  # m
 PERIOD = 1e-3
-DURATION = 2.5  # s, long enough for the limited run to arrive
+DURATION = 1.7  # s: the limited run arrives, then settles for over 0.5 s
 #: After this long past the force peak, a force is a later contact, not the impact (s).
 QUASI_STATIC_AFTER = 0.1
 #: The quasi-static (clamping) force is the largest force in this last stretch of a run (s).
@@ -337,4 +338,6 @@ def table(summary: dict) -> tuple[TableRow, ...]:
                  f"{_fmt(u['arrival_time'], 3)} / {_fmt(lim['arrival_time'], 3)}"),
         TableRow(f"[{tag}] task slowed: arrival time ratio, least task scale", "—",
                  f"{_fmt(slowed, 2)}×, {_fmt(lim['min_task_scale'], 3)}"),
+        TableRow(f"[{tag}] limited: ticks the reaction alone was over a limit (kept)", "—",
+                 f"{lim['reaction_over_limit_ticks']}"),
     )
