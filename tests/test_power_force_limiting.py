@@ -188,3 +188,11 @@ def test_bad_options_raise(planar4):
     with pytest.raises(ValueError, match="not monitored"):
         _controller(planar4, pfl=PowerForceLimitingConfig(points=(MonitoredPoint(2),))) \
             .power_force_limiter.set_direction(3, [1.0, 0.0, 0.0])
+
+
+def test_the_ee_state_keeps_the_scaled_velocity(planar4):
+    """No wind-up: while the limit holds the task back, the EE state is what was commanded."""
+    controller = _controller(planar4)
+    cmd = controller.step(PLANAR_Q, np.zeros(4), task_velocity=np.array([3.5, 0.0]))
+    assert cmd.power_force_limit.active
+    np.testing.assert_array_equal(controller.ee_velocity_state, cmd.ee_velocity)

@@ -100,9 +100,9 @@ def test_obstacle_cylinder_spans_the_capsule_axis(planar_log):
     ob = planar_log.obstacle
     M = np.array(window.of("set_transform")["/meshcat/wbc/obstacle/0/cylinder"]["matrix"])
     M = M.reshape(4, 4).T  # Meshcat sends column-major
-    np.testing.assert_allclose(M[:3, 3], 0.5 * (ob.p0 + ob.p1), atol=1e-12)
+    np.testing.assert_allclose(M[:3, 3], 0.5 * (ob.a + ob.b), atol=1e-12)
     axis = M[:3, 1]  # the unit cylinder's y axis, scaled to the capsule's length
-    np.testing.assert_allclose(axis, ob.p1 - ob.p0, atol=1e-12)
+    np.testing.assert_allclose(axis, ob.b - ob.a, atol=1e-12)
 
 
 def test_contact_arrow_length_follows_the_logged_force(planar_log):
@@ -194,8 +194,8 @@ def test_contact_point_estimated_on_link2_at_the_forearm(planar_log, tmp_path):
     p = contact_point(robot, log, k)
     np.testing.assert_allclose(p, planar_log.contact_point[k], atol=1e-9)
     ob = log.obstacle
-    axis_point = ob.p0 + np.clip((p - ob.p0) @ (ob.p1 - ob.p0) / np.sum((ob.p1 - ob.p0) ** 2),
-                                 0, 1) * (ob.p1 - ob.p0)
+    axis_point = ob.a + np.clip((p - ob.a) @ (ob.b - ob.a) / np.sum((ob.b - ob.a) ** 2),
+                                 0, 1) * (ob.b - ob.a)
     assert np.linalg.norm(p - axis_point) < FOREARM_RADIUS + LINK_RADIUS
 
 
@@ -273,3 +273,43 @@ def test_view_of_an_unknown_name_is_a_clear_error(capsys):
 
     assert main(["view", "no-such-scenario-or-log"]) == 2
     assert "neither a run log" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["planar4", "panda"])
+def test_camera_frames_the_whole_arm_over_the_whole_run(name):
+    from wbc.viz.scene import CAMERA_FOV_DEG, camera_position, run_points, scene_offset
+
+    robot = load_robot(name)
+    t = np.linspace(0.0, 2.0, 41)
+    sweep = np.outer(np.sin(np.pi * t / 2.0), np.linspace(0.6, -0.6, robot.nv))
+    log = log_from_arrays({"t": t, "q": robot.neutral() + sweep}, {"robot": name})
+    ee = np.array([robot.ee_position(q) for q in log.q])
+    offset = scene_offset(robot, log, ee)
+    cam = np.array(camera_position(robot, log, ee, offset))
+    eye = np.array([cam[0], -cam[2], cam[1]])  # Meshcat's Y-up camera frame → Z-up world
+    # Every joint origin of every pose, seen from the eye, is inside the vertical field of
+    # view around the line of sight to the origin (the orbit target) — with a margin.
+    points = run_points(robot, log, ee) + offset
+    rays = points - eye
+    cosines = rays @ (-eye) / (np.linalg.norm(rays, axis=1) * np.linalg.norm(eye))
+    assert np.degrees(np.arccos(cosines.clip(-1, 1))).max() < 0.9 * CAMERA_FOV_DEG / 2
+    if name == "panda":  # the arm stands ~1 m tall: its height is centred, not kept
+        assert offset[2] < -0.2
+
+
+@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
+def test_view_replays_a_collision_log_from_either_plant(plant, tmp_path):
+    from wbc.scenarios import collision
+
+    robot = load_robot("planar4")
+    setup = collision.collision_setup(robot, plant=plant)
+    path = collision.simulate_run(robot, setup, "no_reaction", False, after_impact=0.05,
+                                  plant_kind=plant).save(tmp_path / "run.npz")
+    log = load_log(path)
+    assert log.meta["plant"] == plant
+    vis, window = recording_visualizer()
+    scene = build_scene(vis, robot, log)
+    send_animation(vis, build_animation(vis, robot, log, scene))
+    assert scene.obstacles == 1
+    scale = tracks_of(window.commands[-1])[("/meshcat/wbc/forces/contact/shaft", ".scale")]
+    assert scale.max() > 0.1  # the contact arrow is drawn once the forearm is hit
