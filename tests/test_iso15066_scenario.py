@@ -17,16 +17,22 @@ TRANSIENT = 320.0  # N, ISO/TS 15066 forearm (Table A.2, x2)
 QUASI_STATIC = 160.0
 
 
-@pytest.fixture(scope="module", params=["planar4", "panda"])
+@pytest.fixture(
+    scope="module",
+    params=[("planar4", "pinocchio"), ("panda", "pinocchio"), ("planar4", "mujoco"),
+            ("panda", "mujoco")],
+    ids=lambda p: f"{p[0]}-{p[1]}",
+)
 def planar_run(request, tmp_path_factory):
-    """One ``wbc reproduce iso15066`` per robot: its output folder and printed table."""
+    """One ``wbc reproduce iso15066`` per robot and plant: its output folder and table."""
+    robot, plant = request.param
     out = tmp_path_factory.mktemp("iso15066")
     buffer = io.StringIO()
     with contextlib.redirect_stdout(buffer):
-        code = main(["reproduce", "iso15066", "--robot", request.param, "--out", str(out),
-                     "--no-progress"])
+        code = main(["reproduce", "iso15066", "--robot", robot, "--plant", plant, "--out",
+                     str(out), "--no-progress"])
     assert code == 0
-    return out / "iso15066" / f"{request.param}-pinocchio", buffer.getvalue()
+    return out / "iso15066" / f"{robot}-{plant}", buffer.getvalue()
 
 
 def test_the_logs_have_the_usual_keys(planar_run):
@@ -34,7 +40,7 @@ def test_the_logs_have_the_usual_keys(planar_run):
     for name in ("unlimited", "limited"):
         arrays, meta = load_log(folder / f"{name}.npz")
         assert set(REQUIRED_KEYS) <= set(arrays)
-        assert meta["run"] == name and meta["plant"] == "pinocchio"
+        assert meta["run"] == name and meta["plant"] == folder.name.split("-")[1]
         assert meta["obstacles"][0]["stiffness"] == pytest.approx(40e3)  # 40 N/mm
         assert meta["obstacles"][0]["mass"] == pytest.approx(2.0)
 

@@ -34,7 +34,7 @@ import numpy as np
 
 import wbc
 from wbc.robot import Robot
-from wbc.safety import BODY_MODEL, effective_mass, predicted_peak_force
+from wbc.safety import BODY_MODEL, effective_mass, predicted_peak_force, reduced_mass
 from wbc.safety.pfl_config import PowerForceLimitingConfig
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
@@ -45,8 +45,11 @@ from wbc.simulation import (
     Obstacle,
     Plant,
     RunLog,
+    SimulatedPlant,
     capsule_contact,
+    make_plant,
 )
+from wbc.simulation.soft_contact import SoftContact
 
 REGION = "forearm_wrist"
 FOREARM = BODY_MODEL[REGION]
@@ -64,6 +67,11 @@ SLOW_DISTANCE = 0.1  # m: the task slows down linearly over this last stretch
 ARRIVAL_TOLERANCE = 2e-3  # m
 PERIOD = 1e-3
 DURATION = 1.7  # s: the limited run arrives, then settles for over 0.5 s
+#: MuJoCo surface: constant impedance ``d`` and the damping ratio (ISO's spring is undamped;
+#: MuJoCo's soft constraint needs some).
+MUJOCO_IMPEDANCE = 0.99
+MUJOCO_DAMPRATIO = 0.05
+PLANT_KINDS = ("pinocchio", "mujoco")
 #: After this long past the force peak, a force is a later contact, not the impact (s).
 QUASI_STATIC_AFTER = 0.1
 #: The quasi-static (clamping) force is the largest force in this last stretch of a run (s).
@@ -180,12 +188,27 @@ def place_forearm(robot: Robot, method: str = "kkt") -> Iso15066Setup:
     raise ValueError(f"no place where link {link} meets the forearm first")
 
 
+def mujoco_surface(setup: Iso15066Setup) -> SoftContact:
+    """MuJoCo's forearm surface: 40 N/mm at the planned impact, lightly damped.
+
+    MuJoCo's contact force is ``≈ d μ (k_ref δ + b_ref δ̇)`` with ``μ`` the effective mass
+    along the normal, here the two-mass reduced mass ``(1/m_H + 1/m_u)⁻¹`` of the rehearsal.
+    With ``solref = (timeconst, dampratio)``, ``d μ k_ref = μ / (d timeconst² dampratio²)``,
+    so ``timeconst = √(μ / (d k)) / dampratio`` gives ``k`` = 40 N/mm at that ``μ``; the
+    stiffness MuJoCo actually gave is measured in the run (``peak_contact``).
+    """
+    d = MUJOCO_IMPEDANCE
+    mu = reduced_mass(FOREARM.human_mass, setup.effective_mass)
+    timeconst = math.sqrt(mu / (d * FOREARM.stiffness)) / MUJOCO_DAMPRATIO
+    return SoftContact(solref=(timeconst, MUJOCO_DAMPRATIO), solimp=(d, d, 0.001, 0.5, 2.0))
+
+
 def forearm_obstacle(setup: Iso15066Setup) -> Obstacle:
     """ISO's predicted forearm: 2 kg, a linear 40 N/mm spring surface, no damping."""
     return Obstacle(
         "forearm", setup.forearm, HuntCrossley(FOREARM.stiffness, exponent=1.0, alpha=0.0),
         mass=FOREARM.human_mass, hold_stiffness=FOREARM_HOLD_STIFFNESS,
-        hold_damping=FOREARM_HOLD_DAMPING,
+        hold_damping=FOREARM_HOLD_DAMPING, soft=mujoco_surface(setup),
     )
 
 
@@ -204,17 +227,19 @@ class _Recorder:
 
 
 def simulate_run(setup: Iso15066Setup, limited: bool, method: str = "kkt",
-                 progress: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
+                 progress: Callable[[int], None] | None = None,
+                 plant_kind: str = "pinocchio") -> dict[str, np.ndarray]:
     """One run; the log's arrays (the usual keys plus ``pfl_scale``, ``pfl_reaction_over``)."""
     robot = setup.robot
     q0 = SETUPS[robot.name][2]
     obstacle = forearm_obstacle(setup)
-    plant = Plant(robot, q0, _start(robot, q0, setup.goal, setup.task_speed, method),
-                  obstacles=[obstacle])
+    plant = make_plant(plant_kind, robot, q0,
+                       _start(robot, q0, setup.goal, setup.task_speed, method),
+                       obstacles=[obstacle])
     recorder = _Recorder(controller(robot, limited, method))
     name = "limited" if limited else "unlimited"
     meta = {
-        "robot": robot.name, "plant": "pinocchio", "scenario": "iso15066", "run": name,
+        "robot": robot.name, "plant": plant_kind, "scenario": "iso15066", "run": name,
         "method": method, "power_force_limiting": limited, "region": REGION,
         "task_speed": setup.task_speed, "goal": setup.goal.tolist(),
         "contact_link": setup.contact_link, "obstacles": [obstacle.to_dict()],
@@ -224,7 +249,7 @@ def simulate_run(setup: Iso15066Setup, limited: bool, method: str = "kkt",
         "impact_time_planned": setup.impact_time,
     }
 
-    def inputs(_t: float, p: Plant) -> dict:
+    def inputs(_t: float, p: SimulatedPlant) -> dict:
         return {"mode": "autonomous", "target": setup.goal,
                 "task_velocity": task_velocity(robot, p.q, setup.goal, setup.task_speed)}
 
@@ -233,6 +258,9 @@ def simulate_run(setup: Iso15066Setup, limited: bool, method: str = "kkt",
     arrays = log.arrays()
     arrays["pfl_scale"] = np.array(recorder.scale)
     arrays["pfl_reaction_over"] = np.array(recorder.reaction_over)
+    peak = getattr(plant, "peak_contact", None)  # MuJoCo: (‖F‖, penetration, t) at the peak
+    if peak is not None and peak[1] > 0.0:
+        arrays["mujoco_peak_stiffness"] = np.array(peak[0] / peak[1])
     return arrays
 
 
@@ -283,22 +311,32 @@ def _fmt(value: float | None, digits: int = 1) -> str:
 
 
 def reproduce(out_dir: Path, robot_name: str = "planar4", method: str = "kkt",
-              quick: bool = False, progress: bool = True) -> ScenarioResult:
-    """Both runs on the Pinocchio plant; logs under ``out_dir/<robot>-pinocchio/``."""
+              quick: bool = False, progress: bool = True,
+              plant: str = "pinocchio") -> ScenarioResult:
+    """Both runs on ``plant``; logs under ``out_dir/<robot>-<plant>/``.
+
+    The forearm is placed from a rehearsal on the Pinocchio plant (the two plants follow the
+    same joint trajectory until a contact).
+    """
     del quick  # the runs are as short as the limited arrival allows
+    if plant not in PLANT_KINDS:
+        raise ValueError(f"unknown plant {plant!r}; choose from {list(PLANT_KINDS)}")
     robot = load(robot_name)
     setup = place_forearm(robot, method)
-    folder = Path(out_dir) / f"{robot_name}-pinocchio"
+    folder = Path(out_dir) / f"{robot_name}-{plant}"
     files, metrics = [], {}
     ticks = 2 * int(round(DURATION / PERIOD))
     with progress_bar(ticks, "iso15066", progress) as advance:
         for limited in (False, True):
             name = "limited" if limited else "unlimited"
-            arrays = simulate_run(setup, limited, method, advance)
+            arrays = simulate_run(setup, limited, method, advance, plant)
             files.append(save(arrays, folder / f"{name}.npz"))
             metrics[name] = run_metrics(arrays, setup.goal, robot.kind == "planar")
+            if "mujoco_peak_stiffness" in arrays:
+                metrics[name]["contact_stiffness_at_peak"] = float(
+                    arrays["mujoco_peak_stiffness"])
     summary = {
-        "robot": robot_name, "plant": "pinocchio", "method": method, "region": REGION,
+        "robot": robot_name, "plant": plant, "method": method, "region": REGION,
         "transient_limit": FOREARM.transient_force,
         "quasi_static_limit": FOREARM.quasi_static_force,
         "forearm_stiffness": FOREARM.stiffness, "forearm_mass": FOREARM.human_mass,
@@ -340,4 +378,10 @@ def table(summary: dict) -> tuple[TableRow, ...]:
                  f"{_fmt(slowed, 2)}×, {_fmt(lim['min_task_scale'], 3)}"),
         TableRow(f"[{tag}] limited: ticks the reaction alone was over a limit (kept)", "—",
                  f"{lim['reaction_over_limit_ticks']}"),
+    ) + tuple(
+        TableRow(f"[{tag}] {run}: MuJoCo's contact stiffness at the peak (N/mm)",
+                 f"{FOREARM.stiffness / 1e3:g} (ISO forearm)",
+                 _fmt(summary["runs"][run]["contact_stiffness_at_peak"] / 1e3))
+        for run in ("unlimited", "limited")
+        if "contact_stiffness_at_peak" in summary["runs"][run]
     )

@@ -60,6 +60,9 @@ def add_obstacle(spec: mujoco.MjSpec, obstacle: Obstacle, index: int) -> str:
         body.mass = float(obstacle.mass)
         body.inertia = [0.4 * obstacle.mass * r * r] * 3  # slides only: rotation never excited
         body.explicitinertial = True
+        # Held by the subject: like the Pinocchio plant's obstacles, it does not fall (its
+        # weight is carried by the hold, not by the arm it touches).
+        body.gravcomp = 1.0
         for axis_name, axis in zip("xyz", np.eye(3), strict=True):
             body.add_joint(name=f"{name}_slide_{axis_name}", type=mujoco.mjtJoint.mjJNT_SLIDE,
                            axis=axis, stiffness=[obstacle.hold_stiffness, 0.0, 0.0],
