@@ -35,7 +35,7 @@ from wbc.controller.parameters import AxisParameters, ee_parameters, joint_bound
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
 from wbc.safety.limiter import PowerForceLimiter
-from wbc.solvers import SafetyProblem, make_solver
+from wbc.solvers import SafetyProblem, SafetySolver, make_solver
 from wbc.solvers.problem import DEFAULT_REGULARIZATION, ContactRows
 
 MODES = ("cooperative", "autonomous")
@@ -133,6 +133,11 @@ class UnifiedController:
     def active_contacts(self) -> tuple[int, ...]:
         return tuple(self._contacts)
 
+    @property
+    def solver(self) -> SafetySolver:
+        """The safety-priority solver this controller holds (built once, from the config)."""
+        return self._solver
+
     # ------------------------------------------------------------------ tick
     def step(
         self,
@@ -185,6 +190,7 @@ class UnifiedController:
             J[:, self._held_list] = 0.0
         latched = self._latched
         if autonomous:
+            assert goal is not None  # parsed above: autonomous mode requires a target
             placement = robot.ee_placement()
             same_goal = goal is self._goal or goal.same_as(self._goal)
             if m == 6 and goal.rotation is None and not (same_goal and latched is not None):
@@ -413,13 +419,13 @@ def _contact_sequence(contacts: object) -> Sequence[Contact]:
         raise ValueError(
             f"contacts must be a sequence of wbc.Contact, got {type(contacts).__name__}"
         )
-    return tuple(contacts)  # type: ignore[arg-type]
+    return tuple(contacts)
 
 
 def _snapshot(target: object) -> object:
     """The values of an array or SE3 target (to tell an unchanged goal cheaply), else None.
 
-    An SE3 snapshot is a copy, compared with Pinocchio's exact ``==`` (~0.1 µs).
+    An SE3 snapshot is a copy, compared with Pinocchio's exact ``==`` (cheap: benchmarks/README.md).
     """
     if isinstance(target, np.ndarray):
         return target.tolist()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from wbc.errors import ConfigError
 from wbc.safety.body_model import DEFAULT_REGION, body_region
 
 
@@ -18,13 +19,20 @@ def _unit3(name: str, value: tuple[float, ...] | None) -> tuple[float, float, fl
     try:
         items = tuple(float(v) for v in value)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a 3-vector, got {value!r}") from exc
+        raise ConfigError(f"{name} must be a 3-vector, got {value!r}") from exc
     if len(items) != 3 or not all(math.isfinite(v) for v in items):
-        raise ValueError(f"{name} must be a finite 3-vector, got {value!r}")
+        raise ConfigError(f"{name} must be a finite 3-vector, got {value!r}")
     norm = math.sqrt(sum(v * v for v in items))
     if norm == 0.0:
-        raise ValueError(f"{name} must be non-zero")
+        raise ConfigError(f"{name} must be non-zero")
     return (items[0] / norm, items[1] / norm, items[2] / norm)
+
+
+def _known_region(region: str) -> None:
+    try:
+        body_region(region)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
 
 
 @dataclass(frozen=True)
@@ -49,14 +57,14 @@ class MonitoredPoint:
 
     def __post_init__(self) -> None:
         if isinstance(self.link, bool) or not isinstance(self.link, (int, str)):
-            raise ValueError(f"link must be an int index or a link name, got {self.link!r}")
+            raise ConfigError(f"link must be an int index or a link name, got {self.link!r}")
         if self.offset is not None:
             offset = tuple(float(v) for v in self.offset)
             if len(offset) != 3 or not all(math.isfinite(v) for v in offset):
-                raise ValueError(f"offset must be a finite 3-vector, got {self.offset!r}")
+                raise ConfigError(f"offset must be a finite 3-vector, got {self.offset!r}")
             object.__setattr__(self, "offset", offset)
         if self.region is not None:
-            body_region(self.region)
+            _known_region(self.region)
         object.__setattr__(self, "direction", _unit3("direction", self.direction))
 
 
@@ -91,11 +99,12 @@ class PowerForceLimitingConfig:
         if not isinstance(self.points, tuple) or not all(
             isinstance(p, MonitoredPoint) for p in self.points
         ):
-            raise ValueError("points must be a tuple of MonitoredPoint")
-        body_region(self.default_region)
+            raise ConfigError("points must be a tuple of MonitoredPoint")
+        _known_region(self.default_region)
         if self.contact not in ("transient", "quasi_static"):
-            raise ValueError(f"contact must be 'transient' or 'quasi_static', got {self.contact!r}")
+            raise ConfigError(
+                f"contact must be 'transient' or 'quasi_static', got {self.contact!r}")
         if not (math.isfinite(self.speed_factor) and 0.0 < self.speed_factor <= 1.0):
-            raise ValueError(f"speed_factor must be in (0, 1], got {self.speed_factor}")
+            raise ConfigError(f"speed_factor must be in (0, 1], got {self.speed_factor}")
         if not isinstance(self.refine_iterations, int) or self.refine_iterations < 0:
-            raise ValueError(f"refine_iterations must be an int ≥ 0, got {self.refine_iterations}")
+            raise ConfigError(f"refine_iterations must be an int ≥ 0, got {self.refine_iterations}")
