@@ -106,13 +106,17 @@ class ContactEstimator:
     Args:
         robot: the arm (its nominal model; the estimator keeps its own Pinocchio data).
         config: settings; default :class:`EstimatorConfig`.
+        geometry: the link capsules to identify contacts on (e.g. the plant's
+            ``PlantConfig.link_geometry(robot)`` when they are fitted to meshes); default the
+            joint-to-joint capsules of radius ``config.link_radius``.
 
     Raises:
         ValueError: a non-serial kinematic tree, missing thresholds for a robot without
             calibrated defaults, or invalid settings.
     """
 
-    def __init__(self, robot: Robot, config: EstimatorConfig | None = None) -> None:
+    def __init__(self, robot: Robot, config: EstimatorConfig | None = None,
+                 geometry: LinkGeometry | None = None) -> None:
         self.robot = robot
         self.config = cfg = config or EstimatorConfig()
         model = robot.model
@@ -141,7 +145,7 @@ class ContactEstimator:
             )
         eps = np.broadcast_to(np.asarray(eps, dtype=float), (robot.nv,)).copy()
         self.detector = ContactDetector(eps, cfg.release_ratio)
-        self.geometry = LinkGeometry(robot, cfg.link_radius)
+        self.geometry = geometry if geometry is not None else LinkGeometry(robot, cfg.link_radius)
         self.model = model
         self.data = model.createData()
         self._ee = model.getFrameId(robot.ee_frame)

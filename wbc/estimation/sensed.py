@@ -28,6 +28,7 @@ from wbc.contact import Contact
 from wbc.estimation.estimator import ContactEstimate, ContactEstimator, EstimatorConfig
 from wbc.estimation.sensing import NOISE_STD, ModelMismatch, TorqueNoise
 from wbc.robot import Robot
+from wbc.simulation.geometry import LinkGeometry
 
 
 @dataclass(frozen=True)
@@ -75,13 +76,17 @@ class ObserverSensing:
     Args:
         robot: the arm as the plant simulates it.
         config: the sensing set-up.
+        geometry: the link capsules the estimator identifies on (the plant's, when they are
+            not the default joint-to-joint ones).
     """
 
-    def __init__(self, robot: Robot, config: SensingConfig | None = None) -> None:
+    def __init__(self, robot: Robot, config: SensingConfig | None = None,
+                 geometry: LinkGeometry | None = None) -> None:
         self.config = cfg = config or SensingConfig()
         est_cfg = replace(cfg.estimator, viscous=cfg.believed_viscous,
                           coulomb=cfg.believed_coulomb)
-        self.estimator = ContactEstimator(believed_robot(robot, cfg.mass_error), est_cfg)
+        self.estimator = ContactEstimator(believed_robot(robot, cfg.mass_error), est_cfg,
+                                          geometry)
         self.noise = TorqueNoise(std=cfg.noise_std, seed=cfg.seed)
         self._wrist = np.random.default_rng(cfg.seed + 1)
         self.estimate: ContactEstimate | None = None

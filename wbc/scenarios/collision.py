@@ -264,7 +264,7 @@ def simulate_run(
     observer = None
     if sensing is not None:
         meta["observer"] = sensing.describe()
-        observer = ObserverSensing(robot, sensing)
+        observer = ObserverSensing(robot, sensing, plant_config.link_geometry(robot))
     loop = LoopConfig(duration=setup.impact_time + after_impact)
     return run_loop(robot, controller, plant, loop, _inputs, meta, progress, sensing=observer)
 
