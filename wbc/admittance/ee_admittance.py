@@ -156,6 +156,13 @@ class EEAdmittance:
         """The velocity state ``ṗ`` (not a copy: read only)."""
         return self._velocity
 
+    def hold_velocity(self, velocity: np.ndarray) -> None:
+        """A later stage slowed the task (power-and-force limiting): keep what was commanded.
+
+        The state takes the scaled velocity, so that it does not wind up while held back.
+        """
+        self._velocity = np.array(velocity, dtype=float)
+
     # ------------------------------------------------------------------ rollback
     def snapshot(self) -> tuple[object, ...]:
         """Everything :meth:`step` changes, to undo a rejected tick (:meth:`restore`)."""

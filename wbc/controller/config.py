@@ -15,7 +15,7 @@ scaled by ``inertia / mass`` so that their time constants match the linear axes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any
 
 import numpy as np
@@ -27,6 +27,7 @@ from wbc.admittance.contact import (
 )
 from wbc.defaults import DEFAULT_PERIOD  # also importable from here (the scenarios do)
 from wbc.errors import ConfigError
+from wbc.safety.pfl_config import PowerForceLimitingConfig
 
 PerAxis = float | tuple[float, ...]
 
@@ -83,6 +84,8 @@ def _coerce(where: str, kind: str, value: Any) -> Any:
         if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
             raise ConfigError(f"{where} must be a table (dict) with string keys, got {value!r}")
         return dict(value)
+    if kind == "PowerForceLimitingConfig | None":
+        return _pfl(where, value)
     nested = _NESTED.get(kind)
     if nested is not None:
         if isinstance(value, dict):
@@ -91,6 +94,26 @@ def _coerce(where: str, kind: str, value: Any) -> Any:
             raise ConfigError(f"{where} must be a {kind} or a dict, got {type(value).__name__}")
         return value
     raise TypeError(f"no rule for {where}: {kind}")  # a new field type: add a rule above
+
+
+def _pfl(where: str, value: Any) -> Any:
+    """``power_force_limiting``: None, a PowerForceLimitingConfig, or its fields as a dict."""
+    if value is None or isinstance(value, PowerForceLimitingConfig):
+        return value
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where} must be a PowerForceLimitingConfig, a dict or None, "
+                          f"got {type(value).__name__}")
+    from wbc.safety.pfl_config import MonitoredPoint
+
+    fields_ = dict(value)
+    points = fields_.get("points", ())
+    if isinstance(points, (list, tuple)):
+        fields_["points"] = tuple(MonitoredPoint(**p) if isinstance(p, dict) else p
+                                  for p in points)
+    try:
+        return PowerForceLimitingConfig(**fields_)
+    except TypeError as err:
+        raise ConfigError(f"{where}: {err}") from None
 
 
 def normalise_fields(config: Any, prefix: str = "") -> None:
@@ -111,6 +134,8 @@ def _to_plain(value: Any) -> Any:
         return {k: _to_plain(v) for k, v in value.items()}
     if hasattr(value, "to_dict"):
         return value.to_dict()
+    if is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _to_plain(getattr(value, f.name)) for f in fields(value)}
     return value
 
 
@@ -291,6 +316,10 @@ class ControllerConfig(_DictIO):
         joint_limits: pass URDF velocity limits and position limits over one period as bounds.
         cooperative: cooperative-motion parameters.
         contact_release: contact onset/release rule.
+        power_force_limiting: ISO/TS 15066 power-and-force limiting (``None`` = off): the EE
+            task is scaled so that every monitored point stays under the speed limit of its
+            body region at the robot's effective mass there (``docs/iso15066.md``); the
+            contact reaction is never scaled. Every method, closed form or QP.
     """
 
     period: float = DEFAULT_PERIOD
@@ -312,6 +341,7 @@ class ControllerConfig(_DictIO):
     joint_limits: bool = True
     cooperative: CooperativeConfig = field(default_factory=CooperativeConfig)
     contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
+    power_force_limiting: PowerForceLimitingConfig | None = None
 
     def __post_init__(self) -> None:
         normalise_fields(self)
@@ -335,6 +365,9 @@ class ControllerConfig(_DictIO):
             raise ConfigError("cooperative must be a CooperativeConfig")
         if not isinstance(self.contact_release, ContactReleaseConfig):
             raise ConfigError("contact_release must be a ContactReleaseConfig")
+        pfl = self.power_force_limiting
+        if pfl is not None and not isinstance(pfl, PowerForceLimitingConfig):
+            raise ConfigError("power_force_limiting must be a PowerForceLimitingConfig or None")
 
 
 _NESTED: dict[str, type[Any]] = {

@@ -36,6 +36,7 @@ from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.parameters import AxisParameters, ee_parameters, joint_bounds
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
+from wbc.safety.limiter import PowerForceLimiter
 from wbc.solvers import SafetyProblem, SafetySolver, make_solver
 from wbc.solvers.problem import DEFAULT_REGULARIZATION, ContactRows
 
@@ -107,6 +108,9 @@ class UnifiedController:
         self._held = held_joints(robot.model, mimic_followers(robot.urdf_path))[0]
         self._held_list = self._held.tolist()
         self._solver = make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
+        pfl = cfg.power_force_limiting
+        #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
+        self.power_force_limiter = None if pfl is None else PowerForceLimiter(self.robot, pfl)
         self._eps = (
             DEFAULT_REGULARIZATION if cfg.regularization is None else float(cfg.regularization)
         )
@@ -307,14 +311,30 @@ class UnifiedController:
         problem = SafetyProblem.trusted(
             J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper
         )
-        result = self._solver.solve(problem)
+        limiter, pfl = self.power_force_limiter, None
+        if limiter is None:
+            result = self._solver.solve(problem)
+        else:
+            # Power-and-force limiting scales the task only (never the reaction); the EE
+            # state keeps the scaled velocity, so that it does not wind up while held.
+            def solve_scaled(scale: float):
+                if scale == 1.0:
+                    return self._solver.solve(problem)
+                return self._solver.solve(SafetyProblem.trusted(
+                    J, scale * velocity, problem_contacts, rows, rhs, self._eps, lower, upper
+                ))  # fmt: skip
+
+            result, pfl, scale = limiter.limit(q, solve_scaled)
+            if scale < 1.0:
+                velocity = scale * velocity
+                self._ee.hold_velocity(velocity)
         return Command(
             qdot=result.qdot, mode=mode, ee_velocity=velocity.copy(), heaviside=int(autonomous),
             delta=ee.delta, damping=ee.damping, intention_damping=ee.intention_damping,
             reference_damping=ee.reference_damping, critical_damping=ee.critical_damping,
             stability_damping=ee.stability_damping, stiffness=ee.stiffness,
             human_stiffness=ee.human_stiffness, goal_error=np.array(error), contacts=states,
-            solve=result,
+            solve=result, power_force_limit=pfl,
         )
 
     # ------------------------------------------------------------------ helpers
