@@ -1,7 +1,12 @@
 """The unified controller (Eqs. 44–47) and its configuration, inputs and outputs."""
 
 from wbc.controller.command import Command, ContactState
-from wbc.controller.config import ContactReleaseConfig, ControllerConfig, CooperativeConfig
+from wbc.controller.config import (
+    ContactReleaseConfig,
+    ContactSafetyConfig,
+    ControllerConfig,
+    CooperativeConfig,
+)
 from wbc.controller.contact import Contact
 from wbc.controller.controller import UnifiedController
 
@@ -9,6 +14,7 @@ __all__ = [
     "Command",
     "Contact",
     "ContactReleaseConfig",
+    "ContactSafetyConfig",
     "ContactState",
     "ControllerConfig",
     "CooperativeConfig",

@@ -21,6 +21,8 @@ class ContactState:
         velocity: contact admittance velocity ``ṗ_c`` commanded at the point (m/s).
         onset: this tick started the contact (state initialised at ``Vᵀ J_c q̇``).
         age: ticks since onset.
+        links: every link whose report was merged into this contact (one touch).
+        normal: unit contact normal on the contact axes (the force on the robot's direction).
     """
 
     link: int
@@ -30,6 +32,8 @@ class ContactState:
     velocity: np.ndarray
     onset: bool
     age: int
+    links: tuple[int, ...] = ()
+    normal: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -52,6 +56,12 @@ class Command:
         goal_error: ``p − p_d`` (autonomous; zeros in cooperative mode).
         contacts: the active contact admittances.
         solve: the safety-priority solve result.
+        sensor_faults: force samples rejected this tick as implausible (beyond
+            ``contact_safety.force_limit``), e.g. ``("ee_force",)``; see
+            docs/safety_model.md for the reaction.
+        remembered_points: points held slow by the contact memory this tick.
+        ee_state_limited: the EE admittance state was set back to the motion the arm
+            executed (anti-windup: in contact, at limits).
     """
 
     qdot: np.ndarray
@@ -69,3 +79,6 @@ class Command:
     goal_error: np.ndarray
     contacts: tuple[ContactState, ...]
     solve: SafetyResult
+    sensor_faults: tuple[str, ...] = ()
+    remembered_points: int = 0
+    ee_state_limited: bool = False

@@ -119,6 +119,40 @@ class ContactReleaseConfig:
 
 
 @dataclass(frozen=True)
+class ContactSafetyConfig:
+    """How the contact set keeps touched people safe (docs/safety_model.md).
+
+    Attributes:
+        merge_distance: reports on neighbouring links (parent and child) whose loci (point,
+            or the link segment when no point is given) lie within this distance (m) and
+            whose forces are not opposed are one touch: forces summed, point force-weighted.
+            Default 0.08 m: the diameter of a forearm (ISO/TS 15066 body model), the widest
+            spread of two skins' reports of one round body part pressed on a joint.
+        memory_speed: after a release, the remembered contact point moves at most this fast
+            (m/s, in every direction) ... Default 0.25 m/s, the reduced speed of ISO 10218-1.
+        memory_time: ... for this long after the release (s) ...
+        memory_distance: ... while it is within this distance (m) of where it was released.
+        clip_onset: also forbid the onset transient (the contact point's inward motion stops
+            at once instead of being decelerated by ``M_c``, ``C_c``).
+        force_limit: a force sample (EE or contact) larger than this (N) is a sensor fault:
+            it is not used, and the ``Command`` reports it. Default 2000 N: beyond what a
+            person or a cobot's drives produce; a real sensor's range belongs here.
+    """
+
+    merge_distance: float = 0.08
+    memory_speed: float = 0.25
+    memory_time: float = 2.0
+    memory_distance: float = 0.15
+    clip_onset: bool = False
+    force_limit: float = 2000.0
+
+    def __post_init__(self) -> None:
+        for name in ("merge_distance", "memory_speed", "memory_time", "memory_distance"):
+            _non_negative(name, getattr(self, name))
+        _positive("force_limit", self.force_limit)
+
+
+@dataclass(frozen=True)
 class ControllerConfig:
     """Everything the unified controller (Eqs. 44–47) needs.
 
@@ -143,6 +177,7 @@ class ControllerConfig:
         joint_limits: pass URDF velocity limits and position limits over one period as bounds.
         cooperative: cooperative-motion parameters.
         contact_release: contact onset/release rule.
+        contact_safety: merging, contact memory, onset clipping and force plausibility.
     """
 
     period: float = 1e-3
@@ -164,6 +199,7 @@ class ControllerConfig:
     joint_limits: bool = True
     cooperative: CooperativeConfig = field(default_factory=CooperativeConfig)
     contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
+    contact_safety: ContactSafetyConfig = field(default_factory=ContactSafetyConfig)
 
     def __post_init__(self) -> None:
         names = ("period", "v_max", "omega_max", "zeta", "cap_distance", "angular_cap_distance")
@@ -186,3 +222,5 @@ class ControllerConfig:
             raise ValueError("cooperative must be a CooperativeConfig")
         if not isinstance(self.contact_release, ContactReleaseConfig):
             raise ValueError("contact_release must be a ContactReleaseConfig")
+        if not isinstance(self.contact_safety, ContactSafetyConfig):
+            raise ValueError("contact_safety must be a ContactSafetyConfig")

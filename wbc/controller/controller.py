@@ -12,9 +12,18 @@ Per tick:
    Eq. 16 and ``δ`` the switch of Eqs. 2–5; discretised exactly (ZOH, or Eq. 22 as an option)
    to give the EE task velocity ``ṗ_o``. The velocity state is kept across mode changes
    (bumpless);
-4. one contact admittance per contact (Eq. 19 → ``ṗ_c``), started at ``Vᵀ J_c q̇``;
+4. the contact set (:mod:`wbc.controller.contact_set`): reports merged into touches, one
+   contact admittance per touch (Eq. 19 → ``ṗ_c``, started from the last command), the
+   non-penetration rows and the contact memory;
 5. the safety-priority solve (Eq. 40 / the QP; ``q̇ = J^I ṗ_o`` without contact, Eq. 47) with
-   the URDF joint velocity limits and the position limits over one period as bounds.
+   the URDF joint velocity limits and the position limits over one period as bounds;
+6. anti-windup (conditional integration): after a tick whose solve could not give the EE
+   task its velocity (contact, limits), the next admittance step keeps, per axis, only the
+   part of its change that does not widen the gap to the executed velocity ``J q̇_cmd``: the
+   state can't build motion the arm couldn't execute, and it stays continuous (bumpless).
+
+Force samples beyond ``contact_safety.force_limit`` are sensor faults: not used, reported in
+``Command.sensor_faults`` (docs/safety_model.md).
 """
 
 from __future__ import annotations
@@ -26,7 +35,6 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.admittance.autonomous import VariableStiffness
-from wbc.admittance.contact import ContactAdmittance
 from wbc.admittance.cooperative import (
     ForceRateFilter,
     HumanStiffnessEstimator,
@@ -34,14 +42,15 @@ from wbc.admittance.cooperative import (
 )
 from wbc.admittance.discrete import spring_step
 from wbc.admittance.stability import StabilityDampingTable
-from wbc.controller.command import Command, ContactState
+from wbc.controller.command import Command
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
+from wbc.controller.contact_set import ContactSet
 from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.parameters import AxisParameters, joint_bounds
 from wbc.robot import Robot
 from wbc.solvers import SafetyProblem, make_solver
-from wbc.solvers.problem import DEFAULT_REGULARIZATION, ContactRows
+from wbc.solvers.problem import DEFAULT_REGULARIZATION
 
 MODES = ("cooperative", "autonomous")
 
@@ -49,13 +58,9 @@ MODES = ("cooperative", "autonomous")
 #: them (RLS, norms) would overflow into a non-finite state.
 MAGNITUDE_LIMIT = 1e15
 
-
-class _ActiveContact:
-    """A contact admittance plus where it sits on its link."""
-
-    def __init__(self, admittance: ContactAdmittance, local_point: np.ndarray | None) -> None:
-        self.admittance = admittance
-        self.local_point = local_point  # in the joint frame of the link; None = equivalent point
+#: The EE admittance state is set back to the executed ``J q̇`` (anti-windup) when the solve
+#: left the task this far from its velocity (m/s, rad/s): far above solver round-off.
+WINDUP_TOLERANCE = 1e-6
 
 
 class UnifiedController:
@@ -112,9 +117,12 @@ class UnifiedController:
             slice(0, k) if params.contact_axes == tuple(range(k)) else list(params.contact_axes)
         )
         self._no_rows, self._no_rhs = np.zeros((0, robot.nv)), np.zeros(0)
-        self._rows: list[np.ndarray] = []
         self._link_index: dict[int | str, int] = {}
-        self._upstream: dict[int, np.ndarray] = {}
+        self._contact_set = ContactSet(
+            robot, cfg, params.contact_mass, params.contact_damping, self._contact_index,
+            self._axes_array,
+        )
+        self._force_limit = cfg.contact_safety.force_limit
         self._target_memo: tuple[object, object, Goal] | None = None
         self._critical_key: list[float] | None = None
         self._critical_cache: tuple[np.ndarray, np.ndarray] = (self._zeros, self._zeros)
@@ -127,7 +135,9 @@ class UnifiedController:
         self._velocity = np.zeros(self._m)
         self._rate.reset()
         self._human.reset()
-        self._contacts: dict[int, _ActiveContact] = {}
+        self._contact_set.reset()
+        self._last_command: np.ndarray | None = None
+        self._windup: tuple[np.ndarray, np.ndarray] | None = None
         self._goal: Goal | None = None
         self._latched: np.ndarray | None = None
 
@@ -138,7 +148,7 @@ class UnifiedController:
 
     @property
     def active_contacts(self) -> tuple[int, ...]:
-        return tuple(self._contacts)
+        return self._contact_set.links
 
     # ------------------------------------------------------------------ tick
     def step(
@@ -173,6 +183,11 @@ class UnifiedController:
         q = self._vector(q, "q", self._n)
         qdot = self._vector(qdot, "qdot", self._n)
         force = self._zeros if ee_force is None else self._vector(ee_force, "ee_force")
+        faults: tuple[str, ...] = ()
+        if not float(np.sqrt(force @ force)) <= self._force_limit:
+            # Sensor fault: the sample is not used (a zero force lets the EE admittance
+            # decelerate); reported in the Command.
+            force, faults = self._zeros, ("ee_force",)
         task = None if task_velocity is None else self._vector(task_velocity, "task_velocity")
         autonomous = mode == "autonomous"
         goal, memo = self._parse_goal(target) if autonomous or target is not None else (None, None)
@@ -237,31 +252,39 @@ class UnifiedController:
                 self._mass_list, damping, stiffness, self._period, error.tolist(),
                 self._velocity.tolist(), force.tolist(), self._euler,
             ))  # fmt: skip
+            if self._windup is not None:
+                velocity = self._unwind(velocity, *self._windup)
         self._velocity = velocity
 
-        if cfg.react_to_contacts and (reports or self._contacts):
-            states, problem_contacts = self._update_contacts(reports, qdot)
+        contact_set = self._contact_set
+        if cfg.react_to_contacts and (reports or not contact_set.idle):
+            tick = contact_set.update(reports, qdot, self._last_command)
+            states, problem_contacts = tick.states, tick.contacts
+            rows, rhs = tick.rows, tick.rhs
+            normal_rows, normal_lower = tick.normal_rows, tick.normal_lower
+            faults += tick.faults
+            remembered = tick.remembered
         else:
-            states, problem_contacts = (), ()
-        if len(problem_contacts) == 1:
-            rows, rhs = self._rows[0], problem_contacts[0].v_contact
-        elif problem_contacts:
-            rows = np.vstack(self._rows)
-            rhs = np.concatenate([c.v_contact for c in problem_contacts])
-        else:
-            rows, rhs = self._no_rows, self._no_rhs
+            states, problem_contacts, remembered = (), (), 0
+            rows, rhs, normal_rows, normal_lower = self._no_rows, self._no_rhs, None, None
         lower, upper = self._bounds(q) if cfg.joint_limits else (None, None)
         problem = SafetyProblem.trusted(
             J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper
         )
+        if normal_rows is not None and normal_rows.shape[0]:
+            vars(problem).update(normal_rows=normal_rows, normal_lower=normal_lower)
         result = self._solver.solve(problem)
+        self._last_command = result.qdot
+        limited = result.task_residual > WINDUP_TOLERANCE
+        self._windup = (self._velocity.copy(), J @ result.qdot) if limited else None
         return Command(
             qdot=result.qdot, mode=mode, ee_velocity=velocity.copy(), heaviside=int(autonomous),
             delta=delta, damping=np.array(damping), intention_damping=c_vi.copy(),
             reference_damping=c_ref, critical_damping=critical.copy(),
             stability_damping=stable.copy(), stiffness=np.array(stiffness),
             human_stiffness=human.copy(), goal_error=np.array(error), contacts=states,
-            solve=result,
+            solve=result, sensor_faults=faults, remembered_points=remembered,
+            ee_state_limited=limited,
         )
 
     # ------------------------------------------------------------------ helpers
@@ -319,6 +342,18 @@ class UnifiedController:
             reports[link] = c
         return reports, new_links
 
+    @staticmethod
+    def _unwind(velocity: np.ndarray, before: np.ndarray, executed: np.ndarray) -> np.ndarray:
+        """Drop, per axis, the part of this step's change that widens the executed gap.
+
+        ``before`` is the state the last solve was given, ``executed`` its ``J q̇_cmd``.
+        """
+        change = velocity - before
+        widening = change * (before - executed) > 0.0
+        if not widening.any():
+            return velocity
+        return np.where(widening, before, velocity)
+
     def _critical(self, human: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``C_c`` and ``C_s`` per axis; recomputed only when the ``k_h`` estimate moved."""
         key = human.tolist()
@@ -347,65 +382,6 @@ class UnifiedController:
         np.minimum(upper, self._vel_hi, out=upper)
         np.maximum(upper, lower, out=upper)
         return lower, upper
-
-    def _update_contacts(
-        self, reports: dict[int, Contact], qdot: np.ndarray
-    ) -> tuple[tuple[ContactState, ...], tuple[ContactRows, ...]]:
-        """Onset, update and release of the contact admittances; their rows for the solve.
-
-        Also leaves each contact's ``S = Vᵀ J*`` in ``self._rows`` (views of ``J*``).
-        """
-        cfg, robot, axes, k = self.config, self.robot, self._p.contact_axes, self._k
-        rule = cfg.contact_release
-        data = robot.data
-        states, contacts, self._rows = [], [], []
-        links = sorted(set(self._contacts) | set(reports)) if self._contacts else sorted(reports)
-        for link in links:
-            report = reports.get(link)
-            active = self._contacts.get(link)
-            f_c = None if report is None else report.force[self._contact_index].copy()
-            if active is None:
-                if f_c is None or math.sqrt(float(f_c @ f_c)) <= rule.force_threshold:
-                    continue
-                active = _ActiveContact(
-                    ContactAdmittance(
-                        self._p.contact_mass, self._p.contact_damping, self._period, k,
-                        cfg.discretization, rule.force_threshold, rule.hold_time,
-                        rule.release_speed,
-                    ),
-                    None,
-                )
-                onset = True
-            else:
-                onset = False
-            if report is not None:
-                active.local_point = (
-                    None if report.point is None else data.oMi[link].actInv(report.point)
-                )
-            point = (
-                robot.equivalent_point(link) if active.local_point is None
-                else data.oMi[link].act(active.local_point)
-            )
-            J_star = robot.point_jacobian(link, point)
-            if onset:
-                active.admittance.start(J_star[self._contact_index] @ qdot)  # Vᵀ J_c q̇
-                self._contacts[link] = active
-            velocity = active.admittance.step(f_c)
-            if active.admittance.released:
-                del self._contacts[link]
-                continue
-            velocity = velocity.copy()
-            states.append(ContactState(
-                link, point, axes, np.zeros(k) if f_c is None else f_c, velocity.copy(),
-                onset, active.admittance.ticks,
-            ))  # fmt: skip
-            upstream = self._upstream.get(link)
-            if upstream is None:
-                upstream = self._upstream[link] = robot.upstream_joints(link)
-                upstream.flags.writeable = False
-            contacts.append(ContactRows(J_star, upstream, self._axes_array, velocity))
-            self._rows.append(J_star[self._contact_index])
-        return tuple(states), tuple(contacts)
 
 
 def _snapshot(target: object) -> object:

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 import wbc
-from wbc.controller.config import ContactReleaseConfig
+from wbc.controller.config import ContactReleaseConfig, ContactSafetyConfig
 from wbc.robot import Robot
 from wbc.scenarios import plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
@@ -65,16 +65,20 @@ FOREARM_STIFFNESS = 6.13e3
 #: Contact admittances ``(M_c kg, C_c N·s/m)`` of the two reaction runs (Fig. 6).
 REACTION_SETS = ((2.0, 50.0), (0.5, 200.0))
 
-#: Force level under which the contact counts as released (N).
-RELEASE_FORCE = 1.0
-#: The contact admittance stays engaged this long after the force vanished (s). The forearm
-#: stays where it is, in the task's path: with the controller's default 50 ms the EE task
-#: takes joints 1–2 back ~0.25 s after the impact and link 2 strikes the forearm again, faster
-#: than the first time (the arm re-accelerates toward it); the paper's Fig. 6 shows the first
-#: contact only.
-RELEASE_HOLD = 1.0
-#: Time after impact every run lasts (s).
-AFTER_IMPACT = 0.55
+#: Force level under which a contact counts as ended (N): the controller's default release
+#: threshold. The runs use the controller's default release rule (docs/safety_model.md): the
+#: forearm stays in the task's path after the release, and the contact memory, not a long
+#: hold, keeps the arm from striking it again.
+RELEASE_FORCE = ContactReleaseConfig().force_threshold
+#: The impact peak (the paper's Fig. 6 number) is the largest force this long after the
+#: first touch (s); it comes 30–60 ms after it.
+IMPACT_WINDOW = 0.12
+#: Time after impact every run lasts (s): long enough to see any second strike.
+AFTER_IMPACT = 2.0
+#: A later contact is a *re-strike* if its force exceeds the smaller of this (N) ...
+RESTRIKE_LIMIT = 50.0
+#: ... and the larger of the first peak and this floor (N).
+RESTRIKE_FLOOR = 10.0
 
 
 @dataclass(frozen=True)
@@ -87,12 +91,13 @@ class CollisionSetup:
 
 
 def _controller(robot: Robot, method: str, react: bool, contact_mass: float = 1.0,
-                contact_damping: float = 100.0,
-                release_hold: float = RELEASE_HOLD) -> wbc.UnifiedController:
-    release = ContactReleaseConfig(force_threshold=RELEASE_FORCE, hold_time=release_hold)
+                contact_damping: float = 100.0, clip_onset: bool = False,
+                ) -> wbc.UnifiedController:
+    """The controller of one run: defaults except the contact admittance (and the clip)."""
     return wbc.UnifiedController(robot, wbc.ControllerConfig(
         period=1e-3, method=method, react_to_contacts=react,
-        contact_mass=contact_mass, contact_damping=contact_damping, contact_release=release,
+        contact_mass=contact_mass, contact_damping=contact_damping,
+        contact_safety=ContactSafetyConfig(clip_onset=clip_onset),
     ))
 
 
@@ -167,26 +172,36 @@ def simulate_run(
     after_impact: float = AFTER_IMPACT,
     plant_config: PlantConfig | None = None,
     progress: Callable[[int], None] | None = None,
+    clip_onset: bool = False,
 ) -> RunLog:
     """One collision run; the log's ``meta`` holds the forearm and the admittance."""
     obstacle = forearm_obstacle(setup, stiffness)
     plant = Plant(robot, START_Q, _initial_velocity(robot, method), plant_config,
                   obstacles=[obstacle])
-    controller = _controller(robot, method, react, contact_mass, contact_damping)
+    controller = _controller(robot, method, react, contact_mass, contact_damping, clip_onset)
     meta = {
         "robot": robot.name, "scenario": "collision", "run": name, "method": method,
         "react_to_contacts": react, "contact_mass": contact_mass,
         "contact_damping": contact_damping, "task_velocity": TASK_VELOCITY.tolist(),
         "contact_link": CONTACT_LINK, "impact_time_planned": setup.impact_time,
         "impact_speed_planned": setup.impact_speed, "obstacles": [obstacle.to_dict()],
-        "pain_threshold": PAIN_THRESHOLD,
+        "pain_threshold": PAIN_THRESHOLD, "clip_onset": clip_onset,
     }
     loop = LoopConfig(duration=setup.impact_time + after_impact)
     return run_loop(robot, controller, plant, loop, _inputs, meta, progress)
 
 
 def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> dict[str, float]:
-    """Peak force, impact time/speed, force 0.5 s after impact, time back under 1 N."""
+    """Impact peak, impact time/speed, force 0.5 s after impact, time back under 1 N, re-strike.
+
+    ``peak_force`` is the impact peak (within :data:`IMPACT_WINDOW` of the first touch),
+    ``max_force`` the largest force of the whole run.
+
+    The first contact ends at the first tick after its peak where the force is back at or
+    under :data:`RELEASE_FORCE`; ``restrike_force`` is the largest force after that (0 if
+    none), and ``restrike`` says whether it exceeds ``min(RESTRIKE_LIMIT, max(first peak,
+    RESTRIKE_FLOOR))``. ``first_peak_force`` is the first contact's peak.
+    """
     t = arrays["t"]
     force = np.linalg.norm(arrays["contact_force"], axis=1)
     peak_series = arrays["contact_force_peak"]
@@ -195,14 +210,23 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
         return {"peak_force": 0.0, "impact_time": math.nan}
     first = int(touching[0])
     impact_time = float(t[first])
-    peak_index = int(np.argmax(peak_series))
+    window = np.flatnonzero(t <= impact_time + IMPACT_WINDOW)
+    peak_index = first + int(np.argmax(peak_series[first:window[-1] + 1]))
     later = t >= impact_time + 0.5
     remaining = float(force[later][0]) if later.any() else math.nan
+    loud = np.flatnonzero(peak_series > RELEASE_FORCE)
+    start = int(loud[0]) if loud.size else first
+    quiet = np.flatnonzero(peak_series[start:] <= RELEASE_FORCE)
+    end = start + int(quiet[0]) if quiet.size else len(t)
+    first_peak = float(np.max(peak_series[start:end]))
+    restrike = float(np.max(peak_series[end:])) if end < len(t) else 0.0
+    restrike_limit = min(RESTRIKE_LIMIT, max(first_peak, RESTRIKE_FLOOR))
     above = np.flatnonzero(peak_series > RELEASE_FORCE)
     last_above = int(above[-1]) if above.size else first
     released = last_above < len(t) - 1
     out = {
         "peak_force": float(peak_series[peak_index]),
+        "max_force": float(np.max(peak_series)),
         "peak_time": float(t[peak_index]),
         "impact_time": impact_time,
         "force_at_0_5s": remaining,
@@ -211,6 +235,12 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
         "released": bool(released),
         "time_above_pain": float(np.sum(peak_series > PAIN_THRESHOLD) * (t[1] - t[0])),
         "servo_saturated_ticks": int(np.sum(arrays["tau_saturated"].any(axis=1))),
+        "first_peak_force": first_peak,
+        "first_contact_end": float(t[end]) if end < len(t) else math.nan,
+        "restrike_force": restrike,
+        "restrike_limit": restrike_limit,
+        "restrike": bool(end < len(t) and restrike > restrike_limit),
+        "logged_after_impact": float(t[-1] - impact_time),
     }
     if robot is not None:
         # Speed of the link-2 tip at the tick before first contact.

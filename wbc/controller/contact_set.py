@@ -1,0 +1,265 @@
+"""The contact set: every contact's life cycle and the rows it adds to the solve.
+
+Each tick :meth:`ContactSet.update` takes the reports (:class:`wbc.Contact`) and returns the
+rows of the safety-priority solve (Eq. 40 and the non-penetration constraint):
+
+1. **sensor faults** — a report whose force exceeds ``force_limit`` is not used; its link's
+   segment goes into the contact memory (slow near it) and the fault is reported;
+2. **merging** — reports of one touch on neighbouring links become one contact
+   (:mod:`wbc.controller.contact_merge`);
+3. **onset** — a touch above ``force_threshold`` not matching an active contact starts a
+   contact admittance (Eq. 19) at the point's velocity from the *last command*, ``Vᵀ J_c
+   q̇_cmd``, whose normal component is replaced by the measured one only where that lies
+   between the command's and zero: a glitched ``q̇`` sample can only make the start less
+   inward, never more (docs/safety_model.md, "Onset");
+4. **update** — ``ṗ_c(k+1) = A ṗ_c(k) + b f_c(k)`` (Eq. 21); the normal ``n = f_c/‖f_c‖``
+   (the force on the robot, out of the obstacle) is kept from the last tick with force;
+5. **release** — the admittance's rule (quiet for ``hold_time``, decayed); the released
+   contact goes into the contact memory (:mod:`wbc.controller.contact_memory`).
+
+Rows per active contact: the equality ``Vᵀ J* q̇ = ṗ_c`` (Eq. 40) at its point, and the
+non-penetration rows ``nᵀ Vᵀ J_p q̇ ≥ min(0, nᵀ ṗ_c)`` — at its point, or, for a contact
+without a point, at both ends of every member link's segment: a rigid link's point
+velocity is affine along the segment, so both ends meeting the bound means every point of
+it does. ``clip_onset`` sets those bounds to 0 and starts the admittance without its inward
+part (an immediate stop of the inward motion).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from wbc.admittance.contact import ContactAdmittance
+from wbc.controller.command import ContactState
+from wbc.controller.config import ControllerConfig
+from wbc.controller.contact import Contact
+from wbc.controller.contact_memory import ContactMemory
+from wbc.controller.contact_merge import Report, Touch, merge_reports
+from wbc.robot import Robot
+from wbc.solvers.problem import ContactRows
+
+
+@dataclass(frozen=True)
+class ContactTick:
+    """What the contact set gives one solve.
+
+    Attributes:
+        states: the active contacts after this tick (for the ``Command``).
+        contacts: their equality rows (one :class:`ContactRows` each).
+        rows, rhs: the stacked ``S`` and ``ṗ_c`` (``(0, n)``/``(0,)`` without contact).
+        normal_rows, normal_lower: non-penetration and memory rows ``R q̇ ≥ l`` (r × n, r).
+        faults: sensor faults seen this tick (``"contact force on link 3"``).
+        remembered: number of points in the contact memory.
+    """
+
+    states: tuple[ContactState, ...]
+    contacts: tuple[ContactRows, ...]
+    rows: np.ndarray
+    rhs: np.ndarray
+    normal_rows: np.ndarray
+    normal_lower: np.ndarray
+    faults: tuple[str, ...]
+    remembered: int
+
+
+class _Active:
+    """One contact: its admittance, anchor link, members, local point and normal."""
+
+    def __init__(self, admittance: ContactAdmittance, touch: Touch, normal: np.ndarray) -> None:
+        self.admittance = admittance
+        self.link, self.links = touch.link, touch.links
+        self.local_point: np.ndarray | None = None
+        self.normal = normal
+
+
+class ContactSet:
+    """Onset, update, release, merging and memory of the contacts on the arm's body.
+
+    Args:
+        robot: the arm; :meth:`update` expects ``robot.update(q)`` done for this tick.
+        config: the controller's configuration.
+        contact_mass, contact_damping: ``M_c``, ``C_c`` per contact axis.
+        contact_index: the contact-space axes as a row index into ``J*`` (``V``).
+        axes: the same as an int array (``ContactRows.axes``).
+    """
+
+    def __init__(
+        self, robot: Robot, config: ControllerConfig, contact_mass: np.ndarray,
+        contact_damping: np.ndarray, contact_index: slice | list[int], axes: np.ndarray,
+    ) -> None:
+        self._robot, self._cfg = robot, config
+        self._mass, self._damping = contact_mass, contact_damping
+        self._index, self._axes = contact_index, axes
+        self._axis_tuple = tuple(int(a) for a in axes)
+        self._k = k = axes.size
+        self._parents = tuple(robot.model.parents)
+        self._upstream: dict[int, np.ndarray] = {}
+        safety = config.contact_safety
+        self._memory = ContactMemory(
+            robot, contact_index, k, safety.memory_speed, safety.memory_time,
+            safety.memory_distance, config.period,
+        )
+        self._no_rows, self._no_rhs = np.zeros((0, robot.nv)), np.zeros(0)
+        self._active: list[_Active] = []
+
+    def reset(self) -> None:
+        """Forget every contact and the memory."""
+        self._active = []
+        self._memory.clear()
+
+    @property
+    def links(self) -> tuple[int, ...]:
+        """Anchor links of the active contacts."""
+        return tuple(a.link for a in self._active)
+
+    @property
+    def idle(self) -> bool:
+        """No active contact and nothing remembered: the tick can skip the contact set."""
+        return not self._active and not len(self._memory)
+
+    # ------------------------------------------------------------------ tick
+    def update(
+        self, reports: dict[int, Contact], qdot: np.ndarray, last_command: np.ndarray | None
+    ) -> ContactTick:
+        """One tick (rules in the module docstring); ``reports`` keyed by 1-based link."""
+        robot, safety = self._robot, self._cfg.contact_safety
+        faults, clean = [], []
+        for link, c in reports.items():
+            if not float(np.linalg.norm(c.force)) <= safety.force_limit:
+                faults.append(f"contact force on link {link}")
+                for end in self._segment(link):
+                    self._memory.remember(link, end)
+                continue
+            clean.append(Report(link, c.force, c.point))
+        segments = {r.link: self._segment(r.link) for r in clean if r.point is None}
+        for r in clean:
+            if r.link not in segments:
+                segments[r.link] = self._segment(r.link)
+        touches = merge_reports(clean, segments, self._parents, safety.merge_distance)
+        matched: list[tuple[_Active, Touch | None, bool]] = []
+        free = list(self._active)
+        for touch in touches:
+            active = next((a for a in free if set(a.links) & set(touch.links)), None)
+            if active is not None:
+                free.remove(active)
+                matched.append((active, touch, False))
+                continue
+            f_c = touch.force[self._index]
+            if math.sqrt(float(f_c @ f_c)) <= self._cfg.contact_release.force_threshold:
+                continue
+            matched.append((self._start(touch), touch, True))
+        matched += [(a, None, False) for a in free]
+        matched.sort(key=lambda item: item[0].link)
+
+        states, contacts, eq_rows, normals, lower = [], [], [], [], []
+        self._active = []
+        for active, touch, onset in matched:
+            f_c = None if touch is None else touch.force[self._index].copy()
+            if touch is not None:
+                self._place(active, touch, f_c)
+            point = self._point(active)
+            J_star = robot.point_jacobian(active.link, point)
+            S = J_star[self._index]
+            if onset:
+                active.admittance.start(self._seed(active.normal, S, qdot, last_command))
+            velocity = active.admittance.step(f_c).copy()
+            if active.admittance.released:
+                self._forget(active, point)
+                continue
+            self._active.append(active)
+            n = active.normal
+            bound = 0.0 if safety.clip_onset else min(0.0, float(n @ velocity))
+            for link, p in self._protected(active, point):
+                row = n @ robot.point_jacobian(link, p)[self._index]
+                if float(row @ row) > 0.0:
+                    normals.append(row)
+                    lower.append(bound)
+            states.append(ContactState(
+                active.link, point, self._axis_tuple, np.zeros(self._k) if f_c is None else f_c,
+                velocity.copy(), onset, active.admittance.ticks, active.links, n.copy(),
+            ))  # fmt: skip
+            contacts.append(ContactRows(J_star, self._upstream_of(active.link), self._axes,
+                                        velocity))
+            eq_rows.append(S)
+        busy = {link for a in self._active for link in a.links}
+        memory_rows, memory_lower = self._memory.rows(busy)
+        normals += memory_rows
+        lower += memory_lower
+        if contacts:
+            rows = eq_rows[0] if len(eq_rows) == 1 else np.vstack(eq_rows)
+            rhs = np.concatenate([c.v_contact for c in contacts])
+        else:
+            rows, rhs = self._no_rows, self._no_rhs
+        normal_rows = np.array(normals) if normals else self._no_rows
+        return ContactTick(
+            tuple(states), tuple(contacts), rows, rhs, normal_rows,
+            np.array(lower, dtype=float), tuple(faults), len(self._memory),
+        )
+
+    # ------------------------------------------------------------------ helpers
+    def _segment(self, link: int) -> tuple[np.ndarray, np.ndarray]:
+        """World segment of ``link``: its joint origin to its equivalent point."""
+        start = self._robot.data.oMi[link].translation.copy()
+        return start, self._robot.equivalent_point(link)
+
+    def _start(self, touch: Touch) -> _Active:
+        rule = self._cfg.contact_release
+        admittance = ContactAdmittance(
+            self._mass, self._damping, self._cfg.period, self._k, self._cfg.discretization,
+            rule.force_threshold, rule.hold_time, rule.release_speed,
+        )
+        f_c = touch.force[self._index]
+        return _Active(admittance, touch, f_c / math.sqrt(float(f_c @ f_c)))
+
+    def _place(self, active: _Active, touch: Touch, f_c: np.ndarray) -> None:
+        """Take the touch's anchor, members, point and (if there is force) normal."""
+        active.link, active.links = touch.link, touch.links
+        active.local_point = (
+            None if touch.point is None
+            else self._robot.data.oMi[touch.link].actInv(touch.point)
+        )
+        magnitude = math.sqrt(float(f_c @ f_c))
+        if magnitude > self._cfg.contact_release.force_threshold:
+            active.normal = f_c / magnitude
+
+    def _point(self, active: _Active) -> np.ndarray:
+        if active.local_point is None:
+            return self._robot.equivalent_point(active.link)
+        return self._robot.data.oMi[active.link].act(active.local_point)
+
+    def _protected(self, active: _Active, point: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """Points held by the non-penetration rows: the point, or every member's segment."""
+        if active.local_point is not None:
+            return [(active.link, point)]
+        return [(link, end) for link in active.links for end in self._segment(link)]
+
+    def _seed(
+        self, normal: np.ndarray, S: np.ndarray, qdot: np.ndarray, last: np.ndarray | None
+    ) -> np.ndarray:
+        """Onset state: the command's point velocity, normal part checked by the measurement.
+
+        ``v = S q̇_cmd``; its normal part ``nᵀ v`` is replaced by the measured ``nᵀ S q̇``
+        clipped into ``[min(nᵀ v, 0), max(nᵀ v, 0)]`` (no command yet: ``q̇_cmd = 0``).
+        """
+        v = np.zeros(self._k) if last is None else S @ last
+        commanded = float(normal @ v)
+        measured = float(normal @ (S @ qdot))
+        along = min(max(measured, min(commanded, 0.0)), max(commanded, 0.0))
+        if self._cfg.contact_safety.clip_onset:
+            along = max(along, 0.0)
+        return v + (along - commanded) * normal
+
+    def _forget(self, active: _Active, point: np.ndarray) -> None:
+        """Released: its points go into the memory."""
+        for link, p in self._protected(active, point):
+            self._memory.remember(link, p)
+
+    def _upstream_of(self, link: int) -> np.ndarray:
+        upstream = self._upstream.get(link)
+        if upstream is None:
+            upstream = self._upstream[link] = self._robot.upstream_joints(link)
+            upstream.flags.writeable = False
+        return upstream
