@@ -14,7 +14,8 @@ are grouped first (docs/safety_model.md, "Merging"):
 * a touch's force is the sum ``f = Σ f_i``; its point the force-weighted mean
   ``p = Σ ‖f_i‖ p_i / Σ ‖f_i‖``, held by the member with the largest force. If a member had
   no point, the touch has none either: it sits at the proximal member's equivalent point
-  (the shared joint) and protects every member's segment.
+  (the shared joint) and protects every member's segment; with points, each member's own
+  point is protected beside the merged one.
 """
 
 from __future__ import annotations
@@ -43,12 +44,15 @@ class Touch:
         force: summed world force on the robot (3, N).
         point: force-weighted world point, or ``None`` (the anchor's equivalent point; every
             member's segment is protected).
+        reported: each member's ``(link, point)`` as reported (protected too: the merged
+            point alone does not bound the members' own points).
     """
 
     link: int
     links: tuple[int, ...]
     force: np.ndarray
     point: np.ndarray | None
+    reported: tuple[tuple[int, np.ndarray], ...] = ()
 
 
 def segment_distance(a1: np.ndarray, b1: np.ndarray, a2: np.ndarray, b2: np.ndarray) -> float:
@@ -131,5 +135,6 @@ def merge_reports(
             points = np.array([r.point for r in members])
             point = weights @ points / weights.sum()
             anchor = members[int(np.argmax(weights))].link
-            touches.append(Touch(anchor, links, force, point))
+            reported = tuple((r.link, r.point) for r in members)
+            touches.append(Touch(anchor, links, force, point, reported))
     return touches

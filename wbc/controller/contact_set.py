@@ -72,6 +72,7 @@ class _Active:
         self.admittance = admittance
         self.link, self.links = touch.link, touch.links
         self.local_point: np.ndarray | None = None
+        self.reported: tuple[tuple[int, np.ndarray], ...] = ()  # members' local points
         self.normal = normal
 
 
@@ -217,10 +218,11 @@ class ContactSet:
     def _place(self, active: _Active, touch: Touch, f_c: np.ndarray) -> None:
         """Take the touch's anchor, members, point and (if there is force) normal."""
         active.link, active.links = touch.link, touch.links
+        data = self._robot.data
         active.local_point = (
-            None if touch.point is None
-            else self._robot.data.oMi[touch.link].actInv(touch.point)
+            None if touch.point is None else data.oMi[touch.link].actInv(touch.point)
         )
+        active.reported = tuple((link, data.oMi[link].actInv(p)) for link, p in touch.reported)
         magnitude = math.sqrt(float(f_c @ f_c))
         if magnitude > self._cfg.contact_release.force_threshold:
             active.normal = f_c / magnitude
@@ -233,7 +235,10 @@ class ContactSet:
     def _protected(self, active: _Active, point: np.ndarray) -> list[tuple[int, np.ndarray]]:
         """Points held by the non-penetration rows: the point, or every member's segment."""
         if active.local_point is not None:
-            return [(active.link, point)]
+            data = self._robot.data
+            return [(active.link, point)] + [
+                (link, data.oMi[link].act(local)) for link, local in active.reported
+            ]
         return [(link, end) for link in active.links for end in self._segment(link)]
 
     def _seed(
