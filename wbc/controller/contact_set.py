@@ -18,11 +18,12 @@ rows of the safety-priority solve (Eq. 40 and the non-penetration constraint):
    contact goes into the contact memory (:mod:`wbc.controller.contact_memory`).
 
 Rows per active contact: the equality ``Vᵀ J* q̇ = ṗ_c`` (Eq. 40) at its point, and the
-non-penetration rows ``nᵀ Vᵀ J_p q̇ ≥ min(0, nᵀ ṗ_c)`` — at its point, or, for a contact
-without a point, at both ends of every member link's segment: a rigid link's point
-velocity is affine along the segment, so both ends meeting the bound means every point of
-it does. ``clip_onset`` sets those bounds to 0 and starts the admittance without its inward
-part (an immediate stop of the inward motion).
+non-penetration rows ``nᵀ Vᵀ J_p q̇ ≥ min(0, nᵀ ṗ_c)`` — at its point (and each merged
+member's reported point), or, for a contact without a point or one not reported this tick,
+at both ends of every member link's segment: a rigid link's point velocity is affine along
+the segment, so both ends meeting the bound means every point of it does. ``clip_onset``
+sets those bounds to 0 and starts the admittance without its inward part (an immediate stop
+of the inward motion).
 """
 
 from __future__ import annotations
@@ -173,7 +174,7 @@ class ContactSet:
             self._active.append(active)
             n = active.normal
             bound = 0.0 if safety.clip_onset else min(0.0, float(n @ velocity))
-            for link, p in self._protected(active, point):
+            for link, p in self._protected(active, point, sensed=touch is not None):
                 row = n @ robot.point_jacobian(link, p)[self._index]
                 if float(row @ row) > 0.0:
                     normals.append(row)
@@ -232,9 +233,15 @@ class ContactSet:
             return self._robot.equivalent_point(active.link)
         return self._robot.data.oMi[active.link].act(active.local_point)
 
-    def _protected(self, active: _Active, point: np.ndarray) -> list[tuple[int, np.ndarray]]:
-        """Points held by the non-penetration rows: the point, or every member's segment."""
-        if active.local_point is not None:
+    def _protected(
+        self, active: _Active, point: np.ndarray, sensed: bool = True
+    ) -> list[tuple[int, np.ndarray]]:
+        """Points held by the non-penetration rows: the point, or every member's segment.
+
+        A contact not reported this tick (force under the sensing floor) may be sliding
+        along its link unseen: its whole segments are held, as for a contact without point.
+        """
+        if active.local_point is not None and sensed:
             data = self._robot.data
             return [(active.link, point)] + [
                 (link, data.oMi[link].act(local)) for link, local in active.reported
