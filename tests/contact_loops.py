@@ -42,10 +42,15 @@ class LoopRecord:
         return max(self.force, default=0.0)
 
 
-def forearm(centre: np.ndarray, radius: float = 0.04, stiffness: float = 6.13e3) -> Obstacle:
-    """A held 2 kg forearm (the collision scenario's) as a vertical capsule at ``centre``."""
+def forearm(
+    centre: np.ndarray, radius: float = 0.04, stiffness: float = 6.13e3, half: float = 0.15
+) -> Obstacle:
+    """A held 2 kg forearm (the collision scenario's) as a vertical capsule at ``centre``.
+
+    ``half`` is its half length; 0 gives a sphere (a fist, for the spatial arm).
+    """
     c = np.asarray(centre, dtype=float)
-    capsule = Capsule(c - [0, 0, 0.15], c + [0, 0, 0.15], radius)
+    capsule = Capsule(c - [0, 0, half], c + [0, 0, half], radius)
     return Obstacle("forearm", capsule, HuntCrossley(stiffness, 1.5, 0.4), mass=2.0,
                     hold_stiffness=20.0, hold_damping=8.0)
 
