@@ -57,12 +57,12 @@ def forearm(
 
 def place_in_path(
     robot: wbc.Robot, q0: np.ndarray, task: np.ndarray, link: int, ticks: int,
-    local: np.ndarray | None = None, gap: float = 0.08, method: str = "kkt",
+    along: float = 1.0, gap: float = 0.08, method: str = "kkt",
 ) -> np.ndarray:
     """Centre of an obstacle that a point of ``link`` meets after about ``ticks`` ticks.
 
-    Rehearses the obstacle-free loop; the centre is ``gap`` ahead of the point (its joint
-    frame offset ``local``, default the equivalent point) along its velocity then.
+    Rehearses the obstacle-free loop; the centre is ``gap`` ahead of the point (``along``
+    the link segment from its joint, 1 = the equivalent point) along its velocity then.
     """
     plant = Plant(robot, q0, _initial(robot, q0, task, method))
     ctrl = wbc.UnifiedController(robot, ControllerConfig(method=method))
@@ -70,8 +70,8 @@ def place_in_path(
         cmd = ctrl.step(plant.q, plant.qdot, task_velocity=task)
         plant.advance(cmd.qdot, T)
     robot.update(plant.q)
-    point = (robot.equivalent_point(link) if local is None
-             else robot.data.oMi[link].act(local))
+    start = robot.data.oMi[link].translation
+    point = start + along * (robot.equivalent_point(link) - start)
     J = robot.contact_jacobian(link, point, q=plant.q)[0][:3] if robot.kind == "spatial" \
         else np.vstack([robot.contact_jacobian(link, point, q=plant.q)[0][:2], np.zeros(4)])
     v = J @ plant.qdot
