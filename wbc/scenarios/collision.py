@@ -73,8 +73,11 @@ RELEASE_FORCE = ContactReleaseConfig().force_threshold
 #: The impact peak (the paper's Fig. 6 number) is the largest force this long after the
 #: first touch (s); it comes 30–60 ms after it.
 IMPACT_WINDOW = 0.12
-#: Time after impact every run lasts (s): long enough to see any second strike.
-AFTER_IMPACT = 2.0
+#: Until every method holds the non-penetration rows the runs keep a 1 s release hold (s);
+#: ``None`` is the controller's default release rule.
+RELEASE_HOLD: float | None = 1.0
+#: Time after impact every run lasts (s).
+AFTER_IMPACT = 0.55
 #: A later contact is a *re-strike* if its force exceeds the smaller of this (N) ...
 RESTRIKE_LIMIT = 50.0
 #: ... and the larger of the first peak and this floor (N).
@@ -92,11 +95,13 @@ class CollisionSetup:
 
 def _controller(robot: Robot, method: str, react: bool, contact_mass: float = 1.0,
                 contact_damping: float = 100.0, clip_onset: bool = False,
-                ) -> wbc.UnifiedController:
+                release_hold: float | None = RELEASE_HOLD) -> wbc.UnifiedController:
     """The controller of one run: defaults except the contact admittance (and the clip)."""
+    release = (ContactReleaseConfig() if release_hold is None
+               else ContactReleaseConfig(hold_time=release_hold))
     return wbc.UnifiedController(robot, wbc.ControllerConfig(
         period=1e-3, method=method, react_to_contacts=react,
-        contact_mass=contact_mass, contact_damping=contact_damping,
+        contact_mass=contact_mass, contact_damping=contact_damping, contact_release=release,
         contact_safety=ContactSafetyConfig(clip_onset=clip_onset),
     ))
 
@@ -173,12 +178,14 @@ def simulate_run(
     plant_config: PlantConfig | None = None,
     progress: Callable[[int], None] | None = None,
     clip_onset: bool = False,
+    release_hold: float | None = RELEASE_HOLD,
 ) -> RunLog:
     """One collision run; the log's ``meta`` holds the forearm and the admittance."""
     obstacle = forearm_obstacle(setup, stiffness)
     plant = Plant(robot, START_Q, _initial_velocity(robot, method), plant_config,
                   obstacles=[obstacle])
-    controller = _controller(robot, method, react, contact_mass, contact_damping, clip_onset)
+    controller = _controller(robot, method, react, contact_mass, contact_damping, clip_onset,
+                             release_hold)
     meta = {
         "robot": robot.name, "scenario": "collision", "run": name, "method": method,
         "react_to_contacts": react, "contact_mass": contact_mass,
