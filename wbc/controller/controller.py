@@ -123,7 +123,7 @@ class UnifiedController:
         self._no_rows, self._no_rhs = np.zeros((0, robot.nv)), np.zeros(0)
         self._link_index: dict[int | str, int] = {}
         self._contact_set = ContactSet(
-            robot, cfg, params.contact_mass, params.contact_damping, self._contact_index,
+            self.robot, cfg, params.contact_mass, params.contact_damping, self._contact_index,
             self._axes_array,
         )
         self._force_limit = cfg.contact_safety.force_limit
