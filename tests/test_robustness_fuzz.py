@@ -49,7 +49,7 @@ CONTROLLERS = {
 NOT_STATE = {
     "robot", "config", "_solver", "_tables", "_p", "_stiffness", "_mass_list", "_euler",
     "_vel_lo", "_vel_hi", "_pos_lo", "_pos_hi", "_regularization", "_zeros", "_c_vi",
-    "_scratch", "_phi", "_gain", "_err", "_period", "_m",
+    "_scratch", "_phi", "_gain", "_err", "_period", "_m", "_robot", "_cfg",
 }
 TOL = 1e-6  # the QP acceptance tolerance on bounds (constraint_tol)
 
@@ -68,7 +68,7 @@ def snapshot(obj: object, depth: int = 0) -> object:
         return {k: snapshot(v, depth + 1) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return type(obj)(snapshot(v, depth + 1) for v in obj)
-    if hasattr(obj, "__dict__") and depth < 4:
+    if hasattr(obj, "__dict__") and depth < 6:
         return {
             k: snapshot(v, depth + 1) for k, v in vars(obj).items() if k not in NOT_STATE
         }

@@ -23,6 +23,9 @@ PANDA = wbc.load_robot("panda")
 Q_PLANAR = np.array([0.3, 0.6, -0.4, 0.5])
 Q_PANDA = np.array([0.1, 0.5, 0.2, -1.5, 0.3, 1.2, 0.4])
 PUSH = wbc.Contact(2, [0.0, 10000.0, 0.0])
+#: The 10 kN push is beyond the default sensor-plausibility limit (a fault, not a force):
+#: these solver tests raise the limit to exercise the infeasible solve itself.
+TRUST_PUSH = wbc.ContactSafetyConfig(force_limit=1e5)
 
 FORCED_FAILURES = [
     ("osqp", {"max_iter": 1, "polishing": False}, "OSQP status"),
@@ -76,7 +79,9 @@ def test_forced_qp_failure_in_the_tick_is_reported_and_kkt_is_used(robot, q, met
 def test_contact_infeasible_with_the_velocity_limits_falls_back_within_them(method):
     # A 10 kN push on link 2: its admittance asks the joint-3 origin for ~10 m/s, beyond what
     # 6 rad/s on joints 1 and 2 can give (< 0.8 m · 6 + 0.4 m · 6 = 7.2 m/s): infeasible.
-    ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(method=method))
+    ctrl = wbc.UnifiedController(
+        PLANAR, wbc.ControllerConfig(method=method, contact_safety=TRUST_PUSH)
+    )
     command = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[PUSH])
     result = command.solve
     assert result.status == "fallback" and result.method == "kkt"
@@ -96,7 +101,9 @@ def test_contact_infeasible_with_the_velocity_limits_falls_back_within_them(meth
 
 @pytest.mark.parametrize("method", ["kkt", "paper"])
 def test_closed_forms_scale_the_same_infeasible_contact(method):
-    ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(method=method))
+    ctrl = wbc.UnifiedController(
+        PLANAR, wbc.ControllerConfig(method=method, contact_safety=TRUST_PUSH)
+    )
     command = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[PUSH])
     assert command.solve.status == "scaled" and not command.solve.fallback
     assert_safe(PLANAR, command)
@@ -122,7 +129,9 @@ def test_solver_exception_in_the_tick_is_a_reported_fallback(monkeypatch):
 def test_a_failing_tick_does_not_poison_the_next(method):
     # The 10 kN push makes the first ticks infeasible; once the contact admittance has slowed
     # the point (C_c/M_c = 100 /s) the same live solver solves again, contact exact.
-    ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(method=method))
+    ctrl = wbc.UnifiedController(
+        PLANAR, wbc.ControllerConfig(method=method, contact_safety=TRUST_PUSH)
+    )
     statuses = []
     for k in range(40):
         contact = PUSH if k == 0 else wbc.Contact(2, [0.0, 5.0, 0.0])

@@ -1,13 +1,20 @@
 """wbc: one variable-admittance law for cooperative motion, autonomous motion and contact
 reaction, with the safety-priority solve in closed form and as a QP."""
 
-from wbc.controller import Command, Contact, ControllerConfig, UnifiedController
+from wbc.controller import (
+    Command,
+    Contact,
+    ContactSafetyConfig,
+    ControllerConfig,
+    UnifiedController,
+)
 from wbc.robot import Robot, load_robot
 from wbc.solvers import SafetyProblem, SafetyResult, make_solver, solve_safety_priority
 
 __all__ = [
     "Command",
     "Contact",
+    "ContactSafetyConfig",
     "ControllerConfig",
     "Robot",
     "SafetyProblem",

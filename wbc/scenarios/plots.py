@@ -66,7 +66,9 @@ def collision_figure(
                  label=f"pain threshold {pain_threshold:.0f} N (Yamada)")
     ax_f.axhline(paper_peak, color="#c0392b", ls="--", lw=0.8, alpha=0.6,
                  label=f"paper, no reaction: {paper_peak} N")
-    ax_f.set_xlim(-20, None)
+    # The whole run: the approach, the impact and everything after it (a second strike).
+    t_all = np.concatenate([arrays["t"] for _, arrays in runs])
+    ax_f.set_xlim((t_all.min() - impact_time) * 1e3, (t_all.max() - impact_time) * 1e3)
     ax_f.set_xlabel("time after impact (ms)")
     ax_f.set_ylabel("contact force ‖F‖ (N)")
     ax_f.set_title("Fig. 6 — force on the forearm at 0.89 m/s")
