@@ -155,8 +155,11 @@ def test_panda_100k_ticks_alternating_modes_and_contacts():
     # uniform scaling — stalled with zero velocity against a position limit (α = 0), reported.
     for error, stalled in monitor.goal_error:
         assert error < 1e-3 or stalled, monitor.goal_error
+    # With the EE anti-windup a stalled closed form carries no wound-up velocity into the next
+    # segment, so a stall can last into the next goal that also pushes into the limit: 4 of 10
+    # segments end stalled (2 without anti-windup), each reported.
     reached = sum(error < 1e-3 for error, _ in monitor.goal_error)
-    assert reached >= len(monitor.goal_error) - 2
+    assert reached >= len(monitor.goal_error) - 4
     # Memory: no growth in the last traced window, and nothing the first one did not have.
     first_growth, first_peak = memory[WINDOW]
     last_growth, last_peak = memory[TICKS]
