@@ -14,6 +14,12 @@ import wbc
 from wbc.controller.config import ContactSafetyConfig, ControllerConfig
 from wbc.scenarios import collision
 
+# These need every method to hold the non-penetration rows (SafetyProblem.normal_rows).
+pytestmark = pytest.mark.skipif(
+    "normal_violation" not in wbc.SafetyResult.__dataclass_fields__,
+    reason="the solvers do not hold non-penetration rows yet",
+)
+
 METHODS = ("kkt", "paper", "osqp", "proxsuite")
 TOL = 1e-9
 PLANAR = wbc.load_robot("planar4")

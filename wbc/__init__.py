@@ -8,14 +8,18 @@ from wbc.controller import (
     ControllerConfig,
     UnifiedController,
 )
+from wbc.estimation import ContactEstimate, ContactEstimator, EstimatorConfig
 from wbc.robot import Robot, load_robot
 from wbc.solvers import SafetyProblem, SafetyResult, make_solver, solve_safety_priority
 
 __all__ = [
     "Command",
     "Contact",
+    "ContactEstimate",
+    "ContactEstimator",
     "ContactSafetyConfig",
     "ControllerConfig",
+    "EstimatorConfig",
     "Robot",
     "SafetyProblem",
     "SafetyResult",

@@ -45,17 +45,29 @@ class ContactMemory:
         speed, time, distance: ``memory_speed`` (m/s), ``memory_time`` (s),
             ``memory_distance`` (m).
         period: ``T_s`` (s).
+        held: joints no method may move: zero columns.
     """
 
     def __init__(
         self, robot: Robot, contact_index: slice | list[int], k: int, speed: float,
-        time: float, distance: float, period: float,
+        time: float, distance: float, period: float, held: list[int] | None = None,
     ) -> None:
         self._robot, self._index = robot, contact_index
         self._bound = speed / math.sqrt(k)
         self._max_ticks = int(round(time / period))
         self._distance = distance
         self._points: list[_Remembered] = []
+        self._held = list(held or [])
+
+    def snapshot(self) -> list[tuple[_Remembered, int]]:
+        """The remembered points and their ages (to undo a rejected tick)."""
+        return [(p, p.ticks) for p in self._points]
+
+    def restore(self, saved: list[tuple[_Remembered, int]]) -> None:
+        self._points = []
+        for p, ticks in saved:
+            p.ticks = ticks
+            self._points.append(p)
 
     def clear(self) -> None:
         self._points = []
@@ -99,6 +111,8 @@ class ContactMemory:
             if np.linalg.norm(world - p.origin) > self._distance:
                 continue  # moved away: free until it comes back within reach
             S = self._robot.point_jacobian(p.link, world)[self._index]
+            if self._held:
+                S[:, self._held] = 0.0
             for row in S:
                 if float(row @ row) > 0.0:
                     rows += [row, -row]

@@ -86,11 +86,13 @@ class ContactSet:
         contact_mass, contact_damping: ``M_c``, ``C_c`` per contact axis.
         contact_index: the contact-space axes as a row index into ``J*`` (``V``).
         axes: the same as an int array (``ContactRows.axes``).
+        held: joints no method may move (``wbc.joint_rules``): zero columns in every row.
     """
 
     def __init__(
         self, robot: Robot, config: ControllerConfig, contact_mass: np.ndarray,
         contact_damping: np.ndarray, contact_index: slice | list[int], axes: np.ndarray,
+        held: list[int] | None = None,
     ) -> None:
         self._robot, self._cfg = robot, config
         self._mass, self._damping = contact_mass, contact_damping
@@ -100,9 +102,10 @@ class ContactSet:
         self._parents = tuple(robot.model.parents)
         self._upstream: dict[int, np.ndarray] = {}
         safety = config.contact_safety
+        self._held = list(held or [])
         self._memory = ContactMemory(
             robot, contact_index, k, safety.memory_speed, safety.memory_time,
-            safety.memory_distance, config.period,
+            safety.memory_distance, config.period, self._held,
         )
         self._no_rows, self._no_rhs = np.zeros((0, robot.nv)), np.zeros(0)
         self._active: list[_Active] = []
@@ -111,6 +114,27 @@ class ContactSet:
         """Forget every contact and the memory."""
         self._active = []
         self._memory.clear()
+
+    def snapshot(self) -> object:
+        """Everything :meth:`update` changes, to undo a rejected tick (:meth:`restore`)."""
+        contacts = [
+            (a, a.admittance.velocity.copy(), a.admittance.quiet_time, a.admittance.ticks,
+             a.link, a.links, a.local_point, a.reported, a.normal)
+            for a in self._active
+        ]  # fmt: skip
+        return contacts, self._memory.snapshot()
+
+    def restore(self, saved: object) -> None:
+        contacts, memory = saved  # type: ignore[misc]
+        self._active = []
+        for a, velocity, quiet, ticks, link, links, local, reported, normal in contacts:
+            a.admittance.velocity[:] = velocity
+            a.admittance.quiet_time, a.admittance.ticks = quiet, ticks
+            a.link, a.links, a.local_point, a.reported, a.normal = (
+                link, links, local, reported, normal
+            )
+            self._active.append(a)
+        self._memory.restore(memory)
 
     @property
     def links(self) -> tuple[int, ...]:
@@ -127,7 +151,7 @@ class ContactSet:
         self, reports: dict[int, Contact], qdot: np.ndarray, last_command: np.ndarray | None
     ) -> ContactTick:
         """One tick (rules in the module docstring); ``reports`` keyed by 1-based link."""
-        robot, safety = self._robot, self._cfg.contact_safety
+        safety = self._cfg.contact_safety
         faults, clean = [], []
         for link, c in reports.items():
             if not float(np.linalg.norm(c.force)) <= safety.force_limit:
@@ -163,7 +187,7 @@ class ContactSet:
             if touch is not None:
                 self._place(active, touch, f_c)
             point = self._point(active)
-            J_star = robot.point_jacobian(active.link, point)
+            J_star = self._jacobian(active.link, point)
             S = J_star[self._index]
             if onset:
                 active.admittance.start(self._seed(active.normal, S, qdot, last_command))
@@ -175,7 +199,7 @@ class ContactSet:
             n = active.normal
             bound = 0.0 if safety.clip_onset else min(0.0, float(n @ velocity))
             for link, p in self._protected(active, point, sensed=touch is not None):
-                row = n @ robot.point_jacobian(link, p)[self._index]
+                row = n @ self._jacobian(link, p)[self._index]
                 if float(row @ row) > 0.0:
                     normals.append(row)
                     lower.append(bound)
@@ -202,6 +226,13 @@ class ContactSet:
         )
 
     # ------------------------------------------------------------------ helpers
+    def _jacobian(self, link: int, point: np.ndarray) -> np.ndarray:
+        """``J*`` of a world point on ``link``; held joints get zero columns."""
+        J = self._robot.point_jacobian(link, point)
+        if self._held:
+            J[:, self._held] = 0.0  # held joints never realise a contact velocity
+        return J
+
     def _segment(self, link: int) -> tuple[np.ndarray, np.ndarray]:
         """World segment of ``link``: its joint origin to its equivalent point."""
         start = self._robot.data.oMi[link].translation.copy()
