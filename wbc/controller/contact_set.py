@@ -248,16 +248,24 @@ class ContactSet:
         return _Active(admittance, touch, f_c / math.sqrt(float(f_c @ f_c)))
 
     def _place(self, active: _Active, touch: Touch, f_c: np.ndarray) -> None:
-        """Take the touch's anchor, members, point and (if there is force) normal."""
+        """Take the touch's anchor, members, point and (if there is force) normal.
+
+        A point-less touch felt on fewer of the contact's links than before (one report
+        dropped under the sensing floor) keeps the contact where it was: re-anchoring it on
+        the remaining link would move its point to that link's far end.
+        """
+        magnitude = math.sqrt(float(f_c @ f_c))
+        if magnitude > self._cfg.contact_release.force_threshold:
+            active.normal = f_c / magnitude
+        if (touch.point is None and active.local_point is None
+                and set(touch.links) <= set(active.links)):
+            return
         active.link, active.links = touch.link, touch.links
         data = self._robot.data
         active.local_point = (
             None if touch.point is None else data.oMi[touch.link].actInv(touch.point)
         )
         active.reported = tuple((link, data.oMi[link].actInv(p)) for link, p in touch.reported)
-        magnitude = math.sqrt(float(f_c @ f_c))
-        if magnitude > self._cfg.contact_release.force_threshold:
-            active.normal = f_c / magnitude
 
     def _point(self, active: _Active) -> np.ndarray:
         if active.local_point is None:
