@@ -18,7 +18,6 @@ import pytest
 import wbc
 import wbc.admittance.ee_admittance as ee_module
 import wbc.controller.contact_set as contact_module
-import wbc.controller.controller as controller_module
 from wbc.controller.config import CooperativeConfig
 
 PANDA = wbc.load_robot("panda")

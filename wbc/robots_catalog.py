@@ -1,7 +1,7 @@
 """Where robot descriptions live: the shipped planar arm and ``example-robot-data``'s arms.
 
 ``example-robot-data`` 6 has no Python loader; its URDFs sit under
-``cmeel.prefix/share/example-robot-data/robots/`` in site-packages (DESIGN §8).
+``cmeel.prefix/share/example-robot-data/robots/`` in site-packages (docs/conventions.md §5).
 """
 
 from __future__ import annotations
@@ -10,6 +10,8 @@ import sys
 import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
+
+from wbc.errors import RobotModelError
 
 #: The repository's ``robots/`` folder (also shipped inside the package as ``wbc/_robots``).
 _REPO_ROBOTS = Path(__file__).resolve().parent.parent / "robots"
@@ -98,6 +100,8 @@ def resolve_robot_spec(name_or_path: str | Path) -> RobotSpec:
     path = Path(key).expanduser()
     if path.suffix.lower() == ".urdf" or path.exists():
         if not path.is_file():
-            raise ValueError(f"URDF file not found: {path}")
+            raise RobotModelError(f"URDF file not found: {path}")
         return RobotSpec(name=path.stem, urdf_path=path.resolve(), package_dirs=(str(path.parent),))
-    raise ValueError(f"unknown robot {key!r}: use one of {list(ROBOTS)} or a path to a URDF file")
+    raise RobotModelError(
+        f"unknown robot {key!r}: use one of {list(ROBOTS)} or a path to a URDF file"
+    )

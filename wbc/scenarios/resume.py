@@ -1,4 +1,4 @@
-"""Time-free resume (Section 3, DESIGN §4): the arm is held mid-motion, then released.
+"""Time-free resume (the paper's Section 3): the arm is held mid-motion, then released.
 
 The autonomous motion of :mod:`wbc.scenarios.autonomous` is run twice on the plant: by the
 variable-stiffness controller and by a time-indexed trajectory tracker
@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wbc.controller.config import DEFAULT_PERIOD
 from wbc.scenarios import autonomous, plots
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
@@ -97,7 +98,7 @@ def reproduce(
     robot = autonomous.load(robot_name)
     duration = 3.0 if quick else 4.0
     logs, metrics, files = {}, {}, []
-    with progress_bar(2 * int(duration / 1e-3), "resume", progress) as advance:
+    with progress_bar(2 * int(duration / DEFAULT_PERIOD), "resume", progress) as advance:
         for which in ("variable_stiffness", "tracker"):
             log, _ = simulate(robot, which, duration, method, advance, plant_kind=plant)
             files.append(log.save(out_dir / f"{which}.npz"))
