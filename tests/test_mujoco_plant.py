@@ -112,7 +112,7 @@ def test_reproduce_collision_prints_the_same_table_on_both_plants(tmp_path, caps
         tables[kind] = _table(capsys.readouterr().out)
     quantities = {k: [row[0] for row in t] for k, t in tables.items()}
     assert quantities["pinocchio"] == quantities["mujoco"]
-    assert len(quantities["mujoco"]) == 8  # header + 7 rows
+    assert len(quantities["mujoco"]) == 15  # header + 14 rows (re-strike and clipped-onset rows)
     import json
 
     summary = json.loads((tmp_path / "mujoco" / "collision" / "summary.json").read_text())

@@ -264,9 +264,7 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
     first_peak = float(np.max(peak_series[start:end]))
     restrike = float(np.max(peak_series[end:])) if end < len(t) else 0.0
     restrike_limit = min(RESTRIKE_LIMIT, max(first_peak, RESTRIKE_FLOOR))
-    above = np.flatnonzero(peak_series > RELEASE_FORCE)
-    last_above = int(above[-1]) if above.size else first
-    released = last_above < len(t) - 1
+    released = end < len(t)
     out = {
         "peak_force": float(peak_series[peak_index]),
         "max_force": float(np.max(peak_series)),
@@ -274,7 +272,7 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
         "impact_time": impact_time,
         "force_at_0_5s": remaining,
         "mean_force_last_0_2s": float(np.mean(force[t >= t[-1] - 0.2])),
-        "time_to_release": float(t[last_above] - t[peak_index]) if released else math.nan,
+        "time_to_release": float(t[end] - t[peak_index]) if released else math.nan,
         "released": bool(released),
         "time_above_pain": float(np.sum(peak_series > PAIN_THRESHOLD) * (t[1] - t[0])),
         "servo_saturated_ticks": int(np.sum(arrays["tau_saturated"].any(axis=1))),
@@ -340,15 +338,19 @@ def reproduce(
     robot = wbc.load_robot(robot_name)
     setup = collision_setup(robot, method, plant)
     after = 0.5 if quick else AFTER_IMPACT
-    runs = [("no_reaction", False, 1.0, 100.0)] + [
-        (f"reaction_{i}", True, m, c) for i, (m, c) in enumerate(REACTION_SETS, start=1)
+    runs = [("no_reaction", False, 1.0, 100.0, False)] + [
+        (f"reaction_{i}", True, m, c, False) for i, (m, c) in enumerate(REACTION_SETS, start=1)
+    ] + [
+        (f"reaction_{i}_clip", True, m, c, True)
+        for i, (m, c) in enumerate(REACTION_SETS, start=1)
     ]
     ticks = int(round((setup.impact_time + after) / DEFAULT_PERIOD)) * len(runs)
     logs, metrics, files = [], {}, []
     with progress_bar(ticks, "collision", progress) as advance:
-        for name, react, m_c, c_c in runs:
+        for name, react, m_c, c_c, clip in runs:
             log = simulate_run(robot, setup, name, react, m_c, c_c, method=method,
-                               after_impact=after, progress=advance, plant_kind=plant)
+                               after_impact=after, progress=advance, plant_kind=plant,
+                               clip_onset=clip)
             files.append(log.save(out_dir / f"{name}.npz"))
             arrays = log.arrays()
             logs.append((name, arrays))
@@ -367,7 +369,9 @@ def reproduce(
     drawn = Plant(robot, no_reaction["q"][k])  # the arm at impact, for the figure
     arm = drawn.geometry.segments(_placed(drawn))
     labels = ["no reaction"] + [f"reaction {i}: M_c={m:g} kg, C_c={c:g} N·s/m"
-                                for i, (m, c) in enumerate(REACTION_SETS, start=1)]
+                                for i, (m, c) in enumerate(REACTION_SETS, start=1)] + [
+        f"reaction {i}, onset clipped" for i in range(1, len(REACTION_SETS) + 1)
+    ]
     files.append(plots.collision_figure(
         [(lab, arr) for lab, (_, arr) in zip(labels, logs, strict=True)], impact,
         PAIN_THRESHOLD, PAPER_PEAK_NO_REACTION, arm, forearm_obstacle(setup).to_dict(),
@@ -390,6 +394,8 @@ def reproduce(
                  _fmt(nr["peak_force"], digits=2)),
         TableRow("no reaction: force 0.5 s after impact (N)", "> 0 (clamping)",
                  _fmt(nr["force_at_0_5s"])),
+        TableRow(f"logged after the impact (s), release rule {_release_rule()}", "—",
+                 _fmt(nr["logged_after_impact"], digits=2)),
     ]
     for i, (m_c, c_c) in enumerate(REACTION_SETS, start=1):
         r = metrics[f"reaction_{i}"]
@@ -398,6 +404,16 @@ def reproduce(
                      f"well under {PAIN_THRESHOLD:.0f}", _fmt(r["peak_force"])),
             TableRow(f"reaction {i}: back under {RELEASE_FORCE:g} N after the peak (s)",
                      "soon (no clamping)", _fmt(r["time_to_release"], digits=3)),
+            TableRow(f"reaction {i}: largest later force / re-strike limit (N)",
+                     "no second strike", _restrike(r)),
+        ]
+    for i in range(1, len(REACTION_SETS) + 1):
+        r = metrics[f"reaction_{i}_clip"]
+        table += [
+            TableRow(f"reaction {i}, onset clipped: peak force (N)", "— (not in the paper)",
+                     _fmt(r["peak_force"])),
+            TableRow(f"reaction {i}, onset clipped: largest later force / limit (N)",
+                     "no second strike", _restrike(r)),
         ]
     if sensing == "observer":
         table += observer_rows
@@ -463,6 +479,19 @@ def _observer_runs(robot, setup, runs, ideal_logs, method, after, plant, out_dir
                 f"{c['false_detections']}"))
         comparison["mass_error_sweep"] = sweep
     return rows, comparison, files
+
+
+def _restrike(r: dict) -> str:
+    """``later / limit`` and whether it struck again."""
+    verdict = "re-strike" if r["restrike"] else "ok"
+    return f"{_fmt(r['restrike_force'])} / {_fmt(r['restrike_limit'])} ({verdict})"
+
+
+def _release_rule() -> str:
+    rule = ContactReleaseConfig() if RELEASE_HOLD is None else ContactReleaseConfig(
+        hold_time=RELEASE_HOLD)
+    default = " (controller default)" if RELEASE_HOLD is None else ""
+    return f"{rule.force_threshold:g} N for {rule.hold_time * 1e3:g} ms{default}"
 
 
 def _placed(plant: Plant):

@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.robot import Robot
-from wbc.simulation.contact_model import CapsuleContact, capsule_contact
+from wbc.simulation.contact_model import capsule_contact
 from wbc.simulation.geometry import Capsule, LinkGeometry, point_jacobian
 from wbc.simulation.interface import EEForce, LinkForce, TickResult
 from wbc.simulation.obstacle import Obstacle, ObstacleState
@@ -143,23 +143,24 @@ class Plant:
                 zip(obstacle_capsules, obstacle_velocities, strict=True)
             ):
                 hits = {i: capsule_contact(c, ob_capsule) for i, c in enumerate(capsules, 1)}
-                hits = {i: h for i, h in hits.items() if h is not None}
-                for group in self._overlaps(hits):
-                    # One overlap felt by several neighbouring capsules (they share the
-                    # sphere at their joint): the force is that of the deepest, once, and
-                    # each capsule carries (and reports) its share, in proportion to depth.
-                    deepest = hits[max(group, key=lambda i: hits[i].depth)]
-                    Js = {i: point_jacobian(model, data, i, hits[i].point) for i in group}
-                    J = Js[max(group, key=lambda i: hits[i].depth)]
-                    rate = -float((J @ v - ob_vel) @ deepest.normal)
-                    total = states[k].obstacle.contact.force(deepest.depth, rate)
-                    depth_sum = sum(hits[i].depth for i in group)
-                    for link in group:
-                        f = total * hits[link].depth / depth_sum * deepest.normal
-                        tau_ext += Js[link].T @ f
-                        obstacle_forces[k] -= f
-                        totals[link] = totals.get(link, np.zeros(3)) + f
-                        points[link] = hits[link].point
+                for link in range(1, len(capsules) + 1):
+                    hit = hits[link]
+                    if hit is None:
+                        continue
+                    # Consecutive capsules share the sphere at their joint: one overlap there
+                    # must not count twice, so of two touching neighbours the deeper one wins.
+                    prev, nxt = hits.get(link - 1), hits.get(link + 1)
+                    if (prev is not None and prev.depth >= hit.depth) or (
+                        nxt is not None and nxt.depth > hit.depth
+                    ):
+                        continue
+                    J = point_jacobian(model, data, link, hit.point)
+                    rate = -float((J @ v - ob_vel) @ hit.normal)
+                    f = states[k].obstacle.contact.force(hit.depth, rate) * hit.normal
+                    tau_ext += J.T @ f
+                    obstacle_forces[k] -= f
+                    totals[link] = totals.get(link, np.zeros(3)) + f
+                    points[link] = hit.point
             link_forces = [LinkForce(i, totals[i], points[i]) for i in sorted(totals)]
         ee_force = np.zeros(3)
         if self.ee_force_fn is not None:
@@ -169,28 +170,6 @@ class Plant:
             tau_ext += J6[:3].T @ ee_force
         a = pin.aba(model, data, q, v, tau + tau_ext).copy()
         return a, tau, saturated, obstacle_forces, link_forces, ee_force
-
-    def _overlaps(self, hits: dict[int, CapsuleContact]) -> list[list[int]]:
-        """Touching links grouped into overlaps: parent and child whose contact points lie
-        within the sum of their radii share one overlap (the sphere at their joint)."""
-        parents, radii = self.model.parents, self.geometry.radii
-        group = {i: i for i in hits}
-
-        def find(i: int) -> int:
-            while group[i] != i:
-                i = group[i]
-            return i
-
-        for i in hits:
-            j = parents[i]
-            if j in hits:
-                reach = radii[i - 1] + radii[j - 1]
-                if np.linalg.norm(hits[i].point - hits[j].point) <= reach:
-                    group[find(i)] = find(j)
-        out: dict[int, list[int]] = {}
-        for i in sorted(hits):
-            out.setdefault(find(i), []).append(i)
-        return list(out.values())
 
     def _active(self, t: float) -> list[int]:
         return [k for k, s in enumerate(self.obstacles) if s.obstacle.active(t)]
