@@ -243,11 +243,12 @@ class UnifiedController:
             states, problem_contacts, remembered = (), (), 0
             rows, rhs, normal_rows, normal_lower = self._no_rows, self._no_rhs, None, None
         lower, upper = self._bounds(q) if cfg.joint_limits else (None, None)
+        if normal_rows is not None and not normal_rows.shape[0]:
+            normal_rows = normal_lower = None
         problem = SafetyProblem.trusted(
-            J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper
+            J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper,
+            normal_rows, normal_lower,
         )
-        if normal_rows is not None and normal_rows.shape[0]:
-            vars(problem).update(normal_rows=normal_rows, normal_lower=normal_lower)
         result = self._solver.solve(problem)
         self._last_command = result.qdot
         limited = result.task_residual > WINDUP_TOLERANCE
