@@ -102,6 +102,10 @@ def run_contact_loop(
     ``measure(k, qdot)`` may corrupt the measured ``q̇`` given to the controller (glitches);
     ``ee_force(k)`` gives the sensed EE force of tick ``k``.
     """
+    import dataclasses
+
+    config = dataclasses.replace(config, contact_safety=dataclasses.replace(
+        config.contact_safety, enforce_rows=True))
     task_of = (lambda k: task) if not callable(task) else task
     if qdot0 is None:
         qdot0 = np.zeros(robot.nv) if task_of(0) is None else _initial(

@@ -166,6 +166,9 @@ class ContactSafetyConfig:
         force_limit: a force sample (EE or contact) larger than this (N) is a sensor fault:
             it is not used, and the ``Command`` reports it. Default 2000 N: beyond what a
             person or a cobot's drives produce; a real sensor's range belongs here.
+        enforce_rows: pass the non-penetration and memory rows to the solve. Off by default
+            until every method holds them and relaxes the contact equality where the two
+            conflict (today the QPs report such a tick infeasible and fall back to ``kkt``).
     """
 
     merge_distance: float = 0.08
@@ -174,6 +177,7 @@ class ContactSafetyConfig:
     memory_distance: float = 0.15
     clip_onset: bool = False
     force_limit: float = 2000.0
+    enforce_rows: bool = False
 
     def __post_init__(self) -> None:
         for name in ("merge_distance", "memory_speed", "memory_time", "memory_distance"):

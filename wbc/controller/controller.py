@@ -243,7 +243,9 @@ class UnifiedController:
             states, problem_contacts, remembered = (), (), 0
             rows, rhs, normal_rows, normal_lower = self._no_rows, self._no_rhs, None, None
         lower, upper = self._bounds(q) if cfg.joint_limits else (None, None)
-        if normal_rows is not None and not normal_rows.shape[0]:
+        if not cfg.contact_safety.enforce_rows or (
+            normal_rows is not None and not normal_rows.shape[0]
+        ):
             normal_rows = normal_lower = None
         problem = SafetyProblem.trusted(
             J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper,
