@@ -169,6 +169,12 @@ class EEAdmittance:
         if widening.any():
             self._velocity = np.where(widening, before, self._velocity)
         return self._velocity
+    def hold_velocity(self, velocity: np.ndarray) -> None:
+        """A later stage slowed the task (power-and-force limiting): keep what was commanded.
+
+        The state takes the scaled velocity, so that it does not wind up while held back.
+        """
+        self._velocity = np.array(velocity, dtype=float)
 
     # ------------------------------------------------------------------ rollback
     def snapshot(self) -> tuple[object, ...]:

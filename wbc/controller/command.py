@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.safety.limiter import PowerForceLimitReport
 from wbc.solvers.problem import SafetyResult
 
 
@@ -62,6 +63,8 @@ class Command:
         remembered_points: points held slow by the contact memory this tick.
         ee_state_limited: the EE admittance state was set back to the motion the arm
             executed (anti-windup: in contact, at limits).
+        power_force_limit: what power-and-force limiting did (which point's limit bound, by
+            how much, the task scale), ``None`` when the option is off.
     """
 
     qdot: np.ndarray
@@ -82,3 +85,4 @@ class Command:
     sensor_faults: tuple[str, ...] = ()
     remembered_points: int = 0
     ee_state_limited: bool = False
+    power_force_limit: PowerForceLimitReport | None = None

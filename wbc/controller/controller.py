@@ -43,6 +43,7 @@ from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.parameters import AxisParameters, ee_parameters, joint_bounds
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
+from wbc.safety.limiter import PowerForceLimiter
 from wbc.solvers import SafetyProblem, SafetySolver, make_solver
 from wbc.solvers.problem import DEFAULT_REGULARIZATION
 
@@ -94,6 +95,9 @@ class UnifiedController:
         self._held = held_joints(robot.model, mimic_followers(robot.urdf_path))[0]
         self._held_list = self._held.tolist()
         self._solver = make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
+        pfl = cfg.power_force_limiting
+        #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
+        self.power_force_limiter = None if pfl is None else PowerForceLimiter(self.robot, pfl)
         self._eps = (
             DEFAULT_REGULARIZATION if cfg.regularization is None else float(cfg.regularization)
         )
@@ -251,7 +255,24 @@ class UnifiedController:
             J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper,
             normal_rows, normal_lower,
         )
-        result = self._solver.solve(problem)
+        limiter, pfl = self.power_force_limiter, None
+        if limiter is None:
+            result = self._solver.solve(problem)
+        else:
+            # Power-and-force limiting scales the task only (never the reaction); the EE
+            # state keeps the scaled velocity, so that it does not wind up while held.
+            def solve_scaled(scale: float):
+                if scale == 1.0:
+                    return self._solver.solve(problem)
+                return self._solver.solve(SafetyProblem.trusted(
+                    J, scale * velocity, problem_contacts, rows, rhs, self._eps, lower, upper,
+                    normal_rows, normal_lower,
+                ))  # fmt: skip
+
+            result, pfl, scale = limiter.limit(q, solve_scaled)
+            if scale < 1.0:
+                velocity = scale * velocity
+                self._ee.hold_velocity(velocity)
         self._last_command = result.qdot
         limited = result.task_residual > WINDUP_TOLERANCE
         self._windup = (velocity.copy(), J @ result.qdot) if limited else None
@@ -262,7 +283,7 @@ class UnifiedController:
             stability_damping=ee.stability_damping, stiffness=ee.stiffness,
             human_stiffness=ee.human_stiffness, goal_error=np.array(error), contacts=states,
             solve=result, sensor_faults=faults, remembered_points=remembered,
-            ee_state_limited=limited,
+            ee_state_limited=limited, power_force_limit=pfl,
         )
 
     # ------------------------------------------------------------------ helpers

@@ -18,6 +18,7 @@ SCENARIOS: dict[str, str] = {
     "cooperative": "cooperative",
     "unified": "unified",
     "reflexes": "reflexes",
+    "iso15066": "iso15066",
 }
 
 
