@@ -24,6 +24,8 @@ PANDA = wbc.load_robot("panda")
 T = 1e-3
 Q_PLANAR = np.array([0.3, 0.6, -0.4, 0.5])
 HUGE_PUSH = wbc.Contact(2, [1e5, -6e4, 0.0])  # asks ~100 m/s of link 2: infeasible
+#: The push is beyond the default sensor-plausibility limit: these tests trust it.
+TRUST = wbc.ContactSafetyConfig(force_limit=1e6)
 CONTROLLERS = {
     (robot.name, method): wbc.UnifiedController(robot, wbc.ControllerConfig(method=method))
     for robot in (PLANAR, PANDA)
@@ -74,7 +76,8 @@ def test_qp_methods_have_a_default_time_budget(method):
 @pytest.mark.parametrize("method", ["osqp", "proxsuite"])
 def test_past_its_budget_an_infeasible_tick_falls_back_after_one_chunk(method):
     ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(
-        method=method, solver_options={"time_budget": 1e-9, "max_iter": 5000}))
+        method=method, solver_options={"time_budget": 1e-9, "max_iter": 5000},
+        contact_safety=TRUST))
     command = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[HUGE_PUSH])
     result = command.solve
     assert result.status == "fallback" and result.method == "kkt" and result.fallback
@@ -87,7 +90,8 @@ def test_past_its_budget_an_infeasible_tick_falls_back_after_one_chunk(method):
 
 def test_without_a_budget_proxsuite_runs_to_its_iteration_limit():
     ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(
-        method="proxsuite", solver_options={"time_budget": None, "max_iter": 400}))
+        method="proxsuite", solver_options={"time_budget": None, "max_iter": 400},
+        contact_safety=TRUST))
     result = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[HUGE_PUSH]).solve
     assert result.status == "fallback" and "time budget" not in result.message
     assert result.iterations >= 400

@@ -24,7 +24,7 @@ from time import perf_counter
 import numpy as np
 
 from wbc.bench.trajectories import CONTACT_LINK, HOME
-from wbc.controller.config import ControllerConfig
+from wbc.controller.config import ContactSafetyConfig, ControllerConfig
 from wbc.controller.contact import Contact
 from wbc.controller.controller import UnifiedController
 from wbc.robot import Robot, load_robot
@@ -71,7 +71,9 @@ def adversarial_ticks(robot: Robot, ticks: int) -> list[tuple[np.ndarray, list[C
 
 
 def measure(robot: Robot, method: str, ticks: int = 40) -> WorstCase:
-    controller = UnifiedController(robot, ControllerConfig(method=method))
+    # The pushes are beyond the sensor-plausibility limit on purpose: trust them here.
+    controller = UnifiedController(robot, ControllerConfig(
+        method=method, contact_safety=ContactSafetyConfig(force_limit=1e12)))
     q, qdot = home(robot), np.zeros(robot.nv)
     times, fallbacks = [], 0
     for force, contacts in adversarial_ticks(robot, ticks):
