@@ -73,7 +73,7 @@ def adversarial_ticks(robot: Robot, ticks: int) -> list[tuple[np.ndarray, list[C
 def measure(robot: Robot, method: str, ticks: int = 40) -> WorstCase:
     # The pushes are beyond the sensor-plausibility limit on purpose: trust them here.
     controller = UnifiedController(robot, ControllerConfig(
-        method=method, contact_safety=ContactSafetyConfig(force_limit=1e12)))
+        method=method, contact_safety=ContactSafetyConfig(force_limit=1e9)))
     q, qdot = home(robot), np.zeros(robot.nv)
     times, fallbacks = [], 0
     for force, contacts in adversarial_ticks(robot, ticks):
