@@ -87,7 +87,10 @@ class HumanStiffnessEstimator:
         g = P φ / (λ + φ² P),  k̂ ← k̂ + g (Δf − φ k̂),  P ← (1 − g φ) P / λ
 
     The estimate is clamped to ``[k_min, k_max]`` and the covariance to ``P_max`` (no wind-up
-    while the hand is still). It starts at ``initial``.
+    while the hand is still). It starts at ``initial``. With ``max_rise`` it may grow by at
+    most that factor per tick: a single force step (a hand letting go, a mode change) looks
+    like a huge stiffness for one sample, while a stiff surface keeps looking stiff, so the
+    estimate still reaches it (×1.5 per tick: 2000 → 3e5 N/m in 13 ticks).
     """
 
     def __init__(
@@ -98,9 +101,14 @@ class HumanStiffnessEstimator:
         initial: np.ndarray,
         forgetting: float = 0.99,
         covariance_limit: float = 1e12,
+        max_rise: float | None = None,
     ) -> None:
         if not 0.0 < forgetting <= 1.0:
             raise ValueError(f"forgetting must be in (0, 1], got {forgetting}")
+        if max_rise is not None and not max_rise > 1.0:
+            raise ValueError(f"max_rise must be > 1 (or None), got {max_rise}")
+        self._max_rise = max_rise
+        self._ceiling = np.zeros(size)
         self._lower = np.broadcast_to(np.asarray(lower, dtype=float), (size,)).copy()
         self._upper = np.broadcast_to(np.asarray(upper, dtype=float), (size,)).copy()
         self._initial = np.clip(np.broadcast_to(initial, (size,)), self._lower, self._upper)
@@ -131,6 +139,7 @@ class HumanStiffnessEstimator:
 
     def update(self, position: np.ndarray, force: np.ndarray) -> np.ndarray:
         if self._primed:
+            self._ceiling[:] = self.estimate  # the last estimate, times max_rise below
             phi, gain, err = self._phi, self._gain, self._err
             np.subtract(self._prev_p, position, out=phi)  # φ = −Δp
             np.subtract(force, self._prev_f, out=err)  # Δf
@@ -140,6 +149,10 @@ class HumanStiffnessEstimator:
             denominator += self._lambda
             gain /= denominator
             self.estimate += np.multiply(gain, err, out=self._scratch)
+            if self._max_rise is not None:
+                np.multiply(self._ceiling, self._max_rise, out=self._ceiling)
+                np.minimum(self._ceiling, self._upper, out=self._ceiling)
+                np.minimum(self.estimate, self._ceiling, out=self.estimate)
             np.maximum(self.estimate, self._lower, out=self.estimate)  # clamp (not np.clip:
             np.minimum(self.estimate, self._upper, out=self.estimate)  # ~10× its call cost)
             decay = np.multiply(gain, phi, out=self._scratch)

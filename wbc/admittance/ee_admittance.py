@@ -11,8 +11,16 @@ Per axis, with ``H`` the Heaviside of Eq. 44 (1 autonomous, 0 cooperative)::
 * ``C_s = (1 + margin) C_c``: ``C_c`` at the stability frontier for the estimated human
   stiffness ``k_h`` (:class:`~wbc.admittance.cooperative.HumanStiffnessEstimator`,
   :class:`~wbc.admittance.stability.StabilityDampingTable`);
-* ``δ``: the switch of Eqs. 2–5 (``G = I``: ``δ = 1`` iff every ``c_i ≥ C_c,i``), one scalar as
-  in the paper or one per axis (``per_axis_switch``).
+* ``δ``: the switch of Eqs. 2–5 (``G = I``: ``δ = 1`` iff every ``c_i ≥ C_c,i``), one scalar as in
+  the paper (the default) or one per axis (``per_axis_switch``). The switch only ever
+  *raises* an axis's damping: with the scalar ``δ = 0`` an axis keeps ``max(c_i, C_s,i)``, so
+  no axis is lowered below what it had (the paper's form lowered a well-damped axis to the
+  ``C_s`` of another);
+* the **energy tank** (:class:`EnergyTank`), the last line of defence: per axis it is
+  filled by a share of the admittance's own dissipation and drained by the energy the
+  imperfect velocity tracking creates at the port; while an axis's tank is empty, that axis
+  gets at least the stability damping of the stiffest environment of the ``k_h`` range,
+  until the tank has refilled to half its capacity.
 
 The step is the exact ZOH of the mass–spring–damper (or forward Euler, Eq. 22 extended by
 the spring). A tick whose state would become non-finite is rolled back and rejected with a
@@ -61,6 +69,54 @@ class EEAdmittanceParameters:
     per_axis_switch: bool = False
     robot_lag: float = 0.0
     delay_samples: int = 1
+    stiffness_max_rise: float | None = None  # k_h may grow by this factor per tick at most
+    tank_capacity: float | None = 0.01  # J per axis; None switches the tank off
+    tank_refill: float = 0.5
+
+
+class EnergyTank:
+    """Per-axis energy tank of the EE port (the passivity monitor).
+
+    With ``ṗ`` the admittance velocity, ``v = J q̇`` the measured EE velocity, ``f`` the
+    measured force and ``c`` the applied damping, the admittance obeys
+    ``Δ(½ M ṗ²) = T f ṗ − T c ṗ²`` while the environment receives ``−T f v``; their sum
+    ``G = T f (ṗ − v)`` is energy created by the tracking (the delay and lag between command
+    and motion). A passive arm creates none on balance: over a sustained bounce against a
+    lossless surface ``Σ G = Σ T c ṗ²`` exactly. The tank per axis,
+
+        E ← min(E_max, E + β T c ṗ² − G),   0 < β < 1,
+
+    therefore drains on such a limit cycle (by ``(1 − β)`` of the dissipation each cycle)
+    while ordinary guidance (``G`` small against the dissipation) keeps it full.
+    """
+
+    def __init__(self, size: int, capacity: float, refill: float, period: float) -> None:
+        self.capacity, self.refill, self.period = capacity, refill, period
+        self.energy = np.full(size, capacity)
+        self.empty = np.zeros(size, dtype=bool)
+
+    def reset(self) -> None:
+        self.energy[:] = self.capacity
+        self.empty[:] = False
+
+    def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.energy.copy(), self.empty.copy()
+
+    def restore(self, saved: tuple[np.ndarray, np.ndarray]) -> None:
+        self.energy[:], self.empty[:] = saved
+
+    def update(
+        self, force: np.ndarray, command: np.ndarray, measured: np.ndarray, damping: np.ndarray
+    ) -> np.ndarray:
+        """One tick of the balance; returns the axes whose tank is (still) empty."""
+        T = self.period
+        created = T * force * (command - measured)
+        self.energy += self.refill * T * damping * command * command - created
+        np.minimum(self.energy, self.capacity, out=self.energy)
+        # Empty below 0; full again (released) at half the capacity: no chattering switch.
+        self.empty |= self.energy < 0.0
+        self.empty &= ~(self.energy >= 0.5 * self.capacity)
+        return self.empty
 
 
 @dataclass(frozen=True)
@@ -76,6 +132,7 @@ class EEAdmittanceOutput:
     stability_damping: np.ndarray
     stiffness: np.ndarray
     human_stiffness: np.ndarray
+    tank_energy: np.ndarray | None = None  # per axis (J); None without a tank
 
 
 class EEAdmittance:
@@ -96,9 +153,18 @@ class EEAdmittance:
         ]  # fmt: skip
         self._rate = ForceRateFilter(m, p.period, p.force_rate_time_constant)
         self._human = HumanStiffnessEstimator(
-            m, p.stiffness_min, p.stiffness_max, p.stiffness_initial, p.stiffness_forgetting
+            m, p.stiffness_min, p.stiffness_max, p.stiffness_initial, p.stiffness_forgetting,
+            max_rise=p.stiffness_max_rise,
         )
         self._stiffness = VariableStiffness(p.mass, p.zeta, p.groups)
+        # No tank without the switch either: stability=False is the bare C_vi, for studies.
+        self._tank = (
+            None if p.tank_capacity is None or not p.stability
+            else EnergyTank(m, p.tank_capacity, p.tank_refill, p.period)
+        )
+        # The tank's last resort: the stability damping of the stiffest environment in range.
+        self._safe_damping = (1.0 + p.stability_margin) * self._frontier(p.stiffness_max)
+        self._previous_damping = np.zeros(m)
         if p.euler:
             self._check_euler_bounded()
         self._mass_list = p.mass.tolist()
@@ -150,6 +216,9 @@ class EEAdmittance:
         self._rate.reset()
         self._human.reset()
         self._critical_key = None
+        self._previous_damping = np.zeros(self._m)
+        if self._tank is not None:
+            self._tank.reset()
 
     @property
     def velocity(self) -> np.ndarray:
@@ -159,17 +228,22 @@ class EEAdmittance:
     # ------------------------------------------------------------------ rollback
     def snapshot(self) -> tuple[object, ...]:
         """Everything :meth:`step` changes, to undo a rejected tick (:meth:`restore`)."""
-        return (self._velocity, self._rate.snapshot(), self._human.snapshot())
+        tank = None if self._tank is None else self._tank.snapshot()
+        return (self._velocity, self._rate.snapshot(), self._human.snapshot(), tank,
+                self._previous_damping)
 
     def undo(self) -> None:
         """Undo the last :meth:`step` (a later stage of the same tick was rejected)."""
         self.restore(self._saved)
 
     def restore(self, saved: tuple[Any, ...]) -> None:
-        velocity, rate, human = saved
+        velocity, rate, human, tank, previous = saved
         self._velocity = velocity
         self._rate.restore(rate)
         self._human.restore(human)
+        if self._tank is not None:
+            self._tank.restore(tank)
+        self._previous_damping = previous
 
     # ------------------------------------------------------------------ tick
     def step(
@@ -247,7 +321,17 @@ class EEAdmittance:
                 ]
             else:
                 delta = int(all(keep))
-                damping = damping if delta else stable_list
+                if not delta:  # Eq. 6 with δ = 0, but never lowering an axis (max)
+                    damping = [max(c, c_s) for c, c_s in zip(damping, stable_list, strict=True)]
+        tank_energy = None
+        if self._tank is not None:
+            # The balance of the last tick (its command, the motion it produced, its damping).
+            measured = displacement / p.period
+            empty = self._tank.update(force, self._velocity, measured, self._previous_damping)
+            if empty.any():
+                damping = np.maximum(damping, np.where(empty, self._safe_damping, 0.0)).tolist()
+            tank_energy = self._tank.energy.copy()
+        self._previous_damping = np.array(damping)
         if task is not None:
             velocity = task.copy()
         else:
@@ -261,6 +345,7 @@ class EEAdmittance:
             intention_damping=c_vi.copy(), reference_damping=c_ref,
             critical_damping=critical.copy(), stability_damping=stable.copy(),
             stiffness=np.array(stiffness), human_stiffness=human.copy(),
+            tank_energy=tank_energy,
         )  # fmt: skip
 
     def _critical(self, human: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -52,6 +52,7 @@ class Command:
         goal_error: ``p − p_d`` (autonomous; zeros in cooperative mode).
         contacts: the active contact admittances.
         solve: the safety-priority solve result.
+        tank_energy: the passivity monitor's energy per axis (J); ``None`` without a tank.
     """
 
     qdot: np.ndarray
@@ -69,3 +70,4 @@ class Command:
     goal_error: np.ndarray
     contacts: tuple[ContactState, ...]
     solve: SafetyResult
+    tank_energy: np.ndarray | None = None

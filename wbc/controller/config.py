@@ -81,11 +81,17 @@ class CooperativeConfig:
         force_rate_time_constant: low-pass time constant of ``ḟ`` (s).
         stability: apply the Eq. 6 switch to ``C_s`` (False = ``C_vi`` always, for studies).
         stability_margin: ``C_s = (1 + margin) C_c``.
-        per_axis_switch: one ``δ`` per axis instead of the paper's single scalar.
+        per_axis_switch: one ``δ`` per axis instead of the paper's single scalar (which,
+            with ``δ = 0``, keeps ``max(c_i, C_s,i)`` per axis: it never lowers an axis).
         human_stiffness_min, human_stiffness_max: clamp of the ``k_h`` estimate (N/m).
         human_stiffness_initial: ``k_h`` before any estimate (N/m).
         human_damping: hand damping ``b_h`` assumed in the stability frontier (N·s/m).
         stiffness_forgetting: RLS forgetting factor ``λ`` (per tick).
+        stiffness_max_rise: largest growth factor of the ``k_h`` estimate per tick (``None``:
+            unlimited), so that one force step is not taken for a stiff environment.
+        tank_capacity: energy tank per axis (J), the passivity monitor; ``None`` = no tank
+            (nor is there one with ``stability=False``).
+        tank_refill: share ``β`` of the admittance's dissipation that refills the tank.
         robot_lag: first-order lag ``τ`` of the velocity-controlled robot (s).
         delay_samples: ticks between a command and its application by the robot.
     """
@@ -105,8 +111,21 @@ class CooperativeConfig:
     stiffness_forgetting: float = 0.99
     robot_lag: float = 0.0
     delay_samples: int = 1
+    stiffness_max_rise: float | None = None
+    tank_capacity: float | None = 0.01
+    tank_refill: float = 0.5
 
     def __post_init__(self) -> None:
+        if self.tank_capacity is not None:
+            _positive("tank_capacity", self.tank_capacity)
+        if self.stiffness_max_rise is not None:
+            _positive("stiffness_max_rise", self.stiffness_max_rise)
+            if not self.stiffness_max_rise > 1.0:
+                raise ValueError(
+                    f"stiffness_max_rise must be > 1, got {self.stiffness_max_rise!r}"
+                )
+        if not 0.0 <= self.tank_refill < 1.0:
+            raise ValueError(f"tank_refill must lie in [0, 1), got {self.tank_refill!r}")
         for name in ("nominal_damping", "min_damping", "max_damping", "intention_gain"):
             _non_negative(name, getattr(self, name))
         for name in ("force_rate_time_constant", "stability_margin", "human_damping", "robot_lag"):

@@ -236,7 +236,7 @@ class UnifiedController:
             reference_damping=ee.reference_damping, critical_damping=ee.critical_damping,
             stability_damping=ee.stability_damping, stiffness=ee.stiffness,
             human_stiffness=ee.human_stiffness, goal_error=np.array(error), contacts=states,
-            solve=result,
+            solve=result, tank_energy=ee.tank_energy,
         )
 
     # ------------------------------------------------------------------ helpers

@@ -102,6 +102,8 @@ def ee_parameters(params: AxisParameters, config: ControllerConfig) -> EEAdmitta
         stiffness_forgetting=coop.stiffness_forgetting, stability=coop.stability,
         stability_margin=coop.stability_margin, per_axis_switch=coop.per_axis_switch,
         robot_lag=coop.robot_lag, delay_samples=coop.delay_samples,
+        stiffness_max_rise=coop.stiffness_max_rise, tank_capacity=coop.tank_capacity,
+        tank_refill=coop.tank_refill,
     )  # fmt: skip
 
 
