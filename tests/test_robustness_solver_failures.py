@@ -76,7 +76,10 @@ def test_forced_qp_failure_in_the_tick_is_reported_and_kkt_is_used(robot, q, met
 def test_contact_infeasible_with_the_velocity_limits_falls_back_within_them(method):
     # A 10 kN push on link 2: its admittance asks the joint-3 origin for ~10 m/s, beyond what
     # 6 rad/s on joints 1 and 2 can give (< 0.8 m · 6 + 0.4 m · 6 = 7.2 m/s): infeasible.
-    ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(method=method))
+    # Without the time budget, so that the solver's own verdict is reported whatever the
+    # machine's load (the budget's fallback is tested in test_robustness_time_budget.py).
+    config = wbc.ControllerConfig(method=method, solver_options={"time_budget": None})
+    ctrl = wbc.UnifiedController(PLANAR, config)
     command = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[PUSH])
     result = command.solve
     assert result.status == "fallback" and result.method == "kkt"
