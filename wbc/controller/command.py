@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.safety.limiter import PowerForceLimitReport
 from wbc.solvers.problem import SafetyResult
 
 
@@ -53,6 +54,8 @@ class Command:
         contacts: the active contact admittances.
         solve: the safety-priority solve result.
         tank_energy: the passivity monitor's energy per axis (J); ``None`` without a tank.
+        power_force_limit: what power-and-force limiting did (which point's limit bound, by
+            how much, the task scale), ``None`` when the option is off.
     """
 
     qdot: np.ndarray
@@ -71,3 +74,4 @@ class Command:
     contacts: tuple[ContactState, ...]
     solve: SafetyResult
     tank_energy: np.ndarray | None = None
+    power_force_limit: PowerForceLimitReport | None = None

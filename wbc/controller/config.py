@@ -19,6 +19,7 @@ from wbc.admittance.contact import (
 )
 from wbc.defaults import DEFAULT_PERIOD  # also importable from here (the scenarios do)
 from wbc.errors import ConfigError
+from wbc.safety.pfl_config import PowerForceLimitingConfig
 
 PerAxis = float | tuple[float, ...]
 
@@ -191,6 +192,10 @@ class ControllerConfig:
         joint_limits: pass URDF velocity limits and position limits over one period as bounds.
         cooperative: cooperative-motion parameters.
         contact_release: contact onset/release rule.
+        power_force_limiting: ISO/TS 15066 power-and-force limiting (``None`` = off): the EE
+            task is scaled so that every monitored point stays under the speed limit of its
+            body region at the robot's effective mass there (``docs/iso15066.md``); the
+            contact reaction is never scaled. Every method, closed form or QP.
     """
 
     period: float = DEFAULT_PERIOD
@@ -212,6 +217,7 @@ class ControllerConfig:
     joint_limits: bool = True
     cooperative: CooperativeConfig = field(default_factory=CooperativeConfig)
     contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
+    power_force_limiting: PowerForceLimitingConfig | None = None
 
     def __post_init__(self) -> None:
         names = ("period", "v_max", "omega_max", "zeta", "cap_distance", "angular_cap_distance")
@@ -234,3 +240,6 @@ class ControllerConfig:
             raise ConfigError("cooperative must be a CooperativeConfig")
         if not isinstance(self.contact_release, ContactReleaseConfig):
             raise ConfigError("contact_release must be a ContactReleaseConfig")
+        pfl = self.power_force_limiting
+        if pfl is not None and not isinstance(pfl, PowerForceLimitingConfig):
+            raise ConfigError("power_force_limiting must be a PowerForceLimitingConfig or None")
