@@ -63,6 +63,7 @@ class Command:
         remembered_points: points held slow by the contact memory this tick.
         ee_state_limited: the EE admittance state was set back to the motion the arm
             executed (anti-windup: in contact, at limits).
+        tank_energy: the passivity monitor's energy per axis (J); ``None`` without a tank.
         power_force_limit: what power-and-force limiting did (which point's limit bound, by
             how much, the task scale), ``None`` when the option is off.
     """
@@ -85,4 +86,5 @@ class Command:
     sensor_faults: tuple[str, ...] = ()
     remembered_points: int = 0
     ee_state_limited: bool = False
+    tank_energy: np.ndarray | None = None
     power_force_limit: PowerForceLimitReport | None = None

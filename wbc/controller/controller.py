@@ -283,7 +283,7 @@ class UnifiedController:
             stability_damping=ee.stability_damping, stiffness=ee.stiffness,
             human_stiffness=ee.human_stiffness, goal_error=np.array(error), contacts=states,
             solve=result, sensor_faults=faults, remembered_points=remembered,
-            ee_state_limited=limited, power_force_limit=pfl,
+            ee_state_limited=limited, tank_energy=ee.tank_energy, power_force_limit=pfl,
         )
 
     # ------------------------------------------------------------------ helpers
