@@ -4,6 +4,7 @@ reaction, with the safety-priority solve in closed form and as a QP."""
 from wbc.contact import Contact
 from wbc.controller import (
     Command,
+    ContactSafetyConfig,
     ControllerConfig,
     UnifiedController,
     load_config,
@@ -20,6 +21,7 @@ __all__ = [
     "Contact",
     "ContactEstimate",
     "ContactEstimator",
+    "ContactSafetyConfig",
     "ControllerConfig",
     "EstimatorConfig",
     "InvalidInputError",

@@ -22,6 +22,8 @@ class ContactState:
         velocity: contact admittance velocity ``ṗ_c`` commanded at the point (m/s).
         onset: this tick started the contact (state initialised at ``Vᵀ J_c q̇``).
         age: ticks since onset.
+        links: every link whose report was merged into this contact (one touch).
+        normal: unit contact normal on the contact axes (the force on the robot's direction).
     """
 
     link: int
@@ -31,6 +33,8 @@ class ContactState:
     velocity: np.ndarray
     onset: bool
     age: int
+    links: tuple[int, ...] = ()
+    normal: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -53,6 +57,13 @@ class Command:
         goal_error: ``p − p_d`` (autonomous; zeros in cooperative mode).
         contacts: the active contact admittances.
         solve: the safety-priority solve result.
+        sensor_faults: force samples rejected this tick as implausible (beyond
+            ``contact_safety.force_limit``), e.g. ``("ee_force",)``; see
+            docs/safety_model.md for the reaction.
+        remembered_points: points held slow by the contact memory this tick.
+        ee_state_limited: the EE admittance state was set back to the motion the arm
+            executed (anti-windup: in contact, at limits).
+        tank_energy: the passivity monitor's energy per axis (J); ``None`` without a tank.
         power_force_limit: what power-and-force limiting did (which point's limit bound, by
             how much, the task scale), ``None`` when the option is off.
     """
@@ -72,4 +83,8 @@ class Command:
     goal_error: np.ndarray
     contacts: tuple[ContactState, ...]
     solve: SafetyResult
+    sensor_faults: tuple[str, ...] = ()
+    remembered_points: int = 0
+    ee_state_limited: bool = False
+    tank_energy: np.ndarray | None = None
     power_force_limit: PowerForceLimitReport | None = None

@@ -89,6 +89,11 @@ def _coerce(where: str, kind: str, value: Any) -> Any:
     nested = _NESTED.get(kind)
     if nested is not None:
         if isinstance(value, dict):
+            if not hasattr(nested, "from_dict"):
+                try:
+                    return nested(**value)
+                except TypeError as err:
+                    raise ConfigError(f"{where}: {err}") from None
             return nested.from_dict(value, prefix=f"{where}.")
         if not isinstance(value, nested):
             raise ConfigError(f"{where} must be a {kind} or a dict, got {type(value).__name__}")
@@ -220,11 +225,17 @@ class CooperativeConfig(_DictIO):
         force_rate_time_constant: low-pass time constant of ``ḟ`` (s).
         stability: apply the Eq. 6 switch to ``C_s`` (False = ``C_vi`` always, for studies).
         stability_margin: ``C_s = (1 + margin) C_c``.
-        per_axis_switch: one ``δ`` per axis instead of the paper's single scalar.
+        per_axis_switch: one ``δ`` per axis instead of the paper's single scalar (which,
+            with ``δ = 0``, keeps ``max(c_i, C_s,i)`` per axis: it never lowers an axis).
         human_stiffness_min, human_stiffness_max: clamp of the ``k_h`` estimate (N/m).
         human_stiffness_initial: ``k_h`` before any estimate (N/m).
         human_damping: hand damping ``b_h`` assumed in the stability frontier (N·s/m).
         stiffness_forgetting: RLS forgetting factor ``λ`` (per tick).
+        stiffness_max_rise: largest growth factor of the ``k_h`` estimate per tick (``None``:
+            unlimited), so that one force step is not taken for a stiff environment.
+        tank_capacity: energy tank per axis (J), the passivity monitor; ``None`` = no tank
+            (nor is there one with ``stability=False``).
+        tank_refill: share ``β`` of the admittance's dissipation that refills the tank.
         robot_lag: first-order lag ``τ`` of the velocity-controlled robot (s).
         delay_samples: ticks between a command and its application by the robot.
     """
@@ -244,9 +255,22 @@ class CooperativeConfig(_DictIO):
     stiffness_forgetting: float = 0.99
     robot_lag: float = 0.0
     delay_samples: int = 1
+    stiffness_max_rise: float | None = None
+    tank_capacity: float | None = 0.01
+    tank_refill: float = 0.5
 
     def __post_init__(self) -> None:
         normalise_fields(self)
+        if self.tank_capacity is not None:
+            _positive("tank_capacity", self.tank_capacity)
+        if self.stiffness_max_rise is not None:
+            _positive("stiffness_max_rise", self.stiffness_max_rise)
+            if not self.stiffness_max_rise > 1.0:
+                raise ValueError(
+                    f"stiffness_max_rise must be > 1, got {self.stiffness_max_rise!r}"
+                )
+        if not 0.0 <= self.tank_refill < 1.0:
+            raise ValueError(f"tank_refill must lie in [0, 1), got {self.tank_refill!r}")
         for name in ("nominal_damping", "min_damping", "max_damping", "intention_gain"):
             _non_negative(name, getattr(self, name))
         for name in ("force_rate_time_constant", "stability_margin", "human_damping", "robot_lag"):
@@ -292,6 +316,44 @@ class ContactReleaseConfig(_DictIO):
 
 
 @dataclass(frozen=True)
+class ContactSafetyConfig:
+    """How the contact set keeps touched people safe (docs/safety_model.md).
+
+    Attributes:
+        merge_distance: reports on neighbouring links (parent and child) whose loci (point,
+            or the link segment when no point is given) lie within this distance (m) and
+            whose forces are not opposed are one touch: forces summed, point force-weighted.
+            Default 0.08 m: the diameter of a forearm (ISO/TS 15066 body model), the widest
+            spread of two skins' reports of one round body part pressed on a joint.
+        memory_speed: after a release, the remembered contact point moves at most this fast
+            (m/s, in every direction) ... Default 0.25 m/s, the reduced speed of ISO 10218-1.
+        memory_time: ... for this long after the release (s) ...
+        memory_distance: ... while it is within this distance (m) of where it was released.
+        clip_onset: also forbid the onset transient (the contact point's inward motion stops
+            at once instead of being decelerated by ``M_c``, ``C_c``).
+        force_limit: a force sample (EE or contact) larger than this (N) is a sensor fault:
+            it is not used, and the ``Command`` reports it. Default 2000 N: beyond what a
+            person or a cobot's drives produce; a real sensor's range belongs here.
+        enforce_rows: pass the non-penetration and memory rows to the solve. Off by default
+            until every method holds them and relaxes the contact equality where the two
+            conflict (today the QPs report such a tick infeasible and fall back to ``kkt``).
+    """
+
+    merge_distance: float = 0.08
+    memory_speed: float = 0.25
+    memory_time: float = 2.0
+    memory_distance: float = 0.15
+    clip_onset: bool = False
+    force_limit: float = 2000.0
+    enforce_rows: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("merge_distance", "memory_speed", "memory_time", "memory_distance"):
+            _non_negative(name, getattr(self, name))
+        _positive("force_limit", self.force_limit)
+
+
+@dataclass(frozen=True)
 class ControllerConfig(_DictIO):
     """Everything the unified controller (Eqs. 44–47) needs.
 
@@ -316,6 +378,7 @@ class ControllerConfig(_DictIO):
         joint_limits: pass URDF velocity limits and position limits over one period as bounds.
         cooperative: cooperative-motion parameters.
         contact_release: contact onset/release rule.
+        contact_safety: merging, contact memory, onset clipping and force plausibility.
         power_force_limiting: ISO/TS 15066 power-and-force limiting (``None`` = off): the EE
             task is scaled so that every monitored point stays under the speed limit of its
             body region at the robot's effective mass there (``docs/iso15066.md``); the
@@ -341,6 +404,7 @@ class ControllerConfig(_DictIO):
     joint_limits: bool = True
     cooperative: CooperativeConfig = field(default_factory=CooperativeConfig)
     contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
+    contact_safety: ContactSafetyConfig = field(default_factory=ContactSafetyConfig)
     power_force_limiting: PowerForceLimitingConfig | None = None
 
     def __post_init__(self) -> None:
@@ -365,6 +429,8 @@ class ControllerConfig(_DictIO):
             raise ConfigError("cooperative must be a CooperativeConfig")
         if not isinstance(self.contact_release, ContactReleaseConfig):
             raise ConfigError("contact_release must be a ContactReleaseConfig")
+        if not isinstance(self.contact_safety, ContactSafetyConfig):
+            raise ConfigError("contact_safety must be a ContactSafetyConfig")
         pfl = self.power_force_limiting
         if pfl is not None and not isinstance(pfl, PowerForceLimitingConfig):
             raise ConfigError("power_force_limiting must be a PowerForceLimitingConfig or None")
@@ -373,4 +439,5 @@ class ControllerConfig(_DictIO):
 _NESTED: dict[str, type[Any]] = {
     "CooperativeConfig": CooperativeConfig,
     "ContactReleaseConfig": ContactReleaseConfig,
+    "ContactSafetyConfig": ContactSafetyConfig,
 }

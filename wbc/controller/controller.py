@@ -12,9 +12,18 @@ Per tick:
    Eq. 16 and ``δ`` the switch of Eqs. 2–5; discretised exactly (ZOH, or Eq. 22 as an option)
    to give the EE task velocity ``ṗ_o``. The velocity state is kept across mode changes
    (bumpless);
-4. one contact admittance per contact (Eq. 19 → ``ṗ_c``), started at ``Vᵀ J_c q̇``;
+4. the contact set (:mod:`wbc.controller.contact_set`): reports merged into touches, one
+   contact admittance per touch (Eq. 19 → ``ṗ_c``, started from the last command), the
+   non-penetration rows and the contact memory;
 5. the safety-priority solve (Eq. 40 / the QP; ``q̇ = J^I ṗ_o`` without contact, Eq. 47) with
-   the URDF joint velocity limits and the position limits over one period as bounds.
+   the URDF joint velocity limits and the position limits over one period as bounds;
+6. anti-windup (conditional integration): after a tick whose solve could not give the EE
+   task its velocity (contact, limits), the next admittance step keeps, per axis, only the
+   part of its change that does not widen the gap to the executed velocity ``J q̇_cmd``: the
+   state can't build motion the arm couldn't execute, and it stays continuous (bumpless).
+
+Force samples beyond ``contact_safety.force_limit`` are sensor faults: not used, reported in
+``Command.sensor_faults`` (docs/safety_model.md).
 """
 
 from __future__ import annotations
@@ -27,18 +36,18 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from wbc.admittance.contact import ContactAdmittance
 from wbc.admittance.ee_admittance import EEAdmittance, NonFiniteStateError
-from wbc.controller.command import Command, ContactState
+from wbc.controller.command import Command
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
+from wbc.controller.contact_set import ContactSet
 from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.parameters import AxisParameters, ee_parameters, joint_bounds
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
 from wbc.safety.limiter import PowerForceLimiter
 from wbc.solvers import SafetyProblem, SafetySolver, make_solver
-from wbc.solvers.problem import DEFAULT_REGULARIZATION, ContactRows
+from wbc.solvers.problem import DEFAULT_REGULARIZATION
 
 MODES = ("cooperative", "autonomous")
 
@@ -51,7 +60,8 @@ LIVE_FIELDS = (
 )
 #: State (besides the EE admittance's) that update_config carries over to the new parameters.
 _KEPT_STATE = (
-    "_contacts", "_goal", "_latched", "_solver", "_link_index", "_upstream", "_target_memo",
+    "_goal", "_latched", "_solver", "_link_index", "_upstream", "_target_memo", "_last_command",
+    "_windup",
 )
 LIVE_COOPERATIVE_FIELDS = (
     "nominal_damping", "min_damping", "max_damping", "intention_gain", "stability",
@@ -62,13 +72,9 @@ LIVE_COOPERATIVE_FIELDS = (
 #: them (RLS, norms) would overflow into a non-finite state.
 MAGNITUDE_LIMIT = 1e15
 
-
-class _ActiveContact:
-    """A contact admittance plus where it sits on its link."""
-
-    def __init__(self, admittance: ContactAdmittance, local_point: np.ndarray | None) -> None:
-        self.admittance = admittance
-        self.local_point = local_point  # in the joint frame of the link; None = equivalent point
+#: The EE admittance state is held back (anti-windup) after a tick whose solve left the task
+#: this far from its velocity (m/s, rad/s): far above solver round-off.
+WINDUP_TOLERANCE = 1e-6
 
 
 class UnifiedController:
@@ -125,9 +131,12 @@ class UnifiedController:
             slice(0, k) if params.contact_axes == tuple(range(k)) else list(params.contact_axes)
         )
         self._no_rows, self._no_rhs = np.zeros((0, robot.nv)), np.zeros(0)
-        self._rows: list[np.ndarray] = []
         self._link_index: dict[int | str, int] = {}
-        self._upstream: dict[int, np.ndarray] = {}
+        self._contact_set = ContactSet(
+            self.robot, cfg, params.contact_mass, params.contact_damping, self._contact_index,
+            self._axes_array, self._held_list,
+        )
+        self._force_limit = cfg.contact_safety.force_limit
         self._target_memo: tuple[object, object, Goal] | None = None
         self.reset()
 
@@ -180,12 +189,25 @@ class UnifiedController:
                              "depends on it): build a new UnifiedController")
         # A controller for the new config, built aside: any error leaves this one untouched.
         fresh = UnifiedController(self.robot, new)
+        # Everything must keep reading this controller's robot view (its Data is what step
+        # updates), not the view the new controller made for itself.
+        view = fresh.robot
         fresh.robot = self.robot
+        for part in list(vars(fresh).values()):
+            for key, value in list(getattr(part, "__dict__", {}).items()):
+                if value is view:
+                    setattr(part, key, self.robot)
         fresh._ee.restore(self._ee.snapshot())  # ṗ, the ḟ filter, the k_h estimate
         for name in _KEPT_STATE:
-            setattr(fresh, name, getattr(self, name))
+            if name in vars(self):
+                setattr(fresh, name, getattr(self, name))
+        # The contacts continue: their admittances (retuned below) and the contact memory.
+        old_set, new_set = self._contact_set, fresh._contact_set
+        for name in ("_active", "_memory", "_upstream"):
+            if name in vars(old_set):
+                setattr(new_set, name, getattr(old_set, name))
         rule, params = new.contact_release, fresh._p
-        for active in fresh._contacts.values():
+        for active in new_set._active:
             active.admittance.retune(params.contact_mass, params.contact_damping,
                                      rule.force_threshold, rule.hold_time, rule.release_speed)
         self.__dict__.update(fresh.__dict__)
@@ -197,7 +219,9 @@ class UnifiedController:
         self._solver.reset()
         self._target_memo = None
         self._ee.reset()
-        self._contacts: dict[int, _ActiveContact] = {}
+        self._contact_set.reset()
+        self._last_command: np.ndarray | None = None
+        self._windup: tuple[np.ndarray, np.ndarray] | None = None
         self._goal: Goal | None = None
         self._latched: np.ndarray | None = None
 
@@ -208,7 +232,7 @@ class UnifiedController:
 
     @property
     def active_contacts(self) -> tuple[int, ...]:
-        return tuple(self._contacts)
+        return self._contact_set.links
 
     @property
     def solver(self) -> SafetySolver:
@@ -249,6 +273,11 @@ class UnifiedController:
         q = self._vector(q, "q", self._n)
         qdot = self._vector(qdot, "qdot", self._n)
         force = self._zeros if ee_force is None else self._vector(ee_force, "ee_force")
+        faults: tuple[str, ...] = ()
+        if not float(np.sqrt(force @ force)) <= self._force_limit:
+            # Sensor fault: the sample is not used (a zero force lets the EE admittance
+            # decelerate); reported in the Command.
+            force, faults = self._zeros, ("ee_force",)
         task = None if task_velocity is None else self._vector(task_velocity, "task_velocity")
         autonomous = mode == "autonomous"
         goal, memo = self._parse_goal(target) if autonomous or target is not None else (None, None)
@@ -285,12 +314,15 @@ class UnifiedController:
         if autonomous:
             self._goal, self._latched = goal, latched
         velocity = ee.velocity
+        if self._windup is not None and task is None:
+            velocity = self._ee.hold_back(*self._windup)
 
-        if cfg.react_to_contacts and (reports or self._contacts):
-            saved = _contact_snapshot(self._contacts)
-            states, problem_contacts = self._update_contacts(reports, qdot)
-            if not all(math.isfinite(float(c.v_contact @ c.v_contact)) for c in problem_contacts):
-                self._contacts = _contact_restore(saved)
+        contact_set = self._contact_set
+        if cfg.react_to_contacts and (reports or not contact_set.idle):
+            saved = contact_set.snapshot()
+            tick = contact_set.update(reports, qdot, self._last_command)
+            if not all(math.isfinite(float(c.v_contact @ c.v_contact)) for c in tick.contacts):
+                contact_set.restore(saved)
                 self._ee.undo()
                 if autonomous:
                     self._goal, self._latched = previous_goal
@@ -298,18 +330,22 @@ class UnifiedController:
                     "tick rejected and rolled back: a contact admittance state would become "
                     "non-finite"
                 )
+            states, problem_contacts = tick.states, tick.contacts
+            rows, rhs = tick.rows, tick.rhs
+            normal_rows, normal_lower = tick.normal_rows, tick.normal_lower
+            faults += tick.faults
+            remembered = tick.remembered
         else:
-            states, problem_contacts = (), ()
-        if len(problem_contacts) == 1:
-            rows, rhs = self._rows[0], problem_contacts[0].v_contact
-        elif problem_contacts:
-            rows = np.vstack(self._rows)
-            rhs = np.concatenate([c.v_contact for c in problem_contacts])
-        else:
-            rows, rhs = self._no_rows, self._no_rhs
+            states, problem_contacts, remembered = (), (), 0
+            rows, rhs, normal_rows, normal_lower = self._no_rows, self._no_rhs, None, None
         lower, upper = self._bounds(q) if cfg.joint_limits else (None, None)
+        if not cfg.contact_safety.enforce_rows or (
+            normal_rows is not None and not normal_rows.shape[0]
+        ):
+            normal_rows = normal_lower = None
         problem = SafetyProblem.trusted(
-            J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper
+            J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper,
+            normal_rows, normal_lower,
         )
         limiter, pfl = self.power_force_limiter, None
         if limiter is None:
@@ -321,20 +357,25 @@ class UnifiedController:
                 if scale == 1.0:
                     return self._solver.solve(problem)
                 return self._solver.solve(SafetyProblem.trusted(
-                    J, scale * velocity, problem_contacts, rows, rhs, self._eps, lower, upper
+                    J, scale * velocity, problem_contacts, rows, rhs, self._eps, lower, upper,
+                    normal_rows, normal_lower,
                 ))  # fmt: skip
 
             result, pfl, scale = limiter.limit(q, solve_scaled)
             if scale < 1.0:
                 velocity = scale * velocity
                 self._ee.hold_velocity(velocity)
+        self._last_command = result.qdot
+        limited = result.task_residual > WINDUP_TOLERANCE
+        self._windup = (velocity.copy(), J @ result.qdot) if limited else None
         return Command(
             qdot=result.qdot, mode=mode, ee_velocity=velocity.copy(), heaviside=int(autonomous),
             delta=ee.delta, damping=ee.damping, intention_damping=ee.intention_damping,
             reference_damping=ee.reference_damping, critical_damping=ee.critical_damping,
             stability_damping=ee.stability_damping, stiffness=ee.stiffness,
             human_stiffness=ee.human_stiffness, goal_error=np.array(error), contacts=states,
-            solve=result, power_force_limit=pfl,
+            solve=result, sensor_faults=faults, remembered_points=remembered,
+            ee_state_limited=limited, tank_energy=ee.tank_energy, power_force_limit=pfl,
         )
 
     # ------------------------------------------------------------------ helpers
@@ -403,90 +444,6 @@ class UnifiedController:
         np.minimum(upper, self._vel_hi, out=upper)
         np.maximum(upper, lower, out=upper)
         return lower, upper
-
-    def _update_contacts(
-        self, reports: dict[int, Contact], qdot: np.ndarray
-    ) -> tuple[tuple[ContactState, ...], tuple[ContactRows, ...]]:
-        """Onset, update and release of the contact admittances; their rows for the solve.
-
-        Also leaves each contact's ``S = Vᵀ J*`` in ``self._rows`` (views of ``J*``).
-        """
-        cfg, robot, axes, k = self.config, self.robot, self._p.contact_axes, self._k
-        rule = cfg.contact_release
-        data = robot.data
-        states, contacts, self._rows = [], [], []
-        links = sorted(set(self._contacts) | set(reports)) if self._contacts else sorted(reports)
-        for link in links:
-            report = reports.get(link)
-            active = self._contacts.get(link)
-            f_c = None if report is None else report.force[self._contact_index].copy()
-            if active is None:
-                if f_c is None or math.sqrt(float(f_c @ f_c)) <= rule.force_threshold:
-                    continue
-                active = _ActiveContact(
-                    ContactAdmittance(
-                        self._p.contact_mass, self._p.contact_damping, self._period, k,
-                        cfg.discretization, rule.force_threshold, rule.hold_time,
-                        rule.release_speed,
-                    ),
-                    None,
-                )
-                onset = True
-            else:
-                onset = False
-            if report is not None:
-                active.local_point = (
-                    None if report.point is None else data.oMi[link].actInv(report.point)
-                )
-            point = (
-                robot.equivalent_point(link) if active.local_point is None
-                else data.oMi[link].act(active.local_point)
-            )
-            J_star = robot.point_jacobian(link, point)
-            if self._held_list:
-                J_star[:, self._held_list] = 0.0  # held joints never realise a contact velocity
-            if onset:
-                active.admittance.start(J_star[self._contact_index] @ qdot)  # Vᵀ J_c q̇
-                self._contacts[link] = active
-            velocity = active.admittance.step(f_c)
-            if active.admittance.released:
-                del self._contacts[link]
-                continue
-            velocity = velocity.copy()
-            states.append(ContactState(
-                link, point, axes, np.zeros(k) if f_c is None else f_c, velocity.copy(),
-                onset, active.admittance.ticks,
-            ))  # fmt: skip
-            upstream = self._upstream.get(link)
-            if upstream is None:
-                upstream = self._upstream[link] = robot.upstream_joints(link)
-                upstream.flags.writeable = False
-            contacts.append(ContactRows(J_star, upstream, self._axes_array, velocity))
-            self._rows.append(J_star[self._contact_index])
-        return tuple(states), tuple(contacts)
-
-
-def _contact_snapshot(
-    contacts: dict[int, _ActiveContact],
-) -> list[tuple[int, _ActiveContact, np.ndarray, float, int, np.ndarray | None]]:
-    """What a tick may change in the active contacts, to undo it."""
-    return [
-        (link, a, a.admittance.velocity.copy(), a.admittance.quiet_time, a.admittance.ticks,
-         a.local_point)
-        for link, a in contacts.items()
-    ]  # fmt: skip
-
-
-def _contact_restore(
-    saved: list[tuple[int, _ActiveContact, np.ndarray, float, int, np.ndarray | None]],
-) -> dict[int, _ActiveContact]:
-    contacts = {}
-    for link, active, velocity, quiet, ticks, point in saved:
-        active.admittance.velocity[:] = velocity
-        active.admittance.quiet_time, active.admittance.ticks = quiet, ticks
-        active.local_point = point
-        contacts[link] = active
-    return contacts
 
 
 def _contact_sequence(contacts: object) -> Sequence[Contact]:

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 import wbc
-from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig
+from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig, ContactSafetyConfig
 from wbc.estimation.comparison import compare_sensing
 from wbc.estimation.estimator import EstimatorConfig
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
@@ -126,18 +126,25 @@ FOREARM_SOFT = SoftContact(solref=(0.0156, 1.0), solimp=(0.001, 0.95, 0.05, 0.5,
 #: Contact admittances ``(M_c kg, C_c N·s/m)`` of the two reaction runs (Fig. 6).
 REACTION_SETS = ((2.0, 50.0), (0.5, 200.0))
 
-#: Force level under which the contact counts as released (N).
-RELEASE_FORCE = 1.0
-#: The contact admittance stays engaged this long after the force vanished (s). The forearm
-#: stays where it is, in the task's path: with the controller's default 50 ms the EE task
-#: takes joints 1–2 back ~0.25 s after the impact and link 2 strikes the forearm again, faster
-#: than the first time (the arm re-accelerates toward it); the paper's Fig. 6 shows the first
-#: contact only.
-RELEASE_HOLD = 1.0
+#: Force level under which a contact counts as ended (N): the controller's default release
+#: threshold. The runs use the controller's default release rule (docs/safety_model.md): the
+#: forearm stays in the task's path after the release, and the contact memory, not a long
+#: hold, keeps the arm from striking it again.
+RELEASE_FORCE = ContactReleaseConfig().force_threshold
+#: The impact peak (the paper's Fig. 6 number) is the largest force this long after the
+#: first touch (s); it comes 30–60 ms after it.
+IMPACT_WINDOW = 0.12
+#: Until every method holds the non-penetration rows the runs keep a 1 s release hold (s);
+#: ``None`` is the controller's default release rule.
+RELEASE_HOLD: float | None = 1.0
 #: Model mass errors of the observer sweep (signed; thresholds set for each one's size).
 MASS_ERROR_SWEEP = (0.0, 0.02, -0.02, -0.05, 0.10, -0.10)
 #: Time after impact every run lasts (s).
 AFTER_IMPACT = 0.55
+#: A later contact is a *re-strike* if its force exceeds the smaller of this (N) ...
+RESTRIKE_LIMIT = 50.0
+#: ... and the larger of the first peak and this floor (N).
+RESTRIKE_FLOOR = 10.0
 
 
 @dataclass(frozen=True)
@@ -150,12 +157,15 @@ class CollisionSetup:
 
 
 def _controller(robot: Robot, method: str, react: bool, contact_mass: float = 1.0,
-                contact_damping: float = 100.0,
-                release_hold: float = RELEASE_HOLD) -> wbc.UnifiedController:
-    release = ContactReleaseConfig(force_threshold=RELEASE_FORCE, hold_time=release_hold)
+                contact_damping: float = 100.0, clip_onset: bool = False,
+                release_hold: float | None = RELEASE_HOLD) -> wbc.UnifiedController:
+    """The controller of one run: defaults except the contact admittance (and the clip)."""
+    release = (ContactReleaseConfig() if release_hold is None
+               else ContactReleaseConfig(hold_time=release_hold))
     return wbc.UnifiedController(robot, scenario_config(
         period=DEFAULT_PERIOD, method=method, react_to_contacts=react,
         contact_mass=contact_mass, contact_damping=contact_damping, contact_release=release,
+        contact_safety=ContactSafetyConfig(clip_onset=clip_onset),
     ))
 
 
@@ -239,6 +249,8 @@ def simulate_run(
     plant_config: PlantConfig | None = None,
     progress: Callable[[int], None] | None = None,
     plant_kind: str = "pinocchio",
+    clip_onset: bool = False,
+    release_hold: float | None = RELEASE_HOLD,
     sensing: SensingConfig | None = None,
 ) -> RunLog:
     """One collision run; the log's ``meta`` holds the forearm and the admittance.
@@ -251,7 +263,8 @@ def simulate_run(
     plant_config = plant_config or PlantConfig(link_shape=arm.link_shape)
     plant = make_plant(plant_kind, robot, arm.start_q, _initial_velocity(robot, method),
                        plant_config, obstacles=[obstacle])
-    controller = _controller(robot, method, react, contact_mass, contact_damping)
+    controller = _controller(robot, method, react, contact_mass, contact_damping, clip_onset,
+                             release_hold)
     meta = {
         "robot": robot.name, "scenario": "collision", "run": name, "method": method,
         "react_to_contacts": react, "contact_mass": contact_mass,
@@ -259,7 +272,7 @@ def simulate_run(
         "contact_link": arm.contact_link, "link_shape": plant_config.link_shape,
         "impact_time_planned": setup.impact_time,
         "impact_speed_planned": setup.impact_speed, "obstacles": [obstacle.to_dict()],
-        "pain_threshold": PAIN_THRESHOLD, "plant": plant_kind,
+        "pain_threshold": PAIN_THRESHOLD, "plant": plant_kind, "clip_onset": clip_onset,
         "sensing": "ideal" if sensing is None else "observer",
     }
     observer = None
@@ -271,7 +284,16 @@ def simulate_run(
 
 
 def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> dict[str, float]:
-    """Peak force, impact time/speed, force 0.5 s after impact, time back under 1 N."""
+    """Impact peak, impact time/speed, force 0.5 s after impact, time back under 1 N, re-strike.
+
+    ``peak_force`` is the impact peak (within :data:`IMPACT_WINDOW` of the first touch),
+    ``max_force`` the largest force of the whole run.
+
+    The first contact ends at the first tick after its peak where the force is back at or
+    under :data:`RELEASE_FORCE`; ``restrike_force`` is the largest force after that (0 if
+    none), and ``restrike`` says whether it exceeds ``min(RESTRIKE_LIMIT, max(first peak,
+    RESTRIKE_FLOOR))``. ``first_peak_force`` is the first contact's peak.
+    """
     t = arrays["t"]
     force = np.linalg.norm(arrays["contact_force"], axis=1)
     peak_series = arrays["contact_force_peak"]
@@ -280,22 +302,35 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
         return {"peak_force": 0.0, "impact_time": math.nan}
     first = int(touching[0])
     impact_time = float(t[first])
-    peak_index = int(np.argmax(peak_series))
+    window = np.flatnonzero(t <= impact_time + IMPACT_WINDOW)
+    peak_index = first + int(np.argmax(peak_series[first:window[-1] + 1]))
     later = t >= impact_time + 0.5
     remaining = float(force[later][0]) if later.any() else math.nan
-    above = np.flatnonzero(peak_series > RELEASE_FORCE)
-    last_above = int(above[-1]) if above.size else first
-    released = last_above < len(t) - 1
+    loud = np.flatnonzero(peak_series > RELEASE_FORCE)
+    start = int(loud[0]) if loud.size else first
+    quiet = np.flatnonzero(peak_series[start:] <= RELEASE_FORCE)
+    end = start + int(quiet[0]) if quiet.size else len(t)
+    first_peak = float(np.max(peak_series[start:end]))
+    restrike = float(np.max(peak_series[end:])) if end < len(t) else 0.0
+    restrike_limit = min(RESTRIKE_LIMIT, max(first_peak, RESTRIKE_FLOOR))
+    released = end < len(t)
     out = {
         "peak_force": float(peak_series[peak_index]),
+        "max_force": float(np.max(peak_series)),
         "peak_time": float(t[peak_index]),
         "impact_time": impact_time,
         "force_at_0_5s": remaining,
         "mean_force_last_0_2s": float(np.mean(force[t >= t[-1] - 0.2])),
-        "time_to_release": float(t[last_above] - t[peak_index]) if released else math.nan,
+        "time_to_release": float(t[end] - t[peak_index]) if released else math.nan,
         "released": bool(released),
         "time_above_pain": float(np.sum(peak_series > PAIN_THRESHOLD) * (t[1] - t[0])),
         "servo_saturated_ticks": int(np.sum(arrays["tau_saturated"].any(axis=1))),
+        "first_peak_force": first_peak,
+        "first_contact_end": float(t[end]) if end < len(t) else math.nan,
+        "restrike_force": restrike,
+        "restrike_limit": restrike_limit,
+        "restrike": bool(end < len(t) and restrike > restrike_limit),
+        "logged_after_impact": float(t[-1] - impact_time),
     }
     if robot is not None:
         # Speed of the link-2 tip at the tick before first contact.
@@ -350,15 +385,19 @@ def reproduce(
     robot = load_arm(robot_name)
     setup = collision_setup(robot, method, plant)
     after = 0.5 if quick else AFTER_IMPACT
-    runs = [("no_reaction", False, 1.0, 100.0)] + [
-        (f"reaction_{i}", True, m, c) for i, (m, c) in enumerate(REACTION_SETS, start=1)
+    runs = [("no_reaction", False, 1.0, 100.0, False)] + [
+        (f"reaction_{i}", True, m, c, False) for i, (m, c) in enumerate(REACTION_SETS, start=1)
+    ] + [
+        (f"reaction_{i}_clip", True, m, c, True)
+        for i, (m, c) in enumerate(REACTION_SETS, start=1)
     ]
     ticks = int(round((setup.impact_time + after) / DEFAULT_PERIOD)) * len(runs)
     logs, metrics, files = [], {}, []
     with progress_bar(ticks, "collision", progress) as advance:
-        for name, react, m_c, c_c in runs:
+        for name, react, m_c, c_c, clip in runs:
             log = simulate_run(robot, setup, name, react, m_c, c_c, method=method,
-                               after_impact=after, progress=advance, plant_kind=plant)
+                               after_impact=after, progress=advance, plant_kind=plant,
+                               clip_onset=clip)
             files.append(log.save(out_dir / f"{name}.npz"))
             arrays = log.arrays()
             logs.append((name, arrays))
@@ -378,7 +417,9 @@ def reproduce(
                   config=PlantConfig(link_shape=arm_of(robot).link_shape))
     arm = drawn.geometry.segments(_placed(drawn))
     labels = ["no reaction"] + [f"reaction {i}: M_c={m:g} kg, C_c={c:g} N·s/m"
-                                for i, (m, c) in enumerate(REACTION_SETS, start=1)]
+                                for i, (m, c) in enumerate(REACTION_SETS, start=1)] + [
+        f"reaction {i}, onset clipped" for i in range(1, len(REACTION_SETS) + 1)
+    ]
     files.append(plots.collision_figure(
         [(lab, arr) for lab, (_, arr) in zip(labels, logs, strict=True)], impact,
         PAIN_THRESHOLD, PAPER_PEAK_NO_REACTION, arm, forearm_obstacle(setup).to_dict(),
@@ -402,6 +443,8 @@ def reproduce(
                  _fmt(nr["peak_force"], digits=2)),
         TableRow("no reaction: force 0.5 s after impact (N)", "> 0 (clamping)",
                  _fmt(nr["force_at_0_5s"])),
+        TableRow(f"logged after the impact (s), release rule {_release_rule()}", "—",
+                 _fmt(nr["logged_after_impact"], digits=2)),
     ]
     for i, (m_c, c_c) in enumerate(REACTION_SETS, start=1):
         r = metrics[f"reaction_{i}"]
@@ -410,6 +453,16 @@ def reproduce(
                      f"well under {PAIN_THRESHOLD:.0f}", _fmt(r["peak_force"])),
             TableRow(f"reaction {i}: back under {RELEASE_FORCE:g} N after the peak (s)",
                      "soon (no clamping)", _fmt(r["time_to_release"], digits=3)),
+            TableRow(f"reaction {i}: largest later force / re-strike limit (N)",
+                     "no second strike", _restrike(r)),
+        ]
+    for i in range(1, len(REACTION_SETS) + 1):
+        r = metrics[f"reaction_{i}_clip"]
+        table += [
+            TableRow(f"reaction {i}, onset clipped: peak force (N)", "— (not in the paper)",
+                     _fmt(r["peak_force"])),
+            TableRow(f"reaction {i}, onset clipped: largest later force / limit (N)",
+                     "no second strike", _restrike(r)),
         ]
     if sensing == "observer":
         table += observer_rows
@@ -475,6 +528,19 @@ def _observer_runs(robot, setup, runs, ideal_logs, method, after, plant, out_dir
                 f"{c['false_detections']}"))
         comparison["mass_error_sweep"] = sweep
     return rows, comparison, files
+
+
+def _restrike(r: dict) -> str:
+    """``later / limit`` and whether it struck again."""
+    verdict = "re-strike" if r["restrike"] else "ok"
+    return f"{_fmt(r['restrike_force'])} / {_fmt(r['restrike_limit'])} ({verdict})"
+
+
+def _release_rule() -> str:
+    rule = ContactReleaseConfig() if RELEASE_HOLD is None else ContactReleaseConfig(
+        hold_time=RELEASE_HOLD)
+    default = " (controller default)" if RELEASE_HOLD is None else ""
+    return f"{rule.force_threshold:g} N for {rule.hold_time * 1e3:g} ms{default}"
 
 
 def _placed(plant: Plant):
