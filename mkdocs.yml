@@ -13,6 +13,7 @@ nav:
       - Departures from the paper: departures.md
       - Equivalences: equivalences.md
       - Cooperative motion: cooperative.md
+      - Safety model: safety_model.md
       - Contact estimation: estimation.md
       - MuJoCo plant: mujoco.md
       - ISO/TS 15066: iso15066.md

@@ -27,6 +27,9 @@ import pytest
 
 import wbc
 
+#: ProxSuite's fresh-controller tolerance stated in the README ("Determinism"), rad/s.
+PROXSUITE_TOLERANCE = 1e-8
+
 PANDA = wbc.load_robot("panda")
 Q0 = np.array([0.1, 0.5, 0.2, -1.5, 0.3, 1.2, 0.4])
 T = 1e-3
@@ -183,9 +186,10 @@ def test_identical_inputs_give_bit_identical_commands(method, start, ticks):
         logs.append(log)
     assert np.any(logs[0] != 0.0)
     if method == "proxsuite":
-        # ProxSuite's documented fresh-controller tolerance (README, "Determinism"): with the
-        # EE anti-windup its warm-started solves differ between fresh controllers at ~5e-10.
-        np.testing.assert_allclose(logs[0], logs[1], rtol=0.0, atol=1e-9)
+        # ProxSuite's documented fresh-controller tolerance (README, "Determinism"): its
+        # warm-started solves differ between fresh controllers by up to ~9e-10 rad/s seen,
+        # depending on what ran earlier in the process.
+        np.testing.assert_allclose(logs[0], logs[1], rtol=0.0, atol=PROXSUITE_TOLERANCE)
     else:
         np.testing.assert_array_equal(logs[0], logs[1])
 

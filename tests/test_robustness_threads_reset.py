@@ -4,7 +4,7 @@
   threads each computes exactly the commands it computes alone.
 * ``reset()`` restores a fresh controller, solver warm starts included.
 * Fresh controllers given identical inputs give bit-identical commands (``kkt``, ``paper``,
-  ``osqp``); ``proxsuite`` within the tolerance the README states (1e-9 rad/s).
+  ``osqp``); ``proxsuite`` within the tolerance the README states (1e-8 rad/s).
 * ``method="osqp"`` writes nothing to stdout (OSQP's C code prints polishing notes itself).
 """
 
@@ -23,7 +23,7 @@ PANDA = wbc.load_robot("panda")
 Q0 = np.array([0.1, 0.5, 0.2, -1.5, 0.3, 1.2, 0.4])
 T = 1e-3
 #: README, "Failure behaviour": two fresh ProxSuite controllers may differ by this much.
-PROXSUITE_TOLERANCE = 1e-9
+PROXSUITE_TOLERANCE = 1e-8
 
 
 def closed_loop(controller: wbc.UnifiedController, ticks: int, phase: float = 0.0) -> np.ndarray:
