@@ -205,7 +205,10 @@ def assert_safe(controller: wbc.UnifiedController, command: wbc.Command, q: np.n
     assert qdot.shape == (robot.nv,)
     assert np.all(np.isfinite(qdot)), command.solve.message
     assert np.all(np.abs(qdot) <= robot.velocity_limit + TOL), (qdot, command.solve.message)
-    assert command.solve.status in ("solved", "scaled", "fallback", "stopped")
+    assert command.solve.status in (
+        "solved", "scaled", "fallback", "stopped", "contact_relaxed", "recovery_relaxed",
+        "non_penetration_relaxed",
+    )
     if command.solve.status == "stopped":
         assert np.all(qdot == 0.0)
     lo, hi = robot.position_lower, robot.position_upper

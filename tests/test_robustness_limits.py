@@ -1,5 +1,5 @@
-"""Joint limits from the URDF: inequalities for the QP methods, uniform scaling for the closed
-forms, the contact constraint exact whenever the limits admit it.
+"""Joint limits from the URDF: inequalities for the QP methods, the closed forms' fallbacks
+(task part scaled, reaction kept), the contact constraint exact whenever the limits admit it.
 
 The controller bounds each tick (``ControllerConfig.joint_limits``, on by default) by
 
@@ -7,8 +7,9 @@ The controller bounds each tick (``ControllerConfig.joint_limits``, on by defaul
 
 so that one period at the command keeps ``q`` inside its position limits. ``osqp`` and
 ``proxsuite`` add these as box rows and keep ``S q̇ = ṗ_c`` as an equality; ``kkt`` and
-``paper`` compute the unbounded command and scale it by the largest ``α ∈ [0, 1]`` that fits
-(direction kept: the reaction slows down, it does not turn).
+``paper`` keep their unbounded command where it fits, else scale only its task part by the
+largest ``α ∈ (0, 1]`` that fits (the reaction kept whole), else solve the priority levels
+lexicographically (docs/safety_model.md).
 """
 
 from __future__ import annotations
@@ -75,8 +76,9 @@ def test_qp_holds_velocity_limits_as_inequalities_with_the_contact_exact(
         assert result.contact_residual <= 1e-6, result.message
         # Bounds can only cost EE accuracy, never buy it.
         assert result.task_residual >= free.solve.task_residual - 1e-6
-    else:  # the contact itself does not fit the limits: reported, kkt scaled into them
-        assert result.status == "fallback" and "infeasible" in result.message.lower()
+    else:  # the contact itself does not fit the limits: reported, least squares within them
+        assert result.status == "contact_relaxed" and result.fallback
+        assert "infeasible" in result.message.lower()
 
 
 @pytest.mark.parametrize("method", ["osqp", "proxsuite"])
@@ -122,7 +124,7 @@ def test_qp_holds_the_position_limit_over_one_period(method, gap):
 @pytest.mark.parametrize("method", ["kkt", "paper"])
 @settings(max_examples=40)
 @given(speed=st.floats(2.0, 20.0), force=st.floats(10.0, 300.0))
-def test_closed_forms_scale_uniformly_into_the_limits(robot, q, link, method, speed, force):
+def test_closed_forms_keep_the_reaction_and_scale_the_task(robot, q, link, method, speed, force):
     task = np.zeros(robot.m)
     task[0] = speed
     contact = [wbc.Contact(link, [0.0, force, 0.0])]
@@ -131,21 +133,24 @@ def test_closed_forms_scale_uniformly_into_the_limits(robot, q, link, method, sp
     command = controller(robot, method).step(q, np.zeros(robot.nv), contacts=contact,
                                              task_velocity=task)
     assert_within_limits(robot, q, command.qdot, tol=1e-12)
+    result = command.solve
     ratio = np.abs(free.qdot) / robot.velocity_limit
     if ratio.max() <= 1.0:
-        assert command.solve.status == "solved"
+        assert result.status == "solved"
         np.testing.assert_array_equal(command.qdot, free.qdot)
         return
-    assert command.solve.status == "scaled" and not command.solve.fallback
-    alpha = 1.0 / ratio.max()
-    np.testing.assert_allclose(command.qdot, alpha * free.qdot, rtol=1e-9, atol=1e-12)
-    # The direction is kept: the contact point's velocity is α times the unbounded one.
-    state = command.contacts[0]
-    J_star, _ = robot.contact_jacobian(link, state.point, q=q)
-    S = J_star[list(state.axes)]
-    np.testing.assert_allclose(S @ command.qdot, alpha * (S @ free.qdot), rtol=1e-9, atol=1e-12)
-    expected = np.abs(alpha * (S @ free.qdot) - state.velocity).max()
-    assert command.solve.contact_residual == pytest.approx(expected, rel=1e-6, abs=1e-12)
+    assert not result.fallback and result.status in ("scaled", "solved", "contact_relaxed")
+    if result.status == "contact_relaxed":  # the reaction alone exceeds the limits
+        # (or, for paper at the Panda's link 4, n_c < m: its form misses the contact anyway)
+        assert result.method in (method, "lexicographic") and result.relaxed_level == "contact"
+        return
+    # The reaction is kept whole: the contact point moves at the admittance velocity.
+    assert result.contact_residual <= 1e-6, result.message
+    if result.status == "scaled":
+        assert 0.0 < result.task_scale < 1.0 and result.relaxed_level == "task"
+    else:
+        assert result.method == "lexicographic"
+
 
 
 @pytest.fixture(scope="module")

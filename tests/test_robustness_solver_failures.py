@@ -86,19 +86,23 @@ def test_contact_infeasible_with_the_velocity_limits_falls_back_within_them(meth
     ctrl = wbc.UnifiedController(PLANAR, config)
     command = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[PUSH])
     result = command.solve
-    assert result.status == "fallback" and result.method == "kkt"
+    # The QP reports infeasibility; the fallback keeps the limits and misses the contact by
+    # the least squares it can: reported as such, never "solved".
+    assert result.fallback and result.status == "contact_relaxed"
+    assert result.method == "lexicographic" and result.relaxed_level == "contact"
     assert "infeasible" in result.message.lower()
-    assert "scaled" in result.message
     assert_safe(PLANAR, command)
-    # Scaled until the first joint reaches its limit.
-    assert np.max(np.abs(command.qdot) / PLANAR.velocity_limit) == pytest.approx(1.0)
-    # Scaled, not turned: the contact point still moves along the commanded velocity.
+    # Least squares within the limits: no worse than the direction-keeping uniform scaling.
     velocity = command.contacts[0].velocity
     J_star, _ = PLANAR.contact_jacobian(2, q=Q_PLANAR)
-    moved = J_star @ command.qdot
-    assert moved @ velocity > 0.0
-    np.testing.assert_allclose(moved / np.linalg.norm(moved), velocity / np.linalg.norm(velocity),
-                               atol=1e-9)
+    moved = J_star[:2] @ command.qdot
+    assert moved @ velocity[:2] > 0.0  # still reacting along the admittance velocity
+    free = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(method="kkt", joint_limits=False))
+    unbounded = free.step(Q_PLANAR, np.zeros(4), contacts=[PUSH]).qdot
+    uniform = unbounded / np.max(np.abs(unbounded) / PLANAR.velocity_limit)
+    assert np.linalg.norm(moved - velocity[:2]) <= np.linalg.norm(
+        J_star[:2] @ uniform - velocity[:2]
+    ) + 1e-9
 
 
 @pytest.mark.parametrize("method", ["kkt", "paper"])
@@ -107,7 +111,8 @@ def test_closed_forms_scale_the_same_infeasible_contact(method):
         PLANAR, wbc.ControllerConfig(method=method, contact_safety=TRUST_PUSH)
     )
     command = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[PUSH])
-    assert command.solve.status == "scaled" and not command.solve.fallback
+    assert command.solve.status == "contact_relaxed" and not command.solve.fallback
+    assert command.solve.relaxed_level == "contact"
     assert_safe(PLANAR, command)
 
 
@@ -140,7 +145,7 @@ def test_a_failing_tick_does_not_poison_the_next(method):
         command = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[contact])
         statuses.append(command.solve.status)
         assert_safe(PLANAR, command)
-    assert statuses[0] == "fallback"
+    assert statuses[0] == "contact_relaxed"
     assert statuses[-1] == "solved" and command.solve.contact_residual <= 1e-6
     recovered = statuses.index("solved")
     assert all(s == "solved" for s in statuses[recovered:])
@@ -224,7 +229,8 @@ def test_a_feasible_tick_after_an_infeasible_one_solves_like_a_fresh_solver(meth
 
     live = wbc.make_solver(method)
     assert live.solve(problem([0.1, 0.0, 0.0])).status == "solved"
-    assert live.solve(problem([1e9, 0.0, 0.0])).status == "fallback"  # infeasible
+    infeasible = live.solve(problem([1e9, 0.0, 0.0]))
+    assert infeasible.fallback and infeasible.status == "contact_relaxed"
     after = live.solve(problem([0.1, 0.05, 0.0]))
     fresh = wbc.make_solver(method).solve(problem([0.1, 0.05, 0.0]))
     assert after.status == "solved", after.message

@@ -34,10 +34,12 @@ CONTROLLERS = {
 
 
 def tick_bounds(robot: wbc.Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The controller's bounds: velocity limits and the position limits over one period."""
+    """The controller's bounds: velocity limits and the position limits over one period,
+    pulling back at most at the default ``limit_recovery_speed`` beyond a limit."""
     v_lo, v_hi, p_lo, p_hi = joint_bounds(robot)
-    lower = np.minimum(np.maximum((p_lo - q) / T, v_lo), v_hi)
-    upper = np.maximum(np.minimum((p_hi - q) / T, v_hi), lower)
+    recovery = wbc.ControllerConfig().limit_recovery_speed
+    lower = np.minimum(np.maximum(np.minimum((p_lo - q) / T, recovery), v_lo), v_hi)
+    upper = np.maximum(np.minimum(np.maximum((p_hi - q) / T, -recovery), v_hi), lower)
     return lower, upper
 
 
@@ -80,7 +82,10 @@ def test_past_its_budget_an_infeasible_tick_falls_back_after_one_chunk(method):
         contact_safety=TRUST))
     command = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[HUGE_PUSH])
     result = command.solve
-    assert result.status == "fallback" and result.method == "kkt" and result.fallback
+    # The push does not fit the velocity limits: the fallback meets the contact by least
+    # squares within them (docs/safety_model.md), reported as such.
+    assert result.status == "contact_relaxed" and result.method == "lexicographic"
+    assert result.fallback
     if "infeasible" not in result.message:  # OSQP may prove infeasibility within a chunk
         # One chunk, and for OSQP none of the cold retry: no time was left for either.
         assert "time budget" in result.message and "after 1 chunk(s)" in result.message
@@ -93,7 +98,8 @@ def test_without_a_budget_proxsuite_runs_to_its_iteration_limit():
         method="proxsuite", solver_options={"time_budget": None, "max_iter": 400},
         contact_safety=TRUST))
     result = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[HUGE_PUSH]).solve
-    assert result.status == "fallback" and "time budget" not in result.message
+    assert result.fallback and result.status == "contact_relaxed"
+    assert "time budget" not in result.message
     assert result.iterations >= 400
 
 

@@ -44,8 +44,11 @@ UNTIMED = {"time_budget": None}
 
 @cache
 def solver(method: str, priority: str = "safety") -> wbc.solvers.SafetySolver:
+    # The equivalences are statements about one problem with one constant ε (several hold
+    # as ε → 0): the adaptive damping near singularities (wbc.solvers.damping, tested in
+    # tests/test_solvers_priority.py) would change ε differently per method's form.
     options = UNTIMED if method in ("osqp", "proxsuite") else {}
-    return make_solver(method, priority=priority, **options)
+    return make_solver(method, priority=priority, adaptive_damping=None, **options)
 
 
 def configuration(data, rob: wbc.Robot, **fixed: float) -> np.ndarray:

@@ -48,14 +48,17 @@ def test_bounds_infeasible_with_the_contact_fall_back_within_bounds(method):
     bound = np.full(7, 0.01)  # far too slow for the requested contact velocity
     problem = panda_problem(qdot_lower=-bound, qdot_upper=bound)
     result = make_solver(method).solve(problem)
-    assert result.fallback and result.status == "fallback" and result.method == "kkt"
+    assert result.fallback and result.status == "contact_relaxed"
+    assert result.method == "lexicographic" and result.relaxed_level == "contact"
     assert np.all(np.isfinite(result.qdot))
     assert np.all(np.abs(result.qdot) <= bound + 1e-12)
-    assert "scaled" in result.message
-    # The fallback keeps the kkt direction, scaled: the contact velocity is slowed, not turned.
+    # The contact is met by least squares within the bounds: no worse than the uniformly
+    # scaled kkt command (which keeps the direction but slows the whole reaction).
+    S, v_contact = problem.contact_matrix()
     exact = make_solver("kkt").solve(panda_problem()).qdot
-    alpha = result.qdot @ exact / (exact @ exact)
-    np.testing.assert_allclose(result.qdot, alpha * exact, atol=1e-12)
+    uniform = exact * np.min(bound / np.abs(exact))
+    best = np.linalg.norm(S @ result.qdot - v_contact)
+    assert best <= np.linalg.norm(S @ uniform - v_contact) + 1e-9
 
 
 @pytest.mark.parametrize("method", QP_METHODS)
@@ -84,9 +87,14 @@ def test_closed_forms_scale_into_the_bounds(method, fraction):
     free = make_solver(method).solve(panda_problem())
     bound = fraction * np.abs(free.qdot).max() * np.ones(7)
     result = make_solver(method).solve(panda_problem(qdot_lower=-bound, qdot_upper=bound))
-    assert result.status == "scaled" and not result.fallback
-    assert np.all(np.abs(result.qdot) <= bound + 1e-12)
-    np.testing.assert_allclose(result.qdot, fraction * free.qdot, rtol=1e-9)
+    assert not result.fallback and np.all(np.abs(result.qdot) <= bound + 1e-12)
+    if result.relaxed_level == "contact":  # the reaction alone exceeds the bounds
+        # (or, for paper at the Panda's link 4, n_c < m: its form misses the contact anyway)
+        assert result.status == "contact_relaxed" and result.method in (method, "lexicographic")
+    else:  # the reaction is kept whole; only the task gave way
+        assert result.contact_residual <= 1e-9
+        assert result.status in ("scaled", "solved")
+        assert result.task_residual >= free.task_residual - 1e-9
 
 
 def test_scale_into_bounds_clips_when_zero_is_excluded():

@@ -376,6 +376,9 @@ class ControllerConfig(_DictIO):
         contact_damping: contact admittance damping ``C_c`` (N·s/m), scalar or per axis.
         react_to_contacts: False ignores contacts (EE task only, Eq. 47).
         joint_limits: pass URDF velocity limits and position limits over one period as bounds.
+        limit_recovery_speed: joint speed (rad/s, m/s for prismatic joints) at which a joint
+            found beyond a position limit is pulled back, at most; never faster than its
+            velocity limit, and held below non-penetration (``docs/safety_model.md``).
         cooperative: cooperative-motion parameters.
         contact_release: contact onset/release rule.
         contact_safety: merging, contact memory, onset clipping and force plausibility.
@@ -402,6 +405,7 @@ class ControllerConfig(_DictIO):
     contact_damping: PerAxis = 100.0
     react_to_contacts: bool = True
     joint_limits: bool = True
+    limit_recovery_speed: float = 0.1
     cooperative: CooperativeConfig = field(default_factory=CooperativeConfig)
     contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
     contact_safety: ContactSafetyConfig = field(default_factory=ContactSafetyConfig)
@@ -415,6 +419,9 @@ class ControllerConfig(_DictIO):
         for name in ("mass", "inertia", "contact_mass"):
             _positive(name, getattr(self, name))
         _non_negative("contact_damping", self.contact_damping)
+        _non_negative("limit_recovery_speed", self.limit_recovery_speed)
+        if isinstance(self.limit_recovery_speed, tuple):
+            raise ValueError("limit_recovery_speed must be a scalar")
         if self.regularization is not None:
             _non_negative("regularization", self.regularization)
         if self.discretization not in ("zoh", "euler"):

@@ -434,13 +434,23 @@ class UnifiedController:
         return reports, new_links
 
     def _bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Velocity bounds: URDF speed limits and the position limits over one period."""
+        """Velocity bounds: URDF speed limits and the position limits over one period.
+
+        Inside the position limits the bound is ``(limit − q)/T`` (one period at the command
+        stays inside). Beyond a limit it pulls back at most at ``limit_recovery_speed``, not
+        at ``(limit − q)/T`` (which was 5 rad/s 5 mm past the limit): a bound that excludes
+        zero, which every solver holds below the non-penetration rows
+        (``docs/safety_model.md``), so the recovery never drives a contact point inward.
+        """
+        recovery = self.config.limit_recovery_speed
         lower = np.subtract(self._pos_lo, q)
         lower /= self._period
+        np.minimum(lower, recovery, out=lower)  # beyond the lower limit: gentle pull back
         np.maximum(lower, self._vel_lo, out=lower)
         np.minimum(lower, self._vel_hi, out=lower)
         upper = np.subtract(self._pos_hi, q)
         upper /= self._period
+        np.maximum(upper, -recovery, out=upper)  # beyond the upper limit: gentle pull back
         np.minimum(upper, self._vel_hi, out=upper)
         np.maximum(upper, lower, out=upper)
         return lower, upper

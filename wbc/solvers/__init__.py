@@ -21,18 +21,25 @@ Policy (every method, every tick):
    the equivalent full-row-rank constraint — and the result says ``rank_deficient=True``;
    ``feasible_contact_residual`` measures the part that can be met, ``contact_residual`` the
    whole.
-3. **Velocity bounds**: QP methods add them as box rows and keep the contact equality exact;
-   ``paper``/``kkt`` scale the whole command by the largest ``α ∈ [0, 1]`` that fits (direction
-   kept, reaction slowed), ``status="scaled"``; if the bounds exclude zero they clip.
-4. **Non-penetration rows** ``G q̇ ≥ h`` (``SafetyProblem.normal_rows``/``normal_lower``):
-   QP methods hold them as inequality rows beside the contact equality;
-   ``SafetyResult.normal_violation`` reports any inward excess.
+3. **Priority order** (``docs/safety_model.md``): (a) the velocity box, (b) the
+   non-penetration rows ``G q̇ ≥ h`` (``SafetyProblem.normal_rows``/``normal_lower``),
+   (a′) a bound that excludes zero (position-limit recovery), (c) the hard equality, (d) the
+   cost. QP methods hold (a), (a′), (b) as inequality rows beside the equality (and polish a
+   solution onto the rows it touches); ``paper``/``kkt`` keep their exact form where it meets
+   them, else scale only the task part by the largest ``α ∈ (0, 1]`` that fits
+   (``status="scaled"``), else solve the levels lexicographically
+   (``method="lexicographic"``, :mod:`.priority`). Without contact and rows the closed forms
+   scale Eq. 47 uniformly into the bounds (clip if they exclude zero), as before.
+   ``SafetyResult.relaxed_level`` names the highest level that gave way; ``status`` is
+   ``"<level>_relaxed"`` for (b), (a′), (c) — never ``"solved"`` when the equality was missed.
+4. **Adaptive damping** near singularities of the task on the contact null space
+   (:mod:`.damping`; ``adaptive_damping=None`` for a constant ``ε``).
 5. **QP failure** — a non-``SOLVED`` status (iteration or time limit, infeasible, e.g. bounds
    jointly infeasible with the contact equality), an exception, a non-finite ``x``, or a
-   solution whose hard-constraint residual or bound violation exceeds ``constraint_tol`` —
-   is reported (``status="fallback"``, ``fallback=True``, ``message`` says why,
-   ``requested_method`` kept) and the ``kkt`` closed form provides ``q̇`` (scaled into the
-   bounds, if any).
+   solution whose hard-constraint residual, bound or row violation exceeds
+   ``constraint_tol`` — is reported (``fallback=True``, ``message`` says why,
+   ``requested_method`` kept) and the ``kkt`` closed form, with the fallbacks of 3, provides
+   ``q̇`` (``status="fallback"`` when every level was then met).
 6. **Stop**: if even that is not finite, ``status="stopped"`` and ``q̇ = 0``.
 
 A :class:`SafetyResult` therefore never carries a NaN command.

@@ -17,6 +17,7 @@ from time import perf_counter
 import numpy as np
 
 from wbc.linalg import DEFAULT_RCOND, damped_lstsq, matrix_rank
+from wbc.solvers.damping import AdaptiveDamping, smallest_singular_value
 from wbc.solvers.fast_kkt import FastKKT
 from wbc.solvers.kkt import (
     ConstraintSplit,
@@ -24,9 +25,13 @@ from wbc.solvers.kkt import (
     solve_constrained_lsq,
     split_constraint,
 )
+from wbc.solvers.priority import Levels, largest_task_scale, lexicographic_solve, polish
 from wbc.solvers.problem import SafetyProblem, SafetyResult
 
 PRIORITIES = ("safety", "task")
+
+#: A level counts as given way when it is missed by more than this (m/s or rad/s).
+LEVEL_TOL = 1e-9
 
 #: Default acceptance threshold of a QP solution on the hard constraint (∞-norm).
 DEFAULT_CONSTRAINT_TOL = 1e-6
@@ -43,7 +48,8 @@ class Roles:
 
     __slots__ = (
         "cost_rows", "cost_target", "constraint_rows", "constraint_target", "damping",
-        "lower", "upper", "ineq_rows", "ineq_lower", "_rcond", "_split", "_full_rank",
+        "lower", "upper", "ineq_rows", "ineq_lower", "extra_damping", "_rcond", "_split",
+        "_full_rank",
     )  # fmt: skip
 
     def __init__(
@@ -66,6 +72,8 @@ class Roles:
         n = cost_rows.shape[1]
         self.ineq_rows = np.zeros((0, n)) if ineq_rows is None else ineq_rows
         self.ineq_lower = np.zeros(0) if ineq_lower is None else ineq_lower
+        # λ² of the adaptive damping (:mod:`.damping`), already included in ``damping``.
+        self.extra_damping = 0.0
         self._rcond = rcond
         self._split: ConstraintSplit | None = None
         self._full_rank: bool | None = None
@@ -185,6 +193,9 @@ class SafetySolver(ABC):
         self.priority = priority
         self.rcond = float(rcond)
         self.constraint_tol = float(constraint_tol)
+        #: Adaptive damping near singularities of the task on the contact null space
+        #: (:mod:`.damping`); ``make_solver(..., adaptive_damping=None)`` switches it off.
+        self.adaptive_damping: AdaptiveDamping | None = None
         self._fast: dict[tuple[int, int, int], FastKKT] = {}
 
     def __repr__(self) -> str:
@@ -211,11 +222,13 @@ class SafetySolver(ABC):
         eps = problem.regularization
         lower, upper = problem.qdot_lower, problem.qdot_upper
         method, status, fallback, iterations, notes = self.method, "solved", False, None, []
+        task_scale = 1.0
         bounded = lower is not None or upper is not None
         roles: Roles | None = None
 
         normal = problem.normal_rows is not None and problem.normal_rows.shape[0] > 0
         if not problem.contacts and not normal and (not self.is_qp or not bounded):
+            eps = eps + self._extra_damping(problem.J, None)
             qdot = self.fast_solve(problem.J, problem.v_task, S, v_contact, eps)
             if qdot is None:
                 qdot = damped_lstsq(problem.J, problem.v_task, eps, self.rcond)  # Eq. 47
@@ -226,6 +239,10 @@ class SafetySolver(ABC):
                 notes.append(note)
         else:
             roles = self._roles(problem, S, v_contact)
+            roles.extra_damping = self._extra_damping(
+                roles.cost_rows, roles.split.null_basis if roles.rows else None
+            )
+            roles.damping = eps = eps + roles.extra_damping
             attempt = self._attempt(problem, roles)
             qdot, iterations = attempt.qdot, attempt.iterations
             if attempt.message:
@@ -245,16 +262,23 @@ class SafetySolver(ABC):
                     )  # fmt: skip
                 else:
                     roles.mark_full_rank()
-            elif bounded and self.is_qp:
-                # An accepted QP solution may sit outside a bound by up to the solver's
-                # tolerance (7.7e-10 rad/s seen with ProxSuite): projected into the box, so
-                # that every command is within its limits bit for bit.
-                qdot = project_into_bounds(qdot, lower, upper)
-            if bounded and (not self.is_qp or fallback):
-                qdot, alpha, note = scale_into_bounds(qdot, lower, upper)
-                if alpha < 1.0 and not fallback:
-                    status = "scaled"
-                notes.append(note)
+            # A non-finite closed form is not repaired: it stops below (fault policy).
+            if (bounded or normal) and np.all(np.isfinite(qdot)):
+                levels = Levels.build(problem.n, lower, upper, *_rows(problem))
+                if self.is_qp and not fallback:
+                    qdot = self._polish(qdot, roles, levels)
+                    if not normal:
+                        # Within the limits bit for bit (a solver leaves ~1e-9 outside).
+                        qdot = project_into_bounds(qdot, lower, upper)
+                else:
+                    qdot, task_scale, how, note = self._prioritise(
+                        problem, roles, levels, qdot, kkt=fallback
+                    )
+                    notes.append(note)
+                    if how == "lexicographic":
+                        method = how
+                    elif how == "scaled" and not fallback:
+                        status = "scaled"
             if roles.rank_deficient:
                 notes.append(
                     f"hard constraint rank {roles.rank} < {roles.rows} rows: only its "
@@ -295,6 +319,22 @@ class SafetySolver(ABC):
         bound_violation = 0.0
         if bounded:
             bound_violation = _bound_excess(qdot, lower, upper)
+        hard_residual = contact_residual if self.priority == "safety" else 0.0
+        if self.priority == "task" and roles is not None and roles.rows:
+            hard_residual = float(np.abs(task_error).max())
+        hard_name = "contact" if self.priority == "safety" else "task"
+        soft_name = "task" if self.priority == "safety" else "contact"
+        relaxed = ""
+        if normal_violation > LEVEL_TOL:
+            relaxed = "non_penetration"
+        elif bound_violation > LEVEL_TOL:
+            relaxed = "recovery"
+        elif roles is not None and roles.rows and hard_residual > self.constraint_tol:
+            relaxed = hard_name
+        elif task_scale < 1.0:
+            relaxed = soft_name
+        if status != "stopped" and relaxed and relaxed != soft_name:
+            status = f"{relaxed}_relaxed"
         return SafetyResult(
             qdot=qdot,
             method=method,
@@ -312,7 +352,71 @@ class SafetySolver(ABC):
             priority=self.priority,
             normal_violation=normal_violation,
             bound_violation=bound_violation,
+            task_scale=task_scale,
+            relaxed_level=relaxed,
         )
+
+    def _extra_damping(self, A: np.ndarray, null_basis: np.ndarray | None) -> float:
+        """``λ²(σ_min(A N))`` of the adaptive damping (0 when it is off)."""
+        adaptive = self.adaptive_damping
+        if adaptive is None or not adaptive.enabled:
+            return 0.0
+        return adaptive.extra(smallest_singular_value(A, null_basis))
+
+    # ------------------------------------------------------------------ priority order
+    def _polish(self, qdot: np.ndarray, roles: Roles, levels: Levels) -> np.ndarray:
+        """A QP solution that misses a bound or row by its tolerance, made exact there."""
+        if levels.met(qdot, 0.0):
+            return qdot
+        C, d = roles.constraint_rows, roles.constraint_target
+        if C.shape[0] and roles.rank_deficient:
+            C, d = roles.split.reduced(C, d)
+        qdot = polish(qdot, C, d, levels.G, levels.h, levels.lower, levels.upper)
+        return np.clip(qdot, levels.box_lower, levels.box_upper)
+
+    def _prioritise(
+        self, problem: SafetyProblem, roles: Roles, levels: Levels, qdot: np.ndarray, kkt: bool
+    ) -> tuple[np.ndarray, float, str, str]:
+        """A closed form's command made to hold the levels (:mod:`.priority`).
+
+        Returns ``(q̇, α, how, note)`` with ``how`` one of ``"exact"`` (the closed form as it
+        is), ``"scaled"`` (its task part scaled by ``α``) or ``"lexicographic"``.
+        """
+        if levels.met(qdot):
+            return qdot, 1.0, "exact", ""
+        x_hard, x_soft = self._parts(problem, roles, kkt)
+        alpha = largest_task_scale(x_hard, x_soft, levels)
+        # α = 0 stops the task entirely: the lexicographic solve may still move it.
+        if alpha is not None and alpha > 0.0:
+            # Clipped into the bounds: at the boundary α leaves rounding outside them.
+            qdot = np.clip(x_hard + alpha * x_soft, levels.lower, levels.upper)
+            return qdot, alpha, "scaled", (
+                f"soft part scaled by {alpha:.6g} into the bounds and rows; hard part kept"
+            )
+        lex = lexicographic_solve(
+            roles.cost_rows, roles.cost_target, roles.damping, roles.constraint_rows,
+            roles.constraint_target, levels, self.rcond, self.constraint_tol,
+        )  # fmt: skip
+        note = "closed form and its scaled soft part miss the bounds/rows: lexicographic solve"
+        return lex.qdot, 1.0, "lexicographic", "; ".join(m for m in (note, lex.message) if m)
+
+    def _parts(
+        self, problem: SafetyProblem, roles: Roles, kkt: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The closed form's two linear parts: hard target alone, soft target alone."""
+        A, b, C, d = (
+            roles.cost_rows, roles.cost_target, roles.constraint_rows, roles.constraint_target,
+        )  # fmt: skip
+        hard_part = self._kkt(A, np.zeros_like(b), C, d, roles)
+        return hard_part, self._kkt(A, b, C, np.zeros_like(d), roles)
+
+    def _kkt(
+        self, A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray, roles: Roles
+    ) -> np.ndarray:
+        x = self.fast_solve(A, b, C, d, roles.damping)
+        if x is None:
+            return solve_constrained_lsq(A, b, C, d, roles.damping, self.rcond, roles.split)
+        return x
 
     def fast_solve(
         self, A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray, damping: float
@@ -368,6 +472,10 @@ class SafetySolver(ABC):
         if roles.n_ineq and np.any(roles.ineq_rows @ x < roles.ineq_lower - self.constraint_tol):
             return "non-penetration row violated"
         return ""
+
+
+def _rows(problem: SafetyProblem) -> tuple[np.ndarray | None, np.ndarray | None]:
+    return problem.normal_rows, problem.normal_lower
 
 
 def _bound_excess(x: np.ndarray, lower: np.ndarray | None, upper: np.ndarray | None) -> float:

@@ -1,11 +1,14 @@
 """The two closed-form methods: ``kkt`` (exact QP solution) and ``paper`` (Eqs. 32–43).
 
-Both have no iterations and cannot fail numerically on validated input; with velocity
-bounds they scale the whole command uniformly into the bounds (status ``"scaled"``, see
-:func:`wbc.solvers.base.scale_into_bounds`), which a closed form can do and a QP improves on.
+Both have no iterations and cannot fail numerically on validated input. With velocity
+bounds or non-penetration rows they keep their exact form where it meets them, else scale
+only the task part, else solve the priority levels lexicographically
+(:meth:`wbc.solvers.base.SafetySolver._prioritise`, ``docs/safety_model.md``).
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from wbc.solvers.base import Attempt, Roles, SafetySolver
 from wbc.solvers.kkt import solve_constrained_lsq
@@ -48,6 +51,30 @@ class PaperSolver(SafetySolver):
     method = "paper"
 
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
+        return Attempt(self._paper(problem, roles.extra_damping))
+
+    def _paper(self, problem: SafetyProblem, task_damping: float) -> np.ndarray:
         if self.priority == "safety":
-            return Attempt(paper_safety_qdot(problem, self.rcond))
-        return Attempt(paper_task_qdot(problem, self.rcond))
+            return paper_safety_qdot(problem, self.rcond, task_damping)
+        return paper_task_qdot(problem, self.rcond, task_damping)
+
+    def _parts(
+        self, problem: SafetyProblem, roles: Roles, kkt: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Eqs. 32–43 are linear in ``(ṗ_c, ṗ_o)``: evaluated with one target zeroed."""
+        if kkt:
+            return super()._parts(problem, roles, kkt)
+        S, v_contact = problem.contact_matrix()
+        zero_task = np.zeros_like(problem.v_task)
+        contact_only = SafetyProblem.trusted(
+            problem.J, zero_task, problem.contacts, S, v_contact, problem.regularization
+        )
+        task_only = SafetyProblem.trusted(
+            problem.J, problem.v_task, problem.contacts, S, np.zeros_like(v_contact),
+            problem.regularization,
+        )  # fmt: skip
+        extra = roles.extra_damping
+        contact_part, task_part = self._paper(contact_only, extra), self._paper(task_only, extra)
+        if self.priority == "safety":
+            return contact_part, task_part
+        return task_part, contact_part

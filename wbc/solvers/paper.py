@@ -54,11 +54,17 @@ from wbc.solvers.problem import SafetyProblem
 M_RCOND = 1e-6
 
 
-def paper_safety_qdot(problem: SafetyProblem, rcond: float = DEFAULT_RCOND) -> np.ndarray:
-    """Eqs. 32–43 (stacked over the problem's contacts); Eq. 47 without contact."""
+def paper_safety_qdot(
+    problem: SafetyProblem, rcond: float = DEFAULT_RCOND, task_damping: float = 0.0
+) -> np.ndarray:
+    """Eqs. 32–43 (stacked over the problem's contacts); Eq. 47 without contact.
+
+    ``task_damping``: the adaptive ``λ²`` (:mod:`wbc.solvers.damping`) on Eq. 40's ``M``
+    (Eq. 47's ``J`` without contact), which inverts the task on the contact's free motions.
+    """
     J, v_task, eps = problem.J, problem.v_task, problem.regularization
     if not problem.has_contact:
-        return damped_lstsq(J, v_task, eps, rcond)  # Eq. 47
+        return damped_lstsq(J, v_task, eps + task_damping, rcond)  # Eq. 47
     n, m = problem.n, problem.m
     contacts = problem.contacts
     upstream = union_upstream(n, [c.upstream for c in contacts])
@@ -72,20 +78,25 @@ def paper_safety_qdot(problem: SafetyProblem, rcond: float = DEFAULT_RCOND) -> n
     JBJc = J @ B @ Jc_inv
     M = np.hstack([JBJc @ W, J @ L])  # Eq. 38
     known = JBJc @ (V @ v_contact) - v_task  # the constant part of c, Eq. 37
-    u = -damped_lstsq(M, known, 0.0, max(rcond, M_RCOND))  # Eq. 40 with M⁺
+    u = -damped_lstsq(M, known, task_damping, max(rcond, M_RCOND))  # Eq. 40 with M⁺
     n_free = W.shape[1]
     a, qdot_r = u[:n_free], u[n_free:]  # Eqs. 42–43
     return B @ (Jc_inv @ (V @ v_contact + W @ a)) + L @ qdot_r  # Eq. 41
 
 
-def paper_task_qdot(problem: SafetyProblem, rcond: float = DEFAULT_RCOND) -> np.ndarray:
-    """Task priority: ``J^I ṗ_o + P_J (S P_J)^I (ṗ_c − S J^I ṗ_o)`` (Eq. 47 without contact)."""
+def paper_task_qdot(
+    problem: SafetyProblem, rcond: float = DEFAULT_RCOND, task_damping: float = 0.0
+) -> np.ndarray:
+    """Task priority: ``J^I ṗ_o + P_J (S P_J)^I (ṗ_c − S J^I ṗ_o)`` (Eq. 47 without contact).
+
+    ``task_damping``: the adaptive ``λ²`` on the soft rows ``S P_J``.
+    """
     J, v_task, eps = problem.J, problem.v_task, problem.regularization
-    qdot_task = damped_lstsq(J, v_task, eps, rcond)
     if not problem.has_contact:
-        return qdot_task
+        return damped_lstsq(J, v_task, eps + task_damping, rcond)
+    qdot_task = damped_lstsq(J, v_task, eps, rcond)
     S, v_contact = problem.contact_matrix()
     # An exact projector (undamped J⁺): the contact correction must not disturb the task.
     P_J = np.eye(problem.n) - damped_pinv(J, 0.0, rcond) @ J
     SP = S @ P_J
-    return qdot_task + P_J @ damped_lstsq(SP, v_contact - S @ qdot_task, eps, rcond)
+    return qdot_task + P_J @ damped_lstsq(SP, v_contact - S @ qdot_task, eps + task_damping, rcond)

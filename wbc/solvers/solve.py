@@ -1,7 +1,9 @@
 """Entry points: :func:`make_solver` (hold it across ticks) and :func:`solve_safety_priority`.
 
 Methods: ``"kkt"``, ``"paper"``, ``"osqp"``, ``"proxsuite"`` and ``"qpsolvers:<backend>"``.
-Common options: ``priority`` (``"safety"``/``"task"``), ``rcond``, ``constraint_tol``; the QP
+Common options: ``priority`` (``"safety"``/``"task"``), ``rcond``, ``constraint_tol``,
+``adaptive_damping`` (a :class:`~wbc.solvers.damping.AdaptiveDamping`, or ``None`` for a
+constant ``ε``); the QP
 methods pass any other option to their solver (e.g. ``max_iter=1``, ``time_limit=1e-6``).
 """
 
@@ -13,6 +15,7 @@ from collections.abc import Callable, Hashable
 
 from wbc._optional import MissingDependencyError, missing_message
 from wbc.solvers.base import SafetySolver
+from wbc.solvers.damping import AdaptiveDamping
 from wbc.solvers.problem import SafetyProblem, SafetyResult
 
 METHODS = ("kkt", "paper", "osqp", "proxsuite", "qpsolvers:<backend>")
@@ -60,15 +63,22 @@ def make_solver(method: str = "kkt", **options: object) -> SafetySolver:
     """
     if not isinstance(method, str):
         raise ValueError(f"method must be a string, got {type(method).__name__}")
+    options = dict(options)
+    adaptive = options.pop("adaptive_damping", None)
+    if adaptive is not None and not isinstance(adaptive, AdaptiveDamping):
+        raise ValueError("adaptive_damping must be an AdaptiveDamping or None")
     try:
         if method.startswith("qpsolvers:"):
             backend = method.split(":", 1)[1]
-            return solver_class("qpsolvers")(backend, **options)
-        if method == "qpsolvers":
+            solver: SafetySolver = solver_class("qpsolvers")(backend, **options)
+        elif method == "qpsolvers":
             raise ValueError(f"unknown method {method!r}; choose from {METHODS}")
-        return solver_class(method)(**options)
+        else:
+            solver = solver_class(method)(**options)
     except TypeError as err:
         raise ValueError(f"invalid options for method {method!r}: {err}") from None
+    solver.adaptive_damping = adaptive
+    return solver
 
 
 def solve_safety_priority(
