@@ -37,8 +37,11 @@ def test_eq16_stiffness_gives_v_max_in_the_quasi_static_balance():
 
 
 def test_variable_stiffness_groups_are_independent():
-    vs = VariableStiffness(np.array([5.0, 5.0, 5.0, 0.2, 0.2, 0.2]), 1.0, (
-        AxisGroup(np.arange(3), 0.25, 0.02), AxisGroup(np.arange(3, 6), 0.5, 0.05)))
+    vs = VariableStiffness(
+        np.array([5.0, 5.0, 5.0, 0.2, 0.2, 0.2]),
+        1.0,
+        (AxisGroup(np.arange(3), 0.25, 0.02), AxisGroup(np.arange(3, 6), 0.5, 0.05)),
+    )
     err = np.array([0.3, 0.0, 0.4, 0.0, 0.0, 0.0])
     k = vs(err)
     assert k[0] == k[1] == k[2] == pytest.approx(4 * 5.0 * 0.25**2 / 0.25)
@@ -83,7 +86,8 @@ def max_acceleration(distance, cap_distance=0.02):
 @settings(max_examples=8, phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(
     st.lists(st.floats(0.2, 0.9), min_size=4, max_size=4),
-    st.floats(0.08, 0.35), st.floats(0.0, 2 * np.pi),
+    st.floats(0.08, 0.35),
+    st.floats(0.0, 2 * np.pi),
 )
 def test_planar_motion_limits_speed_synchronises_axes_and_converges(start, distance, angle):
     goal = distance * np.array([np.cos(angle), np.sin(angle)])
@@ -118,8 +122,10 @@ def test_panda_reaches_a_spatial_goal():
     ctrl = wbc.UnifiedController(robot, cfg)
     q, qdot = np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]), np.zeros(7)
     start = robot.ee_placement(q)
-    goal = pin.SE3(start.rotation @ pin.utils.rpyToMatrix(0.2, -0.1, 0.3),
-                   start.translation + np.array([0.12, -0.08, 0.06]))
+    goal = pin.SE3(
+        start.rotation @ pin.utils.rpyToMatrix(0.2, -0.1, 0.3),
+        start.translation + np.array([0.12, -0.08, 0.06]),
+    )
     v_lin, v_ang, positions = [], [], []
     for _ in range(3500):
         cmd = ctrl.step(q, qdot, mode="autonomous", target=goal)

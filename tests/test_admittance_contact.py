@@ -26,8 +26,9 @@ def test_state_starts_at_onset_velocity_and_follows_eq_19():
 
 
 def test_release_needs_quiet_force_for_hold_time_and_a_decayed_state():
-    adm = ContactAdmittance(1.0, 100.0, T, 2, force_threshold=1.0, hold_time=0.02,
-                            release_speed=1e-3)
+    adm = ContactAdmittance(
+        1.0, 100.0, T, 2, force_threshold=1.0, hold_time=0.02, release_speed=1e-3
+    )
     adm.start(np.array([0.5, 0.0]))
     adm.step(np.array([-20.0, 0.0]))
     assert not adm.released
@@ -123,8 +124,12 @@ def test_panda_contact_is_met_on_three_axes():
     robot = wbc.load_robot("panda")
     ctrl = make_controller(robot)
     q = np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8])
-    cmd = ctrl.step(q, np.zeros(7), contacts=[wbc.Contact("panda_link5", [0.0, 20.0, -5.0])],
-                    task_velocity=np.array([0.1, 0, 0, 0, 0, 0]))
+    cmd = ctrl.step(
+        q,
+        np.zeros(7),
+        contacts=[wbc.Contact("panda_link5", [0.0, 20.0, -5.0])],
+        task_velocity=np.array([0.1, 0, 0, 0, 0, 0]),
+    )
     (state,) = cmd.contacts
     assert state.axes == (0, 1, 2)
     assert cmd.solve.contact_residual <= 1e-9 and np.all(np.isfinite(cmd.qdot))
@@ -136,7 +141,6 @@ def test_no_reaction_switch_ignores_contacts():
     robot = wbc.load_robot("planar4")
     ctrl = make_controller(robot, react_to_contacts=False)
     task = np.array([0.3, 0.0])
-    cmd = ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact(2, [-50.0, 0, 0])],
-                    task_velocity=task)
+    cmd = ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact(2, [-50.0, 0, 0])], task_velocity=task)
     assert cmd.contacts == ()
     np.testing.assert_allclose(robot.ee_jacobian(Q0) @ cmd.qdot, task, atol=1e-9)  # Eq. 47

@@ -27,8 +27,12 @@ T = 1e-3
 
 # ---------------------------------------------------------------- intention damping
 def test_intention_damping_drops_when_force_rises_along_motion_and_rises_when_it_falls():
-    args = dict(nominal=np.array([30.0]), gain=np.array([0.5]),
-                lower=np.array([5.0]), upper=np.array([100.0]))
+    args = dict(
+        nominal=np.array([30.0]),
+        gain=np.array([0.5]),
+        lower=np.array([5.0]),
+        upper=np.array([100.0]),
+    )
     moving = np.array([0.1])
     rising = intention_damping(velocity=moving, force_rate=np.array([20.0]), **args)
     falling = intention_damping(velocity=moving, force_rate=np.array([-20.0]), **args)
@@ -134,8 +138,12 @@ def test_diagonal_switch_equals_lu_test(c_vi, c_c):
 
 # ---------------------------------------------------------------- stability frontier
 @settings(max_examples=25)
-@given(st.floats(0.5, 20.0), st.floats(100.0, 3e4), st.one_of(st.just(0.0), st.floats(1e-3, 0.02)),
-       st.integers(0, 2))
+@given(
+    st.floats(0.5, 20.0),
+    st.floats(100.0, 3e4),
+    st.one_of(st.just(0.0), st.floats(1e-3, 0.02)),
+    st.integers(0, 2),
+)
 def test_critical_damping_is_the_stability_frontier(m, k_h, tau, delay):
     c_c = critical_damping(m, k_h, T, tau, delay)
     if c_c == 0.0:
@@ -167,8 +175,10 @@ def test_frontier_scales_with_mass_and_table_interpolates():
 # ---------------------------------------------------------------- the simulated hand
 def minimum_jerk(t, duration, distance):
     s = min(max(t / duration, 0.0), 1.0)
-    return (distance * (10 * s**3 - 15 * s**4 + 6 * s**5),
-            distance * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration)
+    return (
+        distance * (10 * s**3 - 15 * s**4 + 6 * s**5),
+        distance * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration,
+    )
 
 
 def guide(cooperative, k_h=10000.0, mass=2.0, duration=5.0):
@@ -204,8 +214,9 @@ def test_stiff_hand_low_damping_grows_the_switch_keeps_it_bounded():
 
 
 def test_scheme_is_stable_with_less_human_work_than_high_damping():
-    high = CooperativeConfig(nominal_damping=100.0, min_damping=100.0, max_damping=100.0,
-                             stability=False)
+    high = CooperativeConfig(
+        nominal_damping=100.0, min_damping=100.0, max_damping=100.0, stability=False
+    )
     energy_high, work_high = guide(high)
     energy, work = guide(CooperativeConfig(nominal_damping=20.0, min_damping=2.0))
     assert energy.max() < 0.01 and energy[-1] < 1e-6

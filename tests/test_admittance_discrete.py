@@ -116,8 +116,9 @@ def test_spring_step_matches_coefficients():
     out = spring_step(*(a.tolist() for a in (m, c, k)), T, x.tolist(), v.tolist(), f.tolist())
     np.testing.assert_allclose(out, a_x * x + a_v * v + b * f, rtol=1e-12, atol=1e-15)
     e_x, e_v, e_b = spring_euler_coefficients(m, c, k, T)
-    out_e = spring_step(*(a.tolist() for a in (m, c, k)), T, x.tolist(), v.tolist(), f.tolist(),
-                        euler=True)
+    out_e = spring_step(
+        *(a.tolist() for a in (m, c, k)), T, x.tolist(), v.tolist(), f.tolist(), euler=True
+    )
     np.testing.assert_allclose(out_e, e_x * x + e_v * v + e_b * f, rtol=1e-12, atol=1e-15)
 
 
@@ -147,8 +148,13 @@ def test_euler_spring_loses_stability_where_zoh_keeps_it():
 
 @pytest.mark.parametrize(
     ("mass", "damping", "period", "word"),
-    [(0.0, 1.0, T, "mass"), (-1.0, 1.0, T, "mass"), (1.0, -1.0, T, "damping"),
-     (1.0, np.nan, T, "damping"), (1.0, 1.0, 0.0, "period")],
+    [
+        (0.0, 1.0, T, "mass"),
+        (-1.0, 1.0, T, "mass"),
+        (1.0, -1.0, T, "damping"),
+        (1.0, np.nan, T, "damping"),
+        (1.0, 1.0, 0.0, "period"),
+    ],
 )
 def test_bad_parameters_raise(mass, damping, period, word):
     with pytest.raises(ValueError, match=word):

@@ -85,8 +85,12 @@ def test_quick_rows_have_the_schema_and_consistent_statistics(quick_run: tuple[d
     assert {"paper", "kkt", "osqp", "proxsuite", "qpsolvers:osqp"} <= set(rows["solve"])
     assert set(rows["tick"]) == set(rows["solve"])
     assert rows["peer"], "pink is installed: its peer rows must be there"
-    assert set(rows["parts"]) >= {"pinocchio kinematics", "SafetyProblem.trusted",
-                                  "SafetyProblem(...) validating (not in the tick)", "kkt solve"}
+    assert set(rows["parts"]) >= {
+        "pinocchio kinematics",
+        "SafetyProblem.trusted",
+        "SafetyProblem(...) validating (not in the tick)",
+        "kkt solve",
+    }
     for group in ("solve", "tick", "peer", "parts"):
         for method, row in rows[group].items():
             rounds = row["rounds"]
@@ -115,8 +119,7 @@ def test_quick_rows_have_the_schema_and_consistent_statistics(quick_run: tuple[d
     for group in ("solve", "tick"):
         for row in rows[group].values():
             assert row["speedup_vs_pink"] == pytest.approx(fastest_pink / row["median_us"])
-            assert row["speedup_vs_pink_contact"] == pytest.approx(
-                fastest_alike / row["median_us"])
+            assert row["speedup_vs_pink_contact"] == pytest.approx(fastest_alike / row["median_us"])
 
 
 @pytest.mark.parametrize("group", ["solve", "tick"])

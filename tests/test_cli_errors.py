@@ -37,30 +37,42 @@ def a_file(tmp_path: Path) -> Path:
 
 
 def test_reproduce_out_under_a_file(capsys, a_file: Path):
-    _fails_with_one_line(capsys, ["reproduce", "collision", "--quick", "--no-progress",
-                                  "--out", str(a_file / "results")], "--out", "not a folder")
+    _fails_with_one_line(
+        capsys,
+        ["reproduce", "collision", "--quick", "--no-progress", "--out", str(a_file / "results")],
+        "--out",
+        "not a folder",
+    )
     assert a_file.read_text() == "not a folder\n"
 
 
 def test_reproduce_out_is_a_file(capsys, a_file: Path):
-    _fails_with_one_line(capsys, ["reproduce", "collision", "--out", str(a_file)],
-                         "is a file, not a folder")
+    _fails_with_one_line(
+        capsys, ["reproduce", "collision", "--out", str(a_file)], "is a file, not a folder"
+    )
 
 
 def test_reproduce_out_where_nothing_can_be_written(capsys):
-    _fails_with_one_line(capsys, ["reproduce", "collision", "--out", "/proc/wbc-results"],
-                         "cannot write in /proc")
+    _fails_with_one_line(
+        capsys, ["reproduce", "collision", "--out", "/proc/wbc-results"], "cannot write in /proc"
+    )
 
 
 def test_reproduce_config_errors_name_the_file_and_field(capsys, tmp_path: Path):
     bad = tmp_path / "gains.toml"
     bad.write_text('contact_damping = "high"\n')
     out = tmp_path / "out"
-    _fails_with_one_line(capsys, ["reproduce", "collision", "--config", str(bad), "--out",
-                                  str(out)], "gains.toml", "contact_damping must be a number")
-    _fails_with_one_line(capsys, ["reproduce", "collision", "--config",
-                                  str(tmp_path / "missing.toml"), "--out", str(out)],
-                         "missing.toml not found")
+    _fails_with_one_line(
+        capsys,
+        ["reproduce", "collision", "--config", str(bad), "--out", str(out)],
+        "gains.toml",
+        "contact_damping must be a number",
+    )
+    _fails_with_one_line(
+        capsys,
+        ["reproduce", "collision", "--config", str(tmp_path / "missing.toml"), "--out", str(out)],
+        "missing.toml not found",
+    )
     assert not out.exists()
 
 
@@ -71,16 +83,22 @@ def test_an_os_error_during_a_run_is_one_line(capsys, tmp_path: Path, monkeypatc
         raise PermissionError(13, "Permission denied", str(out_dir / "summary.json"))
 
     monkeypatch.setattr(wbc.scenarios, "get_scenario", lambda name: scenario)
-    line = _fails_with_one_line(capsys, ["reproduce", "collision", "--out", str(tmp_path)],
-                                "summary.json", "Permission denied")
+    line = _fails_with_one_line(
+        capsys,
+        ["reproduce", "collision", "--out", str(tmp_path)],
+        "summary.json",
+        "Permission denied",
+    )
     assert "Traceback" not in line
 
 
 def test_bench_unknown_method_and_robot_list_the_choices(capsys):
-    _fails_with_one_line(capsys, ["bench", "--methods", "foo"], "invalid choice: 'foo'",
-                         "kkt", "qpsolvers:daqp")
-    _fails_with_one_line(capsys, ["bench", "--robots", "r2d2"], "invalid choice: 'r2d2'",
-                         "planar4", "talos")
+    _fails_with_one_line(
+        capsys, ["bench", "--methods", "foo"], "invalid choice: 'foo'", "kkt", "qpsolvers:daqp"
+    )
+    _fails_with_one_line(
+        capsys, ["bench", "--robots", "r2d2"], "invalid choice: 'r2d2'", "planar4", "talos"
+    )
 
 
 @pytest.mark.parametrize(
@@ -94,8 +112,9 @@ def test_bench_unknown_method_and_robot_list_the_choices(capsys):
 )
 def test_bench_output_paths_are_checked_before_timing(capsys, a_file: Path, flag, name, needle):
     path = a_file.parent / name.replace("plain.txt", a_file.name)
-    line = _fails_with_one_line(capsys, ["bench", "--quick", "--robots", "planar4", flag,
-                                         str(path)], flag, needle)
+    line = _fails_with_one_line(
+        capsys, ["bench", "--quick", "--robots", "planar4", flag, str(path)], flag, needle
+    )
     assert "rows ×" not in capsys.readouterr().err  # nothing was timed
     assert line
 
@@ -119,9 +138,13 @@ def test_unknown_scenario_is_one_line(capsys):
 
 def test_help_is_plain_text():
     for command in ("reproduce", "bench", "view"):
-        result = subprocess.run([sys.executable, "-m", "wbc.cli", command, "--help"],
-                                capture_output=True, text=True, cwd=ROOT,
-                                env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+        result = subprocess.run(
+            [sys.executable, "-m", "wbc.cli", command, "--help"],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+            env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+        )
         assert result.returncode == 0, result.stderr
         assert "``" not in result.stdout and ":func:" not in result.stdout, result.stdout
     assert "planar4" in result.stdout or command != "bench"

@@ -82,8 +82,9 @@ def test_release_config_rejects_negative_values():
 
 def test_per_axis_values_are_checked_against_the_robot():
     robot = wbc.load_robot("planar4")
-    ctrl = wbc.UnifiedController(robot, ControllerConfig(mass=(4.0, 6.0),
-                                                         contact_damping=(100.0, 300.0)))
+    ctrl = wbc.UnifiedController(
+        robot, ControllerConfig(mass=(4.0, 6.0), contact_damping=(100.0, 300.0))
+    )
     cmd = ctrl.step(np.array([0.3, 0.6, 0.5, 0.4]), np.zeros(4), ee_force=np.array([4.0, 6.0]))
     _, b = zoh_coefficients(np.array([4.0, 6.0]), 30.0, 1e-3)  # first tick from rest
     np.testing.assert_allclose(cmd.ee_velocity, b * np.array([4.0, 6.0]), rtol=1e-12)
@@ -97,8 +98,11 @@ def test_angular_axes_use_inertia_and_scaled_dampings():
     robot = wbc.load_robot("panda")
     cfg = ControllerConfig(mass=5.0, inertia=0.5)
     ctrl = wbc.UnifiedController(robot, cfg)
-    cmd = ctrl.step(np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]), np.zeros(7),
-                    ee_force=np.array([5.0, 0, 0, 0.5, 0, 0]))
+    cmd = ctrl.step(
+        np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]),
+        np.zeros(7),
+        ee_force=np.array([5.0, 0, 0, 0.5, 0, 0]),
+    )
     np.testing.assert_allclose(cmd.intention_damping[3:], 30.0 * 0.1)
     assert cmd.ee_velocity[0] == pytest.approx(cmd.ee_velocity[3])  # same f/m, same c/m
 

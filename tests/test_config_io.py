@@ -41,10 +41,18 @@ def configs(draw: st.DrawFn) -> ControllerConfig:
         stiffness_forgetting=draw(st.floats(min_value=0.5, max_value=1.0)),
         delay_samples=draw(st.integers(min_value=0, max_value=5)),
     )
-    options = draw(st.dictionaries(st.sampled_from(["max_iter", "eps_abs", "verbose", "name"]),
-                                   st.one_of(st.integers(0, 10**6), positive, st.booleans(),
-                                             st.text(st.characters(exclude_categories=("Cs",)),
-                                                     max_size=8)), max_size=3))
+    options = draw(
+        st.dictionaries(
+            st.sampled_from(["max_iter", "eps_abs", "verbose", "name"]),
+            st.one_of(
+                st.integers(0, 10**6),
+                positive,
+                st.booleans(),
+                st.text(st.characters(exclude_categories=("Cs",)), max_size=8),
+            ),
+            max_size=3,
+        )
+    )
     return ControllerConfig(
         period=draw(positive),
         method=draw(st.sampled_from(["kkt", "paper", "osqp", "qpsolvers:daqp"])),
@@ -74,14 +82,19 @@ def test_load_of_save_is_the_same_config(tmp_path_factory, config, suffix):
 
 
 def test_lists_arrays_and_nested_dicts_are_accepted():
-    config = ControllerConfig(mass=[4.0, 6.0], contact_damping=np.array([100.0, 300.0]),
-                              cooperative={"min_damping": [1, 2], "max_damping": 50})
+    config = ControllerConfig(
+        mass=[4.0, 6.0],
+        contact_damping=np.array([100.0, 300.0]),
+        cooperative={"min_damping": [1, 2], "max_damping": 50},
+    )
     assert config.mass == (4.0, 6.0) and config.contact_damping == (100.0, 300.0)
     assert config.cooperative.min_damping == (1.0, 2.0)
     assert isinstance(config.cooperative, CooperativeConfig)
-    assert config == ControllerConfig(mass=(4.0, 6.0), contact_damping=(100.0, 300.0),
-                                      cooperative=CooperativeConfig(min_damping=(1.0, 2.0),
-                                                                    max_damping=50.0))
+    assert config == ControllerConfig(
+        mass=(4.0, 6.0),
+        contact_damping=(100.0, 300.0),
+        cooperative=CooperativeConfig(min_damping=(1.0, 2.0), max_damping=50.0),
+    )
 
 
 @pytest.mark.parametrize(
@@ -92,8 +105,10 @@ def test_lists_arrays_and_nested_dicts_are_accepted():
         ({"mass": []}, "mass must not be empty"),
         ({"react_to_contacts": 1}, "react_to_contacts must be true or false"),
         ({"cooperative": {"delay_samples": 1.5}}, "cooperative.delay_samples must be an integer"),
-        ({"cooperative": {"min_damping": 50.0, "max_damping": 10.0}},
-         "cooperative.min_damping must be ≤ max_damping"),
+        (
+            {"cooperative": {"min_damping": 50.0, "max_damping": 10.0}},
+            "cooperative.min_damping must be ≤ max_damping",
+        ),
         ({"cooperative": 3}, "cooperative must be a CooperativeConfig or a dict"),
         ({"peroid": 0.001}, "unknown field peroid"),
         ({"contact_release": {"hold": 1.0}}, "unknown field contact_release.hold"),
@@ -110,8 +125,9 @@ def test_a_file_holds_only_what_differs_from_the_defaults(tmp_path: Path):
     path = tmp_path / "robot.toml"
     path.write_text('method = "osqp"\nmass = [4.0, 6.0]\n\n[cooperative]\nmin_damping = 2\n')
     config = wbc.load_config(path)
-    assert config == ControllerConfig(method="osqp", mass=(4.0, 6.0),
-                                      cooperative=CooperativeConfig(min_damping=2.0))
+    assert config == ControllerConfig(
+        method="osqp", mass=(4.0, 6.0), cooperative=CooperativeConfig(min_damping=2.0)
+    )
 
 
 @pytest.mark.parametrize(
@@ -148,8 +164,7 @@ def test_yaml_files_load_when_pyyaml_is_installed(tmp_path: Path):
     pytest.importorskip("yaml")
     path = tmp_path / "gains.yaml"
     path.write_text("mass: [4.0, 6.0]\ncooperative:\n  min_damping: 2.0\n")
-    assert load_config(path) == ControllerConfig(mass=(4.0, 6.0),
-                                                 cooperative={"min_damping": 2.0})
+    assert load_config(path) == ControllerConfig(mass=(4.0, 6.0), cooperative={"min_damping": 2.0})
     path.write_text("mass: [4.0, : 6.0\n")
     with pytest.raises(ValueError, match="gains.yaml: not valid YAML"):
         load_config(path)

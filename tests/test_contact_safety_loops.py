@@ -29,16 +29,21 @@ pytestmark = pytest.mark.skipif(
 def _holds_rows(method: str) -> bool:
     """Does ``method`` enforce ``SafetyProblem.normal_rows``? (A task pulls x < 0, a row
     forbids it.)"""
-    problem = wbc.SafetyProblem(np.eye(2), [-1.0, 0.0], normal_rows=[[1.0, 0.0]],
-                                normal_lower=[0.0])
+    problem = wbc.SafetyProblem(
+        np.eye(2), [-1.0, 0.0], normal_rows=[[1.0, 0.0]], normal_lower=[0.0]
+    )
     result = wbc.solve_safety_priority(problem, method=method)
     return result.qdot[0] >= -1e-9
 
 
 # Each case needs its method to hold the non-penetration rows (the solvers' side of issue 10).
 METHODS = tuple(
-    pytest.param(m, marks=pytest.mark.skipif(not _holds_rows(m), reason=(
-        f"{m} does not hold SafetyProblem.normal_rows yet")))
+    pytest.param(
+        m,
+        marks=pytest.mark.skipif(
+            not _holds_rows(m), reason=(f"{m} does not hold SafetyProblem.normal_rows yet")
+        ),
+    )
     for m in ("kkt", "paper", "osqp", "proxsuite")
 )
 TOL = 1e-9
@@ -51,20 +56,36 @@ TASK_PANDA = np.array([0.0, 0.0, -0.4, 0.0, 0.0, 0.0])
 
 
 def _report(name, rec):
-    print(f"\n{name}: commanded margin {rec.margin:+.3e} m/s, actual {rec.actual:+.3e} m/s, "
-          f"{rec.checked} checks, peak {rec.peak:.1f} N")
+    print(
+        f"\n{name}: commanded margin {rec.margin:+.3e} m/s, actual {rec.actual:+.3e} m/s, "
+        f"{rec.checked} checks, peak {rec.peak:.1f} N"
+    )
 
 
 def _planar_tip_hit(method, use_point=True, **kw):
     centre = place_in_path(PLANAR, Q_PLANAR, TASK_PLANAR, 2, 90)
-    return run_contact_loop(PLANAR, ControllerConfig(method=method, **kw), Q_PLANAR,
-                            [forearm(centre)], 600, TASK_PLANAR, use_point=use_point)
+    return run_contact_loop(
+        PLANAR,
+        ControllerConfig(method=method, **kw),
+        Q_PLANAR,
+        [forearm(centre)],
+        600,
+        TASK_PLANAR,
+        use_point=use_point,
+    )
 
 
 def _panda_link4_hit(method, use_point=True, ticks=500, **kw):
     centre = place_in_path(PANDA, Q_PANDA, TASK_PANDA, 4, 80, along=0.5)
-    return run_contact_loop(PANDA, ControllerConfig(method=method, **kw), Q_PANDA,
-                            [forearm(centre, half=0.0)], ticks, TASK_PANDA, use_point=use_point)
+    return run_contact_loop(
+        PANDA,
+        ControllerConfig(method=method, **kw),
+        Q_PANDA,
+        [forearm(centre, half=0.0)],
+        ticks,
+        TASK_PANDA,
+        use_point=use_point,
+    )
 
 
 # ---------------------------------------------------------------------------- neighbours
@@ -115,12 +136,26 @@ def test_a_glitched_qdot_sample_at_onset_adds_no_penetration(method, robot):
 
     if robot == "planar4":
         centre = place_in_path(PLANAR, Q_PLANAR, TASK_PLANAR, 2, 90)
-        rec = run_contact_loop(PLANAR, ControllerConfig(method=method), Q_PLANAR,
-                               [forearm(centre)], 600, TASK_PLANAR, measure=glitch)
+        rec = run_contact_loop(
+            PLANAR,
+            ControllerConfig(method=method),
+            Q_PLANAR,
+            [forearm(centre)],
+            600,
+            TASK_PLANAR,
+            measure=glitch,
+        )
     else:
         centre = place_in_path(PANDA, Q_PANDA, TASK_PANDA, 4, 80, along=0.5)
-        rec = run_contact_loop(PANDA, ControllerConfig(method=method), Q_PANDA,
-                               [forearm(centre, half=0.0)], 500, TASK_PANDA, measure=glitch)
+        rec = run_contact_loop(
+            PANDA,
+            ControllerConfig(method=method),
+            Q_PANDA,
+            [forearm(centre, half=0.0)],
+            500,
+            TASK_PANDA,
+            measure=glitch,
+        )
     _report(f"{robot} glitch {method}", rec)
     assert rec.margin >= -TOL
     assert rec.peak <= clean.peak * 1.01 + 0.1
@@ -136,8 +171,7 @@ def test_one_absurd_force_sample_is_a_fault_not_a_lunge(method, robot):
     def force(k):
         return np.full(arm.m, 1e12) if k == 10 else np.zeros(arm.m)
 
-    rec = run_contact_loop(arm, ControllerConfig(method=method), q0, [], 1000, None,
-                           ee_force=force)
+    rec = run_contact_loop(arm, ControllerConfig(method=method), q0, [], 1000, None, ee_force=force)
     assert rec.commands[10].sensor_faults == ("ee_force",)
     assert all(not c.sensor_faults for k, c in enumerate(rec.commands) if k != 10)
     assert np.max(np.linalg.norm(np.array(rec.ee) - rec.ee[0], axis=1)) < 1e-6
@@ -149,11 +183,22 @@ def test_collision_with_the_default_release_rule_does_not_strike_twice(method):
     """The paper's collision, controller defaults (50 ms release), 1 s after the impact."""
     setup = collision.collision_setup(PLANAR, method)
     m_c, c_c = collision.REACTION_SETS[0]
-    log = collision.simulate_run(PLANAR, setup, "reaction_1", True, m_c, c_c, method=method,
-                                 after_impact=1.0, release_hold=None)
+    log = collision.simulate_run(
+        PLANAR,
+        setup,
+        "reaction_1",
+        True,
+        m_c,
+        c_c,
+        method=method,
+        after_impact=1.0,
+        release_hold=None,
+    )
     metrics = collision.run_metrics(log.arrays(), PLANAR)
-    print(f"\n{method}: first peak {metrics['first_peak_force']:.1f} N, later "
-          f"{metrics['restrike_force']:.1f} N (limit {metrics['restrike_limit']:.1f} N)")
+    print(
+        f"\n{method}: first peak {metrics['first_peak_force']:.1f} N, later "
+        f"{metrics['restrike_force']:.1f} N (limit {metrics['restrike_limit']:.1f} N)"
+    )
     assert np.isfinite(metrics["first_contact_end"])  # the first contact did end ...
     assert not metrics["restrike"]  # ... and nothing later struck harder than the limit
 

@@ -78,8 +78,10 @@ def test_controller_reports_one_merged_contact(planar):
     ctrl = wbc.UnifiedController(planar)
     planar.update(Q0)
     joint3 = planar.equivalent_point(2)
-    contacts = [wbc.Contact(2, [0.0, 4.0, 0.0], joint3 + [0.0, -0.01, 0.0]),
-                wbc.Contact(3, [0.0, 3.0, 0.0], joint3 + [0.01, -0.01, 0.0])]
+    contacts = [
+        wbc.Contact(2, [0.0, 4.0, 0.0], joint3 + [0.0, -0.01, 0.0]),
+        wbc.Contact(3, [0.0, 3.0, 0.0], joint3 + [0.01, -0.01, 0.0]),
+    ]
     cmd = ctrl.step(Q0, np.zeros(4), contacts=contacts)
     (state,) = cmd.contacts
     assert state.links == (2, 3)
@@ -101,8 +103,9 @@ def _moving(planar, glitch: np.ndarray | None):
     J = planar.contact_jacobian(2, q=q)[0][:2]
     normal = -J @ last / np.linalg.norm(J @ last)  # the force opposes the motion: head-on
     measured = last + (0.0 if glitch is None else glitch)
-    onset = ctrl.step(q, measured, contacts=[wbc.Contact(2, np.append(5.0 * normal, 0.0))],
-                      task_velocity=task)
+    onset = ctrl.step(
+        q, measured, contacts=[wbc.Contact(2, np.append(5.0 * normal, 0.0))], task_velocity=task
+    )
     return onset.contacts[0], normal, J @ last
 
 
@@ -169,8 +172,12 @@ def test_an_implausible_ee_force_is_a_reported_fault_and_moves_nothing(planar):
 
 def test_an_implausible_contact_force_is_a_fault_that_slows_its_link(planar):
     ctrl = wbc.UnifiedController(planar)
-    cmd = ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact(3, [0.0, 1e9, 0.0])],
-                    task_velocity=np.array([0.5, 0.0]))
+    cmd = ctrl.step(
+        Q0,
+        np.zeros(4),
+        contacts=[wbc.Contact(3, [0.0, 1e9, 0.0])],
+        task_velocity=np.array([0.5, 0.0]),
+    )
     assert cmd.sensor_faults == ("contact force on link 3",)
     assert not cmd.contacts  # the sample is not used as a force ...
     assert cmd.remembered_points == 2  # ... but link 3's segment is held slow
@@ -189,8 +196,12 @@ def test_ee_state_cannot_wind_up_while_a_contact_holds_the_arm(planar):
     J = planar.ee_jacobian(Q0)
     states, executed = [], []
     for _ in range(2000):
-        cmd = ctrl.step(Q0, np.zeros(4), ee_force=np.array([20.0, 0.0]),
-                        contacts=[wbc.Contact(4, [-30.0, 0.0, 0.0])])
+        cmd = ctrl.step(
+            Q0,
+            np.zeros(4),
+            ee_force=np.array([20.0, 0.0]),
+            contacts=[wbc.Contact(4, [-30.0, 0.0, 0.0])],
+        )
         states.append(ctrl.ee_velocity_state[0])
         executed.append((J @ cmd.qdot)[0])
     assert cmd.ee_state_limited

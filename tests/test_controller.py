@@ -109,8 +109,9 @@ def test_bad_input_raises_and_leaves_state_unchanged(planar4, kwargs, word):
     ctrl = wbc.UnifiedController(planar4)
     q, qdot = Q0.copy(), np.zeros(4)
     for _ in range(20):
-        cmd = ctrl.step(q, qdot, ee_force=np.array([10.0, 2.0]),
-                        contacts=[wbc.Contact(2, [0.0, 20.0, 0.0])])
+        cmd = ctrl.step(
+            q, qdot, ee_force=np.array([10.0, 2.0]), contacts=[wbc.Contact(2, [0.0, 20.0, 0.0])]
+        )
         qdot = cmd.qdot
         q = q + T * qdot
     before = snapshot(ctrl)
@@ -123,8 +124,9 @@ def test_bad_input_raises_and_leaves_state_unchanged(planar4, kwargs, word):
     twin = wbc.UnifiedController(planar4)
     q2, qd2 = Q0.copy(), np.zeros(4)
     for _ in range(20):
-        c2 = twin.step(q2, qd2, ee_force=np.array([10.0, 2.0]),
-                       contacts=[wbc.Contact(2, [0.0, 20.0, 0.0])])
+        c2 = twin.step(
+            q2, qd2, ee_force=np.array([10.0, 2.0]), contacts=[wbc.Contact(2, [0.0, 20.0, 0.0])]
+        )
         qd2 = c2.qdot
         q2 = q2 + T * qd2
     a = ctrl.step(q, qdot, ee_force=np.array([10.0, 2.0]))
@@ -139,8 +141,11 @@ def test_unknown_or_repeated_links_raise(planar4):
     with pytest.raises(ValueError, match="out of range"):
         ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact(7, [1.0, 0, 0])])
     with pytest.raises(ValueError, match="twice"):
-        ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact(2, [1.0, 0, 0]),
-                                             wbc.Contact("link2", [0, 1.0, 0])])
+        ctrl.step(
+            Q0,
+            np.zeros(4),
+            contacts=[wbc.Contact(2, [1.0, 0, 0]), wbc.Contact("link2", [0, 1.0, 0])],
+        )
     with pytest.raises(ValueError, match="force"):
         wbc.Contact(2, [1.0, 0.0])
     with pytest.raises(ValueError, match="point"):
@@ -168,8 +173,9 @@ def test_every_solver_method_gives_the_same_command(planar4):
     commands = {}
     for method in ("kkt", "paper", "osqp", "proxsuite"):
         ctrl = wbc.UnifiedController(planar4, ControllerConfig(method=method, joint_limits=False))
-        commands[method] = ctrl.step(Q0, np.zeros(4), contacts=contacts,
-                                     task_velocity=np.array([0.3, 0.0]))
+        commands[method] = ctrl.step(
+            Q0, np.zeros(4), contacts=contacts, task_velocity=np.array([0.3, 0.0])
+        )
     for method, cmd in commands.items():
         assert cmd.solve.requested_method == method
         np.testing.assert_allclose(cmd.qdot, commands["kkt"].qdot, atol=1e-5)

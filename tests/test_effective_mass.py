@@ -92,14 +92,16 @@ def test_single_link_radial_and_axial_pushes_meet_an_infinite_mass(pendulum: Rob
 
 def test_the_mass_matrix_is_never_inverted(pendulum: Robot, monkeypatch: pytest.MonkeyPatch):
     """The Cholesky solve is the only route to M⁻¹ Jᵀ u (no explicit inverse)."""
+
     def forbidden(*_args, **_kwargs):
         raise AssertionError("explicit inverse of M")
 
     monkeypatch.setattr(pin, "computeMinverse", forbidden)
     monkeypatch.setattr(pin.cholesky, "computeMinv", forbidden)
     monkeypatch.setattr(np.linalg, "inv", forbidden)
-    assert effective_mass(pendulum, np.array([0.0]), 1, [0.5, 0, 0], [0, 1, 0]) == \
-        pytest.approx(PENDULUM_INERTIA / 0.25)
+    assert effective_mass(pendulum, np.array([0.0]), 1, [0.5, 0, 0], [0, 1, 0]) == pytest.approx(
+        PENDULUM_INERTIA / 0.25
+    )
 
 
 def _random_case(robot: Robot, seed: int) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
@@ -135,15 +137,22 @@ def test_the_mass_does_not_depend_on_the_frame(panda: Robot, seed: int):
     X = pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3))
     model = pin.Model(panda.model)
     model.jointPlacements[1] = X * model.jointPlacements[1]
-    moved = Robot(model, model.createData(), panda.ee_frame, panda.m, panda.kind, "moved",
-                  panda.urdf_path)
+    moved = Robot(
+        model, model.createData(), panda.ee_frame, panda.m, panda.kind, "moved", panda.urdf_path
+    )
     rebased = effective_mass(moved, q, link, X.act(point), X.rotation @ u)
     assert rebased == pytest.approx(world, rel=1e-9)
 
 
 def _impulse_response(
-    robot: Robot, q: np.ndarray, link: int, point: np.ndarray, u: np.ndarray,
-    force: float = 10.0, duration: float = 1e-5, steps: int = 20,
+    robot: Robot,
+    q: np.ndarray,
+    link: int,
+    point: np.ndarray,
+    u: np.ndarray,
+    force: float = 10.0,
+    duration: float = 1e-5,
+    steps: int = 20,
 ) -> float:
     """F δt / δ(uᵀ ṗ): push the resting, unactuated arm at the point, measure its speed change.
 
@@ -183,8 +192,12 @@ def test_the_mass_equals_the_plants_response_to_an_ee_push(name: str, request):
     q = rng.uniform(robot.position_lower, robot.position_upper) * 0.5
     u = np.array([0.6, 0.8, 0.0])
     force, duration = 5.0, 1e-4
-    plant = Plant(robot, q, config=PlantConfig(dt=1e-6, gravity=(0.0, 0.0, 0.0)),
-                  ee_force=lambda t, p, v: force * u if t < duration else np.zeros(3))
+    plant = Plant(
+        robot,
+        q,
+        config=PlantConfig(dt=1e-6, gravity=(0.0, 0.0, 0.0)),
+        ee_force=lambda t, p, v: force * u if t < duration else np.zeros(3),
+    )
     plant.advance(None, duration)
     measured = force * duration / float(u @ plant.ee_velocity())
     expected = effective_mass(robot, q, robot.ee_frame, robot.ee_position(q), u)
@@ -199,8 +212,7 @@ def test_worst_case_mass_bounds_every_direction(planar4: Robot):
     J = point_linear_jacobian(planar4.model, planar4.data, 2, point)
     worst = worst_case_effective_mass(mobility(planar4.model, planar4.data, q, J))
     angles = np.linspace(0.0, math.pi, 721)
-    masses = [effective_mass(planar4, q, 2, point, [math.cos(a), math.sin(a), 0.0])
-              for a in angles]
+    masses = [effective_mass(planar4, q, 2, point, [math.cos(a), math.sin(a), 0.0]) for a in angles]
     assert math.isfinite(worst)
     assert max(masses) <= worst * (1 + 1e-9)
     assert max(masses) == pytest.approx(worst, rel=1e-4)

@@ -34,7 +34,7 @@ def robots():
 
 def run_estimator(robot, log, config=None, hand_noise=0.0, pass_hand=True, seed=0):
     if config is not None and config.thresholds is not None:
-        config = EstimatorConfig(**{**config.__dict__, "thresholds": config.thresholds[:robot.nv]})
+        config = EstimatorConfig(**{**config.__dict__, "thresholds": config.thresholds[: robot.nv]})
     est = ContactEstimator(robot, config)
     rng = np.random.default_rng(seed)
     out = []
@@ -88,8 +88,9 @@ def lever_touch(robot, link, magnitude=40.0):
     z = placement.rotation[:, 2]
     side = np.cross(z, [0.3, 0.5, 0.8]) if robot.kind == "spatial" else np.array([1.0, 0, 0])
     side = side / np.linalg.norm(side) * 0.1
-    x = placement.translation + (placement.rotation @ np.array([0.2, 0.0, 0.0]) if
-                                 robot.kind == "planar" else side)
+    x = placement.translation + (
+        placement.rotation @ np.array([0.2, 0.0, 0.0]) if robot.kind == "planar" else side
+    )
     tangent = np.cross(z, x - placement.translation)
     force = magnitude * tangent / np.linalg.norm(tangent)
     return Touch(link, placement.actInv(x), force, onset=0.05, rise=0.02)
@@ -99,8 +100,9 @@ def lever_touch(robot, link, magnitude=40.0):
 def test_isolation_picks_the_touched_link_on_every_link(robots, name):
     robot = robots[name]
     for link in range(1, robot.nv + 1):
-        log = rehearse(robot, slow_reference(robot), 0.15, substeps=5,
-                       touches=[lever_touch(robot, link)])
+        log = rehearse(
+            robot, slow_reference(robot), 0.15, substeps=5, touches=[lever_touch(robot, link)]
+        )
         _, estimates = run_estimator(robot, log, PERFECT)
         before = [e.detected for e, t in zip(estimates, log.t, strict=True) if t < 0.05]
         after = [e.link for e, t in zip(estimates, log.t, strict=True) if t > 0.1]
@@ -110,9 +112,15 @@ def test_isolation_picks_the_touched_link_on_every_link(robots, name):
 
 #: (robot, link, s, angle): frictionless touches whose point the residual determines.
 OBSERVABLE = [
-    ("planar4", 3, 0.4, 0.0), ("planar4", 3, 0.8, np.pi), ("planar4", 4, 0.3, 0.0),
-    ("planar4", 4, 0.7, np.pi), ("panda", 4, 0.5, 0.3), ("panda", 4, 0.2, 2.0),
-    ("panda", 6, 0.5, 1.0), ("panda", 7, 0.3, 0.5), ("panda", 7, 0.7, 4.0),
+    ("planar4", 3, 0.4, 0.0),
+    ("planar4", 3, 0.8, np.pi),
+    ("planar4", 4, 0.3, 0.0),
+    ("planar4", 4, 0.7, np.pi),
+    ("panda", 4, 0.5, 0.3),
+    ("panda", 4, 0.2, 2.0),
+    ("panda", 6, 0.5, 1.0),
+    ("panda", 7, 0.3, 0.5),
+    ("panda", 7, 0.7, 4.0),
 ]
 
 
@@ -152,8 +160,10 @@ def test_planar_clean_case_tip_of_link_2(robots):
     assert np.linalg.norm(ident.force - force) < 0.02 * np.linalg.norm(force)
     tip = robot.equivalent_point(2, q)
     radius = est.geometry.radii[1]
-    assert np.linalg.norm(ident.point - (tip - radius * ident.force / np.linalg.norm(
-        ident.force))) < 1e-9
+    assert (
+        np.linalg.norm(ident.point - (tip - radius * ident.force / np.linalg.norm(ident.force)))
+        < 1e-9
+    )
 
 
 @settings(max_examples=40, derandomize=True, deadline=None)
@@ -179,8 +189,16 @@ def test_identification_is_exact_for_a_frictionless_planar_touch(q, link, s, sid
     force = -magnitude * normal
     tau = robot.point_jacobian(link, x)[:2].T @ force[:2]
     J6 = pin.getJointJacobian(robot.model, robot.data, link, pin.LOCAL_WORLD_ALIGNED)
-    ident = identify_contact(J6, robot.data.oMi[link].translation, robot.upstream_joints(link),
-                             tau, (a, b), 0.04, True, link)
+    ident = identify_contact(
+        J6,
+        robot.data.oMi[link].translation,
+        robot.upstream_joints(link),
+        tau,
+        (a, b),
+        0.04,
+        True,
+        link,
+    )
     assert ident.hypothesis == "cylinder"
     assert np.linalg.norm(ident.point - x) < 1e-5
     assert np.linalg.norm(ident.force - force) < 1e-5 * magnitude
@@ -211,8 +229,10 @@ def hand(t):
 
 
 MISMATCHES = [
-    ModelMismatch(1.05, 0.2, 0.3), ModelMismatch(0.95, 0.2, 0.3),
-    ModelMismatch(1.10, 0.2, 0.3), ModelMismatch(0.90, 0.2, 0.3),
+    ModelMismatch(1.05, 0.2, 0.3),
+    ModelMismatch(0.95, 0.2, 0.3),
+    ModelMismatch(1.10, 0.2, 0.3),
+    ModelMismatch(0.90, 0.2, 0.3),
     ModelMismatch((1.1, 0.9, 1.1, 0.9, 1.1, 0.9, 1.1), 0.2, 0.3),
     ModelMismatch((0.9, 1.1, 0.9, 1.1, 0.9, 1.1, 0.9), 0.0, 0.0),
 ]
@@ -226,8 +246,15 @@ def test_no_false_detection_with_mass_and_friction_errors(robots, name, with_han
         scale = mismatch.mass_scale
         if not np.isscalar(scale):
             mismatch = ModelMismatch(scale[: robot.nv], mismatch.viscous, mismatch.coulomb)
-        log = rehearse(robot, free_motion(robot), 1.0, substeps=5, mismatch=mismatch,
-                       noise=TorqueNoise(seed=i), hand=hand if with_hand else None)
+        log = rehearse(
+            robot,
+            free_motion(robot),
+            1.0,
+            substeps=5,
+            mismatch=mismatch,
+            noise=TorqueNoise(seed=i),
+            hand=hand if with_hand else None,
+        )
         est, estimates = run_estimator(robot, log, hand_noise=0.2, seed=i)
         detections = sum(e.detected for e in estimates)
         margin = np.max([np.abs(e.residual) / est.thresholds for e in estimates[-10:]])
@@ -249,8 +276,9 @@ def test_known_friction_within_10_percent(robots):
     config = EstimatorConfig(viscous=3.0, coulomb=2.0)
     for factor in (0.9, 1.1):
         mismatch = ModelMismatch(1.05, 3.0 * factor, 2.0 * factor)
-        log = rehearse(robot, free_motion(robot), 1.0, substeps=5, mismatch=mismatch,
-                       noise=TorqueNoise(seed=3))
+        log = rehearse(
+            robot, free_motion(robot), 1.0, substeps=5, mismatch=mismatch, noise=TorqueNoise(seed=3)
+        )
         _, estimates = run_estimator(robot, log, config)
         assert not any(e.detected for e in estimates)
     # Uncompensated, that much friction is a (false) contact: the test can fail.
@@ -258,16 +286,27 @@ def test_known_friction_within_10_percent(robots):
     assert any(e.detected for e in estimates)
 
 
-@pytest.mark.parametrize("name, link", [("planar4", 2), ("planar4", 4), ("panda", 4),
-                                        ("panda", 7)])
+@pytest.mark.parametrize("name, link", [("planar4", 2), ("planar4", 4), ("panda", 4), ("panda", 7)])
 def test_detection_with_mismatch_and_noise_is_fast_and_on_the_right_link(robots, name, link):
     robot = robots[name]
     touch = lever_touch(robot, link, magnitude=60.0)
-    touch = Touch(touch.link, touch.local_point, touch.force, onset=0.3, rise=0.005,
-                  in_link_frame=touch.in_link_frame)
-    log = rehearse(robot, free_motion(robot), 0.45, substeps=5,
-                   mismatch=ModelMismatch(1.1, 0.2, 0.3), noise=TorqueNoise(seed=7),
-                   touches=[touch])
+    touch = Touch(
+        touch.link,
+        touch.local_point,
+        touch.force,
+        onset=0.3,
+        rise=0.005,
+        in_link_frame=touch.in_link_frame,
+    )
+    log = rehearse(
+        robot,
+        free_motion(robot),
+        0.45,
+        substeps=5,
+        mismatch=ModelMismatch(1.1, 0.2, 0.3),
+        noise=TorqueNoise(seed=7),
+        touches=[touch],
+    )
     _, estimates = run_estimator(robot, log)
     detected_at = [t for e, t in zip(estimates, log.t, strict=True) if e.detected]
     assert detected_at and detected_at[0] >= 0.3

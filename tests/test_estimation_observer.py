@@ -63,13 +63,13 @@ def discrete_lag(signal, gain):
     return out
 
 
-@pytest.mark.parametrize("name, link", [("planar4", 2), ("planar4", 4), ("panda", 4),
-                                        ("panda", 7)])
+@pytest.mark.parametrize("name, link", [("planar4", 2), ("planar4", 4), ("panda", 4), ("panda", 7)])
 def test_residual_is_the_first_order_lag_of_the_external_torque(name, link):
     robot = wbc.load_robot(name)
     gain = 150.0
-    r, tau_ext = momentum_euler_run(robot, gain, 300, link, [0.05, 0.03, 0.02],
-                                    np.array([12.0, -20.0, 7.0]))
+    r, tau_ext = momentum_euler_run(
+        robot, gain, 300, link, [0.05, 0.03, 0.02], np.array([12.0, -20.0, 7.0])
+    )
     lag = discrete_lag(tau_ext, gain)
     scale = np.abs(tau_ext).max()
     assert scale > 1.0
@@ -87,14 +87,17 @@ def test_residual_converges_to_the_external_torque_on_the_real_dynamics():
     """
     robot = wbc.load_robot("planar4")
     ref = sinusoid_reference(np.array([0.3, 0.6, 0.5, 0.4]), 0.3, 0.5)
-    touch = Touch(3, np.array([0.2, 0.04, 0.0]), np.array([0.0, -25.0, 0.0]), onset=0.1,
-                  rise=0.03)
+    touch = Touch(3, np.array([0.2, 0.04, 0.0]), np.array([0.0, -25.0, 0.0]), onset=0.1, rise=0.03)
     errors = []
     for period in (2e-3, 1e-3):
         log = rehearse(robot, ref, 0.4, period=period, substeps=10, touches=[touch])
         obs = MomentumObserver(robot.model, 100.0, period, default_gravity(robot))
-        r = np.array([obs.update(q, v, tau) for q, v, tau in
-                      zip(log.q, log.qdot, log.tau_measured, strict=True)])
+        r = np.array(
+            [
+                obs.update(q, v, tau)
+                for q, v, tau in zip(log.q, log.qdot, log.tau_measured, strict=True)
+            ]
+        )
         lag = np.zeros_like(r)
         for k in range(1, len(r)):
             lag[k] = (1.0 - 100.0 * period) * lag[k - 1] + 100.0 * period * log.tau_ext[k - 1]

@@ -22,10 +22,20 @@ def setup():
 def test_observer_sensed_collision_logs_and_reacts(setup, plant):
     robot, placed = setup
     name, react, m_c, c_c = "reaction_1", True, *collision.REACTION_SETS[0]
-    ideal = collision.simulate_run(robot, placed, name, react, m_c, c_c, after_impact=0.15,
-                                   plant_kind=plant).arrays()
-    log = collision.simulate_run(robot, placed, name, react, m_c, c_c, after_impact=0.15,
-                                 plant_kind=plant, sensing=SensingConfig())
+    ideal = collision.simulate_run(
+        robot, placed, name, react, m_c, c_c, after_impact=0.15, plant_kind=plant
+    ).arrays()
+    log = collision.simulate_run(
+        robot,
+        placed,
+        name,
+        react,
+        m_c,
+        c_c,
+        after_impact=0.15,
+        plant_kind=plant,
+        sensing=SensingConfig(),
+    )
     arrays = log.arrays()
     T = len(arrays["t"])
     assert arrays["estimated_force"].shape == (T, 3)
@@ -46,15 +56,19 @@ def test_free_motion_of_the_collision_task_raises_no_detection(setup):
     """The collision run's arm motion, no forearm: with ±10 % model masses, nothing."""
     robot, placed = setup
     for error in (0.10, -0.10):
-        sensing = ObserverSensing(robot, SensingConfig(
-            mass_error=error, estimator=wbc.EstimatorConfig(mass_error=0.10)))
-        plant = Plant(robot, collision.START_Q,
-                      collision._initial_velocity(robot, "kkt"))
+        sensing = ObserverSensing(
+            robot, SensingConfig(mass_error=error, estimator=wbc.EstimatorConfig(mass_error=0.10))
+        )
+        plant = Plant(robot, collision.START_Q, collision._initial_velocity(robot, "kkt"))
         controller = collision._controller(robot, "kkt", True)
         sensing.start(plant.q, plant.qdot)
         for _ in range(300):
-            cmd = controller.step(plant.q, plant.qdot, contacts=sensing.contacts(),
-                                  task_velocity=collision.TASK_VELOCITY)
+            cmd = controller.step(
+                plant.q,
+                plant.qdot,
+                contacts=sensing.contacts(),
+                task_velocity=collision.TASK_VELOCITY,
+            )
             tick = plant.advance(cmd.qdot, 1e-3)
             estimate = sensing.after_tick(tick.tau_mean, None, plant.q, plant.qdot)
             assert not estimate.detected
@@ -74,11 +88,20 @@ def test_sensing_is_collision_only_and_ideal_by_default(tmp_path, capsys):
 
     # A CLI usage error: one line, exit code 2, before anything runs or is written.
     out = tmp_path / "out"
-    code = main(["reproduce", "autonomous", "--sensing", "observer", "--quick", "--no-progress",
-                 "--out", str(out)])
+    code = main(
+        [
+            "reproduce",
+            "autonomous",
+            "--sensing",
+            "observer",
+            "--quick",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "collision only" in err[0]
     assert not out.exists()
     with pytest.raises(ValueError, match="unknown sensing"):
         collision.reproduce(tmp_path, sensing="skin")
-

@@ -50,5 +50,6 @@ def test_point_jacobian_matches_finite_differences(q, s):
 def test_radii_validation():
     with pytest.raises(ValueError):
         LinkGeometry(ROBOT, radius=-0.1)
-    assert np.allclose(LinkGeometry(ROBOT, radius=(0.01, 0.02, 0.03, 0.04)).radii,
-                       [0.01, 0.02, 0.03, 0.04])
+    assert np.allclose(
+        LinkGeometry(ROBOT, radius=(0.01, 0.02, 0.03, 0.04)).radii, [0.01, 0.02, 0.03, 0.04]
+    )

@@ -19,8 +19,12 @@ QUASI_STATIC = 160.0
 
 @pytest.fixture(
     scope="module",
-    params=[("planar4", "pinocchio"), ("panda", "pinocchio"), ("planar4", "mujoco"),
-            ("panda", "mujoco")],
+    params=[
+        ("planar4", "pinocchio"),
+        ("panda", "pinocchio"),
+        ("planar4", "mujoco"),
+        ("panda", "mujoco"),
+    ],
     ids=lambda p: f"{p[0]}-{p[1]}",
 )
 def planar_run(request, tmp_path_factory):
@@ -29,8 +33,19 @@ def planar_run(request, tmp_path_factory):
     out = tmp_path_factory.mktemp("iso15066")
     buffer = io.StringIO()
     with contextlib.redirect_stdout(buffer):
-        code = main(["reproduce", "iso15066", "--robot", robot, "--plant", plant, "--out",
-                     str(out), "--no-progress"])
+        code = main(
+            [
+                "reproduce",
+                "iso15066",
+                "--robot",
+                robot,
+                "--plant",
+                plant,
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
     assert code == 0
     return out / "iso15066" / f"{robot}-{plant}", buffer.getvalue()
 
@@ -81,7 +96,8 @@ def test_the_printed_table_carries_the_summary(planar_run):
 
 
 def test_an_unsupported_robot_is_a_clear_error(tmp_path, capsys):
-    code = main(["reproduce", "iso15066", "--robot", "ur5", "--out", str(tmp_path),
-                 "--no-progress"])
+    code = main(
+        ["reproduce", "iso15066", "--robot", "ur5", "--out", str(tmp_path), "--no-progress"]
+    )
     assert code == 2
     assert "iso15066" in capsys.readouterr().err

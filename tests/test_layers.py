@@ -94,9 +94,7 @@ def modules() -> list[tuple[str, str, Path]]:
     return out
 
 
-@pytest.mark.parametrize(
-    "layer", sorted({*ALLOWED, *FORBIDDEN}), ids=lambda layer: layer
-)
+@pytest.mark.parametrize("layer", sorted({*ALLOWED, *FORBIDDEN}), ids=lambda layer: layer)
 def test_layer_imports_nothing_it_must_not(layer):
     found = {
         name: sorted(bad)

@@ -16,22 +16,25 @@ PUSH = [wbc.Contact("link2", force=[0.0, 20.0, 0.0])]
 def _in_contact(config: ControllerConfig | None = None) -> wbc.UnifiedController:
     controller = wbc.UnifiedController(wbc.load_robot("planar4"), config)
     for _ in range(20):
-        controller.step(Q0, np.zeros(4), contacts=PUSH, mode="autonomous",
-                        target=np.array([0.9, 0.9]))
+        controller.step(
+            Q0, np.zeros(4), contacts=PUSH, mode="autonomous", target=np.array([0.9, 0.9])
+        )
     return controller
 
 
 def test_contact_gains_change_live_and_the_contact_continues_from_its_velocity():
     controller = _in_contact()
-    before = controller.step(Q0, np.zeros(4), contacts=PUSH, mode="autonomous",
-                             target=np.array([0.9, 0.9]))
+    before = controller.step(
+        Q0, np.zeros(4), contacts=PUSH, mode="autonomous", target=np.array([0.9, 0.9])
+    )
     ee_state = controller.ee_velocity_state
     controller.update_config(contact_mass=2.0, contact_damping=(50.0, 80.0), v_max=0.1)
     assert controller.config.contact_damping == (50.0, 80.0) and controller.config.v_max == 0.1
     np.testing.assert_array_equal(controller.ee_velocity_state, ee_state)
     assert controller.active_contacts == (2,)
-    after = controller.step(Q0, np.zeros(4), contacts=PUSH, mode="autonomous",
-                            target=np.array([0.9, 0.9]))
+    after = controller.step(
+        Q0, np.zeros(4), contacts=PUSH, mode="autonomous", target=np.array([0.9, 0.9])
+    )
     (state,) = after.contacts
     assert not state.onset and state.age == before.contacts[0].age + 1
     # One tick of Eq. 19 with the new M_c, C_c from the kept velocity (no restart at onset).
@@ -46,8 +49,7 @@ def test_a_new_config_object_and_nested_cooperative_changes_are_accepted():
     assert controller.config.cooperative.min_damping == 10.0
     assert controller.config.cooperative.stability_margin == 0.2
     assert controller.config.cooperative.max_damping == 100.0  # merged, not replaced
-    new = ControllerConfig(contact_damping=300.0,
-                           cooperative=controller.config.cooperative)
+    new = ControllerConfig(contact_damping=300.0, cooperative=controller.config.cooperative)
     controller.update_config(new)
     assert controller.config == new and controller.active_contacts == (2,)
 

@@ -8,10 +8,20 @@ from wbc.simulation import REQUIRED_KEYS, RunLog, load_log
 
 def _row(k: int) -> dict:
     n = 4
-    return dict(t=k * 1e-3, q=np.full(n, k), qdot=np.zeros(n), qdot_cmd=np.zeros(n),
-                ee_pos=np.array([k, 0.0, 0.0]), ee_vel=np.zeros(3), contact_force=np.zeros(3),
-                contact_force_peak=0.0, mode=1, contact_active=False, tau=np.zeros(n),
-                tau_saturated=np.zeros(n, dtype=bool))
+    return dict(
+        t=k * 1e-3,
+        q=np.full(n, k),
+        qdot=np.zeros(n),
+        qdot_cmd=np.zeros(n),
+        ee_pos=np.array([k, 0.0, 0.0]),
+        ee_vel=np.zeros(3),
+        contact_force=np.zeros(3),
+        contact_force_peak=0.0,
+        mode=1,
+        contact_active=False,
+        tau=np.zeros(n),
+        tau_saturated=np.zeros(n, dtype=bool),
+    )
 
 
 def test_round_trip_keeps_arrays_and_meta(tmp_path):

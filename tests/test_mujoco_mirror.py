@@ -23,8 +23,13 @@ def _q(robot: wbc.Robot, u: np.ndarray) -> np.ndarray:
     return lo + (hi - lo) * (0.05 + 0.9 * u[: robot.nv])
 
 
-def _plant(robot: wbc.Robot, q: np.ndarray, v: np.ndarray | None = None, obstacles=(),
-           shape: str = "joints"):
+def _plant(
+    robot: wbc.Robot,
+    q: np.ndarray,
+    v: np.ndarray | None = None,
+    obstacles=(),
+    shape: str = "joints",
+):
     return MujocoPlant(robot, q, v, PlantConfig(link_shape=shape), obstacles=obstacles)
 
 
@@ -38,8 +43,9 @@ def test_forward_kinematics_mirror_pinocchio(name, u):
     model, data = robot.model, robot.model.createData()
     pin.framesForwardKinematics(model, data, q)
     for j in range(1, model.njoints):
-        body = plant.model.jnt_bodyid[mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_JOINT,
-                                                         model.names[j])]
+        body = plant.model.jnt_bodyid[
+            mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_JOINT, model.names[j])
+        ]
         assert np.abs(plant.data.xpos[body] - data.oMi[j].translation).max() <= 1e-9
         assert np.abs(plant.data.xmat[body].reshape(3, 3) - data.oMi[j].rotation).max() <= 1e-9
     site = mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_SITE, robot.ee_frame)
@@ -67,8 +73,9 @@ def test_mass_matrix_and_bias_forces_mirror_pinocchio(name, u, w):
         assert np.abs(plant.data.qfrc_bias).max() > 1.0
 
 
-def _touching_obstacle(robot: wbc.Robot, q: np.ndarray, link: int, s: float,
-                       angle: float, shape: str = "joints") -> Obstacle:
+def _touching_obstacle(
+    robot: wbc.Robot, q: np.ndarray, link: int, s: float, angle: float, shape: str = "joints"
+) -> Obstacle:
     """A fixed 4 cm capsule whose axis is 1 cm inside a point on ``link``'s capsule."""
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
@@ -85,22 +92,33 @@ def _touching_obstacle(robot: wbc.Robot, q: np.ndarray, link: int, s: float,
     centre = p + reach * normal
     # The obstacle's axis crosses the link's at right angles: one contact point.
     other = np.cross(axis, normal)
-    return Obstacle("wall", Capsule(centre - 0.15 * other, centre + 0.15 * other, 0.04),
-                    HuntCrossley(1e4))
+    return Obstacle(
+        "wall", Capsule(centre - 0.15 * other, centre + 0.15 * other, 0.04), HuntCrossley(1e4)
+    )
 
 
-@pytest.mark.parametrize("name,link,shape", [
-    ("planar4", 2, "joints"), ("planar4", 4, "joints"), ("panda", 4, "joints"),
-    ("panda", 6, "joints"), ("panda", 3, "fitted"), ("panda", 5, "fitted"),
-    ("panda", 7, "fitted")])
+@pytest.mark.parametrize(
+    "name,link,shape",
+    [
+        ("planar4", 2, "joints"),
+        ("planar4", 4, "joints"),
+        ("panda", 4, "joints"),
+        ("panda", 6, "joints"),
+        ("panda", 3, "fitted"),
+        ("panda", 5, "fitted"),
+        ("panda", 7, "fitted"),
+    ],
+)
 @given(u=unit, s=st.floats(0.3, 0.7), angle=st.floats(0.0, 2 * np.pi))
 @SETTINGS
-def test_summed_contact_jacobian_transpose_forces_are_qfrc_constraint(name, link, shape, u, s,
-                                                                      angle):
+def test_summed_contact_jacobian_transpose_forces_are_qfrc_constraint(
+    name, link, shape, u, s, angle
+):
     robot = ROBOTS[name]
     q = _q(robot, u)
-    plant = _plant(robot, q, obstacles=[_touching_obstacle(robot, q, link, s, angle, shape)],
-                   shape=shape)
+    plant = _plant(
+        robot, q, obstacles=[_touching_obstacle(robot, q, link, s, angle, shape)], shape=shape
+    )
     reports = plant.contact_reports()
     assert reports, "the obstacle overlaps the link: MuJoCo must report a contact"
     model, data = robot.model, robot.model.createData()

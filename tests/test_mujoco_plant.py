@@ -46,8 +46,12 @@ def test_obstacle_exists_only_in_its_time_window(planar4):
 
     pin.framesForwardKinematics(planar4.model, data, Q0)
     tip = data.oMi[3].translation  # end of link 2
-    wall = Obstacle("wall", Capsule(tip + [0.06, 0, -0.1], tip + [0.06, 0, 0.1], 0.04),
-                    HuntCrossley(1e4), active_from=0.005)
+    wall = Obstacle(
+        "wall",
+        Capsule(tip + [0.06, 0, -0.1], tip + [0.06, 0, 0.1], 0.04),
+        HuntCrossley(1e4),
+        active_from=0.005,
+    )
     plant = make_plant("mujoco", planar4, Q0, obstacles=[wall])
     early = plant.advance(np.zeros(4), 1e-3)
     for _ in range(5):
@@ -64,9 +68,12 @@ def _compare_until_contact(a: dict, b: dict) -> tuple[int, float]:
 
 def test_free_motion_is_the_same_in_both_plants_until_first_contact(planar4):
     setup = collision.collision_setup(planar4)
-    logs = {kind: collision.simulate_run(planar4, setup, "no_reaction", False,
-                                         after_impact=0.05, plant_kind=kind).arrays()
-            for kind in ("pinocchio", "mujoco")}
+    logs = {
+        kind: collision.simulate_run(
+            planar4, setup, "no_reaction", False, after_impact=0.05, plant_kind=kind
+        ).arrays()
+        for kind in ("pinocchio", "mujoco")
+    }
     first, gap = _compare_until_contact(logs["pinocchio"], logs["mujoco"])
     assert first > 100  # ~0.1 s of free motion before the forearm
     assert gap <= FREE_MOTION_TOLERANCE
@@ -77,8 +84,10 @@ def test_free_motion_is_the_same_in_both_plants_until_first_contact(planar4):
 
 def test_panda_free_motion_under_gravity_is_the_same_in_both_plants():
     panda = autonomous.load("panda")
-    logs = [autonomous.simulate_motion(panda, 0.4, plant_kind=kind)[0].arrays()
-            for kind in ("pinocchio", "mujoco")]
+    logs = [
+        autonomous.simulate_motion(panda, 0.4, plant_kind=kind)[0].arrays()
+        for kind in ("pinocchio", "mujoco")
+    ]
     assert np.abs(logs[0]["qdot"]).max() > 0.05  # it moves
     assert np.abs(logs[0]["q"] - logs[1]["q"]).max() <= FREE_MOTION_TOLERANCE
     assert np.abs(logs[0]["tau"] - logs[1]["tau"]).max() <= 1e-6  # N·m, gravity included
@@ -87,10 +96,13 @@ def test_panda_free_motion_under_gravity_is_the_same_in_both_plants():
 def test_reaction_lowers_the_peak_in_mujoco(planar4):
     setup = collision.collision_setup(planar4, plant="mujoco")
     peaks = {}
-    for name, react, (m_c, c_c) in (("no_reaction", False, (1.0, 100.0)),
-                                    ("reaction_1", True, collision.REACTION_SETS[0])):
-        log = collision.simulate_run(planar4, setup, name, react, m_c, c_c, after_impact=0.12,
-                                     plant_kind="mujoco")
+    for name, react, (m_c, c_c) in (
+        ("no_reaction", False, (1.0, 100.0)),
+        ("reaction_1", True, collision.REACTION_SETS[0]),
+    ):
+        log = collision.simulate_run(
+            planar4, setup, name, react, m_c, c_c, after_impact=0.12, plant_kind="mujoco"
+        )
         peaks[name] = collision.run_metrics(log.arrays())["peak_force"]
     # The fitted surface gives the paper's unreacted peak, and reacting takes off over half.
     assert peaks["no_reaction"] == pytest.approx(collision.PAPER_PEAK_NO_REACTION, rel=0.03)
@@ -106,8 +118,18 @@ def _table(out: str) -> list[list[str]]:
 def test_reproduce_collision_prints_the_same_table_on_both_plants(tmp_path, capsys):
     tables = {}
     for kind in ("pinocchio", "mujoco"):
-        code = main(["reproduce", "collision", "--plant", kind, "--quick", "--no-progress",
-                     "--out", str(tmp_path / kind)])
+        code = main(
+            [
+                "reproduce",
+                "collision",
+                "--plant",
+                kind,
+                "--quick",
+                "--no-progress",
+                "--out",
+                str(tmp_path / kind),
+            ]
+        )
         assert code == 0
         tables[kind] = _table(capsys.readouterr().out)
     quantities = {k: [row[0] for row in t] for k, t in tables.items()}
@@ -124,7 +146,8 @@ def test_an_mjcf_robot_is_loaded_by_pinocchio_and_simulated_as_is(planar4, tmp_p
 
     # A user's file: our generated arm plus a position actuator of their own on joint 1.
     text = robot_mjcf(planar4).replace(
-        "</mujoco>", '<actuator><position joint="joint1" kp="500"/></actuator>\n</mujoco>')
+        "</mujoco>", '<actuator><position joint="joint1" kp="500"/></actuator>\n</mujoco>'
+    )
     path = tmp_path / "my_arm.xml"
     path.write_text(text)
     robot = wbc.load_robot(path)
@@ -156,10 +179,13 @@ def test_panda_collision_reaction_lowers_the_peak_in_both_plants(kind):
     setup = collision.collision_setup(panda, plant=kind)
     assert setup.impact_time > 0.05  # the forearm is placed ahead, not on the arm
     peaks = {}
-    for name, react, (m_c, c_c) in (("no_reaction", False, (1.0, 100.0)),
-                                    ("reaction_2", True, collision.REACTION_SETS[1])):
-        log = collision.simulate_run(panda, setup, name, react, m_c, c_c, after_impact=0.1,
-                                     plant_kind=kind)
+    for name, react, (m_c, c_c) in (
+        ("no_reaction", False, (1.0, 100.0)),
+        ("reaction_2", True, collision.REACTION_SETS[1]),
+    ):
+        log = collision.simulate_run(
+            panda, setup, name, react, m_c, c_c, after_impact=0.1, plant_kind=kind
+        )
         arrays = log.arrays()
         assert log.meta["link_shape"] == "fitted"
         peaks[name] = collision.run_metrics(arrays)["peak_force"]
@@ -172,7 +198,20 @@ def test_contact_free_scenarios_print_the_same_table_on_both_plants(tmp_path, ca
     both plants must print the very same numbers."""
     tables = {}
     for kind in ("pinocchio", "mujoco"):
-        assert main(["reproduce", "resume", "--plant", kind, "--quick", "--no-progress",
-                     "--out", str(tmp_path / kind)]) == 0
+        assert (
+            main(
+                [
+                    "reproduce",
+                    "resume",
+                    "--plant",
+                    kind,
+                    "--quick",
+                    "--no-progress",
+                    "--out",
+                    str(tmp_path / kind),
+                ]
+            )
+            == 0
+        )
         tables[kind] = _table(capsys.readouterr().out)
     assert tables["pinocchio"] == tables["mujoco"]

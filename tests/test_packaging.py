@@ -16,8 +16,17 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 #: What a source distribution of wbc holds (the wheel is built from a copy of these alone, so
 #: that the build sees neither the checkout's caches nor its tests).
-SOURCES = ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "LICENSE", "CHANGELOG.md",
-           "constraints.txt", "wbc", "robots")
+SOURCES = (
+    "pyproject.toml",
+    "setup.py",
+    "MANIFEST.in",
+    "README.md",
+    "LICENSE",
+    "CHANGELOG.md",
+    "constraints.txt",
+    "wbc",
+    "robots",
+)
 
 
 def _pip_can_build() -> str | None:
@@ -50,17 +59,41 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
             shutil.copy2(path, src / name)
     dist = base / "dist"
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-         "-w", str(dist), str(src)],
-        check=True, capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(dist),
+            str(src),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
     )
     (wheel,) = dist.glob("wbc-*.whl")
     target = base / "site"
     # --no-deps: offline; the shared dependencies come from this interpreter's site-packages.
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-index", "-q",
-         "--target", str(target), str(wheel)],
-        check=True, capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "--no-index",
+            "-q",
+            "--target",
+            str(target),
+            str(wheel),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
     )
     return wheel, target
 
@@ -70,7 +103,11 @@ def _run_outside(target: Path, code: str, cwd: Path) -> subprocess.CompletedProc
     env["PYTHONPATH"] = str(target)  # the installed wheel, not the checkout
     return subprocess.run(
         [sys.executable, "-c", textwrap.dedent(code)],
-        cwd=cwd, env=env, capture_output=True, text=True, timeout=600,
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
 
 
@@ -92,7 +129,9 @@ def test_installed_wheel_loads_planar4_and_runs_a_scenario(
     installed: tuple[Path, Path], tmp_path: Path
 ) -> None:
     _, target = installed
-    result = _run_outside(target, f"""
+    result = _run_outside(
+        target,
+        f"""
         import json, pathlib, sys
         import wbc
         from wbc.cli import main
@@ -105,7 +144,9 @@ def test_installed_wheel_loads_planar4_and_runs_a_scenario(
         summary = json.loads((pathlib.Path({str(tmp_path / "out")!r}) / "collision"
                               / "summary.json").read_text())
         print("OK", code, wbc.__file__, summary["runs"]["no_reaction"]["peak_force"])
-    """, cwd=tmp_path)
+    """,
+        cwd=tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     last = result.stdout.strip().splitlines()[-1].split()
     assert last[0] == "OK" and last[1] == "0"
@@ -147,8 +188,14 @@ def test_core_works_without_the_optional_dependencies(tmp_path: Path) -> None:
         print("LOADED", sorted(m for m in sys.modules if m.split(".")[0] in BLOCKED))
     """
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    result = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=tmp_path,
-                            env=env, capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     lines = dict(line.split(" ", 1) for line in result.stdout.strip().splitlines())
     assert "wbc[qp]" in lines["SOLVER"] and "osqp" in lines["SOLVER"]

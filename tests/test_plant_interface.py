@@ -38,8 +38,9 @@ class KinematicPlant:
         self.q = self.q + duration * self.qdot
         self.t += duration
         report = LinkForce(2, np.array([3.0, 0.0, 0.0]), self.robot.equivalent_point(2, self.q))
-        return TickResult(self._tau, np.zeros(self.robot.nv, bool), report.force, 3.0,
-                          (report,), np.zeros(3))
+        return TickResult(
+            self._tau, np.zeros(self.robot.nv, bool), report.force, 3.0, (report,), np.zeros(3)
+        )
 
     def ee_position(self):
         return self.robot.ee_position(self.q)
@@ -66,8 +67,14 @@ def test_runner_drives_any_plant_and_feeds_its_contact_reports(planar4):
     plant = KinematicPlant(planar4, Q0)
     assert isinstance(plant, SimulatedPlant)
     controller = wbc.UnifiedController(planar4, wbc.ControllerConfig(period=1e-3))
-    log = run_loop(planar4, controller, plant, LoopConfig(duration=0.02),
-                   lambda t, p: {"mode": "cooperative"}, {"robot": "planar4"})
+    log = run_loop(
+        planar4,
+        controller,
+        plant,
+        LoopConfig(duration=0.02),
+        lambda t, p: {"mode": "cooperative"},
+        {"robot": "planar4"},
+    )
     arrays = log.arrays()
     assert arrays["q"].shape == (20, 4)
     assert np.allclose(arrays["contact_force"][-1], [3.0, 0.0, 0.0])

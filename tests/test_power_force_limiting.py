@@ -28,8 +28,9 @@ def panda() -> wbc.Robot:
 
 
 def _controller(robot, method="kkt", pfl=FOREARM, **kwargs) -> wbc.UnifiedController:
-    return wbc.UnifiedController(robot, wbc.ControllerConfig(
-        method=method, power_force_limiting=pfl, **kwargs))
+    return wbc.UnifiedController(
+        robot, wbc.ControllerConfig(method=method, power_force_limiting=pfl, **kwargs)
+    )
 
 
 def _directions(robot) -> np.ndarray:
@@ -83,7 +84,8 @@ def test_a_fast_task_is_slowed_under_every_limit(name, method, request):
     force = wbc.safety.BODY_MODEL[region].force_limit("transient")
     free = _controller(robot, method, None).step(q, np.zeros(robot.nv), task_velocity=task)
     limited = _controller(robot, method, PowerForceLimitingConfig(default_region=region)).step(
-        q, np.zeros(robot.nv), task_velocity=task)
+        q, np.zeros(robot.nv), task_velocity=task
+    )
     report = limited.power_force_limit
     assert free.power_force_limit is None
     # Without the option some point would hit harder than the limit; with it none does.
@@ -96,8 +98,9 @@ def test_a_fast_task_is_slowed_under_every_limit(name, method, request):
     assert report.excess > 0.0 and report.speed <= report.limit * (1 + 1e-6)
     assert report.region == region and report.link in range(1, robot.nv + 1)
     np.testing.assert_allclose(limited.ee_velocity, report.scale * task, rtol=1e-12)
-    np.testing.assert_allclose(robot.ee_jacobian(q) @ limited.qdot, report.scale * task,
-                               atol=2e-3 * np.linalg.norm(task))
+    np.testing.assert_allclose(
+        robot.ee_jacobian(q) @ limited.qdot, report.scale * task, atol=2e-3 * np.linalg.norm(task)
+    )
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -132,8 +135,9 @@ def test_a_reaction_over_the_limit_is_kept_and_reported(planar4):
     controller = _controller(planar4, pfl=cfg)
     contacts = [wbc.Contact("link3", force=[0.0, 80.0, 0.0])]
     for _ in range(5):
-        cmd = controller.step(PLANAR_Q, np.zeros(4), contacts=contacts,
-                              task_velocity=np.array([0.5, 0.0]))
+        cmd = controller.step(
+            PLANAR_Q, np.zeros(4), contacts=contacts, task_velocity=np.array([0.5, 0.0])
+        )
     report = cmd.power_force_limit
     assert report.reaction_over_limit
     J, _ = planar4.contact_jacobian(3, q=PLANAR_Q)
@@ -147,8 +151,9 @@ def test_only_the_approach_speed_is_limited_when_the_direction_is_known(planar4)
     free = _controller(planar4, pfl=None).step(PLANAR_Q, np.zeros(4), task_velocity=task)
     J, _ = planar4.contact_jacobian(4, q=PLANAR_Q)
     motion = np.append(J @ free.qdot, 0.0)
-    away = PowerForceLimitingConfig(points=(MonitoredPoint(4, region="forearm_wrist",
-                                                           direction=tuple(-motion)),))
+    away = PowerForceLimitingConfig(
+        points=(MonitoredPoint(4, region="forearm_wrist", direction=tuple(-motion)),)
+    )
     cmd = _controller(planar4, pfl=away).step(PLANAR_Q, np.zeros(4), task_velocity=task)
     assert not cmd.power_force_limit.active  # moving away from the person
     toward = _controller(planar4, pfl=away)
@@ -186,8 +191,9 @@ def test_bad_options_raise(planar4):
     with pytest.raises(ValueError, match="power_force_limiting"):
         wbc.ControllerConfig(power_force_limiting="forearm")
     with pytest.raises(ValueError, match="not monitored"):
-        _controller(planar4, pfl=PowerForceLimitingConfig(points=(MonitoredPoint(2),))) \
-            .power_force_limiter.set_direction(3, [1.0, 0.0, 0.0])
+        _controller(
+            planar4, pfl=PowerForceLimitingConfig(points=(MonitoredPoint(2),))
+        ).power_force_limiter.set_direction(3, [1.0, 0.0, 0.0])
 
 
 def test_the_ee_state_keeps_the_scaled_velocity(planar4):

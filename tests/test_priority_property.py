@@ -99,9 +99,17 @@ def tick(draw, name: str) -> tuple[SafetyProblem, np.ndarray, np.ndarray]:
             h.append(0.0)
     lower, upper = controller(name)._bounds(q)
     problem = SafetyProblem(
-        J, v_task, J_stars, ups, [axes] * n_contacts, velocities, qdot_lower=lower,
-        qdot_upper=upper, normal_rows=np.array(G), normal_lower=np.array(h),
-    )  # fmt: skip
+        J,
+        v_task,
+        J_stars,
+        ups,
+        [axes] * n_contacts,
+        velocities,
+        qdot_lower=lower,
+        qdot_upper=upper,
+        normal_rows=np.array(G),
+        normal_lower=np.array(h),
+    )
     return problem, lower, upper
 
 

@@ -68,8 +68,9 @@ def test_inputs_are_copied_and_rows_read_only():
     ],
 )
 def test_bad_input_raises_a_clear_value_error(kwargs, match):
-    base = dict(J=J, v_task=[1.0, 0.0], J_contact=J_STAR, n_upstream=2, contact_axes=(0,),
-                v_contact=[0.1])
+    base = dict(
+        J=J, v_task=[1.0, 0.0], J_contact=J_STAR, n_upstream=2, contact_axes=(0,), v_contact=[0.1]
+    )
     base.update(kwargs)
     with pytest.raises(ValueError, match=match):
         SafetyProblem(**base)
@@ -118,8 +119,11 @@ def test_to_qpsolvers_is_the_same_qp_as_kkt():
     robot.update(q)
     J_contact, upstream = robot.contact_jacobian(4)
     problem = wbc.SafetyProblem(
-        J=robot.ee_jacobian(), v_task=np.array([0.05, -0.02, 0.03, 0.0, 0.1, 0.0]),
-        J_contact=J_contact, n_upstream=upstream, contact_axes=(0, 1, 2),
+        J=robot.ee_jacobian(),
+        v_task=np.array([0.05, -0.02, 0.03, 0.0, 0.1, 0.0]),
+        J_contact=J_contact,
+        n_upstream=upstream,
+        contact_axes=(0, 1, 2),
         v_contact=np.array([0.0, -0.01, 0.02]),
     )
     qp = problem.to_qpsolvers()
@@ -134,8 +138,9 @@ def test_to_qpsolvers_is_the_same_qp_as_kkt():
     assert free.A is None and free.b is None and free.lb is None and free.G is None
     # Non-penetration rows G q̇ ≥ h go to qpsolvers as −G q̇ ≤ −h and are met by the backend.
     G = J_contact[:1]
-    guarded = wbc.SafetyProblem(J=robot.ee_jacobian(), v_task=np.ones(6) * 0.01,
-                                normal_rows=G, normal_lower=[0.02]).to_qpsolvers()
+    guarded = wbc.SafetyProblem(
+        J=robot.ee_jacobian(), v_task=np.ones(6) * 0.01, normal_rows=G, normal_lower=[0.02]
+    ).to_qpsolvers()
     np.testing.assert_array_equal(guarded.G, -G)
     np.testing.assert_array_equal(guarded.h, [-0.02])
     x = qpsolvers.solve_problem(guarded, solver="quadprog").x

@@ -54,8 +54,9 @@ def test_stacked_selection_is_block_diagonal():
     V, W = stacked_axes_selection(2, [[1], [0, 1]])
     np.testing.assert_array_equal(V, [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
     np.testing.assert_array_equal(W, [[1], [0], [0], [0]])
-    np.testing.assert_array_equal(union_upstream(4, [np.array([0, 1]), np.array([0, 2])]),
-                                  [0, 1, 2])
+    np.testing.assert_array_equal(
+        union_upstream(4, [np.array([0, 1]), np.array([0, 2])]), [0, 1, 2]
+    )
 
 
 @pytest.mark.parametrize(

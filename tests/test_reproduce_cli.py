@@ -35,8 +35,9 @@ def test_unknown_scenario_is_an_argparse_error(capsys):
 
 
 def test_collision_on_an_arm_without_a_setup_is_a_clear_error(tmp_path, capsys):
-    code = main(["reproduce", "collision", "--robot", "ur5", "--out", str(tmp_path),
-                 "--no-progress"])
+    code = main(
+        ["reproduce", "collision", "--robot", "ur5", "--out", str(tmp_path), "--no-progress"]
+    )
     assert code == 2
     assert "planar4" in capsys.readouterr().err
 
@@ -46,8 +47,9 @@ def test_view_flag_hands_the_run_folder_to_the_viewer(tmp_path, monkeypatch):
 
     seen = []
     monkeypatch.setattr(wbc.viz, "view_run", lambda path, **kw: seen.append(path) or 0)
-    code = main(["reproduce", "autonomous", "--out", str(tmp_path), "--quick", "--no-progress",
-                 "--view"])
+    code = main(
+        ["reproduce", "autonomous", "--out", str(tmp_path), "--quick", "--no-progress", "--view"]
+    )
     assert code == 0
     assert seen == [tmp_path / "autonomous"]
     assert list(seen[0].glob("*.npz"))  # the viewer is given a folder that holds the logs

@@ -17,8 +17,18 @@ def test_config_file_reaches_the_runs_and_everything_is_recorded(tmp_path: Path,
     # is what each run studies: the scenario's value wins and the command says so.
     config.write_text("v_max = 0.2\ncontact_damping = 123.0\n\n[cooperative]\nmin_damping = 7.0\n")
     out = tmp_path / "out"
-    code = main(["reproduce", "collision", "--quick", "--no-progress", "--config", str(config),
-                 "--out", str(out)])
+    code = main(
+        [
+            "reproduce",
+            "collision",
+            "--quick",
+            "--no-progress",
+            "--config",
+            str(config),
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     err = capsys.readouterr().err
     assert "contact_damping" in err and "not used" in err

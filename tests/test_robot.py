@@ -43,8 +43,7 @@ def test_contact_jacobian_has_zero_downstream_columns(q, link):
     np.testing.assert_array_equal(upstream, np.arange(link))
     assert np.all(J_star[:, link:] == 0.0)
     # Equivalent point of link i = origin of joint i+1 (tip of link i, the EE for the last).
-    np.testing.assert_allclose(robot.equivalent_point(link)[:2], planar_point(q, link),
-                               atol=1e-12)
+    np.testing.assert_allclose(robot.equivalent_point(link)[:2], planar_point(q, link), atol=1e-12)
     np.testing.assert_allclose(J_star, planar_jacobian(q, link), atol=1e-12)
 
 

@@ -35,8 +35,12 @@ ROBOTS = {name: wbc.load_robot(name) for name in ("planar4", "panda")}
 #: The QP iteration limits are lowered (defaults: 20 000 / 10 000) so that the many
 #: infeasible ticks the fuzz provokes (contacts against the velocity limits) stay cheap; the
 #: path they exercise, failure → kkt fallback, is the same.
-FUZZ_SOLVER_OPTIONS = {"kkt": {}, "paper": {}, "osqp": {"max_iter": 500},
-                       "proxsuite": {"max_iter": 500}}
+FUZZ_SOLVER_OPTIONS = {
+    "kkt": {},
+    "paper": {},
+    "osqp": {"max_iter": 500},
+    "proxsuite": {"max_iter": 500},
+}
 CONTROLLERS = {
     (name, method): wbc.UnifiedController(
         robot, wbc.ControllerConfig(method=method, solver_options=FUZZ_SOLVER_OPTIONS[method])
@@ -47,16 +51,49 @@ CONTROLLERS = {
 #: Parts of the controller that are configuration, solver internals or per-tick scratch
 #: buffers (overwritten before being read): not state.
 NOT_STATE = {
-    "robot", "config", "_solver", "_tables", "_p", "_stiffness", "_mass_list", "_euler",
-    "_vel_lo", "_vel_hi", "_pos_lo", "_pos_hi", "_regularization", "_zeros", "_c_vi",
-    "_scratch", "_phi", "_gain", "_err", "_period", "_m", "_saved", "parameters", "_robot",
+    "robot",
+    "config",
+    "_solver",
+    "_tables",
+    "_p",
+    "_stiffness",
+    "_mass_list",
+    "_euler",
+    "_vel_lo",
+    "_vel_hi",
+    "_pos_lo",
+    "_pos_hi",
+    "_regularization",
+    "_zeros",
+    "_c_vi",
+    "_scratch",
+    "_phi",
+    "_gain",
+    "_err",
+    "_period",
+    "_m",
+    "_saved",
+    "parameters",
+    "_robot",
     "_cfg",
 }
 TOL = 1e-6  # the QP acceptance tolerance on bounds (constraint_tol)
 
 SPECIAL = [
-    0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 1e12, -1e12, 1e300, -1e300,
-    1.7976931348623157e308, -1.7976931348623157e308, math.nan, math.inf, -math.inf,
+    0.0,
+    -0.0,
+    5e-324,
+    -5e-324,
+    2.2250738585072014e-308,
+    1e12,
+    -1e12,
+    1e300,
+    -1e300,
+    1.7976931348623157e308,
+    -1.7976931348623157e308,
+    math.nan,
+    math.inf,
+    -math.inf,
 ]
 special = st.sampled_from(SPECIAL)
 
@@ -70,9 +107,7 @@ def snapshot(obj: object, depth: int = 0) -> object:
     if isinstance(obj, (list, tuple)):
         return type(obj)(snapshot(v, depth + 1) for v in obj)
     if hasattr(obj, "__dict__") and depth < 6:
-        return {
-            k: snapshot(v, depth + 1) for k, v in vars(obj).items() if k not in NOT_STATE
-        }
+        return {k: snapshot(v, depth + 1) for k, v in vars(obj).items() if k not in NOT_STATE}
     return copy.deepcopy(obj)
 
 
@@ -120,8 +155,19 @@ def valid_inputs(robot: wbc.Robot, rng: np.random.Generator) -> dict:
 
 VALUE = st.one_of(special, st.floats(), st.floats(-1e3, 1e3))
 FIELDS = (
-    "q", "q_outside", "qdot", "ee_force", "ee_force_shape", "contact_force", "contact_point",
-    "contact_link", "every_link", "target", "target_far", "target_shape", "mode",
+    "q",
+    "q_outside",
+    "qdot",
+    "ee_force",
+    "ee_force_shape",
+    "contact_force",
+    "contact_point",
+    "contact_link",
+    "every_link",
+    "target",
+    "target_far",
+    "target_shape",
+    "mode",
     "task_velocity",
 )
 
@@ -143,8 +189,9 @@ def fuzzed_inputs(draw, robot: wbc.Robot, base: dict) -> dict:
             kwargs[field] = corrupt(kwargs[field], draw)
         elif field == "q_outside":
             i = draw(st.integers(0, n - 1))
-            kwargs["q"][i] = draw(st.floats(robot.position_lower[i] - 2.0,
-                                            robot.position_upper[i] + 2.0))
+            kwargs["q"][i] = draw(
+                st.floats(robot.position_lower[i] - 2.0, robot.position_upper[i] + 2.0)
+            )
         elif field == "ee_force":
             force = kwargs["ee_force"]
             if not isinstance(force, np.ndarray) or force.shape != (m,):
@@ -153,13 +200,23 @@ def fuzzed_inputs(draw, robot: wbc.Robot, base: dict) -> dict:
         elif field == "ee_force_shape":
             kwargs["ee_force"] = draw(st.sampled_from([None, np.zeros(m + 1), np.zeros((m, 1))]))
         elif field in ("contact_force", "contact_point"):
-            link = draw(st.one_of(st.sampled_from([1, n]), st.integers(1, n),
-                                  st.sampled_from(robot.link_names)))
+            link = draw(
+                st.one_of(
+                    st.sampled_from([1, n]), st.integers(1, n), st.sampled_from(robot.link_names)
+                )
+            )
             force = corrupt(np.zeros(3), draw) if field == "contact_force" else np.ones(3) * 20
-            point = None if field == "contact_force" else draw(st.one_of(
-                st.just(corrupt(np.zeros(3), draw)), st.just(np.zeros(2)),
-                st.lists(st.floats(-1.5, 1.5), min_size=3, max_size=3).map(np.array),
-            ))
+            point = (
+                None
+                if field == "contact_force"
+                else draw(
+                    st.one_of(
+                        st.just(corrupt(np.zeros(3), draw)),
+                        st.just(np.zeros(2)),
+                        st.lists(st.floats(-1.5, 1.5), min_size=3, max_size=3).map(np.array),
+                    )
+                )
+            )
             kwargs["contacts"].append({"link": link, "force": force, "point": point})
         elif field == "contact_link":
             bad = draw(st.sampled_from([0, n + 1, -1, "nope", 2.0, True, None]))
@@ -206,7 +263,12 @@ def assert_safe(controller: wbc.UnifiedController, command: wbc.Command, q: np.n
     assert np.all(np.isfinite(qdot)), command.solve.message
     assert np.all(np.abs(qdot) <= robot.velocity_limit + TOL), (qdot, command.solve.message)
     assert command.solve.status in (
-        "solved", "scaled", "fallback", "stopped", "contact_relaxed", "recovery_relaxed",
+        "solved",
+        "scaled",
+        "fallback",
+        "stopped",
+        "contact_relaxed",
+        "recovery_relaxed",
         "non_penetration_relaxed",
     )
     if command.solve.status == "stopped":
@@ -275,12 +337,23 @@ def test_more_contact_rows_than_joints_on_every_link_stay_safe(robot_name, data)
     method = data.draw(st.sampled_from(METHODS), label="method")
     controller = CONTROLLERS[(robot_name, method)]
     controller.reset()
-    q = np.array([data.draw(st.floats(a, b)) for a, b in zip(
-        robot.position_lower, robot.position_upper, strict=True)])
-    forces = data.draw(st.lists(
-        st.lists(st.one_of(st.floats(-300, 300), st.sampled_from([0.0, 5e-324, 1e12])),
-                 min_size=3, max_size=3), min_size=robot.nv, max_size=robot.nv,
-    ))
+    q = np.array(
+        [
+            data.draw(st.floats(a, b))
+            for a, b in zip(robot.position_lower, robot.position_upper, strict=True)
+        ]
+    )
+    forces = data.draw(
+        st.lists(
+            st.lists(
+                st.one_of(st.floats(-300, 300), st.sampled_from([0.0, 5e-324, 1e12])),
+                min_size=3,
+                max_size=3,
+            ),
+            min_size=robot.nv,
+            max_size=robot.nv,
+        )
+    )
     contacts = [wbc.Contact(i + 1, f) for i, f in enumerate(forces)]
     for _ in range(3):
         command = controller.step(q, np.zeros(robot.nv), contacts=contacts)

@@ -57,7 +57,8 @@ def assert_within_limits(robot: wbc.Robot, q: np.ndarray, qdot: np.ndarray, tol=
 @pytest.mark.parametrize("method", ["osqp", "proxsuite"])
 @settings(max_examples=60)
 @given(
-    speed=st.floats(1.0, 6.0), direction=st.floats(0.0, 2 * np.pi),
+    speed=st.floats(1.0, 6.0),
+    direction=st.floats(0.0, 2 * np.pi),
     force=st.lists(st.floats(-60.0, 60.0), min_size=2, max_size=2),
 )
 def test_qp_holds_velocity_limits_as_inequalities_with_the_contact_exact(
@@ -66,10 +67,12 @@ def test_qp_holds_velocity_limits_as_inequalities_with_the_contact_exact(
     # A fast EE task saturates the distal joints; the contact on link 2 only needs joints 1–2.
     task = speed * np.array([np.cos(direction), np.sin(direction)])
     contact = [wbc.Contact(2, [*force, 0.0])]
-    bounded = controller(PLANAR, method).step(Q_PLANAR, np.zeros(4), contacts=contact,
-                                              task_velocity=task)
-    free = controller(PLANAR, "kkt", limits=False).step(Q_PLANAR, np.zeros(4), contacts=contact,
-                                                        task_velocity=task)
+    bounded = controller(PLANAR, method).step(
+        Q_PLANAR, np.zeros(4), contacts=contact, task_velocity=task
+    )
+    free = controller(PLANAR, "kkt", limits=False).step(
+        Q_PLANAR, np.zeros(4), contacts=contact, task_velocity=task
+    )
     result = bounded.solve
     assert_within_limits(PLANAR, Q_PLANAR, bounded.qdot)
     if result.status == "solved":
@@ -85,11 +88,13 @@ def test_qp_holds_velocity_limits_as_inequalities_with_the_contact_exact(
 def test_active_velocity_limits_keep_the_contact_exact(method):
     task = np.array([4.0, -2.0])
     contact = [wbc.Contact(2, [30.0, -20.0, 0.0])]
-    free = controller(PLANAR, "kkt", limits=False).step(Q_PLANAR, np.zeros(4), contacts=contact,
-                                                        task_velocity=task)
+    free = controller(PLANAR, "kkt", limits=False).step(
+        Q_PLANAR, np.zeros(4), contacts=contact, task_velocity=task
+    )
     assert np.any(np.abs(free.qdot) > PLANAR.velocity_limit)  # the limits do bind here
-    command = controller(PLANAR, method).step(Q_PLANAR, np.zeros(4), contacts=contact,
-                                              task_velocity=task)
+    command = controller(PLANAR, method).step(
+        Q_PLANAR, np.zeros(4), contacts=contact, task_velocity=task
+    )
     assert command.solve.status == "solved", command.solve.message
     assert command.solve.contact_residual <= 1e-6
     assert_within_limits(PLANAR, Q_PLANAR, command.qdot)
@@ -112,15 +117,15 @@ def test_qp_holds_the_position_limit_over_one_period(method, gap):
     task = PLANAR.ee_jacobian(q) @ pull  # the EE velocity that joint 4 alone would give
     free = probe.step(q, np.zeros(4), contacts=contact, task_velocity=task)
     assert q[3] + T * free.qdot[3] > PLANAR.position_upper[3]  # would cross the limit
-    command = controller(PLANAR, method).step(q, np.zeros(4), contacts=contact,
-                                              task_velocity=task)
+    command = controller(PLANAR, method).step(q, np.zeros(4), contacts=contact, task_velocity=task)
     assert command.solve.status == "solved", command.solve.message
     assert command.solve.contact_residual <= 1e-6
     assert_within_limits(PLANAR, q, command.qdot)
 
 
-@pytest.mark.parametrize("robot,q,link", [(PLANAR, Q_PLANAR, 2), (PANDA, Q_PANDA, 4)],
-                         ids=["planar4", "panda"])
+@pytest.mark.parametrize(
+    "robot,q,link", [(PLANAR, Q_PLANAR, 2), (PANDA, Q_PANDA, 4)], ids=["planar4", "panda"]
+)
 @pytest.mark.parametrize("method", ["kkt", "paper"])
 @settings(max_examples=40)
 @given(speed=st.floats(2.0, 20.0), force=st.floats(10.0, 300.0))
@@ -128,10 +133,12 @@ def test_closed_forms_keep_the_reaction_and_scale_the_task(robot, q, link, metho
     task = np.zeros(robot.m)
     task[0] = speed
     contact = [wbc.Contact(link, [0.0, force, 0.0])]
-    free = controller(robot, method, limits=False).step(q, np.zeros(robot.nv), contacts=contact,
-                                                        task_velocity=task)
-    command = controller(robot, method).step(q, np.zeros(robot.nv), contacts=contact,
-                                             task_velocity=task)
+    free = controller(robot, method, limits=False).step(
+        q, np.zeros(robot.nv), contacts=contact, task_velocity=task
+    )
+    command = controller(robot, method).step(
+        q, np.zeros(robot.nv), contacts=contact, task_velocity=task
+    )
     assert_within_limits(robot, q, command.qdot, tol=1e-12)
     result = command.solve
     ratio = np.abs(free.qdot) / robot.velocity_limit
@@ -152,7 +159,6 @@ def test_closed_forms_keep_the_reaction_and_scale_the_task(robot, q, link, metho
         assert result.method == "lexicographic"
 
 
-
 @pytest.fixture(scope="module")
 def slow_planar(tmp_path_factory) -> wbc.Robot:
     """planar4 with its URDF edited: 0.5 rad/s and ±1 rad on every joint."""
@@ -169,12 +175,14 @@ def test_limits_come_from_the_urdf(slow_planar, method):
     np.testing.assert_array_equal(slow_planar.velocity_limit, 0.5)
     ctrl = controller(slow_planar, method)
     q = np.array([0.3, 0.6, -0.4, 0.9995])  # joint 4 within 0.5 mrad of its +1 rad limit
-    command = ctrl.step(q, np.zeros(4), contacts=[wbc.Contact(2, [40.0, -30.0, 0.0])],
-                        task_velocity=[1.5, 1.0])
+    command = ctrl.step(
+        q, np.zeros(4), contacts=[wbc.Contact(2, [40.0, -30.0, 0.0])], task_velocity=[1.5, 1.0]
+    )
     assert_within_limits(slow_planar, q, command.qdot)
     assert np.abs(command.qdot).max() <= 0.5 + 1e-6
     assert q[3] + T * command.qdot[3] <= 1.0 + 1e-9
     # The shipped URDF's limits (6–8 rad/s) allow more: the bound is not a library constant.
-    wide = controller(PLANAR, method).step(q, np.zeros(4), contacts=[
-        wbc.Contact(2, [40.0, -30.0, 0.0])], task_velocity=[1.5, 1.0])
+    wide = controller(PLANAR, method).step(
+        q, np.zeros(4), contacts=[wbc.Contact(2, [40.0, -30.0, 0.0])], task_velocity=[1.5, 1.0]
+    )
     assert np.abs(wide.qdot).max() > 0.5

@@ -68,8 +68,9 @@ def run(
     q, qdot = Q0.copy(), np.zeros(PANDA.nv)
     for k in range(start, start + ticks):
         mode, target, force, contacts = tick_inputs(k)
-        command = controller.step(q, qdot, ee_force=force, contacts=contacts, mode=mode,
-                                  target=target)
+        command = controller.step(
+            q, qdot, ee_force=force, contacts=contacts, mode=mode, target=target
+        )
         qdot_log[k - start] = command.qdot
         checks(k, q, command)
         qdot = command.qdot
@@ -94,13 +95,19 @@ class Monitor:
     def __call__(self, k: int, q: np.ndarray, command: wbc.Command) -> None:
         qdot = command.qdot
         finite = np.isfinite(qdot).all()
-        if not (finite and (np.abs(qdot) <= self.limit).all()
-                and (q >= self.lower).all() and (q <= self.upper).all()):
+        if not (
+            finite
+            and (np.abs(qdot) <= self.limit).all()
+            and (q >= self.lower).all()
+            and (q <= self.upper).all()
+        ):
             self.bad_ticks.append(k)
         segment, local = divmod(k, SEGMENT)
         state = self.controller.ee_velocity_state
-        if segment % 4 == 1 and local > 0 and np.any(
-            np.abs(state) > np.abs(self.previous_state) * (1 + 1e-12) + 1e-300
+        if (
+            segment % 4 == 1
+            and local > 0
+            and np.any(np.abs(state) > np.abs(self.previous_state) * (1 + 1e-12) + 1e-300)
         ):
             self.growth_ticks.append(k)  # zero force: the admittance state must not grow
         if local == SEGMENT - 1:
@@ -110,9 +117,11 @@ class Monitor:
                 self.contacts_left.append(len(command.contacts))
             if segment % 4 == 3:
                 at_limit = np.isclose(q, PANDA.position_lower, atol=1e-6) | np.isclose(
-                    q, PANDA.position_upper, atol=1e-6)
-                stalled = (command.solve.status == "scaled" and not qdot.any()
-                           and bool(at_limit.any()))
+                    q, PANDA.position_upper, atol=1e-6
+                )
+                stalled = (
+                    command.solve.status == "scaled" and not qdot.any() and bool(at_limit.any())
+                )
                 self.goal_error.append((float(np.linalg.norm(command.goal_error[:3])), stalled))
         self.previous_state = state
 
@@ -144,8 +153,14 @@ def test_panda_100k_ticks_alternating_modes_and_contacts():
             tracemalloc.stop()
 
     print("memory (net growth, peak above current) in bytes:", memory)
-    print("zero-force residual state:", max(monitor.residual_state), "rest motion:",
-          max(monitor.rest_motion), "goal errors / stalls:", monitor.goal_error)
+    print(
+        "zero-force residual state:",
+        max(monitor.residual_state),
+        "rest motion:",
+        max(monitor.rest_motion),
+        "goal errors / stalls:",
+        monitor.goal_error,
+    )
     assert not monitor.bad_ticks, f"unsafe ticks: {monitor.bad_ticks[:10]}"
     assert np.isfinite(qdot_log).all()
     # Zero force: the EE admittance state never grew, decayed, and the arm came to rest.

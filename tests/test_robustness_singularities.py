@@ -120,7 +120,9 @@ def test_task_priority_reports_the_task_jacobian_rank_loss():
     # With the EE task as the hard constraint, the rank loss of J itself is reported.
     ctrl = controller(PLANAR, priority="task", joint_limits=False)
     command = ctrl.step(
-        STRETCHED, np.zeros(4), contacts=[wbc.Contact(2, [0.0, 30.0, 0.0])],
+        STRETCHED,
+        np.zeros(4),
+        contacts=[wbc.Contact(2, [0.0, 30.0, 0.0])],
         task_velocity=[0.5, 0.2],
     )
     assert command.solve.priority == "task"

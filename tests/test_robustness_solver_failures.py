@@ -32,8 +32,11 @@ FORCED_FAILURES = [
     ("osqp", {"time_limit": 1e-9}, "OSQP status"),
     ("proxsuite", {"max_iter": 1}, "ProxSuite status"),
     # A loose solve that the acceptance check rejects: off the contact by more than 1e-12.
-    ("osqp", {"eps_abs": 1e-2, "eps_rel": 1e-2, "polishing": False, "constraint_tol": 1e-12},
-     "hard-constraint residual"),
+    (
+        "osqp",
+        {"eps_abs": 1e-2, "eps_rel": 1e-2, "polishing": False, "constraint_tol": 1e-12},
+        "hard-constraint residual",
+    ),
 ]
 
 
@@ -43,8 +46,10 @@ def ticks(robot: wbc.Robot, q: np.ndarray, count: int = 5):
     for k in range(count):
         force = np.array([20.0 + k, -10.0, 5.0])
         yield {
-            "q": q + 0.01 * k, "qdot": np.full(robot.nv, 0.05),
-            "contacts": [wbc.Contact(link, force)], "task_velocity": np.full(robot.m, 0.1),
+            "q": q + 0.01 * k,
+            "qdot": np.full(robot.nv, 0.05),
+            "contacts": [wbc.Contact(link, force)],
+            "task_velocity": np.full(robot.m, 0.1),
         }
 
 
@@ -57,8 +62,9 @@ def assert_safe(robot: wbc.Robot, command: wbc.Command) -> None:
     ("robot", "q"), [(PLANAR, Q_PLANAR), (PANDA, Q_PANDA)], ids=["planar4", "panda"]
 )
 @pytest.mark.parametrize(("method", "options", "reason"), FORCED_FAILURES)
-def test_forced_qp_failure_in_the_tick_is_reported_and_kkt_is_used(robot, q, method, options,
-                                                                   reason):
+def test_forced_qp_failure_in_the_tick_is_reported_and_kkt_is_used(
+    robot, q, method, options, reason
+):
     failing = wbc.UnifiedController(
         robot, wbc.ControllerConfig(method=method, solver_options=options)
     )
@@ -81,8 +87,9 @@ def test_contact_infeasible_with_the_velocity_limits_falls_back_within_them(meth
     # 6 rad/s on joints 1 and 2 can give (< 0.8 m · 6 + 0.4 m · 6 = 7.2 m/s): infeasible.
     # Without the time budget, so that the solver's own verdict is reported whatever the
     # machine's load (the budget's fallback is tested in test_robustness_time_budget.py).
-    config = wbc.ControllerConfig(method=method, solver_options={"time_budget": None},
-                                  contact_safety=TRUST_PUSH)
+    config = wbc.ControllerConfig(
+        method=method, solver_options={"time_budget": None}, contact_safety=TRUST_PUSH
+    )
     ctrl = wbc.UnifiedController(PLANAR, config)
     command = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[PUSH])
     result = command.solve
@@ -100,9 +107,10 @@ def test_contact_infeasible_with_the_velocity_limits_falls_back_within_them(meth
     free = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(method="kkt", joint_limits=False))
     unbounded = free.step(Q_PLANAR, np.zeros(4), contacts=[PUSH]).qdot
     uniform = unbounded / np.max(np.abs(unbounded) / PLANAR.velocity_limit)
-    assert np.linalg.norm(moved - velocity[:2]) <= np.linalg.norm(
-        J_star[:2] @ uniform - velocity[:2]
-    ) + 1e-9
+    assert (
+        np.linalg.norm(moved - velocity[:2])
+        <= np.linalg.norm(J_star[:2] @ uniform - velocity[:2]) + 1e-9
+    )
 
 
 @pytest.mark.parametrize("method", ["kkt", "paper"])
@@ -181,8 +189,9 @@ def test_qp_failure_with_a_non_finite_fallback_stops(method, monkeypatch):
 
 def test_closed_form_that_cannot_be_finite_stops(monkeypatch):
     ctrl = wbc.UnifiedController(PANDA, wbc.ControllerConfig(method="kkt"))
-    monkeypatch.setattr(ctrl.solver, "_solve", lambda problem, roles: Attempt(
-        np.full(problem.n, np.nan)))
+    monkeypatch.setattr(
+        ctrl.solver, "_solve", lambda problem, roles: Attempt(np.full(problem.n, np.nan))
+    )
     command = ctrl.step(**next(ticks(PANDA, Q_PANDA, 1)))
     assert command.solve.status == "stopped"
     np.testing.assert_array_equal(command.qdot, np.zeros(7))
@@ -204,8 +213,13 @@ def test_no_contact_tick_that_cannot_be_finite_stops(monkeypatch):
 
 @pytest.mark.parametrize(
     ("method", "options"),
-    [("osqp", {"no_such_setting": 1}), ("proxsuite", {"no_such_setting": 1}),
-     ("kkt", {"max_iter": 3}), ("osqp", {"constraint_tol": -1.0}), ("simplex", {})],
+    [
+        ("osqp", {"no_such_setting": 1}),
+        ("proxsuite", {"no_such_setting": 1}),
+        ("kkt", {"max_iter": 3}),
+        ("osqp", {"constraint_tol": -1.0}),
+        ("simplex", {}),
+    ],
 )
 def test_bad_solver_options_fail_at_construction_not_in_a_tick(method, options):
     config = wbc.ControllerConfig(method=method, solver_options=options)
@@ -223,8 +237,14 @@ def test_a_feasible_tick_after_an_infeasible_one_solves_like_a_fresh_solver(meth
 
     def problem(v_contact):
         return wbc.SafetyProblem(
-            J, np.full(6, 0.1), [r for r, _ in rows], [u for _, u in rows], [(0, 1, 2)] * 3,
-            [np.array(v_contact)] * 3, qdot_lower=-bound, qdot_upper=bound,
+            J,
+            np.full(6, 0.1),
+            [r for r, _ in rows],
+            [u for _, u in rows],
+            [(0, 1, 2)] * 3,
+            [np.array(v_contact)] * 3,
+            qdot_lower=-bound,
+            qdot_upper=bound,
         )
 
     live = wbc.make_solver(method)

@@ -124,7 +124,10 @@ def test_osqp_writes_nothing_to_stdout(unbuffered):
         "print('done')\n"
     )
     out = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, check=True,
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        check=True,
         env={"PYTHONPATH": ":".join(sys.path), "PYTHONUNBUFFERED": unbuffered},
-    )  # fmt: skip
+    )
     assert out.stdout == "done\n"

@@ -62,8 +62,12 @@ def test_every_command_is_within_its_bounds_bit_for_bit(name, method, where, edg
     ctrl.reset()
     link = 1 + int(where * (robot.nv - 1))
     force = rng.uniform(-1.0, 1.0, robot.m) * 50.0
-    command = ctrl.step(q, rng.uniform(-0.5, 0.5, robot.nv), ee_force=force,
-                        contacts=[wbc.Contact(link, [push, -0.5 * push, 0.3 * push])])
+    command = ctrl.step(
+        q,
+        rng.uniform(-0.5, 0.5, robot.nv),
+        ee_force=force,
+        contacts=[wbc.Contact(link, [push, -0.5 * push, 0.3 * push])],
+    )
     lower, upper = tick_bounds(robot, q)
     assert np.all(command.qdot >= lower) and np.all(command.qdot <= upper)  # no tolerance
     assert np.all(np.abs(command.qdot) <= robot.velocity_limit)
@@ -77,9 +81,14 @@ def test_qp_methods_have_a_default_time_budget(method):
 
 @pytest.mark.parametrize("method", ["osqp", "proxsuite"])
 def test_past_its_budget_an_infeasible_tick_falls_back_after_one_chunk(method):
-    ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(
-        method=method, solver_options={"time_budget": 1e-9, "max_iter": 5000},
-        contact_safety=TRUST))
+    ctrl = wbc.UnifiedController(
+        PLANAR,
+        wbc.ControllerConfig(
+            method=method,
+            solver_options={"time_budget": 1e-9, "max_iter": 5000},
+            contact_safety=TRUST,
+        ),
+    )
     command = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[HUGE_PUSH])
     result = command.solve
     # The push does not fit the velocity limits: the fallback meets the contact by least
@@ -94,9 +103,14 @@ def test_past_its_budget_an_infeasible_tick_falls_back_after_one_chunk(method):
 
 
 def test_without_a_budget_proxsuite_runs_to_its_iteration_limit():
-    ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(
-        method="proxsuite", solver_options={"time_budget": None, "max_iter": 400},
-        contact_safety=TRUST))
+    ctrl = wbc.UnifiedController(
+        PLANAR,
+        wbc.ControllerConfig(
+            method="proxsuite",
+            solver_options={"time_budget": None, "max_iter": 400},
+            contact_safety=TRUST,
+        ),
+    )
     result = ctrl.step(Q_PLANAR, np.zeros(4), contacts=[HUGE_PUSH]).solve
     assert result.fallback and result.status == "contact_relaxed"
     assert "time budget" not in result.message
@@ -107,13 +121,13 @@ def test_without_a_budget_proxsuite_runs_to_its_iteration_limit():
 def test_a_feasible_tick_never_depends_on_the_clock(method):
     # Converged within its first chunk: the clock is never read, even with a spent budget.
     def run(budget):
-        ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(
-            method=method, solver_options={"time_budget": budget}))
+        ctrl = wbc.UnifiedController(
+            PLANAR, wbc.ControllerConfig(method=method, solver_options={"time_budget": budget})
+        )
         out = []
         for k in range(50):
             contacts = [wbc.Contact(3, [20.0, -10.0 + k, 0.0])] if k >= 10 else []
-            out.append(ctrl.step(Q_PLANAR, np.zeros(4), ee_force=[3.0, 1.0],
-                                 contacts=contacts))
+            out.append(ctrl.step(Q_PLANAR, np.zeros(4), ee_force=[3.0, 1.0], contacts=contacts))
         return out
 
     spent, default = run(1e-9), run(DEFAULT_TIME_BUDGET)
@@ -126,8 +140,9 @@ def test_a_feasible_tick_never_depends_on_the_clock(method):
 @pytest.mark.parametrize("budget", [0.0, -1.0, float("nan"), float("inf"), "fast"])
 def test_a_bad_time_budget_is_rejected_at_construction(method, budget):
     with pytest.raises(ValueError, match="time_budget"):
-        wbc.UnifiedController(PLANAR, wbc.ControllerConfig(
-            method=method, solver_options={"time_budget": budget}))
+        wbc.UnifiedController(
+            PLANAR, wbc.ControllerConfig(method=method, solver_options={"time_budget": budget})
+        )
 
 
 def test_the_worst_case_bench_reports_every_row_it_ran():

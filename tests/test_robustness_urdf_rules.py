@@ -60,11 +60,13 @@ def test_a_negative_velocity_limit_is_rejected_when_loaded(tmp_path):
 def held_robot(tmp_path: Path, case: str) -> wbc.Robot:
     """planar4 whose joint 2 is held by ``case``."""
     if case == "velocity 0":
-        path = edited(tmp_path, "joint2",
-                      '<limit lower="-2.9" upper="2.9" effort="1" velocity="0"/>')
+        path = edited(
+            tmp_path, "joint2", '<limit lower="-2.9" upper="2.9" effort="1" velocity="0"/>'
+        )
     elif case == "equal limits":
-        path = edited(tmp_path, "joint2",
-                      '<limit lower="0.6" upper="0.6" effort="1" velocity="6"/>')
+        path = edited(
+            tmp_path, "joint2", '<limit lower="0.6" upper="0.6" effort="1" velocity="6"/>'
+        )
     else:  # a mimic follower of joint 1
         path = edited(tmp_path, "joint2", extra='<mimic joint="joint1" multiplier="1"/>')
     return wbc.load_robot(path)
@@ -88,8 +90,9 @@ def test_a_held_joint_is_never_commanded_and_the_others_move(tmp_path, case, met
         ([0.0, 0.0], [wbc.Contact(3, [30.0, -20.0, 0.0])]),
         ([2.0, 1.0], [wbc.Contact(2, [0.0, 25.0, 0.0])]),
     ):
-        command = ctrl.step(Q, np.zeros(4), ee_force=force, contacts=contacts,
-                            task_velocity=[0.2, -0.1])
+        command = ctrl.step(
+            Q, np.zeros(4), ee_force=force, contacts=contacts, task_velocity=[0.2, -0.1]
+        )
         assert command.qdot[1] == 0.0  # exactly: the joint is not commanded at all
         assert np.abs(command.qdot).max() > 1e-3  # and the arm did not stall (kkt scaling)
 

@@ -11,11 +11,15 @@ from wbc.scenarios import collision
 @pytest.fixture(scope="module")
 def collision_runs(planar4):
     setup = collision.collision_setup(planar4)
-    runs = {"no_reaction": collision.simulate_run(planar4, setup, "no_reaction", False,
-                                                  after_impact=0.5)}
+    runs = {
+        "no_reaction": collision.simulate_run(
+            planar4, setup, "no_reaction", False, after_impact=0.5
+        )
+    }
     for i, (m_c, c_c) in enumerate(collision.REACTION_SETS, start=1):
-        runs[f"reaction_{i}"] = collision.simulate_run(planar4, setup, f"reaction_{i}", True,
-                                                       m_c, c_c, after_impact=0.5)
+        runs[f"reaction_{i}"] = collision.simulate_run(
+            planar4, setup, f"reaction_{i}", True, m_c, c_c, after_impact=0.5
+        )
     arrays = {name: log.arrays() for name, log in runs.items()}
     return setup, arrays, {n: collision.run_metrics(a, planar4) for n, a in arrays.items()}
 
@@ -110,8 +114,10 @@ def test_autonomous_motion_is_synchronised_and_under_v_max(autonomous_run):
     offset = goal - start
     xs, vs = autonomous.per_axis_limited(offset, 2.6)
     t = arrays["t"]
-    spread = abs(autonomous.arrival_time(t, xs[:, 0] - offset[0])
-                 - autonomous.arrival_time(t, xs[:, 1] - offset[1]))
+    spread = abs(
+        autonomous.arrival_time(t, xs[:, 0] - offset[0])
+        - autonomous.arrival_time(t, xs[:, 1] - offset[1])
+    )
     assert spread > 0.5
     assert np.linalg.norm(vs, axis=1).max() > 1.2 * autonomous.V_MAX
 
@@ -139,8 +145,10 @@ def test_autonomous_profile_is_comparable_to_trapezoid_and_quintic(autonomous_ru
 def resume_runs(planar4):
     from wbc.scenarios import resume
 
-    return {which: resume.resume_metrics(resume.simulate(planar4, which, 2.4)[0].arrays(), 2)
-            for which in ("variable_stiffness", "tracker")}
+    return {
+        which: resume.resume_metrics(resume.simulate(planar4, which, 2.4)[0].arrays(), 2)
+        for which in ("variable_stiffness", "tracker")
+    }
 
 
 def test_variable_stiffness_resumes_at_v_max_without_force_build_up(resume_runs):

@@ -137,7 +137,11 @@ def test_fresh_backends_rarely_fall_back(method):
             q = rng.uniform(lo, hi)
             J_star, upstream = rob.contact_jacobian(link, q=q)
             problem = SafetyProblem(
-                rob.ee_jacobian(), rng.uniform(-2.5, 2.5, m), J_star, upstream, axes,
+                rob.ee_jacobian(),
+                rng.uniform(-2.5, 2.5, m),
+                J_star,
+                upstream,
+                axes,
                 rng.uniform(-1.0, 1.0, len(axes)),
             )
             exact, result = solver("kkt").solve(problem), solver(method).solve(problem)

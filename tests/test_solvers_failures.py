@@ -98,8 +98,9 @@ def test_closed_forms_scale_into_the_bounds(method, fraction):
 
 
 def test_scale_into_bounds_clips_when_zero_is_excluded():
-    qdot, alpha, note = scale_into_bounds(np.array([1.0, -2.0]), np.array([0.5, -1.0]),
-                                          np.array([2.0, 1.0]))
+    qdot, alpha, note = scale_into_bounds(
+        np.array([1.0, -2.0]), np.array([0.5, -1.0]), np.array([2.0, 1.0])
+    )
     np.testing.assert_array_equal(qdot, [1.0, -1.0])
     assert alpha == 0.0 and "clipped" in note
     qdot, alpha, _ = scale_into_bounds(np.array([1.0, -4.0]), None, np.array([2.0, 2.0]))

@@ -58,8 +58,16 @@ def test_slack_bounds_and_rows_leave_the_command_bit_identical(method):
     wide = np.full(4, 50.0)
     G = J3[:1]
     loose = SafetyProblem(
-        J, v, J3, up3, (0, 1), [0.05, -0.02], qdot_lower=-wide, qdot_upper=wide,
-        normal_rows=G, normal_lower=[(G @ reference.qdot)[0] - 1.0],
+        J,
+        v,
+        J3,
+        up3,
+        (0, 1),
+        [0.05, -0.02],
+        qdot_lower=-wide,
+        qdot_upper=wide,
+        normal_rows=G,
+        normal_lower=[(G @ reference.qdot)[0] - 1.0],
     )
     result = make_solver(method).solve(loose)
     assert result.status == "solved" and result.relaxed_level == ""
@@ -82,9 +90,7 @@ def distal_limit_problem():
         upper[3] = 0.0
     else:
         lower[3] = 0.0
-    problem = SafetyProblem(
-        J, v, J4, up4, (0, 1), [0.1, 0.05], qdot_lower=lower, qdot_upper=upper
-    )
+    problem = SafetyProblem(J, v, J4, up4, (0, 1), [0.1, 0.05], qdot_lower=lower, qdot_upper=upper)
     return problem, free
 
 
@@ -141,7 +147,11 @@ def test_a_rank_deficient_stack_is_never_reported_solved(method):
     rob, q, J, v = planar_case()
     rows = [rob.contact_jacobian(link, q=q) for link in (2, 3)]
     problem = SafetyProblem(
-        J, v, [r[0] for r in rows], [r[1] for r in rows], [(0, 1), (0, 1)],
+        J,
+        v,
+        [r[0] for r in rows],
+        [r[1] for r in rows],
+        [(0, 1), (0, 1)],
         [[0.1, 0.0], [-0.3, 0.2]],
     )
     result = make_solver(method).solve(problem)
@@ -159,8 +169,9 @@ def test_task_part_scaled_when_only_the_task_exceeds_the_bounds(method):
     plain = SafetyProblem(J, v, J2, up2, (0, 1), [0.02, 0.01])
     free = make_solver(method).solve(plain).qdot
     bound = 0.5 * np.abs(free).max() * np.ones(4)
-    problem = SafetyProblem(J, v, J2, up2, (0, 1), [0.02, 0.01], qdot_lower=-bound,
-                            qdot_upper=bound)
+    problem = SafetyProblem(
+        J, v, J2, up2, (0, 1), [0.02, 0.01], qdot_lower=-bound, qdot_upper=bound
+    )
     result = make_solver(method).solve(problem)
     assert result.status == "scaled" and result.relaxed_level == "task"
     assert 0.0 < result.task_scale < 1.0
@@ -181,8 +192,9 @@ def test_recovery_gives_way_to_non_penetration(method):
     lower[1] = 0.1
     G = G.copy()
     G[0, [0, 2, 3]] = 0.0  # only joint 2 moves the point: recovery and (b) conflict
-    problem = SafetyProblem(J, v, qdot_lower=lower, qdot_upper=upper, normal_rows=G,
-                            normal_lower=[0.0])
+    problem = SafetyProblem(
+        J, v, qdot_lower=lower, qdot_upper=upper, normal_rows=G, normal_lower=[0.0]
+    )
     result = make_solver(method).solve(problem)
     assert float((G @ result.qdot)[0]) >= -TOL
     assert result.relaxed_level == "recovery" and result.status == "recovery_relaxed"
@@ -195,8 +207,9 @@ def test_rows_the_box_excludes_give_way_by_least_violation(method):
     rob, q, J, v = planar_case()
     G = np.array([[1.0, 0.0, 0.0, 0.0]])
     bound = np.full(4, 0.5)
-    problem = SafetyProblem(J, v, qdot_lower=-bound, qdot_upper=bound, normal_rows=G,
-                            normal_lower=[0.8])  # asks q̇_1 ≥ 0.8, the box allows 0.5
+    problem = SafetyProblem(
+        J, v, qdot_lower=-bound, qdot_upper=bound, normal_rows=G, normal_lower=[0.8]
+    )  # asks q̇_1 ≥ 0.8, the box allows 0.5
     result = make_solver(method).solve(problem)
     assert result.status == "non_penetration_relaxed"
     assert result.normal_violation == pytest.approx(0.3, abs=1e-6)
@@ -219,8 +232,14 @@ def stalled_against_a_contact(method: str, adaptive: bool, ticks: int = 1500) ->
         error = target - rob.ee_position(q)[:2]
         J2, up2 = rob.contact_jacobian(2, q=q)
         problem = SafetyProblem(
-            J, 0.25 * error / np.linalg.norm(error), J2, up2, (0, 1), [0.0, 0.0],
-            qdot_lower=-rob.velocity_limit, qdot_upper=rob.velocity_limit,
+            J,
+            0.25 * error / np.linalg.norm(error),
+            J2,
+            up2,
+            (0, 1),
+            [0.0, 0.0],
+            qdot_lower=-rob.velocity_limit,
+            qdot_upper=rob.velocity_limit,
         )
         qdot = solver.solve(problem).qdot
         commands.append(qdot)

@@ -86,8 +86,10 @@ def test_scene_tree_holds_links_obstacle_target_trace_and_arrows(planar_log):
     trace = objects["/meshcat/wbc/ee_trace"]["object"]["object"]
     assert trace["type"] == "Line"
     for name in ("ee", "contact"):
-        kinds = {objects[f"/meshcat/wbc/forces/{name}/{part}/mesh"]["object"]["geometries"][0][
-            "type"] for part in ("shaft", "head")}
+        kinds = {
+            objects[f"/meshcat/wbc/forces/{name}/{part}/mesh"]["object"]["geometries"][0]["type"]
+            for part in ("shaft", "head")
+        }
         assert kinds == {"CylinderGeometry", "ConeGeometry"}
     assert scene.obstacles == 1 and scene.has_target
     # The animation comes last, on its own node, so replays load objects first.
@@ -194,8 +196,9 @@ def test_contact_point_estimated_on_link2_at_the_forearm(planar_log, tmp_path):
     p = contact_point(robot, log, k)
     np.testing.assert_allclose(p, planar_log.contact_point[k], atol=1e-9)
     ob = log.obstacle
-    axis_point = ob.a + np.clip((p - ob.a) @ (ob.b - ob.a) / np.sum((ob.b - ob.a) ** 2),
-                                 0, 1) * (ob.b - ob.a)
+    axis_point = ob.a + np.clip((p - ob.a) @ (ob.b - ob.a) / np.sum((ob.b - ob.a) ** 2), 0, 1) * (
+        ob.b - ob.a
+    )
     assert np.linalg.norm(p - axis_point) < FOREARM_RADIUS + LINK_RADIUS
 
 
@@ -303,8 +306,9 @@ def test_view_replays_a_collision_log_from_either_plant(plant, tmp_path):
 
     robot = load_robot("planar4")
     setup = collision.collision_setup(robot, plant=plant)
-    path = collision.simulate_run(robot, setup, "no_reaction", False, after_impact=0.05,
-                                  plant_kind=plant).save(tmp_path / "run.npz")
+    path = collision.simulate_run(
+        robot, setup, "no_reaction", False, after_impact=0.05, plant_kind=plant
+    ).save(tmp_path / "run.npz")
     log = load_replay(path)
     assert log.meta["plant"] == plant
     vis, window = recording_visualizer()

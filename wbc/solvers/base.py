@@ -47,10 +47,20 @@ class Roles:
     """
 
     __slots__ = (
-        "cost_rows", "cost_target", "constraint_rows", "constraint_target", "damping",
-        "lower", "upper", "ineq_rows", "ineq_lower", "extra_damping", "_rcond", "_split",
+        "cost_rows",
+        "cost_target",
+        "constraint_rows",
+        "constraint_target",
+        "damping",
+        "lower",
+        "upper",
+        "ineq_rows",
+        "ineq_lower",
+        "extra_damping",
+        "_rcond",
+        "_split",
         "_full_rank",
-    )  # fmt: skip
+    )
 
     def __init__(
         self,
@@ -252,14 +262,22 @@ class SafetySolver(ABC):
                 method, status, fallback = "kkt", "fallback", True
                 notes.append(f"{self.method} failed ({failure}); kkt closed form used")
                 qdot = self.fast_solve(
-                    roles.cost_rows, roles.cost_target, roles.constraint_rows,
-                    roles.constraint_target, eps,
-                )  # fmt: skip
+                    roles.cost_rows,
+                    roles.cost_target,
+                    roles.constraint_rows,
+                    roles.constraint_target,
+                    eps,
+                )
                 if qdot is None:
                     qdot = solve_constrained_lsq(
-                        roles.cost_rows, roles.cost_target, roles.constraint_rows,
-                        roles.constraint_target, eps, self.rcond, roles.split,
-                    )  # fmt: skip
+                        roles.cost_rows,
+                        roles.cost_target,
+                        roles.constraint_rows,
+                        roles.constraint_target,
+                        eps,
+                        self.rcond,
+                        roles.split,
+                    )
                 else:
                     roles.mark_full_rank()
             # A non-finite closed form is not repaired: it stops below (fault policy).
@@ -390,13 +408,22 @@ class SafetySolver(ABC):
         if alpha is not None and alpha > 0.0:
             # Clipped into the bounds: at the boundary α leaves rounding outside them.
             qdot = np.clip(x_hard + alpha * x_soft, levels.lower, levels.upper)
-            return qdot, alpha, "scaled", (
-                f"soft part scaled by {alpha:.6g} into the bounds and rows; hard part kept"
+            return (
+                qdot,
+                alpha,
+                "scaled",
+                (f"soft part scaled by {alpha:.6g} into the bounds and rows; hard part kept"),
             )
         lex = lexicographic_solve(
-            roles.cost_rows, roles.cost_target, roles.damping, roles.constraint_rows,
-            roles.constraint_target, levels, self.rcond, self.constraint_tol,
-        )  # fmt: skip
+            roles.cost_rows,
+            roles.cost_target,
+            roles.damping,
+            roles.constraint_rows,
+            roles.constraint_target,
+            levels,
+            self.rcond,
+            self.constraint_tol,
+        )
         note = "closed form and its scaled soft part miss the bounds/rows: lexicographic solve"
         return lex.qdot, 1.0, "lexicographic", "; ".join(m for m in (note, lex.message) if m)
 
@@ -405,8 +432,11 @@ class SafetySolver(ABC):
     ) -> tuple[np.ndarray, np.ndarray]:
         """The closed form's two linear parts: hard target alone, soft target alone."""
         A, b, C, d = (
-            roles.cost_rows, roles.cost_target, roles.constraint_rows, roles.constraint_target,
-        )  # fmt: skip
+            roles.cost_rows,
+            roles.cost_target,
+            roles.constraint_rows,
+            roles.constraint_target,
+        )
         hard_part = self._kkt(A, np.zeros_like(b), C, d, roles)
         return hard_part, self._kkt(A, b, C, np.zeros_like(d), roles)
 
@@ -438,10 +468,17 @@ class SafetySolver(ABC):
         else:
             hard, target, soft, soft_target = problem.J, problem.v_task, S, v_contact
         return Roles(
-            soft, soft_target, hard, target, problem.regularization,
-            problem.qdot_lower, problem.qdot_upper, self.rcond,
-            problem.normal_rows, problem.normal_lower,
-        )  # fmt: skip
+            soft,
+            soft_target,
+            hard,
+            target,
+            problem.regularization,
+            problem.qdot_lower,
+            problem.qdot_upper,
+            self.rcond,
+            problem.normal_rows,
+            problem.normal_lower,
+        )
 
     def _attempt(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         if not self.is_qp:

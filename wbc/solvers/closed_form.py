@@ -27,7 +27,10 @@ class KKTSolver(SafetySolver):
 
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         qdot = self.fast_solve(
-            roles.cost_rows, roles.cost_target, roles.constraint_rows, roles.constraint_target,
+            roles.cost_rows,
+            roles.cost_target,
+            roles.constraint_rows,
+            roles.constraint_target,
             roles.damping,
         )
         if qdot is not None:  # well conditioned: C has full row rank, same minimiser
@@ -70,9 +73,13 @@ class PaperSolver(SafetySolver):
             problem.J, zero_task, problem.contacts, S, v_contact, problem.regularization
         )
         task_only = SafetyProblem.trusted(
-            problem.J, problem.v_task, problem.contacts, S, np.zeros_like(v_contact),
+            problem.J,
+            problem.v_task,
+            problem.contacts,
+            S,
+            np.zeros_like(v_contact),
             problem.regularization,
-        )  # fmt: skip
+        )
         extra = roles.extra_damping
         contact_part, task_part = self._paper(contact_only, extra), self._paper(task_only, extra)
         if self.priority == "safety":

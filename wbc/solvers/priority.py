@@ -174,9 +174,16 @@ def lexicographic_solve(
     H = N.T @ (A.T @ A + damping * np.eye(n)) @ N
     g = N.T @ (A.T @ (A @ x2 - b) + damping * x2)
     z = _qp(
-        H + 1e-12 * np.eye(N.shape[1]), g, None, None, levels.G @ N, h - levels.G @ x2,
-        lower - x2, upper - x2, rows=N,
-    )  # fmt: skip
+        H + 1e-12 * np.eye(N.shape[1]),
+        g,
+        None,
+        None,
+        levels.G @ N,
+        h - levels.G @ x2,
+        lower - x2,
+        upper - x2,
+        rows=N,
+    )
     if z is None:
         notes.append("task level QP failed: the contact level's solution kept")
     x = x2 if z is None else x2 + N @ z
@@ -223,8 +230,16 @@ def _relaxed_recovery(
     recovering = target != 0.0
     # min ½‖x_R − target_R‖² over (a) and (b): the closest reachable recovery.
     weight = recovering.astype(float) + 1e-12
-    x = _qp(np.diag(weight), -(weight * target) * recovering, None, None, levels.G, h,
-            levels.box_lower, levels.box_upper)  # fmt: skip
+    x = _qp(
+        np.diag(weight),
+        -(weight * target) * recovering,
+        None,
+        None,
+        levels.G,
+        h,
+        levels.box_lower,
+        levels.box_upper,
+    )
     if x is None:
         notes.append("recovery level QP failed: recovery dropped")
         return levels.box_lower, levels.box_upper
@@ -263,9 +278,14 @@ def _qp(
         setattr(qp.settings, name, value)
     has_in = C_in.shape[0] > 0
     qp.init(
-        H, g, A_eq if n_eq else None, b_eq if n_eq else None,
-        C_in if has_in else None, lo if has_in else None, hi if has_in else None,
-    )  # fmt: skip
+        H,
+        g,
+        A_eq if n_eq else None,
+        b_eq if n_eq else None,
+        C_in if has_in else None,
+        lo if has_in else None,
+        hi if has_in else None,
+    )
     qp.solve()
     if qp.results.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
         return None
