@@ -22,6 +22,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m ruff check wbc tests benchmarks examples
+	$(PY) -m ruff format --check wbc tests benchmarks examples
 	$(PY) -m pytest
 
 # Static types of admittance/, solvers/, controller/ (config in pyproject.toml [tool.mypy]).

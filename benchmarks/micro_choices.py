@@ -26,9 +26,15 @@ def main() -> None:
     rows = []
     for shape in ((3, 44), (6, 44)):
         A = rng.standard_normal(shape)
-        rows.append((f"SVD of a {shape[0]} × {shape[1]} matrix", "LAPACK dgesdd",
-                     best_us(lambda A=A: dgesdd(A, compute_uv=1, full_matrices=0)),
-                     "np.linalg.svd", best_us(lambda A=A: np.linalg.svd(A, full_matrices=False))))
+        rows.append(
+            (
+                f"SVD of a {shape[0]} × {shape[1]} matrix",
+                "LAPACK dgesdd",
+                best_us(lambda A=A: dgesdd(A, compute_uv=1, full_matrices=0)),
+                "np.linalg.svd",
+                best_us(lambda A=A: np.linalg.svd(A, full_matrices=False)),
+            )
+        )
     n, upstream = 7, np.arange(4)
 
     def mask() -> np.ndarray:
@@ -36,23 +42,43 @@ def main() -> None:
         down[upstream] = False
         return down
 
-    rows.append(("downstream joints (n = 7)", "boolean mask", best_us(mask),
-                 "np.setdiff1d", best_us(lambda: np.setdiff1d(np.arange(n), upstream))))
+    rows.append(
+        (
+            "downstream joints (n = 7)",
+            "boolean mask",
+            best_us(mask),
+            "np.setdiff1d",
+            best_us(lambda: np.setdiff1d(np.arange(n), upstream)),
+        )
+    )
     J, Jstar = rng.standard_normal((6, 7)), rng.standard_normal((6, 7))
     Jstar[:, 4:] = 0.0
     v, vc = rng.standard_normal(6), rng.standard_normal(3)
     checked = SafetyProblem(J, v, Jstar, 4, (0, 1, 2), vc)
     S, rhs = checked.contact_matrix()
-    rows.append(("SafetyProblem, Panda, one contact", "SafetyProblem.trusted",
-                 best_us(lambda: SafetyProblem.trusted(J, v, checked.contacts, S, rhs, 1e-9)),
-                 "validating constructor",
-                 best_us(lambda: SafetyProblem(J, v, Jstar, 4, (0, 1, 2), vc), number=500)))
-    rows.append(("rank of the 3 × 7 contact rows", "SVD split (split_constraint)",
-                 best_us(lambda: split_constraint(S)), "", float("nan")))
+    rows.append(
+        (
+            "SafetyProblem, Panda, one contact",
+            "SafetyProblem.trusted",
+            best_us(lambda: SafetyProblem.trusted(J, v, checked.contacts, S, rhs, 1e-9)),
+            "validating constructor",
+            best_us(lambda: SafetyProblem(J, v, Jstar, 4, (0, 1, 2), vc), number=500),
+        )
+    )
+    rows.append(
+        (
+            "rank of the 3 × 7 contact rows",
+            "SVD split (split_constraint)",
+            best_us(lambda: split_constraint(S)),
+            "",
+            float("nan"),
+        )
+    )
     a = pin.SE3.Random()
     b = a.copy()
-    rows.append(("an unchanged SE3 goal", "SE3 == snapshot", best_us(lambda: a == b),
-                 "", float("nan")))
+    rows.append(
+        ("an unchanged SE3 goal", "SE3 == snapshot", best_us(lambda: a == b), "", float("nan"))
+    )
     print("| what | form used | µs | alternative | µs |")
     print("|---|---|---|---|---|")
     for what, used, t_used, alt, t_alt in rows:

@@ -12,8 +12,11 @@ from wbc.cli import main
 if __name__ == "__main__":
     here = Path(__file__).resolve().parent
     outputs = [
-        "--json", str(here / "results.json"),
-        "--markdown", str(here / "results.md"),
-        "--plot", str(here / "results.png"),
-    ]  # fmt: skip
+        "--json",
+        str(here / "results.json"),
+        "--markdown",
+        str(here / "results.md"),
+        "--plot",
+        str(here / "results.png"),
+    ]
     sys.exit(main(["bench", *outputs, *sys.argv[1:]]))

@@ -23,20 +23,25 @@ def main() -> None:
     J_star, upstream = robot.contact_jacobian(2)  # equivalent point of link 2
     v_task = np.array([2.5, 0.0])
     v_contact = np.array([-0.3, -0.1])  # contact admittance velocity: backing off the forearm
-    problem = wbc.SafetyProblem(J, v_task, J_star, upstream, (0, 1), v_contact,
-                                regularization=1e-12)
+    problem = wbc.SafetyProblem(
+        J, v_task, J_star, upstream, (0, 1), v_contact, regularization=1e-12
+    )
     print(f"planar4 at q = {q}, contact at {robot.equivalent_point(2)[:2]} (tip of link 2)")
     print(f"methods: {METHODS}")
-    print(f"{'method':20s} {'qdot [rad/s]':42s} {'contact res':>11s} {'EE res':>9s} "
-          f"{'time [us]':>9s}  status")
+    print(
+        f"{'method':20s} {'qdot [rad/s]':42s} {'contact res':>11s} {'EE res':>9s} "
+        f"{'time [us]':>9s}  status"
+    )
     methods = ["paper", "kkt", "osqp", "proxsuite", *(f"qpsolvers:{b}" for b in BACKENDS)]
     for method in methods:
         solver = wbc.make_solver(method)
         solver.solve(problem)  # first call sets a live QP solver up; time the next one
         result = solver.solve(problem)
-        print(f"{method:20s} {np.array2string(result.qdot, precision=5):42s} "
-              f"{result.contact_residual:11.2e} {result.task_residual:9.2e} "
-              f"{result.solve_time * 1e6:9.1f}  {result.status}")
+        print(
+            f"{method:20s} {np.array2string(result.qdot, precision=5):42s} "
+            f"{result.contact_residual:11.2e} {result.task_residual:9.2e} "
+            f"{result.solve_time * 1e6:9.1f}  {result.status}"
+        )
 
 
 if __name__ == "__main__":

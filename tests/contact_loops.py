@@ -51,13 +51,25 @@ def forearm(
     """
     c = np.asarray(centre, dtype=float)
     capsule = Capsule(c - [0, 0, half], c + [0, 0, half], radius)
-    return Obstacle("forearm", capsule, HuntCrossley(stiffness, 1.5, 0.4), mass=2.0,
-                    hold_stiffness=20.0, hold_damping=8.0)
+    return Obstacle(
+        "forearm",
+        capsule,
+        HuntCrossley(stiffness, 1.5, 0.4),
+        mass=2.0,
+        hold_stiffness=20.0,
+        hold_damping=8.0,
+    )
 
 
 def place_in_path(
-    robot: wbc.Robot, q0: np.ndarray, task: np.ndarray, link: int, ticks: int,
-    along: float = 1.0, gap: float = 0.08, method: str = "kkt",
+    robot: wbc.Robot,
+    q0: np.ndarray,
+    task: np.ndarray,
+    link: int,
+    ticks: int,
+    along: float = 1.0,
+    gap: float = 0.08,
+    method: str = "kkt",
 ) -> np.ndarray:
     """Centre of an obstacle that a point of ``link`` meets after about ``ticks`` ticks.
 
@@ -72,8 +84,11 @@ def place_in_path(
     robot.update(plant.q)
     start = robot.data.oMi[link].translation
     point = start + along * (robot.equivalent_point(link) - start)
-    J = robot.contact_jacobian(link, point, q=plant.q)[0][:3] if robot.kind == "spatial" \
+    J = (
+        robot.contact_jacobian(link, point, q=plant.q)[0][:3]
+        if robot.kind == "spatial"
         else np.vstack([robot.contact_jacobian(link, point, q=plant.q)[0][:2], np.zeros(4)])
+    )
     v = J @ plant.qdot
     return point + gap * v / np.linalg.norm(v)
 
@@ -104,12 +119,16 @@ def run_contact_loop(
     """
     import dataclasses
 
-    config = dataclasses.replace(config, contact_safety=dataclasses.replace(
-        config.contact_safety, enforce_rows=True))
+    config = dataclasses.replace(
+        config, contact_safety=dataclasses.replace(config.contact_safety, enforce_rows=True)
+    )
     task_of = (lambda k: task) if not callable(task) else task
     if qdot0 is None:
-        qdot0 = np.zeros(robot.nv) if task_of(0) is None else _initial(
-            robot, q0, task_of(0), config.method)
+        qdot0 = (
+            np.zeros(robot.nv)
+            if task_of(0) is None
+            else _initial(robot, q0, task_of(0), config.method)
+        )
     plant = Plant(robot, q0, qdot0, obstacles=obstacles)
     sensor = ForceSensor(robot.nv, T, SensorConfig())
     ctrl = wbc.UnifiedController(robot, config)
@@ -118,9 +137,15 @@ def run_contact_loop(
     for k in range(ticks):
         contacts = sensor.contacts(last, use_point=use_point)
         qdot = plant.qdot if measure is None else measure(k, plant.qdot.copy())
-        cmd = ctrl.step(plant.q, qdot, ee_force=None if ee_force is None else ee_force(k),
-                        contacts=contacts, mode=mode, target=target,
-                        task_velocity=task_of(k))
+        cmd = ctrl.step(
+            plant.q,
+            qdot,
+            ee_force=None if ee_force is None else ee_force(k),
+            contacts=contacts,
+            mode=mode,
+            target=target,
+            task_velocity=task_of(k),
+        )
         rec.commands.append(cmd)
         robot.update(plant.q)
         for lf in last:

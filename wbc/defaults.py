@@ -1,7 +1,7 @@
 """Defaults that more than one layer needs, defined once and imported by every user.
 
 This module imports nothing, so that the estimation, the simulation and the controller can all
-depend on it without depending on each other (``tests/test_layers.py``).
+depend on it without depending on each other (``tests/unit/test_layers.py``).
 """
 
 #: The control period ``T_s`` (s) unless told otherwise: the controller's, the scenarios'

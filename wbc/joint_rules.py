@@ -35,8 +35,11 @@ def check_model_limits(model: pin.Model, name: str) -> None:
     if model.nv == 0:
         raise ValueError(f"robot {name!r} has no movable joints: nothing to control")
     speed = np.asarray(model.velocityLimit, dtype=float)
-    negative = [model.names[j] for j in range(1, model.njoints)
-                if np.any(speed[model.joints[j].idx_v:][: model.joints[j].nv] < 0.0)]
+    negative = [
+        model.names[j]
+        for j in range(1, model.njoints)
+        if np.any(speed[model.joints[j].idx_v :][: model.joints[j].nv] < 0.0)
+    ]
     if negative:
         raise ValueError(f"robot {name!r}: joint(s) {negative} have a negative velocity limit")
     lower = np.asarray(model.lowerPositionLimit, dtype=float)
@@ -62,9 +65,7 @@ def mimic_followers(urdf_path: Path | str | None) -> tuple[str, ...]:
         root = ET.parse(str(urdf_path)).getroot()
     except (OSError, ET.ParseError):
         return ()
-    return tuple(
-        str(j.get("name")) for j in root.iter("joint") if j.find("mimic") is not None
-    )
+    return tuple(str(j.get("name")) for j in root.iter("joint") if j.find("mimic") is not None)
 
 
 def held_joints(

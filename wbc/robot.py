@@ -239,9 +239,7 @@ class Robot:
         """EE Jacobian ``J`` (m × n) on the operational axes, ``LOCAL_WORLD_ALIGNED``."""
         if q is not None:
             self.update(self.check_q(q))
-        J6 = pin.getFrameJacobian(
-            self.model, self.data, self._ee_frame_id, pin.LOCAL_WORLD_ALIGNED
-        )
+        J6 = pin.getFrameJacobian(self.model, self.data, self._ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
         return J6 if self._axes.size == 6 else J6[self._axes]
 
     def equivalent_point(self, link: int | str, q: np.ndarray | None = None) -> np.ndarray:

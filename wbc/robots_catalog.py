@@ -106,8 +106,11 @@ def resolve_robot_spec(name_or_path: str | Path) -> RobotSpec:
         # NAME/urdf/robot.urdf layout that is two levels up; try the URDF's folder and four
         # parents (the Panda by path found no meshes when only the URDF's folder was given).
         parents = (path.parent, *list(path.parents)[1:5])
-        return RobotSpec(name=path.stem, urdf_path=path,
-                         package_dirs=tuple(dict.fromkeys(str(p) for p in parents)))
+        return RobotSpec(
+            name=path.stem,
+            urdf_path=path,
+            package_dirs=tuple(dict.fromkeys(str(p) for p in parents)),
+        )
     raise RobotModelError(
         f"unknown robot {key!r}: use one of {list(ROBOTS)} or a path to a URDF file"
     )

@@ -131,8 +131,13 @@ class HumanStiffnessEstimator:
 
     def snapshot(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
         """The state, for :meth:`restore` (a rejected tick is undone)."""
-        return (self.estimate.copy(), self._P.copy(), self._prev_p.copy(), self._prev_f.copy(),
-                self._primed)
+        return (
+            self.estimate.copy(),
+            self._P.copy(),
+            self._prev_p.copy(),
+            self._prev_f.copy(),
+            self._primed,
+        )
 
     def restore(self, saved: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]) -> None:
         self.estimate[:], self._P[:], self._prev_p[:], self._prev_f[:], self._primed = saved

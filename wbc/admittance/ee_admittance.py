@@ -147,19 +147,26 @@ class EEAdmittance:
         # One frontier table per distinct b_h/m (axes sharing it share the table).
         b_h = p.human_damping / p.mass
         self._tables = [
-            (np.flatnonzero(np.isclose(b_h, b)),
-             StabilityDampingTable.build((lo, hi), p.period, p.robot_lag, p.delay_samples, b))
+            (
+                np.flatnonzero(np.isclose(b_h, b)),
+                StabilityDampingTable.build((lo, hi), p.period, p.robot_lag, p.delay_samples, b),
+            )
             for b in np.unique(b_h)
-        ]  # fmt: skip
+        ]
         self._rate = ForceRateFilter(m, p.period, p.force_rate_time_constant)
         self._human = HumanStiffnessEstimator(
-            m, p.stiffness_min, p.stiffness_max, p.stiffness_initial, p.stiffness_forgetting,
+            m,
+            p.stiffness_min,
+            p.stiffness_max,
+            p.stiffness_initial,
+            p.stiffness_forgetting,
             max_rise=p.stiffness_max_rise,
         )
         self._stiffness = VariableStiffness(p.mass, p.zeta, p.groups)
         # No tank without the switch either: stability=False is the bare C_vi, for studies.
         self._tank = (
-            None if p.tank_capacity is None or not p.stability
+            None
+            if p.tank_capacity is None or not p.stability
             else EnergyTank(m, p.tank_capacity, p.tank_refill, p.period)
         )
         # The tank's last resort: the stability damping of the stiffest environment in range.
@@ -238,6 +245,7 @@ class EEAdmittance:
         if widening.any():
             self._velocity = np.where(widening, before, self._velocity)
         return self._velocity
+
     def hold_velocity(self, velocity: np.ndarray) -> None:
         """A later stage slowed the task (power-and-force limiting): keep what was commanded.
 
@@ -249,8 +257,13 @@ class EEAdmittance:
     def snapshot(self) -> tuple[object, ...]:
         """Everything :meth:`step` changes, to undo a rejected tick (:meth:`restore`)."""
         tank = None if self._tank is None else self._tank.snapshot()
-        return (self._velocity, self._rate.snapshot(), self._human.snapshot(), tank,
-                self._previous_damping)
+        return (
+            self._velocity,
+            self._rate.snapshot(),
+            self._human.snapshot(),
+            tank,
+            self._previous_damping,
+        )
 
     def undo(self) -> None:
         """Undo the last :meth:`step` (a later stage of the same tick was rejected)."""
@@ -291,9 +304,11 @@ class EEAdmittance:
             self.restore(saved)
             message = f"EE admittance tick rejected and rolled back: {err}"
             raise NonFiniteStateError(message) from err
-        if not (math.isfinite(float(out.velocity @ out.velocity))
-                and math.isfinite(float(out.human_stiffness.sum()))
-                and math.isfinite(float(self._rate.rate @ self._rate.rate))):  # fmt: skip
+        if not (
+            math.isfinite(float(out.velocity @ out.velocity))
+            and math.isfinite(float(out.human_stiffness.sum()))
+            and math.isfinite(float(self._rate.rate @ self._rate.rate))
+        ):
             self.restore(saved)
             raise NonFiniteStateError(
                 "EE admittance tick rejected and rolled back: its state would become "
@@ -312,9 +327,14 @@ class EEAdmittance:
         rate = self._rate.update(force)
         human = self._human.update(displacement, force)
         c_vi = intention_damping(
-            p.nominal_damping, p.intention_gain, self._velocity, rate,
-            p.min_damping, p.max_damping, out=self._c_vi,
-        )  # fmt: skip
+            p.nominal_damping,
+            p.intention_gain,
+            self._velocity,
+            rate,
+            p.min_damping,
+            p.max_damping,
+            out=self._c_vi,
+        )
         critical, stable = self._critical(human)
         if error is not None:
             stiffness = self._stiffness(error)
@@ -355,18 +375,31 @@ class EEAdmittance:
         if task is not None:
             velocity = task.copy()
         else:
-            velocity = np.array(spring_step(
-                self._mass_list, damping, stiffness, p.period, error_list,
-                self._velocity.tolist(), force.tolist(), p.euler,
-            ))  # fmt: skip
+            velocity = np.array(
+                spring_step(
+                    self._mass_list,
+                    damping,
+                    stiffness,
+                    p.period,
+                    error_list,
+                    self._velocity.tolist(),
+                    force.tolist(),
+                    p.euler,
+                )
+            )
         self._velocity = velocity
         return EEAdmittanceOutput(
-            velocity=velocity, delta=delta, damping=np.array(damping),
-            intention_damping=c_vi.copy(), reference_damping=c_ref,
-            critical_damping=critical.copy(), stability_damping=stable.copy(),
-            stiffness=np.array(stiffness), human_stiffness=human.copy(),
+            velocity=velocity,
+            delta=delta,
+            damping=np.array(damping),
+            intention_damping=c_vi.copy(),
+            reference_damping=c_ref,
+            critical_damping=critical.copy(),
+            stability_damping=stable.copy(),
+            stiffness=np.array(stiffness),
+            human_stiffness=human.copy(),
             tank_energy=tank_energy,
-        )  # fmt: skip
+        )
 
     def _critical(self, human: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``C_c`` and ``C_s`` per axis; recomputed only when the ``k_h`` estimate moved."""

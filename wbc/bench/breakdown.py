@@ -53,9 +53,15 @@ def part_variants(
         p = problems[k]
         c = p.contacts[0]
         return SafetyProblem(
-            p.J, p.v_task, c.J_contact, c.upstream, axes, c.v_contact,
-            qdot_lower=p.qdot_lower, qdot_upper=p.qdot_upper,
-        )  # fmt: skip
+            p.J,
+            p.v_task,
+            c.J_contact,
+            c.upstream,
+            axes,
+            c.v_contact,
+            qdot_lower=p.qdot_lower,
+            qdot_upper=p.qdot_upper,
+        )
 
     stacked = [p.contact_matrix() for p in problems]
 

@@ -106,8 +106,15 @@ def pink_variant(
         configuration.update(q[k])
         velocity_task.step = v_task[k] * dt
         constraint.step = v_contact[k] * dt
-        return solve_ik(configuration, [velocity_task], dt, solver=solver, limits=[],
-                        damping=DEFAULT_REGULARIZATION, constraints=constraints)
+        return solve_ik(
+            configuration,
+            [velocity_task],
+            dt,
+            solver=solver,
+            limits=[],
+            damping=DEFAULT_REGULARIZATION,
+            constraints=constraints,
+        )
 
     def tick(k: int) -> np.ndarray:
         configuration.update(q[k])

@@ -111,10 +111,13 @@ def markdown(results: dict[str, Any]) -> str:
     """The whole report: header, the summary table, one detail table per robot."""
     lines = header(results)
     lines += ["", "Median µs per tick [p99]:", ""] + summary_table(results)
-    lines += ["", "`pink:<solver>`: a simpler job (unconstrained IK velocity, no contact "
-              "constraint); `pink+contact:<solver>`: like for like with the solve (the same "
-              "task, ε and contact constraint as a hard equality, pink `constraints=[...]`; no "
-              "admittance, no joint bounds)."]
+    lines += [
+        "",
+        "`pink:<solver>`: a simpler job (unconstrained IK velocity, no contact "
+        "constraint); `pink+contact:<solver>`: like for like with the solve (the same "
+        "task, ε and contact constraint as a hard equality, pink `constraints=[...]`; no "
+        "admittance, no joint bounds).",
+    ]
     for name, robot in results["robots"].items():
         lines += [""] + detail_table(name, robot)
     return "\n".join(lines) + "\n"
@@ -163,8 +166,10 @@ def short_summary(results: dict[str, Any]) -> str:
     """The terminal default: median µs per tick of each row, one line per robot and group."""
     machine = results["machine"]
     load = machine.get("load_average")
-    lines = [f"median µs per tick on {machine['cpu']}, {machine['cores']} cores"
-             + ("" if load is None else f" (1-min load {load[0]:.2f} at start)")]
+    lines = [
+        f"median µs per tick on {machine['cpu']}, {machine['cores']} cores"
+        + ("" if load is None else f" (1-min load {load[0]:.2f} at start)")
+    ]
     for name, robot in results["robots"].items():
         lines.append(f"{name} ({robot['dof']} DOF):")
         for group, label in GROUPS:

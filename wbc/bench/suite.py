@@ -82,8 +82,9 @@ def bench_robot(
         for contact in (False, True):
             for solver in PINK_SOLVERS:
                 store = np.full((trajectory.ticks, robot.nv), np.nan)
-                variant = pink_variant(robot, trajectory, solver, observe=_store_into(store),
-                                       contact=contact)
+                variant = pink_variant(
+                    robot, trajectory, solver, observe=_store_into(store), contact=contact
+                )
                 variants.append(variant)
                 peer_recorders[variant.name] = store
     part_names: list[str] = []

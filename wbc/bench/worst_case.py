@@ -72,8 +72,9 @@ def adversarial_ticks(robot: Robot, ticks: int) -> list[tuple[np.ndarray, list[C
 
 def measure(robot: Robot, method: str, ticks: int = 40) -> WorstCase:
     # The pushes are beyond the sensor-plausibility limit on purpose: trust them here.
-    controller = UnifiedController(robot, ControllerConfig(
-        method=method, contact_safety=ContactSafetyConfig(force_limit=1e9)))
+    controller = UnifiedController(
+        robot, ControllerConfig(method=method, contact_safety=ContactSafetyConfig(force_limit=1e9))
+    )
     q, qdot = home(robot), np.zeros(robot.nv)
     times, fallbacks = [], 0
     for force, contacts in adversarial_ticks(robot, ticks):
@@ -82,8 +83,16 @@ def measure(robot: Robot, method: str, ticks: int = 40) -> WorstCase:
         times.append(perf_counter() - start)
         fallbacks += int(command.solve.fallback)
     t = np.array(times)
-    return WorstCase(robot.name, robot.nv, method, ticks, float(t.max()),
-                     float(np.percentile(t, 99)), float(np.median(t)), fallbacks)
+    return WorstCase(
+        robot.name,
+        robot.nv,
+        method,
+        ticks,
+        float(t.max()),
+        float(np.percentile(t, 99)),
+        float(np.median(t)),
+        fallbacks,
+    )
 
 
 def run(

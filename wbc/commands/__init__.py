@@ -47,8 +47,9 @@ def check_output_dir(path: str | Path, what: str = "output folder") -> Path:
     return path
 
 
-def check_output_file(path: str | Path, what: str = "output file",
-                      suffixes: tuple[str, ...] = ()) -> Path:
+def check_output_file(
+    path: str | Path, what: str = "output file", suffixes: tuple[str, ...] = ()
+) -> Path:
     """Check that ``path`` can be written as a file (its folder may not exist yet)."""
     path = Path(path)
     if suffixes and path.suffix.lower() not in suffixes:

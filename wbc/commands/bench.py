@@ -27,25 +27,40 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--quick", action="store_true", help="short schedule (seconds)")
-    parser.add_argument("--robots", nargs="+", default=list(ROBOTS), metavar="ROBOT",
-                        choices=ROBOTS, help=f"robots to time (from: {', '.join(ROBOTS)})")
-    parser.add_argument("--methods", nargs="+", default=list(METHODS), metavar="METHOD",
-                        choices=METHODS,
-                        help=f"methods to time; kkt is always included, as every row's "
-                             f"reference (from: {', '.join(METHODS)})")
+    parser.add_argument(
+        "--robots",
+        nargs="+",
+        default=list(ROBOTS),
+        metavar="ROBOT",
+        choices=ROBOTS,
+        help=f"robots to time (from: {', '.join(ROBOTS)})",
+    )
+    parser.add_argument(
+        "--methods",
+        nargs="+",
+        default=list(METHODS),
+        metavar="METHOD",
+        choices=METHODS,
+        help=f"methods to time; kkt is always included, as every row's "
+        f"reference (from: {', '.join(METHODS)})",
+    )
     parser.add_argument("--ticks", type=int, help="ticks per round (overrides the schedule)")
     parser.add_argument("--rounds", type=int, help="timed rounds (overrides the schedule)")
     parser.add_argument("--no-solve", action="store_true", help="skip the solve-alone rows")
     parser.add_argument("--no-controller", action="store_true", help="skip the tick rows")
     parser.add_argument("--no-peer", action="store_true", help="skip the pink rows")
     parser.add_argument("--no-parts", action="store_true", help="skip the tick breakdown rows")
-    parser.add_argument("--full", action="store_true",
-                        help="print the whole markdown report instead of the short summary")
+    parser.add_argument(
+        "--full",
+        action="store_true",
+        help="print the whole markdown report instead of the short summary",
+    )
     parser.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     parser.add_argument("--markdown", metavar="OUT.md", help="write the markdown report")
     parser.add_argument("--plot", metavar="OUT.png", help="write the µs-vs-DOF plot")
     parser.add_argument(
-        "--worst-case", action="store_true",
+        "--worst-case",
+        action="store_true",
         help="only the worst-case tick on adversarial infeasible ticks (every robot and method)",
     )
     parser.set_defaults(func=run)
@@ -57,7 +72,9 @@ def run(args: argparse.Namespace) -> int:
 
         methods = [m for m in args.methods if m in worst_case.METHODS] or worst_case.METHODS
         rows = worst_case.run(
-            args.robots, methods, ticks=args.ticks or 40,
+            args.robots,
+            methods,
+            ticks=args.ticks or 40,
             progress=lambda line: print(line, file=sys.stderr, flush=True),
         )
         text = worst_case.markdown(rows)
@@ -95,8 +112,10 @@ def run(args: argparse.Namespace) -> int:
     def progress(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
-    progress(f"wbc bench: {len(robots)} robot(s) × {len(methods)} method(s), "
-             f"{config.rounds} rounds × {config.ticks} ticks")
+    progress(
+        f"wbc bench: {len(robots)} robot(s) × {len(methods)} method(s), "
+        f"{config.rounds} rounds × {config.ticks} ticks"
+    )
     results = run_suite(
         robots=robots,
         config=config,

@@ -31,23 +31,44 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("scenario", choices=[*SCENARIOS, "all"], help="which experiment")
-    parser.add_argument("--robot", default="planar4",
-                        help="robot name: planar4, panda, ur5 or talos (default planar4)")
+    parser.add_argument(
+        "--robot",
+        default="planar4",
+        help="robot name: planar4, panda, ur5 or talos (default planar4)",
+    )
     parser.add_argument("--out", default="results", help="output folder (default results)")
-    parser.add_argument("--method", default=None,
-                        help="safety-priority solve: kkt, paper, osqp, proxsuite, "
-                             "qpsolvers:<backend> (default: the config file's, else kkt)")
-    parser.add_argument("--config", metavar="FILE", default=None,
-                        help="base controller configuration (.toml or .json)")
-    parser.add_argument("--plant", default="pinocchio", choices=list(PLANTS),
-                        help="simulator: pinocchio (ours) or mujoco (default pinocchio)")
-    parser.add_argument("--sensing", default="ideal", choices=["ideal", "observer"],
-                        help="contact sensing: ideal force sensor, or the momentum observer "
-                             "on the joint torques (collision only; default ideal)")
+    parser.add_argument(
+        "--method",
+        default=None,
+        help="safety-priority solve: kkt, paper, osqp, proxsuite, "
+        "qpsolvers:<backend> (default: the config file's, else kkt)",
+    )
+    parser.add_argument(
+        "--config",
+        metavar="FILE",
+        default=None,
+        help="base controller configuration (.toml or .json)",
+    )
+    parser.add_argument(
+        "--plant",
+        default="pinocchio",
+        choices=list(PLANTS),
+        help="simulator: pinocchio (ours) or mujoco (default pinocchio)",
+    )
+    parser.add_argument(
+        "--sensing",
+        default="ideal",
+        choices=["ideal", "observer"],
+        help="contact sensing: ideal force sensor, or the momentum observer "
+        "on the joint torques (collision only; default ideal)",
+    )
     parser.add_argument("--quick", action="store_true", help="shorter runs and coarser grids")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
-    parser.add_argument("--view", action="store_true",
-                        help="afterwards, replay the last run in a Meshcat viewer (Ctrl-C ends)")
+    parser.add_argument(
+        "--view",
+        action="store_true",
+        help="afterwards, replay the last run in a Meshcat viewer (Ctrl-C ends)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -91,14 +112,23 @@ def run(args: argparse.Namespace) -> int:
                 continue  # `all` with --sensing: only the collision scenario has sensing
             extra["sensing"] = sensing
         with base_config(config):
-            result = reproduce(out / name, robot_name=args.robot, method=method,
-                               quick=args.quick, progress=not args.no_progress,
-                               plant=args.plant, **extra)
+            result = reproduce(
+                out / name,
+                robot_name=args.robot,
+                method=method,
+                quick=args.quick,
+                progress=not args.no_progress,
+                plant=args.plant,
+                **extra,
+            )
             replaced = overridden()
         print(format_table(name, result.table, time.perf_counter() - start))
         if replaced:
-            print(f"{name}: the scenario sets {', '.join(replaced)} itself "
-                  f"(the config file's values of these were not used)", file=sys.stderr)
+            print(
+                f"{name}: the scenario sets {', '.join(replaced)} itself "
+                f"(the config file's values of these were not used)",
+                file=sys.stderr,
+            )
         print(f"wrote {len(result.files)} files to {out / name}\n")
     if args.view:
         from wbc.viz import view_run

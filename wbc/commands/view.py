@@ -36,8 +36,10 @@ def resolve_run(run: str, robot: str | None = None, method: str = "kkt") -> Path
 
     path = Path(run)
     if path.is_file() and path.suffix.lower() != ".npz":
-        raise ValueError(f"{path} is not a run log: wbc view reads the .npz logs of "
-                         "wbc reproduce (or a run folder, or a scenario name)")
+        raise ValueError(
+            f"{path} is not a run log: wbc view reads the .npz logs of "
+            "wbc reproduce (or a run folder, or a scenario name)"
+        )
     if path.exists():
         return find_log(path)
     if path.suffix == ".npz":
@@ -47,8 +49,7 @@ def resolve_run(run: str, robot: str | None = None, method: str = "kkt") -> Path
             f"{run!r} is neither a run log / run folder nor a scenario ({sorted(SCENARIOS)})"
         )
     out = Path(tempfile.mkdtemp(prefix=f"wbc-view-{run}-"))
-    get_scenario(run)(out, robot_name=robot or "planar4", method=method, quick=False,
-                      progress=True)
+    get_scenario(run)(out, robot_name=robot or "planar4", method=method, quick=False, progress=True)
     return find_log(out)
 
 

@@ -55,11 +55,15 @@ def _coerce(where: str, kind: str, value: Any) -> Any:
     """``value`` checked against the field's annotation ``kind`` and put in canonical form."""
     if kind == "PerAxis":
         if isinstance(value, (tuple, list, np.ndarray)):
-            items = np.asarray(value, dtype=object).reshape(-1) if isinstance(
-                value, np.ndarray) else value
+            items = (
+                np.asarray(value, dtype=object).reshape(-1)
+                if isinstance(value, np.ndarray)
+                else value
+            )
             if isinstance(value, np.ndarray) and value.ndim != 1:
-                raise ConfigError(f"{where} must be a number or a 1-D sequence, got shape "
-                                 f"{value.shape}")
+                raise ConfigError(
+                    f"{where} must be a number or a 1-D sequence, got shape {value.shape}"
+                )
             if len(items) == 0:
                 raise ConfigError(f"{where} must not be empty")
             return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(items))
@@ -106,15 +110,16 @@ def _pfl(where: str, value: Any) -> Any:
     if value is None or isinstance(value, PowerForceLimitingConfig):
         return value
     if not isinstance(value, dict):
-        raise ConfigError(f"{where} must be a PowerForceLimitingConfig, a dict or None, "
-                          f"got {type(value).__name__}")
+        raise ConfigError(
+            f"{where} must be a PowerForceLimitingConfig, a dict or None, "
+            f"got {type(value).__name__}"
+        )
     from wbc.safety.pfl_config import MonitoredPoint
 
     fields_ = dict(value)
     points = fields_.get("points", ())
     if isinstance(points, (list, tuple)):
-        fields_["points"] = tuple(MonitoredPoint(**p) if isinstance(p, dict) else p
-                                  for p in points)
+        fields_["points"] = tuple(MonitoredPoint(**p) if isinstance(p, dict) else p for p in points)
     try:
         return PowerForceLimitingConfig(**fields_)
     except TypeError as err:
@@ -159,13 +164,17 @@ class _DictIO:
             ValueError: not a dict, an unknown key, or a bad value (the message names it).
         """
         if not isinstance(data, dict):
-            raise ConfigError(f"{prefix.rstrip('.') or cls.__name__} must be a table (dict), "
-                             f"got {type(data).__name__}")
+            raise ConfigError(
+                f"{prefix.rstrip('.') or cls.__name__} must be a table (dict), "
+                f"got {type(data).__name__}"
+            )
         known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
         unknown = sorted(set(data) - known)
         if unknown:
-            raise ConfigError(f"unknown field {prefix}{unknown[0]} in {cls.__name__} "
-                             f"(known: {', '.join(sorted(known))})")
+            raise ConfigError(
+                f"unknown field {prefix}{unknown[0]} in {cls.__name__} "
+                f"(known: {', '.join(sorted(known))})"
+            )
         values = {}
         for f in fields(cls):  # type: ignore[arg-type]
             if f.name in data:
@@ -187,8 +196,9 @@ def _values(name: str, value: PerAxis) -> tuple[float, ...]:
         try:
             x = float(v)
         except (TypeError, ValueError) as exc:
-            raise ConfigError(f"{name} must be a number or a tuple of numbers, got {value!r}") \
-                from exc
+            raise ConfigError(
+                f"{name} must be a number or a tuple of numbers, got {value!r}"
+            ) from exc
         if not math.isfinite(x):
             raise ConfigError(f"{name} must be finite, got {value!r}")
         if abs(x) > CONFIG_LIMIT:
@@ -266,9 +276,7 @@ class CooperativeConfig(_DictIO):
         if self.stiffness_max_rise is not None:
             _positive("stiffness_max_rise", self.stiffness_max_rise)
             if not self.stiffness_max_rise > 1.0:
-                raise ValueError(
-                    f"stiffness_max_rise must be > 1, got {self.stiffness_max_rise!r}"
-                )
+                raise ValueError(f"stiffness_max_rise must be > 1, got {self.stiffness_max_rise!r}")
         if not 0.0 <= self.tank_refill < 1.0:
             raise ValueError(f"tank_refill must lie in [0, 1), got {self.tank_refill!r}")
         for name in ("nominal_damping", "min_damping", "max_damping", "intention_gain"):

@@ -94,8 +94,11 @@ def dumps_toml(data: dict[str, Any]) -> str:
     Floats are written with ``repr`` (shortest round-trip form), so reading back gives the
     same bits.
     """
-    top = [f"{key} = {_value(key, v)}" for key, v in data.items()
-           if v is not None and not isinstance(v, dict)]
+    top = [
+        f"{key} = {_value(key, v)}"
+        for key, v in data.items()
+        if v is not None and not isinstance(v, dict)
+    ]
     lines = top
     for key, table in data.items():
         if isinstance(table, dict):
@@ -104,8 +107,9 @@ def dumps_toml(data: dict[str, Any]) -> str:
                 if v is None:
                     continue
                 if isinstance(v, dict):
-                    raise ValueError(f"{key}.{name}: nested tables deeper than one level are "
-                                     "not supported")
+                    raise ValueError(
+                        f"{key}.{name}: nested tables deeper than one level are not supported"
+                    )
                 lines.append(f"{_key(name)} = {_value(f'{key}.{name}', v)}")
     return "\n".join(lines) + "\n"
 

@@ -49,8 +49,15 @@ class ContactMemory:
     """
 
     def __init__(
-        self, robot: Robot, contact_index: slice | list[int], k: int, speed: float,
-        time: float, distance: float, period: float, held: list[int] | None = None,
+        self,
+        robot: Robot,
+        contact_index: slice | list[int],
+        k: int,
+        speed: float,
+        time: float,
+        distance: float,
+        period: float,
+        held: list[int] | None = None,
     ) -> None:
         self._robot, self._index = robot, contact_index
         self._bound = speed / math.sqrt(k)
@@ -88,9 +95,9 @@ class ContactMemory:
             _Remembered(link, placement.actInv(world_point), np.array(world_point, dtype=float))
         )
 
-    def rows(self, busy: set[int] | frozenset[int] = frozenset()) -> tuple[
-        list[np.ndarray], list[float]
-    ]:
+    def rows(
+        self, busy: set[int] | frozenset[int] = frozenset()
+    ) -> tuple[list[np.ndarray], list[float]]:
         """This tick's rows and lower bounds; ages every point and forgets the expired.
 
         Points on ``busy`` links (in contact again) give no rows: that contact's own

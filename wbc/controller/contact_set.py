@@ -90,8 +90,13 @@ class ContactSet:
     """
 
     def __init__(
-        self, robot: Robot, config: ControllerConfig, contact_mass: np.ndarray,
-        contact_damping: np.ndarray, contact_index: slice | list[int], axes: np.ndarray,
+        self,
+        robot: Robot,
+        config: ControllerConfig,
+        contact_mass: np.ndarray,
+        contact_damping: np.ndarray,
+        contact_index: slice | list[int],
+        axes: np.ndarray,
         held: list[int] | None = None,
     ) -> None:
         self._robot, self._cfg = robot, config
@@ -104,8 +109,14 @@ class ContactSet:
         safety = config.contact_safety
         self._held = list(held or [])
         self._memory = ContactMemory(
-            robot, contact_index, k, safety.memory_speed, safety.memory_time,
-            safety.memory_distance, config.period, self._held,
+            robot,
+            contact_index,
+            k,
+            safety.memory_speed,
+            safety.memory_time,
+            safety.memory_distance,
+            config.period,
+            self._held,
         )
         self._no_rows, self._no_rhs = np.zeros((0, robot.nv)), np.zeros(0)
         self._active: list[_Active] = []
@@ -118,10 +129,19 @@ class ContactSet:
     def snapshot(self) -> object:
         """Everything :meth:`update` changes, to undo a rejected tick (:meth:`restore`)."""
         contacts = [
-            (a, a.admittance.velocity.copy(), a.admittance.quiet_time, a.admittance.ticks,
-             a.link, a.links, a.local_point, a.reported, a.normal)
+            (
+                a,
+                a.admittance.velocity.copy(),
+                a.admittance.quiet_time,
+                a.admittance.ticks,
+                a.link,
+                a.links,
+                a.local_point,
+                a.reported,
+                a.normal,
+            )
             for a in self._active
-        ]  # fmt: skip
+        ]
         return contacts, self._memory.snapshot()
 
     def restore(self, saved: object) -> None:
@@ -131,7 +151,11 @@ class ContactSet:
             a.admittance.velocity[:] = velocity
             a.admittance.quiet_time, a.admittance.ticks = quiet, ticks
             a.link, a.links, a.local_point, a.reported, a.normal = (
-                link, links, local, reported, normal
+                link,
+                links,
+                local,
+                reported,
+                normal,
             )
             self._active.append(a)
         self._memory.restore(memory)
@@ -203,12 +227,22 @@ class ContactSet:
                 if float(row @ row) > 0.0:
                     normals.append(row)
                     lower.append(bound)
-            states.append(ContactState(
-                active.link, point, self._axis_tuple, np.zeros(self._k) if f_c is None else f_c,
-                velocity.copy(), onset, active.admittance.ticks, active.links, n.copy(),
-            ))  # fmt: skip
-            contacts.append(ContactRows(J_star, self._upstream_of(active.link), self._axes,
-                                        velocity))
+            states.append(
+                ContactState(
+                    active.link,
+                    point,
+                    self._axis_tuple,
+                    np.zeros(self._k) if f_c is None else f_c,
+                    velocity.copy(),
+                    onset,
+                    active.admittance.ticks,
+                    active.links,
+                    n.copy(),
+                )
+            )
+            contacts.append(
+                ContactRows(J_star, self._upstream_of(active.link), self._axes, velocity)
+            )
             eq_rows.append(S)
         busy = {link for a in self._active for link in a.links}
         memory_rows, memory_lower = self._memory.rows(busy)
@@ -221,8 +255,14 @@ class ContactSet:
             rows, rhs = self._no_rows, self._no_rhs
         normal_rows = np.array(normals) if normals else self._no_rows
         return ContactTick(
-            tuple(states), tuple(contacts), rows, rhs, normal_rows,
-            np.array(lower, dtype=float), tuple(faults), len(self._memory),
+            tuple(states),
+            tuple(contacts),
+            rows,
+            rhs,
+            normal_rows,
+            np.array(lower, dtype=float),
+            tuple(faults),
+            len(self._memory),
         )
 
     # ------------------------------------------------------------------ helpers
@@ -241,8 +281,14 @@ class ContactSet:
     def _start(self, touch: Touch) -> _Active:
         rule = self._cfg.contact_release
         admittance = ContactAdmittance(
-            self._mass, self._damping, self._cfg.period, self._k, self._cfg.discretization,
-            rule.force_threshold, rule.hold_time, rule.release_speed,
+            self._mass,
+            self._damping,
+            self._cfg.period,
+            self._k,
+            self._cfg.discretization,
+            rule.force_threshold,
+            rule.hold_time,
+            rule.release_speed,
         )
         f_c = touch.force[self._index]
         return _Active(admittance, touch, f_c / math.sqrt(float(f_c @ f_c)))
@@ -257,8 +303,11 @@ class ContactSet:
         magnitude = math.sqrt(float(f_c @ f_c))
         if magnitude > self._cfg.contact_release.force_threshold:
             active.normal = f_c / magnitude
-        if (touch.point is None and active.local_point is None
-                and set(touch.links) <= set(active.links)):
+        if (
+            touch.point is None
+            and active.local_point is None
+            and set(touch.links) <= set(active.links)
+        ):
             return
         active.link, active.links = touch.link, touch.links
         data = self._robot.data

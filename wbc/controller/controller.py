@@ -55,17 +55,36 @@ MODES = ("cooperative", "autonomous")
 #: define the solver, the discretisation, the filters, the ``k_h`` estimator or the stability
 #: tables, whose state would not mean the same under new values: they need a new controller.
 LIVE_FIELDS = (
-    "v_max", "omega_max", "zeta", "cap_distance", "angular_cap_distance", "contact_mass",
-    "contact_damping", "react_to_contacts", "joint_limits", "contact_release",
+    "v_max",
+    "omega_max",
+    "zeta",
+    "cap_distance",
+    "angular_cap_distance",
+    "contact_mass",
+    "contact_damping",
+    "react_to_contacts",
+    "joint_limits",
+    "contact_release",
 )
 #: State (besides the EE admittance's) that update_config carries over to the new parameters.
 _KEPT_STATE = (
-    "_goal", "_latched", "_solver", "_link_index", "_upstream", "_target_memo", "_last_command",
+    "_goal",
+    "_latched",
+    "_solver",
+    "_link_index",
+    "_upstream",
+    "_target_memo",
+    "_last_command",
     "_windup",
 )
 LIVE_COOPERATIVE_FIELDS = (
-    "nominal_damping", "min_damping", "max_damping", "intention_gain", "stability",
-    "stability_margin", "per_axis_switch",
+    "nominal_damping",
+    "min_damping",
+    "max_damping",
+    "intention_gain",
+    "stability",
+    "stability_margin",
+    "per_axis_switch",
 )
 
 #: Inputs beyond this magnitude (rad, m, m/s, N) are rejected: no arm has them, and squares of
@@ -133,8 +152,13 @@ class UnifiedController:
         self._no_rows, self._no_rhs = np.zeros((0, robot.nv)), np.zeros(0)
         self._link_index: dict[int | str, int] = {}
         self._contact_set = ContactSet(
-            self.robot, cfg, params.contact_mass, params.contact_damping, self._contact_index,
-            self._axes_array, self._held_list,
+            self.robot,
+            cfg,
+            params.contact_mass,
+            params.contact_damping,
+            self._contact_index,
+            self._axes_array,
+            self._held_list,
         )
         self._force_limit = cfg.contact_safety.force_limit
         self._target_memo: tuple[object, object, Goal] | None = None
@@ -178,15 +202,24 @@ class UnifiedController:
             new = config
         else:
             raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
-        fixed = [f.name for f in fields(ControllerConfig)
-                 if f.name not in LIVE_FIELDS and f.name != "cooperative"
-                 and getattr(new, f.name) != getattr(current, f.name)]
-        fixed += [f"cooperative.{f.name}" for f in fields(type(new.cooperative))
-                  if f.name not in LIVE_COOPERATIVE_FIELDS
-                  and getattr(new.cooperative, f.name) != getattr(current.cooperative, f.name)]
+        fixed = [
+            f.name
+            for f in fields(ControllerConfig)
+            if f.name not in LIVE_FIELDS
+            and f.name != "cooperative"
+            and getattr(new, f.name) != getattr(current, f.name)
+        ]
+        fixed += [
+            f"cooperative.{f.name}"
+            for f in fields(type(new.cooperative))
+            if f.name not in LIVE_COOPERATIVE_FIELDS
+            and getattr(new.cooperative, f.name) != getattr(current.cooperative, f.name)
+        ]
         if fixed:
-            raise ValueError(f"{', '.join(fixed)} cannot change live (the controller's state "
-                             "depends on it): build a new UnifiedController")
+            raise ValueError(
+                f"{', '.join(fixed)} cannot change live (the controller's state "
+                "depends on it): build a new UnifiedController"
+            )
         # A controller for the new config, built aside: any error leaves this one untouched.
         fresh = UnifiedController(self.robot, new)
         # Everything must keep reading this controller's robot view (its Data is what step
@@ -208,8 +241,13 @@ class UnifiedController:
                 setattr(new_set, name, getattr(old_set, name))
         rule, params = new.contact_release, fresh._p
         for active in new_set._active:
-            active.admittance.retune(params.contact_mass, params.contact_damping,
-                                     rule.force_threshold, rule.hold_time, rule.release_speed)
+            active.admittance.retune(
+                params.contact_mass,
+                params.contact_damping,
+                rule.force_threshold,
+                rule.hold_time,
+                rule.release_speed,
+            )
         self.__dict__.update(fresh.__dict__)
 
     # ------------------------------------------------------------------ state
@@ -307,9 +345,7 @@ class UnifiedController:
             error = self._zeros
 
         # ---- from here on the state changes (a non-finite state is rolled back).
-        ee = self._ee.step(
-            force, self._period * (J @ qdot), error if autonomous else None, task
-        )
+        ee = self._ee.step(force, self._period * (J @ qdot), error if autonomous else None, task)
         previous_goal = (self._goal, self._latched)
         if autonomous:
             self._goal, self._latched = goal, latched
@@ -344,8 +380,16 @@ class UnifiedController:
         ):
             normal_rows = normal_lower = None
         problem = SafetyProblem.trusted(
-            J, velocity, problem_contacts, rows, rhs, self._eps, lower, upper,
-            normal_rows, normal_lower,
+            J,
+            velocity,
+            problem_contacts,
+            rows,
+            rhs,
+            self._eps,
+            lower,
+            upper,
+            normal_rows,
+            normal_lower,
         )
         limiter, pfl = self.power_force_limiter, None
         if limiter is None:
@@ -356,10 +400,20 @@ class UnifiedController:
             def solve_scaled(scale: float):
                 if scale == 1.0:
                     return self._solver.solve(problem)
-                return self._solver.solve(SafetyProblem.trusted(
-                    J, scale * velocity, problem_contacts, rows, rhs, self._eps, lower, upper,
-                    normal_rows, normal_lower,
-                ))  # fmt: skip
+                return self._solver.solve(
+                    SafetyProblem.trusted(
+                        J,
+                        scale * velocity,
+                        problem_contacts,
+                        rows,
+                        rhs,
+                        self._eps,
+                        lower,
+                        upper,
+                        normal_rows,
+                        normal_lower,
+                    )
+                )
 
             result, pfl, scale = limiter.limit(q, solve_scaled)
             if scale < 1.0:
@@ -369,13 +423,26 @@ class UnifiedController:
         limited = result.task_residual > WINDUP_TOLERANCE
         self._windup = (velocity.copy(), J @ result.qdot) if limited else None
         return Command(
-            qdot=result.qdot, mode=mode, ee_velocity=velocity.copy(), heaviside=int(autonomous),
-            delta=ee.delta, damping=ee.damping, intention_damping=ee.intention_damping,
-            reference_damping=ee.reference_damping, critical_damping=ee.critical_damping,
-            stability_damping=ee.stability_damping, stiffness=ee.stiffness,
-            human_stiffness=ee.human_stiffness, goal_error=np.array(error), contacts=states,
-            solve=result, sensor_faults=faults, remembered_points=remembered,
-            ee_state_limited=limited, tank_energy=ee.tank_energy, power_force_limit=pfl,
+            qdot=result.qdot,
+            mode=mode,
+            ee_velocity=velocity.copy(),
+            heaviside=int(autonomous),
+            delta=ee.delta,
+            damping=ee.damping,
+            intention_damping=ee.intention_damping,
+            reference_damping=ee.reference_damping,
+            critical_damping=ee.critical_damping,
+            stability_damping=ee.stability_damping,
+            stiffness=ee.stiffness,
+            human_stiffness=ee.human_stiffness,
+            goal_error=np.array(error),
+            contacts=states,
+            solve=result,
+            sensor_faults=faults,
+            remembered_points=remembered,
+            ee_state_limited=limited,
+            tank_energy=ee.tank_energy,
+            power_force_limit=pfl,
         )
 
     # ------------------------------------------------------------------ helpers

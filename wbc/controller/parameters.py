@@ -66,8 +66,9 @@ class AxisParameters:
             groups.append(AxisGroup(ang, config.omega_max, config.angular_cap_distance))
         contact_axes = (0, 1) if robot.kind == "planar" else (0, 1, 2)
         k = len(contact_axes)
-        low, high = per_axis("min_damping", coop.min_damping, m, scale), per_axis(
-            "max_damping", coop.max_damping, m, scale
+        low, high = (
+            per_axis("min_damping", coop.min_damping, m, scale),
+            per_axis("max_damping", coop.max_damping, m, scale),
         )
         if np.any(low > high):
             raise ValueError("min_damping must be ≤ max_damping on every axis")
@@ -92,19 +93,30 @@ def ee_parameters(params: AxisParameters, config: ControllerConfig) -> EEAdmitta
     """The EE admittance stage's constants from the per-axis arrays and the config."""
     coop = config.cooperative
     return EEAdmittanceParameters(
-        period=config.period, mass=params.mass, nominal_damping=params.nominal_damping,
-        intention_gain=params.intention_gain, min_damping=params.min_damping,
-        max_damping=params.max_damping, stiffness_min=params.stiffness_min,
-        stiffness_max=params.stiffness_max, stiffness_initial=params.stiffness_initial,
-        human_damping=coop.human_damping * params.angular_scale, groups=params.groups,
-        zeta=config.zeta, euler=config.discretization == "euler",
+        period=config.period,
+        mass=params.mass,
+        nominal_damping=params.nominal_damping,
+        intention_gain=params.intention_gain,
+        min_damping=params.min_damping,
+        max_damping=params.max_damping,
+        stiffness_min=params.stiffness_min,
+        stiffness_max=params.stiffness_max,
+        stiffness_initial=params.stiffness_initial,
+        human_damping=coop.human_damping * params.angular_scale,
+        groups=params.groups,
+        zeta=config.zeta,
+        euler=config.discretization == "euler",
         force_rate_time_constant=coop.force_rate_time_constant,
-        stiffness_forgetting=coop.stiffness_forgetting, stability=coop.stability,
-        stability_margin=coop.stability_margin, per_axis_switch=coop.per_axis_switch,
-        robot_lag=coop.robot_lag, delay_samples=coop.delay_samples,
-        stiffness_max_rise=coop.stiffness_max_rise, tank_capacity=coop.tank_capacity,
+        stiffness_forgetting=coop.stiffness_forgetting,
+        stability=coop.stability,
+        stability_margin=coop.stability_margin,
+        per_axis_switch=coop.per_axis_switch,
+        robot_lag=coop.robot_lag,
+        delay_samples=coop.delay_samples,
+        stiffness_max_rise=coop.stiffness_max_rise,
+        tank_capacity=coop.tank_capacity,
         tank_refill=coop.tank_refill,
-    )  # fmt: skip
+    )
 
 
 def _scalar(value: PerAxis, name: str) -> float:

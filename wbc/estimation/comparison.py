@@ -50,7 +50,7 @@ def strike_metrics(arrays: dict[str, np.ndarray]) -> dict[str, float]:
     return {
         "peak_force": float(peak.max()) if len(peak) else 0.0,
         "restrikes": len(restrikes),
-        "restrike_peak": max((float(peak[a:b + 1].max()) for a, b in restrikes), default=0.0),
+        "restrike_peak": max((float(peak[a : b + 1].max()) for a, b in restrikes), default=0.0),
     }
 
 
@@ -61,13 +61,14 @@ def _right_link(arrays: dict[str, np.ndarray], both: np.ndarray, tolerance: floa
     belongs to either link, and the plant reports whichever is deeper.
     """
     est, true = arrays["estimated_link"][both], arrays["contact_link"][both]
-    near = np.linalg.norm(arrays["estimated_point"][both] - arrays["contact_point"][both],
-                          axis=1) < tolerance
+    near = (
+        np.linalg.norm(arrays["estimated_point"][both] - arrays["contact_point"][both], axis=1)
+        < tolerance
+    )
     return (est == true) | ((np.abs(est - true) == 1) & near)
 
 
-def observer_metrics(arrays: dict[str, np.ndarray], tolerance: float = 0.05
-                     ) -> dict[str, float]:
+def observer_metrics(arrays: dict[str, np.ndarray], tolerance: float = 0.05) -> dict[str, float]:
     """Detection, isolation and identification quality of one observer-sensed run.
 
     ``tolerance`` (m): how close the estimated point must be to the true one for a touch on
@@ -93,24 +94,30 @@ def observer_metrics(arrays: dict[str, np.ndarray], tolerance: float = 0.05
     out["ticks_detected_in_contact"] = int(both.sum())
     if both.any():
         out["right_link_share"] = float(np.mean(_right_link(arrays, both, tolerance)))
-        point_err = np.linalg.norm(arrays["estimated_point"][both] - arrays["contact_point"][both],
-                                   axis=1)
-        force_err = np.linalg.norm(arrays["estimated_force"][both] - arrays["contact_force"][both],
-                                   axis=1)
-        out["point_error_median"] = float(np.nanmedian(point_err)) if np.isfinite(
-            point_err).any() else math.nan
+        point_err = np.linalg.norm(
+            arrays["estimated_point"][both] - arrays["contact_point"][both], axis=1
+        )
+        force_err = np.linalg.norm(
+            arrays["estimated_force"][both] - arrays["contact_force"][both], axis=1
+        )
+        out["point_error_median"] = (
+            float(np.nanmedian(point_err)) if np.isfinite(point_err).any() else math.nan
+        )
         out["force_error_median"] = float(np.median(force_err))
         k = int(np.argmax(np.where(both, peak, -1.0)))
-        out["point_error_at_peak"] = float(np.linalg.norm(
-            arrays["estimated_point"][k] - arrays["contact_point"][k]))
-        out["force_error_at_peak"] = float(np.linalg.norm(
-            arrays["estimated_force"][k] - arrays["contact_force"][k]))
+        out["point_error_at_peak"] = float(
+            np.linalg.norm(arrays["estimated_point"][k] - arrays["contact_point"][k])
+        )
+        out["force_error_at_peak"] = float(
+            np.linalg.norm(arrays["estimated_force"][k] - arrays["contact_force"][k])
+        )
         out["force_at_peak"] = float(np.linalg.norm(arrays["contact_force"][k]))
     return out
 
 
-def compare_sensing(ideal: dict[str, np.ndarray], observer: dict[str, np.ndarray]
-                    ) -> dict[str, float]:
+def compare_sensing(
+    ideal: dict[str, np.ndarray], observer: dict[str, np.ndarray]
+) -> dict[str, float]:
     """Everything above for one run under both sensings; ``peak_ratio`` = observer / ideal."""
     a, b = strike_metrics(ideal), strike_metrics(observer)
     out = observer_metrics(observer)

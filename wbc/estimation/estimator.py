@@ -116,8 +116,12 @@ class ContactEstimator:
             calibrated defaults, or invalid settings.
     """
 
-    def __init__(self, robot: Robot, config: EstimatorConfig | None = None,
-                 geometry: LinkGeometry | None = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        config: EstimatorConfig | None = None,
+        geometry: LinkGeometry | None = None,
+    ) -> None:
         self.robot = robot
         self.config = cfg = config or EstimatorConfig()
         model = robot.model
@@ -225,9 +229,7 @@ class ContactEstimator:
         self.last = ContactEstimate(residual, link > 0, link, ident)
         return self.last
 
-    def hold(
-        self, tau: np.ndarray, ee_force: Sequence[float] | np.ndarray | None = None
-    ) -> None:
+    def hold(self, tau: np.ndarray, ee_force: Sequence[float] | np.ndarray | None = None) -> None:
         """The measured drive torque (and wrist force) from the last :meth:`observe` on.
 
         The known torque is ``τ − τ_f,nominal(q̇) + J_eeᵀ F_ee`` at the observed sample.
@@ -269,8 +271,14 @@ class ContactEstimator:
         J6 = pin.getJointJacobian(self.model, data, link, pin.LOCAL_WORLD_ALIGNED)
         segment = self.geometry.segments(data)[link - 1]
         return identify_contact(
-            J6, data.oMi[link].translation.copy(), self.robot.upstream_joints(link), residual,
-            segment, float(self.geometry.radii[link - 1]), self.robot.kind == "planar", link,
+            J6,
+            data.oMi[link].translation.copy(),
+            self.robot.upstream_joints(link),
+            residual,
+            segment,
+            float(self.geometry.radii[link - 1]),
+            self.robot.kind == "planar",
+            link,
         )
 
 

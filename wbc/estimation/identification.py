@@ -119,8 +119,9 @@ def identify_contact(
     errors = np.array([cylinder_error(s) for s in _GRID])
     k = int(np.argmin(errors))
     lo, hi = _GRID[max(k - 1, 0)], _GRID[min(k + 1, len(_GRID) - 1)]
-    best = minimize_scalar(cylinder_error, bounds=(lo, hi), method="bounded",
-                           options={"xatol": 1e-9})
+    best = minimize_scalar(
+        cylinder_error, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9}
+    )
     s = float(best.x) if best.fun <= errors[k] else float(_GRID[k])
     c = a + s * axis
     force_c, err_c = fit(c, across)
@@ -139,8 +140,15 @@ def _orthonormal_complement(u: np.ndarray, basis: np.ndarray) -> np.ndarray:
     return U[:, S > 1e-9 * max(S.max(), 1.0)][:, : basis.shape[1] - 1]
 
 
-def _result(link: int, force: np.ndarray, c: np.ndarray, radius: float, name: str,
-            err: float, observable: bool) -> Identification:
+def _result(
+    link: int,
+    force: np.ndarray,
+    c: np.ndarray,
+    radius: float,
+    name: str,
+    err: float,
+    observable: bool,
+) -> Identification:
     norm = float(np.linalg.norm(force))
     point = c - radius * force / norm if norm > 0.0 else c.copy()
     return Identification(link, force, point, c.copy(), name, err, observable)

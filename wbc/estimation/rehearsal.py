@@ -39,19 +39,21 @@ def default_gravity(robot: Robot) -> np.ndarray:
 
 
 def sinusoid_reference(
-    q0: np.ndarray, amplitude: float | Sequence[float], frequency: float | Sequence[float],
+    q0: np.ndarray,
+    amplitude: float | Sequence[float],
+    frequency: float | Sequence[float],
     phase: float | Sequence[float] = 0.0,
 ) -> Reference:
     """``q_r = q0 + A sin(2π f t + φ) − A sin φ`` per joint (starts at ``q0``)."""
     q0 = np.asarray(q0, dtype=float)
-    A, f, phi = (np.broadcast_to(np.asarray(x, dtype=float), q0.shape) for x in
-                 (amplitude, frequency, phase))
+    A, f, phi = (
+        np.broadcast_to(np.asarray(x, dtype=float), q0.shape) for x in (amplitude, frequency, phase)
+    )
     w = 2.0 * np.pi * f
 
     def ref(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         arg = w * t + phi
-        return (q0 + A * (np.sin(arg) - np.sin(phi)), A * w * np.cos(arg),
-                -A * w**2 * np.sin(arg))
+        return (q0 + A * (np.sin(arg) - np.sin(phi)), A * w * np.cos(arg), -A * w**2 * np.sin(arg))
 
     return ref
 
@@ -128,8 +130,9 @@ def rehearse(
     points = np.full((steps, 3), np.nan)
     forces = np.zeros((steps, 3))
 
-    def external(t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None,
-                                                    np.ndarray]:
+    def external(
+        t: float, q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
         pin.computeJointJacobians(true, td, q)
         pin.updateFramePlacements(true, td)
         tau_ext = np.zeros(n)
@@ -170,9 +173,17 @@ def rehearse(
             q = q + dt * qdot
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
             raise ValueError("rehearsal diverged: lower the reference speed or the gains")
-    return RehearsalLog(np.arange(steps) * period, out["q"], out["qdot"], out["tau"],
-                        out["tau_ext"], hand_f, points, forces,
-                        {"period": period, "substeps": substeps})
+    return RehearsalLog(
+        np.arange(steps) * period,
+        out["q"],
+        out["qdot"],
+        out["tau"],
+        out["tau_ext"],
+        hand_f,
+        points,
+        forces,
+        {"period": period, "substeps": substeps},
+    )
 
 
 def _ee_torque(model: pin.Model, data: pin.Data, ee: int, force: np.ndarray) -> np.ndarray:

@@ -57,11 +57,16 @@ class SensingConfig:
 
     def describe(self) -> dict[str, float]:
         """JSON-friendly summary for a log's ``meta``."""
-        return {"mass_error": self.mass_error, "believed_viscous": self.believed_viscous,
-                "believed_coulomb": self.believed_coulomb, "noise_std": self.noise_std,
-                "wrist_noise_std": self.wrist_noise_std,
-                "threshold_mass_error": self.estimator.mass_error,
-                "observer_gain": float(np.max(self.estimator.gain)), "seed": self.seed}
+        return {
+            "mass_error": self.mass_error,
+            "believed_viscous": self.believed_viscous,
+            "believed_coulomb": self.believed_coulomb,
+            "noise_std": self.noise_std,
+            "wrist_noise_std": self.wrist_noise_std,
+            "threshold_mass_error": self.estimator.mass_error,
+            "observer_gain": float(np.max(self.estimator.gain)),
+            "seed": self.seed,
+        }
 
 
 def believed_robot(robot: Robot, mass_error: float) -> Robot:
@@ -80,13 +85,15 @@ class ObserverSensing:
             not the default joint-to-joint ones).
     """
 
-    def __init__(self, robot: Robot, config: SensingConfig | None = None,
-                 geometry: LinkGeometry | None = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        config: SensingConfig | None = None,
+        geometry: LinkGeometry | None = None,
+    ) -> None:
         self.config = cfg = config or SensingConfig()
-        est_cfg = replace(cfg.estimator, viscous=cfg.believed_viscous,
-                          coulomb=cfg.believed_coulomb)
-        self.estimator = ContactEstimator(believed_robot(robot, cfg.mass_error), est_cfg,
-                                          geometry)
+        est_cfg = replace(cfg.estimator, viscous=cfg.believed_viscous, coulomb=cfg.believed_coulomb)
+        self.estimator = ContactEstimator(believed_robot(robot, cfg.mass_error), est_cfg, geometry)
         self.noise = TorqueNoise(std=cfg.noise_std, seed=cfg.seed)
         self._wrist = np.random.default_rng(cfg.seed + 1)
         self.estimate: ContactEstimate | None = None
@@ -96,8 +103,9 @@ class ObserverSensing:
         self.estimator.reset()
         self.estimate = self.estimator.observe(q, qdot)
 
-    def after_tick(self, tau_mean: np.ndarray, ee_force: np.ndarray | None,
-                   q: np.ndarray, qdot: np.ndarray) -> ContactEstimate:
+    def after_tick(
+        self, tau_mean: np.ndarray, ee_force: np.ndarray | None, q: np.ndarray, qdot: np.ndarray
+    ) -> ContactEstimate:
         """The tick's mean drive torque and EE force, then the state at its end."""
         if self.estimate is None:
             self.start(q, qdot)  # a loop that forgot start(): begin at the current state
@@ -105,7 +113,8 @@ class ObserverSensing:
         wrist = None
         if ee_force is not None:
             wrist = np.asarray(ee_force, dtype=float) + (
-                self.config.wrist_noise_std * self._wrist.standard_normal(3))
+                self.config.wrist_noise_std * self._wrist.standard_normal(3)
+            )
         self.estimator.hold(self.noise.measure(tau_mean), wrist)
         self.estimate = self.estimator.observe(q, qdot)
         return self.estimate

@@ -103,8 +103,14 @@ def calibration_motions(robot: Robot) -> list[tuple[Reference, float]]:
 
 
 def residual_history(
-    robot: Robot, reference: Reference, duration: float, mismatch: ModelMismatch,
-    noise: TorqueNoise | None, gain: float, period: float = DEFAULT_PERIOD, substeps: int = 5,
+    robot: Robot,
+    reference: Reference,
+    duration: float,
+    mismatch: ModelMismatch,
+    noise: TorqueNoise | None,
+    gain: float,
+    period: float = DEFAULT_PERIOD,
+    substeps: int = 5,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Observer residuals and low-passed torques ``τ̄`` (T × n each) over one free motion."""
     log = rehearse(robot, reference, duration, period, substeps, mismatch, noise)
@@ -145,8 +151,7 @@ def calibrate_thresholds(
     for i, mismatch in enumerate(mismatches):
         for j, (reference, duration) in enumerate(motions):
             noise = TorqueNoise(std=noise_std, seed=100 * i + j)
-            r, tau_bar = residual_history(robot, reference, duration, mismatch, noise, gain,
-                                          period)
+            r, tau_bar = residual_history(robot, reference, duration, mismatch, noise, gain, period)
             excess = np.maximum(np.abs(r) - torque_ratio * np.abs(tau_bar), 0.0)
             peak = np.maximum(peak, excess.max(axis=0))
     return margin * peak + floor

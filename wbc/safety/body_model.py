@@ -75,8 +75,12 @@ class BodyRegion:
 
 
 def _region(
-    name: str, description: str, quasi_static: float, transient_allowed: bool,
-    k_n_per_mm: float, m_h: float,
+    name: str,
+    description: str,
+    quasi_static: float,
+    transient_allowed: bool,
+    k_n_per_mm: float,
+    m_h: float,
 ) -> BodyRegion:
     return BodyRegion(
         name=name,

@@ -147,9 +147,7 @@ def reduced_mass(human_mass: float, robot_mass: float) -> float:
     return 1.0 / (1.0 / human_mass + 1.0 / robot_mass)
 
 
-def speed_limit(
-    region: str | BodyRegion, robot_mass: float, contact: str = "transient"
-) -> float:
+def speed_limit(region: str | BodyRegion, robot_mass: float, contact: str = "transient") -> float:
     """``v_max = F_max / √(μ k)`` (m/s): the relative speed whose impact peaks at ``F_max``."""
     body = body_region(region)
     mu = reduced_mass(body.human_mass, robot_mass)

@@ -89,8 +89,7 @@ class PointSpeedLimit:
     def speed(self, qdot: np.ndarray) -> float:
         """Approach speed along ``direction``, or the full speed when it is unknown (m/s)."""
         v = self.jacobian @ qdot
-        return float(self.direction @ v) if self.direction is not None else float(
-            np.linalg.norm(v))
+        return float(self.direction @ v) if self.direction is not None else float(np.linalg.norm(v))
 
     def limit_along(self, qdot: np.ndarray) -> float:
         """The speed limit along the point's direction of motion under ``qdot`` (m/s)."""
@@ -160,8 +159,9 @@ class PowerForceLimiter:
         for p in points:
             offset = None if p.offset is None else np.array(p.offset)
             direction = None if p.direction is None else np.array(p.direction)
-            specs.append((robot.link_index(p.link), offset, p.region or config.default_region,
-                          direction))
+            specs.append(
+                (robot.link_index(p.link), offset, p.region or config.default_region, direction)
+            )
         self._links = [s[0] for s in specs]
         self._offsets = [s[1] for s in specs]
         self._regions = [body_region(s[2]).name for s in specs]
@@ -200,22 +200,33 @@ class PowerForceLimiter:
         cfg = self.config
         out = []
         for k, (link, p, J) in enumerate(zip(self._links, points, jacobians, strict=True)):
-            block = W[3 * k:3 * k + 3, 3 * k:3 * k + 3]
+            block = W[3 * k : 3 * k + 3, 3 * k : 3 * k + 3]
             body = body_region(self._regions[k])
             force = cfg.speed_factor * body.force_limit(cfg.contact)
             u = self._directions[k]
             if u is None:
-                directional, chol = math.nan, np.linalg.cholesky(
-                    np.eye(3) / body.human_mass + block)
+                directional, chol = (
+                    math.nan,
+                    np.linalg.cholesky(np.eye(3) / body.human_mass + block),
+                )
             else:
                 inverse = float(u @ block @ u)
                 mass = math.inf if inverse <= MOBILITY_TOLERANCE else 1.0 / inverse
                 directional = cfg.speed_factor * speed_limit(body, mass, cfg.contact)
                 chol = None
-            out.append(PointSpeedLimit(
-                link, p, body.name, u, J, block, directional, chol,
-                math.sqrt(body.stiffness) / force,
-            ))  # fmt: skip
+            out.append(
+                PointSpeedLimit(
+                    link,
+                    p,
+                    body.name,
+                    u,
+                    J,
+                    block,
+                    directional,
+                    chol,
+                    math.sqrt(body.stiffness) / force,
+                )
+            )
         return tuple(out)
 
     def limit(
@@ -247,8 +258,10 @@ class PowerForceLimiter:
         scale = scales[binding]
 
         def holds(result: SafetyResult) -> bool:
-            return all(p.ratio(result.qdot) <= c + SPEED_TOLERANCE
-                       for p, c in zip(limits, allowed, strict=True))
+            return all(
+                p.ratio(result.qdot) <= c + SPEED_TOLERANCE
+                for p, c in zip(limits, allowed, strict=True)
+            )
 
         result = solve(scale) if scale > 0.0 else reaction
         if not holds(result):  # a bound switched: the solve is not linear in s
@@ -265,22 +278,46 @@ class PowerForceLimiter:
 
     @staticmethod
     def _report(
-        limits: tuple[PointSpeedLimit, ...], scale: float, result: SafetyResult,
-        full: SafetyResult, binding: int | None, over: bool,
+        limits: tuple[PointSpeedLimit, ...],
+        scale: float,
+        result: SafetyResult,
+        full: SafetyResult,
+        binding: int | None,
+        over: bool,
     ) -> PowerForceLimitReport:
         speeds = tuple(p.speed(result.qdot) for p in limits)
         # Limits along each point's direction of motion under the full task.
         bounds = tuple(p.limit_along(full.qdot) for p in limits)
         if binding is None:
             return PowerForceLimitReport(
-                1.0, False, None, None, math.nan, math.nan, math.nan, 0.0, math.nan, False,
-                bounds, speeds,
+                1.0,
+                False,
+                None,
+                None,
+                math.nan,
+                math.nan,
+                math.nan,
+                0.0,
+                math.nan,
+                False,
+                bounds,
+                speeds,
             )
         p = limits[binding]
         unlimited = p.speed(full.qdot)
         return PowerForceLimitReport(
-            scale, True, p.link, p.region, bounds[binding], unlimited, speeds[binding],
-            unlimited - bounds[binding], p.effective_mass(full.qdot), over, bounds, speeds,
+            scale,
+            True,
+            p.link,
+            p.region,
+            bounds[binding],
+            unlimited,
+            speeds[binding],
+            unlimited - bounds[binding],
+            p.effective_mass(full.qdot),
+            over,
+            bounds,
+            speeds,
         )
 
 

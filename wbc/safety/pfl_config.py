@@ -103,7 +103,8 @@ class PowerForceLimitingConfig:
         _known_region(self.default_region)
         if self.contact not in ("transient", "quasi_static"):
             raise ConfigError(
-                f"contact must be 'transient' or 'quasi_static', got {self.contact!r}")
+                f"contact must be 'transient' or 'quasi_static', got {self.contact!r}"
+            )
         if not (math.isfinite(self.speed_factor) and 0.0 < self.speed_factor <= 1.0):
             raise ConfigError(f"speed_factor must be in (0, 1], got {self.speed_factor}")
         if not isinstance(self.refine_iterations, int) or self.refine_iterations < 0:

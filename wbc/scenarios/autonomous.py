@@ -47,29 +47,53 @@ def load(robot_name: str) -> wbc.Robot:
 
 
 def controller(robot: wbc.Robot, method: str = "kkt", v_max: float = V_MAX):
-    return wbc.UnifiedController(robot, scenario_config(period=DEFAULT_PERIOD, method=method,
-                                                             v_max=v_max))
+    return wbc.UnifiedController(
+        robot, scenario_config(period=DEFAULT_PERIOD, method=method, v_max=v_max)
+    )
 
 
 def simulate_motion(
-    robot: wbc.Robot, duration: float, method: str = "kkt", progress=None,
-    name: str = "variable_stiffness", plant_kind: str = "pinocchio",
+    robot: wbc.Robot,
+    duration: float,
+    method: str = "kkt",
+    progress=None,
+    name: str = "variable_stiffness",
+    plant_kind: str = "pinocchio",
 ) -> tuple[RunLog, np.ndarray]:
     """The controller drives the plant from the start to the goal; returns (log, goal)."""
     q0, offset = STARTS[robot.name]
     goal = robot.ee_pose(q0) + offset
     plant = make_plant(plant_kind, robot, q0)
-    meta = {"robot": robot.name, "scenario": "autonomous", "run": name, "method": method,
-            "v_max": V_MAX, "target": goal.tolist(), "start": robot.ee_pose(q0).tolist(),
-            "obstacles": [], "plant": plant_kind}
-    log = run_loop(robot, controller(robot, method), plant, LoopConfig(duration=duration),
-                   lambda t, p: {"mode": "autonomous", "target": goal}, meta, progress)
+    meta = {
+        "robot": robot.name,
+        "scenario": "autonomous",
+        "run": name,
+        "method": method,
+        "v_max": V_MAX,
+        "target": goal.tolist(),
+        "start": robot.ee_pose(q0).tolist(),
+        "obstacles": [],
+        "plant": plant_kind,
+    }
+    log = run_loop(
+        robot,
+        controller(robot, method),
+        plant,
+        LoopConfig(duration=duration),
+        lambda t, p: {"mode": "autonomous", "target": goal},
+        meta,
+        progress,
+    )
     return log, goal
 
 
 def per_axis_limited(
-    offset: np.ndarray, duration: float, mass: float = 5.0, zeta: float = 1.0,
-    cap_distance: float = 0.02, period: float = DEFAULT_PERIOD,
+    offset: np.ndarray,
+    duration: float,
+    mass: float = 5.0,
+    zeta: float = 1.0,
+    cap_distance: float = 0.02,
+    period: float = DEFAULT_PERIOD,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each axis on its own law, ``|Δ_i|`` for ``‖Δ‖`` (no Eq. 15): positions and velocities."""
     cap = float(stiffness_cap(mass, V_MAX, zeta, cap_distance))
@@ -79,8 +103,9 @@ def per_axis_limited(
     for _ in range(int(round(duration / period))):
         k = [float(variable_stiffness(abs(xi), mass, V_MAX, zeta, cap)) for xi in x]
         c = [float(reference_damping(np.array(ki), np.array(mass), zeta)) for ki in k]
-        v = np.array(spring_step([mass] * len(x), c, k, period, x.tolist(), v.tolist(),
-                                 [0.0] * len(x)))
+        v = np.array(
+            spring_step([mass] * len(x), c, k, period, x.tolist(), v.tolist(), [0.0] * len(x))
+        )
         x = x + period * v
         xs.append(x + offset)
         vs.append(v)
@@ -95,9 +120,15 @@ def trapezoid(distance: float, v_max: float, accel: float, t: np.ndarray) -> np.
         v_max = accel * t_acc
     t_cruise = (distance - accel * t_acc**2) / v_max
     total = 2 * t_acc + t_cruise
-    s = np.where(t < t_acc, 0.5 * accel * t**2,
-                 np.where(t < t_acc + t_cruise, 0.5 * accel * t_acc**2 + v_max * (t - t_acc),
-                          distance - 0.5 * accel * np.clip(total - t, 0, None) ** 2))
+    s = np.where(
+        t < t_acc,
+        0.5 * accel * t**2,
+        np.where(
+            t < t_acc + t_cruise,
+            0.5 * accel * t_acc**2 + v_max * (t - t_acc),
+            distance - 0.5 * accel * np.clip(total - t, 0, None) ** 2,
+        ),
+    )
     return np.where(t >= total, distance, s)
 
 
@@ -138,8 +169,12 @@ def motion_metrics(arrays: dict[str, np.ndarray], goal: np.ndarray, start: np.nd
 
 
 def reproduce(
-    out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True, plant: str = "pinocchio",
+    out_dir: Path,
+    robot_name: str = "planar4",
+    method: str = "kkt",
+    quick: bool = False,
+    progress: bool = True,
+    plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Fig. 2 and Fig. 3 from one plant run plus the comparison profiles."""
     robot = load(robot_name)
@@ -154,17 +189,26 @@ def reproduce(
     t = arrays["t"]
     xs, vs = per_axis_limited(offset, duration)
     per_axis_arrivals = [arrival_time(t, xs[:, i] - offset[i]) for i in range(offset.size)]
-    speed = np.linalg.norm(arrays["ee_vel"][:, :offset.size], axis=1)
+    speed = np.linalg.norm(arrays["ee_vel"][:, : offset.size], axis=1)
     accel = float(np.max(np.abs(np.gradient(speed, t))[: len(t) // 2]))
     distance = float(np.linalg.norm(offset))
     s_trap, s_quin = trapezoid(distance, V_MAX, accel, t), quintic(distance, V_MAX, t)
-    np.savez_compressed(out_dir / "comparison.npz", t=t, per_axis_pos=xs, per_axis_vel=vs,
-                        trapezoid_s=s_trap, quintic_s=s_quin, distance=distance)
+    np.savez_compressed(
+        out_dir / "comparison.npz",
+        t=t,
+        per_axis_pos=xs,
+        per_axis_vel=vs,
+        trapezoid_s=s_trap,
+        quintic_s=s_quin,
+        distance=distance,
+    )
     files.append(out_dir / "comparison.npz")
-    files += plots.autonomous_figures(arrays, start, goal, xs, vs, s_trap, s_quin, V_MAX,
-                                      out_dir)
+    files += plots.autonomous_figures(arrays, start, goal, xs, vs, s_trap, s_quin, V_MAX, out_dir)
     summary = {
-        "robot": robot_name, "method": method, "goal": goal.tolist(), "start": start.tolist(),
+        "robot": robot_name,
+        "method": method,
+        "goal": goal.tolist(),
+        "start": start.tolist(),
         "variable_stiffness": metrics,
         "per_axis_limited": {
             "arrival_per_axis": per_axis_arrivals,
@@ -178,15 +222,23 @@ def reproduce(
     pa = summary["per_axis_limited"]
     table = (
         TableRow("peak speed / v_max (Eq. 15)", "≤ 1", f"{metrics['peak_speed'] / V_MAX:.3f}"),
-        TableRow("arrival spread between axes (s)", "≈ 0 (Fig. 2)",
-                 f"{metrics['arrival_spread']:.3f}"),
-        TableRow("per-axis v_max instead: spread (s)", "> 0 (not synchronised)",
-                 f"{pa['arrival_spread']:.3f}"),
-        TableRow("per-axis v_max instead: peak speed / v_max", "> 1",
-                 f"{pa['peak_speed'] / V_MAX:.3f}"),
+        TableRow(
+            "arrival spread between axes (s)", "≈ 0 (Fig. 2)", f"{metrics['arrival_spread']:.3f}"
+        ),
+        TableRow(
+            "per-axis v_max instead: spread (s)",
+            "> 0 (not synchronised)",
+            f"{pa['arrival_spread']:.3f}",
+        ),
+        TableRow(
+            "per-axis v_max instead: peak speed / v_max", "> 1", f"{pa['peak_speed'] / V_MAX:.3f}"
+        ),
         TableRow("overshoot (mm), ζ = 1", "none", f"{metrics['overshoot'] * 1e3:.2f}"),
-        TableRow("arrival (s) vs trapezoid / quintic", "comparable (Fig. 3)",
-                 f"{metrics['arrival']:.2f} vs {summary['trapezoid']['duration']:.2f} / "
-                 f"{summary['quintic']['duration']:.2f}"),
+        TableRow(
+            "arrival (s) vs trapezoid / quintic",
+            "comparable (Fig. 3)",
+            f"{metrics['arrival']:.2f} vs {summary['trapezoid']['duration']:.2f} / "
+            f"{summary['quintic']['duration']:.2f}",
+        ),
     )
     return ScenarioResult("autonomous", summary, table, tuple(files))

@@ -88,8 +88,13 @@ class Arm:
 #: Panda's collision meshes (:mod:`wbc.simulation.capsule_fit`).
 ARMS = {
     "planar4": Arm(START_Q, TASK_VELOCITY, CONTACT_LINK),
-    "panda": Arm(np.array([-0.6, 0.4, 0.0, -1.6, 0.0, 2.0, 0.8]), np.array([0.0, 1.5, 0.0]),
-                 5, "fitted", 1.15),
+    "panda": Arm(
+        np.array([-0.6, 0.4, 0.0, -1.6, 0.0, 2.0, 0.8]),
+        np.array([0.0, 1.5, 0.0]),
+        5,
+        "fitted",
+        1.15,
+    ),
 }
 
 
@@ -103,9 +108,12 @@ def arm_of(robot: Robot) -> Arm:
 def load_arm(robot_name: str) -> Robot:
     """The robot as the collision experiment drives it (the Panda's task is its EE position)."""
     if robot_name not in ARMS:
-        raise ValueError(f"the collision experiment runs on {sorted(ARMS)}: use --robot "
-                         f"planar4 or --robot panda, not {robot_name!r}")
+        raise ValueError(
+            f"the collision experiment runs on {sorted(ARMS)}: use --robot "
+            f"planar4 or --robot panda, not {robot_name!r}"
+        )
     return wbc.load_robot(robot_name, m=None if robot_name == "planar4" else 3)
+
 
 FOREARM_RADIUS = 0.04
 FOREARM_MASS = 2.0  # kg, ISO/TS 15066 effective mass of the lower arm
@@ -156,17 +164,33 @@ class CollisionSetup:
     impact_speed: float
 
 
-def _controller(robot: Robot, method: str, react: bool, contact_mass: float = 1.0,
-                contact_damping: float = 100.0, clip_onset: bool = False,
-                release_hold: float | None = RELEASE_HOLD) -> wbc.UnifiedController:
+def _controller(
+    robot: Robot,
+    method: str,
+    react: bool,
+    contact_mass: float = 1.0,
+    contact_damping: float = 100.0,
+    clip_onset: bool = False,
+    release_hold: float | None = RELEASE_HOLD,
+) -> wbc.UnifiedController:
     """The controller of one run: defaults except the contact admittance (and the clip)."""
-    release = (ContactReleaseConfig() if release_hold is None
-               else ContactReleaseConfig(hold_time=release_hold))
-    return wbc.UnifiedController(robot, scenario_config(
-        period=DEFAULT_PERIOD, method=method, react_to_contacts=react,
-        contact_mass=contact_mass, contact_damping=contact_damping, contact_release=release,
-        contact_safety=ContactSafetyConfig(clip_onset=clip_onset),
-    ))
+    release = (
+        ContactReleaseConfig()
+        if release_hold is None
+        else ContactReleaseConfig(hold_time=release_hold)
+    )
+    return wbc.UnifiedController(
+        robot,
+        scenario_config(
+            period=DEFAULT_PERIOD,
+            method=method,
+            react_to_contacts=react,
+            contact_mass=contact_mass,
+            contact_damping=contact_damping,
+            contact_release=release,
+            contact_safety=ContactSafetyConfig(clip_onset=clip_onset),
+        ),
+    )
 
 
 def _initial_velocity(robot: Robot, method: str) -> np.ndarray:
@@ -183,7 +207,10 @@ def _inputs(t: float, plant: SimulatedPlant) -> dict:
 
 
 def place_forearm(
-    robot: Robot, method: str = "kkt", speed: float | None = None, horizon: float = 0.3,
+    robot: Robot,
+    method: str = "kkt",
+    speed: float | None = None,
+    horizon: float = 0.3,
     plant_kind: str = "pinocchio",
 ) -> CollisionSetup:
     """Rehearse the no-reaction loop without the forearm and place it in the tip's way.
@@ -220,8 +247,9 @@ def collision_setup(robot: Robot, method: str = "kkt", plant: str = "pinocchio")
     the tip is still speeding up; one secant step on the placement speed absorbs that.
     """
     first = place_forearm(robot, method, plant_kind=plant)
-    log = simulate_run(robot, first, "placement", False, method=method, after_impact=0.01,
-                       plant_kind=plant)
+    log = simulate_run(
+        robot, first, "placement", False, method=method, after_impact=0.01, plant_kind=plant
+    )
     measured = run_metrics(log.arrays(), robot)["impact_speed"]
     target = arm_of(robot).impact_speed
     return place_forearm(robot, method, speed=2 * target - measured, plant_kind=plant)
@@ -229,10 +257,13 @@ def collision_setup(robot: Robot, method: str = "kkt", plant: str = "pinocchio")
 
 def forearm_obstacle(setup: CollisionSetup, stiffness: float = FOREARM_STIFFNESS) -> Obstacle:
     return Obstacle(
-        "forearm", setup.forearm,
+        "forearm",
+        setup.forearm,
         HuntCrossley(stiffness, FOREARM_EXPONENT, FOREARM_ALPHA),
-        mass=FOREARM_MASS, hold_stiffness=FOREARM_HOLD_STIFFNESS,
-        hold_damping=FOREARM_HOLD_DAMPING, soft=FOREARM_SOFT,
+        mass=FOREARM_MASS,
+        hold_stiffness=FOREARM_HOLD_STIFFNESS,
+        hold_damping=FOREARM_HOLD_DAMPING,
+        soft=FOREARM_SOFT,
     )
 
 
@@ -261,18 +292,34 @@ def simulate_run(
     obstacle = forearm_obstacle(setup, stiffness)
     arm = arm_of(robot)
     plant_config = plant_config or PlantConfig(link_shape=arm.link_shape)
-    plant = make_plant(plant_kind, robot, arm.start_q, _initial_velocity(robot, method),
-                       plant_config, obstacles=[obstacle])
-    controller = _controller(robot, method, react, contact_mass, contact_damping, clip_onset,
-                             release_hold)
+    plant = make_plant(
+        plant_kind,
+        robot,
+        arm.start_q,
+        _initial_velocity(robot, method),
+        plant_config,
+        obstacles=[obstacle],
+    )
+    controller = _controller(
+        robot, method, react, contact_mass, contact_damping, clip_onset, release_hold
+    )
     meta = {
-        "robot": robot.name, "scenario": "collision", "run": name, "method": method,
-        "react_to_contacts": react, "contact_mass": contact_mass,
-        "contact_damping": contact_damping, "task_velocity": arm.task_velocity.tolist(),
-        "contact_link": arm.contact_link, "link_shape": plant_config.link_shape,
+        "robot": robot.name,
+        "scenario": "collision",
+        "run": name,
+        "method": method,
+        "react_to_contacts": react,
+        "contact_mass": contact_mass,
+        "contact_damping": contact_damping,
+        "task_velocity": arm.task_velocity.tolist(),
+        "contact_link": arm.contact_link,
+        "link_shape": plant_config.link_shape,
         "impact_time_planned": setup.impact_time,
-        "impact_speed_planned": setup.impact_speed, "obstacles": [obstacle.to_dict()],
-        "pain_threshold": PAIN_THRESHOLD, "plant": plant_kind, "clip_onset": clip_onset,
+        "impact_speed_planned": setup.impact_speed,
+        "obstacles": [obstacle.to_dict()],
+        "pain_threshold": PAIN_THRESHOLD,
+        "plant": plant_kind,
+        "clip_onset": clip_onset,
         "sensing": "ideal" if sensing is None else "observer",
     }
     observer = None
@@ -303,7 +350,7 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
     first = int(touching[0])
     impact_time = float(t[first])
     window = np.flatnonzero(t <= impact_time + IMPACT_WINDOW)
-    peak_index = first + int(np.argmax(peak_series[first:window[-1] + 1]))
+    peak_index = first + int(np.argmax(peak_series[first : window[-1] + 1]))
     later = t >= impact_time + 0.5
     remaining = float(force[later][0]) if later.any() else math.nan
     loud = np.flatnonzero(peak_series > RELEASE_FORCE)
@@ -341,16 +388,22 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
 
 
 def calibrate_stiffness(
-    robot: Robot, setup: CollisionSetup, target: float = PAPER_PEAK_NO_REACTION,
-    bounds: tuple[float, float] = (1e3, 1e5), iterations: int = 14, method: str = "kkt",
+    robot: Robot,
+    setup: CollisionSetup,
+    target: float = PAPER_PEAK_NO_REACTION,
+    bounds: tuple[float, float] = (1e3, 1e5),
+    iterations: int = 14,
+    method: str = "kkt",
 ) -> float:
     """Bisection on ``log k`` so that the no-reaction peak equals ``target`` (N).
 
     The peak grows monotonically with the surface stiffness; ``bounds`` must bracket it.
     """
+
     def peak(k: float) -> float:
-        log = simulate_run(robot, setup, "calibration", False, stiffness=k, method=method,
-                           after_impact=0.1)
+        log = simulate_run(
+            robot, setup, "calibration", False, stiffness=k, method=method, after_impact=0.1
+        )
         return run_metrics(log.arrays())["peak_force"]
 
     lo, hi = math.log(bounds[0]), math.log(bounds[1])
@@ -370,8 +423,13 @@ def _fmt(value: float, unit: str = "", digits: int = 1) -> str:
 
 
 def reproduce(
-    out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True, plant: str = "pinocchio", sensing: str = "ideal",
+    out_dir: Path,
+    robot_name: str = "planar4",
+    method: str = "kkt",
+    quick: bool = False,
+    progress: bool = True,
+    plant: str = "pinocchio",
+    sensing: str = "ideal",
 ) -> ScenarioResult:
     """Fig. 6: the three runs, their logs, the plot and the summary, under ``out_dir``.
 
@@ -385,19 +443,31 @@ def reproduce(
     robot = load_arm(robot_name)
     setup = collision_setup(robot, method, plant)
     after = 0.5 if quick else AFTER_IMPACT
-    runs = [("no_reaction", False, 1.0, 100.0, False)] + [
-        (f"reaction_{i}", True, m, c, False) for i, (m, c) in enumerate(REACTION_SETS, start=1)
-    ] + [
-        (f"reaction_{i}_clip", True, m, c, True)
-        for i, (m, c) in enumerate(REACTION_SETS, start=1)
-    ]
+    runs = (
+        [("no_reaction", False, 1.0, 100.0, False)]
+        + [(f"reaction_{i}", True, m, c, False) for i, (m, c) in enumerate(REACTION_SETS, start=1)]
+        + [
+            (f"reaction_{i}_clip", True, m, c, True)
+            for i, (m, c) in enumerate(REACTION_SETS, start=1)
+        ]
+    )
     ticks = int(round((setup.impact_time + after) / DEFAULT_PERIOD)) * len(runs)
     logs, metrics, files = [], {}, []
     with progress_bar(ticks, "collision", progress) as advance:
         for name, react, m_c, c_c, clip in runs:
-            log = simulate_run(robot, setup, name, react, m_c, c_c, method=method,
-                               after_impact=after, progress=advance, plant_kind=plant,
-                               clip_onset=clip)
+            log = simulate_run(
+                robot,
+                setup,
+                name,
+                react,
+                m_c,
+                c_c,
+                method=method,
+                after_impact=after,
+                progress=advance,
+                plant_kind=plant,
+                clip_onset=clip,
+            )
             files.append(log.save(out_dir / f"{name}.npz"))
             arrays = log.arrays()
             logs.append((name, arrays))
@@ -408,27 +478,47 @@ def reproduce(
     comparison: dict[str, dict] = {}
     if sensing == "observer":
         observer_rows, comparison, observer_files = _observer_runs(
-            robot, setup, runs, dict(logs), method, after, plant, out_dir, progress, quick)
+            robot, setup, runs, dict(logs), method, after, plant, out_dir, progress, quick
+        )
         files += observer_files
     no_reaction = logs[0][1]
     impact = metrics["no_reaction"]["impact_time"]
     k = int(np.argmin(np.abs(no_reaction["t"] - impact)))
-    drawn = Plant(robot, no_reaction["q"][k],  # the arm at impact, for the figure
-                  config=PlantConfig(link_shape=arm_of(robot).link_shape))
+    drawn = Plant(
+        robot,
+        no_reaction["q"][k],  # the arm at impact, for the figure
+        config=PlantConfig(link_shape=arm_of(robot).link_shape),
+    )
     arm = drawn.geometry.segments(_placed(drawn))
-    labels = ["no reaction"] + [f"reaction {i}: M_c={m:g} kg, C_c={c:g} N·s/m"
-                                for i, (m, c) in enumerate(REACTION_SETS, start=1)] + [
-        f"reaction {i}, onset clipped" for i in range(1, len(REACTION_SETS) + 1)
-    ]
-    files.append(plots.collision_figure(
-        [(lab, arr) for lab, (_, arr) in zip(labels, logs, strict=True)], impact,
-        PAIN_THRESHOLD, PAPER_PEAK_NO_REACTION, arm, forearm_obstacle(setup).to_dict(),
-        no_reaction["ee_pos"], out_dir / "fig6_collision_force.png",
-    ))
+    labels = (
+        ["no reaction"]
+        + [
+            f"reaction {i}: M_c={m:g} kg, C_c={c:g} N·s/m"
+            for i, (m, c) in enumerate(REACTION_SETS, start=1)
+        ]
+        + [f"reaction {i}, onset clipped" for i in range(1, len(REACTION_SETS) + 1)]
+    )
+    files.append(
+        plots.collision_figure(
+            [(lab, arr) for lab, (_, arr) in zip(labels, logs, strict=True)],
+            impact,
+            PAIN_THRESHOLD,
+            PAPER_PEAK_NO_REACTION,
+            arm,
+            forearm_obstacle(setup).to_dict(),
+            no_reaction["ee_pos"],
+            out_dir / "fig6_collision_force.png",
+        )
+    )
     summary = {
-        "robot": robot_name, "method": method, "plant": plant, "pain_threshold": PAIN_THRESHOLD,
-        "forearm_stiffness": FOREARM_STIFFNESS, "impact_speed_paper": IMPACT_SPEED,
-        "paper_peak_no_reaction": PAPER_PEAK_NO_REACTION, "runs": metrics,
+        "robot": robot_name,
+        "method": method,
+        "plant": plant,
+        "pain_threshold": PAIN_THRESHOLD,
+        "forearm_stiffness": FOREARM_STIFFNESS,
+        "impact_speed_paper": IMPACT_SPEED,
+        "paper_peak_no_reaction": PAPER_PEAK_NO_REACTION,
+        "runs": metrics,
         "sensing": sensing,
     }
     if comparison:
@@ -436,41 +526,66 @@ def reproduce(
     files.append(write_summary(out_dir / "summary.json", summary))
     nr = metrics["no_reaction"]
     table = [
-        TableRow(f"impact speed of the link-{arm_of(robot).contact_link} tip (m/s)",
-                 f"{IMPACT_SPEED}" if robot.name == "planar4" else "—",
-                 _fmt(nr.get("impact_speed"), digits=3)),
-        TableRow("no reaction: peak force (N)", f"{PAPER_PEAK_NO_REACTION}",
-                 _fmt(nr["peak_force"], digits=2)),
-        TableRow("no reaction: force 0.5 s after impact (N)", "> 0 (clamping)",
-                 _fmt(nr["force_at_0_5s"])),
-        TableRow(f"logged after the impact (s), release rule {_release_rule()}", "—",
-                 _fmt(nr["logged_after_impact"], digits=2)),
+        TableRow(
+            f"impact speed of the link-{arm_of(robot).contact_link} tip (m/s)",
+            f"{IMPACT_SPEED}" if robot.name == "planar4" else "—",
+            _fmt(nr.get("impact_speed"), digits=3),
+        ),
+        TableRow(
+            "no reaction: peak force (N)",
+            f"{PAPER_PEAK_NO_REACTION}",
+            _fmt(nr["peak_force"], digits=2),
+        ),
+        TableRow(
+            "no reaction: force 0.5 s after impact (N)", "> 0 (clamping)", _fmt(nr["force_at_0_5s"])
+        ),
+        TableRow(
+            f"logged after the impact (s), release rule {_release_rule()}",
+            "—",
+            _fmt(nr["logged_after_impact"], digits=2),
+        ),
     ]
     for i, (m_c, c_c) in enumerate(REACTION_SETS, start=1):
         r = metrics[f"reaction_{i}"]
         table += [
-            TableRow(f"reaction {i} (M_c={m_c:g}, C_c={c_c:g}): peak force (N)",
-                     f"well under {PAIN_THRESHOLD:.0f}", _fmt(r["peak_force"])),
-            TableRow(f"reaction {i}: back under {RELEASE_FORCE:g} N after the peak (s)",
-                     "soon (no clamping)", _fmt(r["time_to_release"], digits=3)),
-            TableRow(f"reaction {i}: largest later force / re-strike limit (N)",
-                     "no second strike", _restrike(r)),
+            TableRow(
+                f"reaction {i} (M_c={m_c:g}, C_c={c_c:g}): peak force (N)",
+                f"well under {PAIN_THRESHOLD:.0f}",
+                _fmt(r["peak_force"]),
+            ),
+            TableRow(
+                f"reaction {i}: back under {RELEASE_FORCE:g} N after the peak (s)",
+                "soon (no clamping)",
+                _fmt(r["time_to_release"], digits=3),
+            ),
+            TableRow(
+                f"reaction {i}: largest later force / re-strike limit (N)",
+                "no second strike",
+                _restrike(r),
+            ),
         ]
     for i in range(1, len(REACTION_SETS) + 1):
         r = metrics[f"reaction_{i}_clip"]
         table += [
-            TableRow(f"reaction {i}, onset clipped: peak force (N)", "— (not in the paper)",
-                     _fmt(r["peak_force"])),
-            TableRow(f"reaction {i}, onset clipped: largest later force / limit (N)",
-                     "no second strike", _restrike(r)),
+            TableRow(
+                f"reaction {i}, onset clipped: peak force (N)",
+                "— (not in the paper)",
+                _fmt(r["peak_force"]),
+            ),
+            TableRow(
+                f"reaction {i}, onset clipped: largest later force / limit (N)",
+                "no second strike",
+                _restrike(r),
+            ),
         ]
     if sensing == "observer":
         table += observer_rows
     return ScenarioResult("collision", summary, tuple(table), tuple(files))
 
 
-def _observer_runs(robot, setup, runs, ideal_logs, method, after, plant, out_dir, progress,
-                   quick) -> tuple[list[TableRow], dict[str, dict], list[Path]]:
+def _observer_runs(
+    robot, setup, runs, ideal_logs, method, after, plant, out_dir, progress, quick
+) -> tuple[list[TableRow], dict[str, dict], list[Path]]:
     """The runs again with observer sensing, their logs and the comparison rows.
 
     The shipped set-up (:class:`~wbc.estimation.sensed.SensingConfig`): the estimator's
@@ -484,48 +599,93 @@ def _observer_runs(robot, setup, runs, ideal_logs, method, after, plant, out_dir
     files: list[Path] = []
     with progress_bar(ticks, "collision (observer)", progress) as advance:
         for name, react, m_c, c_c in runs:
-            log = simulate_run(robot, setup, name, react, m_c, c_c, method=method,
-                               after_impact=after, progress=advance, plant_kind=plant,
-                               sensing=config)
+            log = simulate_run(
+                robot,
+                setup,
+                name,
+                react,
+                m_c,
+                c_c,
+                method=method,
+                after_impact=after,
+                progress=advance,
+                plant_kind=plant,
+                sensing=config,
+            )
             files.append(log.save(out_dir / f"{name}_observer.npz"))
             comparison[name] = compare_sensing(ideal_logs[name], log.arrays())
     comparison["config"] = config.describe()
     label = {"no_reaction": "no reaction"} | {
-        f"reaction_{i}": f"reaction {i}" for i in range(1, len(REACTION_SETS) + 1)}
+        f"reaction_{i}": f"reaction {i}" for i in range(1, len(REACTION_SETS) + 1)
+    }
     for name, *_ in runs:
         c = comparison[name]
-        rows.append(TableRow(f"observer, {label[name]}: peak force, ideal → observer (N)",
-                             "—", f"{c['ideal_peak_force']:.1f} → {c['observer_peak_force']:.1f}"
-                             f" ({100 * (c['peak_ratio'] - 1):+.0f} %)"))
-        rows.append(TableRow(f"observer, {label[name]}: detection delay (ms)", "—",
-                             _fmt(1e3 * c["detection_delay"])))
-        rows.append(TableRow(
-            f"observer, {label[name]}: right link / point error / force error (median)", "—",
-            f"{100 * c.get('right_link_share', math.nan):.0f} % / "
-            f"{1e3 * c.get('point_error_median', math.nan):.1f} mm / "
-            f"{c.get('force_error_median', math.nan):.1f} N"))
-        rows.append(TableRow(
-            f"observer, {label[name]}: re-strikes ideal / observer (largest, N)", "—",
-            f"{c['ideal_restrikes']} ({c['ideal_restrike_peak']:.1f}) / "
-            f"{c['observer_restrikes']} ({c['observer_restrike_peak']:.1f})"))
-        rows.append(TableRow(f"observer, {label[name]}: false detections", "0",
-                             f"{c['false_detections']}"))
+        rows.append(
+            TableRow(
+                f"observer, {label[name]}: peak force, ideal → observer (N)",
+                "—",
+                f"{c['ideal_peak_force']:.1f} → {c['observer_peak_force']:.1f}"
+                f" ({100 * (c['peak_ratio'] - 1):+.0f} %)",
+            )
+        )
+        rows.append(
+            TableRow(
+                f"observer, {label[name]}: detection delay (ms)",
+                "—",
+                _fmt(1e3 * c["detection_delay"]),
+            )
+        )
+        rows.append(
+            TableRow(
+                f"observer, {label[name]}: right link / point error / force error (median)",
+                "—",
+                f"{100 * c.get('right_link_share', math.nan):.0f} % / "
+                f"{1e3 * c.get('point_error_median', math.nan):.1f} mm / "
+                f"{c.get('force_error_median', math.nan):.1f} N",
+            )
+        )
+        rows.append(
+            TableRow(
+                f"observer, {label[name]}: re-strikes ideal / observer (largest, N)",
+                "—",
+                f"{c['ideal_restrikes']} ({c['ideal_restrike_peak']:.1f}) / "
+                f"{c['observer_restrikes']} ({c['observer_restrike_peak']:.1f})",
+            )
+        )
+        rows.append(
+            TableRow(f"observer, {label[name]}: false detections", "0", f"{c['false_detections']}")
+        )
     if not quick:
         # Reaction 1 under other model errors, thresholds set for each error's size.
         name, react, m_c, c_c = runs[1]
         sweep = {}
         for error in MASS_ERROR_SWEEP:
-            sweep_config = SensingConfig(mass_error=error,
-                                         estimator=EstimatorConfig(mass_error=abs(error)))
-            log = simulate_run(robot, setup, name, react, m_c, c_c, method=method,
-                               after_impact=after, plant_kind=plant, sensing=sweep_config)
+            sweep_config = SensingConfig(
+                mass_error=error, estimator=EstimatorConfig(mass_error=abs(error))
+            )
+            log = simulate_run(
+                robot,
+                setup,
+                name,
+                react,
+                m_c,
+                c_c,
+                method=method,
+                after_impact=after,
+                plant_kind=plant,
+                sensing=sweep_config,
+            )
             c = compare_sensing(ideal_logs[name], log.arrays())
             sweep[f"{error:+.2f}"] = c
-            rows.append(TableRow(
-                f"observer, reaction 1, model masses {100 * error:+.0f} %: delay / peak / "
-                "false detections", "—",
-                f"{_fmt(1e3 * c['detection_delay'])} ms / {c['observer_peak_force']:.1f} N / "
-                f"{c['false_detections']}"))
+            rows.append(
+                TableRow(
+                    f"observer, reaction 1, model masses {100 * error:+.0f} %: delay / peak / "
+                    "false detections",
+                    "—",
+                    f"{_fmt(1e3 * c['detection_delay'])} ms / {c['observer_peak_force']:.1f} N / "
+                    f"{c['false_detections']}",
+                )
+            )
         comparison["mass_error_sweep"] = sweep
     return rows, comparison, files
 
@@ -537,8 +697,11 @@ def _restrike(r: dict) -> str:
 
 
 def _release_rule() -> str:
-    rule = ContactReleaseConfig() if RELEASE_HOLD is None else ContactReleaseConfig(
-        hold_time=RELEASE_HOLD)
+    rule = (
+        ContactReleaseConfig()
+        if RELEASE_HOLD is None
+        else ContactReleaseConfig(hold_time=RELEASE_HOLD)
+    )
     default = " (controller default)" if RELEASE_HOLD is None else ""
     return f"{rule.force_threshold:g} N for {rule.hold_time * 1e3:g} ms{default}"
 

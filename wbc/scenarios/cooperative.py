@@ -49,8 +49,9 @@ CONTROLLERS = ("fixed_low", "fixed_high", "scheme")
 class Hand:
     """``h(t)``: minimum-jerk from ``start`` by ``displacement`` in ``duration``; spring ``k_h``."""
 
-    def __init__(self, start: np.ndarray, displacement: np.ndarray, duration: float,
-                 stiffness: float) -> None:
+    def __init__(
+        self, start: np.ndarray, displacement: np.ndarray, duration: float, stiffness: float
+    ) -> None:
         self.start, self.displacement = start, displacement
         self.duration, self.stiffness = duration, stiffness
 
@@ -73,27 +74,47 @@ def cooperative_config(kind: str) -> CooperativeConfig:
         return CooperativeConfig(robot_lag=1.0 / SERVO_GAIN, delay_samples=COMMAND_DELAY)
     else:
         raise ValueError(f"unknown cooperative controller {kind!r}; choose from {CONTROLLERS}")
-    return CooperativeConfig(nominal_damping=c, min_damping=c, max_damping=c,
-                             intention_gain=0.0, stability=False)
+    return CooperativeConfig(
+        nominal_damping=c, min_damping=c, max_damping=c, intention_gain=0.0, stability=False
+    )
 
 
-def simulate(robot: wbc.Robot, kind: str, human_stiffness: float, duration: float = DURATION,
-             method: str = "kkt", progress=None,
-             plant_kind: str = "pinocchio") -> tuple[RunLog, Hand]:
+def simulate(
+    robot: wbc.Robot,
+    kind: str,
+    human_stiffness: float,
+    duration: float = DURATION,
+    method: str = "kkt",
+    progress=None,
+    plant_kind: str = "pinocchio",
+) -> tuple[RunLog, Hand]:
     hand = Hand(robot.ee_position(START_Q), HAND_DISPLACEMENT, HAND_DURATION, human_stiffness)
-    plant = make_plant(plant_kind, robot, START_Q, config=PlantConfig(servo_gain=SERVO_GAIN),
-                       ee_force=hand)
-    ctrl = wbc.UnifiedController(robot, scenario_config(
-        method=method, mass=VIRTUAL_MASS, cooperative=cooperative_config(kind)))
-    meta = {"robot": robot.name, "scenario": "cooperative", "run": f"{kind}_kh{human_stiffness:g}",
-            "method": method, "human_stiffness": human_stiffness, "controller": kind,
-            "virtual_mass": VIRTUAL_MASS, "servo_gain": SERVO_GAIN, "obstacles": [],
-            "plant": plant_kind,
-            "hand": {"start": hand.start.tolist(), "displacement": HAND_DISPLACEMENT.tolist(),
-                     "duration": HAND_DURATION}}
+    plant = make_plant(
+        plant_kind, robot, START_Q, config=PlantConfig(servo_gain=SERVO_GAIN), ee_force=hand
+    )
+    ctrl = wbc.UnifiedController(
+        robot,
+        scenario_config(method=method, mass=VIRTUAL_MASS, cooperative=cooperative_config(kind)),
+    )
+    meta = {
+        "robot": robot.name,
+        "scenario": "cooperative",
+        "run": f"{kind}_kh{human_stiffness:g}",
+        "method": method,
+        "human_stiffness": human_stiffness,
+        "controller": kind,
+        "virtual_mass": VIRTUAL_MASS,
+        "servo_gain": SERVO_GAIN,
+        "obstacles": [],
+        "plant": plant_kind,
+        "hand": {
+            "start": hand.start.tolist(),
+            "displacement": HAND_DISPLACEMENT.tolist(),
+            "duration": HAND_DURATION,
+        },
+    }
     loop = LoopConfig(duration=duration, command_delay=COMMAND_DELAY)
-    log = run_loop(robot, ctrl, plant, loop, lambda t, p: {"mode": "cooperative"}, meta,
-                   progress)
+    log = run_loop(robot, ctrl, plant, loop, lambda t, p: {"mode": "cooperative"}, meta, progress)
     return log, hand
 
 
@@ -101,8 +122,12 @@ def energy_and_effort(robot: wbc.Robot, arrays: dict[str, np.ndarray], hand: Han
     """Energy series and its growth, the hand's work, the peak force."""
     t = arrays["t"]
     data = robot.model.createData()
-    kinetic = np.array([pin.computeKineticEnergy(robot.model, data, q, v)
-                        for q, v in zip(arrays["q"], arrays["qdot"], strict=True)])
+    kinetic = np.array(
+        [
+            pin.computeKineticEnergy(robot.model, data, q, v)
+            for q, v in zip(arrays["q"], arrays["qdot"], strict=True)
+        ]
+    )
     hand_pos = np.array([hand.path(ti)[0] for ti in t])
     hand_vel = np.array([hand.path(ti)[1] for ti in t])
     spring = 0.5 * hand.stiffness * np.sum((hand_pos - arrays["ee_pos"]) ** 2, axis=1)
@@ -123,8 +148,12 @@ def energy_and_effort(robot: wbc.Robot, arrays: dict[str, np.ndarray], hand: Han
 
 
 def reproduce(
-    out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True, plant: str = "pinocchio",
+    out_dir: Path,
+    robot_name: str = "planar4",
+    method: str = "kkt",
+    quick: bool = False,
+    progress: bool = True,
+    plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Every controller at every human stiffness: logs, energy/effort plot, summary."""
     if robot_name != "planar4":
@@ -137,20 +166,34 @@ def reproduce(
     with progress_bar(ticks, "cooperative", progress) as advance:
         for k_h in stiffnesses:
             for kind in CONTROLLERS:
-                log, hand = simulate(robot, kind, k_h, method=method, progress=advance,
-                                     plant_kind=plant)
+                log, hand = simulate(
+                    robot, kind, k_h, method=method, progress=advance, plant_kind=plant
+                )
                 files.append(log.save(out_dir / f"{kind}_kh{k_h:g}.npz"))
                 arrays = log.arrays()
                 results[kind][k_h] = energy_and_effort(robot, arrays, hand) | {"t": arrays["t"]}
-    files.append(plots.cooperative_figure(results, stiffnesses, HAND_DURATION,
-                                          out_dir / "cooperative.png"))
-    summary = {"robot": robot_name, "method": method, "plant": plant, "virtual_mass": VIRTUAL_MASS,
-               "low_damping": LOW_DAMPING, "high_damping": HIGH_DAMPING,
-               "runs": {kind: {f"{k:g}": {n: v for n, v in r.items() if n not in ("energy", "t")}
-                               for k, r in per.items()} for kind, per in results.items()}}
+    files.append(
+        plots.cooperative_figure(results, stiffnesses, HAND_DURATION, out_dir / "cooperative.png")
+    )
+    summary = {
+        "robot": robot_name,
+        "method": method,
+        "plant": plant,
+        "virtual_mass": VIRTUAL_MASS,
+        "low_damping": LOW_DAMPING,
+        "high_damping": HIGH_DAMPING,
+        "runs": {
+            kind: {
+                f"{k:g}": {n: v for n, v in r.items() if n not in ("energy", "t")}
+                for k, r in per.items()
+            }
+            for kind, per in results.items()
+        },
+    }
     files.append(write_summary(out_dir / "summary.json", summary))
     stiff = stiffnesses[-1]
     low, high, scheme = (results[k][stiff] for k in CONTROLLERS)
+
     def energy(r: dict) -> str:
         return f"peak {r['energy_peak']:.3g} J, last 0.3 s {r['energy_final']:.2g} J"
 
@@ -158,7 +201,10 @@ def reproduce(
         TableRow(f"k_h={stiff:g}: energy, fixed low damping", "grows (unstable)", energy(low)),
         TableRow(f"k_h={stiff:g}: energy, fixed high damping", "bounded", energy(high)),
         TableRow(f"k_h={stiff:g}: energy, scheme", "bounded", energy(scheme)),
-        TableRow(f"k_h={stiff:g}: human work (J), high damping vs scheme", "scheme ≪ high",
-                 f"{high['human_work']:.1f} vs {scheme['human_work']:.1f}"),
+        TableRow(
+            f"k_h={stiff:g}: human work (J), high damping vs scheme",
+            "scheme ≪ high",
+            f"{high['human_work']:.1f} vs {scheme['human_work']:.1f}",
+        ),
     )
     return ScenarioResult("cooperative", summary, table, tuple(files))

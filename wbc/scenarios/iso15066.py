@@ -113,9 +113,14 @@ def pfl_config() -> PowerForceLimitingConfig:
 
 
 def controller(robot: Robot, limited: bool, method: str = "kkt") -> wbc.UnifiedController:
-    return wbc.UnifiedController(robot, wbc.ControllerConfig(
-        period=PERIOD, method=method, power_force_limiting=pfl_config() if limited else None,
-    ))  # fmt: skip
+    return wbc.UnifiedController(
+        robot,
+        wbc.ControllerConfig(
+            period=PERIOD,
+            method=method,
+            power_force_limiting=pfl_config() if limited else None,
+        ),
+    )
 
 
 def _point_velocity(robot: Robot, link: int, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
@@ -126,15 +131,18 @@ def _point_velocity(robot: Robot, link: int, q: np.ndarray, qdot: np.ndarray) ->
     return v
 
 
-def _start(robot: Robot, q0: np.ndarray, goal: np.ndarray, speed: float,
-           method: str) -> np.ndarray:
+def _start(robot: Robot, q0: np.ndarray, goal: np.ndarray, speed: float, method: str) -> np.ndarray:
     """``q̇`` at the start: already moving with the unlimited task (throw-away controller)."""
-    return controller(robot, False, method).step(
-        q0, np.zeros(robot.nv), task_velocity=task_velocity(robot, q0, goal, speed)).qdot
+    return (
+        controller(robot, False, method)
+        .step(q0, np.zeros(robot.nv), task_velocity=task_velocity(robot, q0, goal, speed))
+        .qdot
+    )
 
 
-def _forearm_capsule(robot: Robot, point: np.ndarray, direction: np.ndarray,
-                     reach: float) -> Capsule:
+def _forearm_capsule(
+    robot: Robot, point: np.ndarray, direction: np.ndarray, reach: float
+) -> Capsule:
     """The forearm one ``reach`` ahead of ``point`` along ``direction``, across the motion."""
     centre = point + reach * direction
     axis = np.array([0.0, 0.0, 1.0])  # vertical: across a planar arm's plane
@@ -178,8 +186,13 @@ def place_forearm(robot: Robot, method: str = "kkt") -> Iso15066Setup:
             candidates.append((predicted_peak_force(REGION, m_u, s), k, point, v / s, s, m_u))
         if np.linalg.norm(goal - robot.ee_pose(plant.q)) < ARRIVAL_TOLERANCE:
             break
-        cmd = ctrl.step(plant.q, plant.qdot, mode="autonomous", target=goal,
-                        task_velocity=task_velocity(robot, plant.q, goal, speed))
+        cmd = ctrl.step(
+            plant.q,
+            plant.qdot,
+            mode="autonomous",
+            target=goal,
+            task_velocity=task_velocity(robot, plant.q, goal, speed),
+        )
         plant.advance(cmd.qdot, PERIOD)
     for force, k, point, direction, s, m_u in sorted(candidates, key=lambda c: -c[0]):
         forearm = _forearm_capsule(robot, point, direction, reach)
@@ -206,9 +219,13 @@ def mujoco_surface(setup: Iso15066Setup) -> SoftContact:
 def forearm_obstacle(setup: Iso15066Setup) -> Obstacle:
     """ISO's predicted forearm: 2 kg, a linear 40 N/mm spring surface, no damping."""
     return Obstacle(
-        "forearm", setup.forearm, HuntCrossley(FOREARM.stiffness, exponent=1.0, alpha=0.0),
-        mass=FOREARM.human_mass, hold_stiffness=FOREARM_HOLD_STIFFNESS,
-        hold_damping=FOREARM_HOLD_DAMPING, soft=mujoco_surface(setup),
+        "forearm",
+        setup.forearm,
+        HuntCrossley(FOREARM.stiffness, exponent=1.0, alpha=0.0),
+        mass=FOREARM.human_mass,
+        hold_stiffness=FOREARM_HOLD_STIFFNESS,
+        hold_damping=FOREARM_HOLD_DAMPING,
+        soft=mujoco_surface(setup),
     )
 
 
@@ -226,23 +243,38 @@ class _Recorder:
         return cmd
 
 
-def simulate_run(setup: Iso15066Setup, limited: bool, method: str = "kkt",
-                 progress: Callable[[int], None] | None = None,
-                 plant_kind: str = "pinocchio") -> dict[str, np.ndarray]:
+def simulate_run(
+    setup: Iso15066Setup,
+    limited: bool,
+    method: str = "kkt",
+    progress: Callable[[int], None] | None = None,
+    plant_kind: str = "pinocchio",
+) -> dict[str, np.ndarray]:
     """One run; the log's arrays (the usual keys plus ``pfl_scale``, ``pfl_reaction_over``)."""
     robot = setup.robot
     q0 = SETUPS[robot.name][2]
     obstacle = forearm_obstacle(setup)
-    plant = make_plant(plant_kind, robot, q0,
-                       _start(robot, q0, setup.goal, setup.task_speed, method),
-                       obstacles=[obstacle])
+    plant = make_plant(
+        plant_kind,
+        robot,
+        q0,
+        _start(robot, q0, setup.goal, setup.task_speed, method),
+        obstacles=[obstacle],
+    )
     recorder = _Recorder(controller(robot, limited, method))
     name = "limited" if limited else "unlimited"
     meta = {
-        "robot": robot.name, "plant": plant_kind, "scenario": "iso15066", "run": name,
-        "method": method, "power_force_limiting": limited, "region": REGION,
-        "task_speed": setup.task_speed, "goal": setup.goal.tolist(),
-        "contact_link": setup.contact_link, "obstacles": [obstacle.to_dict()],
+        "robot": robot.name,
+        "plant": plant_kind,
+        "scenario": "iso15066",
+        "run": name,
+        "method": method,
+        "power_force_limiting": limited,
+        "region": REGION,
+        "task_speed": setup.task_speed,
+        "goal": setup.goal.tolist(),
+        "contact_link": setup.contact_link,
+        "obstacles": [obstacle.to_dict()],
         "transient_limit": FOREARM.transient_force,
         "quasi_static_limit": FOREARM.quasi_static_force,
         "predicted_peak_unlimited": setup.predicted_peak,
@@ -250,11 +282,15 @@ def simulate_run(setup: Iso15066Setup, limited: bool, method: str = "kkt",
     }
 
     def inputs(_t: float, p: SimulatedPlant) -> dict:
-        return {"mode": "autonomous", "target": setup.goal,
-                "task_velocity": task_velocity(robot, p.q, setup.goal, setup.task_speed)}
+        return {
+            "mode": "autonomous",
+            "target": setup.goal,
+            "task_velocity": task_velocity(robot, p.q, setup.goal, setup.task_speed),
+        }
 
-    log: RunLog = run_loop(robot, recorder, plant, LoopConfig(period=PERIOD, duration=DURATION),
-                           inputs, meta, progress)
+    log: RunLog = run_loop(
+        robot, recorder, plant, LoopConfig(period=PERIOD, duration=DURATION), inputs, meta, progress
+    )
     arrays = log.arrays()
     arrays["pfl_scale"] = np.array(recorder.scale)
     arrays["pfl_reaction_over"] = np.array(recorder.reaction_over)
@@ -310,9 +346,14 @@ def _fmt(value: float | None, digits: int = 1) -> str:
     return "—" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
 
 
-def reproduce(out_dir: Path, robot_name: str = "planar4", method: str = "kkt",
-              quick: bool = False, progress: bool = True,
-              plant: str = "pinocchio") -> ScenarioResult:
+def reproduce(
+    out_dir: Path,
+    robot_name: str = "planar4",
+    method: str = "kkt",
+    quick: bool = False,
+    progress: bool = True,
+    plant: str = "pinocchio",
+) -> ScenarioResult:
     """Both runs on ``plant``; logs under ``out_dir/<robot>-<plant>/``.
 
     The forearm is placed from a rehearsal on the Pinocchio plant (the two plants follow the
@@ -333,17 +374,23 @@ def reproduce(out_dir: Path, robot_name: str = "planar4", method: str = "kkt",
             files.append(save(arrays, folder / f"{name}.npz"))
             metrics[name] = run_metrics(arrays, setup.goal, robot.kind == "planar")
             if "mujoco_peak_stiffness" in arrays:
-                metrics[name]["contact_stiffness_at_peak"] = float(
-                    arrays["mujoco_peak_stiffness"])
+                metrics[name]["contact_stiffness_at_peak"] = float(arrays["mujoco_peak_stiffness"])
     summary = {
-        "robot": robot_name, "plant": plant, "method": method, "region": REGION,
+        "robot": robot_name,
+        "plant": plant,
+        "method": method,
+        "region": REGION,
         "transient_limit": FOREARM.transient_force,
         "quasi_static_limit": FOREARM.quasi_static_force,
-        "forearm_stiffness": FOREARM.stiffness, "forearm_mass": FOREARM.human_mass,
-        "task_speed": setup.task_speed, "contact_link": setup.contact_link,
-        "rehearsal": {"impact_speed": setup.impact_speed,
-                      "effective_mass": setup.effective_mass,
-                      "predicted_peak": setup.predicted_peak},
+        "forearm_stiffness": FOREARM.stiffness,
+        "forearm_mass": FOREARM.human_mass,
+        "task_speed": setup.task_speed,
+        "contact_link": setup.contact_link,
+        "rehearsal": {
+            "impact_speed": setup.impact_speed,
+            "effective_mass": setup.effective_mass,
+            "predicted_peak": setup.predicted_peak,
+        },
         "runs": metrics,
     }
     files.append(write_summary(folder / "summary.json", summary))
@@ -357,31 +404,59 @@ def table(summary: dict) -> tuple[TableRow, ...]:
     tag = f"{summary['robot']}, {summary['plant']}"
     slowed = lim["arrival_time"] / u["arrival_time"] if u["arrival_time"] else math.nan
     return (
-        TableRow(f"[{tag}] unlimited: peak force (N)", f"≤ {transient:g} (transient)",
-                 _fmt(u["peak_force"])),
-        TableRow(f"[{tag}] limited: peak force (N)", f"≤ {transient:g} (transient)",
-                 _fmt(lim["peak_force"])),
-        TableRow(f"[{tag}] unlimited: largest later contact, ≥ {QUASI_STATIC_AFTER:g} s after "
-                 "the peak (N)", f"≤ {transient:g} (transient)",
-                 _fmt(u.get("force_after_peak"))),
-        TableRow(f"[{tag}] limited: largest later contact, ≥ {QUASI_STATIC_AFTER:g} s after "
-                 "the peak (N)", f"≤ {transient:g} (transient)",
-                 _fmt(lim.get("force_after_peak"))),
-        TableRow(f"[{tag}] unlimited / limited: quasi-static force, last "
-                 f"{SETTLED_WINDOW:g} s (N)", f"≤ {quasi:g} (quasi-static)",
-                 f"{_fmt(u['quasi_static_force'])} / {_fmt(lim['quasi_static_force'])}"),
-        TableRow(f"[{tag}] two-mass prediction of the unlimited peak (N)", "—",
-                 _fmt(summary["rehearsal"]["predicted_peak"])),
-        TableRow(f"[{tag}] EE arrival, unlimited / limited (s)", "—",
-                 f"{_fmt(u['arrival_time'], 3)} / {_fmt(lim['arrival_time'], 3)}"),
-        TableRow(f"[{tag}] task slowed: arrival time ratio, least task scale", "—",
-                 f"{_fmt(slowed, 2)}×, {_fmt(lim['min_task_scale'], 3)}"),
-        TableRow(f"[{tag}] limited: ticks the reaction alone was over a limit (kept)", "—",
-                 f"{lim['reaction_over_limit_ticks']}"),
+        TableRow(
+            f"[{tag}] unlimited: peak force (N)",
+            f"≤ {transient:g} (transient)",
+            _fmt(u["peak_force"]),
+        ),
+        TableRow(
+            f"[{tag}] limited: peak force (N)",
+            f"≤ {transient:g} (transient)",
+            _fmt(lim["peak_force"]),
+        ),
+        TableRow(
+            f"[{tag}] unlimited: largest later contact, ≥ {QUASI_STATIC_AFTER:g} s after "
+            "the peak (N)",
+            f"≤ {transient:g} (transient)",
+            _fmt(u.get("force_after_peak")),
+        ),
+        TableRow(
+            f"[{tag}] limited: largest later contact, ≥ {QUASI_STATIC_AFTER:g} s after "
+            "the peak (N)",
+            f"≤ {transient:g} (transient)",
+            _fmt(lim.get("force_after_peak")),
+        ),
+        TableRow(
+            f"[{tag}] unlimited / limited: quasi-static force, last {SETTLED_WINDOW:g} s (N)",
+            f"≤ {quasi:g} (quasi-static)",
+            f"{_fmt(u['quasi_static_force'])} / {_fmt(lim['quasi_static_force'])}",
+        ),
+        TableRow(
+            f"[{tag}] two-mass prediction of the unlimited peak (N)",
+            "—",
+            _fmt(summary["rehearsal"]["predicted_peak"]),
+        ),
+        TableRow(
+            f"[{tag}] EE arrival, unlimited / limited (s)",
+            "—",
+            f"{_fmt(u['arrival_time'], 3)} / {_fmt(lim['arrival_time'], 3)}",
+        ),
+        TableRow(
+            f"[{tag}] task slowed: arrival time ratio, least task scale",
+            "—",
+            f"{_fmt(slowed, 2)}×, {_fmt(lim['min_task_scale'], 3)}",
+        ),
+        TableRow(
+            f"[{tag}] limited: ticks the reaction alone was over a limit (kept)",
+            "—",
+            f"{lim['reaction_over_limit_ticks']}",
+        ),
     ) + tuple(
-        TableRow(f"[{tag}] {run}: MuJoCo's contact stiffness at the peak (N/mm)",
-                 f"{FOREARM.stiffness / 1e3:g} (ISO forearm)",
-                 _fmt(summary["runs"][run]["contact_stiffness_at_peak"] / 1e3))
+        TableRow(
+            f"[{tag}] {run}: MuJoCo's contact stiffness at the peak (N/mm)",
+            f"{FOREARM.stiffness / 1e3:g} (ISO forearm)",
+            _fmt(summary["runs"][run]["contact_stiffness_at_peak"] / 1e3),
+        )
         for run in ("unlimited", "limited")
         if "contact_stiffness_at_peak" in summary["runs"][run]
     )

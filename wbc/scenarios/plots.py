@@ -22,12 +22,25 @@ def _save(fig: plt.Figure, path: Path) -> Path:
     return path
 
 
-def draw_arm(ax: plt.Axes, q_segments: Sequence[tuple[np.ndarray, np.ndarray]],
-             color: str = "#566573", alpha: float = 1.0, label: str | None = None) -> None:
+def draw_arm(
+    ax: plt.Axes,
+    q_segments: Sequence[tuple[np.ndarray, np.ndarray]],
+    color: str = "#566573",
+    alpha: float = 1.0,
+    label: str | None = None,
+) -> None:
     """Planar arm as thick segments with joint dots (x-y plane)."""
     for i, (a, b) in enumerate(q_segments):
-        ax.plot([a[0], b[0]], [a[1], b[1]], "-", color=color, lw=5, alpha=alpha,
-                solid_capstyle="round", label=label if i == 0 else None)
+        ax.plot(
+            [a[0], b[0]],
+            [a[1], b[1]],
+            "-",
+            color=color,
+            lw=5,
+            alpha=alpha,
+            solid_capstyle="round",
+            label=label if i == 0 else None,
+        )
         ax.plot(a[0], a[1], "o", color="white", ms=4, mec=color, alpha=alpha)
 
 
@@ -42,14 +55,23 @@ def collision_figure(
     path: Path,
 ) -> Path:
     """Fig. 6: contact force over time per run, beside the arm and forearm at impact."""
-    fig, (ax_arm, ax_f) = plt.subplots(1, 2, figsize=(12, 4.6),
-                                       gridspec_kw={"width_ratios": [1, 1.6]})
+    fig, (ax_arm, ax_f) = plt.subplots(
+        1, 2, figsize=(12, 4.6), gridspec_kw={"width_ratios": [1, 1.6]}
+    )
     draw_arm(ax_arm, arm_at_impact, label="arm at impact")
-    ax_arm.plot(ee_path[:, 0], ee_path[:, 1], "--", color="#2471a3", lw=1,
-                label="EE path (no reaction)")
+    ax_arm.plot(
+        ee_path[:, 0], ee_path[:, 1], "--", color="#2471a3", lw=1, label="EE path (no reaction)"
+    )
     centre = np.asarray(forearm["capsule"]["a"])[:2]
-    ax_arm.add_patch(plt.Circle(centre, forearm["capsule"]["radius"], color="#d68910",
-                                alpha=0.8, label="forearm (section)"))
+    ax_arm.add_patch(
+        plt.Circle(
+            centre,
+            forearm["capsule"]["radius"],
+            color="#d68910",
+            alpha=0.8,
+            label="forearm (section)",
+        )
+    )
     ax_arm.plot(0, 0, "ks", ms=7)
     ax_arm.set_aspect("equal")
     ax_arm.set_xlabel("x (m)")
@@ -63,10 +85,21 @@ def collision_figure(
         force = np.linalg.norm(arrays["contact_force"], axis=1)
         peak = float(np.max(arrays["contact_force_peak"]))
         ax_f.plot(t_ms, force, color=color, lw=1.6, label=f"{label}: peak {peak:.1f} N")
-    ax_f.axhline(pain_threshold, color="k", ls=":", lw=1.2,
-                 label=f"pain threshold {pain_threshold:.0f} N (Yamada)")
-    ax_f.axhline(paper_peak, color="#c0392b", ls="--", lw=0.8, alpha=0.6,
-                 label=f"paper, no reaction: {paper_peak} N")
+    ax_f.axhline(
+        pain_threshold,
+        color="k",
+        ls=":",
+        lw=1.2,
+        label=f"pain threshold {pain_threshold:.0f} N (Yamada)",
+    )
+    ax_f.axhline(
+        paper_peak,
+        color="#c0392b",
+        ls="--",
+        lw=0.8,
+        alpha=0.6,
+        label=f"paper, no reaction: {paper_peak} N",
+    )
     # The whole run: the approach, the impact and everything after it (a second strike).
     t_all = np.concatenate([arrays["t"] for _, arrays in runs])
     ax_f.set_xlim((t_all.min() - impact_time) * 1e3, (t_all.max() - impact_time) * 1e3)
@@ -80,8 +113,12 @@ def collision_figure(
 
 
 def sweep_figure(
-    masses: Sequence[float], dampings: Sequence[float], peak: np.ndarray,
-    saturated_ticks: np.ndarray, pain_threshold: float, path: Path,
+    masses: Sequence[float],
+    dampings: Sequence[float],
+    peak: np.ndarray,
+    saturated_ticks: np.ndarray,
+    pain_threshold: float,
+    path: Path,
 ) -> Path:
     """Fig. 7: peak force over (M_c, C_c) as a heat map and as lines, saturation marked."""
     fig, (ax_h, ax_l) = plt.subplots(1, 2, figsize=(12, 4.6))
@@ -94,8 +131,9 @@ def sweep_figure(
         for j in range(len(dampings)):
             mark = "*" if saturated_ticks[i, j] > 0 else ""
             shade = "white" if peak[i, j] < 0.6 * peak.max() else "black"
-            ax_h.text(j, i, f"{peak[i, j]:.0f}{mark}", ha="center", va="center",
-                      fontsize=8, color=shade)
+            ax_h.text(
+                j, i, f"{peak[i, j]:.0f}{mark}", ha="center", va="center", fontsize=8, color=shade
+            )
     fig.colorbar(image, ax=ax_h, label="peak force (N)")
     ax_h.set_title("Fig. 7 — peak force at 0.89 m/s (* = torque saturation)")
     for i, m in enumerate(masses):
@@ -116,9 +154,15 @@ def sweep_figure(
 
 
 def autonomous_figures(
-    arrays: dict[str, np.ndarray], start: np.ndarray, goal: np.ndarray,
-    per_axis_pos: np.ndarray, per_axis_vel: np.ndarray, s_trapezoid: np.ndarray,
-    s_quintic: np.ndarray, v_max: float, out_dir: Path,
+    arrays: dict[str, np.ndarray],
+    start: np.ndarray,
+    goal: np.ndarray,
+    per_axis_pos: np.ndarray,
+    per_axis_vel: np.ndarray,
+    s_trapezoid: np.ndarray,
+    s_quintic: np.ndarray,
+    v_max: float,
+    out_dir: Path,
 ) -> list[Path]:
     """Fig. 2 (per-axis progress, synchronised vs per-axis limits) and Fig. 3 (profiles)."""
     t = arrays["t"]
@@ -130,11 +174,22 @@ def autonomous_figures(
     for i in range(m):
         if abs(offset[i]) < 1e-9:
             continue
-        ax_s.plot(t, (p[:, i] - start[i]) / offset[i], color=COLORS[i], lw=(4.0, 2.5, 1.2)[i],
-                  alpha=0.7 if i == 0 else 1.0,
-                  label=f"{axes_names[i]}: Eq. 15 (synchronised)")
-        ax_s.plot(t, per_axis_pos[:, i] / offset[i], color=COLORS[i], ls="--", lw=1.2,
-                  label=f"{axes_names[i]}: v_max per axis")
+        ax_s.plot(
+            t,
+            (p[:, i] - start[i]) / offset[i],
+            color=COLORS[i],
+            lw=(4.0, 2.5, 1.2)[i],
+            alpha=0.7 if i == 0 else 1.0,
+            label=f"{axes_names[i]}: Eq. 15 (synchronised)",
+        )
+        ax_s.plot(
+            t,
+            per_axis_pos[:, i] / offset[i],
+            color=COLORS[i],
+            ls="--",
+            lw=1.2,
+            label=f"{axes_names[i]}: v_max per axis",
+        )
     ax_s.set_xlabel("time (s)")
     ax_s.set_ylabel("progress of each axis (p_i − p_i,0)/Δp_i")
     ax_s.set_title("Fig. 2 — automatic multi-axis synchronisation")
@@ -142,8 +197,13 @@ def autonomous_figures(
     ax_s.grid(alpha=0.3)
     speed = np.linalg.norm(arrays["ee_vel"][:, :m], axis=1)
     ax_n.plot(t, speed, color=COLORS[1], lw=1.8, label="Eq. 15: ‖ṗ‖ (plant)")
-    ax_n.plot(t, np.linalg.norm(per_axis_vel, axis=1), color=COLORS[0], ls="--",
-              label="v_max per axis: ‖ṗ‖")
+    ax_n.plot(
+        t,
+        np.linalg.norm(per_axis_vel, axis=1),
+        color=COLORS[0],
+        ls="--",
+        label="v_max per axis: ‖ṗ‖",
+    )
     ax_n.axhline(v_max, color="k", ls=":", label=f"v_max = {v_max} m/s")
     ax_n.set_xlabel("time (s)")
     ax_n.set_ylabel("EE speed (m/s)")
@@ -156,9 +216,11 @@ def autonomous_figures(
     distance = float(np.linalg.norm(offset))
     s = (p - start) @ (offset / distance)
     fig, (ax_p, ax_v) = plt.subplots(1, 2, figsize=(12, 4.4))
-    for label, curve, color in (("variable stiffness (plant)", s, COLORS[1]),
-                                ("trapezoidal", s_trapezoid, COLORS[0]),
-                                ("5th-order polynomial", s_quintic, COLORS[2])):
+    for label, curve, color in (
+        ("variable stiffness (plant)", s, COLORS[1]),
+        ("trapezoidal", s_trapezoid, COLORS[0]),
+        ("5th-order polynomial", s_quintic, COLORS[2]),
+    ):
         ax_p.plot(t, curve, color=color, lw=1.8, label=label)
         ax_v.plot(t, np.gradient(curve, t), color=color, lw=1.8, label=label)
     ax_p.set_xlabel("time (s)")
@@ -175,18 +237,30 @@ def autonomous_figures(
     return [first, _save(fig, out_dir / "fig3_profiles.png")]
 
 
-def resume_figure(logs: dict[str, dict[str, np.ndarray]], hold_start: float, hold_end: float,
-                  v_max: float, path: Path) -> Path:
+def resume_figure(
+    logs: dict[str, dict[str, np.ndarray]],
+    hold_start: float,
+    hold_end: float,
+    v_max: float,
+    path: Path,
+) -> Path:
     """Hold force and EE speed over time, variable stiffness vs time-indexed tracker."""
     fig, (ax_f, ax_v) = plt.subplots(1, 2, figsize=(12, 4.4))
-    labels = {"variable_stiffness": "variable stiffness (time-free)",
-              "tracker": "time-indexed tracker (quintic)"}
+    labels = {
+        "variable_stiffness": "variable stiffness (time-free)",
+        "tracker": "time-indexed tracker (quintic)",
+    }
     for (name, arrays), color in zip(logs.items(), (COLORS[1], COLORS[0]), strict=False):
         t = arrays["t"]
-        ax_f.plot(t, np.linalg.norm(arrays["ee_force"], axis=1), color=color,
-                  label=labels.get(name, name))
-        ax_v.plot(t, np.linalg.norm(arrays["ee_vel"][:, :3], axis=1), color=color,
-                  label=labels.get(name, name))
+        ax_f.plot(
+            t, np.linalg.norm(arrays["ee_force"], axis=1), color=color, label=labels.get(name, name)
+        )
+        ax_v.plot(
+            t,
+            np.linalg.norm(arrays["ee_vel"][:, :3], axis=1),
+            color=color,
+            label=labels.get(name, name),
+        )
     for ax in (ax_f, ax_v):
         ax.axvspan(hold_start, hold_end, color="#d5d8dc", alpha=0.6, label="EE held")
         ax.set_xlabel("time (s)")
@@ -202,18 +276,27 @@ def resume_figure(logs: dict[str, dict[str, np.ndarray]], hold_start: float, hol
     return _save(fig, path)
 
 
-def cooperative_figure(results: dict, stiffnesses: Sequence[float], hand_duration: float,
-                       path: Path) -> Path:
+def cooperative_figure(
+    results: dict, stiffnesses: Sequence[float], hand_duration: float, path: Path
+) -> Path:
     """Energy over time at the stiffest human, and the human's work over ``k_h``."""
-    labels = {"fixed_low": "fixed low damping", "fixed_high": "fixed high damping",
-              "scheme": "scheme (Eq. 6)"}
+    labels = {
+        "fixed_low": "fixed low damping",
+        "fixed_high": "fixed high damping",
+        "scheme": "scheme (Eq. 6)",
+    }
     fig, (ax_e, ax_w) = plt.subplots(1, 2, figsize=(12, 4.4))
     stiff = stiffnesses[-1]
     for (kind, per), color in zip(results.items(), COLORS, strict=False):
         r = per[stiff]
         ax_e.semilogy(r["t"], np.maximum(r["energy"], 1e-6), color=color, label=labels[kind])
-        ax_w.plot(stiffnesses, [per[k]["human_work"] for k in stiffnesses], "o-", color=color,
-                  label=labels[kind])
+        ax_w.plot(
+            stiffnesses,
+            [per[k]["human_work"] for k in stiffnesses],
+            "o-",
+            color=color,
+            label=labels[kind],
+        )
     ax_e.axvline(hand_duration, color="k", ls=":", lw=1, label="hand stops")
     ax_e.set_xlabel("time (s)")
     ax_e.set_ylabel("arm kinetic + hand spring energy (J)")
@@ -231,26 +314,45 @@ def cooperative_figure(results: dict, stiffnesses: Sequence[float], hand_duratio
     return _save(fig, path)
 
 
-def unified_figure(arrays: dict[str, np.ndarray], target: np.ndarray, forearm: dict,
-                   pain_threshold: float, path: Path) -> Path:
+def unified_figure(
+    arrays: dict[str, np.ndarray],
+    target: np.ndarray,
+    forearm: dict,
+    pain_threshold: float,
+    path: Path,
+) -> Path:
     """Mode and δ, EE speed, contact force and distance to the target over one run."""
     t = arrays["t"]
     fig, axes = plt.subplots(4, 1, figsize=(10, 8.5), sharex=True)
     ax = axes[0]
     ax.step(t, arrays["mode"], where="post", color=COLORS[1], label="mode H (0 coop, 1 auto)")
-    ax.step(t, arrays["delta"] - 0.04, where="post", color=COLORS[2], lw=1,
-            label="δ (1: C kept, 0: C_s)")
-    ax.fill_between(t, -0.1, 1.1, where=arrays["contact_active"].astype(bool), color=COLORS[0],
-                    alpha=0.15, step="post", label="contact reaction active")
+    ax.step(
+        t,
+        arrays["delta"] - 0.04,
+        where="post",
+        color=COLORS[2],
+        lw=1,
+        label="δ (1: C kept, 0: C_s)",
+    )
+    ax.fill_between(
+        t,
+        -0.1,
+        1.1,
+        where=arrays["contact_active"].astype(bool),
+        color=COLORS[0],
+        alpha=0.15,
+        step="post",
+        label="contact reaction active",
+    )
     ax.set_ylim(-0.1, 1.1)
     ax.set_ylabel("mode, δ")
     ax.legend(fontsize=8, loc="center left", ncol=3)
     axes[1].plot(t, np.linalg.norm(arrays["ee_vel"][:, :2], axis=1), color=COLORS[1])
     axes[1].set_ylabel("EE speed (m/s)")
-    axes[2].plot(t, np.linalg.norm(arrays["contact_force"], axis=1), color=COLORS[0],
-                 label="forearm force")
-    axes[2].plot(t, np.linalg.norm(arrays["ee_force"], axis=1), color=COLORS[3],
-                 label="hand force")
+    axes[2].plot(
+        t, np.linalg.norm(arrays["contact_force"], axis=1), color=COLORS[0], label="forearm force"
+    )
+    axes[2].plot(t, np.linalg.norm(arrays["ee_force"], axis=1), color=COLORS[3], label="hand force")
     axes[2].axhline(pain_threshold, color="k", ls=":", lw=1, label="pain threshold")
     on, off = forearm["active_from"], forearm["active_until"]
     axes[2].axvspan(on, off, color="#d68910", alpha=0.12, label="forearm present")

@@ -70,9 +70,11 @@ def scenario_config(**fields: Any) -> ControllerConfig:
     seen = _OVERRIDDEN.get()
     if seen is not None:
         default = ControllerConfig()
-        seen.update(name for name, value in fields.items()
-                    if getattr(base, name) != getattr(default, name)
-                    and getattr(base, name) != value)
+        seen.update(
+            name
+            for name, value in fields.items()
+            if getattr(base, name) != getattr(default, name) and getattr(base, name) != value
+        )
     return replace(base, **fields)
 
 

@@ -123,22 +123,34 @@ class ReflexPolicy:
             self._qdot_reflex = a * self._qdot_reflex + (1.0 - a) * r / damping
             qdot_cmd = self._qdot_reflex.copy()
         J = self.robot.ee_jacobian(q)
-        return SimpleNamespace(qdot=qdot_cmd, ee_velocity=J @ qdot_cmd, mode="cooperative",
-                               contacts=(), delta=1.0)
+        return SimpleNamespace(
+            qdot=qdot_cmd, ee_velocity=J @ qdot_cmd, mode="cooperative", contacts=(), delta=1.0
+        )
 
 
-def simulate_strategy(robot: Robot, setup: collision.CollisionSetup, strategy: str,
-                      method: str = "kkt", plant: str = "pinocchio",
-                      after_impact: float = AFTER_IMPACT, progress=None):
+def simulate_strategy(
+    robot: Robot,
+    setup: collision.CollisionSetup,
+    strategy: str,
+    method: str = "kkt",
+    plant: str = "pinocchio",
+    after_impact: float = AFTER_IMPACT,
+    progress=None,
+):
     """One run: returns ``(log, policy or None)``."""
     if strategy not in STRATEGIES:
         raise ValueError(f"unknown strategy {strategy!r}: choose from {STRATEGIES}")
     sensing = ObserverSensing(robot, SensingConfig())
     obstacle = collision.forearm_obstacle(setup)
     plant_config = PlantConfig()
-    sim = make_plant(plant, robot, collision.START_Q,
-                     collision._initial_velocity(robot, method), plant_config,
-                     obstacles=[obstacle])
+    sim = make_plant(
+        plant,
+        robot,
+        collision.START_Q,
+        collision._initial_velocity(robot, method),
+        plant_config,
+        obstacles=[obstacle],
+    )
     m_c, c_c = collision.REACTION_SETS[0]
     policy = None
     if strategy == "scheme":
@@ -147,12 +159,19 @@ def simulate_strategy(robot: Robot, setup: collision.CollisionSetup, strategy: s
         task = collision._controller(robot, method, False)
         policy = ReflexPolicy(robot, strategy, sensing, task, plant_config.servo_gain)
         controller = policy
-    meta = {"robot": robot.name, "scenario": "reflexes", "run": strategy, "method": method,
-            "plant": plant, "sensing": "observer", "observer": sensing.config.describe(),
-            "obstacles": [obstacle.to_dict()], "task_velocity": collision.TASK_VELOCITY.tolist()}
+    meta = {
+        "robot": robot.name,
+        "scenario": "reflexes",
+        "run": strategy,
+        "method": method,
+        "plant": plant,
+        "sensing": "observer",
+        "observer": sensing.config.describe(),
+        "obstacles": [obstacle.to_dict()],
+        "task_velocity": collision.TASK_VELOCITY.tolist(),
+    }
     loop = LoopConfig(duration=setup.impact_time + after_impact)
-    log = run_loop(robot, controller, sim, loop, collision._inputs, meta, progress,
-                   sensing=sensing)
+    log = run_loop(robot, controller, sim, loop, collision._inputs, meta, progress, sensing=sensing)
     return log, policy
 
 
@@ -169,61 +188,78 @@ def strategy_metrics(arrays: dict[str, np.ndarray], free_x: float, policy) -> di
         "peak_force": float(peak.max()),
         "force_at_0_5s": float(force[later][0]) if later.any() else math.nan,
         "restrikes": len(episodes) - 1,
-        "restrike_peak": max((float(peak[a:b + 1].max()) for a, b in episodes[1:]),
-                             default=0.0),
+        "restrike_peak": max((float(peak[a : b + 1].max()) for a, b in episodes[1:]), default=0.0),
         "task_progress": float(progress),
         "impact_time": float(onset),
     }
     if policy is None:
         out["resume_after"] = 0.0  # the EE task never stops (kept in the null space)
     else:
-        out["resume_after"] = float(policy.resumed_at - onset) if math.isfinite(
-            policy.resumed_at) else math.nan
+        out["resume_after"] = (
+            float(policy.resumed_at - onset) if math.isfinite(policy.resumed_at) else math.nan
+        )
         out["detected_after"] = float(policy.detected_at - onset)
     return out
 
 
-def reproduce(out_dir: Path, robot_name: str = "planar4", method: str = "kkt",
-              quick: bool = False, progress: bool = True, plant: str = "pinocchio",
-              ) -> ScenarioResult:
+def reproduce(
+    out_dir: Path,
+    robot_name: str = "planar4",
+    method: str = "kkt",
+    quick: bool = False,
+    progress: bool = True,
+    plant: str = "pinocchio",
+) -> ScenarioResult:
     """The five strategies on the collision, their logs, a plot, the table and summary."""
     if robot_name != "planar4":
-        raise ValueError("the reflexes comparison runs the paper's planar collision: "
-                         "use --robot planar4")
+        raise ValueError(
+            "the reflexes comparison runs the paper's planar collision: use --robot planar4"
+        )
     robot = wbc.load_robot(robot_name)
     setup = collision.collision_setup(robot, method, plant)
     after = 0.6 if quick else AFTER_IMPACT
     free = make_plant(plant, robot, collision.START_Q, collision._initial_velocity(robot, method))
     task = collision._controller(robot, method, False)
     for _ in range(int(round((setup.impact_time + after) / DEFAULT_PERIOD))):
-        free.advance(task.step(free.q, free.qdot, task_velocity=collision.TASK_VELOCITY).qdot,
-                     1e-3)
+        free.advance(task.step(free.q, free.qdot, task_velocity=collision.TASK_VELOCITY).qdot, 1e-3)
     free_x = float(free.ee_position()[0])
     ticks = int(round((setup.impact_time + after) / DEFAULT_PERIOD)) * len(STRATEGIES)
     metrics, files, logs = {}, [], []
     with progress_bar(ticks, "reflexes", progress) as advance:
         for strategy in STRATEGIES:
-            log, policy = simulate_strategy(robot, setup, strategy, method, plant, after,
-                                            advance)
+            log, policy = simulate_strategy(robot, setup, strategy, method, plant, after, advance)
             files.append(log.save(out_dir / f"{strategy}.npz"))
             arrays = log.arrays()
             logs.append((strategy, arrays))
             metrics[strategy] = strategy_metrics(arrays, free_x, policy)
     files.append(_plot(logs, out_dir / "reflexes_force.png"))
-    summary = {"robot": robot_name, "method": method, "plant": plant, "sensing": "observer",
-               "strategies": metrics, "resume_hold": RESUME_HOLD,
-               "reflex_torque_gain": REFLEX_TORQUE_GAIN, "joint_admittance": JOINT_ADMITTANCE}
+    summary = {
+        "robot": robot_name,
+        "method": method,
+        "plant": plant,
+        "sensing": "observer",
+        "strategies": metrics,
+        "resume_hold": RESUME_HOLD,
+        "reflex_torque_gain": REFLEX_TORQUE_GAIN,
+        "joint_admittance": JOINT_ADMITTANCE,
+    }
     files.append(write_summary(out_dir / "summary.json", summary))
     table = []
     for strategy in STRATEGIES:
         m = metrics[strategy]
-        resume = "kept" if strategy == "scheme" else (
-            "never" if not math.isfinite(m["resume_after"]) else f"{m['resume_after']:.2f} s")
-        table.append(TableRow(
-            f"{strategy}: peak / 0.5 s later / re-strikes (largest) / task progress / resumes",
-            EXPECTED[strategy],
-            f"{m['peak_force']:.1f} N / {m['force_at_0_5s']:.1f} N / {m['restrikes']} "
-            f"({m['restrike_peak']:.1f} N) / {100 * m['task_progress']:.0f} % / {resume}"))
+        resume = (
+            "kept"
+            if strategy == "scheme"
+            else ("never" if not math.isfinite(m["resume_after"]) else f"{m['resume_after']:.2f} s")
+        )
+        table.append(
+            TableRow(
+                f"{strategy}: peak / 0.5 s later / re-strikes (largest) / task progress / resumes",
+                EXPECTED[strategy],
+                f"{m['peak_force']:.1f} N / {m['force_at_0_5s']:.1f} N / {m['restrikes']} "
+                f"({m['restrike_peak']:.1f} N) / {100 * m['task_progress']:.0f} % / {resume}",
+            )
+        )
     return ScenarioResult("reflexes", summary, tuple(table), tuple(files))
 
 

@@ -66,8 +66,9 @@ def write_summary(path: Path, summary: dict[str, Any]) -> Path:
 def progress_bar(total: int, desc: str, enabled: bool = True) -> Iterator[Callable[[int], None]]:
     """A tqdm bar over ``total`` ticks; yields ``advance(n_done)`` for :func:`run_loop`."""
     tqdm = require("tqdm", "the scenarios' progress bars").tqdm
-    bar = tqdm(total=total, desc=desc, unit="tick", disable=not enabled, leave=False,
-               mininterval=0.5)
+    bar = tqdm(
+        total=total, desc=desc, unit="tick", disable=not enabled, leave=False, mininterval=0.5
+    )
 
     def advance(_ticks_done: int) -> None:  # run_loop calls it once per tick
         bar.update(1)

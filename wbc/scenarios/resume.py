@@ -48,28 +48,53 @@ class Hold:
         return self.stiffness * (self.grip - p) - self.damping * v
 
 
-def simulate(robot, which: str, duration: float, method: str = "kkt",
-             progress=None, plant_kind: str = "pinocchio") -> tuple[RunLog, np.ndarray]:
+def simulate(
+    robot,
+    which: str,
+    duration: float,
+    method: str = "kkt",
+    progress=None,
+    plant_kind: str = "pinocchio",
+) -> tuple[RunLog, np.ndarray]:
     """``which`` = ``"variable_stiffness"`` or ``"tracker"``; returns (log, goal)."""
     q0, offset = autonomous.STARTS[robot.name]
     start = robot.ee_pose(q0)
     goal = start + offset
-    plant = make_plant(plant_kind, robot, q0,
-                       ee_force=Hold(HOLD_START, HOLD_END, HOLD_STIFFNESS, HOLD_DAMPING))
+    plant = make_plant(
+        plant_kind, robot, q0, ee_force=Hold(HOLD_START, HOLD_END, HOLD_STIFFNESS, HOLD_DAMPING)
+    )
     if which == "variable_stiffness":
         policy = autonomous.controller(robot, method)
     elif which == "tracker":
         policy = TrajectoryTracker(robot, start, goal, autonomous.V_MAX)
     else:
         raise ValueError(f"unknown resume run {which!r}")
-    meta = {"robot": robot.name, "scenario": "resume", "run": which, "method": method,
-            "target": goal.tolist(), "v_max": autonomous.V_MAX, "obstacles": [],
-            "plant": plant_kind,
-            "hold": {"start": HOLD_START, "end": HOLD_END, "stiffness": HOLD_STIFFNESS,
-                     "damping": HOLD_DAMPING}}
+    meta = {
+        "robot": robot.name,
+        "scenario": "resume",
+        "run": which,
+        "method": method,
+        "target": goal.tolist(),
+        "v_max": autonomous.V_MAX,
+        "obstacles": [],
+        "plant": plant_kind,
+        "hold": {
+            "start": HOLD_START,
+            "end": HOLD_END,
+            "stiffness": HOLD_STIFFNESS,
+            "damping": HOLD_DAMPING,
+        },
+    }
     loop = LoopConfig(duration=duration, sense_ee_force=False)
-    log = run_loop(robot, policy, plant, loop,
-                   lambda t, p: {"mode": "autonomous", "target": goal}, meta, progress)
+    log = run_loop(
+        robot,
+        policy,
+        plant,
+        loop,
+        lambda t, p: {"mode": "autonomous", "target": goal},
+        meta,
+        progress,
+    )
     return log, goal
 
 
@@ -91,8 +116,12 @@ def resume_metrics(arrays: dict[str, np.ndarray], m: int) -> dict[str, float]:
 
 
 def reproduce(
-    out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True, plant: str = "pinocchio",
+    out_dir: Path,
+    robot_name: str = "planar4",
+    method: str = "kkt",
+    quick: bool = False,
+    progress: bool = True,
+    plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Both runs, their logs, the force/speed plot and the summary."""
     robot = autonomous.load(robot_name)
@@ -104,21 +133,40 @@ def reproduce(
             files.append(log.save(out_dir / f"{which}.npz"))
             logs[which] = log.arrays()
             metrics[which] = resume_metrics(logs[which], robot.m if robot.m <= 3 else 3)
-    files.append(plots.resume_figure(logs, HOLD_START, HOLD_END, autonomous.V_MAX,
-                                     out_dir / "resume.png"))
-    summary = {"robot": robot_name, "method": method, "plant": plant, "v_max": autonomous.V_MAX,
-               "hold": [HOLD_START, HOLD_END], "runs": metrics}
+    files.append(
+        plots.resume_figure(logs, HOLD_START, HOLD_END, autonomous.V_MAX, out_dir / "resume.png")
+    )
+    summary = {
+        "robot": robot_name,
+        "method": method,
+        "plant": plant,
+        "v_max": autonomous.V_MAX,
+        "hold": [HOLD_START, HOLD_END],
+        "runs": metrics,
+    }
     files.append(write_summary(out_dir / "summary.json", summary))
     vs, tr = metrics["variable_stiffness"], metrics["tracker"]
     v_max = autonomous.V_MAX
     table = (
-        TableRow("held: force early → late (N), variable stiffness", "no build-up",
-                 f"{vs['hold_force_early']:.1f} → {vs['hold_force_late']:.1f}"),
-        TableRow("held: force early → late (N), tracker", "growing force",
-                 f"{tr['hold_force_early']:.1f} → {tr['hold_force_late']:.1f}"),
-        TableRow("released: peak speed / v_max, variable stiffness", "smooth resume (≤ 1)",
-                 f"{vs['peak_speed_after_release'] / v_max:.2f}"),
-        TableRow("released: peak speed / v_max, tracker", "brutal motion",
-                 f"{tr['peak_speed_after_release'] / v_max:.2f}"),
+        TableRow(
+            "held: force early → late (N), variable stiffness",
+            "no build-up",
+            f"{vs['hold_force_early']:.1f} → {vs['hold_force_late']:.1f}",
+        ),
+        TableRow(
+            "held: force early → late (N), tracker",
+            "growing force",
+            f"{tr['hold_force_early']:.1f} → {tr['hold_force_late']:.1f}",
+        ),
+        TableRow(
+            "released: peak speed / v_max, variable stiffness",
+            "smooth resume (≤ 1)",
+            f"{vs['peak_speed_after_release'] / v_max:.2f}",
+        ),
+        TableRow(
+            "released: peak speed / v_max, tracker",
+            "brutal motion",
+            f"{tr['peak_speed_after_release'] / v_max:.2f}",
+        ),
     )
     return ScenarioResult("resume", summary, table, tuple(files))

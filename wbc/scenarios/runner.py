@@ -104,19 +104,22 @@ def run_loop(
             contacts = sensing.contacts()
         ee_force = ee_force_on_axes(robot, last_ee) if config.sense_ee_force else None
         step_inputs = inputs(t, plant)
-        cmd = controller.step(plant.q, plant.qdot, ee_force=ee_force, contacts=contacts,
-                              **step_inputs)
+        cmd = controller.step(
+            plant.q, plant.qdot, ee_force=ee_force, contacts=contacts, **step_inputs
+        )
         pending.append(cmd.qdot)
         tick = plant.advance(pending.pop(0), config.period)
         last_links, last_ee = tick.link_forces, tick.ee_force
-        strongest = max(tick.link_forces, key=lambda f: float(np.linalg.norm(f.force)),
-                        default=None)
+        strongest = max(
+            tick.link_forces, key=lambda f: float(np.linalg.norm(f.force)), default=None
+        )
         delta = np.atleast_1d(np.asarray(getattr(cmd, "delta", 1), dtype=float))
         extra: dict[str, Any] = {}
         if sensing is not None:
             tau_mean = tick.tau if tick.tau_mean is None else tick.tau_mean
-            sensing.after_tick(tau_mean, tick.ee_force if config.sense_ee_force else None,
-                               plant.q, plant.qdot)
+            sensing.after_tick(
+                tau_mean, tick.ee_force if config.sense_ee_force else None, plant.q, plant.qdot
+            )
             extra = sensing.log_fields()
             extra["contact_point"] = np.full(3, np.nan) if strongest is None else strongest.point
         log.append(

@@ -51,8 +51,16 @@ def sweep(
         for i, m_c in enumerate(masses):
             for j, c_c in enumerate(dampings):
                 log = collision.simulate_run(
-                    robot, setup, f"M{m_c:g}_C{c_c:g}", True, m_c, c_c, method=method,
-                    after_impact=AFTER_IMPACT, progress=advance, plant_kind=plant,
+                    robot,
+                    setup,
+                    f"M{m_c:g}_C{c_c:g}",
+                    True,
+                    m_c,
+                    c_c,
+                    method=method,
+                    after_impact=AFTER_IMPACT,
+                    progress=advance,
+                    plant_kind=plant,
                 )
                 log.meta["scenario"] = "sweep"
                 if out_dir is not None:
@@ -64,8 +72,12 @@ def sweep(
 
 
 def reproduce(
-    out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True, plant: str = "pinocchio",
+    out_dir: Path,
+    robot_name: str = "planar4",
+    method: str = "kkt",
+    quick: bool = False,
+    progress: bool = True,
+    plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Fig. 7 over the grid (3 × 3 with ``quick``): logs, heat map + line plot, summary."""
     if robot_name != "planar4":
@@ -75,23 +87,45 @@ def reproduce(
     dampings = QUICK_DAMPINGS if quick else CONTACT_DAMPINGS
     grid = sweep(robot, masses, dampings, method, out_dir, progress, plant)
     files = list(sorted(out_dir.glob("M*_C*.npz")))
-    files.append(plots.sweep_figure(masses, dampings, grid["peak"], grid["saturated_ticks"],
-                                    collision.PAIN_THRESHOLD, out_dir / "fig7_sweep.png"))
+    files.append(
+        plots.sweep_figure(
+            masses,
+            dampings,
+            grid["peak"],
+            grid["saturated_ticks"],
+            collision.PAIN_THRESHOLD,
+            out_dir / "fig7_sweep.png",
+        )
+    )
     peak, sat = grid["peak"], grid["saturated_ticks"]
     summary = {
-        "robot": robot_name, "method": method, "plant": plant, "contact_masses": list(masses),
-        "contact_dampings": list(dampings), "peak_force": peak.tolist(),
-        "servo_saturated_ticks": sat.tolist(), "pain_threshold": collision.PAIN_THRESHOLD,
+        "robot": robot_name,
+        "method": method,
+        "plant": plant,
+        "contact_masses": list(masses),
+        "contact_dampings": list(dampings),
+        "peak_force": peak.tolist(),
+        "servo_saturated_ticks": sat.tolist(),
+        "pain_threshold": collision.PAIN_THRESHOLD,
     }
     files.append(write_summary(out_dir / "summary.json", summary))
     floor = float(peak.min())
     table = (
-        TableRow("heaviest, least damped corner: peak (N)", "highest",
-                 f"{peak[-1, 0]:.1f} (M_c={masses[-1]:g}, C_c={dampings[0]:g})"),
-        TableRow("lightest, most damped corner: peak (N)", "lowest",
-                 f"{peak[0, -1]:.1f} (M_c={masses[0]:g}, C_c={dampings[-1]:g})"),
+        TableRow(
+            "heaviest, least damped corner: peak (N)",
+            "highest",
+            f"{peak[-1, 0]:.1f} (M_c={masses[-1]:g}, C_c={dampings[0]:g})",
+        ),
+        TableRow(
+            "lightest, most damped corner: peak (N)",
+            "lowest",
+            f"{peak[0, -1]:.1f} (M_c={masses[0]:g}, C_c={dampings[-1]:g})",
+        ),
         TableRow("lowest peak on the grid (N)", "flattens (robot limits)", f"{floor:.1f}"),
-        TableRow("runs with torque saturation", "beyond the limit",
-                 f"{int((sat > 0).sum())} of {sat.size}"),
+        TableRow(
+            "runs with torque saturation",
+            "beyond the limit",
+            f"{int((sat > 0).sum())} of {sat.size}",
+        ),
     )
     return ScenarioResult("sweep", summary, table, tuple(files))

@@ -40,8 +40,15 @@ class TrajectoryTracker:
         period: control period (s); the reference advances one period per :meth:`step`.
     """
 
-    def __init__(self, robot: Robot, start: np.ndarray, goal: np.ndarray, v_max: float,
-                 gain: float = 20.0, period: float = DEFAULT_PERIOD) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        start: np.ndarray,
+        goal: np.ndarray,
+        v_max: float,
+        gain: float = 20.0,
+        period: float = DEFAULT_PERIOD,
+    ) -> None:
         self.robot = robot
         self.start = np.asarray(start, dtype=float)
         self.delta = np.asarray(goal, dtype=float) - self.start

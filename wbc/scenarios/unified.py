@@ -55,8 +55,9 @@ def _controller(robot: wbc.Robot, method: str) -> wbc.UnifiedController:
     return wbc.UnifiedController(robot, scenario_config(method=method, v_max=V_MAX))
 
 
-def _run(robot, method, obstacles, duration, progress=None, meta=None,
-         plant_kind: str = "pinocchio") -> tuple[RunLog, dict]:
+def _run(
+    robot, method, obstacles, duration, progress=None, meta=None, plant_kind: str = "pinocchio"
+) -> tuple[RunLog, dict]:
     hand = _Hand(robot.ee_position(START_Q), HAND_DISPLACEMENT, HAND_DURATION, HUMAN_STIFFNESS)
     plant = make_plant(plant_kind, robot, START_Q, obstacles=obstacles, ee_force=hand)
     state: dict = {"target": None}
@@ -68,8 +69,15 @@ def _run(robot, method, obstacles, duration, progress=None, meta=None,
             state["target"] = p.ee_position()[:2] + TARGET_OFFSET
         return {"mode": "autonomous", "target": state["target"]}
 
-    log = run_loop(robot, _controller(robot, method), plant, LoopConfig(duration=duration),
-                   inputs, meta or {}, progress)
+    log = run_loop(
+        robot,
+        _controller(robot, method),
+        plant,
+        LoopConfig(duration=duration),
+        inputs,
+        meta or {},
+        progress,
+    )
     return log, state
 
 
@@ -83,21 +91,38 @@ def place_forearm(robot: wbc.Robot, method: str = "kkt", plant_kind: str = "pino
     return Capsule(centre - [0, 0, 0.15], centre + [0, 0, 0.15], collision.FOREARM_RADIUS)
 
 
-def simulate(robot: wbc.Robot, method: str = "kkt", duration: float = DURATION,
-             progress=None, plant_kind: str = "pinocchio") -> tuple[RunLog, np.ndarray]:
+def simulate(
+    robot: wbc.Robot,
+    method: str = "kkt",
+    duration: float = DURATION,
+    progress=None,
+    plant_kind: str = "pinocchio",
+) -> tuple[RunLog, np.ndarray]:
     """The full run; returns (log, target)."""
     forearm = Obstacle(
-        "forearm", place_forearm(robot, method, plant_kind),
-        HuntCrossley(collision.FOREARM_STIFFNESS, collision.FOREARM_EXPONENT,
-                     collision.FOREARM_ALPHA),
-        mass=collision.FOREARM_MASS, hold_stiffness=collision.FOREARM_HOLD_STIFFNESS,
-        hold_damping=collision.FOREARM_HOLD_DAMPING, soft=collision.FOREARM_SOFT,
+        "forearm",
+        place_forearm(robot, method, plant_kind),
+        HuntCrossley(
+            collision.FOREARM_STIFFNESS, collision.FOREARM_EXPONENT, collision.FOREARM_ALPHA
+        ),
+        mass=collision.FOREARM_MASS,
+        hold_stiffness=collision.FOREARM_HOLD_STIFFNESS,
+        hold_damping=collision.FOREARM_HOLD_DAMPING,
+        soft=collision.FOREARM_SOFT,
         active_from=FOREARM_ON,
         active_until=FOREARM_OFF,
     )
-    meta = {"robot": robot.name, "scenario": "unified", "run": "unified", "method": method,
-            "obstacles": [forearm.to_dict()], "hand_release": HAND_RELEASE, "v_max": V_MAX,
-            "human_stiffness": HUMAN_STIFFNESS, "plant": plant_kind}
+    meta = {
+        "robot": robot.name,
+        "scenario": "unified",
+        "run": "unified",
+        "method": method,
+        "obstacles": [forearm.to_dict()],
+        "hand_release": HAND_RELEASE,
+        "v_max": V_MAX,
+        "human_stiffness": HUMAN_STIFFNESS,
+        "plant": plant_kind,
+    }
     log, state = _run(robot, method, [forearm], duration, progress, meta, plant_kind)
     log.meta["target"] = state["target"].tolist()
     return log, state["target"]
@@ -126,8 +151,12 @@ def unified_metrics(arrays: dict[str, np.ndarray], target: np.ndarray) -> dict:
 
 
 def reproduce(
-    out_dir: Path, robot_name: str = "planar4", method: str = "kkt", quick: bool = False,
-    progress: bool = True, plant: str = "pinocchio",
+    out_dir: Path,
+    robot_name: str = "planar4",
+    method: str = "kkt",
+    quick: bool = False,
+    progress: bool = True,
+    plant: str = "pinocchio",
 ) -> ScenarioResult:
     if robot_name != "planar4":
         raise ValueError("the unified scenario runs on planar4")
@@ -137,20 +166,42 @@ def reproduce(
     files = [log.save(out_dir / "unified.npz")]
     arrays = log.arrays()
     metrics = unified_metrics(arrays, target)
-    files.append(plots.unified_figure(arrays, target, log.meta["obstacles"][0],
-                                      collision.PAIN_THRESHOLD, out_dir / "unified.png"))
-    summary = {"robot": robot_name, "method": method, "plant": plant, "target": target.tolist(),
-               **metrics}
+    files.append(
+        plots.unified_figure(
+            arrays,
+            target,
+            log.meta["obstacles"][0],
+            collision.PAIN_THRESHOLD,
+            out_dir / "unified.png",
+        )
+    )
+    summary = {
+        "robot": robot_name,
+        "method": method,
+        "plant": plant,
+        "target": target.tolist(),
+        **metrics,
+    }
     files.append(write_summary(out_dir / "summary.json", summary))
     table = (
-        TableRow("cooperative → autonomous: command jump (rad/s)", "bumpless",
-                 f"{metrics['command_jump_at_switch']:.4f} (99th pct tick: "
-                 f"{metrics['command_jump_typical']:.4f})"),
-        TableRow("collision during autonomous motion: peak (N)",
-                 f"under {collision.PAIN_THRESHOLD:.0f}", f"{metrics['peak_force']:.1f}"),
-        TableRow("autonomous peak speed / v_max", "≤ 1",
-                 f"{metrics['peak_speed_autonomous'] / V_MAX:.3f}"),
-        TableRow("final distance to target (mm)", "reaches it",
-                 f"{metrics['final_error'] * 1e3:.2f}"),
+        TableRow(
+            "cooperative → autonomous: command jump (rad/s)",
+            "bumpless",
+            f"{metrics['command_jump_at_switch']:.4f} (99th pct tick: "
+            f"{metrics['command_jump_typical']:.4f})",
+        ),
+        TableRow(
+            "collision during autonomous motion: peak (N)",
+            f"under {collision.PAIN_THRESHOLD:.0f}",
+            f"{metrics['peak_force']:.1f}",
+        ),
+        TableRow(
+            "autonomous peak speed / v_max",
+            "≤ 1",
+            f"{metrics['peak_speed_autonomous'] / V_MAX:.3f}",
+        ),
+        TableRow(
+            "final distance to target (mm)", "reaches it", f"{metrics['final_error'] * 1e3:.2f}"
+        ),
     )
     return ScenarioResult("unified", summary, table, tuple(files))

@@ -28,7 +28,8 @@ def _vertices(geometry_object: pin.GeometryObject) -> np.ndarray | None:
     geom = geometry_object.geometry
     if hasattr(geom, "vertices"):
         local = np.asarray(geom.vertices(), dtype=float) * np.asarray(
-            geometry_object.meshScale, dtype=float)
+            geometry_object.meshScale, dtype=float
+        )
     elif hasattr(geom, "halfSide"):
         h = np.asarray(geom.halfSide, dtype=float)
         local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
@@ -67,19 +68,25 @@ def fit_link_capsules(robot: Robot) -> tuple[tuple[np.ndarray, np.ndarray, float
     fits = []
     for j in range(1, robot.model.njoints):
         if j not in per_link:
-            raise ValueError(f"robot {robot.name!r}: link {j} has no mesh or box collision "
-                             "geometry to fit a capsule to")
+            raise ValueError(
+                f"robot {robot.name!r}: link {j} has no mesh or box collision "
+                "geometry to fit a capsule to"
+            )
         fits.append(fit_capsule(np.vstack(per_link[j])))
     return tuple(fits)
 
 
 def describe_fits(robot: Robot) -> str:
     """The fitted capsules as a markdown table (link, ends in the joint frame, radius, length)."""
-    lines = ["| link | a (m, joint frame) | b (m, joint frame) | radius (cm) | length (cm) |",
-             "|---|---|---|---|---|"]
+    lines = [
+        "| link | a (m, joint frame) | b (m, joint frame) | radius (cm) | length (cm) |",
+        "|---|---|---|---|---|",
+    ]
     for j, (a, b, r) in enumerate(fit_link_capsules(robot), start=1):
-        lines.append(f"| {j} | {np.round(a, 3).tolist()} | {np.round(b, 3).tolist()} | "
-                     f"{100 * r:.1f} | {100 * np.linalg.norm(b - a):.1f} |")
+        lines.append(
+            f"| {j} | {np.round(a, 3).tolist()} | {np.round(b, 3).tolist()} | "
+            f"{100 * r:.1f} | {100 * np.linalg.norm(b - a):.1f} |"
+        )
     return "\n".join(lines)
 
 

@@ -34,8 +34,11 @@ class Capsule:
 
     def to_dict(self) -> dict[str, object]:
         """JSON-friendly description (for the run log's ``meta``)."""
-        return {"a": [float(x) for x in self.a], "b": [float(x) for x in self.b],
-                "radius": float(self.radius)}
+        return {
+            "a": [float(x) for x in self.a],
+            "b": [float(x) for x in self.b],
+            "radius": float(self.radius),
+        }
 
 
 def closest_points_segments(
@@ -110,8 +113,9 @@ class LinkGeometry:
         self.fitted = fitted
         if fitted is not None:
             if len(fitted) != robot.nv:
-                raise ValueError(f"need one fitted capsule per link ({robot.nv}), "
-                                 f"got {len(fitted)}")
+                raise ValueError(
+                    f"need one fitted capsule per link ({robot.nv}), got {len(fitted)}"
+                )
             self.radii = np.array([float(r) for _, _, r in fitted])
         else:
             self.radii = link_radii(robot, radius)
@@ -135,8 +139,7 @@ class LinkGeometry:
         What :meth:`segments` places in the world, and what the MuJoCo model's capsules are.
         """
         if self.fitted is not None:
-            return [(np.array(a, dtype=float), np.array(b, dtype=float))
-                    for a, b, _ in self.fitted]
+            return [(np.array(a, dtype=float), np.array(b, dtype=float)) for a, b, _ in self.fitted]
         model = self.robot.model
         out = []
         for end in self._ends:
@@ -156,8 +159,10 @@ class LinkGeometry:
         plant keeps its own ``Data`` so that the controller's is never touched.
         """
         if self.fitted is not None:
-            return [(data.oMi[i].act(np.asarray(a, float)), data.oMi[i].act(np.asarray(b, float)))
-                    for i, (a, b, _) in enumerate(self.fitted, start=1)]
+            return [
+                (data.oMi[i].act(np.asarray(a, float)), data.oMi[i].act(np.asarray(b, float)))
+                for i, (a, b, _) in enumerate(self.fitted, start=1)
+            ]
         out = []
         for i, end in enumerate(self._ends, start=1):
             start = data.oMi[i].translation

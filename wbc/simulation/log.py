@@ -31,8 +31,18 @@ from typing import Any
 import numpy as np
 
 REQUIRED_KEYS = (
-    "t", "q", "qdot", "qdot_cmd", "ee_pos", "ee_vel", "contact_force", "contact_force_peak",
-    "mode", "contact_active", "tau", "tau_saturated",
+    "t",
+    "q",
+    "qdot",
+    "qdot_cmd",
+    "ee_pos",
+    "ee_vel",
+    "contact_force",
+    "contact_force_peak",
+    "mode",
+    "contact_active",
+    "tau",
+    "tau_saturated",
 )
 
 

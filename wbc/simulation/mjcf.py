@@ -41,8 +41,10 @@ OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 2, 1
 
 def cache_dir() -> Path:
     """``$WBC_CACHE_DIR``, else ``$XDG_CACHE_HOME/wbc``, else ``~/.cache/wbc`` (+ ``/mjcf``)."""
-    root = os.environ.get("WBC_CACHE_DIR") or Path(
-        os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "wbc"
+    root = (
+        os.environ.get("WBC_CACHE_DIR")
+        or Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "wbc"
+    )
     return Path(root) / "mjcf"
 
 
@@ -95,29 +97,43 @@ def robot_mjcf(robot: Robot, geometry: LinkGeometry | None = None) -> str:
         inertia = model.inertias[j]
         I = inertia.inertia
         kind, axis = joint_axis(model, j)
-        lo, hi = model.lowerPositionLimit[model.joints[j].idx_q], model.upperPositionLimit[
-            model.joints[j].idx_q]
+        lo, hi = (
+            model.lowerPositionLimit[model.joints[j].idx_q],
+            model.upperPositionLimit[model.joints[j].idx_q],
+        )
         a, b = segments[j - 1]
-        lines.append(f'{pad}<body name="{model.names[j]}_body" pos="{_f(placement.translation)}" '
-                     f'quat="{_f(_quat(placement.rotation))}">')
+        lines.append(
+            f'{pad}<body name="{model.names[j]}_body" pos="{_f(placement.translation)}" '
+            f'quat="{_f(_quat(placement.rotation))}">'
+        )
         bounded = np.isfinite(lo) and np.isfinite(hi) and lo < hi
         limit = f' range="{_f([lo, hi])}"' if bounded else ""
-        lines.append(f'{pad}  <joint name="{model.names[j]}" type="{kind}" '
-                     f'axis="{_f(axis)}"{limit}/>')
+        lines.append(
+            f'{pad}  <joint name="{model.names[j]}" type="{kind}" axis="{_f(axis)}"{limit}/>'
+        )
         full = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
-        lines.append(f'{pad}  <inertial pos="{_f(inertia.lever)}" mass="{inertia.mass!r}" '
-                     f'fullinertia="{_f(full)}"/>')
+        lines.append(
+            f'{pad}  <inertial pos="{_f(inertia.lever)}" mass="{inertia.mass!r}" '
+            f'fullinertia="{_f(full)}"/>'
+        )
         radius = float(geometry.radii[j - 1])
         if radius > 0.0:
-            shape = (f'type="capsule" fromto="{_f(np.concatenate([a, b]))}"'
-                     if np.linalg.norm(b - a) > 1e-9 else f'type="sphere" pos="{_f(a)}"')
-            lines.append(f'{pad}  <geom name="{model.names[j]}_capsule" {shape} '
-                         f'size="{radius!r}" contype="{ROBOT_CONTYPE}" '
-                         f'conaffinity="{ROBOT_CONAFFINITY}" condim="1"/>')
+            shape = (
+                f'type="capsule" fromto="{_f(np.concatenate([a, b]))}"'
+                if np.linalg.norm(b - a) > 1e-9
+                else f'type="sphere" pos="{_f(a)}"'
+            )
+            lines.append(
+                f'{pad}  <geom name="{model.names[j]}_capsule" {shape} '
+                f'size="{radius!r}" contype="{ROBOT_CONTYPE}" '
+                f'conaffinity="{ROBOT_CONAFFINITY}" condim="1"/>'
+            )
         if int(ee.parentJoint) == j:
-            lines.append(f'{pad}  <site name="{robot.ee_frame}" '
-                         f'pos="{_f(ee.placement.translation)}" '
-                         f'quat="{_f(_quat(ee.placement.rotation))}"/>')
+            lines.append(
+                f'{pad}  <site name="{robot.ee_frame}" '
+                f'pos="{_f(ee.placement.translation)}" '
+                f'quat="{_f(_quat(ee.placement.rotation))}"/>'
+            )
         for child in children.get(j, []):
             body(child, depth + 1)
         lines.append(f"{pad}</body>")

@@ -61,17 +61,27 @@ def add_obstacle(spec: mujoco.MjSpec, obstacle: Obstacle, index: int) -> str:
         body.explicitinertial = True
         body.gravcomp = 1.0  # held: the subject carries its weight, as in the Pinocchio plant
         for axis_name, axis in zip("xyz", np.eye(3), strict=True):
-            body.add_joint(name=f"{name}_slide_{axis_name}", type=mujoco.mjtJoint.mjJNT_SLIDE,
-                           axis=axis, stiffness=[obstacle.hold_stiffness, 0.0, 0.0],
-                           damping=[obstacle.hold_damping, 0.0, 0.0])
+            body.add_joint(
+                name=f"{name}_slide_{axis_name}",
+                type=mujoco.mjtJoint.mjJNT_SLIDE,
+                axis=axis,
+                stiffness=[obstacle.hold_stiffness, 0.0, 0.0],
+                damping=[obstacle.hold_damping, 0.0, 0.0],
+            )
     geom = f"{name}_capsule"
     body.add_geom(
-        name=geom, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-        fromto=np.concatenate([np.asarray(cap.a, float), np.asarray(cap.b, float)]) - np.tile(
-            centre, 2),
-        size=[float(cap.radius), 0.0, 0.0], contype=mjcf.OBSTACLE_CONTYPE,
-        conaffinity=mjcf.OBSTACLE_CONAFFINITY, condim=1, solref=list(soft.solref),
-        solimp=list(soft.solimp), solmix=OBSTACLE_SOLMIX, mass=0.0,
+        name=geom,
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=np.concatenate([np.asarray(cap.a, float), np.asarray(cap.b, float)])
+        - np.tile(centre, 2),
+        size=[float(cap.radius), 0.0, 0.0],
+        contype=mjcf.OBSTACLE_CONTYPE,
+        conaffinity=mjcf.OBSTACLE_CONAFFINITY,
+        condim=1,
+        solref=list(soft.solref),
+        solimp=list(soft.solimp),
+        solmix=OBSTACLE_SOLMIX,
+        mass=0.0,
     )
     return geom
 
@@ -102,8 +112,10 @@ class MujocoPlant:
         self.robot = robot
         self.config = config or PlantConfig()
         if self.config.integrator != "symplectic_euler":
-            raise ValueError("the MuJoCo plant integrates with MuJoCo's semi-implicit Euler: "
-                             "use integrator='symplectic_euler'")
+            raise ValueError(
+                "the MuJoCo plant integrates with MuJoCo's semi-implicit Euler: "
+                "use integrator='symplectic_euler'"
+            )
         self.geometry = self.config.link_geometry(robot)
         source = robot.urdf_path
         if source.suffix.lower() not in MJCF_SUFFIXES:
@@ -122,10 +134,12 @@ class MujocoPlant:
         m.opt.timestep = self.config.dt
         m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
         m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
-        self._obstacle_geoms = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g)
-                                for g in geom_names]
-        self._geom_types = [(int(m.geom_contype[g]), int(m.geom_conaffinity[g]))
-                            for g in self._obstacle_geoms]
+        self._obstacle_geoms = [
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in geom_names
+        ]
+        self._geom_types = [
+            (int(m.geom_contype[g]), int(m.geom_conaffinity[g])) for g in self._obstacle_geoms
+        ]
         # Pinocchio joint j (link j) ↔ MuJoCo joint of the same name.
         pm = robot.model
         self._qadr = np.zeros(robot.nv, dtype=int)
@@ -134,8 +148,7 @@ class MujocoPlant:
         for j in range(1, pm.njoints):
             jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, pm.names[j])
             if jid < 0:
-                raise ValueError(f"the MuJoCo model of {robot.name!r} has no joint "
-                                 f"{pm.names[j]!r}")
+                raise ValueError(f"the MuJoCo model of {robot.name!r} has no joint {pm.names[j]!r}")
             self._qadr[pm.joints[j].idx_q] = m.jnt_qposadr[jid]
             self._dadr[pm.joints[j].idx_v] = m.jnt_dofadr[jid]
             joint_body[int(m.jnt_bodyid[jid])] = j
@@ -189,8 +202,9 @@ class MujocoPlant:
     # ------------------------------------------------------------------ stepping
     def _set_active(self, t: float) -> None:
         m = self.model
-        for ob, g, (contype, conaffinity) in zip(self.obstacles, self._obstacle_geoms,
-                                                 self._geom_types, strict=True):
+        for ob, g, (contype, conaffinity) in zip(
+            self.obstacles, self._obstacle_geoms, self._geom_types, strict=True
+        ):
             on = ob.active(t)
             m.geom_contype[g] = contype if on else 0
             m.geom_conaffinity[g] = conaffinity if on else 0
@@ -228,8 +242,9 @@ class MujocoPlant:
         depths = [-d.contact[i].dist for i in range(d.ncon)]
         return max(depths, default=0.0)
 
-    def _substep(self, cmd: np.ndarray | None) -> tuple[np.ndarray, np.ndarray,
-                                                         tuple[LinkForce, ...], np.ndarray]:
+    def _substep(
+        self, cmd: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray, tuple[LinkForce, ...], np.ndarray]:
         m, d = self.model, self.data
         self._set_active(self.t)
         mujoco.mj_step1(m, d)

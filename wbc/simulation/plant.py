@@ -129,11 +129,15 @@ class Plant:
 
     # ------------------------------------------------------------------ dynamics
     def _evaluate(
-        self, q: np.ndarray, v: np.ndarray, cmd: np.ndarray | None, t: float,
-        states: list[ObstacleState], obstacle_capsules: list[Capsule],
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        cmd: np.ndarray | None,
+        t: float,
+        states: list[ObstacleState],
+        obstacle_capsules: list[Capsule],
         obstacle_velocities: list[np.ndarray],
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray], list[LinkForce],
-               np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray], list[LinkForce], np.ndarray]:
         """Accelerations of arm and obstacles, servo torque, saturation, forces."""
         model, data = self.model, self.data
         if cmd is None:  # unactuated
@@ -188,8 +192,9 @@ class Plant:
     def _active(self, t: float) -> list[int]:
         return [k for k, s in enumerate(self.obstacles) if s.obstacle.active(t)]
 
-    def _substep(self, cmd: np.ndarray | None) -> tuple[np.ndarray, np.ndarray,
-                                                         list[LinkForce], np.ndarray]:
+    def _substep(
+        self, cmd: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray, list[LinkForce], np.ndarray]:
         dt = self.config.dt
         states = [self.obstacles[k] for k in self._active(self.t)]
 
@@ -197,8 +202,9 @@ class Plant:
             # disp, vel: k × 3 obstacle displacements and velocities.
             caps = [s.capsule(d) for s, d in zip(states, disp, strict=True)]
             a, tau, sat, fobs, lf, fee = self._evaluate(q, v, cmd, t, states, caps, list(vel))
-            acc = np.array([s.acceleration(disp[i], vel[i], fobs[i])
-                            for i, s in enumerate(states)]).reshape(-1, 3)
+            acc = np.array(
+                [s.acceleration(disp[i], vel[i], fobs[i]) for i, s in enumerate(states)]
+            ).reshape(-1, 3)
             return a, acc, tau, sat, lf, fee
 
         q, v = self.q, self.qdot

@@ -52,5 +52,7 @@ class SoftContact:
         return d_width / (d_width**2 * timeconst**2 * dampratio**2)
 
     def to_dict(self) -> dict[str, list[float]]:
-        return {"solref": [float(x) for x in self.solref],
-                "solimp": [float(x) for x in self.solimp]}
+        return {
+            "solref": [float(x) for x in self.solref],
+            "solimp": [float(x) for x in self.solimp],
+        }

@@ -42,9 +42,19 @@ class Roles:
     """
 
     __slots__ = (
-        "cost_rows", "cost_target", "constraint_rows", "constraint_target", "damping",
-        "lower", "upper", "ineq_rows", "ineq_lower", "_rcond", "_split", "_full_rank",
-    )  # fmt: skip
+        "cost_rows",
+        "cost_target",
+        "constraint_rows",
+        "constraint_target",
+        "damping",
+        "lower",
+        "upper",
+        "ineq_rows",
+        "ineq_lower",
+        "_rcond",
+        "_split",
+        "_full_rank",
+    )
 
     def __init__(
         self,
@@ -235,14 +245,22 @@ class SafetySolver(ABC):
                 method, status, fallback = "kkt", "fallback", True
                 notes.append(f"{self.method} failed ({failure}); kkt closed form used")
                 qdot = self.fast_solve(
-                    roles.cost_rows, roles.cost_target, roles.constraint_rows,
-                    roles.constraint_target, eps,
-                )  # fmt: skip
+                    roles.cost_rows,
+                    roles.cost_target,
+                    roles.constraint_rows,
+                    roles.constraint_target,
+                    eps,
+                )
                 if qdot is None:
                     qdot = solve_constrained_lsq(
-                        roles.cost_rows, roles.cost_target, roles.constraint_rows,
-                        roles.constraint_target, eps, self.rcond, roles.split,
-                    )  # fmt: skip
+                        roles.cost_rows,
+                        roles.cost_target,
+                        roles.constraint_rows,
+                        roles.constraint_target,
+                        eps,
+                        self.rcond,
+                        roles.split,
+                    )
                 else:
                     roles.mark_full_rank()
             elif bounded and self.is_qp:
@@ -334,10 +352,17 @@ class SafetySolver(ABC):
         else:
             hard, target, soft, soft_target = problem.J, problem.v_task, S, v_contact
         return Roles(
-            soft, soft_target, hard, target, problem.regularization,
-            problem.qdot_lower, problem.qdot_upper, self.rcond,
-            problem.normal_rows, problem.normal_lower,
-        )  # fmt: skip
+            soft,
+            soft_target,
+            hard,
+            target,
+            problem.regularization,
+            problem.qdot_lower,
+            problem.qdot_upper,
+            self.rcond,
+            problem.normal_rows,
+            problem.normal_lower,
+        )
 
     def _attempt(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         if not self.is_qp:

@@ -24,7 +24,10 @@ class KKTSolver(SafetySolver):
 
     def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
         qdot = self.fast_solve(
-            roles.cost_rows, roles.cost_target, roles.constraint_rows, roles.constraint_target,
+            roles.cost_rows,
+            roles.cost_target,
+            roles.constraint_rows,
+            roles.constraint_target,
             roles.damping,
         )
         if qdot is not None:  # well conditioned: C has full row rank, same minimiser

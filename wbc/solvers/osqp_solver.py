@@ -81,9 +81,11 @@ class _LiveOSQP:
         self._Ax_columns = self.Ax.reshape(n, per_column)  # a view: one row per CSC column
         if bounded:
             self._Ax_columns[:, n_rows_c] = 1.0
-        col_rows = [np.arange(n_rows_c)] * n if not bounded else [
-            np.append(np.arange(n_rows_c), n_rows_c + j) for j in range(n)
-        ]
+        col_rows = (
+            [np.arange(n_rows_c)] * n
+            if not bounded
+            else [np.append(np.arange(n_rows_c), n_rows_c + j) for j in range(n)]
+        )
         self.A_indices = np.concatenate(col_rows).astype(np.int64) if n else np.zeros(0, int)
         # Not arange(0, ·, per_column): a rank-0 constraint without bounds has no rows at all.
         self.A_indptr = np.arange(n + 1, dtype=np.int64) * per_column
@@ -162,11 +164,15 @@ class _LiveOSQP:
         ok = info.status_val == osqp.SolverStatus.OSQP_SOLVED
         if ok:
             message = ""
-        elif (info.status_val == osqp.SolverStatus.OSQP_MAX_ITER_REACHED
-              and iterations < self._max_iter):
+        elif (
+            info.status_val == osqp.SolverStatus.OSQP_MAX_ITER_REACHED
+            and iterations < self._max_iter
+        ):
             budget_ms = 1e3 * (self._budget or 0.0)
-            message = (f"OSQP stopped by its time budget ({budget_ms:g} ms) after {chunks} "
-                       f"chunk(s), {iterations} iterations")
+            message = (
+                f"OSQP stopped by its time budget ({budget_ms:g} ms) after {chunks} "
+                f"chunk(s), {iterations} iterations"
+            )
         else:
             message = f"OSQP status {info.status!r} after {iterations} iterations"
         return Attempt(np.array(result.x, dtype=float), ok, iterations, message)
@@ -229,8 +235,12 @@ def _validate_settings(settings: dict[str, object]) -> None:
     probe = osqp.OSQP()
     try:
         probe.setup(
-            sp.csc_matrix(np.eye(1)), np.zeros(1), sp.csc_matrix(np.eye(1)),
-            -np.ones(1), np.ones(1), **settings,
+            sp.csc_matrix(np.eye(1)),
+            np.zeros(1),
+            sp.csc_matrix(np.eye(1)),
+            -np.ones(1),
+            np.ones(1),
+            **settings,
         )
     except (ValueError, TypeError) as err:
         raise SolverError(f"invalid OSQP settings: {err}") from None

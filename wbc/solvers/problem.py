@@ -179,7 +179,10 @@ class SafetyProblem:
     # ------------------------------------------------------------------ contacts
     def _parse_contacts(self, m: int, n: int) -> tuple[ContactRows, ...]:
         fields: tuple[Any, ...] = (
-            self.J_contact, self.n_upstream, self.contact_axes, self.v_contact
+            self.J_contact,
+            self.n_upstream,
+            self.contact_axes,
+            self.v_contact,
         )
         if all(f is None for f in fields):
             return ()
@@ -194,9 +197,7 @@ class SafetyProblem:
         )
         if several:
             try:
-                items = list(
-                    zip(*fields, strict=True)
-                )
+                items = list(zip(*fields, strict=True))
             except (TypeError, ValueError) as err:
                 raise InvalidInputError(
                     "several contacts: J_contact, n_upstream, contact_axes and v_contact must "
@@ -293,11 +294,21 @@ class SafetyProblem:
         rhs.flags.writeable = False
         # One dict update instead of a frozen __setattr__ per field (same attributes).
         vars(problem).update(
-            J=J, v_task=v_task, J_contact=fields[0], n_upstream=fields[1],
-            contact_axes=fields[2], v_contact=fields[3], regularization=regularization,
-            qdot_lower=qdot_lower, qdot_upper=qdot_upper, normal_rows=normal_rows,
-            normal_lower=normal_lower, contacts=contacts, _contact_rows=rows, _contact_rhs=rhs,
-        )  # fmt: skip
+            J=J,
+            v_task=v_task,
+            J_contact=fields[0],
+            n_upstream=fields[1],
+            contact_axes=fields[2],
+            v_contact=fields[3],
+            regularization=regularization,
+            qdot_lower=qdot_lower,
+            qdot_upper=qdot_upper,
+            normal_rows=normal_rows,
+            normal_lower=normal_lower,
+            contacts=contacts,
+            _contact_rows=rows,
+            _contact_rhs=rhs,
+        )
         return problem
 
     # ------------------------------------------------------------------ shorthands

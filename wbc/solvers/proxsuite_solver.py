@@ -121,10 +121,15 @@ class _LiveProxQP:
         ok = info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
         if ok:
             message = ""
-        elif (self._budget is not None and iterations < self._max_iter
-              and info.status == proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED):
-            message = (f"ProxSuite stopped by its time budget ({1e3 * self._budget:g} ms) "
-                       f"after {chunks} chunk(s), {iterations} iterations")
+        elif (
+            self._budget is not None
+            and iterations < self._max_iter
+            and info.status == proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
+        ):
+            message = (
+                f"ProxSuite stopped by its time budget ({1e3 * self._budget:g} ms) "
+                f"after {chunks} chunk(s), {iterations} iterations"
+            )
         else:
             message = f"ProxSuite status {info.status.name} after {iterations} iterations"
         attempt = Attempt(np.array(self.qp.results.x, dtype=float), ok, iterations, message)
@@ -182,9 +187,7 @@ class ProxSuiteSolver(SafetySolver):
         structure = qp_structure(roles)
         live = self._live.get(structure)
         if live is None:
-            live = self._live[structure] = _LiveProxQP(
-                structure, self.settings, self.time_budget
-            )
+            live = self._live[structure] = _LiveProxQP(structure, self.settings, self.time_budget)
         return live.run(roles)
 
     @property

@@ -44,8 +44,9 @@ def check_time_budget(budget: object) -> float | None:
     try:
         value = float(budget)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise ValueError(f"time_budget must be a number of seconds or None, got {budget!r}") \
-            from None
+        raise ValueError(
+            f"time_budget must be a number of seconds or None, got {budget!r}"
+        ) from None
     if not (math.isfinite(value) and value > 0.0):
         raise ValueError(f"time_budget must be > 0 seconds (or None), got {budget!r}")
     return value

@@ -47,6 +47,7 @@ def solver_class(method: str) -> Callable[..., SafetySolver]:
         raise ValueError(str(err)) from None
     return getattr(module, class_name)
 
+
 #: How many solvers the function form keeps alive (least recently used are dropped).
 CACHE_SIZE = 32
 _cache: OrderedDict[Hashable, SafetySolver] = OrderedDict()

@@ -123,8 +123,7 @@ def build_animation(
     style = scene.style.arrows
     forces = {"ee": log.ee_force, "contact": log.contact_force}
     peaks = {
-        name: peak_indices(log.t, times, np.linalg.norm(f, axis=1), h)
-        for name, f in forces.items()
+        name: peak_indices(log.t, times, np.linalg.norm(f, axis=1), h) for name, f in forces.items()
     }
     geometry_data = robot.visual_model.createData()
     anim = Animation(default_framerate=fps)

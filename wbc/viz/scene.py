@@ -140,9 +140,7 @@ def camera_position(robot: Robot, log: Replay, ee_positions: np.ndarray, offset:
     """
     points = run_points(robot, log, ee_positions) + offset
     radius = max(float(np.max(np.linalg.norm(points, axis=1))), 0.3)
-    direction = np.array([0.0, -0.4, 1.0]) if robot.kind == "planar" else np.array(
-        [1.0, -0.9, 0.7]
-    )
+    direction = np.array([0.0, -0.4, 1.0]) if robot.kind == "planar" else np.array([1.0, -0.9, 0.7])
     direction /= np.linalg.norm(direction)
     distance = FRAMING_MARGIN * radius / np.sin(np.radians(CAMERA_FOV_DEG / 2))
     a, b, c = direction * distance
@@ -164,9 +162,7 @@ def build_scene(
     if robot.visual_model is None:
         raise ValueError(f"robot {robot.name!r} has no visual geometry to show")
     if log.q.shape[1] != robot.nv:
-        raise ValueError(
-            f"log has {log.q.shape[1]} joints but robot {robot.name!r} has {robot.nv}"
-        )
+        raise ValueError(f"log has {log.q.shape[1]} joints but robot {robot.name!r} has {robot.nv}")
     vis[ROOT].delete()
     ee_positions = ee_positions_of(robot, log)
     offset = scene_offset(robot, log, ee_positions)

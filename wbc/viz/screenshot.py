@@ -85,6 +85,7 @@ def colour_mask(rgb: np.ndarray, colour: tuple[float, float, float], hue_tol_deg
     Shading changes a surface's brightness, not its hue, so this finds a link of a given
     colour whatever the light; the grey background and grid are unsaturated and never match.
     """
+
     def hue_sat(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r, g, b = x[..., 0], x[..., 1], x[..., 2]
         hi, lo = x.max(axis=-1), x.min(axis=-1)

@@ -57,9 +57,7 @@ def find_log(out_dir_or_log: str | Path) -> Path:
     raise ValueError(f"no such run log or folder: {path}")
 
 
-def view_log(
-    log_path: str | Path, options: ViewOptions, say: Callable[[str], None] = print
-) -> int:
+def view_log(log_path: str | Path, options: ViewOptions, say: Callable[[str], None] = print) -> int:
     """Show the run in ``log_path``; return the exit code.
 
     Connects to ``options.zmq_url`` if given, else starts a server on 127.0.0.1. Writes

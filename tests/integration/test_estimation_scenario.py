@@ -1,0 +1,107 @@
+"""The observer as the collision scenario's contact sensor, in both plants."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import wbc
+from wbc.estimation.comparison import compare_sensing, contact_episodes
+from wbc.estimation.sensed import ObserverSensing, SensingConfig
+from wbc.scenarios import collision
+from wbc.simulation import Plant
+
+
+@pytest.fixture(scope="module")
+def setup():
+    robot = wbc.load_robot("planar4")
+    return robot, collision.collision_setup(robot)
+
+
+@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
+def test_observer_sensed_collision_logs_and_reacts(setup, plant):
+    robot, placed = setup
+    name, react, m_c, c_c = "reaction_1", True, *collision.REACTION_SETS[0]
+    ideal = collision.simulate_run(
+        robot, placed, name, react, m_c, c_c, after_impact=0.15, plant_kind=plant
+    ).arrays()
+    log = collision.simulate_run(
+        robot,
+        placed,
+        name,
+        react,
+        m_c,
+        c_c,
+        after_impact=0.15,
+        plant_kind=plant,
+        sensing=SensingConfig(),
+    )
+    arrays = log.arrays()
+    T = len(arrays["t"])
+    assert arrays["estimated_force"].shape == (T, 3)
+    assert arrays["estimated_link"].shape == (T,) and arrays["detected"].dtype == bool
+    assert arrays["contact_force"].shape == (T, 3)
+    assert set(np.unique(arrays["estimated_link"][~arrays["detected"]])) <= {-1}
+    assert "estimated_force" not in ideal  # ideal sensing keeps its log as it was
+    c = compare_sensing(ideal, arrays)
+    assert c["false_detections"] == 0
+    assert c["detection_delay"] < 0.02
+    assert c["right_link_share"] > 0.9
+    # The observer does react: far below the no-reaction peak of 67.78 N.
+    assert c["observer_peak_force"] < 45.0
+    assert log.meta["sensing"] == "observer" and log.meta["observer"]["mass_error"] == 0.05
+
+
+def test_free_motion_of_the_collision_task_raises_no_detection(setup):
+    """The collision run's arm motion, no forearm: with ±10 % model masses, nothing."""
+    robot, placed = setup
+    for error in (0.10, -0.10):
+        sensing = ObserverSensing(
+            robot, SensingConfig(mass_error=error, estimator=wbc.EstimatorConfig(mass_error=0.10))
+        )
+        plant = Plant(robot, collision.START_Q, collision._initial_velocity(robot, "kkt"))
+        controller = collision._controller(robot, "kkt", True)
+        sensing.start(plant.q, plant.qdot)
+        for _ in range(300):
+            cmd = controller.step(
+                plant.q,
+                plant.qdot,
+                contacts=sensing.contacts(),
+                task_velocity=collision.TASK_VELOCITY,
+            )
+            tick = plant.advance(cmd.qdot, 1e-3)
+            estimate = sensing.after_tick(tick.tau_mean, None, plant.q, plant.qdot)
+            assert not estimate.detected
+
+
+def test_contact_episodes_and_restrikes():
+    t = np.arange(100) * 1e-3
+    peak = np.zeros(100)
+    peak[10:20] = 5.0
+    peak[25:27] = 1.0  # 5 ms gap: the same episode
+    peak[60:70] = 8.0  # a re-strike
+    assert contact_episodes(t, peak) == [(10, 26), (60, 69)]
+
+
+def test_sensing_is_collision_only_and_ideal_by_default(tmp_path, capsys):
+    from wbc.cli import main
+
+    # A CLI usage error: one line, exit code 2, before anything runs or is written.
+    out = tmp_path / "out"
+    code = main(
+        [
+            "reproduce",
+            "autonomous",
+            "--sensing",
+            "observer",
+            "--quick",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "collision only" in err[0]
+    assert not out.exists()
+    with pytest.raises(ValueError, match="unknown sensing"):
+        collision.reproduce(tmp_path, sensing="skin")

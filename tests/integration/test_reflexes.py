@@ -1,0 +1,70 @@
+"""The reaction strategies after a sensorless detection (``wbc reproduce reflexes``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import wbc
+from wbc.estimation.comparison import contact_episodes
+from wbc.estimation.sensed import ObserverSensing
+from wbc.scenarios import collision, reflexes
+
+
+@pytest.fixture(scope="module")
+def runs():
+    robot = wbc.load_robot("planar4")
+    setup = collision.collision_setup(robot)
+    out = {
+        s: reflexes.simulate_strategy(robot, setup, s, after_impact=0.2)
+        for s in reflexes.STRATEGIES
+    }
+    return robot, setup, out
+
+
+def test_every_strategy_detects_and_softens_the_first_strike(runs):
+    robot, setup, out = runs
+    for strategy, (log, policy) in out.items():
+        arrays = log.arrays()
+        first, last = contact_episodes(arrays["t"], arrays["contact_force_peak"])[0]
+        assert arrays["contact_force_peak"][first : last + 1].max() < 60.0, strategy
+        assert arrays["detected"].any(), strategy
+        if policy is not None:
+            assert policy.detected_at - arrays["t"][first] < 0.02
+
+
+def test_stop_holds_still_after_detection(runs):
+    _, _, out = runs
+    log, policy = out["stop"]
+    arrays = log.arrays()
+    k = int(round(policy.detected_at / 1e-3))
+    assert np.all(arrays["qdot_cmd"][k + 1 :] == 0.0)
+    assert np.isnan(policy.resumed_at)
+
+
+def test_torque_mode_through_the_velocity_servo_applies_the_torque():
+    """``q̇_cmd = q̇ + (K_v M)⁻¹(τ_d − h)``: the servo's ``M K_v (q̇_cmd − q̇) + h`` is ``τ_d``."""
+    robot = wbc.load_robot("panda")
+    policy = reflexes.ReflexPolicy(
+        robot,
+        "reflex_torque",
+        ObserverSensing(robot),
+        collision._controller(robot, "kkt", False),
+        150.0,
+    )
+    rng = np.random.default_rng(0)
+    q, qdot, tau = pin.randomConfiguration(robot.model), rng.normal(size=7), rng.normal(size=7)
+    cmd = policy._torque_command(q, qdot, tau)
+    model = policy.model
+    data = model.createData()
+    applied = pin.rnea(model, data, q, qdot, 150.0 * (cmd - qdot))
+    assert np.allclose(applied, tau, atol=1e-9)
+
+
+def test_unknown_strategy_and_robot(runs):
+    robot, setup, _ = runs
+    with pytest.raises(ValueError, match="unknown strategy"):
+        reflexes.simulate_strategy(robot, setup, "pray")
+    with pytest.raises(ValueError, match="planar4"):
+        reflexes.reproduce(None, robot_name="panda")

@@ -1,0 +1,55 @@
+"""``wbc reproduce``: files, summary and the printed paper-vs-ours table."""
+
+import json
+
+import numpy as np
+import pytest
+
+from wbc.cli import main
+from wbc.simulation import REQUIRED_KEYS, load_log
+
+
+def test_reproduce_collision_writes_logs_plot_summary_and_table(tmp_path, capsys):
+    code = main(["reproduce", "collision", "--out", str(tmp_path), "--quick", "--no-progress"])
+    assert code == 0
+    folder = tmp_path / "collision"
+    for name in ("no_reaction", "reaction_1", "reaction_2"):
+        arrays, meta = load_log(folder / f"{name}.npz")
+        assert set(REQUIRED_KEYS) <= set(arrays)
+        assert meta["run"] == name and meta["robot"] == "planar4"
+        assert meta["obstacles"][0]["capsule"]["radius"] == pytest.approx(0.04)
+        assert arrays["t"][-1] - meta["impact_time_planned"] >= 0.5 - 1e-9
+    png = (folder / "fig6_collision_force.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = json.loads((folder / "summary.json").read_text())
+    peak = summary["runs"]["no_reaction"]["peak_force"]
+    out = capsys.readouterr().out
+    assert "67.78" in out and f"{peak:.2f}" in out  # the paper's number beside ours
+    assert np.isclose(peak, 67.78, rtol=0.02)
+
+
+def test_unknown_scenario_is_an_argparse_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "nonsense"])
+    assert exc.value.code == 2
+
+
+def test_collision_on_an_arm_without_a_setup_is_a_clear_error(tmp_path, capsys):
+    code = main(
+        ["reproduce", "collision", "--robot", "ur5", "--out", str(tmp_path), "--no-progress"]
+    )
+    assert code == 2
+    assert "planar4" in capsys.readouterr().err
+
+
+def test_view_flag_hands_the_run_folder_to_the_viewer(tmp_path, monkeypatch):
+    import wbc.viz
+
+    seen = []
+    monkeypatch.setattr(wbc.viz, "view_run", lambda path, **kw: seen.append(path) or 0)
+    code = main(
+        ["reproduce", "autonomous", "--out", str(tmp_path), "--quick", "--no-progress", "--view"]
+    )
+    assert code == 0
+    assert seen == [tmp_path / "autonomous"]
+    assert list(seen[0].glob("*.npz"))  # the viewer is given a folder that holds the logs

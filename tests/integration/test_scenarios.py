@@ -1,0 +1,225 @@
+"""The paper's experiments, reduced: each test asserts on the run logs (docs/conventions.md §6)."""
+
+import numpy as np
+import pytest
+
+from wbc.scenarios import collision
+
+# ---------------------------------------------------------------------------- collision
+
+
+@pytest.fixture(scope="module")
+def collision_runs(planar4):
+    setup = collision.collision_setup(planar4)
+    runs = {
+        "no_reaction": collision.simulate_run(
+            planar4, setup, "no_reaction", False, after_impact=0.5
+        )
+    }
+    for i, (m_c, c_c) in enumerate(collision.REACTION_SETS, start=1):
+        runs[f"reaction_{i}"] = collision.simulate_run(
+            planar4, setup, f"reaction_{i}", True, m_c, c_c, after_impact=0.5
+        )
+    arrays = {name: log.arrays() for name, log in runs.items()}
+    return setup, arrays, {n: collision.run_metrics(a, planar4) for n, a in arrays.items()}
+
+
+def test_forearm_is_hit_by_the_link2_tip_at_089(collision_runs):
+    _, arrays, metrics = collision_runs
+    assert metrics["no_reaction"]["impact_speed"] == pytest.approx(0.89, abs=0.02)
+    first = np.flatnonzero(arrays["no_reaction"]["contact_force_peak"] > 0)[0]
+    assert arrays["no_reaction"]["contact_link"][first] == collision.CONTACT_LINK
+
+
+def test_calibrated_stiffness_gives_the_papers_peak_and_clamping(collision_runs):
+    _, arrays, metrics = collision_runs
+    nr = metrics["no_reaction"]
+    assert nr["peak_force"] == pytest.approx(collision.PAPER_PEAK_NO_REACTION, rel=0.015)
+    assert nr["peak_force"] > collision.PAIN_THRESHOLD
+    # Clamping: the arm keeps pushing the forearm; the force never returns to zero.
+    assert nr["force_at_0_5s"] > 10.0
+    assert not nr["released"]
+    assert not arrays["no_reaction"]["contact_active"].any()  # no reaction at all
+
+
+@pytest.mark.parametrize("run", ["reaction_1", "reaction_2"])
+def test_reaction_stays_well_under_the_pain_threshold_and_releases(collision_runs, run):
+    _, arrays, metrics = collision_runs
+    r = metrics[run]
+    assert r["peak_force"] < 0.6 * collision.PAIN_THRESHOLD
+    assert r["released"] and r["time_to_release"] < 0.15
+    a = arrays[run]
+    late = a["t"] > r["peak_time"] + r["time_to_release"] + 1e-9
+    assert np.all(a["contact_force_peak"][late] <= collision.RELEASE_FORCE)  # no clamping
+    assert a["contact_active"].any()
+
+
+def test_lower_contact_mass_and_higher_damping_lower_the_peak(collision_runs):
+    _, _, metrics = collision_runs
+    assert metrics["reaction_2"]["peak_force"] < metrics["reaction_1"]["peak_force"]
+    assert metrics["reaction_1"]["peak_force"] < metrics["no_reaction"]["peak_force"]
+
+
+def test_collision_logs_carry_the_obstacle_for_viewers(collision_runs):
+    setup, arrays, _ = collision_runs
+    import json
+
+    meta = json.loads(str(arrays["no_reaction"]["meta"]))
+    capsule = meta["obstacles"][0]["capsule"]
+    assert np.allclose(capsule["a"], setup.forearm.a)
+    assert meta["scenario"] == "collision" and meta["run"] == "no_reaction"
+    T = len(arrays["no_reaction"]["t"])
+    assert arrays["no_reaction"]["contact_force"].shape == (T, 3)
+    assert arrays["no_reaction"]["tau_saturated"].dtype == bool
+
+
+# ---------------------------------------------------------------------------- sweep
+
+
+def test_sweep_peak_falls_with_lower_mass_and_higher_damping_then_flattens(planar4):
+    from wbc.scenarios import sweep
+
+    grid = sweep.sweep(planar4, (0.25, 8.0), (10.0, 800.0), progress=False)
+    peak, sat = grid["peak"], grid["saturated_ticks"]
+    assert peak[1, 0] > peak[0, 0] + 10.0  # lower mass → lower peak
+    assert peak[1, 0] > peak[1, 1] + 10.0  # higher damping → lower peak
+    # Where the admittance is stiff the servo saturates and the trend stops.
+    assert sat[0, 1] > 0 and sat[1, 0] == 0
+    assert abs(peak[0, 0] - peak[0, 1]) < 0.2 * (peak[1, 0] - peak[1, 1])
+
+
+# ---------------------------------------------------------------------------- autonomous
+
+
+@pytest.fixture(scope="module")
+def autonomous_run(planar4):
+    from wbc.scenarios import autonomous
+
+    log, goal = autonomous.simulate_motion(planar4, 2.6)
+    start = goal - autonomous.STARTS["planar4"][1]
+    return log.arrays(), goal, start
+
+
+def test_autonomous_motion_is_synchronised_and_under_v_max(autonomous_run):
+    from wbc.scenarios import autonomous
+
+    arrays, goal, start = autonomous_run
+    metrics = autonomous.motion_metrics(arrays, goal, start)
+    assert metrics["peak_speed"] <= autonomous.V_MAX * 1.02
+    assert metrics["arrival_spread"] < 0.05
+    assert metrics["overshoot"] < 1e-3
+    assert metrics["final_error"] < autonomous.ARRIVAL_TOLERANCE
+    assert (arrays["mode"] == 1).all()
+    # Limiting each axis on its own instead (no Eq. 15): axes arrive ~1 s apart, too fast.
+    offset = goal - start
+    xs, vs = autonomous.per_axis_limited(offset, 2.6)
+    t = arrays["t"]
+    spread = abs(
+        autonomous.arrival_time(t, xs[:, 0] - offset[0])
+        - autonomous.arrival_time(t, xs[:, 1] - offset[1])
+    )
+    assert spread > 0.5
+    assert np.linalg.norm(vs, axis=1).max() > 1.2 * autonomous.V_MAX
+
+
+def test_autonomous_profile_is_comparable_to_trapezoid_and_quintic(autonomous_run):
+    from wbc.scenarios import autonomous
+
+    arrays, goal, start = autonomous_run
+    metrics = autonomous.motion_metrics(arrays, goal, start)
+    distance = float(np.linalg.norm(goal - start))
+    trapezoid_time = distance / autonomous.V_MAX  # lower bound of any v_max-limited motion
+    quintic_time = 15 * distance / (8 * autonomous.V_MAX)
+    assert trapezoid_time < metrics["arrival"] < quintic_time
+    t = np.linspace(0, 3, 301)
+    s = autonomous.quintic(distance, autonomous.V_MAX, t)
+    assert np.max(np.gradient(s, t)) == pytest.approx(autonomous.V_MAX, rel=0.01)
+    s = autonomous.trapezoid(distance, autonomous.V_MAX, 0.5, t)
+    assert s[-1] == pytest.approx(distance) and np.max(np.diff(s) / 0.01) <= 0.2501
+
+
+# ---------------------------------------------------------------------------- resume
+
+
+@pytest.fixture(scope="module")
+def resume_runs(planar4):
+    from wbc.scenarios import resume
+
+    return {
+        which: resume.resume_metrics(resume.simulate(planar4, which, 2.4)[0].arrays(), 2)
+        for which in ("variable_stiffness", "tracker")
+    }
+
+
+def test_variable_stiffness_resumes_at_v_max_without_force_build_up(resume_runs):
+    from wbc.scenarios import autonomous
+
+    vs = resume_runs["variable_stiffness"]
+    assert vs["peak_speed_after_release"] <= 1.03 * autonomous.V_MAX
+    assert vs["hold_force_late"] < 1.3 * vs["hold_force_early"]
+    assert vs["hold_force_max"] < 1.3 * vs["hold_force_late"]  # no spike while held
+
+
+def test_time_indexed_tracker_builds_force_and_lurches(resume_runs):
+    from wbc.scenarios import autonomous
+
+    vs, tracker = resume_runs["variable_stiffness"], resume_runs["tracker"]
+    assert tracker["hold_force_late"] > 1.3 * tracker["hold_force_early"]
+    assert tracker["hold_force_max"] > 2.0 * vs["hold_force_max"]
+    assert tracker["peak_speed_after_release"] > 3.0 * autonomous.V_MAX
+
+
+# ---------------------------------------------------------------------------- cooperative
+
+
+@pytest.fixture(scope="module")
+def cooperative_runs(planar4):
+    from wbc.scenarios import cooperative
+
+    out = {}
+    for kind in cooperative.CONTROLLERS:
+        log, hand = cooperative.simulate(planar4, kind, 20000.0, duration=2.0)
+        out[kind] = cooperative.energy_and_effort(planar4, log.arrays(), hand)
+    return out
+
+
+def test_stiff_human_destabilises_fixed_low_damping_but_not_the_scheme(cooperative_runs):
+    low, high, scheme = (cooperative_runs[k] for k in ("fixed_low", "fixed_high", "scheme"))
+    # Unstable: far more energy than the motion itself stores, and it does not decay.
+    assert low["energy_peak"] > 50.0 * scheme["energy_peak"]
+    assert low["energy_final"] > 1.0
+    # Stable: bounded and back to rest after the hand stopped.
+    for run in (high, scheme):
+        assert run["energy_peak"] < 1.0
+        assert run["energy_final"] < 1e-3
+    assert scheme["stability_switch_ticks"] > 0  # the switch of Eq. 6 did the work
+
+
+def test_scheme_needs_much_less_human_effort_than_high_damping(cooperative_runs):
+    high, scheme = cooperative_runs["fixed_high"], cooperative_runs["scheme"]
+    assert scheme["human_work"] < 0.3 * high["human_work"]
+    assert scheme["peak_force"] < 0.5 * high["peak_force"]
+
+
+# ---------------------------------------------------------------------------- unified
+
+
+def test_unified_run_goes_through_every_mode(planar4):
+    from wbc.scenarios import unified
+
+    log, target = unified.simulate(planar4)
+    a = log.arrays()
+    m = unified.unified_metrics(a, target)
+    t = a["t"]
+    assert np.all(a["mode"][t < unified.HAND_RELEASE - 1e-9] == 0)
+    assert np.all(a["mode"][t > unified.HAND_RELEASE + 2e-3] == 1)
+    # Bumpless: the command does not jump when the mode changes.
+    assert m["command_jump_at_switch"] < m["command_jump_typical"]
+    # The collision happens while the forearm is there, is reacted to, stays harmless.
+    assert unified.FOREARM_ON <= m["impact_time"] < unified.FOREARM_OFF
+    assert 0.5 < m["peak_force"] < 0.5 * collision.PAIN_THRESHOLD
+    assert a["contact_active"][(t > unified.FOREARM_ON) & (t < unified.FOREARM_OFF)].any()
+    assert not a["contact_active"][t > unified.FOREARM_OFF + 0.2].any()
+    # Then it resumes and arrives, never faster than v_max.
+    assert m["peak_speed_autonomous"] <= 1.02 * unified.V_MAX
+    assert m["final_error"] < 2e-3

@@ -1,0 +1,128 @@
+"""The layer contract of the package: which part of ``wbc`` may import which.
+
+Read from the source with :mod:`ast` (no import is executed), so an import inside a function
+or under ``TYPE_CHECKING`` counts as much as one at the top. ``from wbc import X`` of a name
+that is not a submodule is an import of the package root, which re-exports the controller,
+so it counts as importing every layer.
+
+The contract (lower layers never depend on higher ones):
+
+* ``errors`` and ``defaults`` import nothing of ``wbc``; ``contact`` (the report shared by
+  sensing and control) only ``errors``;
+* ``admittance``, ``linalg`` and ``projection`` import nothing above them;
+* ``solvers`` never import ``controller``, ``simulation``, ``scenarios`` or ``viz``;
+* ``controller`` never imports ``simulation``, ``scenarios`` or ``viz``;
+* ``simulation`` never imports ``controller``.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[2] / "wbc"
+ROOT = "<wbc root>"  # ``from wbc import X`` where X is a re-export, not a submodule
+
+#: Layer → the only top-level parts of ``wbc`` it may import (itself included).
+ALLOWED = {
+    "errors": {"errors"},
+    "defaults": {"defaults"},
+    "contact": {"contact", "errors"},
+    "linalg": {"linalg", "errors", "defaults"},
+    "projection": {"projection", "linalg", "errors", "defaults"},
+    "admittance": {"admittance", "errors", "defaults"},
+}
+#: Layer → the top-level parts of ``wbc`` it must never import.
+FORBIDDEN = {
+    "solvers": {"controller", "simulation", "scenarios", "viz", ROOT},
+    "controller": {"simulation", "scenarios", "viz", ROOT},
+    "simulation": {"controller", ROOT},
+}
+
+
+def _is_submodule(parts: list[str]) -> bool:
+    path = PACKAGE.joinpath(*parts)
+    return path.with_suffix(".py").is_file() or (path / "__init__.py").is_file()
+
+
+def wbc_imports(source: str, module: str) -> set[str]:
+    """The top-level parts of ``wbc`` that ``source`` (the module ``module``) imports."""
+    package = module.split(".")[:-1]  # a module's package; for ``__init__`` the package itself
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(source)):
+        targets: list[list[str]] = []
+        if isinstance(node, ast.Import):
+            targets = [alias.name.split(".") for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:  # relative: resolve against this module's package
+                base = package[: len(package) - node.level + 1]
+                name = base + (node.module.split(".") if node.module else [])
+            else:
+                name = (node.module or "").split(".")
+            if name == ["wbc"]:
+                targets = [["wbc", alias.name] for alias in node.names]
+            else:
+                targets = [name]
+        for parts in targets:
+            if parts[0] != "wbc":
+                continue
+            if len(parts) == 1:
+                out.add(ROOT)
+            elif len(parts) == 2 and not _is_submodule(parts[1:]):
+                out.add(ROOT)  # a name re-exported by wbc/__init__.py
+            else:
+                out.add(parts[1])
+    return out
+
+
+def violations(layer: str, imported: set[str]) -> set[str]:
+    """The imports of ``imported`` that the contract forbids to ``layer``."""
+    if layer in ALLOWED:
+        return imported - ALLOWED[layer]
+    return imported & FORBIDDEN.get(layer, set())
+
+
+def modules() -> list[tuple[str, str, Path]]:
+    """``(layer, dotted module name, path)`` of every module under ``wbc/``."""
+    out = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = path.relative_to(PACKAGE).with_suffix("").parts
+        layer = parts[0]
+        out.append((layer, ".".join(("wbc", *parts)), path))
+    return out
+
+
+@pytest.mark.parametrize("layer", sorted({*ALLOWED, *FORBIDDEN}), ids=lambda layer: layer)
+def test_layer_imports_nothing_it_must_not(layer):
+    found = {
+        name: sorted(bad)
+        for lay, name, path in modules()
+        if lay == layer
+        and (bad := violations(lay, wbc_imports(path.read_text(encoding="utf-8"), name)))
+    }
+    assert found == {}, f"layer {layer!r} breaks the contract: {found}"
+
+
+def test_every_contracted_layer_exists():
+    layers = {layer for layer, _, _ in modules()}
+    assert {*ALLOWED, *FORBIDDEN} <= layers
+
+
+@pytest.mark.parametrize(
+    ("layer", "module", "source", "expected"),
+    [
+        ("simulation", "wbc.simulation.sensor", "def f():\n    from wbc import Contact\n", {ROOT}),
+        ("simulation", "wbc.simulation.x", "import wbc.controller.contact\n", {"controller"}),
+        ("solvers", "wbc.solvers.x", "from ..viz import scene\n", {"viz"}),
+        ("controller", "wbc.controller.x", "from wbc.scenarios import runner\n", {"scenarios"}),
+        ("admittance", "wbc.admittance.x", "from wbc.robot import Robot\n", {"robot"}),
+        ("linalg", "wbc.linalg", "from wbc.solvers import kkt\n", {"solvers"}),
+        ("simulation", "wbc.simulation.x", "from wbc import contact, errors\n", set()),
+        ("admittance", "wbc.admittance.x", "from .discrete import zoh\nimport numpy\n", set()),
+    ],
+)
+def test_the_checker_sees_a_forbidden_import(layer, module, source, expected):
+    """The check is not vacuous: each kind of forbidden import is caught, allowed ones are not."""
+    assert violations(layer, wbc_imports(source, module)) == expected
