@@ -11,7 +11,7 @@ import pytest
 
 from wbc.cli import main
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _fails_with_one_line(capsys, argv: list[str], *needles: str) -> str:

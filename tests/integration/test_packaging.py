@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 #: What a source distribution of wbc holds (the wheel is built from a copy of these alone, so
 #: that the build sees neither the checkout's caches nor its tests).
 SOURCES = (

@@ -88,6 +88,6 @@ def test_the_docs_carry_the_printed_tables():
 
     from wbc.safety.tables import body_model_table, speed_limit_table
 
-    doc = (Path(__file__).resolve().parent.parent / "docs" / "iso15066.md").read_text()
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "iso15066.md").read_text()
     assert body_model_table() in doc
     assert speed_limit_table() in doc

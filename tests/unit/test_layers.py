@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parent.parent / "wbc"
+PACKAGE = Path(__file__).resolve().parents[2] / "wbc"
 ROOT = "<wbc root>"  # ``from wbc import X`` where X is a re-export, not a submodule
 
 #: Layer → the only top-level parts of ``wbc`` it may import (itself included).
