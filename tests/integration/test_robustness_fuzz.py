@@ -270,6 +270,7 @@ def assert_safe(controller: wbc.UnifiedController, command: wbc.Command, q: np.n
         "contact_relaxed",
         "recovery_relaxed",
         "non_penetration_relaxed",
+        "task_unoptimised",
     )
     if command.solve.status == "stopped":
         assert np.all(qdot == 0.0)

@@ -233,6 +233,7 @@ class SafetySolver(ABC):
         lower, upper = problem.qdot_lower, problem.qdot_upper
         method, status, fallback, iterations, notes = self.method, "solved", False, None, []
         task_scale = 1.0
+        task_unoptimised = False
         bounded = lower is not None or upper is not None
         roles: Roles | None = None
 
@@ -293,8 +294,10 @@ class SafetySolver(ABC):
                         problem, roles, levels, qdot, kkt=fallback
                     )
                     notes.append(note)
-                    if how == "lexicographic":
-                        method = how
+                    if how.startswith("lexicographic"):
+                        method = "lexicographic"
+                        # Higher levels held, the task level not optimised: said so.
+                        task_unoptimised = how == "lexicographic_partial"
                     elif how == "scaled" and not fallback:
                         status = "scaled"
             if roles.rank_deficient:
@@ -353,6 +356,8 @@ class SafetySolver(ABC):
             relaxed = soft_name
         if status != "stopped" and relaxed and relaxed != soft_name:
             status = f"{relaxed}_relaxed"
+        elif status != "stopped" and task_unoptimised:
+            status, relaxed = "task_unoptimised", relaxed or soft_name
         return SafetyResult(
             qdot=qdot,
             method=method,
@@ -425,7 +430,8 @@ class SafetySolver(ABC):
             self.constraint_tol,
         )
         note = "closed form and its scaled soft part miss the bounds/rows: lexicographic solve"
-        return lex.qdot, 1.0, "lexicographic", "; ".join(m for m in (note, lex.message) if m)
+        how = "lexicographic" if lex.task_optimal else "lexicographic_partial"
+        return lex.qdot, 1.0, how, "; ".join(m for m in (note, lex.message) if m)
 
     def _parts(
         self, problem: SafetyProblem, roles: Roles, kkt: bool

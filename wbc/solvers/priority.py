@@ -16,8 +16,9 @@ Every closed form is linear in its two targets, ``q̇(d, b) = q̇(d, 0) + q̇(0,
 ``C q̇(0, b) = 0`` wherever the hard level can be met. :func:`largest_task_scale` finds the
 largest ``α ∈ [0, 1]`` for which ``q̇(d, 0) + α q̇(0, b)`` keeps (a), (a′) and (b): the task
 part gives way, the reaction is kept whole. Where even ``α = 0`` fails,
-:func:`lexicographic_solve` solves the levels one after the other as small dense QPs
-(ProxSuite, fresh each call), each level's optimum fixed for the next, and
+:func:`lexicographic_solve` solves the levels one after the other as small dense
+least-squares QPs (:mod:`wbc.solvers.active_set`: exact, the same bits in every run and
+thread), each level's optimum fixed for the next, and
 :func:`polish` makes the rows the solution touches hold to rounding.
 """
 
@@ -26,30 +27,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from proxsuite import proxqp
 
+from wbc.solvers.active_set import inequality_rows, solve_least_squares
 from wbc.solvers.kkt import split_constraint
 
-#: Finite stand-in for an infinite bound in the level QPs.
-INFINITY = 1e20
 #: A row counts as met (and a closed form kept) within this (m/s, rad/s): rounding only.
 ROUNDING_TOL = 1e-12
 #: Rows closer than this to their bound are held as equalities by :func:`polish`.
 ACTIVE_TOL = 1e-7
-#: Below this least-squares residual (m/s) of the hard level, its exact equality is tried.
-NEARLY_FEASIBLE = 1e-3
-#: ProxSuite settings of every level QP (tight: the result is polished afterwards).
-LEVEL_SETTINGS: dict[str, object] = {
-    "eps_abs": 1e-10,
-    "eps_rel": 0.0,
-    "eps_primal_inf": 1e-12,
-    "eps_dual_inf": 1e-12,
-    # Bounded effort: a level QP that does not converge within these is reported failed and
-    # the previous level's solution is kept (unbounded inner iterations were seen to spin).
-    "max_iter": 1000,
-    "max_iter_in": 100,
-    "verbose": False,
-}
 
 
 @dataclass(frozen=True)
@@ -122,6 +107,7 @@ class LexicographicResult:
     qdot: np.ndarray
     hard_exact: bool  # the hard equality held exactly (not only by least squares)
     message: str
+    task_optimal: bool = True  # False: the task level stopped at its iteration cap
 
 
 def lexicographic_solve(
@@ -134,163 +120,105 @@ def lexicographic_solve(
     rcond: float,
     tol: float,
 ) -> LexicographicResult:
-    """Levels (a) > (b) > (a′) > (c) > (d) solved one after the other (ProxSuite QPs).
+    """Levels (a) > (b) > (a′) > (c) > (d), solved one after the other.
 
-    Each level minimises its squared violation over the optimal set of the levels above it:
-    the inequality levels by relaxing their bounds to what their optimum reached, the
-    equality by restricting the next level to ``x₂ + N z`` (``N`` a basis of ``ker C``).
-    Every level QP is feasible by construction (the previous level's solution meets it), so
-    none runs into an infeasibility detection.
+    Each level minimises its squared violation over the optimal set of the levels above it
+    (:func:`wbc.solvers.active_set.solve_least_squares`, exact and deterministic):
+
+    1. (b) over (a): ``min ½‖s‖²`` s.t. ``G q̇ + s ≥ h``, ``s ≥ 0``, box (a); where the rows
+       reach their bound they are kept as given, else ``h`` is lowered to what was reached;
+    2. (a′) over (a), (b): the closest reachable recovery speed, bounds relaxed to it;
+    3. (c) over the above: ``x₂ = argmin ½‖C q̇ − d‖²`` (Eq. 40's contact rows in safety
+       priority). ``‖C q̇ − d‖`` is strictly convex in ``C q̇``, so every minimiser has
+       ``C q̇ = C x₂``;
+    4. (d) over the optimal set of (c): ``min ½‖A q̇ − b‖² + ½ε‖q̇‖²`` s.t. ``C q̇ = C x₂``
+       (independent rows of ``C``) and the levels above.
+
+    Each level starts from the previous level's solution, which meets its constraints, so
+    every level is feasible by construction and only its optimality can be missed (the
+    iteration cap, never seen in the tests): then its feasible iterate is kept and said so.
     """
     n = A.shape[1]
-    notes = []
-    h = _relaxed_rows(levels, notes)
-    lower, upper = _relaxed_recovery(levels, h, notes)
+    notes: list[str] = []
+    h, x = _relaxed_rows(levels, notes)
+    lower, upper, x = _relaxed_recovery(levels, h, x, notes)
+    G, g = inequality_rows(levels.G, h, lower, upper)
     split = split_constraint(C, rcond)
-    # (c) by least squares over (a, a′, b): always feasible (q̇ = 0 meets the levels above).
+    no_rows = np.zeros((0, n))
+    # (c) by least squares over (a, a′, b): feasible at x (the levels above are met there).
     if C.shape[0]:
-        mu = 1e-12  # least squares, not the task's damping: only a tie-break
-        x2 = _qp(C.T @ C + mu * np.eye(n), -(C.T @ d), None, None, levels.G, h, lower, upper)
-        if x2 is None:
-            x2 = np.zeros(n)
-            notes.append("contact level QP failed: zero used")
+        contact = solve_least_squares(C, d, 0.0, no_rows, np.zeros(0), G, g, x)
+        x2 = contact.x
+        if not contact.converged:
+            notes.append("contact level stopped at its iteration cap: not optimal")
     else:
-        x2 = np.zeros(n)
+        x2 = x
     residual = float(np.abs(C @ x2 - split.feasible_rhs(d)).max(initial=0.0))
-    if C.shape[0] and residual <= NEARLY_FEASIBLE:
-        # The least squares nearly meet the equality: solve the task with it held exactly
-        # (the least-squares QP's accuracy on C x is only ~ its tolerance / σ_min(C)²).
-        C_red, d_red = split.reduced(C, d)
-        exact = _qp(
-            A.T @ A + damping * np.eye(n), -(A.T @ b), C_red, d_red, levels.G, h, lower, upper
-        )
-        if exact is not None and float(np.abs(C_red @ exact - d_red).max()) <= tol:
-            x = polish(exact, C_red, d_red, levels.G, h, lower, upper)
-            x = np.clip(x, levels.box_lower, levels.box_upper)
-            return LexicographicResult(x, True, "; ".join(notes))
     hard_exact = residual <= tol
-    # (d) on the optimal set of (c): x = x₂ + N z (N a basis of ker C), again feasible at z = 0.
-    N = split.null_basis
-    H = N.T @ (A.T @ A + damping * np.eye(n)) @ N
-    g = N.T @ (A.T @ (A @ x2 - b) + damping * x2)
-    z = _qp(
-        H + 1e-12 * np.eye(N.shape[1]),
-        g,
-        None,
-        None,
-        levels.G @ N,
-        h - levels.G @ x2,
-        lower - x2,
-        upper - x2,
-        rows=N,
-    )
-    if z is None:
-        notes.append("task level QP failed: the contact level's solution kept")
-    x = x2 if z is None else x2 + N @ z
+    eq_rows, eq_rhs = split.reduced(C, C @ x2) if C.shape[0] else (no_rows, np.zeros(0))
+    task = solve_least_squares(A, b, damping, eq_rows, eq_rhs, G, g, x2)
+    if not task.converged:
+        notes.append("task level stopped at its iteration cap: task not optimised")
     if not hard_exact:
         notes.append("hard equality met by least squares only")
-    eq_rows, eq_rhs = split.reduced(C, C @ x) if C.shape[0] else (np.zeros((0, n)), np.zeros(0))
-    x = polish(x, eq_rows, eq_rhs, levels.G, h, lower, upper)
-    x = np.clip(x, levels.box_lower, levels.box_upper)  # (a) exactly, never relaxed
-    return LexicographicResult(x, hard_exact, "; ".join(notes))
+    qdot = polish(task.x, eq_rows, eq_rhs, levels.G, h, lower, upper)
+    qdot = np.clip(qdot, levels.box_lower, levels.box_upper)  # (a) exactly, never relaxed
+    return LexicographicResult(qdot, hard_exact, "; ".join(notes), task.converged)
 
 
-def _relaxed_rows(levels: Levels, notes: list[str]) -> np.ndarray:
-    """(b)'s lower sides after its level: ``h`` itself unless the box excludes it."""
+def _relaxed_rows(levels: Levels, notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(b)'s lower sides after its level (``h`` unless the box excludes it) and a point
+    that meets them within the box."""
     h = levels.h
+    n = levels.G.shape[1]
     if not h.size or (h <= 0.0).all():
-        return h  # q̇ = 0 meets (a) and (b): nothing to relax
-    n, r = levels.G.shape[1], h.size
-    # min ½‖s‖² over (x, s): G x + s ≥ h, s ≥ 0, box (a).
-    H = np.zeros((n + r, n + r))
-    H[n:, n:] = np.eye(r)
-    H[:n, :n] = 1e-12 * np.eye(n)
+        return h, np.zeros(n)  # q̇ = 0 meets (a) and (b): nothing to relax
+    r = h.size
+    # min ½‖s‖² over (q̇, s): G q̇ + s ≥ h, s ≥ 0, box (a); feasible at (0, max(h, 0)).
+    cost = np.hstack([np.zeros((r, n)), np.eye(r)])
     rows = np.hstack([levels.G, np.eye(r)])
     lo = np.concatenate([levels.box_lower, np.zeros(r)])
     hi = np.concatenate([levels.box_upper, np.full(r, np.inf)])
-    xs = _qp(H, np.zeros(n + r), None, None, rows, h, lo, hi)
-    if xs is None:
-        notes.append("non-penetration level QP failed: rows relaxed to q̇ = 0")
-        return np.minimum(h, 0.0)
-    reached = levels.G @ xs[:n]
+    G, g = inequality_rows(rows, h, lo, hi)
+    start = np.concatenate([np.zeros(n), np.maximum(h, 0.0)])
+    slack = solve_least_squares(
+        cost, np.zeros(r), 0.0, np.zeros((0, n + r)), np.zeros(0), G, g, start
+    )
+    if not slack.converged:
+        notes.append("non-penetration level stopped at its iteration cap: rows relaxed more")
+    x = np.clip(slack.x[:n], levels.box_lower, levels.box_upper)
+    reached = levels.G @ x
     if (reached >= h - ROUNDING_TOL).all():
-        return h
+        return h, x
     notes.append("non-penetration rows infeasible within the joint bounds: least violation")
-    return np.minimum(h, reached)
+    return np.minimum(h, reached), x
 
 
 def _relaxed_recovery(
-    levels: Levels, h: np.ndarray, notes: list[str]
-) -> tuple[np.ndarray, np.ndarray]:
-    """(a′): the recovery bounds, relaxed where (b) forbids them."""
+    levels: Levels, h: np.ndarray, x: np.ndarray, notes: list[str]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(a′): the recovery bounds, relaxed where (b) forbids them, and a point meeting all."""
     if not levels.has_recovery:
-        return levels.lower, levels.upper
+        return levels.lower, levels.upper, np.clip(x, levels.lower, levels.upper)
+    n = x.size
     above, below = levels.lower > 0.0, levels.upper < 0.0
     target = np.where(above, levels.lower, np.where(below, levels.upper, 0.0))
-    recovering = target != 0.0
+    recovering = np.flatnonzero(above | below)
     # min ½‖x_R − target_R‖² over (a) and (b): the closest reachable recovery.
-    weight = recovering.astype(float) + 1e-12
-    x = _qp(
-        np.diag(weight),
-        -(weight * target) * recovering,
-        None,
-        None,
-        levels.G,
-        h,
-        levels.box_lower,
-        levels.box_upper,
+    G, g = inequality_rows(levels.G, h, levels.box_lower, levels.box_upper)
+    cost = np.eye(n)[recovering]
+    result = solve_least_squares(
+        cost, target[recovering], 0.0, np.zeros((0, n)), np.zeros(0), G, g, x
     )
-    if x is None:
-        notes.append("recovery level QP failed: recovery dropped")
-        return levels.box_lower, levels.box_upper
+    if not result.converged:
+        notes.append("recovery level stopped at its iteration cap: recovery slowed more")
+    x = result.x
     lower = np.where(above, np.minimum(levels.lower, np.maximum(x, 0.0)), levels.lower)
     upper = np.where(below, np.maximum(levels.upper, np.minimum(x, 0.0)), levels.upper)
     if np.any(lower < levels.lower - ROUNDING_TOL) or np.any(upper > levels.upper + ROUNDING_TOL):
         notes.append("position-limit recovery slowed to keep the non-penetration rows")
-        return lower, upper
-    return levels.lower, levels.upper
-
-
-def _qp(
-    H: np.ndarray,
-    g: np.ndarray,
-    A_eq: np.ndarray | None,
-    b_eq: np.ndarray | None,
-    G: np.ndarray,
-    h: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    rows: np.ndarray | None = None,
-) -> np.ndarray | None:
-    """``min ½xᵀHx + gᵀx`` s.t. ``A_eq x = b_eq``, ``G x ≥ h``, ``lower ≤ R x ≤ upper``
-    (``R = rows``, the identity by default); ``None`` unless ProxSuite reports it solved."""
-    dim = H.shape[0]
-    if dim == 0:
-        return np.zeros(0)
-    R = np.eye(dim) if rows is None else rows
-    finite = np.isfinite(lower) | np.isfinite(upper)
-    C_in = np.vstack([G, R[finite]])
-    lo = np.concatenate([h, np.clip(lower[finite], -INFINITY, INFINITY)])
-    hi = np.concatenate([np.full(h.size, INFINITY), np.clip(upper[finite], -INFINITY, INFINITY)])
-    n_eq = 0 if A_eq is None else A_eq.shape[0]
-    qp = proxqp.dense.QP(dim, n_eq, C_in.shape[0])
-    for name, value in LEVEL_SETTINGS.items():
-        setattr(qp.settings, name, value)
-    has_in = C_in.shape[0] > 0
-    qp.init(
-        H,
-        g,
-        A_eq if n_eq else None,
-        b_eq if n_eq else None,
-        C_in if has_in else None,
-        lo if has_in else None,
-        hi if has_in else None,
-    )
-    qp.solve()
-    if qp.results.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
-        return None
-    x = np.array(qp.results.x, dtype=float)
-    return x if np.all(np.isfinite(x)) else None
+        return lower, upper, np.clip(x, lower, upper)
+    return levels.lower, levels.upper, np.clip(x, levels.lower, levels.upper)
 
 
 def polish(

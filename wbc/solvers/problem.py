@@ -382,8 +382,12 @@ class SafetyResult:
         method: the method that produced ``qdot`` (after any fallback).
         requested_method: the method asked for.
         status: ``"solved"``, ``"fallback"`` (the requested solver failed and ``kkt`` was used),
-            ``"scaled"`` (closed form scaled into the velocity bounds) or ``"stopped"`` (no
-            safe command existed; ``qdot`` is zero).
+            ``"scaled"`` (closed form's task part scaled into the velocity bounds and rows),
+            ``"contact_relaxed"`` / ``"recovery_relaxed"`` / ``"non_penetration_relaxed"``
+            (that level of the priority order gave way, see ``relaxed_level``),
+            ``"task_unoptimised"`` (the higher levels held, the lexicographic task level
+            stopped at its iteration cap) or ``"stopped"`` (no safe command existed;
+            ``qdot`` is zero).
         contact_residual: ``‖S q̇ − ṗ_c‖∞`` (0 without contact).
         task_residual: ``‖J q̇ − ṗ_o‖₂``, the EE deviation.
         contact_rank: numerical rank of the stacked contact rows ``S``.
