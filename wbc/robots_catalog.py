@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 import sysconfig
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -65,7 +66,7 @@ def _erd(name: str, rel: str, ee: str, locked: tuple[str, ...] = ()) -> RobotSpe
     )
 
 
-def _catalog() -> dict[str, callable]:
+def _catalog() -> dict[str, Callable[[], RobotSpec]]:
     return {
         "planar4": lambda: RobotSpec(
             name="planar4",

@@ -135,6 +135,6 @@ def merge_reports(
             points = np.array([r.point for r in members])
             point = weights @ points / weights.sum()
             anchor = members[int(np.argmax(weights))].link
-            reported = tuple((r.link, r.point) for r in members)
+            reported = tuple((r.link, r.point) for r in members if r.point is not None)
             touches.append(Touch(anchor, links, force, point, reported))
     return touches

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 
@@ -145,7 +146,7 @@ class ContactSet:
         return contacts, self._memory.snapshot()
 
     def restore(self, saved: object) -> None:
-        contacts, memory = saved  # type: ignore[misc]
+        contacts, memory = cast(tuple[list[Any], list[Any]], saved)
         self._active = []
         for a, velocity, quiet, ticks, link, links, local, reported, normal in contacts:
             a.admittance.velocity[:] = velocity
@@ -191,24 +192,28 @@ class ContactSet:
         touches = merge_reports(clean, segments, self._parents, safety.merge_distance)
         matched: list[tuple[_Active, Touch | None, bool]] = []
         free = list(self._active)
-        for touch in touches:
-            active = next((a for a in free if set(a.links) & set(touch.links)), None)
+        for found in touches:
+            active = next((a for a in free if set(a.links) & set(found.links)), None)
             if active is not None:
                 free.remove(active)
-                matched.append((active, touch, False))
+                matched.append((active, found, False))
                 continue
-            f_c = touch.force[self._index]
-            if math.sqrt(float(f_c @ f_c)) <= self._cfg.contact_release.force_threshold:
+            onset_force = found.force[self._index]
+            if (
+                math.sqrt(float(onset_force @ onset_force))
+                <= self._cfg.contact_release.force_threshold
+            ):
                 continue
-            matched.append((self._start(touch), touch, True))
+            matched.append((self._start(found), found, True))
         matched += [(a, None, False) for a in free]
         matched.sort(key=lambda item: item[0].link)
 
         states, contacts, eq_rows, normals, lower = [], [], [], [], []
         self._active = []
         for active, touch, onset in matched:
-            f_c = None if touch is None else touch.force[self._index].copy()
+            f_c = None
             if touch is not None:
+                f_c = touch.force[self._index].copy()
                 self._place(active, touch, f_c)
             point = self._point(active)
             J_star = self._jacobian(active.link, point)

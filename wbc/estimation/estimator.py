@@ -148,8 +148,8 @@ class ContactEstimator:
                 f"robot {robot.name!r} has no calibrated detection thresholds: pass "
                 "EstimatorConfig(thresholds=...) (see wbc.estimation.calibrate_thresholds)"
             )
-        eps = np.broadcast_to(np.asarray(eps, dtype=float), (robot.nv,)).copy()
-        self.detector = ContactDetector(eps, cfg.release_ratio)
+        thresholds = np.broadcast_to(np.asarray(eps, dtype=float), (robot.nv,)).copy()
+        self.detector = ContactDetector(thresholds, cfg.release_ratio)
         self.geometry = geometry if geometry is not None else LinkGeometry(robot, cfg.link_radius)
         self.model = model
         self.data = model.createData()

@@ -40,9 +40,9 @@ def default_gravity(robot: Robot) -> np.ndarray:
 
 def sinusoid_reference(
     q0: np.ndarray,
-    amplitude: float | Sequence[float],
-    frequency: float | Sequence[float],
-    phase: float | Sequence[float] = 0.0,
+    amplitude: float | Sequence[float] | np.ndarray,
+    frequency: float | Sequence[float] | np.ndarray,
+    phase: float | Sequence[float] | np.ndarray = 0.0,
 ) -> Reference:
     """``q_r = q0 + A sin(2π f t + φ) − A sin φ`` per joint (starts at ``q0``)."""
     q0 = np.asarray(q0, dtype=float)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -132,4 +133,6 @@ def mismatch_corners(
 
 
 def _tuple(x: float | Sequence[float]) -> float | tuple[float, ...]:
-    return x if np.isscalar(x) else tuple(float(v) for v in x)  # type: ignore[arg-type]
+    if np.isscalar(x):
+        return cast(float, x)
+    return tuple(float(v) for v in cast(Sequence[float], x))

@@ -153,7 +153,7 @@ class PowerForceLimiter:
         self.robot, self.config = robot.with_own_data(), config
         self._data = robot.model.createData()  # CRBA/Cholesky
         points = config.points
-        specs = []
+        specs: list[tuple[int, np.ndarray | None, str, np.ndarray | None]] = []
         if not points:
             specs = [(i, None, config.default_region, None) for i in range(1, robot.nv + 1)]
         for p in points:

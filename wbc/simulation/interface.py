@@ -86,8 +86,12 @@ class SimulatedPlant(Protocol):
 
     robot: Robot
     t: float
-    q: np.ndarray
-    qdot: np.ndarray
+
+    @property
+    def q(self) -> np.ndarray: ...
+
+    @property
+    def qdot(self) -> np.ndarray: ...
 
     @property
     def joint_torque(self) -> np.ndarray: ...

@@ -82,7 +82,8 @@ class RunLog:
             raise ValueError(f"run log lacks required keys {missing}")
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, **arrays)
+        payload: dict[str, Any] = dict(arrays)  # numpy's stub reads ** as its own keywords
+        np.savez_compressed(path, **payload)
         return path
 
 

@@ -291,10 +291,10 @@ class MujocoPlant:
                 peak = max(peak, total)
                 if total > self.peak_contact[0]:
                     self.peak_contact = (total, self._deepest(), self.t)
-        total = sum((r.force for r in reports), np.zeros(3))
+        net_force = sum((r.force for r in reports), np.zeros(3))
         if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
             raise ValueError("MuJoCo plant state diverged (NaN/inf): reduce dt or solref")
-        return TickResult(tau, saturated, total, peak, reports, fee, tau_sum / steps)
+        return TickResult(tau, saturated, net_force, peak, reports, fee, tau_sum / steps)
 
     def ee_position(self) -> np.ndarray:
         """EE position (world, m) at the measured ``q`` (the robot's kinematic model)."""
