@@ -5,14 +5,33 @@ or under ``TYPE_CHECKING`` counts as much as one at the top. ``from wbc import X
 that is not a submodule is an import of the package root, which re-exports the controller,
 so it counts as importing every layer.
 
-The contract (lower layers never depend on higher ones):
+The contract (lower layers never depend on higher ones). Every top-level part of ``wbc`` has
+a rule (``test_every_part_of_wbc_has_a_rule``), so a new package must be placed in it.
 
-* ``errors`` and ``defaults`` import nothing of ``wbc``; ``contact`` (the report shared by
-  sensing and control) only ``errors``;
-* ``admittance``, ``linalg`` and ``projection`` import nothing above them;
-* ``solvers`` never import ``controller``, ``simulation``, ``scenarios`` or ``viz``;
-* ``controller`` never imports ``simulation``, ``scenarios`` or ``viz``;
-* ``simulation`` never imports ``controller``.
+Leaves and low layers may import only what is listed (a whitelist):
+
+* ``errors``, ``defaults``, ``_optional`` and ``joint_rules`` import nothing of ``wbc``;
+  ``contact`` (the report shared by sensing and control) and ``robots_catalog`` only ``errors``;
+* ``robot`` only ``errors``, ``defaults``, ``joint_rules`` and ``robots_catalog``;
+* ``admittance``, ``linalg`` and ``projection`` import nothing above them.
+
+The other layers must never import what is listed (a blacklist):
+
+* ``solvers`` never import ``controller``, ``simulation``, ``scenarios`` or ``viz`` (nor
+  ``safety``, ``estimation`` and what sits above);
+* ``safety`` (power-and-force limiting, called by the controller) never imports ``controller``
+  or anything that drives it;
+* ``controller`` never imports ``simulation``, ``scenarios`` or ``viz`` (nor ``estimation``);
+* ``simulation`` never imports ``controller`` (nor ``solvers``, ``safety``, ``estimation``);
+* ``estimation`` (contact sensing from joint torques) never imports ``controller``,
+  ``solvers``, ``safety``, ``scenarios`` or ``viz``;
+* ``viz`` (reads run logs) never imports ``controller``, ``solvers`` or ``scenarios``;
+* ``scenarios`` and ``bench`` never import the command line (``commands``, ``cli``);
+  ``commands`` never imports ``cli``.
+
+``from wbc import X`` of a re-export counts as importing the package root, which re-exports
+the controller: it is forbidden to every layer below ``scenarios`` and ``bench`` (those two
+use the public API, as a user would).
 """
 
 from __future__ import annotations
@@ -25,21 +44,36 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[2] / "wbc"
 ROOT = "<wbc root>"  # ``from wbc import X`` where X is a re-export, not a submodule
 
+#: Above the controller: what drives it, from the top.
+_DRIVERS = {"scenarios", "bench", "commands", "cli", ROOT}
+
 #: Layer → the only top-level parts of ``wbc`` it may import (itself included).
 ALLOWED = {
     "errors": {"errors"},
     "defaults": {"defaults"},
+    "_optional": {"_optional"},
+    "joint_rules": {"joint_rules"},
     "contact": {"contact", "errors"},
+    "robots_catalog": {"robots_catalog", "errors"},
+    "robot": {"robot", "errors", "defaults", "joint_rules", "robots_catalog"},
     "linalg": {"linalg", "errors", "defaults"},
     "projection": {"projection", "linalg", "errors", "defaults"},
     "admittance": {"admittance", "errors", "defaults"},
 }
 #: Layer → the top-level parts of ``wbc`` it must never import.
 FORBIDDEN = {
-    "solvers": {"controller", "simulation", "scenarios", "viz", ROOT},
-    "controller": {"simulation", "scenarios", "viz", ROOT},
-    "simulation": {"controller", ROOT},
+    "solvers": {"controller", "simulation", "scenarios", "viz", "safety", "estimation"} | _DRIVERS,
+    "safety": {"controller", "simulation", "estimation", "viz"} | _DRIVERS,
+    "controller": {"simulation", "scenarios", "viz", "estimation"} | _DRIVERS,
+    "simulation": {"controller", "solvers", "safety", "estimation", "viz"} | _DRIVERS,
+    "estimation": {"controller", "solvers", "safety", "viz"} | _DRIVERS,
+    "viz": {"controller", "solvers", "safety", "estimation"} | _DRIVERS,
+    "scenarios": {"viz", "commands", "cli"},
+    "bench": {"scenarios", "viz", "commands", "cli"},
+    "commands": {"cli"},
 }
+#: Layers with no rule: the package root (it re-exports the public API) and the entry point.
+UNRULED = {"__init__", "cli"}
 
 
 def _is_submodule(parts: list[str]) -> bool:
@@ -110,6 +144,12 @@ def test_every_contracted_layer_exists():
     assert {*ALLOWED, *FORBIDDEN} <= layers
 
 
+def test_every_part_of_wbc_has_a_rule():
+    """A new top-level module or package must be placed in the contract."""
+    layers = {layer for layer, _, _ in modules()}
+    assert layers - {*ALLOWED, *FORBIDDEN, *UNRULED} == set()
+
+
 @pytest.mark.parametrize(
     ("layer", "module", "source", "expected"),
     [
@@ -121,6 +161,12 @@ def test_every_contracted_layer_exists():
         ("linalg", "wbc.linalg", "from wbc.solvers import kkt\n", {"solvers"}),
         ("simulation", "wbc.simulation.x", "from wbc import contact, errors\n", set()),
         ("admittance", "wbc.admittance.x", "from .discrete import zoh\nimport numpy\n", set()),
+        ("estimation", "wbc.estimation.x", "import wbc\n", {ROOT}),
+        ("estimation", "wbc.estimation.x", "from wbc.controller import config\n", {"controller"}),
+        ("safety", "wbc.safety.x", "from wbc.controller.config import C\n", {"controller"}),
+        ("joint_rules", "wbc.joint_rules", "from wbc.errors import E\n", {"errors"}),
+        ("viz", "wbc.viz.x", "from wbc.solvers.kkt import solve\n", {"solvers"}),
+        ("bench", "wbc.bench.x", "from wbc.commands import bench\n", {"commands"}),
     ],
 )
 def test_the_checker_sees_a_forbidden_import(layer, module, source, expected):

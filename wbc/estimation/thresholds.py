@@ -158,11 +158,11 @@ def calibrate_thresholds(
 
 
 def _main() -> None:  # pragma: no cover - prints the table pasted into CALIBRATED_THRESHOLDS
-    import wbc
     from wbc.estimation.estimator import DEFAULT_GAIN
+    from wbc.robot import load_robot
 
     for name in ("planar4", "panda"):
-        robot = wbc.load_robot(name)
+        robot = load_robot(name)
         print(f"    {name!r}: {{")
         for level in MASS_ERROR_LEVELS:
             eps = calibrate_thresholds(robot, DEFAULT_GAIN, mass_error=level)
