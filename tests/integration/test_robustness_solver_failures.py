@@ -104,7 +104,9 @@ def test_contact_infeasible_with_the_velocity_limits_falls_back_within_them(meth
     J_star, _ = PLANAR.contact_jacobian(2, q=Q_PLANAR)
     moved = J_star[:2] @ command.qdot
     assert moved @ velocity[:2] > 0.0  # still reacting along the admittance velocity
-    free = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(method="kkt", joint_limits=False))
+    free = wbc.UnifiedController(
+        PLANAR, wbc.ControllerConfig(method="kkt", joint_limits=False, contact_safety=TRUST_PUSH)
+    )
     unbounded = free.step(Q_PLANAR, np.zeros(4), contacts=[PUSH]).qdot
     uniform = unbounded / np.max(np.abs(unbounded) / PLANAR.velocity_limit)
     assert (
