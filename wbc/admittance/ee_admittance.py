@@ -47,7 +47,12 @@ class NonFiniteStateError(ValueError):
 
 @dataclass(frozen=True)
 class EEAdmittanceParameters:
-    """Per-axis constants of the EE admittance (``m`` axes, arrays of shape ``(m,)``)."""
+    """Per-axis constants of the EE admittance (``m`` axes, arrays of shape ``(m,)``).
+
+    No field has a default: the one source of every default is
+    :class:`wbc.controller.config.ControllerConfig` (and its ``cooperative`` part), from which
+    :func:`wbc.controller.parameters.ee_parameters` builds this.
+    """
 
     period: float
     mass: np.ndarray
@@ -60,18 +65,18 @@ class EEAdmittanceParameters:
     stiffness_initial: np.ndarray
     human_damping: np.ndarray  # b_h assumed at the frontier
     groups: tuple[AxisGroup, ...]
-    zeta: float = 1.0
-    euler: bool = False
-    force_rate_time_constant: float = 0.02
-    stiffness_forgetting: float = 0.99
-    stability: bool = True
-    stability_margin: float = 0.1
-    per_axis_switch: bool = False
-    robot_lag: float = 0.0
-    delay_samples: int = 1
-    stiffness_max_rise: float | None = None  # k_h may grow by this factor per tick at most
-    tank_capacity: float | None = 0.01  # J per axis; None switches the tank off
-    tank_refill: float = 0.5
+    zeta: float
+    euler: bool
+    force_rate_time_constant: float
+    stiffness_forgetting: float
+    stability: bool
+    stability_margin: float
+    per_axis_switch: bool
+    robot_lag: float
+    delay_samples: int
+    stiffness_max_rise: float | None  # k_h may grow by this factor per tick at most
+    tank_capacity: float | None  # J per axis; None switches the tank off
+    tank_refill: float
 
 
 class EnergyTank:

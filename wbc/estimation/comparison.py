@@ -22,6 +22,8 @@ import math
 
 import numpy as np
 
+from wbc.defaults import DEFAULT_PERIOD
+
 #: Contact episodes closer than this (s) count as one.
 RESTRIKE_GAP = 0.01
 
@@ -31,7 +33,7 @@ def contact_episodes(t: np.ndarray, peak: np.ndarray) -> list[tuple[int, int]]:
     touching = np.flatnonzero(peak > 0.0)
     if touching.size == 0:
         return []
-    dt = float(t[1] - t[0]) if len(t) > 1 else 1e-3
+    dt = float(t[1] - t[0]) if len(t) > 1 else DEFAULT_PERIOD
     gap = max(1, int(round(RESTRIKE_GAP / dt)))
     episodes = [[int(touching[0]), int(touching[0])]]
     for k in touching[1:]:

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 import wbc
+from wbc.defaults import DEFAULT_PERIOD
 from wbc.robot import Robot
 from wbc.safety import BODY_MODEL, effective_mass, predicted_peak_force, reduced_mass
 from wbc.safety.pfl_config import PowerForceLimitingConfig
@@ -65,7 +66,7 @@ SETUPS = {
 }
 SLOW_DISTANCE = 0.1  # m: the task slows down linearly over this last stretch
 ARRIVAL_TOLERANCE = 2e-3  # m
-PERIOD = 1e-3
+PERIOD = DEFAULT_PERIOD
 DURATION = 1.7  # s: the limited run arrives, then settles for over 0.5 s
 #: MuJoCo surface: constant impedance ``d`` and the damping ratio (ISO's spring is undamped;
 #: MuJoCo's soft constraint needs some).

@@ -221,7 +221,9 @@ def reproduce(
     free = make_plant(plant, robot, collision.START_Q, collision._initial_velocity(robot, method))
     task = collision._controller(robot, method, False)
     for _ in range(int(round((setup.impact_time + after) / DEFAULT_PERIOD))):
-        free.advance(task.step(free.q, free.qdot, task_velocity=collision.TASK_VELOCITY).qdot, 1e-3)
+        free.advance(
+            task.step(free.q, free.qdot, task_velocity=collision.TASK_VELOCITY).qdot, DEFAULT_PERIOD
+        )
     free_x = float(free.ee_position()[0])
     ticks = int(round((setup.impact_time + after) / DEFAULT_PERIOD)) * len(STRATEGIES)
     metrics, files, logs = {}, [], []
