@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from wbc.errors import InvalidInputError, RobotModelError
 from wbc.joint_rules import check_model_limits
+from wbc.kinematics import point_jacobian
 from wbc.robots_catalog import resolve_robot_spec
 
 #: Operational axes (indices into Pinocchio's 6-D ``[v; ω]`` twist) by robot kind and ``m``.
@@ -298,11 +299,7 @@ class Robot:
         The unchecked core of :meth:`contact_jacobian` for callers that have validated
         ``joint`` (1-based index) and ``point`` (finite 3-vector), e.g. the controller's tick.
         """
-        # Jacobian of joint i's frame, shifted to the point, in world-aligned axes.
-        J = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED)
-        offset = point - self.data.oMi[joint].translation
-        # v_point = v_joint + ω × r = v_joint − [r]× ω (np.cross costs ~10× this product).
-        J[:3] -= pin.skew(offset) @ J[3:]
+        J = point_jacobian(self.model, self.data, joint, point)
         return J if self._axes.size == 6 else J[self._axes]
 
 

@@ -10,9 +10,11 @@ a rule (``test_every_part_of_wbc_has_a_rule``), so a new package must be placed 
 
 Leaves and low layers may import only what is listed (a whitelist):
 
-* ``errors``, ``defaults``, ``_optional`` and ``joint_rules`` import nothing of ``wbc``;
+* ``errors``, ``defaults``, ``_optional``, ``joint_rules`` and ``kinematics`` import nothing
+  of ``wbc``;
   ``contact`` (the report shared by sensing and control) and ``robots_catalog`` only ``errors``;
-* ``robot`` only ``errors``, ``defaults``, ``joint_rules`` and ``robots_catalog``;
+* ``robot`` only ``errors``, ``defaults``, ``joint_rules``, ``kinematics`` and
+  ``robots_catalog``;
 * ``admittance``, ``linalg`` and ``projection`` import nothing above them.
 
 The other layers must never import what is listed (a blacklist):
@@ -55,7 +57,8 @@ ALLOWED = {
     "joint_rules": {"joint_rules"},
     "contact": {"contact", "errors"},
     "robots_catalog": {"robots_catalog", "errors"},
-    "robot": {"robot", "errors", "defaults", "joint_rules", "robots_catalog"},
+    "kinematics": {"kinematics"},
+    "robot": {"robot", "errors", "defaults", "joint_rules", "robots_catalog", "kinematics"},
     "linalg": {"linalg", "errors", "defaults"},
     "projection": {"projection", "linalg", "errors", "defaults"},
     "admittance": {"admittance", "errors", "defaults"},

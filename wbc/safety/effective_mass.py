@@ -32,17 +32,12 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
+from wbc.kinematics import point_linear_jacobian
 from wbc.robot import Robot
 from wbc.safety.body_model import BodyRegion, body_region
 
 #: ``uᵀ J M⁻¹ Jᵀ u`` below this (1/kg) is "the point cannot move along u": infinite mass.
 MOBILITY_TOLERANCE = 1e-12
-
-_FRAMES = {
-    "world": pin.WORLD,
-    "local_world_aligned": pin.LOCAL_WORLD_ALIGNED,
-    "local": pin.LOCAL,
-}
 
 
 def _vector3(name: str, value: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -50,30 +45,6 @@ def _vector3(name: str, value: Sequence[float] | np.ndarray) -> np.ndarray:
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be a finite 3-vector, got {value!r}")
     return arr
-
-
-def point_linear_jacobian(
-    model: pin.Model, data: pin.Data, joint: int, point: np.ndarray, frame: str = "world"
-) -> np.ndarray:
-    """Linear Jacobian (3 × n) of a point fixed on the body of joint ``joint``.
-
-    Needs ``pinocchio.computeJointJacobians`` at the current ``q``. ``point`` and the rows of
-    the result are expressed in ``frame``: ``"world"`` or ``"local_world_aligned"`` (world
-    axes, world coordinates of the point) or ``"local"`` (the joint frame's axes and
-    coordinates).
-    """
-    if frame not in _FRAMES:
-        raise ValueError(f"frame must be one of {sorted(_FRAMES)}, got {frame!r}")
-    # Pinocchio returns a flat array when n = 1: keep it 6 × n.
-    J = np.reshape(pin.getJointJacobian(model, data, joint, _FRAMES[frame]), (6, model.nv))
-    if frame == "local":
-        offset = point  # already from the joint origin, in joint axes
-    elif frame == "world":
-        offset = point  # WORLD twists are referred to the world origin
-    else:
-        offset = point - data.oMi[joint].translation
-    # v_point = v_ref + ω × r = v_ref − [r]× ω
-    return J[:3] - pin.skew(offset) @ J[3:]
 
 
 def mobility(model: pin.Model, data: pin.Data, q: np.ndarray, J: np.ndarray) -> np.ndarray:

@@ -41,14 +41,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_triangular
 
+from wbc.kinematics import point_linear_jacobian
 from wbc.robot import Robot
 from wbc.safety.body_model import body_region
-from wbc.safety.effective_mass import (
-    MOBILITY_TOLERANCE,
-    mobility,
-    point_linear_jacobian,
-    speed_limit,
-)
+from wbc.safety.effective_mass import MOBILITY_TOLERANCE, mobility, speed_limit
 from wbc.safety.pfl_config import PowerForceLimitingConfig
 from wbc.solvers.problem import SafetyResult
 

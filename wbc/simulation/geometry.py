@@ -179,14 +179,3 @@ class LinkGeometry:
         """Capsules of links ``1 … n`` at the configuration held in ``data``."""
         pairs = zip(self.segments(data), self.radii, strict=True)
         return [Capsule(a, b, float(r)) for (a, b), r in pairs]
-
-
-def point_jacobian(model: pin.Model, data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
-    """Linear Jacobian (3 × n, world axes) of a world point fixed on the body of ``joint``.
-
-    Pinocchio's ``LOCAL_WORLD_ALIGNED`` joint Jacobian (``data`` after
-    ``computeJointJacobians``) moved to the point, ``v_p = v_j − [p − o_j]× ω`` — the same
-    shift as :meth:`wbc.Robot.point_jacobian`; downstream columns are zero.
-    """
-    J6 = pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
-    return J6[:3] - pin.skew(point - data.oMi[joint].translation) @ J6[3:]

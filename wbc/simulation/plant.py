@@ -31,9 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from wbc.kinematics import point_linear_jacobian
 from wbc.robot import Robot
 from wbc.simulation.contact_model import capsule_contact
-from wbc.simulation.geometry import Capsule, LinkGeometry, point_jacobian
+from wbc.simulation.geometry import Capsule, LinkGeometry
 from wbc.simulation.interface import EEForce, LinkForce, TickResult
 from wbc.simulation.obstacle import Obstacle, ObstacleState
 
@@ -172,7 +173,7 @@ class Plant:
                         nxt is not None and nxt.depth > hit.depth
                     ):
                         continue
-                    J = point_jacobian(model, data, link, hit.point)
+                    J = point_linear_jacobian(model, data, link, hit.point, "local_world_aligned")
                     rate = -float((J @ v - ob_vel) @ hit.normal)
                     f = states[k].obstacle.contact.force(hit.depth, rate) * hit.normal
                     tau_ext += J.T @ f

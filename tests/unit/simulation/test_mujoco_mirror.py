@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wbc
+from wbc.kinematics import point_linear_jacobian
 from wbc.simulation import Capsule, HuntCrossley, Obstacle, PlantConfig
-from wbc.simulation.geometry import point_jacobian
 from wbc.simulation.mujoco_plant import MujocoPlant
 
 ROBOTS = {name: wbc.load_robot(name) for name in ("planar4", "panda")}
@@ -123,7 +123,10 @@ def test_summed_contact_jacobian_transpose_forces_are_qfrc_constraint(
     assert reports, "the obstacle overlaps the link: MuJoCo must report a contact"
     model, data = robot.model, robot.model.createData()
     pin.computeJointJacobians(model, data, q)
-    tau = sum(point_jacobian(model, data, r.link, r.point).T @ r.force for r in reports)
+    tau = sum(
+        point_linear_jacobian(model, data, r.link, r.point, "local_world_aligned").T @ r.force
+        for r in reports
+    )
     generalised = plant.data.qfrc_constraint[plant._dadr]
     assert np.abs(tau - generalised).max() <= 1e-9 * max(1.0, np.abs(generalised).max())
     assert np.abs(generalised).max() > 1e-3  # a real force, not two zeros
