@@ -32,14 +32,28 @@ class LoopRecord:
     margin: float = np.inf  # least n·J q̇_cmd − min(0, n·ṗ_c) over checked ticks (m/s)
     actual: float = np.inf  # least actual n·J q̇ − min(0, n·ṗ_c) at the same point (m/s)
     checked: int = 0  # ticks × points checked
+    worst_tick: int = -1  # the tick of the least commanded margin
+    contact_ticks: set[int] = field(default_factory=set)  # ticks with a checked point
     force: list[float] = field(default_factory=list)  # total contact force per tick (N)
     depth_velocity: list[float] = field(default_factory=list)
     commands: list[wbc.Command] = field(default_factory=list)
     ee: list[np.ndarray] = field(default_factory=list)
+    q: list[np.ndarray] = field(default_factory=list)  # the plant's q at each tick's start
 
     @property
     def peak(self) -> float:
         return max(self.force, default=0.0)
+
+    def line(self, name: str) -> str:
+        """One report line: the commanded margin beside the plant's actual one."""
+        worst = ""
+        if 0 <= self.worst_tick < len(self.commands):
+            solve = self.commands[self.worst_tick].solve
+            worst = f", worst tick {self.worst_tick} ({solve.method}, {solve.status})"
+        return (
+            f"{name}: commanded margin {self.margin:+.3e} m/s, actual {self.actual:+.3e} m/s, "
+            f"{self.checked} checks, peak {self.peak:.1f} N{worst}"
+        )
 
 
 def forearm(
@@ -111,17 +125,14 @@ def run_contact_loop(
     mode: str = "cooperative",
     target: np.ndarray | None = None,
     qdot0: np.ndarray | None = None,
+    report: Callable[[int, tuple], tuple] | None = None,
 ) -> LoopRecord:
     """Run the loop and check non-penetration at the true points (module docstring).
 
     ``measure(k, qdot)`` may corrupt the measured ``q̇`` given to the controller (glitches);
-    ``ee_force(k)`` gives the sensed EE force of tick ``k``.
+    ``ee_force(k)`` gives the sensed EE force of tick ``k``; ``report(k, contacts)`` may
+    change the sensed contact reports (a neighbour's skin, a faulty sample).
     """
-    import dataclasses
-
-    config = dataclasses.replace(
-        config, contact_safety=dataclasses.replace(config.contact_safety, enforce_rows=True)
-    )
     task_of = (lambda k: task) if not callable(task) else task
     if qdot0 is None:
         qdot0 = (
@@ -136,6 +147,8 @@ def run_contact_loop(
     rec, last = LoopRecord(), ()
     for k in range(ticks):
         contacts = sensor.contacts(last, use_point=use_point)
+        if report is not None:
+            contacts = report(k, contacts)
         qdot = plant.qdot if measure is None else measure(k, plant.qdot.copy())
         cmd = ctrl.step(
             plant.q,
@@ -147,6 +160,7 @@ def run_contact_loop(
             task_velocity=task_of(k),
         )
         rec.commands.append(cmd)
+        rec.q.append(plant.q.copy())
         robot.update(plant.q)
         for lf in last:
             state = next((s for s in cmd.contacts if lf.link in (s.links or (s.link,))), None)
@@ -155,9 +169,12 @@ def run_contact_loop(
             n = state.normal
             bound = min(0.0, float(n @ state.velocity))
             row = n @ robot.point_jacobian(lf.link, lf.point)[index]
-            rec.margin = min(rec.margin, float(row @ cmd.qdot) - bound)
+            margin = float(row @ cmd.qdot) - bound
+            if margin < rec.margin:
+                rec.margin, rec.worst_tick = margin, k
             rec.actual = min(rec.actual, float(row @ plant.qdot) - bound)
             rec.checked += 1
+            rec.contact_ticks.add(k)
         tick = plant.advance(cmd.qdot, T)
         last = tick.link_forces
         rec.force.append(float(np.linalg.norm(tick.contact_force)))

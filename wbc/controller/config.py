@@ -342,9 +342,9 @@ class ContactSafetyConfig:
         force_limit: a force sample (EE or contact) larger than this (N) is a sensor fault:
             it is not used, and the ``Command`` reports it. Default 2000 N: beyond what a
             person or a cobot's drives produce; a real sensor's range belongs here.
-        enforce_rows: pass the non-penetration and memory rows to the solve. Off by default
-            until every method holds them and relaxes the contact equality where the two
-            conflict (today the QPs report such a tick infeasible and fall back to ``kkt``).
+        enforce_rows: pass the non-penetration and memory rows to the solve (default). Off,
+            the contact set still builds them but the solve sees only the contact equality
+            (the behaviour before issue 10, for comparisons only).
     """
 
     merge_distance: float = 0.08
@@ -353,7 +353,7 @@ class ContactSafetyConfig:
     memory_distance: float = 0.15
     clip_onset: bool = False
     force_limit: float = 2000.0
-    enforce_rows: bool = False
+    enforce_rows: bool = True
 
     def __post_init__(self) -> None:
         for name in ("merge_distance", "memory_speed", "memory_time", "memory_distance"):
