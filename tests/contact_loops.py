@@ -13,6 +13,7 @@ normal velocity at the same point.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -131,8 +132,12 @@ def run_contact_loop(
 
     ``measure(k, qdot)`` may corrupt the measured ``q̇`` given to the controller (glitches);
     ``ee_force(k)`` gives the sensed EE force of tick ``k``; ``report(k, contacts)`` may
-    change the sensed contact reports (a neighbour's skin, a faulty sample).
+    change the sensed contact reports (a neighbour's skin, a faulty sample). The loop holds
+    the non-penetration rows (``ContactSafetyConfig.enforce_rows``).
     """
+    config = dataclasses.replace(
+        config, contact_safety=dataclasses.replace(config.contact_safety, enforce_rows=True)
+    )
     task_of = (lambda k: task) if not callable(task) else task
     if qdot0 is None:
         qdot0 = (

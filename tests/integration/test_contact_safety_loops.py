@@ -10,6 +10,7 @@ ticks) so that the module stays a couple of minutes on the 2-core VM.
 """
 
 import dataclasses
+import functools
 from functools import cache
 
 import numpy as np
@@ -339,8 +340,12 @@ def test_an_arm_stalled_against_a_contact_stays_smooth(method, robot):
 
 # ---------------------------------------------------------------------------- second strike
 @pytest.mark.parametrize("method", METHODS)
-def test_planar_collision_with_the_default_release_rule_does_not_strike_twice(method):
-    """The paper's collision, controller defaults (50 ms release), 1 s after the impact."""
+def test_planar_collision_with_the_default_release_rule_does_not_strike_twice(method, monkeypatch):
+    """The paper's collision, controller defaults (50 ms release), 1 s after the impact,
+    with the non-penetration and memory rows on (the scenario's controller builds its
+    ``ContactSafetyConfig`` through the name patched here)."""
+    with_rows = functools.partial(ContactSafetyConfig, enforce_rows=True)
+    monkeypatch.setattr(collision, "ContactSafetyConfig", with_rows)
     setup = collision.collision_setup(PLANAR, method)
     m_c, c_c = collision.REACTION_SETS[0]
     log = collision.simulate_run(
