@@ -30,23 +30,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import fields, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from wbc.admittance.ee_admittance import EEAdmittance, NonFiniteStateError
+from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFiniteStateError
 from wbc.controller.command import Command
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
-from wbc.controller.contact_set import ContactSet
+from wbc.controller.contact_set import ContactSet, ContactTick
 from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.parameters import AxisParameters, ee_parameters, joint_bounds
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
-from wbc.safety.limiter import PowerForceLimiter
-from wbc.solvers import SafetyProblem, SafetySolver, make_solver
+from wbc.safety.limiter import PowerForceLimiter, PowerForceLimitReport
+from wbc.solvers import SafetyProblem, SafetyResult, SafetySolver, make_solver
 from wbc.solvers.problem import DEFAULT_REGULARIZATION
 
 MODES = ("cooperative", "autonomous")
@@ -94,6 +94,21 @@ MAGNITUDE_LIMIT = 1e15
 #: The EE admittance state is held back (anti-windup) after a tick whose solve left the task
 #: this far from its velocity (m/s, rad/s): far above solver round-off.
 WINDUP_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class _TickInputs:
+    """One tick's inputs once validated (stage 1), as the later stages read them."""
+
+    q: np.ndarray
+    qdot: np.ndarray
+    force: np.ndarray  # the EE force, zero after a sensor fault
+    faults: tuple[str, ...]
+    mode: str
+    autonomous: bool
+    goal: Goal | None
+    task: np.ndarray | None  # ṗ_o given by the caller, else None
+    reports: dict[int, Contact]  # by 1-based link index
 
 
 class UnifiedController:
@@ -149,7 +164,8 @@ class UnifiedController:
         self._contact_index = (
             slice(0, k) if params.contact_axes == tuple(range(k)) else list(params.contact_axes)
         )
-        self._no_rows, self._no_rhs = np.zeros((0, robot.nv)), np.zeros(0)
+        none = np.zeros((0, robot.nv))
+        self._no_contacts = ContactTick((), (), none, np.zeros(0), none, np.zeros(0), (), 0)
         self._link_index: dict[int | str, int] = {}
         self._contact_set = ContactSet(
             self.robot,
@@ -305,7 +321,30 @@ class UnifiedController:
                 wrong shapes, unknown link, a link reported twice, or a missing target in
                 autonomous mode. The state is then unchanged.
         """
-        robot, cfg, m = self.robot, self.config, self._m
+        # The stages of the module docstring, in order.
+        tick = self._validated(q, qdot, ee_force, contacts, mode, target, task_velocity)  # 1
+        J, error, latched = self._kinematics(tick)  # 2
+        # ---- from here on the state changes (a non-finite state is rolled back).
+        previous_goal = (self._goal, self._latched)
+        ee, velocity = self._ee_admittance(tick, J, error, latched)  # 3 (and 6's hold-back)
+        reaction = self._contact_reaction(tick, previous_goal)  # 4
+        bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
+        result, velocity, pfl = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
+        limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
+        return self._command(tick, ee, velocity, error, reaction, result, limited, pfl)
+
+    # ------------------------------------------------------------------ stages
+    def _validated(
+        self,
+        q: object,
+        qdot: object,
+        ee_force: object,
+        contacts: object,
+        mode: str,
+        target: object,
+        task_velocity: object,
+    ) -> _TickInputs:
+        """Stage 1: every input checked; only then may the memos learn from them."""
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         q = self._vector(q, "q", self._n)
@@ -327,106 +366,152 @@ class UnifiedController:
             self._target_memo = memo
         if new_links:
             self._link_index.update(new_links)
+        return _TickInputs(q, qdot, force, faults, mode, autonomous, goal, task, reports)
 
-        # Kinematics: touches the robot's data only.
-        robot.update(q)
+    def _kinematics(self, tick: _TickInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Stage 2: ``J`` (held joints zeroed), the goal error and the latched EE rotation.
+
+        Touches the robot's data only. A 6-D goal without a rotation holds the EE rotation
+        latched when the goal was first given (docs/conventions.md).
+        """
+        robot = self.robot
+        robot.update(tick.q)
         J = robot.ee_jacobian()
         if self._held_list:
             J[:, self._held_list] = 0.0
         latched = self._latched
-        if autonomous:
-            assert goal is not None  # parsed above: autonomous mode requires a target
-            placement = robot.ee_placement()
-            same_goal = goal is self._goal or goal.same_as(self._goal)
-            if m == 6 and goal.rotation is None and not (same_goal and latched is not None):
-                latched = placement.rotation.copy()
-            error = goal_error(robot, placement, goal, latched)
-        else:
-            error = self._zeros
+        if not tick.autonomous:
+            return J, self._zeros, latched
+        goal = tick.goal
+        assert goal is not None  # parsed in stage 1: autonomous mode requires a target
+        placement = robot.ee_placement()
+        same_goal = goal is self._goal or goal.same_as(self._goal)
+        if self._m == 6 and goal.rotation is None and not (same_goal and latched is not None):
+            latched = placement.rotation.copy()
+        return J, goal_error(robot, placement, goal, latched), latched
 
-        # ---- from here on the state changes (a non-finite state is rolled back).
-        ee = self._ee.step(force, self._period * (J @ qdot), error if autonomous else None, task)
-        previous_goal = (self._goal, self._latched)
-        if autonomous:
-            self._goal, self._latched = goal, latched
-        velocity = ee.velocity
-        if self._windup is not None and task is None:
-            velocity = self._ee.hold_back(*self._windup)
+    def _ee_admittance(
+        self, tick: _TickInputs, J: np.ndarray, error: np.ndarray, latched: np.ndarray | None
+    ) -> tuple[EEAdmittanceOutput, np.ndarray]:
+        """Stage 3: the EE admittance (Eqs. 44–46) gives ``ṗ_o``; the goal is latched.
 
+        After a tick whose solve held the task back, the anti-windup (stage 6) keeps only the
+        part of the new velocity that does not widen the gap to what was executed.
+        """
+        ee = self._ee.step(
+            force=tick.force,
+            displacement=self._period * (J @ tick.qdot),
+            error=error if tick.autonomous else None,
+            task=tick.task,
+        )
+        if tick.autonomous:
+            self._goal, self._latched = tick.goal, latched
+        if self._windup is not None and tick.task is None:
+            return ee, self._ee.hold_back(*self._windup)
+        return ee, ee.velocity
+
+    def _contact_reaction(
+        self, tick: _TickInputs, previous_goal: tuple[Goal | None, np.ndarray | None]
+    ) -> ContactTick:
+        """Stage 4: the contact set's rows, or none (it is idle, or contacts are ignored).
+
+        A contact admittance state that would become non-finite rolls the whole tick back
+        (contact set, EE admittance, goal) and raises :class:`NonFiniteStateError`.
+        """
         contact_set = self._contact_set
-        if cfg.react_to_contacts and (reports or not contact_set.idle):
-            saved = contact_set.snapshot()
-            tick = contact_set.update(reports, qdot, self._last_command)
-            if not all(math.isfinite(float(c.v_contact @ c.v_contact)) for c in tick.contacts):
-                contact_set.restore(saved)
-                self._ee.undo()
-                if autonomous:
-                    self._goal, self._latched = previous_goal
-                raise NonFiniteStateError(
-                    "tick rejected and rolled back: a contact admittance state would become "
-                    "non-finite"
-                )
-            states, problem_contacts = tick.states, tick.contacts
-            rows, rhs = tick.rows, tick.rhs
-            normal_rows, normal_lower = tick.normal_rows, tick.normal_lower
-            faults += tick.faults
-            remembered = tick.remembered
-        else:
-            states, problem_contacts, remembered = (), (), 0
-            rows, rhs, normal_rows, normal_lower = self._no_rows, self._no_rhs, None, None
-        lower, upper = self._bounds(q) if cfg.joint_limits else (None, None)
-        if not cfg.contact_safety.enforce_rows or (
-            normal_rows is not None and not normal_rows.shape[0]
-        ):
+        if not (self.config.react_to_contacts and (tick.reports or not contact_set.idle)):
+            return self._no_contacts
+        saved = contact_set.snapshot()
+        reaction = contact_set.update(tick.reports, tick.qdot, self._last_command)
+        if not all(math.isfinite(float(c.v_contact @ c.v_contact)) for c in reaction.contacts):
+            contact_set.restore(saved)
+            self._ee.undo()
+            if tick.autonomous:
+                self._goal, self._latched = previous_goal
+            raise NonFiniteStateError(
+                "tick rejected and rolled back: a contact admittance state would become non-finite"
+            )
+        return reaction
+
+    def _problem(
+        self,
+        J: np.ndarray,
+        velocity: np.ndarray,
+        reaction: ContactTick,
+        bounds: tuple[np.ndarray | None, np.ndarray | None],
+    ) -> SafetyProblem:
+        """Stage 5's problem: the EE task, the contact rows, the bounds, non-penetration."""
+        normal_rows: np.ndarray | None = reaction.normal_rows
+        normal_lower: np.ndarray | None = reaction.normal_lower
+        if not self.config.contact_safety.enforce_rows or not reaction.normal_rows.shape[0]:
             normal_rows = normal_lower = None
-        problem = SafetyProblem.trusted(
+        return SafetyProblem.trusted(
             J,
             velocity,
-            problem_contacts,
-            rows,
-            rhs,
+            reaction.contacts,
+            reaction.rows,
+            reaction.rhs,
             self._eps,
-            lower,
-            upper,
+            bounds[0],
+            bounds[1],
             normal_rows,
             normal_lower,
         )
-        limiter, pfl = self.power_force_limiter, None
-        if limiter is None:
-            result = self._solver.solve(problem)
-        else:
-            # Power-and-force limiting scales the task only (never the reaction); the EE
-            # state keeps the scaled velocity, so that it does not wind up while held.
-            def solve_scaled(scale: float):
-                if scale == 1.0:
-                    return self._solver.solve(problem)
-                return self._solver.solve(
-                    SafetyProblem.trusted(
-                        J,
-                        scale * velocity,
-                        problem_contacts,
-                        rows,
-                        rhs,
-                        self._eps,
-                        lower,
-                        upper,
-                        normal_rows,
-                        normal_lower,
-                    )
-                )
 
-            result, pfl, scale = limiter.limit(q, solve_scaled)
-            if scale < 1.0:
-                velocity = scale * velocity
-                self._ee.hold_velocity(velocity)
+    def _solve(
+        self,
+        J: np.ndarray,
+        velocity: np.ndarray,
+        reaction: ContactTick,
+        bounds: tuple[np.ndarray | None, np.ndarray | None],
+        q: np.ndarray,
+    ) -> tuple[SafetyResult, np.ndarray, PowerForceLimitReport | None]:
+        """Stage 5: the safety-priority solve, under power-and-force limiting if configured.
+
+        The limiter scales the task only (never the reaction); the EE state keeps the scaled
+        velocity, so that it does not wind up while held. Returns the result, the EE velocity
+        actually asked for and the limiter's report.
+        """
+        problem = self._problem(J, velocity, reaction, bounds)
+        limiter = self.power_force_limiter
+        if limiter is None:
+            return self._solver.solve(problem), velocity, None
+
+        def solve_scaled(scale: float) -> SafetyResult:
+            if scale == 1.0:
+                return self._solver.solve(problem)
+            return self._solver.solve(self._problem(J, scale * velocity, reaction, bounds))
+
+        result, pfl, scale = limiter.limit(q, solve_scaled)
+        if scale < 1.0:
+            velocity = scale * velocity
+            self._ee.hold_velocity(velocity)
+        return result, velocity, pfl
+
+    def _anti_windup(self, J: np.ndarray, velocity: np.ndarray, result: SafetyResult) -> bool:
+        """Stage 6: remember the command, and whether the solve held the EE task back."""
         self._last_command = result.qdot
         limited = result.task_residual > WINDUP_TOLERANCE
         self._windup = (velocity.copy(), J @ result.qdot) if limited else None
+        return limited
+
+    def _command(
+        self,
+        tick: _TickInputs,
+        ee: EEAdmittanceOutput,
+        velocity: np.ndarray,
+        error: np.ndarray,
+        reaction: ContactTick,
+        result: SafetyResult,
+        limited: bool,
+        pfl: PowerForceLimitReport | None,
+    ) -> Command:
+        """The :class:`Command` of the tick: the solve and every stage's diagnostics."""
         return Command(
             qdot=result.qdot,
-            mode=mode,
+            mode=tick.mode,
             ee_velocity=velocity.copy(),
-            heaviside=int(autonomous),
+            heaviside=int(tick.autonomous),
             delta=ee.delta,
             damping=ee.damping,
             intention_damping=ee.intention_damping,
@@ -436,10 +521,10 @@ class UnifiedController:
             stiffness=ee.stiffness,
             human_stiffness=ee.human_stiffness,
             goal_error=np.array(error),
-            contacts=states,
+            contacts=reaction.states,
             solve=result,
-            sensor_faults=faults,
-            remembered_points=remembered,
+            sensor_faults=tick.faults + reaction.faults,
+            remembered_points=reaction.remembered,
             ee_state_limited=limited,
             tank_energy=ee.tank_energy,
             power_force_limit=pfl,
