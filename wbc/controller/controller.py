@@ -30,11 +30,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFiniteStateError
 from wbc.controller.command import Command
@@ -42,6 +40,14 @@ from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
 from wbc.controller.contact_set import ContactSet, ContactTick
 from wbc.controller.goal import Goal, goal_error, parse_target
+from wbc.controller.inputs import (
+    TickInputs,
+    checked_vector,
+    contact_sequence,
+    resolve_contacts,
+    target_snapshot,
+)
+from wbc.controller.live_update import live_config
 from wbc.controller.parameters import AxisParameters, ee_parameters, joint_bounds
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
@@ -51,21 +57,6 @@ from wbc.solvers.problem import DEFAULT_REGULARIZATION
 
 MODES = ("cooperative", "autonomous")
 
-#: Fields :meth:`UnifiedController.update_config` changes live (the state is kept). The others
-#: define the solver, the discretisation, the filters, the ``k_h`` estimator or the stability
-#: tables, whose state would not mean the same under new values: they need a new controller.
-LIVE_FIELDS = (
-    "v_max",
-    "omega_max",
-    "zeta",
-    "cap_distance",
-    "angular_cap_distance",
-    "contact_mass",
-    "contact_damping",
-    "react_to_contacts",
-    "joint_limits",
-    "contact_release",
-)
 #: State (besides the EE admittance's) that update_config carries over to the new parameters.
 _KEPT_STATE = (
     "_goal",
@@ -77,38 +68,9 @@ _KEPT_STATE = (
     "_last_command",
     "_windup",
 )
-LIVE_COOPERATIVE_FIELDS = (
-    "nominal_damping",
-    "min_damping",
-    "max_damping",
-    "intention_gain",
-    "stability",
-    "stability_margin",
-    "per_axis_switch",
-)
-
-#: Inputs beyond this magnitude (rad, m, m/s, N) are rejected: no arm has them, and squares of
-#: them (RLS, norms) would overflow into a non-finite state.
-MAGNITUDE_LIMIT = 1e15
-
 #: The EE admittance state is held back (anti-windup) after a tick whose solve left the task
 #: this far from its velocity (m/s, rad/s): far above solver round-off.
 WINDUP_TOLERANCE = 1e-6
-
-
-@dataclass(frozen=True)
-class _TickInputs:
-    """One tick's inputs once validated (stage 1), as the later stages read them."""
-
-    q: np.ndarray
-    qdot: np.ndarray
-    force: np.ndarray  # the EE force, zero after a sensor fault
-    faults: tuple[str, ...]
-    mode: str
-    autonomous: bool
-    goal: Goal | None
-    task: np.ndarray | None  # ṗ_o given by the caller, else None
-    reports: dict[int, Contact]  # by 1-based link index
 
 
 class UnifiedController:
@@ -191,7 +153,8 @@ class UnifiedController:
         the new ``M_c``/``C_c`` (no jump in the command), and the new release rule applies
         from the next tick.
 
-        Only :data:`LIVE_FIELDS` and, of ``cooperative``, :data:`LIVE_COOPERATIVE_FIELDS` may
+        Only :data:`~wbc.controller.live_update.LIVE_FIELDS` and, of ``cooperative``,
+        :data:`~wbc.controller.live_update.LIVE_COOPERATIVE_FIELDS` may
         change; the rest (period, method, priority, solver options, regularisation, masses,
         discretisation, the ``k_h`` estimator and stability-table parameters) need a new
         controller. Not thread-safe: call it from the thread that calls :meth:`step`.
@@ -200,42 +163,7 @@ class UnifiedController:
             ValueError: an invalid value (naming the field) or a field that cannot change
                 live; the controller is then unchanged.
         """
-        current = self.config
-        if config is None:
-            coop = changes.get("cooperative")
-            if isinstance(coop, dict):
-                changes["cooperative"] = replace(current.cooperative, **coop)
-            release = changes.get("contact_release")
-            if isinstance(release, dict):
-                changes["contact_release"] = replace(current.contact_release, **release)
-            unknown = sorted(set(changes) - {f.name for f in fields(ControllerConfig)})
-            if unknown:
-                raise ValueError(f"unknown field {unknown[0]} in ControllerConfig")
-            new = replace(current, **changes)  # validates every field
-        elif isinstance(config, ControllerConfig):
-            if changes:
-                raise ValueError("give either a config or the fields to change, not both")
-            new = config
-        else:
-            raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
-        fixed = [
-            f.name
-            for f in fields(ControllerConfig)
-            if f.name not in LIVE_FIELDS
-            and f.name != "cooperative"
-            and getattr(new, f.name) != getattr(current, f.name)
-        ]
-        fixed += [
-            f"cooperative.{f.name}"
-            for f in fields(type(new.cooperative))
-            if f.name not in LIVE_COOPERATIVE_FIELDS
-            and getattr(new.cooperative, f.name) != getattr(current.cooperative, f.name)
-        ]
-        if fixed:
-            raise ValueError(
-                f"{', '.join(fixed)} cannot change live (the controller's state "
-                "depends on it): build a new UnifiedController"
-            )
+        new = live_config(self.config, config, changes)
         # A controller for the new config, built aside: any error leaves this one untouched.
         fresh = UnifiedController(self.robot, new)
         # Everything must keep reading this controller's robot view (its Data is what step
@@ -317,7 +245,8 @@ class UnifiedController:
                 (which then takes it as its state); the contact reaction still applies.
 
         Raises:
-            ValueError: unknown mode, NaN/inf, magnitudes beyond :data:`MAGNITUDE_LIMIT` or
+            ValueError: unknown mode, NaN/inf, magnitudes beyond
+                :data:`~wbc.controller.inputs.MAGNITUDE_LIMIT` or
                 wrong shapes, unknown link, a link reported twice, or a missing target in
                 autonomous mode. The state is then unchanged.
         """
@@ -343,7 +272,7 @@ class UnifiedController:
         mode: str,
         target: object,
         task_velocity: object,
-    ) -> _TickInputs:
+    ) -> TickInputs:
         """Stage 1: every input checked; only then may the memos learn from them."""
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -359,16 +288,18 @@ class UnifiedController:
         autonomous = mode == "autonomous"
         goal, memo = self._parse_goal(target) if autonomous or target is not None else (None, None)
         if not isinstance(contacts, (tuple, list)):
-            contacts = _contact_sequence(contacts)
-        reports, new_links = self._resolve(contacts) if contacts else ({}, None)
+            contacts = contact_sequence(contacts)
+        reports, new_links = (
+            resolve_contacts(self.robot, self._link_index, contacts) if contacts else ({}, None)
+        )
         # Every input is valid: only now may the memos learn from it.
         if memo is not None:
             self._target_memo = memo
         if new_links:
             self._link_index.update(new_links)
-        return _TickInputs(q, qdot, force, faults, mode, autonomous, goal, task, reports)
+        return TickInputs(q, qdot, force, faults, mode, autonomous, goal, task, reports)
 
-    def _kinematics(self, tick: _TickInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    def _kinematics(self, tick: TickInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Stage 2: ``J`` (held joints zeroed), the goal error and the latched EE rotation.
 
         Touches the robot's data only. A 6-D goal without a rotation holds the EE rotation
@@ -391,7 +322,7 @@ class UnifiedController:
         return J, goal_error(robot, placement, goal, latched), latched
 
     def _ee_admittance(
-        self, tick: _TickInputs, J: np.ndarray, error: np.ndarray, latched: np.ndarray | None
+        self, tick: TickInputs, J: np.ndarray, error: np.ndarray, latched: np.ndarray | None
     ) -> tuple[EEAdmittanceOutput, np.ndarray]:
         """Stage 3: the EE admittance (Eqs. 44–46) gives ``ṗ_o``; the goal is latched.
 
@@ -411,7 +342,7 @@ class UnifiedController:
         return ee, ee.velocity
 
     def _contact_reaction(
-        self, tick: _TickInputs, previous_goal: tuple[Goal | None, np.ndarray | None]
+        self, tick: TickInputs, previous_goal: tuple[Goal | None, np.ndarray | None]
     ) -> ContactTick:
         """Stage 4: the contact set's rows, or none (it is idle, or contacts are ignored).
 
@@ -497,7 +428,7 @@ class UnifiedController:
 
     def _command(
         self,
-        tick: _TickInputs,
+        tick: TickInputs,
         ee: EEAdmittanceOutput,
         velocity: np.ndarray,
         error: np.ndarray,
@@ -532,20 +463,7 @@ class UnifiedController:
 
     # ------------------------------------------------------------------ helpers
     def _vector(self, value: object, name: str, size: int | None = None) -> np.ndarray:
-        size = self._m if size is None else size
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be a {size}-vector, got {value!r}") from exc
-        if arr.shape != (size,):
-            raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
-        # One reduction accepts the usual input (NaN compares False); the errors are told apart
-        # only on the way out.
-        if np.abs(arr).max() <= MAGNITUDE_LIMIT:
-            return arr
-        if not np.isfinite(arr).all():
-            raise ValueError(f"{name} contains NaN or inf: {arr}")
-        raise ValueError(f"{name} has entries beyond ±{MAGNITUDE_LIMIT:g}: {arr}")
+        return checked_vector(value, name, self._m if size is None else size)
 
     def _parse_goal(self, target: object) -> tuple[Goal, tuple[object, object, Goal] | None]:
         """:func:`parse_target`, memoised while the same array or SE3 keeps its values.
@@ -553,37 +471,12 @@ class UnifiedController:
         Returns the goal and the memo entry to store once the whole tick is known valid.
         """
         memo = self._target_memo
-        if memo is not None and target is memo[0] and _snapshot(target) == memo[1]:
+        if memo is not None and target is memo[0] and target_snapshot(target) == memo[1]:
             return memo[2], None
         goal = parse_target(self.robot, target)
         self._vector(goal.position, "target", goal.position.size)
-        snapshot = _snapshot(target)
+        snapshot = target_snapshot(target)
         return goal, None if snapshot is None else (target, snapshot, goal)
-
-    def _resolve(
-        self, contacts: Sequence[Contact]
-    ) -> tuple[dict[int, Contact], dict[int | str, int]]:
-        """Contacts by link index, and the link names/indices not yet in the memo."""
-        if isinstance(contacts, Contact):
-            contacts = (contacts,)
-        reports: dict[int, Contact] = {}
-        new_links: dict[int | str, int] = {}
-        for c in contacts:
-            if not isinstance(c, Contact):
-                raise ValueError(f"contacts must be wbc.Contact objects, got {type(c).__name__}")
-            link = self._link_index.get(c.link)
-            if link is None:
-                link = new_links[c.link] = self.robot.link_index(c.link)
-            # Contact already checked shape and finiteness; the magnitude check is inlined so
-            # that the error's name is formatted only on the way out.
-            if not np.abs(c.force).max() <= MAGNITUDE_LIMIT:
-                self._vector(c.force, f"contact force on link {c.link!r}", 3)
-            if c.point is not None and not np.abs(c.point).max() <= MAGNITUDE_LIMIT:
-                self._vector(c.point, f"contact point on link {c.link!r}", 3)
-            if link in reports:
-                raise ValueError(f"link {c.link!r} reported twice: give one resultant per link")
-            reports[link] = c
-        return reports, new_links
 
     def _bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Velocity bounds: URDF speed limits and the position limits over one period."""
@@ -596,26 +489,3 @@ class UnifiedController:
         np.minimum(upper, self._vel_hi, out=upper)
         np.maximum(upper, lower, out=upper)
         return lower, upper
-
-
-def _contact_sequence(contacts: object) -> Sequence[Contact]:
-    """A lone :class:`Contact` or any iterable of them as a tuple; ``ValueError`` otherwise."""
-    if isinstance(contacts, Contact):
-        return (contacts,)
-    if isinstance(contacts, (str, bytes)) or not hasattr(contacts, "__iter__"):
-        raise ValueError(
-            f"contacts must be a sequence of wbc.Contact, got {type(contacts).__name__}"
-        )
-    return tuple(contacts)
-
-
-def _snapshot(target: object) -> object:
-    """The values of an array or SE3 target (to tell an unchanged goal cheaply), else None.
-
-    An SE3 snapshot is a copy, compared with Pinocchio's exact ``==`` (cheap: benchmarks/README.md).
-    """
-    if isinstance(target, np.ndarray):
-        return target.tolist()
-    if isinstance(target, pin.SE3):
-        return target.copy()
-    return None

@@ -1,0 +1,108 @@
+"""Stage 1 of the tick: the checks of every input, before any state changes.
+
+A tick either accepts all its inputs or raises a ``ValueError`` that names the bad one, with
+the controller unchanged (so a caller may catch it and keep going). The checks:
+
+* vectors have the right shape, are finite and below :data:`MAGNITUDE_LIMIT` (no arm has
+  larger values, and their squares in the RLS and the norms would overflow);
+* contacts are :class:`wbc.Contact` objects on known links, one resultant per link;
+* a goal unchanged since the last tick (the same array or SE3 with the same values) is not
+  parsed again (:func:`target_snapshot`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.controller.contact import Contact
+from wbc.controller.goal import Goal
+from wbc.robot import Robot
+
+#: Inputs beyond this magnitude (rad, m, m/s, N) are rejected: no arm has them, and squares of
+#: them (RLS, norms) would overflow into a non-finite state.
+MAGNITUDE_LIMIT = 1e15
+
+
+@dataclass(frozen=True)
+class TickInputs:
+    """One tick's inputs once validated, as the later stages read them."""
+
+    q: np.ndarray
+    qdot: np.ndarray
+    force: np.ndarray  # the EE force, zero after a sensor fault
+    faults: tuple[str, ...]
+    mode: str
+    autonomous: bool
+    goal: Goal | None
+    task: np.ndarray | None  # ṗ_o given by the caller, else None
+    reports: dict[int, Contact]  # by 1-based link index
+
+
+def checked_vector(value: object, name: str, size: int) -> np.ndarray:
+    """``value`` as a float vector of ``size`` finite entries below :data:`MAGNITUDE_LIMIT`."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a {size}-vector, got {value!r}") from exc
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+    # One reduction accepts the usual input (NaN compares False); the errors are told apart
+    # only on the way out.
+    if np.abs(arr).max() <= MAGNITUDE_LIMIT:
+        return arr
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} contains NaN or inf: {arr}")
+    raise ValueError(f"{name} has entries beyond ±{MAGNITUDE_LIMIT:g}: {arr}")
+
+
+def contact_sequence(contacts: object) -> Sequence[Contact]:
+    """A lone :class:`Contact` or any iterable of them as a tuple; ``ValueError`` otherwise."""
+    if isinstance(contacts, Contact):
+        return (contacts,)
+    if isinstance(contacts, (str, bytes)) or not hasattr(contacts, "__iter__"):
+        raise ValueError(
+            f"contacts must be a sequence of wbc.Contact, got {type(contacts).__name__}"
+        )
+    return tuple(contacts)
+
+
+def resolve_contacts(
+    robot: Robot, link_index: dict[int | str, int], contacts: Sequence[Contact]
+) -> tuple[dict[int, Contact], dict[int | str, int]]:
+    """Contacts by link index, and the link names/indices not yet in ``link_index``."""
+    if isinstance(contacts, Contact):
+        contacts = (contacts,)
+    reports: dict[int, Contact] = {}
+    new_links: dict[int | str, int] = {}
+    for c in contacts:
+        if not isinstance(c, Contact):
+            raise ValueError(f"contacts must be wbc.Contact objects, got {type(c).__name__}")
+        link = link_index.get(c.link)
+        if link is None:
+            link = new_links[c.link] = robot.link_index(c.link)
+        # Contact already checked shape and finiteness; the magnitude check is inlined so
+        # that the error's name is formatted only on the way out.
+        if not np.abs(c.force).max() <= MAGNITUDE_LIMIT:
+            checked_vector(c.force, f"contact force on link {c.link!r}", 3)
+        if c.point is not None and not np.abs(c.point).max() <= MAGNITUDE_LIMIT:
+            checked_vector(c.point, f"contact point on link {c.link!r}", 3)
+        if link in reports:
+            raise ValueError(f"link {c.link!r} reported twice: give one resultant per link")
+        reports[link] = c
+    return reports, new_links
+
+
+def target_snapshot(target: object) -> object:
+    """The values of an array or SE3 target (to tell an unchanged goal cheaply), else None.
+
+    An SE3 snapshot is a copy, compared with Pinocchio's exact ``==`` (cheap: benchmarks/README.md).
+    """
+    if isinstance(target, np.ndarray):
+        return target.tolist()
+    if isinstance(target, pin.SE3):
+        return target.copy()
+    return None
