@@ -23,9 +23,11 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m ruff check wbc tests benchmarks examples
 	$(PY) -m ruff format --check wbc tests benchmarks examples
+	$(PY) -m mypy
 	$(PY) -m pytest
 
-# Static types of admittance/, solvers/, controller/ (config in pyproject.toml [tool.mypy]).
+# Static types of admittance/, solvers/, controller/ (config in pyproject.toml [tool.mypy]);
+# also part of `make test`.
 typecheck: $(STAMP)
 	$(PY) -m mypy
 
@@ -37,4 +39,4 @@ docs: $(STAMP)
 	$(VENV)/bin/mkdocs build --strict --site-dir site
 
 clean:
-	rm -rf $(VENV) $(OUT) site .pytest_cache .hypothesis
+	rm -rf $(VENV) $(OUT) site .pytest_cache .hypothesis .mypy_cache
