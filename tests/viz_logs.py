@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wbc.robot import load_robot
+from wbc.robot_loading import load_robot
 from wbc.simulation.geometry import closest_points_segments
 
 Q_START = np.array([0.9, -0.6, -0.5, -0.4])

@@ -12,7 +12,8 @@ from wbc.controller import (
 )
 from wbc.errors import ConfigError, InvalidInputError, RobotModelError, SolverError, WbcError
 from wbc.estimation import ContactEstimate, ContactEstimator, EstimatorConfig
-from wbc.robot import Robot, load_robot
+from wbc.robot import Robot
+from wbc.robot_loading import load_robot
 from wbc.solvers import SafetyProblem, SafetyResult, make_solver, solve_safety_priority
 
 __all__ = [

@@ -14,7 +14,7 @@ Leaves and low layers may import only what is listed (a whitelist):
   of ``wbc``;
   ``contact`` (the report shared by sensing and control) and ``robots_catalog`` only ``errors``;
 * ``robot`` only ``errors``, ``defaults``, ``joint_rules``, ``kinematics`` and
-  ``robots_catalog``;
+  ``robots_catalog``; ``robot_loading`` those and ``robot``;
 * ``admittance``, ``linalg`` and ``projection`` import nothing above them.
 
 The other layers must never import what is listed (a blacklist):
@@ -59,6 +59,15 @@ ALLOWED = {
     "robots_catalog": {"robots_catalog", "errors"},
     "kinematics": {"kinematics"},
     "robot": {"robot", "errors", "defaults", "joint_rules", "robots_catalog", "kinematics"},
+    "robot_loading": {
+        "robot_loading",
+        "robot",
+        "errors",
+        "defaults",
+        "joint_rules",
+        "robots_catalog",
+        "kinematics",
+    },
     "linalg": {"linalg", "errors", "defaults"},
     "projection": {"projection", "linalg", "errors", "defaults"},
     "admittance": {"admittance", "errors", "defaults"},

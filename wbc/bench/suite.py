@@ -34,7 +34,7 @@ from wbc.bench.harness import (
 from wbc.bench.peer_pink import PINK_SOLVERS, pink_available, pink_variant
 from wbc.bench.solvers import METHODS, Recorder, available_methods, solver_variants
 from wbc.bench.trajectories import make_trajectory, minimiser_is_unique, safety_problems
-from wbc.robot import load_robot
+from wbc.robot_loading import load_robot
 
 #: Robots of the DOF-scaling sweep (4, 6, 7 and 44 joints).
 ROBOTS = ("planar4", "ur5", "panda", "talos")

@@ -27,7 +27,8 @@ from wbc.bench.trajectories import CONTACT_LINK, HOME
 from wbc.controller.config import ContactSafetyConfig, ControllerConfig
 from wbc.controller.contact import Contact
 from wbc.controller.controller import UnifiedController
-from wbc.robot import Robot, load_robot
+from wbc.robot import Robot
+from wbc.robot_loading import load_robot
 from wbc.solvers.qp import DEFAULT_TIME_BUDGET
 
 METHODS = ("kkt", "paper", "osqp", "proxsuite")

@@ -159,7 +159,7 @@ def calibrate_thresholds(
 
 def _main() -> None:  # pragma: no cover - prints the table pasted into CALIBRATED_THRESHOLDS
     from wbc.estimation.estimator import DEFAULT_GAIN
-    from wbc.robot import load_robot
+    from wbc.robot_loading import load_robot
 
     for name in ("planar4", "panda"):
         robot = load_robot(name)

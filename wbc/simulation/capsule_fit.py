@@ -91,6 +91,6 @@ def describe_fits(robot: Robot) -> str:
 
 
 if __name__ == "__main__":
-    from wbc.robot import load_robot
+    from wbc.robot_loading import load_robot
 
     print(describe_fits(load_robot("panda")))

@@ -33,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.robot import Robot
+from wbc.robot_loading import MJCF_SUFFIXES
 from wbc.simulation import mjcf
 from wbc.simulation.interface import EEForce, LinkForce, TickResult
 from wbc.simulation.obstacle import Obstacle
@@ -42,9 +43,6 @@ from wbc.simulation.soft_contact import SoftContact
 #: MuJoCo mixes the ``solref``/``solimp`` of the two geoms in touch, weighted by ``solmix``;
 #: the obstacle's weight dwarfs any robot geom's (1 by default), so its surface is what acts.
 OBSTACLE_SOLMIX = 1e9
-
-#: Suffixes of robot files that are MJCF already (used as is).
-MJCF_SUFFIXES = (".xml", ".mjcf")
 
 
 def add_obstacle(spec: mujoco.MjSpec, obstacle: Obstacle, index: int) -> str:

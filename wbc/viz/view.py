@@ -10,7 +10,7 @@ from pathlib import Path
 
 import meshcat
 
-from wbc.robot import load_robot
+from wbc.robot_loading import load_robot
 from wbc.viz.animation import PlaybackConfig, build_animation, send_animation
 from wbc.viz.runlog import Replay, load_replay
 from wbc.viz.scene import Scene, SceneStyle, build_scene

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from viz_logs import FOREARM_RADIUS, LINK_RADIUS, write_planar4_log
 
 from wbc.cli import main as cli_main
-from wbc.robot import load_robot
+from wbc.robot_loading import load_robot
 from wbc.viz.animation import (
     ANIMATION_NODE,
     PlaybackConfig,
