@@ -1,4 +1,4 @@
-"""The solve pipeline every method shares: roles, fallback, bounds, result assembly.
+"""The solve pipeline every method shares: hard_soft, fallback, bounds, result assembly.
 
 A :class:`SafetySolver` turns a :class:`~wbc.solvers.problem.SafetyProblem` into a
 :class:`~wbc.solvers.problem.SafetyResult`. Subclasses implement :meth:`SafetySolver._solve`
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from time import perf_counter
 
 import numpy as np
@@ -37,7 +37,7 @@ LEVEL_TOL = 1e-9
 DEFAULT_CONSTRAINT_TOL = 1e-6
 
 
-class Roles:
+class HardSoftProblem:
     """One solve's hard constraint ``C x = d`` and soft cost ``½‖A x − b‖² + ½ε‖x‖²``.
 
     Safety priority: ``C = S``, ``d = ṗ_c``, ``A = J``, ``b = ṗ_o``; task priority swaps them.
@@ -219,130 +219,199 @@ class SafetySolver(ABC):
         self._fast.clear()
 
     @abstractmethod
-    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
+    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
         """One attempt of this method (contact present, or bounds for a QP method)."""
 
     # ------------------------------------------------------------------ pipeline
     def solve(self, problem: SafetyProblem) -> SafetyResult:
-        """Solve one tick; never returns a non-finite ``qdot`` (see :mod:`wbc.solvers`)."""
+        """Solve one tick; never returns a non-finite ``qdot`` (see :mod:`wbc.solvers`).
+
+        The stages: Eq. 47 when nothing constrains the command, else this method's attempt
+        on the hard/soft split (with the ``kkt`` fallback and the priority levels); a stop
+        if no finite command came out; the residuals, ranks and status of the result.
+        """
         if not isinstance(problem, SafetyProblem):
             raise ValueError(f"expected a SafetyProblem, got {type(problem).__name__}")
         start = perf_counter()
         S, v_contact = problem.contact_matrix()
-        eps = problem.regularization
-        lower, upper = problem.qdot_lower, problem.qdot_upper
-        method, status, fallback, iterations, notes = self.method, "solved", False, None, []
-        task_scale = 1.0
-        task_unoptimised = False
-        bounded = lower is not None or upper is not None
-        roles: Roles | None = None
-
+        run = _Run(self.method)
+        bounded = problem.qdot_lower is not None or problem.qdot_upper is not None
         normal = problem.normal_rows is not None and problem.normal_rows.shape[0] > 0
+        hard_soft: HardSoftProblem | None = None
         if not problem.contacts and not normal and (not self.is_qp or not bounded):
-            eps = eps + self._extra_damping(problem.J, None)
-            qdot = self.fast_solve(problem.J, problem.v_task, S, v_contact, eps)
-            if qdot is None:
-                qdot = damped_lstsq(problem.J, problem.v_task, eps, self.rcond)  # Eq. 47
-            notes.append("no contact: Eq. 47, q̇ = J^I ṗ_o")
-            if bounded:
-                qdot, alpha, note = scale_into_bounds(qdot, lower, upper)
-                status = "scaled" if alpha < 1.0 else status
-                notes.append(note)
+            qdot = self._unconstrained(problem, S, v_contact, bounded, run)
         else:
-            roles = self._roles(problem, S, v_contact)
-            roles.extra_damping = self._extra_damping(
-                roles.cost_rows, roles.split.null_basis if roles.rows else None
+            hard_soft = self._hard_soft(problem, S, v_contact)
+            qdot = self._constrained(problem, hard_soft, bounded, normal, run)
+        qdot = _finite_or_stop(qdot, problem.n, run)
+        return self._result(problem, S, v_contact, qdot, hard_soft, run, start)
+
+    def _unconstrained(
+        self,
+        problem: SafetyProblem,
+        S: np.ndarray,
+        v_contact: np.ndarray,
+        bounded: bool,
+        run: _Run,
+    ) -> np.ndarray:
+        """No contact, no row: Eq. 47 ``q̇ = J^I ṗ_o``, scaled into the bounds if any."""
+        eps = problem.regularization + self._extra_damping(problem.J, None)
+        qdot = self.fast_solve(problem.J, problem.v_task, S, v_contact, eps)
+        if qdot is None:
+            qdot = damped_lstsq(problem.J, problem.v_task, eps, self.rcond)  # Eq. 47
+        run.notes.append("no contact: Eq. 47, q̇ = J^I ṗ_o")
+        if bounded:
+            qdot, alpha, note = scale_into_bounds(qdot, problem.qdot_lower, problem.qdot_upper)
+            run.status = "scaled" if alpha < 1.0 else run.status
+            run.notes.append(note)
+        return qdot
+
+    def _constrained(
+        self,
+        problem: SafetyProblem,
+        hard_soft: HardSoftProblem,
+        bounded: bool,
+        normal: bool,
+        run: _Run,
+    ) -> np.ndarray:
+        """This method's attempt; the ``kkt`` fallback if a QP failed; the priority levels."""
+        attempt = self._attempt(problem, hard_soft)
+        qdot, run.iterations = attempt.qdot, attempt.iterations
+        if attempt.message:
+            run.notes.append(attempt.message)
+        failure = self._check(attempt, hard_soft) if self.is_qp else ""
+        if failure:
+            run.method, run.status, run.fallback = "kkt", "fallback", True
+            run.notes.append(f"{self.method} failed ({failure}); kkt closed form used")
+            qdot = self._kkt_fallback(hard_soft)
+        # A non-finite closed form is not repaired: it stops below (fault policy).
+        if (bounded or normal) and np.all(np.isfinite(qdot)):
+            qdot = self._hold_levels(problem, hard_soft, qdot, normal, run)
+        if hard_soft.rank_deficient:
+            run.notes.append(
+                f"hard constraint rank {hard_soft.rank} < {hard_soft.rows} rows: only its "
+                "feasible (least-squares) part can be met"
             )
-            roles.damping = eps = eps + roles.extra_damping
-            attempt = self._attempt(problem, roles)
-            qdot, iterations = attempt.qdot, attempt.iterations
-            if attempt.message:
-                notes.append(attempt.message)
-            failure = self._check(attempt, roles) if self.is_qp else ""
-            if failure:
-                method, status, fallback = "kkt", "fallback", True
-                notes.append(f"{self.method} failed ({failure}); kkt closed form used")
-                qdot = self.fast_solve(
-                    roles.cost_rows,
-                    roles.cost_target,
-                    roles.constraint_rows,
-                    roles.constraint_target,
-                    eps,
-                )
-                if qdot is None:
-                    qdot = solve_constrained_lsq(
-                        roles.cost_rows,
-                        roles.cost_target,
-                        roles.constraint_rows,
-                        roles.constraint_target,
-                        eps,
-                        self.rcond,
-                        roles.split,
-                    )
-                else:
-                    roles.mark_full_rank()
-            # A non-finite closed form is not repaired: it stops below (fault policy).
-            if (bounded or normal) and np.all(np.isfinite(qdot)):
-                levels = Levels.build(problem.n, lower, upper, *_rows(problem))
-                if self.is_qp and not fallback:
-                    qdot = self._polish(qdot, roles, levels)
-                    if not normal:
-                        # Within the limits bit for bit (a solver leaves ~1e-9 outside).
-                        qdot = project_into_bounds(qdot, lower, upper)
-                else:
-                    qdot, task_scale, how, note = self._prioritise(
-                        problem, roles, levels, qdot, kkt=fallback
-                    )
-                    notes.append(note)
-                    if how.startswith("lexicographic"):
-                        method = "lexicographic"
-                        # Higher levels held, the task level not optimised: said so.
-                        task_unoptimised = how == "lexicographic_partial"
-                    elif how == "scaled" and not fallback:
-                        status = "scaled"
-            if roles.rank_deficient:
-                notes.append(
-                    f"hard constraint rank {roles.rank} < {roles.rows} rows: only its "
-                    "feasible (least-squares) part can be met"
-                )
+        return qdot
 
-        # One dot product tells a finite command (the elementwise test only when it is not).
-        if not math.isfinite(float(qdot @ qdot)) and not np.all(np.isfinite(qdot)):
-            qdot = np.zeros(problem.n)
-            method, status, fallback = "stop", "stopped", True
-            notes.append("no finite command: stopped (zero velocity)")
+    def _kkt_fallback(self, hard_soft: HardSoftProblem) -> np.ndarray:
+        """The ``kkt`` closed form on the same split (bit-identical to the ``kkt`` method)."""
+        A, b = hard_soft.cost_rows, hard_soft.cost_target
+        C, d = hard_soft.constraint_rows, hard_soft.constraint_target
+        qdot = self.fast_solve(A, b, C, d, hard_soft.damping)
+        if qdot is None:
+            return solve_constrained_lsq(A, b, C, d, hard_soft.damping, self.rcond, hard_soft.split)
+        hard_soft.mark_full_rank()
+        return qdot
 
-        rows = S.shape[0]
-        if rows == 0:
-            contact_rank, rank_deficient, full_contact = 0, False, True
-        elif self.priority == "safety":
-            contact_rank, rank_deficient = roles.rank, roles.rank_deficient
-            full_contact = not rank_deficient
-        else:
-            full_contact = full_row_rank(S)
-            contact_rank = rows if full_contact else matrix_rank(S, self.rcond)
-            rank_deficient = roles.rank_deficient
-        if rows:
-            contact_error = (S @ qdot - v_contact).tolist()
-            contact_residual = max(map(abs, contact_error))
-        else:
-            contact_residual = 0.0
+    def _hold_levels(
+        self,
+        problem: SafetyProblem,
+        hard_soft: HardSoftProblem,
+        qdot: np.ndarray,
+        normal: bool,
+        run: _Run,
+    ) -> np.ndarray:
+        """The bounds and rows held above the hard constraint (:mod:`.priority`)."""
+        lower, upper = problem.qdot_lower, problem.qdot_upper
+        levels = Levels.build(problem.n, lower, upper, problem.normal_rows, problem.normal_lower)
+        if self.is_qp and not run.fallback:
+            qdot = self._polish(qdot, hard_soft, levels)
+            if not normal:
+                # Within the limits bit for bit (a solver leaves ~1e-9 outside).
+                qdot = project_into_bounds(qdot, lower, upper)
+            return qdot
+        qdot, run.task_scale, how, note = self._prioritise(
+            problem, hard_soft, levels, qdot, kkt=run.fallback
+        )
+        run.notes.append(note)
+        if how.startswith("lexicographic"):
+            run.method = "lexicographic"
+            # Higher levels held, the task level not optimised: said so.
+            run.task_unoptimised = how == "lexicographic_partial"
+        elif how == "scaled" and not run.fallback:
+            run.status = "scaled"
+        return qdot
+
+    # ------------------------------------------------------------------ result
+    def _result(
+        self,
+        problem: SafetyProblem,
+        S: np.ndarray,
+        v_contact: np.ndarray,
+        qdot: np.ndarray,
+        hard_soft: HardSoftProblem | None,
+        run: _Run,
+        start: float,
+    ) -> SafetyResult:
+        """The result with its residuals, ranks and status, computed from the final ``q̇``."""
+        contact_rank, rank_deficient, full_contact = self._contact_rank(S, hard_soft)
+        contact_residual = max(map(abs, (S @ qdot - v_contact).tolist())) if S.shape[0] else 0.0
         if full_contact:
             feasible_residual = contact_residual
         else:
-            split = roles.split if self.priority == "safety" else split_constraint(S, self.rcond)
+            # Safety priority: S is the hard constraint, whose split the solve made.
+            split = (
+                hard_soft.split
+                if self.priority == "safety" and hard_soft is not None
+                else split_constraint(S, self.rcond)
+            )
             feasible_residual = float(np.abs(S @ qdot - split.feasible_rhs(v_contact)).max())
         task_error = problem.J @ qdot - problem.v_task
         normal_violation = 0.0
-        if normal:
+        if problem.normal_rows is not None and problem.normal_rows.shape[0] > 0:
             inward = problem.normal_lower - problem.normal_rows @ qdot
             normal_violation = max(0.0, float(inward.max()))
-        bound_violation = 0.0
-        if bounded:
-            bound_violation = _bound_excess(qdot, lower, upper)
-        hard_residual = contact_residual if self.priority == "safety" else 0.0
-        if self.priority == "task" and roles is not None and roles.rows:
-            hard_residual = float(np.abs(task_error).max())
+        bound_violation = _bound_excess(qdot, problem.qdot_lower, problem.qdot_upper)
+        hard_rows = hard_soft is not None and hard_soft.rows > 0
+        if self.priority == "safety":
+            hard_residual = contact_residual
+        else:
+            hard_residual = float(np.abs(task_error).max()) if hard_rows else 0.0
+        status, relaxed = self._status(
+            run,
+            normal_violation,
+            bound_violation,
+            hard_rows and hard_residual > self.constraint_tol,
+        )
+        return SafetyResult(
+            qdot=qdot,
+            method=run.method,
+            requested_method=self.method,
+            status=status,
+            contact_residual=float(contact_residual),
+            task_residual=math.sqrt(float(task_error @ task_error)),
+            contact_rank=contact_rank,
+            rank_deficient=rank_deficient,
+            iterations=run.iterations,
+            solve_time=perf_counter() - start,
+            fallback=run.fallback,
+            message="; ".join(n for n in run.notes if n),
+            feasible_contact_residual=float(feasible_residual),
+            priority=self.priority,
+            normal_violation=normal_violation,
+            bound_violation=bound_violation,
+            task_scale=run.task_scale,
+            relaxed_level=relaxed,
+        )
+
+    def _contact_rank(
+        self, S: np.ndarray, hard_soft: HardSoftProblem | None
+    ) -> tuple[int, bool, bool]:
+        """``(rank of S, hard constraint rank-deficient, S of full row rank)``."""
+        rows = S.shape[0]
+        if rows == 0 or hard_soft is None:
+            return 0, False, True
+        if self.priority == "safety":
+            return hard_soft.rank, hard_soft.rank_deficient, not hard_soft.rank_deficient
+        full_contact = full_row_rank(S)
+        contact_rank = rows if full_contact else matrix_rank(S, self.rcond)
+        return contact_rank, hard_soft.rank_deficient, full_contact
+
+    def _status(
+        self, run: _Run, normal_violation: float, bound_violation: float, hard_missed: bool
+    ) -> tuple[str, str]:
+        """The status and the level given way, highest first (``""``: none)."""
         hard_name = "contact" if self.priority == "safety" else "task"
         soft_name = "task" if self.priority == "safety" else "contact"
         relaxed = ""
@@ -350,34 +419,16 @@ class SafetySolver(ABC):
             relaxed = "non_penetration"
         elif bound_violation > LEVEL_TOL:
             relaxed = "recovery"
-        elif roles is not None and roles.rows and hard_residual > self.constraint_tol:
+        elif hard_missed:
             relaxed = hard_name
-        elif task_scale < 1.0:
+        elif run.task_scale < 1.0:
             relaxed = soft_name
+        status = run.status
         if status != "stopped" and relaxed and relaxed != soft_name:
             status = f"{relaxed}_relaxed"
-        elif status != "stopped" and task_unoptimised:
+        elif status != "stopped" and run.task_unoptimised:
             status, relaxed = "task_unoptimised", relaxed or soft_name
-        return SafetyResult(
-            qdot=qdot,
-            method=method,
-            requested_method=self.method,
-            status=status,
-            contact_residual=float(contact_residual),
-            task_residual=math.sqrt(float(task_error @ task_error)),
-            contact_rank=contact_rank,
-            rank_deficient=rank_deficient,
-            iterations=iterations,
-            solve_time=perf_counter() - start,
-            fallback=fallback,
-            message="; ".join(n for n in notes if n),
-            feasible_contact_residual=float(feasible_residual),
-            priority=self.priority,
-            normal_violation=normal_violation,
-            bound_violation=bound_violation,
-            task_scale=task_scale,
-            relaxed_level=relaxed,
-        )
+        return status, relaxed
 
     def _extra_damping(self, A: np.ndarray, null_basis: np.ndarray | None) -> float:
         """``λ²(σ_min(A N))`` of the adaptive damping (0 when it is off)."""
@@ -387,18 +438,23 @@ class SafetySolver(ABC):
         return adaptive.extra(smallest_singular_value(A, null_basis))
 
     # ------------------------------------------------------------------ priority order
-    def _polish(self, qdot: np.ndarray, roles: Roles, levels: Levels) -> np.ndarray:
+    def _polish(self, qdot: np.ndarray, hard_soft: HardSoftProblem, levels: Levels) -> np.ndarray:
         """A QP solution that misses a bound or row by its tolerance, made exact there."""
         if levels.met(qdot, 0.0):
             return qdot
-        C, d = roles.constraint_rows, roles.constraint_target
-        if C.shape[0] and roles.rank_deficient:
-            C, d = roles.split.reduced(C, d)
+        C, d = hard_soft.constraint_rows, hard_soft.constraint_target
+        if C.shape[0] and hard_soft.rank_deficient:
+            C, d = hard_soft.split.reduced(C, d)
         qdot = polish(qdot, C, d, levels.G, levels.h, levels.lower, levels.upper)
         return np.clip(qdot, levels.box_lower, levels.box_upper)
 
     def _prioritise(
-        self, problem: SafetyProblem, roles: Roles, levels: Levels, qdot: np.ndarray, kkt: bool
+        self,
+        problem: SafetyProblem,
+        hard_soft: HardSoftProblem,
+        levels: Levels,
+        qdot: np.ndarray,
+        kkt: bool,
     ) -> tuple[np.ndarray, float, str, str]:
         """A closed form's command made to hold the levels (:mod:`.priority`).
 
@@ -407,7 +463,7 @@ class SafetySolver(ABC):
         """
         if levels.met(qdot):
             return qdot, 1.0, "exact", ""
-        x_hard, x_soft = self._parts(problem, roles, kkt)
+        x_hard, x_soft = self._parts(problem, hard_soft, kkt)
         alpha = largest_task_scale(x_hard, x_soft, levels)
         # α = 0 stops the task entirely: the lexicographic solve may still move it.
         if alpha is not None and alpha > 0.0:
@@ -420,11 +476,11 @@ class SafetySolver(ABC):
                 (f"soft part scaled by {alpha:.6g} into the bounds and rows; hard part kept"),
             )
         lex = lexicographic_solve(
-            roles.cost_rows,
-            roles.cost_target,
-            roles.damping,
-            roles.constraint_rows,
-            roles.constraint_target,
+            hard_soft.cost_rows,
+            hard_soft.cost_target,
+            hard_soft.damping,
+            hard_soft.constraint_rows,
+            hard_soft.constraint_target,
             levels,
             self.rcond,
             self.constraint_tol,
@@ -434,24 +490,24 @@ class SafetySolver(ABC):
         return lex.qdot, 1.0, how, "; ".join(m for m in (note, lex.message) if m)
 
     def _parts(
-        self, problem: SafetyProblem, roles: Roles, kkt: bool
+        self, problem: SafetyProblem, hard_soft: HardSoftProblem, kkt: bool
     ) -> tuple[np.ndarray, np.ndarray]:
         """The closed form's two linear parts: hard target alone, soft target alone."""
         A, b, C, d = (
-            roles.cost_rows,
-            roles.cost_target,
-            roles.constraint_rows,
-            roles.constraint_target,
+            hard_soft.cost_rows,
+            hard_soft.cost_target,
+            hard_soft.constraint_rows,
+            hard_soft.constraint_target,
         )
-        hard_part = self._kkt(A, np.zeros_like(b), C, d, roles)
-        return hard_part, self._kkt(A, b, C, np.zeros_like(d), roles)
+        hard_part = self._kkt(A, np.zeros_like(b), C, d, hard_soft)
+        return hard_part, self._kkt(A, b, C, np.zeros_like(d), hard_soft)
 
     def _kkt(
-        self, A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray, roles: Roles
+        self, A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray, hard_soft: HardSoftProblem
     ) -> np.ndarray:
-        x = self.fast_solve(A, b, C, d, roles.damping)
+        x = self.fast_solve(A, b, C, d, hard_soft.damping)
         if x is None:
-            return solve_constrained_lsq(A, b, C, d, roles.damping, self.rcond, roles.split)
+            return solve_constrained_lsq(A, b, C, d, hard_soft.damping, self.rcond, hard_soft.split)
         return x
 
     def fast_solve(
@@ -468,12 +524,15 @@ class SafetySolver(ABC):
             fast = self._fast[key] = FastKKT(*key)
         return fast.solve(A, b, C, d, damping)
 
-    def _roles(self, problem: SafetyProblem, S: np.ndarray, v_contact: np.ndarray) -> Roles:
+    def _hard_soft(
+        self, problem: SafetyProblem, S: np.ndarray, v_contact: np.ndarray
+    ) -> HardSoftProblem:
+        """The problem's hard constraint and soft cost for this priority, adaptive damping in."""
         if self.priority == "safety":
             hard, target, soft, soft_target = S, v_contact, problem.J, problem.v_task
         else:
             hard, target, soft, soft_target = problem.J, problem.v_task, S, v_contact
-        return Roles(
+        hard_soft = HardSoftProblem(
             soft,
             soft_target,
             hard,
@@ -485,40 +544,66 @@ class SafetySolver(ABC):
             problem.normal_rows,
             problem.normal_lower,
         )
+        hard_soft.extra_damping = self._extra_damping(
+            hard_soft.cost_rows, hard_soft.split.null_basis if hard_soft.rows else None
+        )
+        hard_soft.damping = problem.regularization + hard_soft.extra_damping
+        return hard_soft
 
-    def _attempt(self, problem: SafetyProblem, roles: Roles) -> Attempt:
+    def _attempt(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
         if not self.is_qp:
-            return self._solve(problem, roles)
+            return self._solve(problem, hard_soft)
         try:
-            return self._solve(problem, roles)
+            return self._solve(problem, hard_soft)
         except Exception as err:  # noqa: BLE001
             # Any error of a solver library (setup, factorisation, status) is a QP failure:
             # the policy is to report it and fall back, never to let the tick crash.
             return Attempt(np.full(problem.n, np.nan), converged=False, message=f"error: {err}")
 
-    def _check(self, attempt: Attempt, roles: Roles) -> str:
+    def _check(self, attempt: Attempt, hard_soft: HardSoftProblem) -> str:
         """Why a QP attempt is not acceptable ("" if it is)."""
         x = attempt.qdot
         if not attempt.converged:
             return attempt.message or "not converged"
-        if x.shape != (roles.cost_rows.shape[1],) or not np.all(np.isfinite(x)):
+        if x.shape != (hard_soft.cost_rows.shape[1],) or not np.all(np.isfinite(x)):
             return "non-finite solution"
-        C, d = roles.constraint_rows, roles.constraint_target
+        C, d = hard_soft.constraint_rows, hard_soft.constraint_target
         if C.shape[0]:
-            residual = np.abs(C @ x - roles.feasible_rhs(d)).max()
+            residual = np.abs(C @ x - hard_soft.feasible_rhs(d)).max()
             if residual > self.constraint_tol:
                 return f"hard-constraint residual {residual:.3g} > {self.constraint_tol:.3g}"
-        if roles.lower is not None and np.any(x < roles.lower - self.constraint_tol):
+        if hard_soft.lower is not None and np.any(x < hard_soft.lower - self.constraint_tol):
             return "velocity lower bound violated"
-        if roles.upper is not None and np.any(x > roles.upper + self.constraint_tol):
+        if hard_soft.upper is not None and np.any(x > hard_soft.upper + self.constraint_tol):
             return "velocity upper bound violated"
-        if roles.n_ineq and np.any(roles.ineq_rows @ x < roles.ineq_lower - self.constraint_tol):
+        if hard_soft.n_ineq and np.any(
+            hard_soft.ineq_rows @ x < hard_soft.ineq_lower - self.constraint_tol
+        ):
             return "non-penetration row violated"
         return ""
 
 
-def _rows(problem: SafetyProblem) -> tuple[np.ndarray | None, np.ndarray | None]:
-    return problem.normal_rows, problem.normal_lower
+@dataclass
+class _Run:
+    """What the stages of one :meth:`SafetySolver.solve` decided, for its result."""
+
+    method: str
+    status: str = "solved"
+    fallback: bool = False
+    iterations: int | None = None
+    notes: list[str] = field(default_factory=list)
+    task_scale: float = 1.0
+    task_unoptimised: bool = False
+
+
+def _finite_or_stop(qdot: np.ndarray, n: int, run: _Run) -> np.ndarray:
+    """The command, or a stop (zero velocity) if it is not finite (the fault policy)."""
+    # One dot product tells a finite command (the elementwise test only when it is not).
+    if not math.isfinite(float(qdot @ qdot)) and not np.all(np.isfinite(qdot)):
+        run.method, run.status, run.fallback = "stop", "stopped", True
+        run.notes.append("no finite command: stopped (zero velocity)")
+        return np.zeros(n)
+    return qdot
 
 
 def _bound_excess(x: np.ndarray, lower: np.ndarray | None, upper: np.ndarray | None) -> float:

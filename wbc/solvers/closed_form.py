@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc.solvers.base import Attempt, Roles, SafetySolver
+from wbc.solvers.base import Attempt, HardSoftProblem, SafetySolver
 from wbc.solvers.kkt import solve_constrained_lsq
 from wbc.solvers.paper import paper_safety_qdot, paper_task_qdot
 from wbc.solvers.problem import SafetyProblem
@@ -25,25 +25,25 @@ class KKTSolver(SafetySolver):
 
     method = "kkt"
 
-    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
+    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
         qdot = self.fast_solve(
-            roles.cost_rows,
-            roles.cost_target,
-            roles.constraint_rows,
-            roles.constraint_target,
-            roles.damping,
+            hard_soft.cost_rows,
+            hard_soft.cost_target,
+            hard_soft.constraint_rows,
+            hard_soft.constraint_target,
+            hard_soft.damping,
         )
         if qdot is not None:  # well conditioned: C has full row rank, same minimiser
-            roles.mark_full_rank()
+            hard_soft.mark_full_rank()
             return Attempt(qdot)
         qdot = solve_constrained_lsq(  # the SVD path decides the ranks
-            roles.cost_rows,
-            roles.cost_target,
-            roles.constraint_rows,
-            roles.constraint_target,
-            roles.damping,
+            hard_soft.cost_rows,
+            hard_soft.cost_target,
+            hard_soft.constraint_rows,
+            hard_soft.constraint_target,
+            hard_soft.damping,
             self.rcond,
-            roles.split,
+            hard_soft.split,
         )
         return Attempt(qdot)
 
@@ -53,8 +53,8 @@ class PaperSolver(SafetySolver):
 
     method = "paper"
 
-    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
-        return Attempt(self._paper(problem, roles.extra_damping))
+    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
+        return Attempt(self._paper(problem, hard_soft.extra_damping))
 
     def _paper(self, problem: SafetyProblem, task_damping: float) -> np.ndarray:
         if self.priority == "safety":
@@ -62,11 +62,11 @@ class PaperSolver(SafetySolver):
         return paper_task_qdot(problem, self.rcond, task_damping)
 
     def _parts(
-        self, problem: SafetyProblem, roles: Roles, kkt: bool
+        self, problem: SafetyProblem, hard_soft: HardSoftProblem, kkt: bool
     ) -> tuple[np.ndarray, np.ndarray]:
         """Eqs. 32–43 are linear in ``(ṗ_c, ṗ_o)``: evaluated with one target zeroed."""
         if kkt:
-            return super()._parts(problem, roles, kkt)
+            return super()._parts(problem, hard_soft, kkt)
         S, v_contact = problem.contact_matrix()
         zero_task = np.zeros_like(problem.v_task)
         contact_only = SafetyProblem.trusted(
@@ -80,7 +80,7 @@ class PaperSolver(SafetySolver):
             np.zeros_like(v_contact),
             problem.regularization,
         )
-        extra = roles.extra_damping
+        extra = hard_soft.extra_damping
         contact_part, task_part = self._paper(contact_only, extra), self._paper(task_only, extra)
         if self.priority == "safety":
             return contact_part, task_part

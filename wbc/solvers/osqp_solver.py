@@ -27,7 +27,7 @@ import scipy.sparse as sp
 
 from wbc.errors import SolverError
 from wbc.linalg import DEFAULT_RCOND
-from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
+from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, HardSoftProblem, SafetySolver
 from wbc.solvers.problem import SafetyProblem
 from wbc.solvers.qp import (
     DEFAULT_TIME_BUDGET,
@@ -100,9 +100,9 @@ class _LiveOSQP:
             self.settings = {**settings, "max_iter": min(CHUNK_ITERATIONS, self._max_iter)}
         self.solver: osqp.OSQP | None = None
 
-    def load(self, roles: Roles) -> None:
+    def load(self, hard_soft: HardSoftProblem) -> None:
         work = self.work
-        work.fill(roles)
+        work.fill(hard_soft)
         np.take(work.H.reshape(-1), self._P_index, out=self.Px)
         n_eq, n_rows_c = work.b.size, work.b.size + work.h.size
         self._Ax_columns[:, :n_eq] = work.A.T
@@ -216,12 +216,12 @@ class OSQPSolver(SafetySolver):
         super().reset()
         self._live.clear()
 
-    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
-        structure = qp_structure(roles)
+    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
+        structure = qp_structure(hard_soft)
         live = self._live.get(structure)
         if live is None:
             live = self._live[structure] = _LiveOSQP(structure, self.settings, self.time_budget)
-        live.load(roles)
+        live.load(hard_soft)
         return live.run()
 
     @property

@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from wbc.solvers.base import Roles
+from wbc.solvers.base import HardSoftProblem
 
 #: Finite stand-in for an infinite bound (OSQP and ProxSuite treat it as unbounded).
 QP_INFINITY = 1e20
@@ -52,11 +52,11 @@ def check_time_budget(budget: object) -> float | None:
     return value
 
 
-def qp_structure(roles: Roles) -> tuple[int, int, bool, int]:
+def qp_structure(hard_soft: HardSoftProblem) -> tuple[int, int, bool, int]:
     """``(n, n_eq, bounded, n_ineq)``: what fixes the shapes (and sparsity) of the QP."""
-    n = roles.cost_rows.shape[1]
-    n_eq = roles.rank
-    return n, n_eq, roles.lower is not None or roles.upper is not None, roles.n_ineq
+    n = hard_soft.cost_rows.shape[1]
+    n_eq = hard_soft.rank
+    return n, n_eq, hard_soft.lower is not None or hard_soft.upper is not None, hard_soft.n_ineq
 
 
 class QPWorkspace:
@@ -74,24 +74,24 @@ class QPWorkspace:
         self.upper = np.full(n if bounded else 0, QP_INFINITY)
         self._diagonal = self.H.reshape(-1)[:: n + 1]  # a view: ε goes on it
 
-    def fill(self, roles: Roles) -> None:
+    def fill(self, hard_soft: HardSoftProblem) -> None:
         """Write this tick's QP into the arrays (no reallocation of the QP data)."""
-        A_cost, b_cost = roles.cost_rows, roles.cost_target
+        A_cost, b_cost = hard_soft.cost_rows, hard_soft.cost_target
         np.matmul(A_cost.T, A_cost, out=self.H)
-        self._diagonal += roles.damping
+        self._diagonal += hard_soft.damping
         np.matmul(A_cost.T, b_cost, out=self.g)
         np.negative(self.g, out=self.g)
-        C, d = roles.constraint_rows, roles.constraint_target
-        if roles.rank_deficient:
-            C, d = roles.split.reduced(C, d)
+        C, d = hard_soft.constraint_rows, hard_soft.constraint_target
+        if hard_soft.rank_deficient:
+            C, d = hard_soft.split.reduced(C, d)
         self.A[...] = C
         self.b[...] = d
         if self.h.size:
-            self.G[...] = roles.ineq_rows
-            self.h[...] = roles.ineq_lower
+            self.G[...] = hard_soft.ineq_rows
+            self.h[...] = hard_soft.ineq_lower
         if self.structure[2]:
-            self._set_bound(self.lower, roles.lower, -QP_INFINITY)
-            self._set_bound(self.upper, roles.upper, QP_INFINITY)
+            self._set_bound(self.lower, hard_soft.lower, -QP_INFINITY)
+            self._set_bound(self.upper, hard_soft.upper, QP_INFINITY)
 
     @staticmethod
     def _set_bound(out: np.ndarray, bound: np.ndarray | None, infinity: float) -> None:

@@ -19,7 +19,7 @@ import qpsolvers
 import scipy.sparse as sp
 
 from wbc.linalg import DEFAULT_RCOND
-from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
+from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, HardSoftProblem, SafetySolver
 from wbc.solvers.problem import SafetyProblem
 from wbc.solvers.qp import QPWorkspace, qp_structure
 
@@ -78,12 +78,12 @@ class QpsolversSolver(SafetySolver):
         self.options: dict[str, Any] = {**BACKEND_DEFAULTS.get(backend, {}), **options}
         self._work: dict[tuple[int, int, bool, int], QPWorkspace] = {}
 
-    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
-        structure = qp_structure(roles)
+    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
+        structure = qp_structure(hard_soft)
         work = self._work.get(structure)
         if work is None:
             work = self._work[structure] = QPWorkspace(*structure)
-        work.fill(roles)
+        work.fill(hard_soft)
         P: np.ndarray | sp.csc_matrix = work.H
         A: np.ndarray | sp.csc_matrix | None = work.A if work.b.size else None
         if self.backend in _SPARSE_BACKENDS:
