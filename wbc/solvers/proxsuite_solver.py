@@ -24,7 +24,7 @@ import numpy as np
 from proxsuite import proxqp
 
 from wbc.linalg import DEFAULT_RCOND
-from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
+from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, HardSoftProblem, SafetySolver
 from wbc.solvers.problem import SafetyProblem
 from wbc.solvers.qp import (
     DEFAULT_TIME_BUDGET,
@@ -64,11 +64,13 @@ class _LiveProxQP:
         n, n_eq, bounded, n_ineq = structure
         self.work = QPWorkspace(n, n_eq, bounded, n_ineq)
         n_in = n_ineq + (n if bounded else 0)
-        self.C = np.zeros((n_in, n)) if n_in else None
+        self.C: np.ndarray | None = None
+        if n_in:
+            C = self.C = np.zeros((n_in, n))
+            if bounded:
+                C[n_ineq:] = np.eye(n)
         self.l = np.zeros(n_in)
         self.u = np.full(n_in, QP_INFINITY)
-        if bounded:
-            self.C[n_ineq:] = np.eye(n)
         self._settings = settings
         self._max_iter = int(settings["max_iter"])  # type: ignore[call-overload]
         self._budget = time_budget
@@ -83,9 +85,9 @@ class _LiveProxQP:
             self.qp.settings.max_iter = min(CHUNK_ITERATIONS, self._max_iter)
         self.initialised = False
 
-    def run(self, roles: Roles) -> Attempt:
+    def run(self, hard_soft: HardSoftProblem) -> Attempt:
         work = self.work
-        work.fill(roles)
+        work.fill(hard_soft)
         has_eq = work.b.size > 0
         A, b = (work.A, work.b) if has_eq else (None, None)
         C, l, u = self.C, None, None
@@ -183,12 +185,12 @@ class ProxSuiteSolver(SafetySolver):
         super().reset()
         self._live.clear()
 
-    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
-        structure = qp_structure(roles)
+    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
+        structure = qp_structure(hard_soft)
         live = self._live.get(structure)
         if live is None:
             live = self._live[structure] = _LiveProxQP(structure, self.settings, self.time_budget)
-        return live.run(roles)
+        return live.run(hard_soft)
 
     @property
     def live_solvers(self) -> Mapping[tuple[int, int, bool, int], object]:
