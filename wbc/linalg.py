@@ -13,6 +13,8 @@ treated as zero in both cases so that a numerically singular direction never exp
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 #: Relative threshold under which a singular value counts as zero (rank decisions).
@@ -58,14 +60,28 @@ def damped_pinv(A: np.ndarray, damping: float = 0.0, rcond: float = DEFAULT_RCON
     return (Vt.T * _inverted_singular_values(s, damping, rcond)) @ U.T
 
 
+def _numpy_svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    return U, s, Vt
+
+
 def damped_lstsq(
-    A: np.ndarray, b: np.ndarray, damping: float = 0.0, rcond: float = DEFAULT_RCOND
+    A: np.ndarray,
+    b: np.ndarray,
+    damping: float = 0.0,
+    rcond: float = DEFAULT_RCOND,
+    svd: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]] = _numpy_svd,
 ) -> np.ndarray:
-    """``A^I b``: the minimiser of ``½‖A x − b‖² + ½ε‖x‖²`` (minimum norm when ``ε = 0``)."""
+    """``A^I b``: the minimiser of ``½‖A x − b‖² + ½ε‖x‖²`` (minimum norm when ``ε = 0``).
+
+    ``svd`` gives the economy-size ``U, σ, Vᵀ`` of ``A``: NumPy's by default; the solvers pass
+    LAPACK's ``dgesdd`` called directly (:func:`wbc.solvers.kkt.svd`, the same routine
+    without NumPy's wrapper cost).
+    """
     if damping < 0.0:
         raise ValueError(f"damping must be ≥ 0, got {damping}")
     n = A.shape[1]
     if A.size == 0:
         return np.zeros(n)
-    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    U, s, Vt = svd(A)
     return Vt.T @ (_inverted_singular_values(s, damping, rcond) * (U.T @ b))

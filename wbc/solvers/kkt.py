@@ -14,10 +14,10 @@ Because ``q̇₀ ⊥ N z``, ``‖q̇‖² = ‖q̇₀‖² + ‖z‖²`` and the
     min_z  ½‖(J N) z − (ṗ_o − J q̇₀)‖² + ½ε‖z‖²   →   z = (J N)^I (ṗ_o − J q̇₀),
 
 with ``(·)^I`` the singularity-robust inverse of :mod:`wbc.linalg` (here
-:func:`damped_lstsq_svd`). This is the KKT solution of the QP; for ``ε = 0`` and a
-non-unique minimiser (``J`` not injective on ``ker S``) it is the minimum-norm one. A
-rank-deficient ``S`` never blows up: only the feasible part ``U_r U_rᵀ ṗ_c`` of the contact
-velocity is met, and the split reports the rank.
+:func:`wbc.linalg.damped_lstsq` on :func:`svd`). This is the KKT solution of the QP; for
+``ε = 0`` and a non-unique minimiser (``J`` not injective on ``ker S``) it is the
+minimum-norm one. A rank-deficient ``S`` never blows up: only the feasible part
+``U_r U_rᵀ ṗ_c`` of the contact velocity is met, and the split reports the rank.
 
 The same function solves the task-priority variant with the roles swapped
 (``J q̇ = ṗ_o`` hard, ``‖S q̇ − ṗ_c‖`` soft).
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dgesdd, dlange, dpocon, dpotrf
 
-from wbc.linalg import DEFAULT_RCOND, numerical_rank
+from wbc.linalg import DEFAULT_RCOND, damped_lstsq, numerical_rank
 
 #: A Gram matrix ``C Cᵀ`` whose reciprocal condition estimate is at least this has
 #: ``cond(C) ≲ 10⁶``, far from the rank threshold ``rcond`` (≤ 10⁻⁹ by default) of the SVD.
@@ -119,20 +119,6 @@ def svd(A: np.ndarray, full: bool = False) -> tuple[np.ndarray, np.ndarray, np.n
     return U, s, Vt
 
 
-def damped_lstsq_svd(
-    A: np.ndarray, b: np.ndarray, damping: float, rcond: float = DEFAULT_RCOND
-) -> np.ndarray:
-    """:func:`wbc.linalg.damped_lstsq` (``A^I b``, the same formula) on :func:`svd`."""
-    if A.size == 0:
-        return np.zeros(A.shape[1])
-    U, s, Vt = svd(A)
-    rank = numerical_rank(s, rcond)
-    inverted = np.zeros_like(s)
-    kept = s[:rank]
-    inverted[:rank] = kept / (kept * kept + damping)
-    return Vt.T @ (inverted * (U.T @ b))
-
-
 def solve_constrained_lsq(
     A: np.ndarray,
     b: np.ndarray,
@@ -156,5 +142,5 @@ def solve_constrained_lsq(
     N = sp.null_basis
     if N.shape[1] == 0:
         return x0
-    z = damped_lstsq_svd(A @ N, b - A @ x0, damping, rcond)
+    z = damped_lstsq(A @ N, b - A @ x0, damping, rcond, svd)
     return x0 + N @ z
