@@ -55,7 +55,7 @@ def test_torque_mode_through_the_velocity_servo_applies_the_torque():
     )
     rng = np.random.default_rng(0)
     q, qdot, tau = pin.randomConfiguration(robot.model), rng.normal(size=7), rng.normal(size=7)
-    cmd = policy._torque_command(q, qdot, tau)
+    cmd = policy.torque_command(q, qdot, tau)
     model = policy.model
     data = model.createData()
     applied = pin.rnea(model, data, q, qdot, 150.0 * (cmd - qdot))

@@ -84,8 +84,11 @@ class ReflexPolicy:
         self.resumed_at = math.nan
         self._qdot_reflex = np.zeros(self.robot.nv)
 
-    def _torque_command(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        # The servo applies M K_v (q̇_cmd − q̇) + h: choose q̇_cmd so that it applies τ_d.
+    def torque_command(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """The velocity command ``q̇ + (K_v M)⁻¹ (τ_d − h)`` whose servo applies ``τ_d = tau``.
+
+        The servo applies ``M K_v (q̇_cmd − q̇) + h``; the torque strategies drive it this way.
+        """
         M = pin.crba(self.model, self.data, q)
         M = np.triu(M) + np.triu(M, 1).T
         h = pin.rnea(self.model, self.data, q, qdot, np.zeros(self.robot.nv))
@@ -114,9 +117,9 @@ class ReflexPolicy:
         if self.strategy == "stop":
             qdot_cmd = np.zeros(self.robot.nv)
         elif self.strategy == "zero_gravity":
-            qdot_cmd = self._torque_command(q, qdot, g)
+            qdot_cmd = self.torque_command(q, qdot, g)
         elif self.strategy == "reflex_torque":
-            qdot_cmd = self._torque_command(q, qdot, g + REFLEX_TORQUE_GAIN * r)
+            qdot_cmd = self.torque_command(q, qdot, g + REFLEX_TORQUE_GAIN * r)
         else:  # admittance_reflex: exact ZOH of M_r v̇ + D_r v = r
             mass, damping = JOINT_ADMITTANCE
             a = math.exp(-self.period * damping / mass)

@@ -179,6 +179,11 @@ class MujocoPlant:
 
     # ------------------------------------------------------------------ state
     @property
+    def dof_addresses(self) -> np.ndarray:
+        """MuJoCo's ``qvel`` index of each of the robot's joints (a copy), in Pinocchio order."""
+        return self._dadr.copy()
+
+    @property
     def q(self) -> np.ndarray:
         """Measured joint positions (rad), in the robot's joint order."""
         return self.data.qpos[self._qadr].copy()

@@ -127,7 +127,7 @@ def test_summed_contact_jacobian_transpose_forces_are_qfrc_constraint(
         point_linear_jacobian(model, data, r.link, r.point, "local_world_aligned").T @ r.force
         for r in reports
     )
-    generalised = plant.data.qfrc_constraint[plant._dadr]
+    generalised = plant.data.qfrc_constraint[plant.dof_addresses]
     assert np.abs(tau - generalised).max() <= 1e-9 * max(1.0, np.abs(generalised).max())
     assert np.abs(generalised).max() > 1e-3  # a real force, not two zeros
     ob = plant.obstacles[0].capsule
