@@ -1,4 +1,4 @@
-"""The solve pipeline every method shares: hard_soft, fallback, bounds, result assembly.
+"""The solve pipeline every method shares: the split, fallback, levels, result assembly.
 
 A :class:`SafetySolver` turns a :class:`~wbc.solvers.problem.SafetyProblem` into a
 :class:`~wbc.solvers.problem.SafetyResult`. Subclasses implement :meth:`SafetySolver._solve`
@@ -9,167 +9,31 @@ bounds, the QP checks and the ``kkt`` fallback, the stop, the residuals and the 
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
 from time import perf_counter
 
 import numpy as np
 
-from wbc.linalg import DEFAULT_RCOND, damped_lstsq, matrix_rank
+from wbc.linalg import DEFAULT_RCOND, damped_lstsq
 from wbc.solvers.damping import AdaptiveDamping, smallest_singular_value
-from wbc.solvers.fast_kkt import FastKKT
+from wbc.solvers.hard_soft import (
+    Attempt,
+    HardSoftProblem,
+    project_into_bounds,
+    scale_into_bounds,
+)
 from wbc.solvers.kkt import (
-    ConstraintSplit,
-    full_row_rank,
+    FastKKT,
     solve_constrained_lsq,
-    split_constraint,
 )
 from wbc.solvers.priority import Levels, largest_task_scale, lexicographic_solve, polish
 from wbc.solvers.problem import SafetyProblem, SafetyResult
+from wbc.solvers.result import Run, build_result, finite_or_stop
 
 PRIORITIES = ("safety", "task")
 
-#: A level counts as given way when it is missed by more than this (m/s or rad/s).
-LEVEL_TOL = 1e-9
-
 #: Default acceptance threshold of a QP solution on the hard constraint (∞-norm).
 DEFAULT_CONSTRAINT_TOL = 1e-6
-
-
-class HardSoftProblem:
-    """One solve's hard constraint ``C x = d`` and soft cost ``½‖A x − b‖² + ½ε‖x‖²``.
-
-    Safety priority: ``C = S``, ``d = ṗ_c``, ``A = J``, ``b = ṗ_o``; task priority swaps them.
-    The rank of ``C`` is decided lazily: a cheap Cholesky test (or a well-conditioned fast
-    ``kkt`` solve, :meth:`mark_full_rank`) proves full row rank on the usual tick; only
-    otherwise is the SVD :attr:`split` computed (its cost: benchmarks/README.md, code choices).
-    """
-
-    __slots__ = (
-        "cost_rows",
-        "cost_target",
-        "constraint_rows",
-        "constraint_target",
-        "damping",
-        "lower",
-        "upper",
-        "ineq_rows",
-        "ineq_lower",
-        "extra_damping",
-        "_rcond",
-        "_split",
-        "_full_rank",
-    )
-
-    def __init__(
-        self,
-        cost_rows: np.ndarray,
-        cost_target: np.ndarray,
-        constraint_rows: np.ndarray,
-        constraint_target: np.ndarray,
-        damping: float,
-        lower: np.ndarray | None,
-        upper: np.ndarray | None,
-        rcond: float = DEFAULT_RCOND,
-        ineq_rows: np.ndarray | None = None,
-        ineq_lower: np.ndarray | None = None,
-    ) -> None:
-        self.cost_rows, self.cost_target = cost_rows, cost_target
-        self.constraint_rows, self.constraint_target = constraint_rows, constraint_target
-        self.damping, self.lower, self.upper = damping, lower, upper
-        # Inequality rows G x ≥ h (non-penetration), held above the hard constraint.
-        n = cost_rows.shape[1]
-        self.ineq_rows = np.zeros((0, n)) if ineq_rows is None else ineq_rows
-        self.ineq_lower = np.zeros(0) if ineq_lower is None else ineq_lower
-        # λ² of the adaptive damping (:mod:`.damping`), already included in ``damping``.
-        self.extra_damping = 0.0
-        self._rcond = rcond
-        self._split: ConstraintSplit | None = None
-        self._full_rank: bool | None = None
-
-    @property
-    def split(self) -> ConstraintSplit:
-        """SVD split of ``C`` (computed on first use)."""
-        if self._split is None:
-            self._split = split_constraint(self.constraint_rows, self._rcond)
-        return self._split
-
-    def mark_full_rank(self) -> None:
-        """A well-conditioned fast solve proved that ``C`` has full row rank."""
-        self._full_rank = True
-
-    @property
-    def full_rank(self) -> bool:
-        """``C`` provably has full row rank (cheap test first, SVD only if it is unsure)."""
-        if self._full_rank is None:
-            self._full_rank = full_row_rank(self.constraint_rows) or not self.split.rank_deficient
-        return self._full_rank
-
-    @property
-    def rows(self) -> int:
-        return self.constraint_rows.shape[0]
-
-    @property
-    def n_ineq(self) -> int:
-        return self.ineq_rows.shape[0]
-
-    @property
-    def rank(self) -> int:
-        return self.rows if self.full_rank else self.split.rank
-
-    @property
-    def rank_deficient(self) -> bool:
-        return not self.full_rank
-
-    def feasible_rhs(self, rhs: np.ndarray) -> np.ndarray:
-        """The part of ``d`` that ``C x = d`` can meet (``d`` itself at full row rank)."""
-        return rhs if self.full_rank else self.split.feasible_rhs(rhs)
-
-
-@dataclass(frozen=True)
-class Attempt:
-    """What one method's own solve produced (before the pipeline's checks)."""
-
-    qdot: np.ndarray
-    converged: bool = True
-    iterations: int | None = None
-    message: str = ""
-
-
-def scale_into_bounds(
-    qdot: np.ndarray, lower: np.ndarray | None, upper: np.ndarray | None
-) -> tuple[np.ndarray, float, str]:
-    """Uniform scaling ``α q̇``, ``α ∈ [0, 1]`` as large as the bounds allow.
-
-    Scaling the whole command keeps its direction, hence the direction of both the contact
-    and the EE velocities (``S (α q̇) = α ṗ_c``): the reaction slows down but does not turn.
-    If the bounds exclude zero (no ``α`` works) the command is clipped instead.
-    """
-    # The usual tick is inside: two comparisons decide it before any array is built.
-    if (lower is None or (qdot >= lower).all()) and (upper is None or (qdot <= upper).all()):
-        return qdot, 1.0, ""
-    lo = np.full_like(qdot, -np.inf) if lower is None else lower
-    hi = np.full_like(qdot, np.inf) if upper is None else upper
-    if np.any(lo > 0.0) or np.any(hi < 0.0):
-        return np.clip(qdot, lo, hi), 0.0, "bounds exclude zero velocity: command clipped"
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio_hi = np.where(qdot > hi, hi / qdot, 1.0)
-        ratio_lo = np.where(qdot < lo, lo / qdot, 1.0)
-    alpha = float(min(ratio_hi.min(), ratio_lo.min(), 1.0))
-    # α = hi/q̇ can round α q̇ one ulp past hi: the projection makes it exact.
-    scaled = project_into_bounds(alpha * qdot, lower, upper)
-    return scaled, alpha, f"command scaled by {alpha:.6g} into the velocity bounds"
-
-
-def project_into_bounds(
-    qdot: np.ndarray, lower: np.ndarray | None, upper: np.ndarray | None
-) -> np.ndarray:
-    """``min(max(q̇, lower), upper)``: the nearest point of the box (a copy only if needed)."""
-    if (lower is None or (qdot >= lower).all()) and (upper is None or (qdot <= upper).all()):
-        return qdot
-    out = qdot if lower is None else np.maximum(qdot, lower)
-    return out if upper is None else np.minimum(out, upper)
 
 
 class SafetySolver(ABC):
@@ -234,7 +98,7 @@ class SafetySolver(ABC):
             raise ValueError(f"expected a SafetyProblem, got {type(problem).__name__}")
         start = perf_counter()
         S, v_contact = problem.contact_matrix()
-        run = _Run(self.method)
+        run = Run(self.method)
         bounded = problem.qdot_lower is not None or problem.qdot_upper is not None
         normal = problem.normal_rows is not None and problem.normal_rows.shape[0] > 0
         hard_soft: HardSoftProblem | None = None
@@ -243,8 +107,8 @@ class SafetySolver(ABC):
         else:
             hard_soft = self._hard_soft(problem, S, v_contact)
             qdot = self._constrained(problem, hard_soft, bounded, normal, run)
-        qdot = _finite_or_stop(qdot, problem.n, run)
-        return self._result(problem, S, v_contact, qdot, hard_soft, run, start)
+        qdot = finite_or_stop(qdot, problem.n, run)
+        return build_result(self, problem, S, v_contact, qdot, hard_soft, run, start)
 
     def _unconstrained(
         self,
@@ -252,7 +116,7 @@ class SafetySolver(ABC):
         S: np.ndarray,
         v_contact: np.ndarray,
         bounded: bool,
-        run: _Run,
+        run: Run,
     ) -> np.ndarray:
         """No contact, no row: Eq. 47 ``q̇ = J^I ṗ_o``, scaled into the bounds if any."""
         eps = problem.regularization + self._extra_damping(problem.J, None)
@@ -272,7 +136,7 @@ class SafetySolver(ABC):
         hard_soft: HardSoftProblem,
         bounded: bool,
         normal: bool,
-        run: _Run,
+        run: Run,
     ) -> np.ndarray:
         """This method's attempt; the ``kkt`` fallback if a QP failed; the priority levels."""
         attempt = self._attempt(problem, hard_soft)
@@ -283,7 +147,7 @@ class SafetySolver(ABC):
         if failure:
             run.method, run.status, run.fallback = "kkt", "fallback", True
             run.notes.append(f"{self.method} failed ({failure}); kkt closed form used")
-            qdot = self._kkt_fallback(hard_soft)
+            qdot = self._kkt_closed_form(hard_soft)
         # A non-finite closed form is not repaired: it stops below (fault policy).
         if (bounded or normal) and np.all(np.isfinite(qdot)):
             qdot = self._hold_levels(problem, hard_soft, qdot, normal, run)
@@ -294,8 +158,11 @@ class SafetySolver(ABC):
             )
         return qdot
 
-    def _kkt_fallback(self, hard_soft: HardSoftProblem) -> np.ndarray:
-        """The ``kkt`` closed form on the same split (bit-identical to the ``kkt`` method)."""
+    def _kkt_closed_form(self, hard_soft: HardSoftProblem) -> np.ndarray:
+        """The ``kkt`` method's solve: the direct path, else the null-space path (ranks).
+
+        Also the QP methods' fallback, on the same split: bit-identical to ``kkt``.
+        """
         A, b = hard_soft.cost_rows, hard_soft.cost_target
         C, d = hard_soft.constraint_rows, hard_soft.constraint_target
         qdot = self.fast_solve(A, b, C, d, hard_soft.damping)
@@ -310,7 +177,7 @@ class SafetySolver(ABC):
         hard_soft: HardSoftProblem,
         qdot: np.ndarray,
         normal: bool,
-        run: _Run,
+        run: Run,
     ) -> np.ndarray:
         """The bounds and rows held above the hard constraint (:mod:`.priority`)."""
         lower, upper = problem.qdot_lower, problem.qdot_upper
@@ -332,103 +199,6 @@ class SafetySolver(ABC):
         elif how == "scaled" and not run.fallback:
             run.status = "scaled"
         return qdot
-
-    # ------------------------------------------------------------------ result
-    def _result(
-        self,
-        problem: SafetyProblem,
-        S: np.ndarray,
-        v_contact: np.ndarray,
-        qdot: np.ndarray,
-        hard_soft: HardSoftProblem | None,
-        run: _Run,
-        start: float,
-    ) -> SafetyResult:
-        """The result with its residuals, ranks and status, computed from the final ``q̇``."""
-        contact_rank, rank_deficient, full_contact = self._contact_rank(S, hard_soft)
-        contact_residual = max(map(abs, (S @ qdot - v_contact).tolist())) if S.shape[0] else 0.0
-        if full_contact:
-            feasible_residual = contact_residual
-        else:
-            # Safety priority: S is the hard constraint, whose split the solve made.
-            split = (
-                hard_soft.split
-                if self.priority == "safety" and hard_soft is not None
-                else split_constraint(S, self.rcond)
-            )
-            feasible_residual = float(np.abs(S @ qdot - split.feasible_rhs(v_contact)).max())
-        task_error = problem.J @ qdot - problem.v_task
-        normal_violation = 0.0
-        if problem.normal_rows is not None and problem.normal_rows.shape[0] > 0:
-            inward = problem.normal_lower - problem.normal_rows @ qdot
-            normal_violation = max(0.0, float(inward.max()))
-        bound_violation = _bound_excess(qdot, problem.qdot_lower, problem.qdot_upper)
-        hard_rows = hard_soft is not None and hard_soft.rows > 0
-        if self.priority == "safety":
-            hard_residual = contact_residual
-        else:
-            hard_residual = float(np.abs(task_error).max()) if hard_rows else 0.0
-        status, relaxed = self._status(
-            run,
-            normal_violation,
-            bound_violation,
-            hard_rows and hard_residual > self.constraint_tol,
-        )
-        return SafetyResult(
-            qdot=qdot,
-            method=run.method,
-            requested_method=self.method,
-            status=status,
-            contact_residual=float(contact_residual),
-            task_residual=math.sqrt(float(task_error @ task_error)),
-            contact_rank=contact_rank,
-            rank_deficient=rank_deficient,
-            iterations=run.iterations,
-            solve_time=perf_counter() - start,
-            fallback=run.fallback,
-            message="; ".join(n for n in run.notes if n),
-            feasible_contact_residual=float(feasible_residual),
-            priority=self.priority,
-            normal_violation=normal_violation,
-            bound_violation=bound_violation,
-            task_scale=run.task_scale,
-            relaxed_level=relaxed,
-        )
-
-    def _contact_rank(
-        self, S: np.ndarray, hard_soft: HardSoftProblem | None
-    ) -> tuple[int, bool, bool]:
-        """``(rank of S, hard constraint rank-deficient, S of full row rank)``."""
-        rows = S.shape[0]
-        if rows == 0 or hard_soft is None:
-            return 0, False, True
-        if self.priority == "safety":
-            return hard_soft.rank, hard_soft.rank_deficient, not hard_soft.rank_deficient
-        full_contact = full_row_rank(S)
-        contact_rank = rows if full_contact else matrix_rank(S, self.rcond)
-        return contact_rank, hard_soft.rank_deficient, full_contact
-
-    def _status(
-        self, run: _Run, normal_violation: float, bound_violation: float, hard_missed: bool
-    ) -> tuple[str, str]:
-        """The status and the level given way, highest first (``""``: none)."""
-        hard_name = "contact" if self.priority == "safety" else "task"
-        soft_name = "task" if self.priority == "safety" else "contact"
-        relaxed = ""
-        if normal_violation > LEVEL_TOL:
-            relaxed = "non_penetration"
-        elif bound_violation > LEVEL_TOL:
-            relaxed = "recovery"
-        elif hard_missed:
-            relaxed = hard_name
-        elif run.task_scale < 1.0:
-            relaxed = soft_name
-        status = run.status
-        if status != "stopped" and relaxed and relaxed != soft_name:
-            status = f"{relaxed}_relaxed"
-        elif status != "stopped" and run.task_unoptimised:
-            status, relaxed = "task_unoptimised", relaxed or soft_name
-        return status, relaxed
 
     def _extra_damping(self, A: np.ndarray, null_basis: np.ndarray | None) -> float:
         """``λ²(σ_min(A N))`` of the adaptive damping (0 when it is off)."""
@@ -513,7 +283,7 @@ class SafetySolver(ABC):
     def fast_solve(
         self, A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray, damping: float
     ) -> np.ndarray | None:
-        """The ``kkt`` minimiser by one LAPACK solve (:mod:`.fast_kkt`), ``None`` if declined.
+        """The ``kkt`` minimiser by one LAPACK solve (:class:`.kkt.FastKKT`), ``None`` if declined.
 
         Stateless apart from the buffers (the answer never depends on earlier ticks), so a
         QP's ``kkt`` fallback is bit-identical to the ``kkt`` method on the same problem.
@@ -581,36 +351,3 @@ class SafetySolver(ABC):
         ):
             return "non-penetration row violated"
         return ""
-
-
-@dataclass
-class _Run:
-    """What the stages of one :meth:`SafetySolver.solve` decided, for its result."""
-
-    method: str
-    status: str = "solved"
-    fallback: bool = False
-    iterations: int | None = None
-    notes: list[str] = field(default_factory=list)
-    task_scale: float = 1.0
-    task_unoptimised: bool = False
-
-
-def _finite_or_stop(qdot: np.ndarray, n: int, run: _Run) -> np.ndarray:
-    """The command, or a stop (zero velocity) if it is not finite (the fault policy)."""
-    # One dot product tells a finite command (the elementwise test only when it is not).
-    if not math.isfinite(float(qdot @ qdot)) and not np.all(np.isfinite(qdot)):
-        run.method, run.status, run.fallback = "stop", "stopped", True
-        run.notes.append("no finite command: stopped (zero velocity)")
-        return np.zeros(n)
-    return qdot
-
-
-def _bound_excess(x: np.ndarray, lower: np.ndarray | None, upper: np.ndarray | None) -> float:
-    """Largest excess of ``x`` over its bounds (0 inside)."""
-    excess = 0.0
-    if lower is not None:
-        excess = max(excess, float((lower - x).max()))
-    if upper is not None:
-        excess = max(excess, float((x - upper).max()))
-    return excess

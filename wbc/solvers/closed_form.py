@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from wbc.solvers.base import Attempt, HardSoftProblem, SafetySolver
-from wbc.solvers.kkt import solve_constrained_lsq
 from wbc.solvers.paper import paper_safety_qdot, paper_task_qdot
 from wbc.solvers.problem import SafetyProblem
 
@@ -19,33 +18,14 @@ from wbc.solvers.problem import SafetyProblem
 class KKTSolver(SafetySolver):
     """Exact closed form of ``min ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖² s.t. S q̇ = ṗ_c``.
 
-    One LAPACK solve of the KKT system when it is well conditioned (:mod:`.fast_kkt`), else
-    the SVD null-space projection of :mod:`.kkt`, which decides ranks.
+    One LAPACK solve of the KKT system when it is well conditioned (the direct path of
+    :mod:`.kkt`), else its SVD null-space projection, which decides ranks.
     """
 
     method = "kkt"
 
     def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
-        qdot = self.fast_solve(
-            hard_soft.cost_rows,
-            hard_soft.cost_target,
-            hard_soft.constraint_rows,
-            hard_soft.constraint_target,
-            hard_soft.damping,
-        )
-        if qdot is not None:  # well conditioned: C has full row rank, same minimiser
-            hard_soft.mark_full_rank()
-            return Attempt(qdot)
-        qdot = solve_constrained_lsq(  # the SVD path decides the ranks
-            hard_soft.cost_rows,
-            hard_soft.cost_target,
-            hard_soft.constraint_rows,
-            hard_soft.constraint_target,
-            hard_soft.damping,
-            self.rcond,
-            hard_soft.split,
-        )
-        return Attempt(qdot)
+        return Attempt(self._kkt_closed_form(hard_soft))
 
 
 class PaperSolver(SafetySolver):

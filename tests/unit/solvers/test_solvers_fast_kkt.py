@@ -1,4 +1,4 @@
-"""The kkt fast path (wbc.solvers.fast_kkt): same minimiser as the SVD path, or it declines."""
+"""The kkt fast path (wbc.solvers.kkt.FastKKT): same minimiser as the SVD path, or it declines."""
 
 import numpy as np
 import pytest
@@ -7,8 +7,7 @@ from hypothesis import strategies as st
 
 import wbc
 from wbc.solvers import SafetyProblem, make_solver
-from wbc.solvers.fast_kkt import FastKKT
-from wbc.solvers.kkt import full_row_rank, solve_constrained_lsq
+from wbc.solvers.kkt import FastKKT, full_row_rank, solve_constrained_lsq
 
 # (m, K, n): the KKT form (m + K > n, Panda-like) and the range-space form (m + K ≤ n).
 SHAPES = [(6, 3, 7), (2, 2, 4), (6, 3, 12), (2, 0, 4), (6, 0, 7)]
