@@ -127,8 +127,11 @@ def spring_zoh_scalar(
 ) -> tuple[float, float, float]:
     """:func:`spring_zoh_coefficients` for one axis with ``math`` (no array overhead).
 
-    The controller uses it when every axis shares one mass, so one set of coefficients
-    serves all axes (the synchronised case of Eq. 16). Inputs are trusted (validated config).
+    The fast twin of that reference, kept beside it: the tick's EE step (:func:`spring_step`)
+    runs on Python floats, cheaper than arrays for ``m ≤ 6`` axes (the ``spring_step`` row of
+    benchmarks/README.md). The property test
+    ``tests/unit/admittance/test_admittance_discrete.py::test_spring_zoh_matches_matrix_exponential``
+    holds both to the matrix exponential and to each other (1e-9). Inputs are trusted.
     """
     s = -0.5 * damping / mass
     d2 = s * s - stiffness / mass
