@@ -402,13 +402,17 @@ MJCF_SUFFIXES = (".xml", ".mjcf")
 def _models_from_mjcf(path: Path) -> tuple[pin.Model, None, None]:
     """A fixed-base model from an MJCF file (its geometry is MuJoCo's, not loaded here).
 
-    MJCF has no joint velocity limit and keeps effort limits on actuators, so both come out
-    unbounded (``inf``) unless the file's joints say otherwise.
+    Pinocchio reads the joints' ``range`` and ``actuatorfrcrange``; the effort limits MJCF keeps
+    on actuators and the velocity limits (MJCF has no such attribute) are read by
+    :func:`wbc.mjcf_limits.apply_mjcf_limits`. A limit the file does not give stays ``inf``.
     """
+    from wbc.mjcf_limits import apply_mjcf_limits
+
     try:
         model = pin.buildModelFromMJCF(str(path))
     except Exception as exc:
         raise ValueError(f"Pinocchio cannot read the MJCF file {path}: {exc}") from exc
+    apply_mjcf_limits(model, path)
     return model, None, None
 
 

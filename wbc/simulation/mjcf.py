@@ -13,7 +13,10 @@ joint:
   :meth:`wbc.simulation.LinkGeometry.local_segments` with the link's radius — the same
   capsules as the Pinocchio plant; frictionless (``condim="1"``) like the Hunt–Crossley law;
   links collide with obstacles only (``contype=1, conaffinity=2``; obstacles ``2, 1``);
-* a ``site`` at the EE frame.
+* a ``site`` at the EE frame;
+* the URDF's velocity limits as ``<custom><numeric name="velocity_limit:JOINT"/>``, since MJCF
+  has no velocity-limit attribute (:mod:`wbc.mjcf_limits` reads them back, so
+  ``wbc.load_robot`` of the written file gives the URDF's limits).
 
 Numbers are written with 17 significant digits, so the compiled model equals the Pinocchio
 model to rounding (the mirror tests check ≤ 1e-9). No actuators: the plant applies the servo
@@ -30,11 +33,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from wbc.mjcf_limits import VELOCITY_NUMERIC
 from wbc.robot import Robot
 from wbc.simulation.geometry import LinkGeometry
 
 #: Bumped when the generator's output changes meaning.
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 2
 OBSTACLE_CONTYPE, OBSTACLE_CONAFFINITY = 2, 1
 
@@ -108,6 +112,9 @@ def robot_mjcf(robot: Robot, geometry: LinkGeometry | None = None) -> str:
         )
         bounded = np.isfinite(lo) and np.isfinite(hi) and lo < hi
         limit = f' range="{_f([lo, hi])}"' if bounded else ""
+        effort = float(model.effortLimit[model.joints[j].idx_v])
+        if np.isfinite(effort) and effort > 0.0:
+            limit += f' actuatorfrcrange="{_f([-effort, effort])}"'
         lines.append(
             f'{pad}  <joint name="{model.names[j]}" type="{kind}" axis="{_f(axis)}"{limit}/>'
         )
@@ -140,7 +147,19 @@ def robot_mjcf(robot: Robot, geometry: LinkGeometry | None = None) -> str:
 
     for root in children.get(0, []):
         body(root, 2)
-    lines += ["  </worldbody>", "</mujoco>", ""]
+    lines.append("  </worldbody>")
+    velocity = [
+        (model.names[j], float(model.velocityLimit[model.joints[j].idx_v]))
+        for j in range(1, model.njoints)
+    ]
+    finite = [(name, v) for name, v in velocity if np.isfinite(v)]
+    if finite:
+        lines.append("  <custom>")
+        lines += [
+            f'    <numeric name="{VELOCITY_NUMERIC}{name}" data="{v!r}"/>' for name, v in finite
+        ]
+        lines.append("  </custom>")
+    lines += ["</mujoco>", ""]
     return "\n".join(lines)
 
 

@@ -154,8 +154,9 @@ def test_an_mjcf_robot_is_loaded_by_pinocchio_and_simulated_as_is(planar4, tmp_p
     assert (robot.nv, robot.kind, robot.ee_frame) == (4, "planar", "ee")
     plant = make_plant("mujoco", robot, Q0)
     assert plant.mjcf_path == path  # the file itself, not a regenerated one
-    # MJCF keeps no effort limits on joints: both plants see unbounded ones here.
-    assert np.isinf(robot.effort_limit).all()
+    # The generated file carries the URDF's limits (position, velocity, effort) back.
+    assert np.array_equal(robot.effort_limit, planar4.effort_limit)
+    assert np.array_equal(robot.velocity_limit, planar4.velocity_limit)
     reference = make_plant("pinocchio", robot, Q0)
     cmd = np.array([1.0, -1.0, 0.5, 0.2])
     for _ in range(100):
