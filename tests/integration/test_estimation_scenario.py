@@ -45,33 +45,59 @@ def test_observer_sensed_collision_logs_and_reacts(setup, plant):
     assert "estimated_force" not in ideal  # ideal sensing keeps its log as it was
     c = compare_sensing(ideal, arrays)
     assert c["false_detections"] == 0
-    assert c["detection_delay"] < 0.02
+    # Within 10 ms of the true onset with the 5 % mass error, friction and noise (printed: 8 ms
+    # on our plant, 2 ms on MuJoCo's stiffer forearm), thanks to the drift test.
+    assert c["detection_delay"] <= 0.010 + 1e-9
     assert c["right_link_share"] > 0.9
     # The observer does react: far below the no-reaction peak of 67.78 N.
     assert c["observer_peak_force"] < 45.0
     assert log.meta["sensing"] == "observer" and log.meta["observer"]["mass_error"] == 0.05
 
 
-def test_free_motion_of_the_collision_task_raises_no_detection(setup):
-    """The collision run's arm motion, no forearm: with ±10 % model masses, nothing."""
+def test_without_the_drift_test_detection_is_later(setup):
+    """The absolute test alone must wait for the contact to cancel the model-error bias."""
     robot, placed = setup
-    for error in (0.10, -0.10):
-        sensing = ObserverSensing(
-            robot, SensingConfig(mass_error=error, estimator=wbc.EstimatorConfig(mass_error=0.10))
+    name, react, m_c, c_c = "reaction_1", True, *collision.REACTION_SETS[0]
+    runs = {}
+    for baseline in (None, wbc.estimation.DEFAULT_BASELINE_TIME):
+        estimator = wbc.EstimatorConfig(mass_error=0.05, baseline_time=baseline)
+        runs[baseline] = collision.simulate_run(
+            robot,
+            placed,
+            name,
+            react,
+            m_c,
+            c_c,
+            after_impact=0.05,
+            sensing=SensingConfig(estimator=estimator),
+        ).arrays()
+    delays = {}
+    for baseline, arrays in runs.items():
+        onset = int(np.flatnonzero(arrays["contact_force_peak"] > 0.0)[0])
+        delays[baseline] = int(np.flatnonzero(arrays["detected"][onset:])[0])
+    assert delays[None] > 10 >= delays[wbc.estimation.DEFAULT_BASELINE_TIME]
+
+
+@pytest.mark.parametrize("error, level", [(0.10, 0.10), (-0.10, 0.10), (0.05, 0.05), (-0.05, 0.05)])
+def test_free_motion_of_the_collision_task_raises_no_detection(setup, error, level):
+    """The collision run's arm motion, no forearm: with ±5/±10 % model masses, nothing."""
+    robot, placed = setup
+    sensing = ObserverSensing(
+        robot, SensingConfig(mass_error=error, estimator=wbc.EstimatorConfig(mass_error=level))
+    )
+    plant = Plant(robot, collision.START_Q, collision._initial_velocity(robot, "kkt"))
+    controller = collision._controller(robot, "kkt", True)
+    sensing.start(plant.q, plant.qdot)
+    for _ in range(300):
+        cmd = controller.step(
+            plant.q,
+            plant.qdot,
+            contacts=sensing.contacts(),
+            task_velocity=collision.TASK_VELOCITY,
         )
-        plant = Plant(robot, collision.START_Q, collision._initial_velocity(robot, "kkt"))
-        controller = collision._controller(robot, "kkt", True)
-        sensing.start(plant.q, plant.qdot)
-        for _ in range(300):
-            cmd = controller.step(
-                plant.q,
-                plant.qdot,
-                contacts=sensing.contacts(),
-                task_velocity=collision.TASK_VELOCITY,
-            )
-            tick = plant.advance(cmd.qdot, 1e-3)
-            estimate = sensing.after_tick(tick.tau_mean, None, plant.q, plant.qdot)
-            assert not estimate.detected
+        tick = plant.advance(cmd.qdot, 1e-3)
+        estimate = sensing.after_tick(tick.tau_mean, None, plant.q, plant.qdot)
+        assert not estimate.detected
 
 
 def test_contact_episodes_and_restrikes():

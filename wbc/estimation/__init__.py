@@ -2,6 +2,7 @@
 touched link, identification of the force and the point on its capsule (``docs/estimation.md``).
 """
 
+from wbc.estimation.drift import DEFAULT_BASELINE_TIME, ResidualBaseline
 from wbc.estimation.estimator import (
     DEFAULT_GAIN,
     ContactEstimate,
@@ -20,6 +21,7 @@ from wbc.estimation.rehearsal import (
 )
 from wbc.estimation.sensing import ModelMismatch, TorqueNoise, mismatch_corners
 from wbc.estimation.thresholds import (
+    CALIBRATED_DRIFT_THRESHOLDS,
     CALIBRATED_THRESHOLDS,
     MASS_ERROR_LEVELS,
     calibrate_thresholds,
@@ -27,7 +29,9 @@ from wbc.estimation.thresholds import (
 )
 
 __all__ = [
+    "CALIBRATED_DRIFT_THRESHOLDS",
     "CALIBRATED_THRESHOLDS",
+    "DEFAULT_BASELINE_TIME",
     "DEFAULT_GAIN",
     "MASS_ERROR_LEVELS",
     "ContactDetector",
@@ -38,6 +42,7 @@ __all__ = [
     "ModelMismatch",
     "MomentumObserver",
     "RehearsalLog",
+    "ResidualBaseline",
     "TorqueNoise",
     "Touch",
     "calibrate_thresholds",

@@ -24,12 +24,14 @@ import pinocchio as pin
 
 from wbc.contact import Contact
 from wbc.defaults import DEFAULT_PERIOD
+from wbc.estimation.drift import DEFAULT_BASELINE_TIME, ResidualBaseline
 from wbc.estimation.identification import Identification, identify_contact
 from wbc.estimation.isolation import ContactDetector
 from wbc.estimation.observer import MomentumObserver
 from wbc.estimation.rehearsal import default_gravity
 from wbc.estimation.thresholds import (
     TORQUE_RATIO_PER_MASS_ERROR,
+    default_drift_thresholds,
     default_thresholds,
     mass_error_level,
 )
@@ -61,6 +63,10 @@ class EstimatorConfig:
         viscous, coulomb: a known joint friction ``−(f_v q̇ + f_c tanh(q̇/v_s))`` that the
             estimator adds to the measured torque (default none).
         coulomb_speed: ``v_s`` (rad/s).
+        baseline_time: ``T_b`` (s) of the drift test (:mod:`wbc.estimation.drift`), which
+            runs beside the absolute one; ``None`` turns it off.
+        drift_thresholds: ``ε^d_{0,j}`` of the drift test (N·m); ``None`` takes the
+            calibrated defaults at ``mass_error`` (shipped robots, default ``T_b`` only).
     """
 
     period: float = DEFAULT_PERIOD
@@ -74,6 +80,8 @@ class EstimatorConfig:
     viscous: float | tuple[float, ...] = 0.0
     coulomb: float | tuple[float, ...] = 0.0
     coulomb_speed: float = 0.01
+    baseline_time: float | None = DEFAULT_BASELINE_TIME
+    drift_thresholds: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -150,6 +158,18 @@ class ContactEstimator:
             )
         eps = np.broadcast_to(np.asarray(eps, dtype=float), (robot.nv,)).copy()
         self.detector = ContactDetector(eps, cfg.release_ratio)
+        self.baseline: ResidualBaseline | None = None
+        self._drift_eps: np.ndarray | None = None
+        if cfg.baseline_time is not None:
+            drift = cfg.drift_thresholds
+            if drift is None and cfg.thresholds is None:
+                if cfg.baseline_time == DEFAULT_BASELINE_TIME:
+                    drift = default_drift_thresholds(robot.name, cfg.mass_error)
+            if drift is not None:  # no calibration for it: the absolute test alone
+                self.baseline = ResidualBaseline(cfg.baseline_time, cfg.period)
+                self._drift_eps = ContactDetector(drift, cfg.release_ratio).thresholds
+                if self._drift_eps.shape != (robot.nv,):
+                    raise ValueError(f"drift_thresholds need {robot.nv} values, got {drift!r}")
         self.geometry = geometry if geometry is not None else LinkGeometry(robot, cfg.link_radius)
         self.model = model
         self.data = model.createData()
@@ -170,6 +190,8 @@ class ContactEstimator:
     def reset(self) -> None:
         self.observer.reset()
         self.detector.reset()
+        if self.baseline is not None:
+            self.baseline.reset()
         self._tau_filtered = None
         self.last = None
 
@@ -214,7 +236,13 @@ class ContactEstimator:
         extra = None
         if self._tau_filtered is not None:
             extra = self.torque_ratio * np.abs(self._tau_filtered)
-        link = self.detector.update(residual, extra)
+        drift = None
+        if self.baseline is not None and self._drift_eps is not None:
+            tau_bar = self._tau_filtered if self._tau_filtered is not None else 0.0 * residual
+            # Frozen while a contact is held: the baseline must not absorb it.
+            d, dtau = self.baseline.deviation(residual, tau_bar, self.detector.detected)
+            drift = (d, self._drift_eps + self.torque_ratio * np.abs(dtau))
+        link = self.detector.update(residual, extra, drift)
         ident = None
         if link > 0:
             ident = self.identify(link, residual)

@@ -64,21 +64,30 @@ class ContactDetector:
         self.detected = False
 
     def update(
-        self, residual: Sequence[float] | np.ndarray, extra: np.ndarray | None = None
+        self,
+        residual: Sequence[float] | np.ndarray,
+        extra: np.ndarray | None = None,
+        drift: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> int:
         """Feed one residual; return the isolated link (1-based) or 0 when no contact.
 
         ``extra`` (≥ 0, per joint) is added to the fixed thresholds for this sample: the
-        torque-proportional part ``ρ |τ̄|``.
+        torque-proportional part ``ρ |τ̄|``. ``drift``: ``(r − r_b, ε^d)``, the drift test
+        of :mod:`wbc.estimation.drift`; a contact is then detected when either test fires,
+        on the last joint above either, and held while the drift test fires or the absolute
+        one is above ``release_ratio`` of its thresholds.
         """
         r = np.asarray(residual, dtype=float)
         if r.shape != self.thresholds.shape:
             raise ValueError(f"residual must have shape {self.thresholds.shape}, got {r.shape}")
         eps = self.thresholds if extra is None else self.thresholds + extra
         self.current = eps
-        if self.detected:
-            link = isolate_link(r, self.release_ratio * eps)
-        else:
-            link = isolate_link(r, eps)
+        scale = self.release_ratio if self.detected else 1.0
+        link = isolate_link(r, scale * eps)
+        if drift is not None:
+            # No hysteresis on the drift test: its ε^d_0 sits only 1.5× above the free-motion
+            # deviation, and a frozen baseline grows stale, so half of it would hold contacts
+            # that are gone (and isolate them on the wrong link).
+            link = max(link, isolate_link(drift[0], drift[1]))
         self.detected = link > 0
         return link

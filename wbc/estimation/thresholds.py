@@ -30,6 +30,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from wbc.defaults import DEFAULT_PERIOD
+from wbc.estimation.drift import DEFAULT_BASELINE_TIME, baseline_deviation
 from wbc.estimation.observer import MomentumObserver
 from wbc.estimation.rehearsal import Reference, default_gravity, rehearse, sinusoid_reference
 from wbc.estimation.sensing import ModelMismatch, TorqueNoise, mismatch_corners
@@ -51,6 +52,24 @@ CALIBRATED_THRESHOLDS: dict[str, dict[float, tuple[float, ...]]] = {
         0.02: (1.40, 1.47, 1.52, 1.36, 1.63, 1.71, 1.57),
         0.05: (1.39, 1.50, 1.52, 1.23, 1.66, 1.74, 1.57),
         0.1: (1.43, 1.53, 1.55, 0.98, 1.70, 1.80, 1.61),
+    },
+}
+
+#: ``ε^d_0`` (N·m) of the drift test (:mod:`wbc.estimation.drift`, ``T_b`` =
+#: :data:`~wbc.estimation.drift.DEFAULT_BASELINE_TIME`), printed by ``_main()`` with the same
+#: motions, models, friction, noise, margin and floor as :data:`CALIBRATED_THRESHOLDS`. Fitted.
+CALIBRATED_DRIFT_THRESHOLDS: dict[str, dict[float, tuple[float, ...]]] = {
+    "planar4": {
+        0.0: (1.64, 1.68, 1.82, 1.96),
+        0.02: (1.55, 1.53, 1.75, 1.85),
+        0.05: (1.57, 1.61, 1.64, 1.75),
+        0.1: (1.66, 1.73, 1.67, 1.81),
+    },
+    "panda": {
+        0.0: (1.29, 1.42, 1.47, 1.48, 1.49, 1.52, 1.49),
+        0.02: (1.27, 1.45, 1.43, 1.51, 1.45, 1.54, 1.48),
+        0.05: (1.25, 1.44, 1.36, 1.50, 1.43, 1.53, 1.50),
+        0.1: (1.31, 1.46, 1.24, 1.54, 1.41, 1.55, 1.54),
     },
 }
 
@@ -79,6 +98,12 @@ def default_thresholds(robot_name: str, mass_error: float = 0.10) -> tuple[float
     ``None`` for a robot without calibration.
     """
     table = CALIBRATED_THRESHOLDS.get(robot_name)
+    return None if table is None else table[mass_error_level(mass_error)]
+
+
+def default_drift_thresholds(robot_name: str, mass_error: float = 0.10) -> tuple[float, ...] | None:
+    """The calibrated ``ε^d_0`` of the drift test for mass errors up to ``mass_error``."""
+    table = CALIBRATED_DRIFT_THRESHOLDS.get(robot_name)
     return None if table is None else table[mass_error_level(mass_error)]
 
 
@@ -136,11 +161,13 @@ def calibrate_thresholds(
     period: float = DEFAULT_PERIOD,
     mass_error: float = 0.10,
     torque_ratio: float | None = None,
+    baseline_time: float | None = None,
 ) -> np.ndarray:
     """``ε_0 = margin · max (|r| − ρ|τ̄|)⁺ + floor`` over free motions and mismatched models.
 
     ``mismatches`` default to :func:`corners` of ``mass_error``; ``torque_ratio`` to
-    ``1.5 · mass_error``.
+    ``1.5 · mass_error``. With ``baseline_time`` (s): the drift test's ``ε^d_0``, from
+    ``r − r_b`` and ``τ̄ − τ̄_b`` instead of ``r`` and ``τ̄`` (:mod:`wbc.estimation.drift`).
     """
     motions = list(motions) if motions is not None else calibration_motions(robot)
     if mismatches is None:
@@ -152,22 +179,28 @@ def calibrate_thresholds(
         for j, (reference, duration) in enumerate(motions):
             noise = TorqueNoise(std=noise_std, seed=100 * i + j)
             r, tau_bar = residual_history(robot, reference, duration, mismatch, noise, gain, period)
+            if baseline_time is not None:
+                r, tau_bar = baseline_deviation(r, tau_bar, baseline_time, period)
             excess = np.maximum(np.abs(r) - torque_ratio * np.abs(tau_bar), 0.0)
             peak = np.maximum(peak, excess.max(axis=0))
     return margin * peak + floor
 
 
-def _main() -> None:  # pragma: no cover - prints the table pasted into CALIBRATED_THRESHOLDS
+def _main() -> None:  # pragma: no cover - prints the tables pasted above
     import wbc
     from wbc.estimation.estimator import DEFAULT_GAIN
 
-    for name in ("planar4", "panda"):
-        robot = wbc.load_robot(name)
-        print(f"    {name!r}: {{")
-        for level in MASS_ERROR_LEVELS:
-            eps = calibrate_thresholds(robot, DEFAULT_GAIN, mass_error=level)
-            print(f"        {level}: ({', '.join(f'{e:.2f}' for e in eps)}),", flush=True)
-        print("    },")
+    for table, baseline in (("CALIBRATED_THRESHOLDS", None), ("DRIFT", DEFAULT_BASELINE_TIME)):
+        print(f"{table} (baseline_time={baseline}):")
+        for name in ("planar4", "panda"):
+            robot = wbc.load_robot(name)
+            print(f"    {name!r}: {{")
+            for level in MASS_ERROR_LEVELS:
+                eps = calibrate_thresholds(
+                    robot, DEFAULT_GAIN, mass_error=level, baseline_time=baseline
+                )
+                print(f"        {level}: ({', '.join(f'{e:.2f}' for e in eps)}),", flush=True)
+            print("    },")
 
 
 if __name__ == "__main__":  # pragma: no cover

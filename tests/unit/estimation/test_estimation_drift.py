@@ -1,0 +1,62 @@
+"""The drift test: residual minus its slow baseline (wbc.estimation.drift)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from wbc.estimation.drift import ResidualBaseline, baseline_deviation
+from wbc.estimation.isolation import ContactDetector
+
+
+def test_a_constant_bias_is_absorbed_and_a_fast_step_is_not():
+    baseline = ResidualBaseline(0.05, 1e-3)
+    tau = np.zeros(2)
+    for _ in range(1000):  # 1 s of a −2.5 N·m model-error bias on joint 1
+        d, _ = baseline.deviation(np.array([-2.5, 0.0]), tau, frozen=False)
+    assert np.abs(d).max() < 1e-6
+    # A contact torque rising by 5 N·m in 8 ms: the deviation keeps all but ~8 % of it.
+    for k in range(1, 9):
+        d, _ = baseline.deviation(np.array([-2.5 + 5.0 * k / 8, 0.0]), tau, frozen=False)
+    assert 0.9 * 5.0 < d[0] <= 5.0
+
+
+@settings(derandomize=True, max_examples=30, deadline=None)
+@given(st.floats(-10.0, 10.0), st.integers(1, 200))
+def test_a_frozen_baseline_keeps_the_deviation_of_a_held_contact(step, ticks):
+    baseline = ResidualBaseline(0.05, 1e-3)
+    baseline.deviation(np.zeros(1), np.zeros(1), frozen=False)
+    for _ in range(ticks):
+        d, _ = baseline.deviation(np.array([step]), np.zeros(1), frozen=True)
+    assert d[0] == pytest.approx(step, abs=1e-12)
+
+
+def test_whole_history_matches_the_sample_by_sample_filter():
+    rng = np.random.default_rng(0)
+    r, tau = rng.standard_normal((50, 3)), rng.standard_normal((50, 3))
+    d, dtau = baseline_deviation(r, tau, 0.02, 1e-3)
+    one = ResidualBaseline(0.02, 1e-3)
+    for k in range(50):
+        dk, tk = one.deviation(r[k], tau[k], False)
+        assert np.array_equal(dk, d[k]) and np.array_equal(tk, dtau[k])
+
+
+def test_time_constant_must_exceed_the_period():
+    with pytest.raises(ValueError, match="exceed the period"):
+        ResidualBaseline(1e-3, 1e-3)
+    with pytest.raises(ValueError, match="exceed the period"):
+        ResidualBaseline(float("nan"), 1e-3)
+
+
+def test_detector_fires_on_either_test_and_the_drift_test_has_no_hysteresis():
+    detector = ContactDetector(np.array([5.0, 5.0]), release_ratio=0.5)
+    drift_eps = np.array([1.5, 1.5])
+    # Absolute test quiet, drift test above on joint 2: detected, link 2.
+    assert detector.update(np.array([0.0, 2.0]), None, (np.array([0.0, 2.0]), drift_eps)) == 2
+    # Drift deviation back under its full threshold, absolute under half its own: released.
+    assert detector.update(np.array([0.0, 2.0]), None, (np.array([0.0, 1.4]), drift_eps)) == 0
+    # Absolute test above on joint 1: detected there, then held down to half its threshold.
+    assert detector.update(np.array([6.0, 0.0]), None, (np.zeros(2), drift_eps)) == 1
+    assert detector.update(np.array([3.0, 0.0]), None, (np.zeros(2), drift_eps)) == 1
