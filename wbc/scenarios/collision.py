@@ -593,6 +593,8 @@ def _observer_runs(
     Unless ``quick``, reaction 1 is rerun for the model errors of :data:`MASS_ERROR_SWEEP`.
     """
     config = SensingConfig()
+    # The three runs of Fig. 6 (the onset-clipped variants are not rerun).
+    runs = [run[:4] for run in runs if not (len(run) > 4 and run[4])]
     ticks = int(round((setup.impact_time + after) / DEFAULT_PERIOD)) * len(runs)
     rows: list[TableRow] = []
     comparison: dict[str, dict] = {}
