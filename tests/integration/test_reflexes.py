@@ -30,8 +30,25 @@ def test_every_strategy_detects_and_softens_the_first_strike(runs):
         first, last = contact_episodes(arrays["t"], arrays["contact_force_peak"])[0]
         assert arrays["contact_force_peak"][first : last + 1].max() < 60.0, strategy
         assert arrays["detected"].any(), strategy
-        if policy is not None:
-            assert policy.detected_at - arrays["t"][first] < 0.02
+        if policy is not None:  # 8 ms printed (the drift test), within the 10 ms goal
+            assert policy.detected_at - arrays["t"][first] <= 0.010 + 1e-9
+
+
+@pytest.mark.parametrize("strategy", ["scheme", "stop"])
+def test_reflexes_run_on_the_mujoco_plant(strategy):
+    """``wbc reproduce reflexes --plant mujoco``: detected within 10 ms (2 ms printed), and
+    the paper's scheme keeps the first strike well under the 67.78 N of no reaction."""
+    pytest.importorskip("mujoco")
+    robot = wbc.load_robot("planar4")
+    setup = collision.collision_setup(robot, plant="mujoco")
+    log, _ = reflexes.simulate_strategy(robot, setup, strategy, plant="mujoco", after_impact=0.2)
+    arrays = log.arrays()
+    assert log.meta["plant"] == "mujoco"
+    first, last = contact_episodes(arrays["t"], arrays["contact_force_peak"])[0]
+    detected = first + int(np.flatnonzero(arrays["detected"][first:])[0])
+    assert arrays["t"][detected] - arrays["t"][first] <= 0.010 + 1e-9
+    peak = arrays["contact_force_peak"][first : last + 1].max()
+    assert peak < (45.0 if strategy == "scheme" else 67.78)
 
 
 def test_stop_holds_still_after_detection(runs):
