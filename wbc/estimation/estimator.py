@@ -156,8 +156,8 @@ class ContactEstimator:
                 f"robot {robot.name!r} has no calibrated detection thresholds: pass "
                 "EstimatorConfig(thresholds=...) (see wbc.estimation.calibrate_thresholds)"
             )
-        eps = np.broadcast_to(np.asarray(eps, dtype=float), (robot.nv,)).copy()
-        self.detector = ContactDetector(eps, cfg.release_ratio)
+        thresholds = np.broadcast_to(np.asarray(eps, dtype=float), (robot.nv,)).copy()
+        self.detector = ContactDetector(thresholds, cfg.release_ratio)
         self.baseline: ResidualBaseline | None = None
         self._drift_eps: np.ndarray | None = None
         if cfg.baseline_time is not None:

@@ -187,13 +187,13 @@ def calibrate_thresholds(
 
 
 def _main() -> None:  # pragma: no cover - prints the tables pasted above
-    import wbc
     from wbc.estimation.estimator import DEFAULT_GAIN
+    from wbc.robot import load_robot
 
     for table, baseline in (("CALIBRATED_THRESHOLDS", None), ("DRIFT", DEFAULT_BASELINE_TIME)):
         print(f"{table} (baseline_time={baseline}):")
         for name in ("planar4", "panda"):
-            robot = wbc.load_robot(name)
+            robot = load_robot(name)
             print(f"    {name!r}: {{")
             for level in MASS_ERROR_LEVELS:
                 eps = calibrate_thresholds(

@@ -41,14 +41,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_triangular
 
+from wbc.kinematics import point_linear_jacobian
 from wbc.robot import Robot
 from wbc.safety.body_model import body_region
-from wbc.safety.effective_mass import (
-    MOBILITY_TOLERANCE,
-    mobility,
-    point_linear_jacobian,
-    speed_limit,
-)
+from wbc.safety.effective_mass import MOBILITY_TOLERANCE, mobility, speed_limit
 from wbc.safety.pfl_config import PowerForceLimitingConfig
 from wbc.solvers.problem import SafetyResult
 
@@ -153,7 +149,7 @@ class PowerForceLimiter:
         self.robot, self.config = robot.with_own_data(), config
         self._data = robot.model.createData()  # CRBA/Cholesky
         points = config.points
-        specs = []
+        specs: list[tuple[int, np.ndarray | None, str, np.ndarray | None]] = []
         if not points:
             specs = [(i, None, config.default_region, None) for i in range(1, robot.nv + 1)]
         for p in points:
