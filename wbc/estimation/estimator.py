@@ -167,7 +167,9 @@ class ContactEstimator:
                     drift = default_drift_thresholds(robot.name, cfg.mass_error)
             if drift is not None:  # no calibration for it: the absolute test alone
                 self.baseline = ResidualBaseline(cfg.baseline_time, cfg.period)
-                self._drift_eps = ContactDetector(drift, cfg.release_ratio).thresholds
+                # Validated like the absolute thresholds (finite, > 0).
+                checked = ContactDetector(np.asarray(drift, dtype=float), cfg.release_ratio)
+                self._drift_eps = checked.thresholds
                 if self._drift_eps.shape != (robot.nv,):
                     raise ValueError(f"drift_thresholds need {robot.nv} values, got {drift!r}")
         self.geometry = geometry if geometry is not None else LinkGeometry(robot, cfg.link_radius)

@@ -27,7 +27,7 @@ import numpy as np
 
 from wbc.scenarios import collision
 from wbc.scenarios.runner import LoopConfig, run_loop
-from wbc.simulation import Obstacle, PlantConfig, make_plant
+from wbc.simulation import Obstacle, PlantConfig
 from wbc.simulation.soft_contact import SoftContact
 
 #: Time the strike is simulated after the planned impact (s): every peak comes within 60 ms.
@@ -76,12 +76,13 @@ def measure(
 
     ``admittance``: ``(M_c kg, C_c N·s/m)`` of the paper's reaction, or ``None`` for none.
     """
+    from wbc.simulation.mujoco_plant import MujocoPlant  # MuJoCo is optional: import on use
+
     robot = collision.load_arm(robot_name)
     arm = collision.arm_of(robot)
     setup = collision.collision_setup(robot, method, plant="mujoco")
     obstacle = surface_obstacle(setup, surface)
-    plant = make_plant(
-        "mujoco",
+    plant = MujocoPlant(
         robot,
         arm.start_q,
         collision._initial_velocity(robot, method),
@@ -89,7 +90,7 @@ def measure(
         obstacles=[obstacle],
     )
     react = admittance is not None
-    m_c, c_c = admittance if react else (1.0, 100.0)
+    m_c, c_c = admittance if admittance is not None else (1.0, 100.0)
     controller = collision._controller(robot, method, react, m_c, c_c)
     loop = LoopConfig(duration=setup.impact_time + AFTER_IMPACT)
     run_loop(robot, controller, plant, loop, collision._inputs, {"robot": robot.name})
