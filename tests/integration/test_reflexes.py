@@ -34,6 +34,20 @@ def test_every_strategy_detects_and_softens_the_first_strike(runs):
             assert policy.detected_at - arrays["t"][first] <= 0.010 + 1e-9
 
 
+def test_reflexes_run_on_the_panda():
+    """The Panda's collision set-up (link 5 into the forearm, fitted capsules, gravity on)."""
+    robot = collision.load_arm("panda")
+    setup = collision.collision_setup(robot)
+    log, _ = reflexes.simulate_strategy(robot, setup, "scheme", after_impact=0.2)
+    arrays = log.arrays()
+    first, last = contact_episodes(arrays["t"], arrays["contact_force_peak"])[0]
+    detected = first + int(np.flatnonzero(arrays["detected"][first:])[0])
+    assert arrays["t"][detected] - arrays["t"][first] <= 0.010 + 1e-9
+    # 25.1 N printed; the Panda's unreacted strike is 62.9 N on this plant.
+    assert arrays["contact_force_peak"][first : last + 1].max() < 45.0
+    assert log.meta["task_velocity"] == [0.0, 1.5, 0.0]
+
+
 @pytest.mark.parametrize("strategy", ["scheme", "stop"])
 def test_reflexes_run_on_the_mujoco_plant(strategy):
     """``wbc reproduce reflexes --plant mujoco``: detected within 10 ms (2 ms printed), and
@@ -84,4 +98,4 @@ def test_unknown_strategy_and_robot(runs):
     with pytest.raises(ValueError, match="unknown strategy"):
         reflexes.simulate_strategy(robot, setup, "pray")
     with pytest.raises(ValueError, match="planar4"):
-        reflexes.reproduce(None, robot_name="panda")
+        reflexes.reproduce(None, robot_name="ur5")

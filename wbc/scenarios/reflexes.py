@@ -140,13 +140,14 @@ def simulate_strategy(
     """One run: returns ``(log, policy or None)``."""
     if strategy not in STRATEGIES:
         raise ValueError(f"unknown strategy {strategy!r}: choose from {STRATEGIES}")
-    sensing = ObserverSensing(robot, SensingConfig())
+    arm = collision.arm_of(robot)
+    plant_config = PlantConfig(link_shape=arm.link_shape)
+    sensing = ObserverSensing(robot, SensingConfig(), plant_config.link_geometry(robot))
     obstacle = collision.forearm_obstacle(setup)
-    plant_config = PlantConfig()
     sim = make_plant(
         plant,
         robot,
-        collision.START_Q,
+        arm.start_q,
         collision._initial_velocity(robot, method),
         plant_config,
         obstacles=[obstacle],
@@ -168,22 +169,28 @@ def simulate_strategy(
         "sensing": "observer",
         "observer": sensing.config.describe(),
         "obstacles": [obstacle.to_dict()],
-        "task_velocity": collision.TASK_VELOCITY.tolist(),
+        "task_velocity": arm.task_velocity.tolist(),
     }
     loop = LoopConfig(duration=setup.impact_time + after_impact)
     log = run_loop(robot, controller, sim, loop, collision._inputs, meta, progress, sensing=sensing)
     return log, policy
 
 
-def strategy_metrics(arrays: dict[str, np.ndarray], free_x: float, policy) -> dict[str, float]:
-    """Peak, clamping 0.5 s later, re-strikes, task progress and resume time of one run."""
+def strategy_metrics(
+    arrays: dict[str, np.ndarray], free_x: float, policy, axis: int = 0
+) -> dict[str, float]:
+    """Peak, clamping 0.5 s later, re-strikes, task progress and resume time of one run.
+
+    Task progress is the EE's advance along world ``axis`` (the task's direction) against
+    ``free_x``, where an obstacle-free run ends on that axis.
+    """
     t, peak = arrays["t"], arrays["contact_force_peak"]
     force = np.linalg.norm(arrays["contact_force"], axis=1)
     episodes = contact_episodes(t, peak)
     onset = t[episodes[0][0]] if episodes else math.nan
     later = t >= onset + 0.5
-    x0 = arrays["ee_pos"][0, 0]
-    progress = (arrays["ee_pos"][-1, 0] - x0) / (free_x - x0)
+    x0 = arrays["ee_pos"][0, axis]
+    progress = (arrays["ee_pos"][-1, axis] - x0) / (free_x - x0)
     out = {
         "peak_force": float(peak.max()),
         "force_at_0_5s": float(force[later][0]) if later.any() else math.nan,
@@ -211,20 +218,24 @@ def reproduce(
     plant: str = "pinocchio",
 ) -> ScenarioResult:
     """The five strategies on the collision, their logs, a plot, the table and summary."""
-    if robot_name != "planar4":
-        raise ValueError(
-            "the reflexes comparison runs the paper's planar collision: use --robot planar4"
-        )
-    robot = wbc.load_robot(robot_name)
+    robot = collision.load_arm(robot_name)  # the collision set-ups: planar4 or the Panda
+    arm = collision.arm_of(robot)
+    axis = int(np.argmax(np.abs(arm.task_velocity)))  # the task's direction
     setup = collision.collision_setup(robot, method, plant)
     after = 0.6 if quick else AFTER_IMPACT
-    free = make_plant(plant, robot, collision.START_Q, collision._initial_velocity(robot, method))
+    free = make_plant(
+        plant,
+        robot,
+        arm.start_q,
+        collision._initial_velocity(robot, method),
+        PlantConfig(link_shape=arm.link_shape),
+    )
     task = collision._controller(robot, method, False)
     for _ in range(int(round((setup.impact_time + after) / DEFAULT_PERIOD))):
         free.advance(
-            task.step(free.q, free.qdot, task_velocity=collision.TASK_VELOCITY).qdot, DEFAULT_PERIOD
+            task.step(free.q, free.qdot, task_velocity=arm.task_velocity).qdot, DEFAULT_PERIOD
         )
-    free_x = float(free.ee_position()[0])
+    free_x = float(free.ee_position()[axis])
     ticks = int(round((setup.impact_time + after) / DEFAULT_PERIOD)) * len(STRATEGIES)
     metrics, files, logs = {}, [], []
     with progress_bar(ticks, "reflexes", progress) as advance:
@@ -233,8 +244,8 @@ def reproduce(
             files.append(log.save(out_dir / f"{strategy}.npz"))
             arrays = log.arrays()
             logs.append((strategy, arrays))
-            metrics[strategy] = strategy_metrics(arrays, free_x, policy)
-    files.append(_plot(logs, out_dir / "reflexes_force.png"))
+            metrics[strategy] = strategy_metrics(arrays, free_x, policy, axis)
+    files.append(_plot(logs, out_dir / "reflexes_force.png", robot_name))
     summary = {
         "robot": robot_name,
         "method": method,
@@ -265,7 +276,7 @@ def reproduce(
     return ScenarioResult("reflexes", summary, tuple(table), tuple(files))
 
 
-def _plot(logs, path: Path) -> Path:
+def _plot(logs, path: Path, robot_name: str = "planar4") -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -276,7 +287,7 @@ def _plot(logs, path: Path) -> Path:
         ax.plot(arrays["t"], arrays["contact_force_peak"], label=name)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("contact force (N)")
-    ax.set_title("Reaction strategies after sensorless detection (planar4, observer sensing)")
+    ax.set_title(f"Reaction strategies after sensorless detection ({robot_name}, observer sensing)")
     ax.legend()
     ax.grid(alpha=0.3)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -80,9 +80,7 @@ def reproduce(
     plant: str = "pinocchio",
 ) -> ScenarioResult:
     """Fig. 7 over the grid (3 × 3 with ``quick``): logs, heat map + line plot, summary."""
-    if robot_name != "planar4":
-        raise ValueError("the sweep uses the paper's planar collision: use --robot planar4")
-    robot = wbc.load_robot(robot_name)
+    robot = collision.load_arm(robot_name)  # the collision set-ups: planar4 or the Panda
     masses = QUICK_MASSES if quick else CONTACT_MASSES
     dampings = QUICK_DAMPINGS if quick else CONTACT_DAMPINGS
     grid = sweep(robot, masses, dampings, method, out_dir, progress, plant)
