@@ -13,8 +13,9 @@ Leaves and low layers may import only what is listed (a whitelist):
 * ``errors``, ``defaults``, ``_optional``, ``joint_rules`` and ``kinematics`` import nothing
   of ``wbc``;
   ``contact`` (the report shared by sensing and control) and ``robots_catalog`` only ``errors``;
+* ``mjcf_limits`` (an MJCF file's joint limits, read through MuJoCo) only ``_optional``;
 * ``robot`` only ``errors``, ``defaults``, ``joint_rules``, ``kinematics`` and
-  ``robots_catalog``; ``robot_loading`` those and ``robot``;
+  ``robots_catalog``; ``robot_loading`` those, ``robot`` and ``mjcf_limits``;
 * ``admittance``, ``linalg`` and ``projection`` import nothing above them.
 
 The other layers must never import what is listed (a blacklist):
@@ -58,10 +59,12 @@ ALLOWED = {
     "contact": {"contact", "errors"},
     "robots_catalog": {"robots_catalog", "errors"},
     "kinematics": {"kinematics"},
+    "mjcf_limits": {"mjcf_limits", "_optional"},
     "robot": {"robot", "errors", "defaults", "joint_rules", "robots_catalog", "kinematics"},
     "robot_loading": {
         "robot_loading",
         "robot",
+        "mjcf_limits",
         "errors",
         "defaults",
         "joint_rules",
