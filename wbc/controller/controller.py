@@ -478,6 +478,14 @@ class UnifiedController:
         snapshot = target_snapshot(target)
         return goal, None if snapshot is None else (target, snapshot, goal)
 
+    def joint_velocity_bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The joint velocity bounds ``(lower, upper)`` the tick gives the solve at ``q``.
+
+        The ones of stage 5 when ``joint_limits`` is on (see :meth:`_bounds`); ``q`` is
+        checked like :meth:`step`'s.
+        """
+        return self._bounds(self._vector(q, "q", self._n))
+
     def _bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Velocity bounds: URDF speed limits and the position limits over one period.
 

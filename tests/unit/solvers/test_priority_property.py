@@ -1,10 +1,11 @@
 """Property test of the priority order (docs/safety_model.md), every method, every example.
 
 Configurations with joints inside, at and beyond their position limits (the controller's own
-bounds, :meth:`UnifiedController._bounds`, including the position-limit recovery), one to
-three contacts (any links, repeats and neighbours sharing a point: pinches, more rows than
-rank), a force direction and an admittance velocity per contact, extra protected points with
-``h = 0`` (link-segment ends), a random EE task. Asserted for every method:
+bounds, :meth:`UnifiedController.joint_velocity_bounds`, including the position-limit
+recovery), one to three contacts (any links, repeats and neighbours sharing a point:
+pinches, more rows than rank), a force direction and an admittance velocity per contact,
+extra protected points with ``h = 0`` (link-segment ends), a random EE task. Asserted for
+every method:
 
 * (a) the velocity box ``min(lower, 0) ≤ q̇ ≤ max(upper, 0)`` to 1e-9, and the bounds as
   given unless the result reports the recovery as relaxed (by exactly its excess);
@@ -97,7 +98,7 @@ def tick(draw, name: str) -> tuple[SafetyProblem, np.ndarray, np.ndarray]:
         if np.linalg.norm(direction) >= 1e-3:
             G.append(direction / np.linalg.norm(direction) @ J_point[list(axes)])
             h.append(0.0)
-    lower, upper = controller(name)._bounds(q)
+    lower, upper = controller(name).joint_velocity_bounds(q)
     problem = SafetyProblem(
         J,
         v_task,

@@ -290,7 +290,7 @@ def test_recovery_beyond_a_position_limit_is_gentle(method):
     q = np.array([0.3, rob.position_lower[1] - 5e-3, -0.4, 0.5])  # 5 mm past: was 5 rad/s
     config = wbc.ControllerConfig(method=method)
     ctrl = wbc.UnifiedController(rob, config)
-    lower, _ = ctrl._bounds(q)
+    lower, _ = ctrl.joint_velocity_bounds(q)
     assert lower[1] == config.limit_recovery_speed == 0.1  # not (limit − q)/T = 5 rad/s
     command = ctrl.step(q, np.zeros(4), task_velocity=[0.0, 0.0])
     # The recovery is a lower bound: held, and with no task it is what the closed forms do.
@@ -298,6 +298,6 @@ def test_recovery_beyond_a_position_limit_is_gentle(method):
     if method in ("kkt", "paper"):
         assert command.qdot[1] == pytest.approx(0.1, abs=1e-12)
     slower = wbc.ControllerConfig(method=method, limit_recovery_speed=0.02)
-    assert wbc.UnifiedController(rob, slower)._bounds(q)[0][1] == pytest.approx(0.02)
+    assert wbc.UnifiedController(rob, slower).joint_velocity_bounds(q)[0][1] == pytest.approx(0.02)
     with pytest.raises(ValueError, match="limit_recovery_speed"):
         wbc.ControllerConfig(limit_recovery_speed=-1.0)
