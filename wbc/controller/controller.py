@@ -24,6 +24,13 @@ Per tick:
 
 Force samples beyond ``contact_safety.force_limit`` are sensor faults: not used, reported in
 ``Command.sensor_faults`` (docs/safety_model.md).
+
+Size: about 500 lines, over the ~300 of the other modules, because the six stages are
+methods of the one object whose state they share (the EE admittance, the contact set, the
+solver and its warm starts, the goal latch, the anti-windup record) and :meth:`update_config`
+carries that state over; each stage reads on one screen, and the concepts that do not need
+the state live apart (:mod:`.inputs`, :mod:`.live_update`, :mod:`.contact_set`, :mod:`.goal`,
+:mod:`.parameters`).
 """
 
 from __future__ import annotations

@@ -13,6 +13,12 @@ the normal velocity of a protected point ``p_i`` along the unit normal ``n_i`` o
 the robot (out of the obstacle); the constraint is ``G q̇ ≥ h``. The priority order every
 method holds is documented in ``docs/safety_model.md``: joint velocity bounds, then these
 rows, then the contact equality, then the EE task.
+
+Size: over 400 lines because :class:`SafetyProblem` still has two representations (the
+user-facing fields validated by the constructor, and the normalised ``ContactRows`` the
+controller builds through :meth:`SafetyProblem.trusted`). Issue 14 asks for one, validated
+once at contact onset; when that lands, the validation goes to the contact set and this
+module shrinks to the problem and the result.
 """
 
 from __future__ import annotations
