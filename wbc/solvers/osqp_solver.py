@@ -17,24 +17,20 @@ other than ``OSQP_SOLVED`` counts as a failure (the pipeline then falls back to 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from time import perf_counter
-from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
 
 from wbc.errors import SolverError
-from wbc.linalg import DEFAULT_RCOND
-from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, HardSoftProblem, SafetySolver
-from wbc.solvers.problem import SafetyProblem
+from wbc.solvers.base import Attempt, HardSoftProblem
 from wbc.solvers.qp import (
-    DEFAULT_TIME_BUDGET,
     QP_INFINITY,
+    LiveQPSolver,
     QPWorkspace,
-    check_time_budget,
-    qp_structure,
+    Structure,
 )
 from wbc.solvers.quiet import stdout_silenced
 
@@ -115,6 +111,11 @@ class _LiveOSQP:
             self.l[n_rows_c:] = work.lower
             self.u[n_rows_c:] = work.upper
 
+    def solve(self, hard_soft: HardSoftProblem) -> Attempt:
+        """Load this tick's problem and run it."""
+        self.load(hard_soft)
+        return self.run()
+
     def run(self) -> Attempt:
         self._start = perf_counter()
         attempt = self._run_once()
@@ -181,7 +182,7 @@ class _LiveOSQP:
         return self._budget is not None and perf_counter() - self._start >= self._budget
 
 
-class OSQPSolver(SafetySolver):
+class OSQPSolver(LiveQPSolver):
     """Safety-priority QP with a live OSQP solver per structure.
 
     Args:
@@ -194,40 +195,14 @@ class OSQPSolver(SafetySolver):
     """
 
     method = "osqp"
-    is_qp = True
 
-    def __init__(
-        self,
-        *,
-        priority: str = "safety",
-        rcond: float = DEFAULT_RCOND,
-        constraint_tol: float = DEFAULT_CONSTRAINT_TOL,
-        time_budget: float | None = DEFAULT_TIME_BUDGET,
-        **settings: object,
-    ) -> None:
-        super().__init__(priority=priority, rcond=rcond, constraint_tol=constraint_tol)
-        self.time_budget = check_time_budget(time_budget)
-        self.settings = {**OSQP_DEFAULTS, **settings}
-        _validate_settings(self.settings)
-        self._live: dict[tuple[int, int, bool, int], _LiveOSQP] = {}
+    DEFAULTS = OSQP_DEFAULTS
 
-    def reset(self) -> None:
-        """Drop every live solver: the next tick of each structure starts cold, as when new."""
-        super().reset()
-        self._live.clear()
+    def _validate(self, settings: dict[str, Any]) -> None:
+        _validate_settings(settings)
 
-    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
-        structure = qp_structure(hard_soft)
-        live = self._live.get(structure)
-        if live is None:
-            live = self._live[structure] = _LiveOSQP(structure, self.settings, self.time_budget)
-        live.load(hard_soft)
-        return live.run()
-
-    @property
-    def live_solvers(self) -> Mapping[tuple[int, int, bool, int], object]:
-        """The live OSQP instances by QP structure (read-only view)."""
-        return MappingProxyType(self._live)
+    def _new_live(self, structure: Structure) -> _LiveOSQP:
+        return _LiveOSQP(structure, self.settings, self.time_budget)
 
 
 def _validate_settings(settings: dict[str, object]) -> None:

@@ -16,22 +16,18 @@ the status is always checked: anything but ``PROXQP_SOLVED`` is a failure.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from time import perf_counter
-from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from proxsuite import proxqp
 
-from wbc.linalg import DEFAULT_RCOND
-from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, HardSoftProblem, SafetySolver
-from wbc.solvers.problem import SafetyProblem
+from wbc.solvers.base import Attempt, HardSoftProblem
 from wbc.solvers.qp import (
-    DEFAULT_TIME_BUDGET,
     QP_INFINITY,
+    LiveQPSolver,
     QPWorkspace,
-    check_time_budget,
-    qp_structure,
+    Structure,
 )
 
 #: ProxQP's ``max_iter`` per chunk between two looks at the clock (it caps the outer
@@ -85,7 +81,7 @@ class _LiveProxQP:
             self.qp.settings.max_iter = min(CHUNK_ITERATIONS, self._max_iter)
         self.initialised = False
 
-    def run(self, hard_soft: HardSoftProblem) -> Attempt:
+    def solve(self, hard_soft: HardSoftProblem) -> Attempt:
         work = self.work
         work.fill(hard_soft)
         has_eq = work.b.size > 0
@@ -143,7 +139,7 @@ class _LiveProxQP:
         return attempt
 
 
-class ProxSuiteSolver(SafetySolver):
+class ProxSuiteSolver(LiveQPSolver):
     """Safety-priority QP with a live dense ProxQP solver per structure.
 
     Args:
@@ -156,43 +152,18 @@ class ProxSuiteSolver(SafetySolver):
     """
 
     method = "proxsuite"
-    is_qp = True
 
-    def __init__(
-        self,
-        *,
-        priority: str = "safety",
-        rcond: float = DEFAULT_RCOND,
-        constraint_tol: float = DEFAULT_CONSTRAINT_TOL,
-        time_budget: float | None = DEFAULT_TIME_BUDGET,
-        **settings: object,
-    ) -> None:
-        super().__init__(priority=priority, rcond=rcond, constraint_tol=constraint_tol)
-        self.time_budget = check_time_budget(time_budget)
-        self.settings = {**PROXSUITE_DEFAULTS, **settings}
+    DEFAULTS = PROXSUITE_DEFAULTS
+
+    def _validate(self, settings: dict[str, Any]) -> None:
         probe = proxqp.dense.QP(1, 0, 0)
-        for name, value in self.settings.items():
+        for name, value in settings.items():
             if not hasattr(probe.settings, name):
                 raise ValueError(f"unknown ProxSuite setting {name!r}")
             try:
                 setattr(probe.settings, name, value)
             except TypeError as err:
                 raise ValueError(f"invalid ProxSuite setting {name}={value!r}: {err}") from None
-        self._live: dict[tuple[int, int, bool, int], _LiveProxQP] = {}
 
-    def reset(self) -> None:
-        """Drop every live solver: the next tick of each structure starts cold, as when new."""
-        super().reset()
-        self._live.clear()
-
-    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
-        structure = qp_structure(hard_soft)
-        live = self._live.get(structure)
-        if live is None:
-            live = self._live[structure] = _LiveProxQP(structure, self.settings, self.time_budget)
-        return live.run(hard_soft)
-
-    @property
-    def live_solvers(self) -> Mapping[tuple[int, int, bool, int], object]:
-        """The live ProxQP instances by QP structure (read-only view)."""
-        return MappingProxyType(self._live)
+    def _new_live(self, structure: Structure) -> _LiveProxQP:
+        return _LiveProxQP(structure, self.settings, self.time_budget)

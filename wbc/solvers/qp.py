@@ -24,10 +24,17 @@ place every tick, so that a live solver only receives ``update`` calls.
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
-from wbc.solvers.base import HardSoftProblem
+from wbc.linalg import DEFAULT_RCOND
+from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, SafetySolver
+from wbc.solvers.hard_soft import Attempt, HardSoftProblem
+from wbc.solvers.problem import SafetyProblem
 
 #: Finite stand-in for an infinite bound (OSQP and ProxSuite treat it as unbounded).
 QP_INFINITY = 1e20
@@ -99,3 +106,70 @@ class QPWorkspace:
             out.fill(infinity)
         else:
             np.clip(bound, -QP_INFINITY, QP_INFINITY, out=out)
+
+
+#: ``(n, n_eq, bounded, n_ineq)`` of :func:`qp_structure`.
+Structure = tuple[int, int, bool, int]
+
+
+class LiveQP(Protocol):
+    """One live solver of a QP method, for one :func:`qp_structure` (warm starts, buffers)."""
+
+    def solve(self, hard_soft: HardSoftProblem) -> Attempt: ...
+
+
+class LiveQPSolver(SafetySolver):
+    """A QP method that keeps one live solver per QP structure: the arguments they share.
+
+    Args:
+        priority, rcond, constraint_tol: see :class:`~wbc.solvers.base.SafetySolver`.
+        time_budget: wall-clock budget of one solve in seconds (default
+            :data:`DEFAULT_TIME_BUDGET`), ``None`` for none; past it the solve stops at its
+            next chunk of iterations and the tick falls back to ``kkt``.
+        **settings: the backend's settings overriding the method's :attr:`DEFAULTS`; unknown
+            or invalid ones raise at construction (:meth:`_validate`), not at the first contact.
+    """
+
+    is_qp = True
+    #: The method's own settings for a safety equality; user options override them.
+    DEFAULTS: ClassVar[dict[str, object]] = {}
+
+    def __init__(
+        self,
+        *,
+        priority: str = "safety",
+        rcond: float = DEFAULT_RCOND,
+        constraint_tol: float = DEFAULT_CONSTRAINT_TOL,
+        time_budget: float | None = DEFAULT_TIME_BUDGET,
+        **settings: object,
+    ) -> None:
+        super().__init__(priority=priority, rcond=rcond, constraint_tol=constraint_tol)
+        self.time_budget = check_time_budget(time_budget)
+        self.settings: dict[str, Any] = {**self.DEFAULTS, **settings}
+        self._validate(self.settings)
+        self._live: dict[Structure, LiveQP] = {}
+
+    @abstractmethod
+    def _validate(self, settings: dict[str, Any]) -> None:
+        """Raise if a setting is unknown or invalid for the backend."""
+
+    @abstractmethod
+    def _new_live(self, structure: Structure) -> LiveQP:
+        """A live solver for one QP structure."""
+
+    def reset(self) -> None:
+        """Drop every live solver: the next tick of each structure starts cold, as when new."""
+        super().reset()
+        self._live.clear()
+
+    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
+        structure = qp_structure(hard_soft)
+        live = self._live.get(structure)
+        if live is None:
+            live = self._live[structure] = self._new_live(structure)
+        return live.solve(hard_soft)
+
+    @property
+    def live_solvers(self) -> Mapping[Structure, object]:
+        """The live solvers by QP structure (read-only view)."""
+        return MappingProxyType(self._live)
