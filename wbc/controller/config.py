@@ -68,6 +68,15 @@ def _coerce(where: str, kind: str, value: Any) -> Any:
                 raise ConfigError(f"{where} must not be empty")
             return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(items))
         return _number(where, value)
+    if kind == "tuple[int, ...]":
+        if not isinstance(value, (tuple, list, np.ndarray)):
+            raise ConfigError(f"{where} must be a sequence of axis indices, got {value!r}")
+        out = []
+        for i, v in enumerate(np.asarray(value, dtype=object).reshape(-1)):
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+                raise ConfigError(f"{where}[{i}] must be an integer, got {v!r}")
+            out.append(int(v))
+        return tuple(out)
     if kind == "float":
         return _number(where, value)
     if kind == "float | None":
@@ -382,6 +391,11 @@ class ControllerConfig(_DictIO):
         angular_cap_distance: the same for the orientation error (rad).
         contact_mass: contact admittance mass ``M_c`` (kg), scalar or per contact axis.
         contact_damping: contact admittance damping ``C_c`` (N·s/m), scalar or per axis.
+        contact_axes: the contact space (``V``'s columns, Eq. 25) as indices of linear
+            operational axes; ``()`` (default) is every linear axis (``x, y`` on planar arms,
+            ``x, y, z`` on spatial ones). ``(0,)`` on the planar arm is the paper's 1-D
+            contact space of Eqs. 26–29 (``V = [1, 0]ᵀ``, ``W = [0, 1]ᵀ``): only the force's
+            ``x`` component drives the admittance and the rest is left to the task (``W a``).
         react_to_contacts: False ignores contacts (EE task only, Eq. 47).
         joint_limits: pass URDF velocity limits and position limits over one period as bounds.
         cooperative: cooperative-motion parameters.
@@ -408,6 +422,7 @@ class ControllerConfig(_DictIO):
     angular_cap_distance: float = 0.05
     contact_mass: PerAxis = 1.0
     contact_damping: PerAxis = 100.0
+    contact_axes: tuple[int, ...] = ()
     react_to_contacts: bool = True
     joint_limits: bool = True
     cooperative: CooperativeConfig = field(default_factory=CooperativeConfig)
@@ -423,6 +438,13 @@ class ControllerConfig(_DictIO):
         for name in ("mass", "inertia", "contact_mass"):
             _positive(name, getattr(self, name))
         _non_negative("contact_damping", self.contact_damping)
+        if len(set(self.contact_axes)) != len(self.contact_axes) or any(
+            not 0 <= a <= 2 for a in self.contact_axes
+        ):
+            raise ConfigError(
+                f"contact_axes must be distinct linear axis indices (0, 1 or 2), "
+                f"got {self.contact_axes!r}"
+            )
         if self.regularization is not None:
             _non_negative("regularization", self.regularization)
         if self.discretization not in ("zoh", "euler"):

@@ -64,7 +64,13 @@ class AxisParameters:
         groups = [AxisGroup(lin, config.v_max, config.cap_distance)] if lin.size else []
         if ang.size:
             groups.append(AxisGroup(ang, config.omega_max, config.angular_cap_distance))
-        contact_axes = (0, 1) if robot.kind == "planar" else (0, 1, 2)
+        linear = (0, 1) if robot.kind == "planar" else (0, 1, 2)
+        contact_axes = tuple(sorted(config.contact_axes)) or linear
+        if not set(contact_axes) <= set(linear):
+            raise ValueError(
+                f"contact_axes {config.contact_axes} must be among the linear axes {linear} "
+                f"of {robot.name}"
+            )
         k = len(contact_axes)
         low, high = (
             per_axis("min_damping", coop.min_damping, m, scale),

@@ -19,6 +19,7 @@ SCENARIOS: dict[str, str] = {
     "unified": "unified",
     "reflexes": "reflexes",
     "iso15066": "iso15066",
+    "contact1d": "contact1d",
 }
 
 

@@ -110,3 +110,31 @@ def test_angular_axes_use_inertia_and_scaled_dampings():
 def test_unknown_solver_method_is_rejected():
     with pytest.raises(ValueError):
         wbc.UnifiedController(wbc.load_robot("planar4"), ControllerConfig(method="simplex"))
+
+
+def test_contact_axes_default_and_one_dimensional():
+    robot = wbc.load_robot("planar4")
+    q = np.array([0.3, 0.6, 0.6, 0.5])
+    force = np.array([-20.0, 7.0, 0.0])
+    for axes, k in (((), 2), ((0,), 1)):
+        controller = wbc.UnifiedController(robot, ControllerConfig(contact_axes=axes))
+        cmd = controller.step(
+            q, np.zeros(4), task_velocity=np.array([0.5, 0.0]), contacts=[wbc.Contact(3, force)]
+        )
+        (contact,) = cmd.contacts
+        assert contact.axes == tuple(range(k))
+        assert contact.force.shape == (k,)
+        assert contact.force[0] == force[0]
+    assert ControllerConfig.from_dict({"contact_axes": [0]}).contact_axes == (0,)
+    assert ControllerConfig(contact_axes=(0,)).to_dict()["contact_axes"] == [0]
+
+
+@pytest.mark.parametrize("axes", [(0, 0), (3,), (-1,), ("x",), 0])
+def test_contact_axes_rejects_bad_values(axes):
+    with pytest.raises(ValueError, match="contact_axes"):
+        ControllerConfig(contact_axes=axes)
+
+
+def test_contact_axes_must_be_linear_axes_of_the_robot():
+    with pytest.raises(ValueError, match="contact_axes"):
+        wbc.UnifiedController(wbc.load_robot("planar4"), ControllerConfig(contact_axes=(2,)))
