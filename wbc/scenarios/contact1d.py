@@ -163,7 +163,7 @@ def contact_metrics(robot: Robot, ticks: list[dict[str, Any]]) -> dict[str, floa
     out["orthogonality"] = math.nan
     out["contact_ticks"] = 0
     ortho: list[float] = []
-    previous: dict[str, Any] | None = None
+    previous: Any = None
     for tick in ticks:
         contact = next((c for c in tick["contacts"] if c.link == CONTACT_LINK), None)
         if contact is None:
@@ -198,7 +198,7 @@ def contact_metrics(robot: Robot, ticks: list[dict[str, Any]]) -> dict[str, floa
     return out
 
 
-def tracking_metrics(arrays: dict[str, np.ndarray]) -> dict[str, float]:
+def tracking_metrics(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     """Peak force and the EE's measured deviation from ``ṗ_o`` after the first touch."""
     peak = arrays["contact_force_peak"]
     touching = np.flatnonzero(peak > 0.0)
