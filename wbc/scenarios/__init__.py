@@ -20,6 +20,7 @@ SCENARIOS: dict[str, str] = {
     "reflexes": "reflexes",
     "iso15066": "iso15066",
     "contact1d": "contact1d",
+    "panda-collision": "panda_collision",
 }
 
 

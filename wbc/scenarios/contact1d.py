@@ -38,11 +38,10 @@ from typing import Any
 import numpy as np
 
 import wbc
-from wbc.admittance.discrete import zoh_coefficients
 from wbc.controller.config import DEFAULT_PERIOD
 from wbc.robot import Robot
 from wbc.scenarios.provenance import scenario_config
-from wbc.scenarios.recorder import RecordingController
+from wbc.scenarios.recorder import RecordingController, contact_claims
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import Capsule, HuntCrossley, Obstacle, PlantConfig, RunLog, make_plant
@@ -148,54 +147,8 @@ def simulate(
 
 
 def contact_metrics(robot: Robot, ticks: list[dict[str, Any]]) -> dict[str, float]:
-    """The three claims, measured on every tick with an active contact on member 3.
-
-    ``admittance_residual``: max ``|Vᵀ J* q̇_cmd − ṗ_c|`` (m/s); ``admittance_model_error``:
-    max ``|ṗ_c(k) − A ṗ_c(k−1) − b f_c(k)|`` (exact ZOH of Eq. 19, recomputed here);
-    ``free_speed``: max ``|Wᵀ J* q̇_cmd|`` (the ``a`` of Eq. 32); ``task_error``: max
-    ``‖J q̇_cmd − ṗ_o‖``; ``orthogonality``: max ``‖Nᵀ Jᵀ c‖ / (‖J‖ ‖c‖)`` with ``N`` a
-    basis of ``ker(Vᵀ J*)``, over ticks where ``‖c‖ > 1e-6`` m/s.
-    """
-    A, b = zoh_coefficients(CONTACT_MASS, CONTACT_DAMPING, DEFAULT_PERIOD)
-    out = dict.fromkeys(
-        ("admittance_residual", "admittance_model_error", "free_speed", "task_error"), 0.0
-    )
-    out["orthogonality"] = math.nan
-    out["contact_ticks"] = 0
-    ortho: list[float] = []
-    previous: Any = None
-    for tick in ticks:
-        contact = next((c for c in tick["contacts"] if c.link == CONTACT_LINK), None)
-        if contact is None:
-            previous = None
-            continue
-        out["contact_ticks"] += 1
-        axes = list(contact.axes)
-        free = [a for a in range(robot.m) if a not in axes]
-        J_star, _ = robot.contact_jacobian(contact.link, point=contact.point, q=tick["q"])
-        point_velocity = J_star @ tick["qdot_cmd"]
-        residual = np.abs(point_velocity[axes] - contact.velocity).max()
-        out["admittance_residual"] = max(out["admittance_residual"], float(residual))
-        if previous is not None and not contact.onset:
-            predicted = A * previous.velocity + b * contact.force
-            error = float(np.abs(contact.velocity - predicted).max())
-            out["admittance_model_error"] = max(out["admittance_model_error"], error)
-        if free:
-            out["free_speed"] = max(out["free_speed"], float(np.abs(point_velocity[free]).max()))
-        J = robot.ee_jacobian(q=tick["q"])
-        c = J @ tick["qdot_cmd"] - tick["task_velocity"]
-        out["task_error"] = max(out["task_error"], float(np.linalg.norm(c)))
-        if np.linalg.norm(c) > 1e-6:
-            S = J_star[axes]
-            _, s, vt = np.linalg.svd(S)
-            null = vt[int(np.sum(s > 1e-9)) :].T
-            ortho.append(
-                float(np.linalg.norm(null.T @ J.T @ c) / (np.linalg.norm(J, 2) * np.linalg.norm(c)))
-            )
-        previous = contact
-    if ortho:
-        out["orthogonality"] = max(ortho)
-    return out
+    """:func:`wbc.scenarios.recorder.contact_claims` for member 3 and this run's admittance."""
+    return contact_claims(robot, ticks, CONTACT_LINK, CONTACT_MASS, CONTACT_DAMPING)
 
 
 def tracking_metrics(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
