@@ -21,6 +21,7 @@ SCENARIOS: dict[str, str] = {
     "iso15066": "iso15066",
     "contact1d": "contact1d",
     "panda-collision": "panda_collision",
+    "robustness": "robustness",
 }
 
 
