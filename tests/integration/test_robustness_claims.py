@@ -14,6 +14,24 @@ def setup():
     return robot, collision.collision_setup(robot)
 
 
+@pytest.fixture(scope="module")
+def noise(setup):
+    robot, placed = setup
+    return rb.noise_study(robot, placed, "pinocchio", "kkt", seeds=(0,))
+
+
+@pytest.fixture(scope="module")
+def convergence(setup):
+    robot, placed = setup
+    return rb.convergence(robot, placed, "pinocchio", "kkt")
+
+
+@pytest.fixture(scope="module")
+def sweep(setup):
+    robot, placed = setup
+    return rb.period_sweep(robot, placed, "pinocchio", "kkt")
+
+
 def test_sensing_floor_rule():
     sigma = rb.filtered_noise_std(0.5, 200.0, 0.001)
     assert 0.3 < sigma < 0.45  # the low-pass keeps ~3/4 of the 0.5 N
@@ -24,9 +42,7 @@ def test_sensing_floor_rule():
         rb.sensing_floor(-0.1)
 
 
-def test_noise_sets_off_false_reactions_and_the_floor_stops_them(setup):
-    robot, placed = setup
-    noise = rb.noise_study(robot, placed, "pinocchio", "kkt", seeds=(0,))
+def test_noise_sets_off_false_reactions_and_the_floor_stops_them(noise):
     # Default levels (0.5 N report, 1 N onset): the reaction engages on noise before impact.
     assert noise["default"]["false_reactions_before_impact"][0] >= 1
     # Above the floor no reaction starts without a true contact ...
@@ -37,18 +53,31 @@ def test_noise_sets_off_false_reactions_and_the_floor_stops_them(setup):
     assert noise["floor"]["peak_force"][0] == pytest.approx(ideal, rel=0.25)
 
 
-def test_plant_integrator_converged(setup):
-    robot, placed = setup
-    for name, c in rb.convergence(robot, placed, "pinocchio", "kkt").items():
+def test_plant_integrator_converged(convergence):
+    for name, c in convergence.items():
         assert c["relative_change"] < rb.CONVERGENCE_TOLERANCE, name
 
 
-def test_control_period_sweep_keeps_the_reaction(setup):
-    robot, placed = setup
-    sweep = rb.period_sweep(robot, placed, "pinocchio", "kkt")
+def test_control_period_sweep_keeps_the_reaction(sweep):
     assert list(sweep) == ["1 ms", "2 ms", "4 ms"]
     for period, peaks in sweep.items():
         assert peaks["reaction_1"] < 0.5 * peaks["no_reaction"], period
         assert peaks["reaction_2"] < 0.5 * peaks["no_reaction"], period
     base = sweep["1 ms"]["reaction_1"]
     assert all(abs(p["reaction_1"] - base) < 0.1 * base for p in sweep.values())
+
+
+def test_every_row_names_its_plant_and_forearm(setup, noise, sweep, convergence):
+    _, placed = setup
+    forearm = rb.forearm_label(placed)
+    summary = {
+        "plant": "pinocchio",
+        "forearm": forearm,
+        "noise": noise,
+        "period_sweep": sweep,
+        "convergence": convergence,
+        "convergence_tolerance": rb.CONVERGENCE_TOLERANCE,
+    }
+    rows = rb.table_rows(summary)
+    assert len(rows) == 4 + len(sweep) + len(convergence)
+    assert all(r.quantity.startswith(f"[pinocchio · {forearm}]") for r in rows)

@@ -30,11 +30,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=plain(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("scenario", choices=[*SCENARIOS, "all"], help="which experiment")
+    parser.add_argument(
+        "scenario",
+        choices=[*SCENARIOS, "all"],
+        help="which experiment: the paper's (collision, sweep, autonomous, resume, "
+        "cooperative, unified), reflexes, iso15066, contact1d (Eqs. 26-29 in closed loop), "
+        "panda-collision (3-D contact on a 6-D task), robustness (noise floor, control "
+        "period, plant step), or all",
+    )
     parser.add_argument(
         "--robot",
         default="planar4",
-        help="robot name: planar4, panda, ur5 or talos (default planar4)",
+        help="robot name: planar4, panda, ur5 or talos (default planar4); "
+        "panda-collision always runs the Panda (its 6-D task)",
     )
     parser.add_argument("--out", default="results", help="output folder (default results)")
     parser.add_argument(

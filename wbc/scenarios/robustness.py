@@ -152,7 +152,7 @@ def forearm_label(setup: collision.CollisionSetup) -> str:
 def noise_study(robot, setup, plant, method, seeds=NOISE_SEEDS) -> dict[str, Any]:
     """Reaction 1 under sensing noise: default levels against the sensing floor, per seed."""
     floor = sensing_floor(NOISE_STD)
-    out: dict[str, Any] = {"floor": floor, "noise_std": NOISE_STD, "seeds": list(seeds)}
+    out: dict[str, Any] = {"floor_level": floor, "noise_std": NOISE_STD, "seeds": list(seeds)}
     (_, _, mass, damping) = _runs()[1]
     out["ideal"] = simulate(robot, setup, True, mass, damping, plant=plant, method=method)
     for label, level in (("default", None), ("floor", floor)):
@@ -254,7 +254,7 @@ def table_rows(summary: dict[str, Any]) -> list[TableRow]:
     rows = []
     for label, text in (
         ("default", "sensor 0.5 N / onset 1 N"),
-        ("floor", f"floor {noise['floor']:.2f} N"),
+        ("floor", f"floor {noise['floor_level']:.2f} N"),
     ):
         n = noise[label]
         rows.append(
