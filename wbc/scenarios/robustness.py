@@ -275,7 +275,7 @@ def table_rows(summary: dict[str, Any]) -> list[TableRow]:
                 f"[{where}] noise {noise['noise_std']:g} N, {text}: reaction 1 peak (N), "
                 f"ideal sensing {noise['ideal']['peak_force']:.1f}",
                 "—",
-                ", ".join(f"{p:.1f}" for p in n["peak_force"]),
+                ", ".join(f"{p:.1f}" if p > 0 else "never touched" for p in n["peak_force"]),
             )
         )
     for period, peaks in summary["period_sweep"].items():
