@@ -398,6 +398,9 @@ class ControllerConfig(_DictIO):
             ``x`` component drives the admittance and the rest is left to the task (``W a``).
         react_to_contacts: False ignores contacts (EE task only, Eq. 47).
         joint_limits: pass URDF velocity limits and position limits over one period as bounds.
+        limit_recovery_speed: joint speed (rad/s, m/s for prismatic joints) at which a joint
+            found beyond a position limit is pulled back, at most; never faster than its
+            velocity limit, and held below non-penetration (``docs/safety_model.md``).
         cooperative: cooperative-motion parameters.
         contact_release: contact onset/release rule.
         contact_safety: merging, contact memory, onset clipping and force plausibility.
@@ -425,6 +428,7 @@ class ControllerConfig(_DictIO):
     contact_axes: tuple[int, ...] = ()
     react_to_contacts: bool = True
     joint_limits: bool = True
+    limit_recovery_speed: float = 0.1
     cooperative: CooperativeConfig = field(default_factory=CooperativeConfig)
     contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
     contact_safety: ContactSafetyConfig = field(default_factory=ContactSafetyConfig)
@@ -445,6 +449,9 @@ class ControllerConfig(_DictIO):
                 f"contact_axes must be distinct linear axis indices (0, 1 or 2), "
                 f"got {self.contact_axes!r}"
             )
+        _non_negative("limit_recovery_speed", self.limit_recovery_speed)
+        if isinstance(self.limit_recovery_speed, tuple):
+            raise ValueError("limit_recovery_speed must be a scalar")
         if self.regularization is not None:
             _non_negative("regularization", self.regularization)
         if self.discretization not in ("zoh", "euler"):
