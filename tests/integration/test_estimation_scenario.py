@@ -131,3 +131,28 @@ def test_sensing_is_collision_only_and_ideal_by_default(tmp_path, capsys):
     assert not out.exists()
     with pytest.raises(ValueError, match="unknown sensing"):
         collision.reproduce(tmp_path, sensing="skin")
+
+
+def test_reproduce_collision_with_observer_sensing_end_to_end(tmp_path, capsys):
+    """The command as users type it: the three Fig. 6 runs again, observer-sensed."""
+    from wbc.cli import main
+
+    code = main(
+        [
+            "reproduce",
+            "collision",
+            "--sensing",
+            "observer",
+            "--quick",
+            "--no-progress",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    assert code == 0
+    printed = capsys.readouterr().out
+    folder = tmp_path / "collision"
+    for name in ("no_reaction", "reaction_1", "reaction_2"):
+        assert (folder / f"{name}_observer.npz").is_file()
+    assert not (folder / "reaction_1_clip_observer.npz").exists()  # only Fig. 6's runs
+    assert "observer, reaction 1: detection delay (ms)" in printed
