@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 import wbc
-from wbc.estimation.comparison import contact_episodes
+from wbc.estimation.comparison import contact_episodes, observer_metrics
 from wbc.estimation.sensed import ObserverSensing
 from wbc.scenarios import collision, reflexes
 
@@ -30,6 +30,9 @@ def test_every_strategy_detects_and_softens_the_first_strike(runs):
         first, last = contact_episodes(arrays["t"], arrays["contact_force_peak"])[0]
         assert arrays["contact_force_peak"][first : last + 1].max() < 60.0, strategy
         assert arrays["detected"].any(), strategy
+        # No detection without a touch (the joint admittance reflex's runaway motion aside,
+        # which comes after 0.2 s: README, "Reaction strategies compared").
+        assert observer_metrics(arrays)["false_detections"] == 0, strategy
         if policy is not None:  # 8 ms printed (the drift test), within the 10 ms goal
             assert policy.detected_at - arrays["t"][first] <= 0.010 + 1e-9
 

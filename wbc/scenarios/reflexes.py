@@ -33,7 +33,7 @@ import pinocchio as pin
 
 import wbc
 from wbc.defaults import DEFAULT_PERIOD
-from wbc.estimation.comparison import contact_episodes
+from wbc.estimation.comparison import contact_episodes, observer_metrics
 from wbc.estimation.rehearsal import default_gravity
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
 from wbc.robot import Robot
@@ -198,6 +198,8 @@ def strategy_metrics(
         "restrike_peak": max((float(peak[a : b + 1].max()) for a, b in episodes[1:]), default=0.0),
         "task_progress": float(progress),
         "impact_time": float(onset),
+        # Detections that start while nothing touches the arm (the shipped set-up's).
+        "false_detections": observer_metrics(arrays)["false_detections"],
     }
     if policy is None:
         out["resume_after"] = 0.0  # the EE task never stops (kept in the null space)
@@ -267,10 +269,12 @@ def reproduce(
         )
         table.append(
             TableRow(
-                f"{strategy}: peak / 0.5 s later / re-strikes (largest) / task progress / resumes",
+                f"{strategy}: peak / 0.5 s later / re-strikes (largest) / task progress / "
+                "resumes / false detections",
                 EXPECTED[strategy],
                 f"{m['peak_force']:.1f} N / {m['force_at_0_5s']:.1f} N / {m['restrikes']} "
-                f"({m['restrike_peak']:.1f} N) / {100 * m['task_progress']:.0f} % / {resume}",
+                f"({m['restrike_peak']:.1f} N) / {100 * m['task_progress']:.0f} % / {resume} / "
+                f"{m['false_detections']}",
             )
         )
     return ScenarioResult("reflexes", summary, tuple(table), tuple(files))
