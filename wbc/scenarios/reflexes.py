@@ -33,7 +33,7 @@ import pinocchio as pin
 
 import wbc
 from wbc.defaults import DEFAULT_PERIOD
-from wbc.estimation.comparison import contact_episodes
+from wbc.estimation.comparison import contact_episodes, observer_metrics
 from wbc.estimation.rehearsal import default_gravity
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
 from wbc.robot import Robot
@@ -84,8 +84,11 @@ class ReflexPolicy:
         self.resumed_at = math.nan
         self._qdot_reflex = np.zeros(self.robot.nv)
 
-    def _torque_command(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        # The servo applies M K_v (q̇_cmd − q̇) + h: choose q̇_cmd so that it applies τ_d.
+    def torque_command(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """The velocity command ``q̇ + (K_v M)⁻¹ (τ_d − h)`` whose servo applies ``τ_d = tau``.
+
+        The servo applies ``M K_v (q̇_cmd − q̇) + h``; the torque strategies drive it this way.
+        """
         M = pin.crba(self.model, self.data, q)
         M = np.triu(M) + np.triu(M, 1).T
         h = pin.rnea(self.model, self.data, q, qdot, np.zeros(self.robot.nv))
@@ -114,9 +117,9 @@ class ReflexPolicy:
         if self.strategy == "stop":
             qdot_cmd = np.zeros(self.robot.nv)
         elif self.strategy == "zero_gravity":
-            qdot_cmd = self._torque_command(q, qdot, g)
+            qdot_cmd = self.torque_command(q, qdot, g)
         elif self.strategy == "reflex_torque":
-            qdot_cmd = self._torque_command(q, qdot, g + REFLEX_TORQUE_GAIN * r)
+            qdot_cmd = self.torque_command(q, qdot, g + REFLEX_TORQUE_GAIN * r)
         else:  # admittance_reflex: exact ZOH of M_r v̇ + D_r v = r
             mass, damping = JOINT_ADMITTANCE
             a = math.exp(-self.period * damping / mass)
@@ -140,13 +143,14 @@ def simulate_strategy(
     """One run: returns ``(log, policy or None)``."""
     if strategy not in STRATEGIES:
         raise ValueError(f"unknown strategy {strategy!r}: choose from {STRATEGIES}")
-    sensing = ObserverSensing(robot, SensingConfig())
+    arm = collision.arm_of(robot)
+    plant_config = PlantConfig(link_shape=arm.link_shape)
+    sensing = ObserverSensing(robot, SensingConfig(), plant_config.link_geometry(robot))
     obstacle = collision.forearm_obstacle(setup)
-    plant_config = PlantConfig()
     sim = make_plant(
         plant,
         robot,
-        collision.START_Q,
+        arm.start_q,
         collision._initial_velocity(robot, method),
         plant_config,
         obstacles=[obstacle],
@@ -168,22 +172,28 @@ def simulate_strategy(
         "sensing": "observer",
         "observer": sensing.config.describe(),
         "obstacles": [obstacle.to_dict()],
-        "task_velocity": collision.TASK_VELOCITY.tolist(),
+        "task_velocity": arm.task_velocity.tolist(),
     }
     loop = LoopConfig(duration=setup.impact_time + after_impact)
     log = run_loop(robot, controller, sim, loop, collision._inputs, meta, progress, sensing=sensing)
     return log, policy
 
 
-def strategy_metrics(arrays: dict[str, np.ndarray], free_x: float, policy) -> dict[str, float]:
-    """Peak, clamping 0.5 s later, re-strikes, task progress and resume time of one run."""
+def strategy_metrics(
+    arrays: dict[str, np.ndarray], free_x: float, policy, axis: int = 0
+) -> dict[str, float]:
+    """Peak, clamping 0.5 s later, re-strikes, task progress and resume time of one run.
+
+    Task progress is the EE's advance along world ``axis`` (the task's direction) against
+    ``free_x``, where an obstacle-free run ends on that axis.
+    """
     t, peak = arrays["t"], arrays["contact_force_peak"]
     force = np.linalg.norm(arrays["contact_force"], axis=1)
     episodes = contact_episodes(t, peak)
     onset = t[episodes[0][0]] if episodes else math.nan
     later = t >= onset + 0.5
-    x0 = arrays["ee_pos"][0, 0]
-    progress = (arrays["ee_pos"][-1, 0] - x0) / (free_x - x0)
+    x0 = arrays["ee_pos"][0, axis]
+    progress = (arrays["ee_pos"][-1, axis] - x0) / (free_x - x0)
     out = {
         "peak_force": float(peak.max()),
         "force_at_0_5s": float(force[later][0]) if later.any() else math.nan,
@@ -191,6 +201,8 @@ def strategy_metrics(arrays: dict[str, np.ndarray], free_x: float, policy) -> di
         "restrike_peak": max((float(peak[a : b + 1].max()) for a, b in episodes[1:]), default=0.0),
         "task_progress": float(progress),
         "impact_time": float(onset),
+        # Detections that start while nothing touches the arm (the shipped set-up's).
+        "false_detections": observer_metrics(arrays)["false_detections"],
     }
     if policy is None:
         out["resume_after"] = 0.0  # the EE task never stops (kept in the null space)
@@ -211,20 +223,24 @@ def reproduce(
     plant: str = "pinocchio",
 ) -> ScenarioResult:
     """The five strategies on the collision, their logs, a plot, the table and summary."""
-    if robot_name != "planar4":
-        raise ValueError(
-            "the reflexes comparison runs the paper's planar collision: use --robot planar4"
-        )
-    robot = wbc.load_robot(robot_name)
+    robot = collision.load_arm(robot_name)  # the collision set-ups: planar4 or the Panda
+    arm = collision.arm_of(robot)
+    axis = int(np.argmax(np.abs(arm.task_velocity)))  # the task's direction
     setup = collision.collision_setup(robot, method, plant)
     after = 0.6 if quick else AFTER_IMPACT
-    free = make_plant(plant, robot, collision.START_Q, collision._initial_velocity(robot, method))
+    free = make_plant(
+        plant,
+        robot,
+        arm.start_q,
+        collision._initial_velocity(robot, method),
+        PlantConfig(link_shape=arm.link_shape),
+    )
     task = collision._controller(robot, method, False)
     for _ in range(int(round((setup.impact_time + after) / DEFAULT_PERIOD))):
         free.advance(
-            task.step(free.q, free.qdot, task_velocity=collision.TASK_VELOCITY).qdot, DEFAULT_PERIOD
+            task.step(free.q, free.qdot, task_velocity=arm.task_velocity).qdot, DEFAULT_PERIOD
         )
-    free_x = float(free.ee_position()[0])
+    free_x = float(free.ee_position()[axis])
     ticks = int(round((setup.impact_time + after) / DEFAULT_PERIOD)) * len(STRATEGIES)
     metrics, files, logs = {}, [], []
     with progress_bar(ticks, "reflexes", progress) as advance:
@@ -233,8 +249,8 @@ def reproduce(
             files.append(log.save(out_dir / f"{strategy}.npz"))
             arrays = log.arrays()
             logs.append((strategy, arrays))
-            metrics[strategy] = strategy_metrics(arrays, free_x, policy)
-    files.append(_plot(logs, out_dir / "reflexes_force.png"))
+            metrics[strategy] = strategy_metrics(arrays, free_x, policy, axis)
+    files.append(_plot(logs, out_dir / "reflexes_force.png", robot_name))
     summary = {
         "robot": robot_name,
         "method": method,
@@ -256,16 +272,18 @@ def reproduce(
         )
         table.append(
             TableRow(
-                f"{strategy}: peak / 0.5 s later / re-strikes (largest) / task progress / resumes",
+                f"{strategy}: peak / 0.5 s later / re-strikes (largest) / task progress / "
+                "resumes / false detections",
                 EXPECTED[strategy],
                 f"{m['peak_force']:.1f} N / {m['force_at_0_5s']:.1f} N / {m['restrikes']} "
-                f"({m['restrike_peak']:.1f} N) / {100 * m['task_progress']:.0f} % / {resume}",
+                f"({m['restrike_peak']:.1f} N) / {100 * m['task_progress']:.0f} % / {resume} / "
+                f"{m['false_detections']}",
             )
         )
     return ScenarioResult("reflexes", summary, tuple(table), tuple(files))
 
 
-def _plot(logs, path: Path) -> Path:
+def _plot(logs, path: Path, robot_name: str = "planar4") -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -276,7 +294,7 @@ def _plot(logs, path: Path) -> Path:
         ax.plot(arrays["t"], arrays["contact_force_peak"], label=name)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("contact force (N)")
-    ax.set_title("Reaction strategies after sensorless detection (planar4, observer sensing)")
+    ax.set_title(f"Reaction strategies after sensorless detection ({robot_name}, observer sensing)")
     ax.legend()
     ax.grid(alpha=0.3)
     path.parent.mkdir(parents=True, exist_ok=True)

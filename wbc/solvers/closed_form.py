@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wbc.solvers.base import Attempt, Roles, SafetySolver
-from wbc.solvers.kkt import solve_constrained_lsq
+from wbc.solvers.base import Attempt, HardSoftProblem, SafetySolver
 from wbc.solvers.paper import paper_safety_qdot, paper_task_qdot
 from wbc.solvers.problem import SafetyProblem
 
@@ -19,33 +18,14 @@ from wbc.solvers.problem import SafetyProblem
 class KKTSolver(SafetySolver):
     """Exact closed form of ``min ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖² s.t. S q̇ = ṗ_c``.
 
-    One LAPACK solve of the KKT system when it is well conditioned (:mod:`.fast_kkt`), else
-    the SVD null-space projection of :mod:`.kkt`, which decides ranks.
+    One LAPACK solve of the KKT system when it is well conditioned (the direct path of
+    :mod:`.kkt`), else its SVD null-space projection, which decides ranks.
     """
 
     method = "kkt"
 
-    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
-        qdot = self.fast_solve(
-            roles.cost_rows,
-            roles.cost_target,
-            roles.constraint_rows,
-            roles.constraint_target,
-            roles.damping,
-        )
-        if qdot is not None:  # well conditioned: C has full row rank, same minimiser
-            roles.mark_full_rank()
-            return Attempt(qdot)
-        qdot = solve_constrained_lsq(  # the SVD path decides the ranks
-            roles.cost_rows,
-            roles.cost_target,
-            roles.constraint_rows,
-            roles.constraint_target,
-            roles.damping,
-            self.rcond,
-            roles.split,
-        )
-        return Attempt(qdot)
+    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
+        return Attempt(self._kkt_closed_form(hard_soft))
 
 
 class PaperSolver(SafetySolver):
@@ -53,8 +33,8 @@ class PaperSolver(SafetySolver):
 
     method = "paper"
 
-    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
-        return Attempt(self._paper(problem, roles.extra_damping))
+    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
+        return Attempt(self._paper(problem, hard_soft.extra_damping))
 
     def _paper(self, problem: SafetyProblem, task_damping: float) -> np.ndarray:
         if self.priority == "safety":
@@ -62,11 +42,11 @@ class PaperSolver(SafetySolver):
         return paper_task_qdot(problem, self.rcond, task_damping)
 
     def _parts(
-        self, problem: SafetyProblem, roles: Roles, kkt: bool
+        self, problem: SafetyProblem, hard_soft: HardSoftProblem, kkt: bool
     ) -> tuple[np.ndarray, np.ndarray]:
         """Eqs. 32–43 are linear in ``(ṗ_c, ṗ_o)``: evaluated with one target zeroed."""
         if kkt:
-            return super()._parts(problem, roles, kkt)
+            return super()._parts(problem, hard_soft, kkt)
         S, v_contact = problem.contact_matrix()
         zero_task = np.zeros_like(problem.v_task)
         contact_only = SafetyProblem.trusted(
@@ -80,7 +60,7 @@ class PaperSolver(SafetySolver):
             np.zeros_like(v_contact),
             problem.regularization,
         )
-        extra = roles.extra_damping
+        extra = hard_soft.extra_damping
         contact_part, task_part = self._paper(contact_only, extra), self._paper(task_only, extra)
         if self.priority == "safety":
             return contact_part, task_part
