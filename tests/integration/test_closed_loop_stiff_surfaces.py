@@ -38,9 +38,8 @@ TICKS = 3000
 SETTLED = 1500  # the last 1.5 s
 
 
-#: The stiff-environment settings: the k_h estimate may reach 1e6 N/m (the default clamp,
-#: 2e4 N/m, suits human arms), the energy tank at its default.
-STIFF = {"human_stiffness_max": 1e6}
+#: The defaults: the k_h estimate reaches 1e6 N/m, and so does the damping of an empty tank.
+STIFF: dict = {}
 
 
 def push_into_wall(stiffness: float, delay: int) -> dict[str, np.ndarray]:

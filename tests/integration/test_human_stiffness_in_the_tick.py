@@ -2,11 +2,10 @@
 
 A hand modelled exactly as the estimator assumes — a spring of stiffness ``k_h`` to a still
 anchor, ``f = k_h (h − p)``, so ``Δf = −k_h Δp`` — pulls the planar arm's EE (kinematic plant).
-The estimator alone, fed the EE positions, recovers ``k_h``. Inside the tick it does not yet:
-``UnifiedController.step`` passes ``T_s J q̇`` (a displacement per tick) where the estimator
-expects the position, so its regressor is a velocity difference and the estimate sits near
-its clamp. Strict xfail until the tick feeds positions; then this test passes and the marker
-goes.
+The estimator alone, fed the EE positions, recovers ``k_h``; so must the tick, which integrates
+the measured motion ``T_s J q̇`` into the position it feeds the estimator (it used to feed the
+displacement itself, so the regressor was a velocity difference and ``k_h`` came out ~10×
+too soft: 1000 N/m read as ~120).
 """
 
 from __future__ import annotations
@@ -27,7 +26,9 @@ def pulled_by_a_spring(robot: wbc.Robot, k_h: float, ticks: int = 2000):
     ctrl = wbc.UnifiedController(robot, wbc.ControllerConfig())
     q, qdot = Q0.copy(), np.zeros(robot.nv)
     robot.update(q)
-    anchor = robot.ee_placement().translation[:2] + OFFSET
+    # Stiff hands get a closer anchor: the same few hundred newtons at most, under the
+    # sensor-plausibility limit (a larger sample would be dropped as a sensor fault).
+    anchor = robot.ee_placement().translation[:2] + OFFSET * min(1.0, 5000.0 / k_h)
     for _ in range(ticks):
         robot.update(q)
         p = robot.ee_placement().translation[:2].copy()
@@ -46,8 +47,8 @@ def test_the_estimator_fed_positions_recovers_the_hand_stiffness(planar4, k_h):
     np.testing.assert_allclose(estimate, k_h, rtol=1e-3)
 
 
-@pytest.mark.xfail(strict=True, reason="the tick feeds T_s J q̇, not the EE position, to the RLS")
-@pytest.mark.parametrize("k_h", [1000.0, 5000.0])
+@pytest.mark.parametrize("k_h", [1000.0, 5000.0, 3e5, 1e6])
 def test_the_tick_estimates_the_hand_stiffness(planar4, k_h):
     *_, (_, _, last) = pulled_by_a_spring(planar4, k_h)
+    # Up to stiff environments (the default clamp is 1e6 N/m).
     np.testing.assert_allclose(last.human_stiffness, k_h, rtol=0.1)

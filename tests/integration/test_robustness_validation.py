@@ -160,7 +160,7 @@ def test_a_cooperative_config_that_would_overflow_is_rejected_naming_the_field(f
     "kwargs, names",
     [
         ({"mass": 0.01}, "max_damping"),  # T c/m = 10 ≥ 2 at max_damping = 100
-        ({"mass": 0.5, "contact_mass": 0.01, "contact_damping": 1000.0}, "contact_damping"),
+        ({"mass": 2.0, "contact_mass": 0.01, "contact_damping": 1000.0}, "contact_damping"),
     ],
 )
 def test_euler_settings_that_cannot_stay_bounded_are_rejected_when_built(kwargs, names):

@@ -174,31 +174,53 @@ def test_time_indexed_tracker_builds_force_and_lurches(resume_runs):
 
 @pytest.fixture(scope="module")
 def cooperative_runs(planar4):
+    """Every controller at a soft (5e3 N/m) and a stiff (5e4 N/m) hand, one tick of delay:
+    ``C_c`` at the true ``k_h`` is 6.7 and 65.8 N·s/m, under and over the nominal 30."""
     from wbc.scenarios import cooperative
 
     out = {}
-    for kind in cooperative.CONTROLLERS:
-        log, hand = cooperative.simulate(planar4, kind, 20000.0, duration=2.0)
-        out[kind] = cooperative.energy_and_effort(planar4, log.arrays(), hand)
+    for k_h in (5000.0, 50000.0):
+        for kind in cooperative.CONTROLLERS:
+            log, hand = cooperative.simulate(planar4, kind, k_h)
+            out[kind, k_h] = cooperative.energy_and_effort(planar4, log.arrays(), hand)
     return out
 
 
-def test_stiff_human_destabilises_fixed_low_damping_but_not_the_scheme(cooperative_runs):
-    low, high, scheme = (cooperative_runs[k] for k in ("fixed_low", "fixed_high", "scheme"))
-    # Unstable: far more energy than the motion itself stores, and it does not decay.
-    assert low["energy_peak"] > 50.0 * scheme["energy_peak"]
-    assert low["energy_final"] > 1.0
-    # Stable: bounded and back to rest after the hand stopped.
-    for run in (high, scheme):
-        assert run["energy_peak"] < 1.0
-        assert run["energy_final"] < 1e-3
-    assert scheme["stability_switch_ticks"] > 0  # the switch of Eq. 6 did the work
+def test_energy_is_bounded_by_the_switch_only_where_the_baselines_are_not(cooperative_runs):
+    from wbc.scenarios import cooperative
+
+    runs = cooperative_runs
+    assert runs["scheme", 5000.0]["true_frontier"] < cooperative.NOMINAL_DAMPING
+    assert runs["scheme", 50000.0]["true_frontier"] > cooperative.NOMINAL_DAMPING
+    # Soft hand: the nominal damping and C_vi are stable on their own; the switch never fires.
+    for kind in ("fixed_nominal", "no_switch", "scheme", "fixed_high"):
+        assert runs[kind, 5000.0]["energy_final"] < 1e-6
+    assert runs["scheme", 5000.0]["stability_switch_ticks"] == 0
+    # Stiff hand: every baseline under the frontier sustains a limit cycle after the hand
+    # stopped (joules, against the ~0.2 J the guided motion stores) ...
+    for kind in ("fixed_low", "fixed_nominal", "no_switch"):
+        assert runs[kind, 50000.0]["energy_final"] > 1.0, kind
+    # ... the scheme comes back to rest, and it is the switch that did it.
+    assert runs["scheme", 50000.0]["energy_final"] < 1e-3
+    assert runs["scheme", 50000.0]["stability_switch_ticks"] > 0
+    assert runs["fixed_high", 50000.0]["energy_final"] < 1e-3
+
+
+def test_the_scheme_never_damps_an_axis_below_its_own_frontier(cooperative_runs):
+    from wbc.controller.config import CooperativeConfig
+
+    for k_h in (5000.0, 50000.0):
+        run = cooperative_runs["scheme", k_h]
+        assert run["min_margin_to_own_frontier"] >= 0.0  # damping ≥ C_c(k̂_h), every axis
+        assert run["min_damping"] >= CooperativeConfig().min_damping
 
 
 def test_scheme_needs_much_less_human_effort_than_high_damping(cooperative_runs):
-    high, scheme = cooperative_runs["fixed_high"], cooperative_runs["scheme"]
-    assert scheme["human_work"] < 0.3 * high["human_work"]
-    assert scheme["peak_force"] < 0.5 * high["peak_force"]
+    for k_h in (5000.0, 50000.0):
+        high, scheme = cooperative_runs["fixed_high", k_h], cooperative_runs["scheme", k_h]
+        assert scheme["human_work"] < 0.3 * high["human_work"]
+    soft_high, soft = cooperative_runs["fixed_high", 5000.0], cooperative_runs["scheme", 5000.0]
+    assert soft["peak_force"] < 0.5 * soft_high["peak_force"]
 
 
 # ---------------------------------------------------------------------------- unified

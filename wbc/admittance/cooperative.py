@@ -90,7 +90,8 @@ class HumanStiffnessEstimator:
     while the hand is still). It starts at ``initial``. With ``max_rise`` it may grow by at
     most that factor per tick: a single force step (a hand letting go, a mode change) looks
     like a huge stiffness for one sample, while a stiff surface keeps looking stiff, so the
-    estimate still reaches it (×1.5 per tick: 2000 → 3e5 N/m in 13 ticks).
+    estimate still reaches it (×1.5 per tick: 2000 → 3e5 N/m in 13 ticks). While the limit
+    holds an axis back its covariance is not reduced (the sample was not taken in full).
     """
 
     def __init__(
@@ -154,14 +155,20 @@ class HumanStiffnessEstimator:
             denominator += self._lambda
             gain /= denominator
             self.estimate += np.multiply(gain, err, out=self._scratch)
+            held = None
             if self._max_rise is not None:
                 np.multiply(self._ceiling, self._max_rise, out=self._ceiling)
                 np.minimum(self._ceiling, self._upper, out=self._ceiling)
+                held = self.estimate > self._ceiling
                 np.minimum(self.estimate, self._ceiling, out=self.estimate)
             np.maximum(self.estimate, self._lower, out=self.estimate)  # clamp (not np.clip:
             np.minimum(self.estimate, self._upper, out=self.estimate)  # ~10× its call cost)
             decay = np.multiply(gain, phi, out=self._scratch)
             np.subtract(1.0, decay, out=decay)
+            if held is not None and held.any():
+                # The rise limit kept the estimate from the data: the covariance must not
+                # shrink as if it had taken them, or the estimate stays stuck below k_h.
+                decay[held] = 1.0
             self._P *= decay
             self._P /= self._lambda
             np.minimum(self._P, self._p_max, out=self._P)

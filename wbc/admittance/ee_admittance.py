@@ -16,11 +16,11 @@ Per axis, with ``H`` the Heaviside of Eq. 44 (1 autonomous, 0 cooperative)::
   *raises* an axis's damping: with the scalar ``δ = 0`` an axis keeps ``max(c_i, C_s,i)``, so
   no axis is lowered below what it had (the paper's form lowered a well-damped axis to the
   ``C_s`` of another);
-* the **energy tank** (:class:`EnergyTank`), the last line of defence: per axis it is
-  filled by a share of the admittance's own dissipation and drained by the energy the
-  imperfect velocity tracking creates at the port; while an axis's tank is empty, that axis
-  gets at least the stability damping of the stiffest environment of the ``k_h`` range,
-  until the tank has refilled to half its capacity.
+* the **energy tank** (:class:`EnergyTank`), the last line of defence: one for the port, it
+  is filled by a share of the admittance's own dissipation and drained by the energy the
+  imperfect velocity tracking creates at the port; while it is empty, every axis gets at
+  least the stability damping ``C_s`` at ``tank_stiffness`` (the top of the ``k_h`` clamp by
+  default: a stiff surface), until the tank has refilled to half its capacity.
 
 The step is the exact ZOH of the mass–spring–damper (or forward Euler, Eq. 22 extended by
 the spring). A tick whose state would become non-finite is rolled back and rejected with a
@@ -70,53 +70,64 @@ class EEAdmittanceParameters:
     robot_lag: float = 0.0
     delay_samples: int = 1
     stiffness_max_rise: float | None = None  # k_h may grow by this factor per tick at most
-    tank_capacity: float | None = 0.01  # J per axis; None switches the tank off
+    tank_capacity: float | None = 0.01  # J, the port's tank; None switches the tank off
     tank_refill: float = 0.5
+    tank_stiffness: np.ndarray | None = None  # k_h behind the empty tank's damping (None: max)
 
 
 class EnergyTank:
-    """Per-axis energy tank of the EE port (the passivity monitor).
+    """The energy tank of the EE port (the passivity monitor), one for all axes.
 
     With ``ṗ`` the admittance velocity, ``v = J q̇`` the measured EE velocity, ``f`` the
     measured force and ``c`` the applied damping, the admittance obeys
-    ``Δ(½ M ṗ²) = T f ṗ − T c ṗ²`` while the environment receives ``−T f v``; their sum
-    ``G = T f (ṗ − v)`` is energy created by the tracking (the delay and lag between command
+    ``Δ(½ M ṗ²) = T f·ṗ − T ṗᵀ C ṗ`` while the environment receives ``−T f·v``; their sum
+    ``G = T f·(ṗ − v)`` is energy created by the tracking (the delay and lag between command
     and motion). A passive arm creates none on balance: over a sustained bounce against a
-    lossless surface ``Σ G = Σ T c ṗ²`` exactly. The tank per axis,
+    lossless surface ``Σ G = Σ T ṗᵀ C ṗ`` exactly. The tank,
 
-        E ← min(E_max, E + β T c ṗ² − G),   0 < β < 1,
+        E ← min(E_max, E + β T ṗᵀ C ṗ − G),   0 < β < 1,
 
     therefore drains on such a limit cycle (by ``(1 − β)`` of the dissipation each cycle)
-    while ordinary guidance (``G`` small against the dissipation) keeps it full.
+    while ordinary guidance (``G`` small against the dissipation) keeps it full. One tank for
+    the port, not one per axis: passivity is about the port's total power, and a compliant
+    servo moves energy between axes (a hand pulling along x drives y through the arm's
+    coupled dynamics: per axis, y's tank emptied in gentle guidance while x's stayed full).
     """
 
     def __init__(self, size: int, capacity: float, refill: float, period: float) -> None:
         self.capacity, self.refill, self.period = capacity, refill, period
-        self.energy = np.full(size, capacity)
-        self.empty = np.zeros(size, dtype=bool)
+        self._size = size
+        self.energy = self.capacity
+        self.empty = False
 
     def reset(self) -> None:
-        self.energy[:] = self.capacity
-        self.empty[:] = False
+        self.energy = self.capacity
+        self.empty = False
 
-    def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.energy.copy(), self.empty.copy()
+    def snapshot(self) -> tuple[float, bool]:
+        return self.energy, self.empty
 
-    def restore(self, saved: tuple[np.ndarray, np.ndarray]) -> None:
-        self.energy[:], self.empty[:] = saved
+    def restore(self, saved: tuple[float, bool]) -> None:
+        self.energy, self.empty = saved
 
     def update(
         self, force: np.ndarray, command: np.ndarray, measured: np.ndarray, damping: np.ndarray
-    ) -> np.ndarray:
-        """One tick of the balance; returns the axes whose tank is (still) empty."""
+    ) -> bool:
+        """One tick of the balance; returns whether the tank is (still) empty."""
         T = self.period
-        created = T * force * (command - measured)
-        self.energy += self.refill * T * damping * command * command - created
-        np.minimum(self.energy, self.capacity, out=self.energy)
+        created = T * float(force @ (command - measured))
+        dissipated = T * float(command @ (damping * command))
+        self.energy = min(self.capacity, self.energy + self.refill * dissipated - created)
         # Empty below 0; full again (released) at half the capacity: no chattering switch.
-        self.empty |= self.energy < 0.0
-        self.empty &= ~(self.energy >= 0.5 * self.capacity)
+        if self.energy < 0.0:
+            self.empty = True
+        elif self.energy >= 0.5 * self.capacity:
+            self.empty = False
         return self.empty
+
+    def per_axis(self) -> np.ndarray:
+        """The tank's energy, repeated per axis (``Command.tank_energy``)."""
+        return np.full(self._size, self.energy)
 
 
 @dataclass(frozen=True)
@@ -132,7 +143,7 @@ class EEAdmittanceOutput:
     stability_damping: np.ndarray
     stiffness: np.ndarray
     human_stiffness: np.ndarray
-    tank_energy: np.ndarray | None = None  # per axis (J); None without a tank
+    tank_energy: np.ndarray | None = None  # the port's tank (J), repeated per axis; None: no tank
 
 
 class EEAdmittance:
@@ -169,8 +180,11 @@ class EEAdmittance:
             if p.tank_capacity is None or not p.stability
             else EnergyTank(m, p.tank_capacity, p.tank_refill, p.period)
         )
-        # The tank's last resort: the stability damping of the stiffest environment in range.
-        self._safe_damping = (1.0 + p.stability_margin) * self._frontier(p.stiffness_max)
+        # The tank's last resort: the stability damping of the stiffest environment assumed
+        # (tank_stiffness; the top of the k_h clamp by default). Eq. 6 on the estimate alone
+        # is too little once a limit cycle has grown (C_s = 1.1 C_c, in saturation).
+        tank_stiffness = p.stiffness_max if p.tank_stiffness is None else p.tank_stiffness
+        self._safe_damping = (1.0 + p.stability_margin) * self._frontier(tank_stiffness)
         self._previous_damping = np.zeros(m)
         if p.euler:
             self._check_euler_bounded()
@@ -220,6 +234,7 @@ class EEAdmittance:
     def reset(self) -> None:
         """Back to the state of a fresh stage."""
         self._velocity = np.zeros(self._m)
+        self._position = np.zeros(self._m)
         self._rate.reset()
         self._human.reset()
         self._critical_key = None
@@ -259,6 +274,7 @@ class EEAdmittance:
         tank = None if self._tank is None else self._tank.snapshot()
         return (
             self._velocity,
+            self._position,
             self._rate.snapshot(),
             self._human.snapshot(),
             tank,
@@ -270,8 +286,9 @@ class EEAdmittance:
         self.restore(self._saved)
 
     def restore(self, saved: tuple[Any, ...]) -> None:
-        velocity, rate, human, tank, previous = saved
+        velocity, position, rate, human, tank, previous = saved
         self._velocity = velocity
+        self._position = position
         self._rate.restore(rate)
         self._human.restore(human)
         if self._tank is not None:
@@ -325,7 +342,11 @@ class EEAdmittance:
     ) -> EEAdmittanceOutput:
         p = self.parameters
         rate = self._rate.update(force)
-        human = self._human.update(displacement, force)
+        # The RLS differences positions (Δf = −k_h Δp): it gets the EE position integrated
+        # from the measured motion, p ← p + T_s J q̇ (the same on linear and angular axes;
+        # feeding the displacement itself made Δp a velocity change and k_h ~10× too soft).
+        self._position = self._position + displacement
+        human = self._human.update(self._position, force)
         c_vi = intention_damping(
             p.nominal_damping,
             p.intention_gain,
@@ -367,10 +388,9 @@ class EEAdmittance:
         if self._tank is not None:
             # The balance of the last tick (its command, the motion it produced, its damping).
             measured = displacement / p.period
-            empty = self._tank.update(force, self._velocity, measured, self._previous_damping)
-            if empty.any():
-                damping = np.maximum(damping, np.where(empty, self._safe_damping, 0.0)).tolist()
-            tank_energy = self._tank.energy.copy()
+            if self._tank.update(force, self._velocity, measured, self._previous_damping):
+                damping = np.maximum(damping, self._safe_damping).tolist()
+            tank_energy = self._tank.per_axis()
         self._previous_damping = np.array(damping)
         if task is not None:
             velocity = task.copy()

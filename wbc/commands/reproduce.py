@@ -74,9 +74,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def format_table(name: str, rows, elapsed: float) -> str:
     """The paper-vs-ours table as aligned plain text (markdown-compatible)."""
-    head = ("quantity", "paper", "wbc (simulation)")
+    head: tuple[str, ...] = ("quantity", "paper", "wbc (simulation)")
     cells = [head] + [(r.quantity, r.paper, r.ours) for r in rows]
-    widths = [max(len(c[i]) for c in cells) for i in range(3)]
+    if any(getattr(r, "target", "") or getattr(r, "setup", "") for r in rows):
+        # Who claims what: the paper's words, the project's own target, the set-up.
+        head = ("quantity", "paper (its words)", "wbc (simulation)", "project target", "set-up")
+        cells = [head] + [(r.quantity, r.paper, r.ours, r.target, r.setup) for r in rows]
+    widths = [max(len(c[i]) for c in cells) for i in range(len(head))]
     lines = [f"## {name}  ({elapsed:.1f} s on {platform.machine()} {platform.system()})"]
     for i, c in enumerate(cells):
         lines.append("| " + " | ".join(x.ljust(w) for x, w in zip(c, widths, strict=True)) + " |")

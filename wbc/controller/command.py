@@ -63,7 +63,8 @@ class Command:
         remembered_points: points held slow by the contact memory this tick.
         ee_state_limited: the EE admittance state was set back to the motion the arm
             executed (anti-windup: in contact, at limits).
-        tank_energy: the passivity monitor's energy per axis (J); ``None`` without a tank.
+        tank_energy: the passivity monitor's energy (J; one tank for the port, repeated per
+            axis); ``None`` without a tank.
         power_force_limit: what power-and-force limiting did (which point's limit bound, by
             how much, the task scale), ``None`` when the option is off.
     """

@@ -243,9 +243,12 @@ class CooperativeConfig(_DictIO):
         stiffness_forgetting: RLS forgetting factor ``λ`` (per tick).
         stiffness_max_rise: largest growth factor of the ``k_h`` estimate per tick (``None``:
             unlimited), so that one force step is not taken for a stiff environment.
-        tank_capacity: energy tank per axis (J), the passivity monitor; ``None`` = no tank
+        tank_capacity: the EE port's energy tank (J; one for all axes), the passivity
+            monitor; ``None`` = no tank
             (nor is there one with ``stability=False``).
         tank_refill: share ``β`` of the admittance's dissipation that refills the tank.
+        tank_stiffness: while the tank is empty every axis gets at least ``C_s`` at this
+            ``k_h`` (N/m, capped at ``human_stiffness_max``; ``None``: that maximum).
         robot_lag: first-order lag ``τ`` of the velocity-controlled robot (s).
         delay_samples: ticks between a command and its application by the robot.
     """
@@ -259,15 +262,16 @@ class CooperativeConfig(_DictIO):
     stability_margin: float = 0.1
     per_axis_switch: bool = False
     human_stiffness_min: float = 100.0
-    human_stiffness_max: float = 20000.0
+    human_stiffness_max: float = 1e6
     human_stiffness_initial: float = 2000.0
     human_damping: float = 0.0
     stiffness_forgetting: float = 0.99
     robot_lag: float = 0.0
     delay_samples: int = 1
-    stiffness_max_rise: float | None = None
+    stiffness_max_rise: float | None = 1.5
     tank_capacity: float | None = 0.01
     tank_refill: float = 0.5
+    tank_stiffness: float | None = None
 
     def __post_init__(self) -> None:
         normalise_fields(self)
@@ -290,6 +294,8 @@ class CooperativeConfig(_DictIO):
             raise ConfigError("human_stiffness_max must be > human_stiffness_min")
         if not self.human_stiffness_min <= self.human_stiffness_initial <= self.human_stiffness_max:
             raise ConfigError("human_stiffness_initial must lie in [human_stiffness_min, max]")
+        if self.tank_stiffness is not None:
+            _positive("tank_stiffness", self.tank_stiffness)
         if not 0.0 < self.stiffness_forgetting <= 1.0:
             raise ConfigError(
                 f"stiffness_forgetting must be in (0, 1], got {self.stiffness_forgetting}"

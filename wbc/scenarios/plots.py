@@ -277,38 +277,48 @@ def resume_figure(
 
 
 def cooperative_figure(
-    results: dict, stiffnesses: Sequence[float], hand_duration: float, path: Path
+    results: dict,
+    stiffnesses: Sequence[float],
+    delays: Sequence[int],
+    matters: Sequence[tuple[float, int]],
+    hand_duration: float,
+    path: Path,
 ) -> Path:
-    """Energy over time at the stiffest human, and the human's work over ``k_h``."""
+    """Energy over time where the switch matters; energy left at the end over ``k_h``, delay.
+
+    ``results[kind][(k_h, delay)]`` holds ``t``, ``energy`` and ``energy_final``.
+    """
     labels = {
         "fixed_low": "fixed low damping",
+        "fixed_nominal": "fixed nominal c_0",
+        "no_switch": "C_vi, no switch",
+        "switch_only": "Eq. 6, no tank",
+        "scheme": "scheme (Eq. 6 + tank)",
         "fixed_high": "fixed high damping",
-        "scheme": "scheme (Eq. 6)",
     }
-    fig, (ax_e, ax_w) = plt.subplots(1, 2, figsize=(12, 4.4))
-    stiff = stiffnesses[-1]
+    fig, (ax_e, ax_f) = plt.subplots(1, 2, figsize=(12, 4.4))
+    shown = matters[0] if matters else (stiffnesses[-1], delays[0])
     for (kind, per), color in zip(results.items(), COLORS, strict=False):
-        r = per[stiff]
-        ax_e.semilogy(r["t"], np.maximum(r["energy"], 1e-6), color=color, label=labels[kind])
-        ax_w.plot(
-            stiffnesses,
-            [per[k]["human_work"] for k in stiffnesses],
-            "o-",
-            color=color,
-            label=labels[kind],
-        )
+        r = per[shown]
+        ax_e.semilogy(r["t"], np.maximum(r["energy"], 1e-9), color=color, label=labels[kind])
+        for d, style in zip(delays, ("o-", "s--", "^:"), strict=False):
+            ax_f.loglog(
+                stiffnesses,
+                [max(per[(k, d)]["energy_final"], 1e-12) for k in stiffnesses],
+                style,
+                color=color,
+                label=f"{labels[kind]}, delay {d}",
+            )
     ax_e.axvline(hand_duration, color="k", ls=":", lw=1, label="hand stops")
     ax_e.set_xlabel("time (s)")
     ax_e.set_ylabel("arm kinetic + hand spring energy (J)")
-    ax_e.set_title(f"energy, stiff human k_h = {stiff:g} N/m")
-    ax_e.legend(fontsize=8)
-    ax_w.set_xscale("log")
-    ax_w.axhline(0.0, color="k", lw=0.8)
-    ax_w.set_xlabel("human stiffness k_h (N/m)")
-    ax_w.set_ylabel("work done by the hand ∫F·ḣ dt (J)")
-    ax_w.set_title("human effort")
-    ax_w.legend(fontsize=8)
-    for ax in (ax_e, ax_w):
+    ax_e.set_title(f"energy, k_h = {shown[0]:g} N/m, delay {shown[1]} tick(s)")
+    ax_e.legend(fontsize=7)
+    ax_f.set_xlabel("human stiffness k_h (N/m)")
+    ax_f.set_ylabel("energy in the last 0.3 s (J)")
+    ax_f.set_title("back to rest? (the switch matters where only the scheme is low)")
+    ax_f.legend(fontsize=6, ncol=2)
+    for ax in (ax_e, ax_f):
         ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     return _save(fig, path)

@@ -15,11 +15,18 @@ from wbc._optional import require
 
 @dataclass(frozen=True)
 class TableRow:
-    """One line of the printed comparison: a quantity, the paper's value, ours."""
+    """One line of the printed comparison: a quantity, the paper's value, ours.
+
+    ``paper`` holds only the paper's own words or numbers ("—" where it states none);
+    ``target`` what this project requires of itself (a test's bound), ``setup`` the plant and
+    set-up that produced ``ours``. Tables whose rows leave both empty print three columns.
+    """
 
     quantity: str
     paper: str
     ours: str
+    target: str = ""
+    setup: str = ""
 
 
 @dataclass(frozen=True)

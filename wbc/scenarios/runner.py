@@ -59,6 +59,11 @@ def ee_force_on_axes(robot: Robot, force3: np.ndarray) -> np.ndarray:
     return np.concatenate((force3, np.zeros(robot.m - 3)))
 
 
+def _per_axis(command: Any, name: str, m: int) -> np.ndarray:
+    value = getattr(command, name, None)
+    return np.zeros(m) if value is None else np.asarray(value, dtype=float)
+
+
 def run_loop(
     robot: Robot,
     controller: Any,
@@ -141,6 +146,10 @@ def run_loop(
             delta=float(np.min(delta)),
             stiffness=np.asarray(getattr(cmd, "stiffness", np.zeros(robot.m)), dtype=float),
             damping=np.asarray(getattr(cmd, "damping", np.zeros(robot.m)), dtype=float),
+            # The cooperative frontier per axis (C_c at the k_h estimate), for the tests that
+            # damping never drops below it; zero for a policy that has none.
+            critical_damping=_per_axis(cmd, "critical_damping", robot.m),
+            human_stiffness=_per_axis(cmd, "human_stiffness", robot.m),
             **extra,
         )
         if progress is not None:

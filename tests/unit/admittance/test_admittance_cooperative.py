@@ -210,7 +210,11 @@ def test_stiff_hand_low_damping_grows_the_switch_keeps_it_bounded():
     grows, _ = guide(CooperativeConfig(**{**low.__dict__, "stability": False}))
     switched, _ = guide(low)
     assert grows[-1] > 1e3 * grows[0]  # C = 2 < C_c = k_h T_s = 10: energy builds up
-    assert switched.max() < 0.05 and switched[-1] < 0.05 * switched.max()
+    # Switched: bounded, and decaying in every window once the hand has stopped (t ≥ 2 s).
+    # Slowly: with the k_h estimate right, C_s = 1.1 C_c leaves the loop just inside the
+    # frontier (an estimate 10× too soft, fed displacements, once made this look faster).
+    assert switched.max() < 0.05
+    assert np.all(np.diff(switched[4:]) < 0.0) and switched[-1] < 0.5 * switched.max()
 
 
 def test_scheme_is_stable_with_less_human_work_than_high_damping():

@@ -62,7 +62,7 @@ def test_controller_config_rejects_bad_values_naming_the_field(kwargs, field):
         (dict(min_damping=50.0, max_damping=10.0), "min_damping"),
         (dict(human_stiffness_min=0.0), "human_stiffness_min"),
         (dict(human_stiffness_max=50.0), "human_stiffness_max"),
-        (dict(human_stiffness_initial=1e6), "human_stiffness_initial"),
+        (dict(human_stiffness_initial=2e6), "human_stiffness_initial"),
         (dict(stiffness_forgetting=0.0), "stiffness_forgetting"),
         (dict(robot_lag=-0.01), "robot_lag"),
         (dict(delay_samples=-1), "delay_samples"),
