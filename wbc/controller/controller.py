@@ -30,42 +30,33 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
-from wbc.admittance.ee_admittance import EEAdmittance, NonFiniteStateError
+from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFiniteStateError
 from wbc.controller.command import Command
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
-from wbc.controller.contact_set import ContactSet
+from wbc.controller.contact_set import ContactSet, ContactTick
 from wbc.controller.goal import Goal, goal_error, parse_target
+from wbc.controller.inputs import (
+    TickInputs,
+    checked_vector,
+    contact_sequence,
+    resolve_contacts,
+    target_snapshot,
+)
+from wbc.controller.live_update import live_config
 from wbc.controller.parameters import AxisParameters, ee_parameters, joint_bounds
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
-from wbc.safety.limiter import PowerForceLimiter
-from wbc.solvers import SafetyProblem, SafetySolver, make_solver
+from wbc.safety.limiter import PowerForceLimiter, PowerForceLimitReport
+from wbc.solvers import SafetyProblem, SafetyResult, SafetySolver, make_solver
 from wbc.solvers.problem import DEFAULT_REGULARIZATION
 
 MODES = ("cooperative", "autonomous")
 
-#: Fields :meth:`UnifiedController.update_config` changes live (the state is kept). The others
-#: define the solver, the discretisation, the filters, the ``k_h`` estimator or the stability
-#: tables, whose state would not mean the same under new values: they need a new controller.
-LIVE_FIELDS = (
-    "v_max",
-    "omega_max",
-    "zeta",
-    "cap_distance",
-    "angular_cap_distance",
-    "contact_mass",
-    "contact_damping",
-    "react_to_contacts",
-    "joint_limits",
-    "contact_release",
-)
 #: State (besides the EE admittance's) that update_config carries over to the new parameters.
 _KEPT_STATE = (
     "_goal",
@@ -77,20 +68,6 @@ _KEPT_STATE = (
     "_last_command",
     "_windup",
 )
-LIVE_COOPERATIVE_FIELDS = (
-    "nominal_damping",
-    "min_damping",
-    "max_damping",
-    "intention_gain",
-    "stability",
-    "stability_margin",
-    "per_axis_switch",
-)
-
-#: Inputs beyond this magnitude (rad, m, m/s, N) are rejected: no arm has them, and squares of
-#: them (RLS, norms) would overflow into a non-finite state.
-MAGNITUDE_LIMIT = 1e15
-
 #: The EE admittance state is held back (anti-windup) after a tick whose solve left the task
 #: this far from its velocity (m/s, rad/s): far above solver round-off.
 WINDUP_TOLERANCE = 1e-6
@@ -149,7 +126,8 @@ class UnifiedController:
         self._contact_index = (
             slice(0, k) if params.contact_axes == tuple(range(k)) else list(params.contact_axes)
         )
-        self._no_rows, self._no_rhs = np.zeros((0, robot.nv)), np.zeros(0)
+        none = np.zeros((0, robot.nv))
+        self._no_contacts = ContactTick((), (), none, np.zeros(0), none, np.zeros(0), (), 0)
         self._link_index: dict[int | str, int] = {}
         self._contact_set = ContactSet(
             self.robot,
@@ -175,7 +153,8 @@ class UnifiedController:
         the new ``M_c``/``C_c`` (no jump in the command), and the new release rule applies
         from the next tick.
 
-        Only :data:`LIVE_FIELDS` and, of ``cooperative``, :data:`LIVE_COOPERATIVE_FIELDS` may
+        Only :data:`~wbc.controller.live_update.LIVE_FIELDS` and, of ``cooperative``,
+        :data:`~wbc.controller.live_update.LIVE_COOPERATIVE_FIELDS` may
         change; the rest (period, method, priority, solver options, regularisation, masses,
         discretisation, the ``k_h`` estimator and stability-table parameters) need a new
         controller. Not thread-safe: call it from the thread that calls :meth:`step`.
@@ -184,42 +163,7 @@ class UnifiedController:
             ValueError: an invalid value (naming the field) or a field that cannot change
                 live; the controller is then unchanged.
         """
-        current = self.config
-        if config is None:
-            coop = changes.get("cooperative")
-            if isinstance(coop, dict):
-                changes["cooperative"] = replace(current.cooperative, **coop)
-            release = changes.get("contact_release")
-            if isinstance(release, dict):
-                changes["contact_release"] = replace(current.contact_release, **release)
-            unknown = sorted(set(changes) - {f.name for f in fields(ControllerConfig)})
-            if unknown:
-                raise ValueError(f"unknown field {unknown[0]} in ControllerConfig")
-            new = replace(current, **changes)  # validates every field
-        elif isinstance(config, ControllerConfig):
-            if changes:
-                raise ValueError("give either a config or the fields to change, not both")
-            new = config
-        else:
-            raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
-        fixed = [
-            f.name
-            for f in fields(ControllerConfig)
-            if f.name not in LIVE_FIELDS
-            and f.name != "cooperative"
-            and getattr(new, f.name) != getattr(current, f.name)
-        ]
-        fixed += [
-            f"cooperative.{f.name}"
-            for f in fields(type(new.cooperative))
-            if f.name not in LIVE_COOPERATIVE_FIELDS
-            and getattr(new.cooperative, f.name) != getattr(current.cooperative, f.name)
-        ]
-        if fixed:
-            raise ValueError(
-                f"{', '.join(fixed)} cannot change live (the controller's state "
-                "depends on it): build a new UnifiedController"
-            )
+        new = live_config(self.config, config, changes)
         # A controller for the new config, built aside: any error leaves this one untouched.
         fresh = UnifiedController(self.robot, new)
         # Everything must keep reading this controller's robot view (its Data is what step
@@ -301,11 +245,35 @@ class UnifiedController:
                 (which then takes it as its state); the contact reaction still applies.
 
         Raises:
-            ValueError: unknown mode, NaN/inf, magnitudes beyond :data:`MAGNITUDE_LIMIT` or
+            ValueError: unknown mode, NaN/inf, magnitudes beyond
+                :data:`~wbc.controller.inputs.MAGNITUDE_LIMIT` or
                 wrong shapes, unknown link, a link reported twice, or a missing target in
                 autonomous mode. The state is then unchanged.
         """
-        robot, cfg, m = self.robot, self.config, self._m
+        # The stages of the module docstring, in order.
+        tick = self._validated(q, qdot, ee_force, contacts, mode, target, task_velocity)  # 1
+        J, error, latched = self._kinematics(tick)  # 2
+        # ---- from here on the state changes (a non-finite state is rolled back).
+        previous_goal = (self._goal, self._latched)
+        ee, velocity = self._ee_admittance(tick, J, error, latched)  # 3 (and 6's hold-back)
+        reaction = self._contact_reaction(tick, previous_goal)  # 4
+        bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
+        result, velocity, pfl = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
+        limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
+        return self._command(tick, ee, velocity, error, reaction, result, limited, pfl)
+
+    # ------------------------------------------------------------------ stages
+    def _validated(
+        self,
+        q: object,
+        qdot: object,
+        ee_force: object,
+        contacts: object,
+        mode: str,
+        target: object,
+        task_velocity: object,
+    ) -> TickInputs:
+        """Stage 1: every input checked; only then may the memos learn from them."""
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         q = self._vector(q, "q", self._n)
@@ -320,113 +288,161 @@ class UnifiedController:
         autonomous = mode == "autonomous"
         goal, memo = self._parse_goal(target) if autonomous or target is not None else (None, None)
         if not isinstance(contacts, (tuple, list)):
-            contacts = _contact_sequence(contacts)
-        reports, new_links = self._resolve(contacts) if contacts else ({}, None)
+            contacts = contact_sequence(contacts)
+        reports, new_links = (
+            resolve_contacts(self.robot, self._link_index, contacts) if contacts else ({}, None)
+        )
         # Every input is valid: only now may the memos learn from it.
         if memo is not None:
             self._target_memo = memo
         if new_links:
             self._link_index.update(new_links)
+        return TickInputs(q, qdot, force, faults, mode, autonomous, goal, task, reports)
 
-        # Kinematics: touches the robot's data only.
-        robot.update(q)
+    def _kinematics(self, tick: TickInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Stage 2: ``J`` (held joints zeroed), the goal error and the latched EE rotation.
+
+        Touches the robot's data only. A 6-D goal without a rotation holds the EE rotation
+        latched when the goal was first given (docs/conventions.md).
+        """
+        robot = self.robot
+        robot.update(tick.q)
         J = robot.ee_jacobian()
         if self._held_list:
             J[:, self._held_list] = 0.0
         latched = self._latched
-        if autonomous:
-            assert goal is not None  # parsed above: autonomous mode requires a target
-            placement = robot.ee_placement()
-            same_goal = goal is self._goal or goal.same_as(self._goal)
-            if m == 6 and goal.rotation is None and not (same_goal and latched is not None):
-                latched = placement.rotation.copy()
-            error = goal_error(robot, placement, goal, latched)
-        else:
-            error = self._zeros
+        if not tick.autonomous:
+            return J, self._zeros, latched
+        goal = tick.goal
+        assert goal is not None  # parsed in stage 1: autonomous mode requires a target
+        placement = robot.ee_placement()
+        same_goal = goal is self._goal or goal.same_as(self._goal)
+        if self._m == 6 and goal.rotation is None and not (same_goal and latched is not None):
+            latched = placement.rotation.copy()
+        return J, goal_error(robot, placement, goal, latched), latched
 
-        # ---- from here on the state changes (a non-finite state is rolled back).
-        ee = self._ee.step(force, self._period * (J @ qdot), error if autonomous else None, task)
-        previous_goal = (self._goal, self._latched)
-        if autonomous:
-            self._goal, self._latched = goal, latched
-        velocity = ee.velocity
-        if self._windup is not None and task is None:
-            velocity = self._ee.hold_back(*self._windup)
+    def _ee_admittance(
+        self, tick: TickInputs, J: np.ndarray, error: np.ndarray, latched: np.ndarray | None
+    ) -> tuple[EEAdmittanceOutput, np.ndarray]:
+        """Stage 3: the EE admittance (Eqs. 44–46) gives ``ṗ_o``; the goal is latched.
 
+        After a tick whose solve held the task back, the anti-windup (stage 6) keeps only the
+        part of the new velocity that does not widen the gap to what was executed.
+        """
+        ee = self._ee.step(
+            force=tick.force,
+            displacement=self._period * (J @ tick.qdot),
+            error=error if tick.autonomous else None,
+            task=tick.task,
+        )
+        if tick.autonomous:
+            self._goal, self._latched = tick.goal, latched
+        if self._windup is not None and tick.task is None:
+            return ee, self._ee.hold_back(*self._windup)
+        return ee, ee.velocity
+
+    def _contact_reaction(
+        self, tick: TickInputs, previous_goal: tuple[Goal | None, np.ndarray | None]
+    ) -> ContactTick:
+        """Stage 4: the contact set's rows, or none (it is idle, or contacts are ignored).
+
+        A contact admittance state that would become non-finite rolls the whole tick back
+        (contact set, EE admittance, goal) and raises :class:`NonFiniteStateError`.
+        """
         contact_set = self._contact_set
-        if cfg.react_to_contacts and (reports or not contact_set.idle):
-            saved = contact_set.snapshot()
-            tick = contact_set.update(reports, qdot, self._last_command)
-            if not all(math.isfinite(float(c.v_contact @ c.v_contact)) for c in tick.contacts):
-                contact_set.restore(saved)
-                self._ee.undo()
-                if autonomous:
-                    self._goal, self._latched = previous_goal
-                raise NonFiniteStateError(
-                    "tick rejected and rolled back: a contact admittance state would become "
-                    "non-finite"
-                )
-            states, problem_contacts = tick.states, tick.contacts
-            rows, rhs = tick.rows, tick.rhs
-            normal_rows, normal_lower = tick.normal_rows, tick.normal_lower
-            faults += tick.faults
-            remembered = tick.remembered
-        else:
-            states, problem_contacts, remembered = (), (), 0
-            rows, rhs, normal_rows, normal_lower = self._no_rows, self._no_rhs, None, None
-        lower, upper = self._bounds(q) if cfg.joint_limits else (None, None)
-        if not cfg.contact_safety.enforce_rows or (
-            normal_rows is not None and not normal_rows.shape[0]
-        ):
+        if not (self.config.react_to_contacts and (tick.reports or not contact_set.idle)):
+            return self._no_contacts
+        saved = contact_set.snapshot()
+        reaction = contact_set.update(tick.reports, tick.qdot, self._last_command)
+        if not all(math.isfinite(float(c.v_contact @ c.v_contact)) for c in reaction.contacts):
+            contact_set.restore(saved)
+            self._ee.undo()
+            if tick.autonomous:
+                self._goal, self._latched = previous_goal
+            raise NonFiniteStateError(
+                "tick rejected and rolled back: a contact admittance state would become non-finite"
+            )
+        return reaction
+
+    def _problem(
+        self,
+        J: np.ndarray,
+        velocity: np.ndarray,
+        reaction: ContactTick,
+        bounds: tuple[np.ndarray | None, np.ndarray | None],
+    ) -> SafetyProblem:
+        """Stage 5's problem: the EE task, the contact rows, the bounds, non-penetration."""
+        normal_rows: np.ndarray | None = reaction.normal_rows
+        normal_lower: np.ndarray | None = reaction.normal_lower
+        if not self.config.contact_safety.enforce_rows or not reaction.normal_rows.shape[0]:
             normal_rows = normal_lower = None
-        problem = SafetyProblem.trusted(
+        return SafetyProblem.trusted(
             J,
             velocity,
-            problem_contacts,
-            rows,
-            rhs,
+            reaction.contacts,
+            reaction.rows,
+            reaction.rhs,
             self._eps,
-            lower,
-            upper,
+            bounds[0],
+            bounds[1],
             normal_rows,
             normal_lower,
         )
-        limiter, pfl = self.power_force_limiter, None
-        if limiter is None:
-            result = self._solver.solve(problem)
-        else:
-            # Power-and-force limiting scales the task only (never the reaction); the EE
-            # state keeps the scaled velocity, so that it does not wind up while held.
-            def solve_scaled(scale: float):
-                if scale == 1.0:
-                    return self._solver.solve(problem)
-                return self._solver.solve(
-                    SafetyProblem.trusted(
-                        J,
-                        scale * velocity,
-                        problem_contacts,
-                        rows,
-                        rhs,
-                        self._eps,
-                        lower,
-                        upper,
-                        normal_rows,
-                        normal_lower,
-                    )
-                )
 
-            result, pfl, scale = limiter.limit(q, solve_scaled)
-            if scale < 1.0:
-                velocity = scale * velocity
-                self._ee.hold_velocity(velocity)
+    def _solve(
+        self,
+        J: np.ndarray,
+        velocity: np.ndarray,
+        reaction: ContactTick,
+        bounds: tuple[np.ndarray | None, np.ndarray | None],
+        q: np.ndarray,
+    ) -> tuple[SafetyResult, np.ndarray, PowerForceLimitReport | None]:
+        """Stage 5: the safety-priority solve, under power-and-force limiting if configured.
+
+        The limiter scales the task only (never the reaction); the EE state keeps the scaled
+        velocity, so that it does not wind up while held. Returns the result, the EE velocity
+        actually asked for and the limiter's report.
+        """
+        problem = self._problem(J, velocity, reaction, bounds)
+        limiter = self.power_force_limiter
+        if limiter is None:
+            return self._solver.solve(problem), velocity, None
+
+        def solve_scaled(scale: float) -> SafetyResult:
+            if scale == 1.0:
+                return self._solver.solve(problem)
+            return self._solver.solve(self._problem(J, scale * velocity, reaction, bounds))
+
+        result, pfl, scale = limiter.limit(q, solve_scaled)
+        if scale < 1.0:
+            velocity = scale * velocity
+            self._ee.hold_velocity(velocity)
+        return result, velocity, pfl
+
+    def _anti_windup(self, J: np.ndarray, velocity: np.ndarray, result: SafetyResult) -> bool:
+        """Stage 6: remember the command, and whether the solve held the EE task back."""
         self._last_command = result.qdot
         limited = result.task_residual > WINDUP_TOLERANCE
         self._windup = (velocity.copy(), J @ result.qdot) if limited else None
+        return limited
+
+    def _command(
+        self,
+        tick: TickInputs,
+        ee: EEAdmittanceOutput,
+        velocity: np.ndarray,
+        error: np.ndarray,
+        reaction: ContactTick,
+        result: SafetyResult,
+        limited: bool,
+        pfl: PowerForceLimitReport | None,
+    ) -> Command:
+        """The :class:`Command` of the tick: the solve and every stage's diagnostics."""
         return Command(
             qdot=result.qdot,
-            mode=mode,
+            mode=tick.mode,
             ee_velocity=velocity.copy(),
-            heaviside=int(autonomous),
+            heaviside=int(tick.autonomous),
             delta=ee.delta,
             damping=ee.damping,
             intention_damping=ee.intention_damping,
@@ -436,10 +452,10 @@ class UnifiedController:
             stiffness=ee.stiffness,
             human_stiffness=ee.human_stiffness,
             goal_error=np.array(error),
-            contacts=states,
+            contacts=reaction.states,
             solve=result,
-            sensor_faults=faults,
-            remembered_points=remembered,
+            sensor_faults=tick.faults + reaction.faults,
+            remembered_points=reaction.remembered,
             ee_state_limited=limited,
             tank_energy=ee.tank_energy,
             power_force_limit=pfl,
@@ -447,20 +463,7 @@ class UnifiedController:
 
     # ------------------------------------------------------------------ helpers
     def _vector(self, value: object, name: str, size: int | None = None) -> np.ndarray:
-        size = self._m if size is None else size
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be a {size}-vector, got {value!r}") from exc
-        if arr.shape != (size,):
-            raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
-        # One reduction accepts the usual input (NaN compares False); the errors are told apart
-        # only on the way out.
-        if np.abs(arr).max() <= MAGNITUDE_LIMIT:
-            return arr
-        if not np.isfinite(arr).all():
-            raise ValueError(f"{name} contains NaN or inf: {arr}")
-        raise ValueError(f"{name} has entries beyond ±{MAGNITUDE_LIMIT:g}: {arr}")
+        return checked_vector(value, name, self._m if size is None else size)
 
     def _parse_goal(self, target: object) -> tuple[Goal, tuple[object, object, Goal] | None]:
         """:func:`parse_target`, memoised while the same array or SE3 keeps its values.
@@ -468,69 +471,31 @@ class UnifiedController:
         Returns the goal and the memo entry to store once the whole tick is known valid.
         """
         memo = self._target_memo
-        if memo is not None and target is memo[0] and _snapshot(target) == memo[1]:
+        if memo is not None and target is memo[0] and target_snapshot(target) == memo[1]:
             return memo[2], None
         goal = parse_target(self.robot, target)
         self._vector(goal.position, "target", goal.position.size)
-        snapshot = _snapshot(target)
+        snapshot = target_snapshot(target)
         return goal, None if snapshot is None else (target, snapshot, goal)
 
-    def _resolve(
-        self, contacts: Sequence[Contact]
-    ) -> tuple[dict[int, Contact], dict[int | str, int]]:
-        """Contacts by link index, and the link names/indices not yet in the memo."""
-        if isinstance(contacts, Contact):
-            contacts = (contacts,)
-        reports: dict[int, Contact] = {}
-        new_links: dict[int | str, int] = {}
-        for c in contacts:
-            if not isinstance(c, Contact):
-                raise ValueError(f"contacts must be wbc.Contact objects, got {type(c).__name__}")
-            link = self._link_index.get(c.link)
-            if link is None:
-                link = new_links[c.link] = self.robot.link_index(c.link)
-            # Contact already checked shape and finiteness; the magnitude check is inlined so
-            # that the error's name is formatted only on the way out.
-            if not np.abs(c.force).max() <= MAGNITUDE_LIMIT:
-                self._vector(c.force, f"contact force on link {c.link!r}", 3)
-            if c.point is not None and not np.abs(c.point).max() <= MAGNITUDE_LIMIT:
-                self._vector(c.point, f"contact point on link {c.link!r}", 3)
-            if link in reports:
-                raise ValueError(f"link {c.link!r} reported twice: give one resultant per link")
-            reports[link] = c
-        return reports, new_links
-
     def _bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Velocity bounds: URDF speed limits and the position limits over one period."""
+        """Velocity bounds: URDF speed limits and the position limits over one period.
+
+        Inside the position limits the bound is ``(limit − q)/T`` (one period at the command
+        stays inside). Beyond a limit it pulls back at most at ``limit_recovery_speed``, not
+        at ``(limit − q)/T`` (which was 5 rad/s 5 mm past the limit): a bound that excludes
+        zero, which every solver holds below the non-penetration rows
+        (``docs/safety_model.md``), so the recovery never drives a contact point inward.
+        """
+        recovery = self.config.limit_recovery_speed
         lower = np.subtract(self._pos_lo, q)
         lower /= self._period
+        np.minimum(lower, recovery, out=lower)  # beyond the lower limit: gentle pull back
         np.maximum(lower, self._vel_lo, out=lower)
         np.minimum(lower, self._vel_hi, out=lower)
         upper = np.subtract(self._pos_hi, q)
         upper /= self._period
+        np.maximum(upper, -recovery, out=upper)  # beyond the upper limit: gentle pull back
         np.minimum(upper, self._vel_hi, out=upper)
         np.maximum(upper, lower, out=upper)
         return lower, upper
-
-
-def _contact_sequence(contacts: object) -> Sequence[Contact]:
-    """A lone :class:`Contact` or any iterable of them as a tuple; ``ValueError`` otherwise."""
-    if isinstance(contacts, Contact):
-        return (contacts,)
-    if isinstance(contacts, (str, bytes)) or not hasattr(contacts, "__iter__"):
-        raise ValueError(
-            f"contacts must be a sequence of wbc.Contact, got {type(contacts).__name__}"
-        )
-    return tuple(contacts)
-
-
-def _snapshot(target: object) -> object:
-    """The values of an array or SE3 target (to tell an unchanged goal cheaply), else None.
-
-    An SE3 snapshot is a copy, compared with Pinocchio's exact ``==`` (cheap: benchmarks/README.md).
-    """
-    if isinstance(target, np.ndarray):
-        return target.tolist()
-    if isinstance(target, pin.SE3):
-        return target.copy()
-    return None
