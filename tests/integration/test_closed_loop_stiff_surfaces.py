@@ -38,8 +38,11 @@ TICKS = 3000
 SETTLED = 1500  # the last 1.5 s
 
 
-#: The defaults: the k_h estimate reaches 1e6 N/m, and so does the damping of an empty tank.
-STIFF: dict = {}
+#: The stiff-surface setting: the k_h estimate reaches 1e6 N/m by default; an empty energy
+#: tank must assume that stiffness too (tank_stiffness=None: the clamp top; its default, 2e4
+#: N/m, is a stiff human arm, with which the 1e5 N/m wall with one tick of delay keeps
+#: bouncing: Eq. 6 on the estimate, C_s = 1.1 C_c, is too little against a unilateral wall).
+STIFF = {"tank_stiffness": None}
 
 
 def push_into_wall(stiffness: float, delay: int) -> dict[str, np.ndarray]:

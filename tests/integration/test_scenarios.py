@@ -147,17 +147,42 @@ def resume_runs(planar4):
 
     return {
         which: resume.resume_metrics(resume.simulate(planar4, which, 2.4)[0].arrays(), 2)
-        for which in ("variable_stiffness", "tracker")
+        for which in resume.RUNS
     }
 
 
-def test_variable_stiffness_resumes_at_v_max_without_force_build_up(resume_runs):
-    from wbc.scenarios import autonomous
+def test_variable_stiffness_resumes_from_the_measured_state_without_force_build_up(resume_runs):
+    from wbc.controller.config import ControllerConfig
+    from wbc.scenarios import resume
 
-    vs = resume_runs["variable_stiffness"]
-    assert vs["peak_speed_after_release"] <= 1.03 * autonomous.V_MAX
-    assert vs["hold_force_late"] < 1.3 * vs["hold_force_early"]
-    assert vs["hold_force_max"] < 1.3 * vs["hold_force_late"]  # no spike while held
+    vs, kept, free = (resume_runs[k] for k in ("variable_stiffness", "kept_state", "free"))
+    # No build-up while held: a small push that grows by a fraction of the kept state's growth.
+    assert vs["hold_force_late"] < 0.2 * kept["hold_force_late"]
+    growth, kept_growth = (r["hold_force_late"] - r["hold_force_early"] for r in (vs, kept))
+    assert growth < 0.25 * kept_growth
+    # While held the command follows the measured (zero) speed: resume_gap plus what the law
+    # adds in the 20 ms pull-back time, a tenth of the kept state's command at most ...
+    assert ControllerConfig().resume_gap < vs["command_speed_late_in_hold"]
+    assert vs["command_speed_late_in_hold"] < 0.1 * kept["command_speed_late_in_hold"]
+    # ... so the release is no jump: the peak acceleration after it is no larger than the
+    # same motion's own without a hold (times the factor), its jerk (the grip letting go is
+    # a force step on the arm) a tenth of the kept state's at most.
+    assert vs["peak_acceleration_after_release"] <= (
+        resume.SMOOTH_FACTOR * free["peak_acceleration"]
+    )
+    assert vs["peak_jerk_after_release"] < 0.1 * kept["peak_jerk_after_release"]
+
+
+def test_a_kept_velocity_state_breaks_the_resume_bound(resume_runs):
+    # The same controller keeping its state while held (resume_gap=None, as before): the
+    # command stays near v_max and the release is a jump the bound above rejects.
+    from wbc.scenarios import autonomous, resume
+
+    kept, free = resume_runs["kept_state"], resume_runs["free"]
+    assert kept["command_speed_late_in_hold"] > 0.5 * autonomous.V_MAX
+    assert kept["peak_acceleration_after_release"] > (
+        resume.SMOOTH_FACTOR * free["peak_acceleration"]
+    )
 
 
 def test_time_indexed_tracker_builds_force_and_lurches(resume_runs):
@@ -200,9 +225,12 @@ def test_energy_is_bounded_by_the_switch_only_where_the_baselines_are_not(cooper
     # stopped (joules, against the ~0.2 J the guided motion stores) ...
     for kind in ("fixed_low", "fixed_nominal", "no_switch"):
         assert runs[kind, 50000.0]["energy_final"] > 1.0, kind
-    # ... the scheme comes back to rest, and it is the switch that did it.
-    assert runs["scheme", 50000.0]["energy_final"] < 1e-3
-    assert runs["scheme", 50000.0]["stability_switch_ticks"] > 0
+    # ... the scheme comes back to rest, and it is the switch that did it (with the default
+    # tank after a violent transient, tens of J; with a stiff tank's damping without one).
+    for kind in ("scheme", "stiff_tank"):
+        assert runs[kind, 50000.0]["energy_final"] < 1e-3, kind
+        assert runs[kind, 50000.0]["stability_switch_ticks"] > 0, kind
+    assert runs["stiff_tank", 50000.0]["energy_peak"] < 2.0
     assert runs["fixed_high", 50000.0]["energy_final"] < 1e-3
 
 
@@ -210,9 +238,10 @@ def test_the_scheme_never_damps_an_axis_below_its_own_frontier(cooperative_runs)
     from wbc.controller.config import CooperativeConfig
 
     for k_h in (5000.0, 50000.0):
-        run = cooperative_runs["scheme", k_h]
-        assert run["min_margin_to_own_frontier"] >= 0.0  # damping ≥ C_c(k̂_h), every axis
-        assert run["min_damping"] >= CooperativeConfig().min_damping
+        for kind in ("switch_only", "scheme", "stiff_tank"):
+            run = cooperative_runs[kind, k_h]
+            assert run["min_margin_to_own_frontier"] >= 0.0  # damping ≥ C_c(k̂_h), every axis
+            assert run["min_damping"] >= CooperativeConfig().min_damping
 
 
 def test_scheme_needs_much_less_human_effort_than_high_damping(cooperative_runs):
@@ -235,8 +264,16 @@ def test_unified_run_goes_through_every_mode(planar4):
     t = a["t"]
     assert np.all(a["mode"][t < unified.HAND_RELEASE - 1e-9] == 0)
     assert np.all(a["mode"][t > unified.HAND_RELEASE + 2e-3] == 1)
-    # Bumpless: the command does not jump when the mode changes.
-    assert m["command_jump_at_switch"] < m["command_jump_typical"]
+    # The switch happens with the EE moving at speed, and it is bumpless: the joint command
+    # does not jump, the commanded EE acceleration is ordinary, and its jerk is no more than
+    # the released hand's force step itself causes (Δf/(M T); a state reseeded at the switch,
+    # or a kept state 0.05 m/s off, would add ~5e4 m/s³).
+    assert m["speed_at_switch"] > 0.5 * unified.V_MAX
+    # (The joint command may jump up to twice its 99th-percentile tick: the autonomous law
+    # starts pulling back the cooperative state's lead over the measured motion, 20 ms.)
+    assert m["command_jump_at_switch"] < 2.0 * m["command_jump_typical"]
+    assert m["command_acceleration_at_switch"] < m["command_acceleration_p99"]
+    assert m["command_jerk_at_switch"] <= 1.2 * m["force_step_jerk"]
     # The collision happens while the forearm is there, is reacted to, stays harmless.
     assert unified.FOREARM_ON <= m["impact_time"] < unified.FOREARM_OFF
     assert 0.5 < m["peak_force"] < 0.5 * collision.PAIN_THRESHOLD

@@ -19,8 +19,14 @@ Per axis, with ``H`` the Heaviside of Eq. 44 (1 autonomous, 0 cooperative)::
 * the **energy tank** (:class:`EnergyTank`), the last line of defence: one for the port, it
   is filled by a share of the admittance's own dissipation and drained by the energy the
   imperfect velocity tracking creates at the port; while it is empty, every axis gets at
-  least the stability damping ``C_s`` at ``tank_stiffness`` (the top of the ``k_h`` clamp by
-  default: a stiff surface), until the tank has refilled to half its capacity.
+  least the stability damping ``C_s`` at ``tank_stiffness`` (a stiff human arm by default; the
+  top of the ``k_h`` clamp for stiff surfaces), until the tank has refilled to half its
+  capacity.
+
+In autonomous mode a velocity state that leads the measured EE velocity (in its own direction)
+by more than ``resume_gap`` is first pulled back toward that gap (time constant
+:data:`RESUME_TIME_CONSTANT`): the arm resumes from its measured state after being held or
+blocked.
 
 The step is the exact ZOH of the mass–spring–damper (or forward Euler, Eq. 22 extended by
 the spring). A tick whose state would become non-finite is rolled back and rejected with a
@@ -39,6 +45,10 @@ from wbc.admittance.autonomous import AxisGroup, VariableStiffness
 from wbc.admittance.cooperative import ForceRateFilter, HumanStiffnessEstimator, intention_damping
 from wbc.admittance.discrete import spring_step
 from wbc.admittance.stability import StabilityDampingTable
+
+#: Time constant (s) with which a velocity state leading the measured motion by more than
+#: ``resume_gap`` is pulled back to it (autonomous mode).
+RESUME_TIME_CONSTANT = 0.02
 
 
 class NonFiniteStateError(ValueError):
@@ -78,6 +88,7 @@ class EEAdmittanceParameters:
     tank_capacity: float | None  # J, the port's tank; None switches the tank off
     tank_refill: float
     tank_stiffness: np.ndarray | None  # k_h behind the empty tank's damping (None: the clamp top)
+    resume_gap: float | None  # autonomous: ṗ may lead J q̇ by this much at most (None: off)
 
 
 class EnergyTank:
@@ -186,8 +197,8 @@ class EEAdmittance:
             else EnergyTank(m, p.tank_capacity, p.tank_refill, p.period)
         )
         # The tank's last resort: the stability damping of the stiffest environment assumed
-        # (tank_stiffness; the top of the k_h clamp by default). Eq. 6 on the estimate alone
-        # is too little once a limit cycle has grown (C_s = 1.1 C_c, in saturation).
+        # (tank_stiffness, or the top of the k_h clamp). Eq. 6 on the estimate alone is too
+        # little once a limit cycle has grown (C_s = 1.1 C_c, in saturation).
         tank_stiffness = p.stiffness_max if p.tank_stiffness is None else p.tank_stiffness
         self._safe_damping = (1.0 + p.stability_margin) * self._frontier(tank_stiffness)
         self._previous_damping = np.zeros(m)
@@ -397,6 +408,22 @@ class EEAdmittance:
                 damping = np.maximum(damping, self._safe_damping).tolist()
             tank_energy = self._tank.per_axis()
         self._previous_damping = np.array(damping)
+        if error is not None and p.resume_gap is not None:
+            # Autonomous motion starts from the measured state (Section 3: "using its actual
+            # position and velocity as initial condition"): a held or blocked arm does not
+            # keep a velocity it is not executing, so on release it accelerates from where it
+            # is, by the law's own dynamics, instead of jumping to the kept command.
+            # One-sided: only a state that leads the measured velocity, in its own direction,
+            # by more than the gap is brought back (an arm pushed faster than commanded is not
+            # sped up: that would let an unsensed push drive the autonomous motion).
+            # Pulled back with the time constant RESUME_TIME_CONSTANT, not at once: the command
+            # stays continuous (bumpless also when a mode switch finds such a lead).
+            measured = displacement / p.period
+            ahead = np.sign(self._velocity)
+            excess = ahead * (self._velocity - measured) - p.resume_gap
+            if (excess > 0.0).any():
+                pull = -math.expm1(-p.period / RESUME_TIME_CONSTANT)
+                self._velocity = self._velocity - ahead * pull * np.maximum(excess, 0.0)
         if task is not None:
             velocity = task.copy()
         else:

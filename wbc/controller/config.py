@@ -248,7 +248,11 @@ class CooperativeConfig(_DictIO):
             (nor is there one with ``stability=False``).
         tank_refill: share ``β`` of the admittance's dissipation that refills the tank.
         tank_stiffness: while the tank is empty every axis gets at least ``C_s`` at this
-            ``k_h`` (N/m, capped at ``human_stiffness_max``; ``None``: that maximum).
+            ``k_h`` (N/m, capped at ``human_stiffness_max``; ``None``: that maximum). The
+            default is a stiff human arm: the tank also empties on false alarms (a one-tick
+            delay under a varying guiding force creates ~``T² M p̈²`` per tick), and ``C_s`` at
+            1e6 N/m would then lock the arm (1100 N·s/m at ``M`` = 5 kg) for about a second.
+            Raise it (to ``None``) for stiff surfaces or hands stiffer than ~3e4 N/m.
         robot_lag: first-order lag ``τ`` of the velocity-controlled robot (s).
         delay_samples: ticks between a command and its application by the robot.
     """
@@ -271,7 +275,7 @@ class CooperativeConfig(_DictIO):
     stiffness_max_rise: float | None = 1.5
     tank_capacity: float | None = 0.01
     tank_refill: float = 0.5
-    tank_stiffness: float | None = None
+    tank_stiffness: float | None = 20000.0
 
     def __post_init__(self) -> None:
         normalise_fields(self)
@@ -386,6 +390,11 @@ class ControllerConfig(_DictIO):
         zeta: damping ratio ``ζ`` (Eqs. 7–8).
         cap_distance: distance to the goal at which the stiffness reaches its cap (m).
         angular_cap_distance: the same for the orientation error (rad).
+        resume_gap: in autonomous mode the EE velocity state may lead the measured EE
+            velocity ``J q̇``, in its own direction, by this much per axis (m/s; rad/s on
+            angular axes) before it is pulled back to it (20 ms time constant): a held or
+            blocked arm resumes from its measured state, with no built-up command
+            (``None``: the state is never reseeded).
         contact_mass: contact admittance mass ``M_c`` (kg), scalar or per contact axis.
         contact_damping: contact admittance damping ``C_c`` (N·s/m), scalar or per axis.
         react_to_contacts: False ignores contacts (EE task only, Eq. 47).
@@ -424,9 +433,12 @@ class ControllerConfig(_DictIO):
     contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
     contact_safety: ContactSafetyConfig = field(default_factory=ContactSafetyConfig)
     power_force_limiting: PowerForceLimitingConfig | None = None
+    resume_gap: float | None = 0.005
 
     def __post_init__(self) -> None:
         normalise_fields(self)
+        if self.resume_gap is not None:
+            _positive("resume_gap", self.resume_gap)
         names = ("period", "v_max", "omega_max", "zeta", "cap_distance", "angular_cap_distance")
         for name in names:
             _positive(name, getattr(self, name))

@@ -116,6 +116,7 @@ def ee_parameters(params: AxisParameters, config: ControllerConfig) -> EEAdmitta
         stiffness_max_rise=coop.stiffness_max_rise,
         tank_capacity=coop.tank_capacity,
         tank_refill=coop.tank_refill,
+        resume_gap=config.resume_gap,
         tank_stiffness=None
         if coop.tank_stiffness is None
         else np.minimum(coop.tank_stiffness * params.angular_scale, params.stiffness_max),

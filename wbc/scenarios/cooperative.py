@@ -15,7 +15,9 @@ cooperative mode. Five controllers, over a grid of human stiffness ``k_h`` and c
   frontier ``C_c`` for the estimated ``k_h``), told the loop it runs in (the delay, the
   servo's lag ``1/K_v``), without the energy tank;
 * ``scheme``: the controller's default, Eq. 6 and the energy tank (the passivity monitor:
-  while it is empty every axis gets ``C_s`` at the top of the ``k_h`` clamp).
+  while it is empty every axis gets ``C_s`` at ``tank_stiffness``, 2e4 N/m, a stiff arm);
+* ``stiff_tank``: the same with ``tank_stiffness=None`` (an empty tank assumes the top of the
+  ``k_h`` clamp, 1e6 N/m).
 
 The loop has what makes admittance control go unstable on a stiff environment: a light
 virtual mass (:data:`VIRTUAL_MASS`), a stiff velocity servo (:data:`SERVO_GAIN`) and a
@@ -54,7 +56,15 @@ NOMINAL_DAMPING = CooperativeConfig().nominal_damping  # c_0 of the intention da
 HIGH_DAMPING = 300.0
 HUMAN_STIFFNESSES = (1000.0, 5000.0, 20000.0, 50000.0, 100000.0)
 QUICK_STIFFNESSES = (5000.0, 50000.0)
-CONTROLLERS = ("fixed_low", "fixed_nominal", "no_switch", "switch_only", "scheme", "fixed_high")
+CONTROLLERS = (
+    "fixed_low",
+    "fixed_nominal",
+    "no_switch",
+    "switch_only",
+    "scheme",
+    "stiff_tank",
+    "fixed_high",
+)
 #: Energy in the last 0.3 s (the hand stopped 0.7 s before it) above which a run did not
 #: come back to rest: a sustained limit cycle, i.e. unstable.
 UNSTABLE_ENERGY = 0.1
@@ -94,6 +104,10 @@ def cooperative_config(kind: str, delay: int = COMMAND_DELAY) -> CooperativeConf
         )
     elif kind == "scheme":
         return CooperativeConfig(robot_lag=1.0 / SERVO_GAIN, delay_samples=delay)
+    elif kind == "stiff_tank":  # an empty tank assumes the top of the k_h clamp (1e6 N/m)
+        return CooperativeConfig(
+            robot_lag=1.0 / SERVO_GAIN, delay_samples=delay, tank_stiffness=None
+        )
     else:
         raise ValueError(f"unknown cooperative controller {kind!r}; choose from {CONTROLLERS}")
     return CooperativeConfig(
@@ -256,13 +270,14 @@ def reproduce(
 
 
 def switch_matters(results: dict, conditions: list[tuple[float, int]]) -> list[tuple[float, int]]:
-    """Conditions where the scheme is stable and both the nominal damping and ``C_vi`` without
-    the switch are not: there, and only there, the stability machinery (Eq. 6 and the tank)
-    is what keeps the loop stable."""
+    """Conditions where the scheme is stable (with either tank setting) and both the nominal
+    damping and ``C_vi`` without the switch are not: there, and only there, the stability
+    machinery (Eq. 6 and the tank) is what keeps the loop stable."""
     return [
         c
         for c in conditions
         if stable(results["scheme"][c])
+        and stable(results["stiff_tank"][c])
         and not stable(results["fixed_nominal"][c])
         and not stable(results["no_switch"][c])
     ]
@@ -294,10 +309,11 @@ def table(results: dict, conditions: list[tuple[float, int]], plant: str) -> tup
         )
         rows.append(
             TableRow(
-                f"k_h={k_h:g}, d={d}: scheme (Eq. 6 + energy tank, the default)",
+                f"k_h={k_h:g}, d={d}: scheme (Eq. 6 + energy tank, defaults)",
                 '"safe, stable and intuitive"; "prevent energy build-up"',
                 f"{verdict('scheme', c)}; switch on {scheme['stability_switch_ticks']} ticks; "
-                f"under C_c(true k_h) on {scheme['ticks_below_true_frontier']} ticks",
+                f"under C_c(true k_h) on {scheme['ticks_below_true_frontier']} ticks. "
+                f"With tank_stiffness=None: {verdict('stiff_tank', c)}",
                 "back to rest (last 0.3 s < "
                 f"{UNSTABLE_ENERGY:g} J); damping ≥ its own C_c on every axis",
                 where,

@@ -12,7 +12,7 @@ from wbc._optional import require
 require("matplotlib", "the scenario plots").use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-COLORS = ("#c0392b", "#2471a3", "#229954", "#8e44ad", "#d68910", "#566573")
+COLORS = ("#c0392b", "#2471a3", "#229954", "#8e44ad", "#d68910", "#17a589", "#566573")
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
@@ -247,10 +247,12 @@ def resume_figure(
     """Hold force and EE speed over time, variable stiffness vs time-indexed tracker."""
     fig, (ax_f, ax_v) = plt.subplots(1, 2, figsize=(12, 4.4))
     labels = {
-        "variable_stiffness": "variable stiffness (time-free)",
+        "variable_stiffness": "variable stiffness (time-free, reseeded)",
+        "kept_state": "variable stiffness, state kept while held",
         "tracker": "time-indexed tracker (quintic)",
     }
-    for (name, arrays), color in zip(logs.items(), (COLORS[1], COLORS[0]), strict=False):
+    colors = (COLORS[1], COLORS[4], COLORS[0])
+    for (name, arrays), color in zip(logs.items(), colors, strict=False):
         t = arrays["t"]
         ax_f.plot(
             t, np.linalg.norm(arrays["ee_force"], axis=1), color=color, label=labels.get(name, name)
@@ -293,7 +295,8 @@ def cooperative_figure(
         "fixed_nominal": "fixed nominal c_0",
         "no_switch": "C_vi, no switch",
         "switch_only": "Eq. 6, no tank",
-        "scheme": "scheme (Eq. 6 + tank)",
+        "scheme": "scheme (Eq. 6 + tank, defaults)",
+        "stiff_tank": "scheme, tank_stiffness=None",
         "fixed_high": "fixed high damping",
     }
     fig, (ax_e, ax_f) = plt.subplots(1, 2, figsize=(12, 4.4))

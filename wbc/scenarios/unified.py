@@ -1,9 +1,12 @@
 """One run through every mode (Section 5): cooperative → autonomous → contact → resume.
 
 * ``0 ≤ t < HAND_RELEASE``: cooperative mode; a hand (spring ``k_h`` =
-  :data:`HUMAN_STIFFNESS`) guides the EE along a minimum-jerk path, then lets go.
+  :data:`HUMAN_STIFFNESS`) guides the EE along a minimum-jerk path and lets go halfway, at
+  its peak speed (~0.94 ``v_max``): the mode switch happens with the EE moving at speed.
 * ``t ≥ HAND_RELEASE``: autonomous mode toward :data:`TARGET_OFFSET` from where the hand
-  left the EE (variable stiffness, ``v_max``). The mode change keeps the velocity state.
+  left the EE (variable stiffness, ``v_max``). The mode change keeps the velocity state:
+  bumpless if the command's acceleration at the switch is ordinary and its jerk no more
+  than the released hand's force step itself causes (``Δf/(M T)``).
 * A forearm (2 kg, held, as in :mod:`wbc.scenarios.collision`) is put in the EE's way
   during the autonomous motion: it appears at :data:`FOREARM_ON` and is withdrawn at
   :data:`FOREARM_OFF`. The EE hits it, the contact admittance takes priority, the force
@@ -23,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import wbc
-from wbc.controller.config import DEFAULT_PERIOD
+from wbc.controller.config import DEFAULT_PERIOD, ControllerConfig
 from wbc.scenarios import collision, plots
 from wbc.scenarios.cooperative import Hand
 from wbc.scenarios.provenance import scenario_config
@@ -33,8 +36,8 @@ from wbc.simulation import Capsule, HuntCrossley, Obstacle, RunLog, SimulatedPla
 
 START_Q = np.array([0.3, 0.9, 0.6, 0.3])
 HAND_DISPLACEMENT = np.array([0.2, 0.0, 0.0])
-HAND_DURATION = 1.2
-HAND_RELEASE = 1.5
+HAND_DURATION = 1.6
+HAND_RELEASE = 0.8  # halfway along the hand's path: the EE moves at its peak speed
 HUMAN_STIFFNESS = 2000.0
 TARGET_OFFSET = np.array([-0.45, -0.25])
 IMPACT_TIME = 2.3
@@ -42,6 +45,7 @@ FOREARM_ON = 2.0
 FOREARM_OFF = 2.9
 DURATION = 4.8
 V_MAX = 0.25
+VIRTUAL_MASS = ControllerConfig().mass  # the controller's default M (kg)
 
 
 class _Hand(Hand):
@@ -128,6 +132,29 @@ def simulate(
     return log, state["target"]
 
 
+def switch_smoothness(arrays: dict[str, np.ndarray], switch: int) -> dict[str, float]:
+    """EE speed at the mode switch; the commanded EE acceleration and jerk there, against the
+    run's 99th percentiles and the jerk the released hand's force step alone causes."""
+    dt = float(arrays["t"][1] - arrays["t"][0])
+    command = arrays["ee_vel_cmd"][:, :2]
+    accel = np.diff(command, axis=0, prepend=command[:1]) / dt
+    jerk = np.diff(accel, axis=0, prepend=accel[:1]) / dt
+    accel_norm, jerk_norm = np.linalg.norm(accel, axis=1), np.linalg.norm(jerk, axis=1)
+    window = slice(max(switch - 2, 0), switch + 3)  # the force is sensed one tick late
+    force = arrays["ee_force"][:, :2]
+    step = float(np.linalg.norm(force[switch - 1] - force[switch]))
+    mass = float(np.min(VIRTUAL_MASS))
+    return {
+        "speed_at_switch": float(np.linalg.norm(arrays["ee_vel"][switch - 1, :2])),
+        "command_acceleration_at_switch": float(accel_norm[window].max()),
+        "command_acceleration_p99": float(np.percentile(accel_norm, 99)),
+        "command_jerk_at_switch": float(jerk_norm[window].max()),
+        "command_jerk_p99": float(np.percentile(jerk_norm, 99)),
+        "hand_force_step": step,
+        "force_step_jerk": step / (mass * dt),
+    }
+
+
 def unified_metrics(arrays: dict[str, np.ndarray], target: np.ndarray) -> dict:
     t = arrays["t"]
     switch = int(np.argmax(arrays["mode"] == 1))
@@ -146,6 +173,7 @@ def unified_metrics(arrays: dict[str, np.ndarray], target: np.ndarray) -> dict:
         "contact_released_time": float(t[active[-1]]) if active.size else float("nan"),
         "peak_speed_autonomous": float(speed[auto].max()),
         "final_error": float(np.linalg.norm(arrays["ee_pos"][-1, :2] - target)),
+        **switch_smoothness(arrays, switch),
         "stability_switch_ticks": int(np.sum(arrays["delta"][~auto] < 1.0)),
     }
 
@@ -183,25 +211,62 @@ def reproduce(
         **metrics,
     }
     files.append(write_summary(out_dir / "summary.json", summary))
+    m = metrics
+    setup = (
+        f"planar4, {plant} plant, hand spring {HUMAN_STIFFNESS:g} N/m lets go at "
+        f"{HAND_RELEASE:g} s, the collision scenario's forearm {FOREARM_ON:g}–{FOREARM_OFF:g} s"
+    )
     table = (
         TableRow(
-            "cooperative → autonomous: command jump (rad/s)",
-            "bumpless",
-            f"{metrics['command_jump_at_switch']:.4f} (99th pct tick: "
-            f"{metrics['command_jump_typical']:.4f})",
+            "EE speed at the cooperative → autonomous switch (m/s)",
+            "—",
+            f"{m['speed_at_switch']:.3f} (v_max {V_MAX:g})",
+            "≥ 0.5 v_max (switch while moving)",
+            setup,
+        ),
+        TableRow(
+            "at the switch: joint command jump (rad/s)",
+            'Eq. 45: "the exact same admittance equation" in both modes',
+            f"{m['command_jump_at_switch']:.4f} (99th pct tick: {m['command_jump_typical']:.4f})",
+            "< 2 × the 99th percentile",
+            setup,
+        ),
+        TableRow(
+            "at the switch: commanded EE acceleration (m/s²)",
+            "—",
+            f"{m['command_acceleration_at_switch']:.2f} "
+            f"(99th pct: {m['command_acceleration_p99']:.2f})",
+            "< the 99th percentile",
+            setup,
+        ),
+        TableRow(
+            "at the switch: commanded EE jerk (m/s³)",
+            "—",
+            f"{m['command_jerk_at_switch']:.0f} (the hand's {m['hand_force_step']:.1f} N "
+            f"step alone: {m['force_step_jerk']:.0f})",
+            "≤ 1.2 × the force step's",
+            setup,
         ),
         TableRow(
             "collision during autonomous motion: peak (N)",
-            f"under {collision.PAIN_THRESHOLD:.0f}",
-            f"{metrics['peak_force']:.1f}",
+            'reaction peaks "considerably lower than the unified pain tolerance threshold"',
+            f"{m['peak_force']:.1f}",
+            f"< 0.5 × {collision.PAIN_THRESHOLD:.0f} N (the project's threshold)",
+            setup,
         ),
         TableRow(
             "autonomous peak speed / v_max",
-            "≤ 1",
-            f"{metrics['peak_speed_autonomous'] / V_MAX:.3f}",
+            'Eqs. 15–16: "velocity is always under v_max"',
+            f"{m['peak_speed_autonomous'] / V_MAX:.3f}",
+            "≤ 1.02",
+            setup,
         ),
         TableRow(
-            "final distance to target (mm)", "reaches it", f"{metrics['final_error'] * 1e3:.2f}"
+            "final distance to target (mm)",
+            "—",
+            f"{m['final_error'] * 1e3:.2f}",
+            "< 2",
+            setup,
         ),
     )
     return ScenarioResult("unified", summary, table, tuple(files))

@@ -214,4 +214,6 @@ def test_contact_free_scenarios_print_the_same_table_on_both_plants(tmp_path, ca
             == 0
         )
         tables[kind] = _table(capsys.readouterr().out)
-    assert tables["pinocchio"] == tables["mujoco"]
+    # Every column but the set-up, which names the plant.
+    same = {kind: [row[:4] for row in rows] for kind, rows in tables.items()}
+    assert same["pinocchio"] == same["mujoco"]
