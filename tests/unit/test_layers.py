@@ -13,8 +13,9 @@ Leaves and low layers may import only what is listed (a whitelist):
 * ``errors``, ``defaults``, ``_optional``, ``joint_rules`` and ``kinematics`` import nothing
   of ``wbc``;
   ``contact`` (the report shared by sensing and control) and ``robots_catalog`` only ``errors``;
-* ``robot`` only ``errors``, ``defaults``, ``joint_rules``, ``kinematics`` and
-  ``robots_catalog``;
+* ``mjcf_limits`` (an MJCF file's joint limits, read through MuJoCo) only ``_optional``;
+* ``robot`` only ``errors``, ``defaults``, ``joint_rules``, ``kinematics``,
+  ``robots_catalog`` and ``mjcf_limits``;
 * ``admittance``, ``linalg`` and ``projection`` import nothing above them.
 
 The other layers must never import what is listed (a blacklist):
@@ -58,7 +59,16 @@ ALLOWED = {
     "contact": {"contact", "errors"},
     "robots_catalog": {"robots_catalog", "errors"},
     "kinematics": {"kinematics"},
-    "robot": {"robot", "errors", "defaults", "joint_rules", "robots_catalog", "kinematics"},
+    "mjcf_limits": {"mjcf_limits", "_optional"},
+    "robot": {
+        "robot",
+        "errors",
+        "defaults",
+        "joint_rules",
+        "robots_catalog",
+        "kinematics",
+        "mjcf_limits",
+    },
     "linalg": {"linalg", "errors", "defaults"},
     "projection": {"projection", "linalg", "errors", "defaults"},
     "admittance": {"admittance", "errors", "defaults"},

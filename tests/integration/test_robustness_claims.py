@@ -1,0 +1,83 @@
+"""Robustness of the collision claims: sensing noise and floor, control period, plant step."""
+
+from __future__ import annotations
+
+import pytest
+
+from wbc.scenarios import collision
+from wbc.scenarios import robustness as rb
+
+
+@pytest.fixture(scope="module")
+def setup():
+    robot = collision.load_arm("planar4")
+    return robot, collision.collision_setup(robot)
+
+
+@pytest.fixture(scope="module")
+def noise(setup):
+    robot, placed = setup
+    return rb.noise_study(robot, placed, "pinocchio", "kkt", seeds=(0,))
+
+
+@pytest.fixture(scope="module")
+def convergence(setup):
+    robot, placed = setup
+    return rb.convergence(robot, placed, "pinocchio", "kkt")
+
+
+@pytest.fixture(scope="module")
+def sweep(setup):
+    robot, placed = setup
+    return rb.period_sweep(robot, placed, "pinocchio", "kkt")
+
+
+def test_sensing_floor_rule():
+    sigma = rb.filtered_noise_std(0.5, 200.0, 0.001)
+    assert 0.3 < sigma < 0.45  # the low-pass keeps ~3/4 of the 0.5 N
+    assert rb.sensing_floor(0.5) == pytest.approx(rb.FLOOR_SIGMAS * sigma)
+    assert rb.sensing_floor(0.0) == 1.0  # never under the controller's default onset
+    assert rb.sensing_floor(0.5, sigmas=3.0) < rb.sensing_floor(0.5)
+    with pytest.raises(ValueError):
+        rb.sensing_floor(-0.1)
+
+
+def test_noise_sets_off_false_reactions_and_the_floor_stops_them(noise):
+    # Default levels (0.5 N report, 1 N onset): the reaction engages on noise before impact.
+    assert noise["default"]["false_reactions_before_impact"][0] >= 1
+    # Above the floor no reaction starts without a true contact ...
+    assert noise["floor"]["false_reactions"] == [0]
+    # ... and the impact is still met and reacted to like with ideal sensing.
+    ideal = noise["ideal"]["peak_force"]
+    assert ideal > 5.0
+    assert noise["floor"]["peak_force"][0] == pytest.approx(ideal, rel=0.25)
+
+
+def test_plant_integrator_converged(convergence):
+    for name, c in convergence.items():
+        assert c["relative_change"] < rb.CONVERGENCE_TOLERANCE, name
+
+
+def test_control_period_sweep_keeps_the_reaction(sweep):
+    assert list(sweep) == ["1 ms", "2 ms", "4 ms"]
+    for period, peaks in sweep.items():
+        assert peaks["reaction_1"] < 0.5 * peaks["no_reaction"], period
+        assert peaks["reaction_2"] < 0.5 * peaks["no_reaction"], period
+    base = sweep["1 ms"]["reaction_1"]
+    assert all(abs(p["reaction_1"] - base) < 0.1 * base for p in sweep.values())
+
+
+def test_every_row_names_its_plant_and_forearm(setup, noise, sweep, convergence):
+    _, placed = setup
+    forearm = rb.forearm_label(placed)
+    summary = {
+        "plant": "pinocchio",
+        "forearm": forearm,
+        "noise": noise,
+        "period_sweep": sweep,
+        "convergence": convergence,
+        "convergence_tolerance": rb.CONVERGENCE_TOLERANCE,
+    }
+    rows = rb.table_rows(summary)
+    assert len(rows) == 4 + len(sweep) + len(convergence)
+    assert all(r.quantity.startswith(f"[pinocchio · {forearm}]") for r in rows)
