@@ -188,7 +188,7 @@ def calibrate_thresholds(
 
 def _main() -> None:  # pragma: no cover - prints the tables pasted above
     from wbc.estimation.estimator import DEFAULT_GAIN
-    from wbc.robot import load_robot
+    from wbc.robot_loading import load_robot
 
     for table, baseline in (("CALIBRATED_THRESHOLDS", None), ("DRIFT", DEFAULT_BASELINE_TIME)):
         print(f"{table} (baseline_time={baseline}):")

@@ -16,22 +16,18 @@ the status is always checked: anything but ``PROXQP_SOLVED`` is a failure.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from time import perf_counter
-from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from proxsuite import proxqp
 
-from wbc.linalg import DEFAULT_RCOND
-from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, Attempt, Roles, SafetySolver
-from wbc.solvers.problem import SafetyProblem
+from wbc.solvers.base import Attempt, HardSoftProblem
 from wbc.solvers.qp import (
-    DEFAULT_TIME_BUDGET,
     QP_INFINITY,
+    LiveQPSolver,
     QPWorkspace,
-    check_time_budget,
-    qp_structure,
+    Structure,
 )
 
 #: ProxQP's ``max_iter`` per chunk between two looks at the clock (it caps the outer
@@ -64,11 +60,13 @@ class _LiveProxQP:
         n, n_eq, bounded, n_ineq = structure
         self.work = QPWorkspace(n, n_eq, bounded, n_ineq)
         n_in = n_ineq + (n if bounded else 0)
-        self.C = np.zeros((n_in, n)) if n_in else None
+        self.C: np.ndarray | None = None
+        if n_in:
+            C = self.C = np.zeros((n_in, n))
+            if bounded:
+                C[n_ineq:] = np.eye(n)
         self.l = np.zeros(n_in)
         self.u = np.full(n_in, QP_INFINITY)
-        if bounded:
-            self.C[n_ineq:] = np.eye(n)
         self._settings = settings
         self._max_iter = int(settings["max_iter"])  # type: ignore[call-overload]
         self._budget = time_budget
@@ -83,9 +81,9 @@ class _LiveProxQP:
             self.qp.settings.max_iter = min(CHUNK_ITERATIONS, self._max_iter)
         self.initialised = False
 
-    def run(self, roles: Roles) -> Attempt:
+    def solve(self, hard_soft: HardSoftProblem) -> Attempt:
         work = self.work
-        work.fill(roles)
+        work.fill(hard_soft)
         has_eq = work.b.size > 0
         A, b = (work.A, work.b) if has_eq else (None, None)
         C, l, u = self.C, None, None
@@ -141,7 +139,7 @@ class _LiveProxQP:
         return attempt
 
 
-class ProxSuiteSolver(SafetySolver):
+class ProxSuiteSolver(LiveQPSolver):
     """Safety-priority QP with a live dense ProxQP solver per structure.
 
     Args:
@@ -154,43 +152,18 @@ class ProxSuiteSolver(SafetySolver):
     """
 
     method = "proxsuite"
-    is_qp = True
 
-    def __init__(
-        self,
-        *,
-        priority: str = "safety",
-        rcond: float = DEFAULT_RCOND,
-        constraint_tol: float = DEFAULT_CONSTRAINT_TOL,
-        time_budget: float | None = DEFAULT_TIME_BUDGET,
-        **settings: object,
-    ) -> None:
-        super().__init__(priority=priority, rcond=rcond, constraint_tol=constraint_tol)
-        self.time_budget = check_time_budget(time_budget)
-        self.settings = {**PROXSUITE_DEFAULTS, **settings}
+    DEFAULTS = PROXSUITE_DEFAULTS
+
+    def _validate(self, settings: dict[str, Any]) -> None:
         probe = proxqp.dense.QP(1, 0, 0)
-        for name, value in self.settings.items():
+        for name, value in settings.items():
             if not hasattr(probe.settings, name):
                 raise ValueError(f"unknown ProxSuite setting {name!r}")
             try:
                 setattr(probe.settings, name, value)
             except TypeError as err:
                 raise ValueError(f"invalid ProxSuite setting {name}={value!r}: {err}") from None
-        self._live: dict[tuple[int, int, bool, int], _LiveProxQP] = {}
 
-    def reset(self) -> None:
-        """Drop every live solver: the next tick of each structure starts cold, as when new."""
-        super().reset()
-        self._live.clear()
-
-    def _solve(self, problem: SafetyProblem, roles: Roles) -> Attempt:
-        structure = qp_structure(roles)
-        live = self._live.get(structure)
-        if live is None:
-            live = self._live[structure] = _LiveProxQP(structure, self.settings, self.time_budget)
-        return live.run(roles)
-
-    @property
-    def live_solvers(self) -> Mapping[tuple[int, int, bool, int], object]:
-        """The live ProxQP instances by QP structure (read-only view)."""
-        return MappingProxyType(self._live)
+    def _new_live(self, structure: Structure) -> _LiveProxQP:
+        return _LiveProxQP(structure, self.settings, self.time_budget)
