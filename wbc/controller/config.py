@@ -363,10 +363,10 @@ class ContactSafetyConfig:
             person or a cobot's drives produce; a real sensor's range belongs here.
         enforce_rows: pass the non-penetration and memory rows to the solve. Every method
             holds them (``docs/safety_model.md``), but the default is still off: switched on,
-            20 tests of the suite that predate the rows change (point-less contacts' whole-link
-            rows conflict with the contact equality, so those ticks become ``contact_relaxed``
-            and the QPs' infeasible ticks hit their time budget). The closed-loop safety tests
-            run with it on.
+            20 tests that predate the rows fail (point-less contacts' whole-link rows conflict
+            with the contact equality, so those ticks become ``contact_relaxed``, and the QPs'
+            infeasible ticks hit their time budget). The closed-loop safety tests run with it
+            on.
     """
 
     merge_distance: float = 0.08
