@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 import wbc
-import wbc.solvers.base as pipeline
-from wbc.solvers.base import Attempt
+from wbc.solvers.closed_form import KKTSolver
+from wbc.solvers.hard_soft import Attempt, HardSoftProblem
+from wbc.solvers.solve import solver_class
 
 PLANAR = wbc.load_robot("planar4")
 PANDA = wbc.load_robot("panda")
@@ -161,26 +162,34 @@ def test_a_failing_tick_does_not_poison_the_next(method):
     assert all(s == "solved" for s in statuses[recovered:])
 
 
-def nan_solution(A: np.ndarray, *args: object) -> np.ndarray:
-    return np.full(A.shape[1], np.nan)
+def broken_closed_forms(method: str, **options: object) -> wbc.solvers.SafetySolver:
+    """Fault injection through the public seam: a ``method`` solver whose closed-form path
+    (``fast_solve``, which the kkt fallback and Eq. 47 without contact try first) gives NaN."""
+
+    class BrokenClosedForms(solver_class(method)):  # type: ignore[misc]
+        def fast_solve(self, A: np.ndarray, *args: object) -> np.ndarray:
+            return np.full(A.shape[1], np.nan)
+
+    return BrokenClosedForms(**options)
 
 
-def break_closed_forms(monkeypatch, solver) -> None:
-    """Fault injection: every closed-form path of the pipeline returns NaN (kkt fallback,
-    its fast LAPACK path where present, and Eq. 47 without contact)."""
-    monkeypatch.setattr(pipeline, "solve_constrained_lsq", nan_solution)
-    monkeypatch.setattr(pipeline, "damped_lstsq", nan_solution)
-    monkeypatch.setattr(solver, "fast_solve", nan_solution, raising=False)
+class NonFiniteKKT(KKTSolver):
+    """A ``kkt`` solver whose attempt gives NaN while ``broken`` is set."""
+
+    broken = True
+
+    def _solve(self, problem: wbc.SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
+        if self.broken:
+            return Attempt(np.full(problem.n, np.nan))
+        return super()._solve(problem, hard_soft)
 
 
 @pytest.mark.parametrize("method", ["osqp", "proxsuite"])
-def test_qp_failure_with_a_non_finite_fallback_stops(method, monkeypatch):
+def test_qp_failure_with_a_non_finite_fallback_stops(method):
     # Both the QP (iteration limit) and its kkt fallback fail: the documented last resort is
     # a zero command, status "stopped".
-    ctrl = wbc.UnifiedController(
-        PANDA, wbc.ControllerConfig(method=method, solver_options={"max_iter": 1})
-    )
-    break_closed_forms(monkeypatch, ctrl.solver)
+    config = wbc.ControllerConfig(method=method, solver_options={"max_iter": 1})
+    ctrl = wbc.UnifiedController(PANDA, config, solver=broken_closed_forms(method, max_iter=1))
     for inputs in ticks(PANDA, Q_PANDA, 2):
         command = ctrl.step(**inputs)
         assert command.solve.status == "stopped" and command.solve.method == "stop"
@@ -189,28 +198,38 @@ def test_qp_failure_with_a_non_finite_fallback_stops(method, monkeypatch):
         assert "stopped" in command.solve.message and "failed" in command.solve.message
 
 
-def test_closed_form_that_cannot_be_finite_stops(monkeypatch):
-    ctrl = wbc.UnifiedController(PANDA, wbc.ControllerConfig(method="kkt"))
-    monkeypatch.setattr(
-        ctrl.solver, "_solve", lambda problem, roles: Attempt(np.full(problem.n, np.nan))
-    )
+def test_closed_form_that_cannot_be_finite_stops():
+    solver = NonFiniteKKT()
+    ctrl = wbc.UnifiedController(PANDA, wbc.ControllerConfig(method="kkt"), solver=solver)
     command = ctrl.step(**next(ticks(PANDA, Q_PANDA, 1)))
     assert command.solve.status == "stopped"
     np.testing.assert_array_equal(command.qdot, np.zeros(7))
     # The stop is per tick: the controller's state stays finite and usable.
-    monkeypatch.undo()
+    solver.broken = False
     again = ctrl.step(**next(ticks(PANDA, Q_PANDA, 1)))
     assert again.solve.status in ("solved", "scaled")
     assert np.all(np.isfinite(again.qdot)) and np.any(again.qdot != 0.0)
 
 
-def test_no_contact_tick_that_cannot_be_finite_stops(monkeypatch):
-    ctrl = wbc.UnifiedController(PLANAR, wbc.ControllerConfig(method="kkt"))
-    break_closed_forms(monkeypatch, ctrl.solver)
+def test_no_contact_tick_that_cannot_be_finite_stops():
+    ctrl = wbc.UnifiedController(
+        PLANAR, wbc.ControllerConfig(method="kkt"), solver=broken_closed_forms("kkt")
+    )
     with np.errstate(invalid="ignore"):
         command = ctrl.step(Q_PLANAR, np.zeros(4), task_velocity=[0.1, 0.0])
     assert command.solve.status == "stopped"
     np.testing.assert_array_equal(command.qdot, np.zeros(4))
+
+
+def test_a_solver_that_does_not_match_the_config_is_refused():
+    with pytest.raises(ValueError, match="does not match the config"):
+        wbc.UnifiedController(PANDA, wbc.ControllerConfig(method="osqp"), solver=NonFiniteKKT())
+    with pytest.raises(ValueError, match="does not match the config"):
+        wbc.UnifiedController(
+            PANDA, wbc.ControllerConfig(method="kkt", priority="task"), solver=NonFiniteKKT()
+        )
+    with pytest.raises(ValueError, match="SafetySolver"):
+        wbc.UnifiedController(PANDA, solver="kkt")  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize(

@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from wbc.bench.harness import Variant
-from wbc.solvers.problem import SafetyProblem, SafetyResult
+from wbc.solvers.problem import SafetyProblem
+from wbc.solvers.result import SafetyResult
 
 #: Fresh-call backends compared through ``qpsolvers``.
 QPSOLVERS_BACKENDS = ("proxqp", "osqp", "daqp", "quadprog", "clarabel", "piqp")

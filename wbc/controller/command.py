@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wbc.safety.limiter import PowerForceLimitReport
-from wbc.solvers.problem import SafetyResult
+from wbc.solvers.result import SafetyResult
 
 
 @dataclass(frozen=True)

@@ -80,6 +80,20 @@ _KEPT_STATE = (
 WINDUP_TOLERANCE = 1e-6
 
 
+def _checked_solver(solver: SafetySolver | None, cfg: ControllerConfig) -> SafetySolver:
+    """The config's solver, or the given one once it is shown to solve the config's problem."""
+    if solver is None:
+        return make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
+    if not isinstance(solver, SafetySolver):
+        raise ValueError(f"solver must be a wbc SafetySolver, got {type(solver).__name__}")
+    if solver.method != cfg.method or solver.priority != cfg.priority:
+        raise ValueError(
+            f"solver {solver!r} does not match the config "
+            f"(method={cfg.method!r}, priority={cfg.priority!r})"
+        )
+    return solver
+
+
 class UnifiedController:
     """Variable-admittance control of an arm in its three modes (the paper's Fig. 1).
 
@@ -89,9 +103,23 @@ class UnifiedController:
             given robot's ``data``, so controllers sharing one ``Robot`` may run in parallel
             threads.
         config: parameters; ``None`` uses the documented defaults of :class:`ControllerConfig`.
+        solver: the :class:`~wbc.solvers.SafetySolver` to use instead of the one
+            ``make_solver`` builds from the config, e.g. a subclass of a wbc method with a
+            hook overridden (a custom linear-algebra path, or fault injection in tests:
+            ``fast_solve`` or the method's attempt ``_solve``). Its ``method`` and
+            ``priority`` must match the config's; ``config.solver_options`` are not applied
+            to it (it carries its own). It is kept across :meth:`update_config`.
+
+    Raises:
+        ValueError: an invalid robot, config or solver.
     """
 
-    def __init__(self, robot: Robot, config: ControllerConfig | None = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        config: ControllerConfig | None = None,
+        solver: SafetySolver | None = None,
+    ) -> None:
         if not isinstance(robot, Robot):
             raise ValueError(f"robot must be a wbc.Robot, got {type(robot).__name__}")
         cfg = ControllerConfig() if config is None else config
@@ -116,7 +144,7 @@ class UnifiedController:
         # Held joints (wbc.joint_rules) get zero Jacobian columns: no method asks them to move.
         self._held = held_joints(robot.model, mimic_followers(robot.urdf_path))[0]
         self._held_list = self._held.tolist()
-        self._solver = make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
+        self._solver = _checked_solver(solver, cfg)
         pfl = cfg.power_force_limiting
         #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
         self.power_force_limiter = None if pfl is None else PowerForceLimiter(self.robot, pfl)

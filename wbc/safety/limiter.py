@@ -46,7 +46,7 @@ from wbc.safety.body_model import body_region
 from wbc.safety.effective_mass import MOBILITY_TOLERANCE, mobility, speed_limit
 from wbc.safety.pfl_config import PowerForceLimitingConfig
 from wbc.safety.point_limit import PointSpeedLimit
-from wbc.solvers.problem import SafetyResult
+from wbc.solvers.result import SafetyResult
 
 #: Speeds may exceed a limit by this much (m/s) before it counts as broken (round-off).
 SPEED_TOLERANCE = 1e-9

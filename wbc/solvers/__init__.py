@@ -46,7 +46,8 @@ A :class:`SafetyResult` therefore never carries a NaN command.
 """
 
 from wbc.solvers.base import SafetySolver, scale_into_bounds
-from wbc.solvers.problem import SafetyProblem, SafetyResult
+from wbc.solvers.problem import SafetyProblem
+from wbc.solvers.result import SafetyResult
 from wbc.solvers.solve import METHODS, make_solver, solve_safety_priority
 
 __all__ = [

@@ -27,8 +27,8 @@ from wbc.solvers.kkt import (
     solve_constrained_lsq,
 )
 from wbc.solvers.priority import Levels, largest_task_scale, lexicographic_solve, polish
-from wbc.solvers.problem import SafetyProblem, SafetyResult
-from wbc.solvers.result import Run, build_result, finite_or_stop
+from wbc.solvers.problem import SafetyProblem
+from wbc.solvers.result import Run, SafetyResult, build_result, finite_or_stop
 
 PRIORITIES = ("safety", "task")
 
@@ -44,6 +44,12 @@ class SafetySolver(ABC):
         rcond: relative singular-value threshold for ranks and robust inverses.
         constraint_tol: QP methods only: largest accepted ``‖C q̇ − d‖∞`` on the feasible part
             of the hard constraint (and bound violation); above it the ``kkt`` fallback runs.
+
+    Subclass hooks (a subclass of a wbc method can be given to
+    ``UnifiedController(..., solver=...)``): ``_solve``, the method's one attempt on the
+    hard/soft split; and :meth:`fast_solve`, which every closed-form solve of the pipeline
+    (Eq. 47, the ``kkt`` method and its fallback, the closed forms' two parts) tries first,
+    the null-space path running only when it returns ``None``.
     """
 
     #: Name of the method (``"kkt"``, ``"paper"``, ``"osqp"``, ...).

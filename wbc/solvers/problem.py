@@ -1,4 +1,4 @@
-"""The safety-priority problem and its solution, shared by every solve method.
+"""The safety-priority problem, shared by every solve method.
 
 Notation (the paper's, Section 4.2): ``J`` (m × n) the EE Jacobian, ``ṗ_o`` the EE task
 velocity, ``J*`` (m × n) the contact Jacobian with zero columns downstream of the contact
@@ -14,22 +14,23 @@ the robot (out of the obstacle); the constraint is ``G q̇ ≥ h``. The priority
 method holds is documented in ``docs/safety_model.md``: joint velocity bounds, then these
 rows, then the contact equality, then the EE task.
 
-Size: over 400 lines because :class:`SafetyProblem` still has two representations (the
-user-facing fields validated by the constructor, and the normalised ``ContactRows`` the
-controller builds through :meth:`SafetyProblem.trusted`). Issue 14 asks for one, validated
-once at contact onset; when that lands, the validation goes to the contact set and this
-module shrinks to the problem and the result.
+The contact rows are validated once: by the constructor for user input
+(:func:`wbc.solvers.contact_rows.parse_contacts`), or by construction for the controller's
+per-tick problem, which it builds with :meth:`SafetyProblem.trusted` from its own
+:class:`ContactRows`. Either way the problem holds one representation: the normalised rows.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import FrozenInstanceError
 
 import numpy as np
 
 from wbc.errors import InvalidInputError
+from wbc.solvers.contact_rows import ContactRows, parse_contacts, require_finite
+
+__all__ = ["DEFAULT_REGULARIZATION", "ContactRows", "SafetyProblem"]
 
 ArrayLike = np.ndarray | Sequence[float]
 
@@ -37,30 +38,6 @@ ArrayLike = np.ndarray | Sequence[float]
 DEFAULT_REGULARIZATION = 1e-9
 
 
-def _finite(name: str, arr: np.ndarray) -> None:
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError(f"{name} contains NaN or inf")
-
-
-_CONTACT_FIELDS = ("J_contact", "upstream", "axes", "v_contact")
-
-
-@dataclass(frozen=True)
-class ContactRows:
-    """One contact's share of the constraint: ``Vᵀ J* q̇ = ṗ_c`` (validated)."""
-
-    J_contact: np.ndarray  # m × n, J*
-    upstream: np.ndarray  # velocity indices of the joints upstream (B's columns)
-    axes: np.ndarray  # contact-space axes (V's columns), indices into 0..m-1
-    v_contact: np.ndarray  # k
-
-    @property
-    def rows(self) -> np.ndarray:
-        """``S = Vᵀ J*`` (k × n)."""
-        return self.J_contact[self.axes]
-
-
-@dataclass(frozen=True, eq=False)
 class SafetyProblem:
     """Inputs of one safety-priority solve (Eq. 40 / the equality-constrained QP).
 
@@ -98,163 +75,57 @@ class SafetyProblem:
 
     J: np.ndarray
     v_task: np.ndarray
-    J_contact: np.ndarray | Sequence[np.ndarray] | None = None
-    n_upstream: int | Sequence[int] | np.ndarray | Sequence[np.ndarray] | None = None
-    contact_axes: Sequence[int] | Sequence[Sequence[int]] | None = None
-    v_contact: ArrayLike | Sequence[ArrayLike] | None = None
-    regularization: float = DEFAULT_REGULARIZATION
-    qdot_lower: np.ndarray | None = None
-    qdot_upper: np.ndarray | None = None
-    normal_rows: np.ndarray | None = None
-    normal_lower: np.ndarray | None = None
-    contacts: tuple[ContactRows, ...] = field(init=False, repr=False)
-    _contact_rows: np.ndarray = field(init=False, repr=False)
-    _contact_rhs: np.ndarray = field(init=False, repr=False)
+    contacts: tuple[ContactRows, ...]
+    regularization: float
+    qdot_lower: np.ndarray | None
+    qdot_upper: np.ndarray | None
+    normal_rows: np.ndarray | None
+    normal_lower: np.ndarray | None
+    _contact_rows: np.ndarray  # the stacked S, read-only
+    _contact_rhs: np.ndarray  # the stacked ṗ_c, read-only
 
-    def __post_init__(self) -> None:
-        J = np.array(self.J, dtype=float, copy=True)
-        if J.ndim != 2 or J.shape[0] == 0 or J.shape[1] == 0:
-            raise InvalidInputError(f"J must be a non-empty 2-D array (m × n), got shape {J.shape}")
-        _finite("J", J)
-        m, n = J.shape
-        v_task = np.array(self.v_task, dtype=float, copy=True).reshape(-1)
-        if v_task.shape != (m,):
-            raise InvalidInputError(f"v_task must have shape ({m},) to match J, got {v_task.shape}")
-        _finite("v_task", v_task)
-        eps = float(self.regularization)
+    def __init__(
+        self,
+        J: ArrayLike | Sequence[Sequence[float]],
+        v_task: ArrayLike,
+        J_contact: np.ndarray | Sequence[np.ndarray] | None = None,
+        n_upstream: int | Sequence[int] | np.ndarray | Sequence[np.ndarray] | None = None,
+        contact_axes: Sequence[int] | Sequence[Sequence[int]] | None = None,
+        v_contact: ArrayLike | Sequence[ArrayLike] | None = None,
+        regularization: float = DEFAULT_REGULARIZATION,
+        qdot_lower: ArrayLike | None = None,
+        qdot_upper: ArrayLike | None = None,
+        normal_rows: np.ndarray | None = None,
+        normal_lower: ArrayLike | None = None,
+    ) -> None:
+        J_ = np.array(J, dtype=float, copy=True)
+        if J_.ndim != 2 or J_.shape[0] == 0 or J_.shape[1] == 0:
+            raise InvalidInputError(
+                f"J must be a non-empty 2-D array (m × n), got shape {J_.shape}"
+            )
+        require_finite("J", J_)
+        m, n = J_.shape
+        v = np.array(v_task, dtype=float, copy=True).reshape(-1)
+        if v.shape != (m,):
+            raise InvalidInputError(f"v_task must have shape ({m},) to match J, got {v.shape}")
+        require_finite("v_task", v)
+        eps = float(regularization)
         if not np.isfinite(eps) or eps < 0.0:
             raise InvalidInputError(
-                f"regularization must be a finite number ≥ 0, got {self.regularization}"
+                f"regularization must be a finite number ≥ 0, got {regularization}"
             )
-        object.__setattr__(self, "J", J)
-        object.__setattr__(self, "v_task", v_task)
-        object.__setattr__(self, "regularization", eps)
-        for name in ("qdot_lower", "qdot_upper"):
-            bound = getattr(self, name)
-            if bound is not None:
-                b = np.array(bound, dtype=float, copy=True).reshape(-1)
-                if b.shape != (n,):
-                    raise InvalidInputError(f"{name} must have shape ({n},), got {b.shape}")
-                if np.any(np.isnan(b)):
-                    raise InvalidInputError(f"{name} contains NaN")
-                unbounded_wrong_way = np.inf if name == "qdot_lower" else -np.inf
-                if np.any(b == unbounded_wrong_way):
-                    raise InvalidInputError(
-                        f"{name} contains {unbounded_wrong_way} (no velocity allowed)"
-                    )
-                object.__setattr__(self, name, b)
-        if self.qdot_lower is not None and self.qdot_upper is not None:
-            if np.any(self.qdot_lower > self.qdot_upper):
-                raise InvalidInputError("qdot_lower must be ≤ qdot_upper on every joint")
-        self._parse_normal_rows(n)
-        contacts = self._parse_contacts(m, n)
-        object.__setattr__(self, "contacts", contacts)
+        lower = _bound("qdot_lower", qdot_lower, n, np.inf)
+        upper = _bound("qdot_upper", qdot_upper, n, -np.inf)
+        if lower is not None and upper is not None and np.any(lower > upper):
+            raise InvalidInputError("qdot_lower must be ≤ qdot_upper on every joint")
+        G, h = _normal_rows(normal_rows, normal_lower, n)
+        contacts = parse_contacts(m, n, J_contact, n_upstream, contact_axes, v_contact)
         if contacts:
             rows = np.vstack([c.rows for c in contacts])
             rhs = np.concatenate([c.v_contact for c in contacts])
         else:
             rows, rhs = np.zeros((0, n)), np.zeros(0)
-        rows.flags.writeable = False
-        rhs.flags.writeable = False
-        object.__setattr__(self, "_contact_rows", rows)
-        object.__setattr__(self, "_contact_rhs", rhs)
-
-    def _parse_normal_rows(self, n: int) -> None:
-        G, h = self.normal_rows, self.normal_lower
-        if G is None and h is None:
-            return
-        if G is None or h is None:
-            raise InvalidInputError("normal_rows and normal_lower must be given together")
-        G = np.array(G, dtype=float, copy=True)
-        if G.ndim == 1 and G.size == n:
-            G = G.reshape(1, n)
-        if G.ndim != 2 or G.shape[1] != n:
-            raise InvalidInputError(f"normal_rows must have shape (r, {n}), got {G.shape}")
-        _finite("normal_rows", G)
-        h = np.array(h, dtype=float, copy=True).reshape(-1)
-        if h.shape != (G.shape[0],):
-            raise InvalidInputError(
-                f"normal_lower must have one entry per normal row ({G.shape[0]}), got {h.shape}"
-            )
-        _finite("normal_lower", h)
-        G.flags.writeable = False
-        h.flags.writeable = False
-        object.__setattr__(self, "normal_rows", G)
-        object.__setattr__(self, "normal_lower", h)
-
-    # ------------------------------------------------------------------ contacts
-    def _parse_contacts(self, m: int, n: int) -> tuple[ContactRows, ...]:
-        fields: tuple[Any, ...] = (
-            self.J_contact,
-            self.n_upstream,
-            self.contact_axes,
-            self.v_contact,
-        )
-        if all(f is None for f in fields):
-            return ()
-        if any(f is None for f in fields):
-            raise InvalidInputError(
-                "J_contact, n_upstream, contact_axes and v_contact must all be given "
-                "(or all be None for no contact)"
-            )
-        Jc = fields[0]
-        several = not (isinstance(Jc, np.ndarray) and Jc.ndim == 2) and not (
-            len(Jc) > 0 and np.ndim(Jc[0]) == 1
-        )
-        if several:
-            try:
-                items = list(zip(*fields, strict=True))
-            except (TypeError, ValueError) as err:
-                raise InvalidInputError(
-                    "several contacts: J_contact, n_upstream, contact_axes and v_contact must "
-                    f"be sequences of the same length ({err})"
-                ) from None
-        else:
-            items = [(Jc, self.n_upstream, self.contact_axes, self.v_contact)]
-        out = []
-        for c, (Jstar, up, axes, vc) in enumerate(items):
-            tag = f"contact {c}" if several else "contact"
-            Jstar = np.array(Jstar, dtype=float, copy=True)
-            if Jstar.shape != (m, n):
-                raise InvalidInputError(
-                    f"{tag}: J_contact must have shape ({m}, {n}), got {Jstar.shape}"
-                )
-            _finite(f"{tag}: J_contact", Jstar)
-            if np.ndim(up) == 0:
-                n_c = int(up)
-                if not 0 < n_c <= n:
-                    raise InvalidInputError(f"{tag}: n_upstream must be in 1..{n}, got {up}")
-                upstream = np.arange(n_c)
-            else:
-                upstream = np.array(up, dtype=int).reshape(-1)
-                if upstream.size == 0 or upstream.min() < 0 or upstream.max() >= n:
-                    raise InvalidInputError(f"{tag}: upstream joint indices must lie in 0..{n - 1}")
-                if len(set(upstream.tolist())) != upstream.size:
-                    raise InvalidInputError(f"{tag}: upstream joint indices repeat")
-            # A boolean mask, not np.setdiff1d: far cheaper per tick (benchmarks/README.md).
-            downstream = np.ones(n, dtype=bool)
-            downstream[upstream] = False
-            if np.any(Jstar[:, downstream] != 0.0):
-                raise InvalidInputError(
-                    f"{tag}: J_contact has non-zero columns for joints downstream of the "
-                    "contact (Eq. 24 requires them zero)"
-                )
-            ax = np.array(axes, dtype=int).reshape(-1)
-            if ax.size == 0 or ax.size > m or ax.min() < 0 or ax.max() >= m:
-                raise InvalidInputError(
-                    f"{tag}: contact_axes must be 1..{m} distinct indices in 0..{m - 1}"
-                )
-            if len(set(ax.tolist())) != ax.size:
-                raise InvalidInputError(f"{tag}: contact_axes repeat an axis")
-            vc = np.array(vc, dtype=float, copy=True).reshape(-1)
-            if vc.shape != (ax.size,):
-                raise InvalidInputError(
-                    f"{tag}: v_contact must have one entry per contact axis ({ax.size}), "
-                    f"got {vc.shape}"
-                )
-            _finite(f"{tag}: v_contact", vc)
-            out.append(ContactRows(Jstar, upstream, ax, vc))
-        return tuple(out)
+        self._assign(J_, v, contacts, rows, rhs, eps, lower, upper, G, h)
 
     @classmethod
     def trusted(
@@ -270,16 +141,17 @@ class SafetyProblem:
         normal_rows: np.ndarray | None = None,
         normal_lower: np.ndarray | None = None,
     ) -> SafetyProblem:
-        """A problem from inputs the caller has already validated: no checks, no copies.
+        """A problem from inputs that already hold the constructor's invariant: no checks.
 
         For the controller's per-tick problem (its ``J``, ``J*`` come from Pinocchio, its
         velocities and bounds from its own validated state); far cheaper than the validating
-        constructor (benchmarks/README.md), which stays the one for user input.
+        constructor (benchmarks/README.md), which stays the one for user input. The arrays
+        are taken as they are (not copied); ``rows`` and ``rhs`` are made read-only.
 
         Args:
-            J: as for the constructor (float array of the right shape).
-            v_task: as for the constructor (float array of the right shape).
-            contacts: one :class:`ContactRows` per contact (``upstream``/``axes`` int arrays).
+            J: float m × n array, finite.
+            v_task: float array (m), finite.
+            contacts: one :class:`ContactRows` per contact, each holding its invariant.
             rows: the stacked ``S`` of those contacts (``(0, n)`` without contact).
             rhs: the stacked ``ṗ_c`` of those contacts (``(0,)`` without contact).
             regularization: ``ε ≥ 0``.
@@ -289,33 +161,86 @@ class SafetyProblem:
             normal_lower: ``h`` (r), finite, or ``None`` (with ``normal_rows``).
         """
         problem = object.__new__(cls)
-        if len(contacts) == 1:
-            c = contacts[0]
-            fields: tuple[Any, ...] = (c.J_contact, c.upstream, c.axes, c.v_contact)
-        elif contacts:
-            fields = tuple(tuple(getattr(c, f) for c in contacts) for f in _CONTACT_FIELDS)
-        else:
-            fields = (None, None, None, None)
-        rows.flags.writeable = False
-        rhs.flags.writeable = False
-        # One dict update instead of a frozen __setattr__ per field (same attributes).
-        vars(problem).update(
-            J=J,
-            v_task=v_task,
-            J_contact=fields[0],
-            n_upstream=fields[1],
-            contact_axes=fields[2],
-            v_contact=fields[3],
-            regularization=regularization,
-            qdot_lower=qdot_lower,
-            qdot_upper=qdot_upper,
-            normal_rows=normal_rows,
-            normal_lower=normal_lower,
-            contacts=contacts,
-            _contact_rows=rows,
-            _contact_rhs=rhs,
+        problem._assign(
+            J,
+            v_task,
+            contacts,
+            rows,
+            rhs,
+            regularization,
+            qdot_lower,
+            qdot_upper,
+            normal_rows,
+            normal_lower,
         )
         return problem
+
+    def _assign(
+        self,
+        J: np.ndarray,
+        v_task: np.ndarray,
+        contacts: tuple[ContactRows, ...],
+        rows: np.ndarray,
+        rhs: np.ndarray,
+        regularization: float,
+        qdot_lower: np.ndarray | None,
+        qdot_upper: np.ndarray | None,
+        normal_rows: np.ndarray | None,
+        normal_lower: np.ndarray | None,
+    ) -> None:
+        """The one place the (otherwise frozen) attributes are written."""
+        rows.flags.writeable = False
+        rhs.flags.writeable = False
+        put = object.__setattr__
+        put(self, "J", J)
+        put(self, "v_task", v_task)
+        put(self, "contacts", contacts)
+        put(self, "regularization", regularization)
+        put(self, "qdot_lower", qdot_lower)
+        put(self, "qdot_upper", qdot_upper)
+        put(self, "normal_rows", normal_rows)
+        put(self, "normal_lower", normal_lower)
+        put(self, "_contact_rows", rows)
+        put(self, "_contact_rhs", rhs)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}: SafetyProblem is frozen")
+
+    def __delattr__(self, name: str) -> None:
+        raise FrozenInstanceError(f"cannot delete field {name!r}: SafetyProblem is frozen")
+
+    def __repr__(self) -> str:
+        return (
+            f"SafetyProblem(m={self.m}, n={self.n}, contacts={len(self.contacts)}, "
+            f"regularization={self.regularization!r}, bounds={self.has_bounds}, "
+            f"normal_rows={0 if self.normal_rows is None else self.normal_rows.shape[0]})"
+        )
+
+    # ------------------------------------------------------------------ the contact fields
+    # Views of ``contacts`` in the constructor's shape: one contact's value, a tuple of them
+    # (several contacts) or ``None``. ``n_upstream`` reads back as the upstream index array.
+    @property
+    def J_contact(self) -> np.ndarray | tuple[np.ndarray, ...] | None:
+        return self._per_contact("J_contact")
+
+    @property
+    def n_upstream(self) -> np.ndarray | tuple[np.ndarray, ...] | None:
+        return self._per_contact("upstream")
+
+    @property
+    def contact_axes(self) -> np.ndarray | tuple[np.ndarray, ...] | None:
+        return self._per_contact("axes")
+
+    @property
+    def v_contact(self) -> np.ndarray | tuple[np.ndarray, ...] | None:
+        return self._per_contact("v_contact")
+
+    def _per_contact(self, name: str) -> np.ndarray | tuple[np.ndarray, ...] | None:
+        if not self.contacts:
+            return None
+        if len(self.contacts) == 1:
+            return getattr(self.contacts[0], name)
+        return tuple(getattr(c, name) for c in self.contacts)
 
     # ------------------------------------------------------------------ shorthands
     @property
@@ -379,62 +304,40 @@ class SafetyProblem:
         return qpsolvers.Problem(P, q, G=G, h=h, A=A, b=b, lb=lb, ub=ub)
 
 
-@dataclass(frozen=True)
-class SafetyResult:
-    """What a solve returns. ``qdot`` is always finite (see ``fallback`` / ``status``).
+def _bound(name: str, bound: ArrayLike | None, n: int, wrong_way: float) -> np.ndarray | None:
+    """A validated copy of one joint-velocity bound (``wrong_way``: the infinity it excludes)."""
+    if bound is None:
+        return None
+    b = np.array(bound, dtype=float, copy=True).reshape(-1)
+    if b.shape != (n,):
+        raise InvalidInputError(f"{name} must have shape ({n},), got {b.shape}")
+    if np.any(np.isnan(b)):
+        raise InvalidInputError(f"{name} contains NaN")
+    if np.any(b == wrong_way):
+        raise InvalidInputError(f"{name} contains {wrong_way} (no velocity allowed)")
+    return b
 
-    Attributes:
-        qdot: joint velocity command (n).
-        method: the method that produced ``qdot`` (after any fallback).
-        requested_method: the method asked for.
-        status: ``"solved"``, ``"fallback"`` (the requested solver failed and ``kkt`` was used),
-            ``"scaled"`` (closed form's task part scaled into the velocity bounds and rows),
-            ``"contact_relaxed"`` / ``"recovery_relaxed"`` / ``"non_penetration_relaxed"``
-            (that level of the priority order gave way, see ``relaxed_level``),
-            ``"task_unoptimised"`` (the higher levels held, the lexicographic task level
-            stopped at its iteration cap) or ``"stopped"`` (no safe command existed;
-            ``qdot`` is zero).
-        contact_residual: ``‖S q̇ − ṗ_c‖∞`` (0 without contact).
-        task_residual: ``‖J q̇ − ṗ_o‖₂``, the EE deviation.
-        contact_rank: numerical rank of the stacked contact rows ``S``.
-        rank_deficient: the hard constraint's rows (``S`` for safety priority, ``J`` for task
-            priority) have fewer independent rows than entries; only the feasible
-            (least-squares) part of the constraint can be met.
-        iterations: solver iterations, when the solver reports them.
-        solve_time: wall time of the solve (s).
-        fallback: a fallback was used (``kkt`` after a QP failure, or a stop).
-        message: what happened, for logs.
-        feasible_contact_residual: ``‖S q̇ − P ṗ_c‖∞`` with ``P`` the projection onto
-            ``range(S)``: the residual on the part of the constraint that can be met (equal to
-            ``contact_residual`` when ``S`` has full row rank).
-        priority: ``"safety"`` (contact hard, EE task soft) or ``"task"`` (the reverse).
-        normal_violation: ``max(0, max_i(h_i − G_i q̇))`` (m/s): how far the command goes
-            into an obstacle beyond what ``normal_lower`` allows (0 without normal rows).
-        bound_violation: largest excess of ``q̇`` over ``qdot_lower``/``qdot_upper`` (rad/s);
-            non-zero only where a position-limit recovery bound gave way to (b).
-        task_scale: the factor ``α ∈ [0, 1]`` on the task part of a closed form's command
-            (1 when the exact form was kept).
-        relaxed_level: the highest level of the priority order that gave way: ``""`` (none),
-            ``"task"`` (task part scaled), ``"contact"`` (the equality missed by more than
-            the tolerance), ``"recovery"`` (a position-limit recovery bound), or
-            ``"non_penetration"`` (see ``docs/safety_model.md``).
-    """
 
-    qdot: np.ndarray
-    method: str
-    requested_method: str
-    status: str
-    contact_residual: float
-    task_residual: float
-    contact_rank: int
-    rank_deficient: bool
-    iterations: int | None
-    solve_time: float
-    fallback: bool
-    message: str = ""
-    feasible_contact_residual: float = 0.0
-    priority: str = "safety"
-    normal_violation: float = 0.0
-    bound_violation: float = 0.0
-    task_scale: float = 1.0
-    relaxed_level: str = ""
+def _normal_rows(
+    G: np.ndarray | None, h: ArrayLike | None, n: int
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Validated, read-only copies of the non-penetration rows ``G`` and ``h``."""
+    if G is None and h is None:
+        return None, None
+    if G is None or h is None:
+        raise InvalidInputError("normal_rows and normal_lower must be given together")
+    G = np.array(G, dtype=float, copy=True)
+    if G.ndim == 1 and G.size == n:
+        G = G.reshape(1, n)
+    if G.ndim != 2 or G.shape[1] != n:
+        raise InvalidInputError(f"normal_rows must have shape (r, {n}), got {G.shape}")
+    require_finite("normal_rows", G)
+    h = np.array(h, dtype=float, copy=True).reshape(-1)
+    if h.shape != (G.shape[0],):
+        raise InvalidInputError(
+            f"normal_lower must have one entry per normal row ({G.shape[0]}), got {h.shape}"
+        )
+    require_finite("normal_lower", h)
+    G.flags.writeable = False
+    h.flags.writeable = False
+    return G, h

@@ -1,6 +1,6 @@
 """The result of one solve: its residuals, ranks and status, from the final command.
 
-Computed where the :class:`~wbc.solvers.problem.SafetyResult` is built (as qpsolvers'
+Computed where the :class:`SafetyResult` is built (as qpsolvers'
 ``Solution`` does), from the command the pipeline of :mod:`wbc.solvers.base` settled on and
 the :class:`Run` record its stages filled: which method answered, whether it fell back or
 stopped, the task scale. The status names the highest priority level that gave way
@@ -20,10 +20,72 @@ import numpy as np
 from wbc.linalg import matrix_rank
 from wbc.solvers.hard_soft import HardSoftProblem
 from wbc.solvers.kkt import full_row_rank, split_constraint
-from wbc.solvers.problem import SafetyProblem, SafetyResult
+from wbc.solvers.problem import SafetyProblem
 
 if TYPE_CHECKING:
     from wbc.solvers.base import SafetySolver
+
+
+@dataclass(frozen=True)
+class SafetyResult:
+    """What a solve returns. ``qdot`` is always finite (see ``fallback`` / ``status``).
+
+    Attributes:
+        qdot: joint velocity command (n).
+        method: the method that produced ``qdot`` (after any fallback).
+        requested_method: the method asked for.
+        status: ``"solved"``, ``"fallback"`` (the requested solver failed and ``kkt`` was used),
+            ``"scaled"`` (closed form's task part scaled into the velocity bounds and rows),
+            ``"contact_relaxed"`` / ``"recovery_relaxed"`` / ``"non_penetration_relaxed"``
+            (that level of the priority order gave way, see ``relaxed_level``),
+            ``"task_unoptimised"`` (the higher levels held, the lexicographic task level
+            stopped at its iteration cap) or ``"stopped"`` (no safe command existed;
+            ``qdot`` is zero).
+        contact_residual: ``‖S q̇ − ṗ_c‖∞`` (0 without contact).
+        task_residual: ``‖J q̇ − ṗ_o‖₂``, the EE deviation.
+        contact_rank: numerical rank of the stacked contact rows ``S``.
+        rank_deficient: the hard constraint's rows (``S`` for safety priority, ``J`` for task
+            priority) have fewer independent rows than entries; only the feasible
+            (least-squares) part of the constraint can be met.
+        iterations: solver iterations, when the solver reports them.
+        solve_time: wall time of the solve (s).
+        fallback: a fallback was used (``kkt`` after a QP failure, or a stop).
+        message: what happened, for logs.
+        feasible_contact_residual: ``‖S q̇ − P ṗ_c‖∞`` with ``P`` the projection onto
+            ``range(S)``: the residual on the part of the constraint that can be met (equal to
+            ``contact_residual`` when ``S`` has full row rank).
+        priority: ``"safety"`` (contact hard, EE task soft) or ``"task"`` (the reverse).
+        normal_violation: ``max(0, max_i(h_i − G_i q̇))`` (m/s): how far the command goes
+            into an obstacle beyond what ``normal_lower`` allows (0 without normal rows).
+        bound_violation: largest excess of ``q̇`` over ``qdot_lower``/``qdot_upper`` (rad/s);
+            non-zero only where a position-limit recovery bound gave way to (b).
+        task_scale: the factor ``α ∈ [0, 1]`` on the task part of a closed form's command
+            (1 when the exact form was kept).
+        relaxed_level: the highest level of the priority order that gave way: ``""`` (none),
+            ``"task"`` (task part scaled), ``"contact"`` (the equality missed by more than
+            the tolerance), ``"recovery"`` (a position-limit recovery bound), or
+            ``"non_penetration"`` (see ``docs/safety_model.md``).
+    """
+
+    qdot: np.ndarray
+    method: str
+    requested_method: str
+    status: str
+    contact_residual: float
+    task_residual: float
+    contact_rank: int
+    rank_deficient: bool
+    iterations: int | None
+    solve_time: float
+    fallback: bool
+    message: str = ""
+    feasible_contact_residual: float = 0.0
+    priority: str = "safety"
+    normal_violation: float = 0.0
+    bound_violation: float = 0.0
+    task_scale: float = 1.0
+    relaxed_level: str = ""
+
 
 #: A level counts as given way when it is missed by more than this (m/s or rad/s).
 LEVEL_TOL = 1e-9

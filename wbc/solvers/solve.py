@@ -16,7 +16,8 @@ from collections.abc import Callable, Hashable
 from wbc._optional import MissingDependencyError, missing_message
 from wbc.solvers.base import SafetySolver
 from wbc.solvers.damping import AdaptiveDamping
-from wbc.solvers.problem import SafetyProblem, SafetyResult
+from wbc.solvers.problem import SafetyProblem
+from wbc.solvers.result import SafetyResult
 
 METHODS = ("kkt", "paper", "osqp", "proxsuite", "qpsolvers:<backend>")
 
