@@ -1,7 +1,7 @@
 """The solve pipeline every method shares: the split, fallback, levels, result assembly.
 
 A :class:`SafetySolver` turns a :class:`~wbc.solvers.problem.SafetyProblem` into a
-:class:`~wbc.solvers.problem.SafetyResult`. Subclasses implement :meth:`SafetySolver._solve`
+:class:`~wbc.solvers.result.SafetyResult`. Subclasses implement :meth:`SafetySolver._solve`
 (one attempt on the hard/soft split); this module applies the policy of
 :mod:`wbc.solvers`: Eq. 47 without contact, the closed forms' uniform scaling into velocity
 bounds, the QP checks and the ``kkt`` fallback, the stop, the residuals and the timing.
