@@ -10,15 +10,13 @@ from wbc.scenarios import collision
 
 @pytest.fixture(scope="module")
 def collision_runs(planar4):
+    """The three runs as ``wbc reproduce collision`` makes them: the controller's default
+    release rule, logs :data:`collision.AFTER_IMPACT` (2 s) past the impact."""
     setup = collision.collision_setup(planar4)
-    runs = {
-        "no_reaction": collision.simulate_run(
-            planar4, setup, "no_reaction", False, after_impact=0.5
-        )
-    }
+    runs = {"no_reaction": collision.simulate_run(planar4, setup, "no_reaction", False)}
     for i, (m_c, c_c) in enumerate(collision.REACTION_SETS, start=1):
         runs[f"reaction_{i}"] = collision.simulate_run(
-            planar4, setup, f"reaction_{i}", True, m_c, c_c, after_impact=0.5
+            planar4, setup, f"reaction_{i}", True, m_c, c_c
         )
     arrays = {name: log.arrays() for name, log in runs.items()}
     return setup, arrays, {n: collision.run_metrics(a, planar4) for n, a in arrays.items()}
@@ -36,10 +34,16 @@ def test_calibrated_stiffness_gives_the_papers_peak_and_clamping(collision_runs)
     nr = metrics["no_reaction"]
     assert nr["peak_force"] == pytest.approx(collision.PAPER_PEAK_NO_REACTION, rel=0.015)
     assert nr["peak_force"] > collision.PAIN_THRESHOLD
-    # Clamping: the arm keeps pushing the forearm; the force never returns to zero.
+    # Clamping: 0.5 s after the impact the arm still pushes the forearm.
     assert nr["force_at_0_5s"] > 10.0
-    assert not nr["released"]
     assert not arrays["no_reaction"]["contact_active"].any()  # no reaction at all
+
+
+def test_runs_use_the_default_release_rule_and_log_2s_past_the_impact(collision_runs):
+    _, arrays, metrics = collision_runs
+    assert collision.RELEASE_HOLD is None
+    for name, m in metrics.items():
+        assert m["logged_after_impact"] >= 2.0 - 1e-9, name
 
 
 @pytest.mark.parametrize("run", ["reaction_1", "reaction_2"])
@@ -48,10 +52,22 @@ def test_reaction_stays_well_under_the_pain_threshold_and_releases(collision_run
     r = metrics[run]
     assert r["peak_force"] < 0.6 * collision.PAIN_THRESHOLD
     assert r["released"] and r["time_to_release"] < 0.15
+    assert arrays[run]["contact_active"].any()
+
+
+@pytest.mark.parametrize("run", ["reaction_1", "reaction_2"])
+def test_no_restrike_after_the_first_contact_ends(collision_runs, run):
+    """After the first contact has ended (force under the release threshold for the
+    release hold), no later force exceeds min(50 N, max(first peak, 10 N))."""
+    _, arrays, metrics = collision_runs
+    r = metrics[run]
     a = arrays[run]
-    late = a["t"] > r["peak_time"] + r["time_to_release"] + 1e-9
-    assert np.all(a["contact_force_peak"][late] <= collision.RELEASE_FORCE)  # no clamping
-    assert a["contact_active"].any()
+    end = r["first_contact_end"]
+    assert end < a["t"][-1] - 1.0  # ended, with more than a second of log after it
+    later = a["contact_force_peak"][a["t"] >= end]
+    limit = min(50.0, max(r["first_peak_force"], 10.0))
+    assert later.max() <= limit, f"{run}: {later.max():.1f} N after {end:.3f} s > {limit:.1f}"
+    assert not r["restrike"]
 
 
 def test_lower_contact_mass_and_higher_damping_lower_the_peak(collision_runs):

@@ -13,6 +13,11 @@ point and fold the next link onto the person):
 
 (a box inscribed in the ball ‖J_p q̇‖ ≤ v_mem), written as the lower-bounded rows of the
 non-penetration constraint. A new touch there then starts at no more than ``v_mem``.
+
+Every method holds these rows, also those that do not take inequality rows (the closed
+forms, or a solve without ``enforce_rows``): :func:`govern_task` checks the command and,
+where a remembered point is too fast, scales the EE task down (never the reaction) to the
+largest scale that keeps every box, as the power-and-force limiter does.
 A link whose force sample was a sensor fault gets the same protection (its segment ends),
 since what touches it is unknown. Time is counted in ticks of ``T_s``.
 """
@@ -20,11 +25,13 @@ since what touches it is unknown. Time is counted in ticks of ``T_s``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from wbc.robot import Robot
+from wbc.solvers.problem import SafetyResult
 
 
 @dataclass
@@ -126,3 +133,70 @@ class ContactMemory:
                     lower += [-self._bound, -self._bound]
         self._points = keep
         return rows, lower
+
+
+#: A remembered point may exceed its box by this much (m/s) before the task is slowed.
+MEMORY_TOLERANCE = 1e-9
+#: Bisection steps on the task scale when a joint bound makes the solve non-linear in it.
+BISECTION_STEPS = 30
+
+
+def memory_slack(rows: np.ndarray, lower: np.ndarray, qdot: np.ndarray) -> float:
+    """The smallest ``R q̇ − l`` (m/s): negative where a remembered point is too fast."""
+    return float(np.min(rows @ qdot - lower)) if rows.shape[0] else math.inf
+
+
+def largest_task_scale(
+    rows: np.ndarray,
+    lower: np.ndarray,
+    reaction: np.ndarray,
+    full: np.ndarray,
+) -> float:
+    """The largest ``s ∈ [0, 1]`` with ``R (q̇₀ + s (q̇₁ − q̇₀)) ≥ l`` row by row.
+
+    ``q̇₀`` (``reaction``) is the command with the task scaled to zero, ``q̇₁`` (``full``)
+    the full one; the solve is linear in the task velocity while no joint bound switches.
+    A row the reaction alone already breaks may not be made worse: there ``s = 0``.
+    """
+    a = rows @ reaction - lower
+    b = rows @ (full - reaction)
+    scale = 1.0
+    for slack, rate in zip(a, b, strict=True):
+        if rate < 0.0:
+            scale = min(scale, max(slack, 0.0) / -rate)
+    return max(scale, 0.0)
+
+
+def govern_task(
+    rows: np.ndarray,
+    lower: np.ndarray,
+    full: SafetyResult,
+    solve_scaled: Callable[[float], SafetyResult],
+) -> tuple[SafetyResult, float]:
+    """Slow the EE task (never the reaction) until every remembered point is in its box.
+
+    This holds the memory for every method, whether or not the solve itself carries the
+    rows (``ContactSafetyConfig.enforce_rows``; the closed forms ignore inequality rows).
+    ``full`` is the solve at task scale 1, ``solve_scaled(s)`` solves with the task scaled
+    by ``s``. Returns the result kept and its scale (1.0: nothing to do).
+    """
+    if memory_slack(rows, lower, full.qdot) >= -MEMORY_TOLERANCE:
+        return full, 1.0
+    reaction = solve_scaled(0.0)
+    scale = largest_task_scale(rows, lower, reaction.qdot, full.qdot)
+    if scale <= 0.0:
+        return reaction, 0.0
+    result = solve_scaled(scale)
+    floor = min(memory_slack(rows, lower, reaction.qdot), 0.0)
+    if memory_slack(rows, lower, result.qdot) >= floor - MEMORY_TOLERANCE:
+        return result, scale
+    # A joint bound switched between the two solves: bisect on the scale.
+    lo, hi, kept = 0.0, scale, reaction
+    for _ in range(BISECTION_STEPS):
+        mid = 0.5 * (lo + hi)
+        trial = solve_scaled(mid)
+        if memory_slack(rows, lower, trial.qdot) >= floor - MEMORY_TOLERANCE:
+            lo, kept = mid, trial
+        else:
+            hi = mid
+    return kept, lo

@@ -54,6 +54,8 @@ class ContactTick:
         normal_rows, normal_lower: non-penetration and memory rows ``R q̇ ≥ l`` (r × n, r).
         faults: sensor faults seen this tick (``"contact force on link 3"``).
         remembered: number of points in the contact memory.
+        memory_rows, memory_lower: the memory's own rows among ``normal_rows`` (every
+            method holds them, :func:`wbc.controller.contact_memory.govern_task`).
     """
 
     states: tuple[ContactState, ...]
@@ -64,6 +66,8 @@ class ContactTick:
     normal_lower: np.ndarray
     faults: tuple[str, ...]
     remembered: int
+    memory_rows: np.ndarray
+    memory_lower: np.ndarray
 
 
 class _Active:
@@ -263,6 +267,8 @@ class ContactSet:
             np.array(lower, dtype=float),
             tuple(faults),
             len(self._memory),
+            np.array(memory_rows) if memory_rows else self._no_rows,
+            np.array(memory_lower, dtype=float),
         )
 
     # ------------------------------------------------------------------ helpers

@@ -40,6 +40,7 @@ from wbc.admittance.ee_admittance import EEAdmittance, NonFiniteStateError
 from wbc.controller.command import Command
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
+from wbc.controller.contact_memory import govern_task
 from wbc.controller.contact_set import ContactSet
 from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.parameters import AxisParameters, ee_parameters, joint_bounds
@@ -371,8 +372,10 @@ class UnifiedController:
             normal_rows, normal_lower = tick.normal_rows, tick.normal_lower
             faults += tick.faults
             remembered = tick.remembered
+            memory_rows, memory_lower = tick.memory_rows, tick.memory_lower
         else:
             states, problem_contacts, remembered = (), (), 0
+            memory_rows = memory_lower = None
             rows, rhs, normal_rows, normal_lower = self._no_rows, self._no_rhs, None, None
         lower, upper = self._bounds(q) if cfg.joint_limits else (None, None)
         if not cfg.contact_safety.enforce_rows or (
@@ -418,6 +421,29 @@ class UnifiedController:
             result, pfl, scale = limiter.limit(q, solve_scaled)
             if scale < 1.0:
                 velocity = scale * velocity
+                self._ee.hold_velocity(velocity)
+        if memory_rows is not None and memory_rows.shape[0]:
+            # The contact memory holds for every method: where a remembered point would go
+            # too fast the task (never the reaction) is slowed (docs/safety_model.md).
+            def solve_memory(scale: float, base: np.ndarray = velocity):
+                return self._solver.solve(
+                    SafetyProblem.trusted(
+                        J,
+                        scale * base,
+                        problem_contacts,
+                        rows,
+                        rhs,
+                        self._eps,
+                        lower,
+                        upper,
+                        normal_rows,
+                        normal_lower,
+                    )
+                )
+
+            result, memory_scale = govern_task(memory_rows, memory_lower, result, solve_memory)
+            if memory_scale < 1.0:
+                velocity = memory_scale * velocity
                 self._ee.hold_velocity(velocity)
         self._last_command = result.qdot
         limited = result.task_residual > WINDUP_TOLERANCE

@@ -139,16 +139,20 @@ REACTION_SETS = ((2.0, 50.0), (0.5, 200.0))
 #: forearm stays in the task's path after the release, and the contact memory, not a long
 #: hold, keeps the arm from striking it again.
 RELEASE_FORCE = ContactReleaseConfig().force_threshold
+#: A contact has ended once its force stayed at or under :data:`RELEASE_FORCE` this long
+#: (s): the controller's default release hold.
+RELEASE_QUIET = ContactReleaseConfig().hold_time
 #: The impact peak (the paper's Fig. 6 number) is the largest force this long after the
 #: first touch (s); it comes 30–60 ms after it.
 IMPACT_WINDOW = 0.12
-#: Until every method holds the non-penetration rows the runs keep a 1 s release hold (s);
-#: ``None`` is the controller's default release rule.
-RELEASE_HOLD: float | None = 1.0
+#: Release hold of the runs (s); ``None``: the controller's default release rule
+#: (docs/safety_model.md), which the scenario uses.
+RELEASE_HOLD: float | None = None
 #: Model mass errors of the observer sweep (signed; thresholds set for each one's size).
 MASS_ERROR_SWEEP = (0.0, 0.02, -0.02, -0.05, 0.10, -0.10)
-#: Time after impact every run lasts (s).
-AFTER_IMPACT = 0.55
+#: Time after impact every run lasts (s): long enough to see whether the arm strikes again
+#: after the release.
+AFTER_IMPACT = 2.0
 #: A later contact is a *re-strike* if its force exceeds the smaller of this (N) ...
 RESTRIKE_LIMIT = 50.0
 #: ... and the larger of the first peak and this floor (N).
@@ -336,8 +340,10 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
     ``peak_force`` is the impact peak (within :data:`IMPACT_WINDOW` of the first touch),
     ``max_force`` the largest force of the whole run.
 
-    The first contact ends at the first tick after its peak where the force is back at or
-    under :data:`RELEASE_FORCE`; ``restrike_force`` is the largest force after that (0 if
+    The first contact ends where the force is back at or under :data:`RELEASE_FORCE` and
+    stays there for :data:`RELEASE_QUIET` (the controller's release hold: a shorter dip is
+    the same touch, e.g. MuJoCo's contact flickering at onset, and the controller keeps the
+    contact through it); ``restrike_force`` is the largest force after that (0 if
     none), and ``restrike`` says whether it exceeds ``min(RESTRIKE_LIMIT, max(first peak,
     RESTRIKE_FLOOR))``. ``first_peak_force`` is the first contact's peak.
     """
@@ -355,8 +361,7 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
     remaining = float(force[later][0]) if later.any() else math.nan
     loud = np.flatnonzero(peak_series > RELEASE_FORCE)
     start = int(loud[0]) if loud.size else first
-    quiet = np.flatnonzero(peak_series[start:] <= RELEASE_FORCE)
-    end = start + int(quiet[0]) if quiet.size else len(t)
+    end = _first_quiet_stretch(peak_series, start, _ticks(t, RELEASE_QUIET))
     first_peak = float(np.max(peak_series[start:end]))
     restrike = float(np.max(peak_series[end:])) if end < len(t) else 0.0
     restrike_limit = min(RESTRIKE_LIMIT, max(first_peak, RESTRIKE_FLOOR))
@@ -385,6 +390,27 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
         J, _ = robot.contact_jacobian(arm_of(robot).contact_link, q=arrays["q"][k])
         out["impact_speed"] = float(np.linalg.norm(J @ arrays["qdot"][k]))
     return out
+
+
+def _ticks(t: np.ndarray, duration: float) -> int:
+    """Number of log samples spanning ``duration`` (at least 1)."""
+    step = float(t[1] - t[0]) if t.size > 1 else DEFAULT_PERIOD
+    return max(1, int(round(duration / step)))
+
+
+def _first_quiet_stretch(series: np.ndarray, start: int, length: int) -> int:
+    """First index ≥ ``start`` opening ``length`` samples at or under :data:`RELEASE_FORCE`.
+
+    A quiet stretch cut short by the end of the log counts too (the contact had ended as far
+    as the log shows); ``len(series)`` when the force never drops.
+    """
+    quiet = series <= RELEASE_FORCE
+    run = 0
+    for k in range(start, series.size):
+        run = run + 1 if quiet[k] else 0
+        if run == length or (run and k == series.size - 1):
+            return k - run + 1
+    return series.size
 
 
 def calibrate_stiffness(
@@ -433,7 +459,8 @@ def reproduce(
 ) -> ScenarioResult:
     """Fig. 6: the three runs, their logs, the plot and the summary, under ``out_dir``.
 
-    ``quick`` shortens the runs to 0.5 s after impact (the minimum the logs promise).
+    ``quick`` only skips the observer's model-error sweep: every run lasts
+    :data:`AFTER_IMPACT` past the impact, which the re-strike check needs.
     ``sensing="observer"`` also reruns the three with contacts estimated from the joint
     torques (``*_observer.npz``) and compares them with ideal sensing
     (:mod:`wbc.estimation.comparison`); ideal sensing stays the default.
@@ -442,7 +469,7 @@ def reproduce(
         raise ValueError(f"unknown sensing {sensing!r}: use ideal or observer")
     robot = load_arm(robot_name)
     setup = collision_setup(robot, method, plant)
-    after = 0.5 if quick else AFTER_IMPACT
+    after = AFTER_IMPACT
     runs = (
         [("no_reaction", False, 1.0, 100.0, False)]
         + [(f"reaction_{i}", True, m, c, False) for i, (m, c) in enumerate(REACTION_SETS, start=1)]
@@ -478,7 +505,16 @@ def reproduce(
     comparison: dict[str, dict] = {}
     if sensing == "observer":
         observer_rows, comparison, observer_files = _observer_runs(
-            robot, setup, runs, dict(logs), method, after, plant, out_dir, progress, quick
+            robot,
+            setup,
+            [run[:4] for run in runs if not run[4]],
+            dict(logs),
+            method,
+            after,
+            plant,
+            out_dir,
+            progress,
+            quick,
         )
         files += observer_files
     no_reaction = logs[0][1]

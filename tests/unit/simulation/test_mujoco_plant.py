@@ -7,6 +7,7 @@ import pytest
 
 import wbc
 from wbc.cli import main
+from wbc.controller.config import ContactSafetyConfig
 from wbc.scenarios import autonomous, collision
 from wbc.simulation import Capsule, HuntCrossley, Obstacle, PlantConfig, make_plant
 
@@ -113,6 +114,35 @@ def test_reaction_lowers_the_peak_in_mujoco(planar4):
 def _table(out: str) -> list[list[str]]:
     rows = [line for line in out.splitlines() if line.startswith("| ")]
     return [[c.strip() for c in re.split(r"\s\|\s", row.strip("| "))] for row in rows]
+
+
+@pytest.mark.parametrize(
+    "run",
+    [
+        pytest.param(
+            "reaction_1",
+            marks=pytest.mark.xfail(
+                not ContactSafetyConfig().enforce_rows,
+                reason="on MuJoCo link 3 keeps pressing (up to 17.6 N) while the contact "
+                "admittance holds only its equivalent point; the non-penetration rows that "
+                "stop it reach the solve only with enforce_rows, and the closed forms do not "
+                "hold them yet (docs/safety_model.md)",
+                strict=False,
+            ),
+        ),
+        "reaction_2",
+    ],
+)
+def test_no_restrike_in_mujoco_with_the_default_release_rule(planar4, run):
+    """After the first contact has ended no later force exceeds min(50, max(peak, 10)) N."""
+    setup = collision.collision_setup(planar4, plant="mujoco")
+    m_c, c_c = collision.REACTION_SETS[int(run[-1]) - 1]
+    log = collision.simulate_run(planar4, setup, run, True, m_c, c_c, plant_kind="mujoco")
+    r = collision.run_metrics(log.arrays(), planar4)
+    assert r["logged_after_impact"] >= 2.0 - 1e-9
+    assert r["first_contact_end"] < r["impact_time"] + 1.0
+    limit = min(50.0, max(r["first_peak_force"], 10.0))
+    assert r["restrike_force"] <= limit, f"{r['restrike_force']:.1f} N > {limit:.1f} N"
 
 
 def test_reproduce_collision_prints_the_same_table_on_both_plants(tmp_path, capsys):

@@ -1,0 +1,70 @@
+"""The contact memory holds for every method: the task is slowed, never the reaction."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import wbc
+from wbc.controller.config import ContactReleaseConfig, ControllerConfig
+from wbc.controller.contact_memory import govern_task, largest_task_scale
+
+Q0 = np.array([0.3, 0.6, 0.5, 0.4])
+TASK = np.array([1.5, -1.0])  # fast: the remembered point would move at about 1 m/s
+
+
+@pytest.fixture(scope="module")
+def planar():
+    return wbc.load_robot("planar4")
+
+
+def _released(planar, method: str) -> tuple[wbc.UnifiedController, np.ndarray]:
+    """A controller whose contact on link 2 (at a point) has just been released."""
+    cfg = ControllerConfig(method=method, contact_release=ContactReleaseConfig(hold_time=0.0))
+    ctrl = wbc.UnifiedController(planar, cfg)
+    planar.update(Q0)
+    point = planar.equivalent_point(2) + np.array([-0.05, 0.0, 0.0])
+    ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact(2, [0.0, 5.0, 0.0], point)])
+    for _ in range(30):  # the admittance decays and the contact is released
+        ctrl.step(Q0, np.zeros(4), task_velocity=np.zeros(2))
+    assert not ctrl.active_contacts
+    return ctrl, point
+
+
+@pytest.mark.parametrize("method", ["kkt", "paper", "osqp", "proxsuite"])
+def test_a_remembered_point_stays_under_the_memory_speed(planar, method):
+    ctrl, point = _released(planar, method)
+    free = wbc.UnifiedController(planar, ControllerConfig(method=method))
+    unlimited = free.step(Q0, np.zeros(4), task_velocity=TASK).qdot
+    planar.update(Q0)
+    S = planar.point_jacobian(2, point)[:2]
+    bound = ctrl.config.contact_safety.memory_speed / np.sqrt(2)
+    assert np.max(np.abs(S @ unlimited)) > 2.0 * bound  # the task alone would break the box
+    cmd = ctrl.step(Q0, np.zeros(4), task_velocity=TASK)
+    assert cmd.remembered_points == 1
+    assert np.max(np.abs(S @ cmd.qdot)) <= bound + 1e-9
+    # Slowed, not stopped: the EE still moves along the task, at a fraction of it.
+    ee = planar.ee_jacobian() @ cmd.qdot
+    scale = float(ee @ TASK / (TASK @ TASK))
+    assert 0.05 < scale < 1.0
+    np.testing.assert_allclose(cmd.ee_velocity, scale * TASK, atol=1e-6)
+
+
+def test_largest_scale_is_the_tightest_row():
+    rows = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])
+    lower = np.array([-0.2, -0.2, -1.0])
+    reaction, full = np.zeros(2), np.array([1.0, 0.5])
+    assert largest_task_scale(rows, lower, reaction, full) == pytest.approx(0.2)
+    # A row the reaction alone breaks may not get worse: scale 0.
+    assert largest_task_scale(rows, lower, np.array([0.3, 0.0]), full) == 0.0
+
+
+def test_govern_keeps_the_full_solve_when_the_box_holds():
+    rows, lower = np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([-1.0, -1.0])
+    full = SimpleNamespace(qdot=np.array([0.5, 3.0]))  # only qdot is read
+
+    def never(scale: float):
+        raise AssertionError("no further solve when nothing is too fast")
+
+    result, scale = govern_task(rows, lower, full, never)
+    assert result is full and scale == 1.0
