@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 import wbc
+from wbc.defaults import DEFAULT_PERIOD
 from wbc.robot import Robot
 from wbc.safety import BODY_MODEL, effective_mass, predicted_peak_force, reduced_mass
 from wbc.safety.pfl_config import PowerForceLimitingConfig
@@ -65,7 +66,7 @@ SETUPS = {
 }
 SLOW_DISTANCE = 0.1  # m: the task slows down linearly over this last stretch
 ARRIVAL_TOLERANCE = 2e-3  # m
-PERIOD = 1e-3
+PERIOD = DEFAULT_PERIOD
 #: Run length (s): the limited run arrives, then settles for over 0.5 s. After the hit the
 #: contact memory keeps the struck link slow near the forearm (docs/safety_model.md), which
 #: delays the arrival by about a second.
