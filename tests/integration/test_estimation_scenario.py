@@ -22,8 +22,9 @@ def setup():
 def test_observer_sensed_collision_logs_and_reacts(setup, plant):
     robot, placed = setup
     name, react, m_c, c_c = "reaction_1", True, *collision.REACTION_SETS[0]
+    fit = "paper-fit"  # the forearm fitted to the paper's 67.78 N (the bounds below)
     ideal = collision.simulate_run(
-        robot, placed, name, react, m_c, c_c, after_impact=0.15, plant_kind=plant
+        robot, placed, name, react, m_c, c_c, after_impact=0.15, plant_kind=plant, forearm=fit
     ).arrays()
     log = collision.simulate_run(
         robot,
@@ -35,6 +36,7 @@ def test_observer_sensed_collision_logs_and_reacts(setup, plant):
         after_impact=0.15,
         plant_kind=plant,
         sensing=SensingConfig(),
+        forearm=fit,
     )
     arrays = log.arrays()
     T = len(arrays["t"])

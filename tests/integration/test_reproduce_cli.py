@@ -10,7 +10,18 @@ from wbc.simulation import REQUIRED_KEYS, load_log
 
 
 def test_reproduce_collision_writes_logs_plot_summary_and_table(tmp_path, capsys):
-    code = main(["reproduce", "collision", "--out", str(tmp_path), "--quick", "--no-progress"])
+    code = main(
+        [
+            "reproduce",
+            "collision",
+            "--forearm",
+            "paper-fit",
+            "--out",
+            str(tmp_path),
+            "--quick",
+            "--no-progress",
+        ]
+    )
     assert code == 0
     folder = tmp_path / "collision"
     for name in ("no_reaction", "reaction_1", "reaction_2"):
@@ -18,7 +29,8 @@ def test_reproduce_collision_writes_logs_plot_summary_and_table(tmp_path, capsys
         assert set(REQUIRED_KEYS) <= set(arrays)
         assert meta["run"] == name and meta["robot"] == "planar4"
         assert meta["obstacles"][0]["capsule"]["radius"] == pytest.approx(0.04)
-        assert arrays["t"][-1] - meta["impact_time_planned"] >= 0.5 - 1e-9
+        assert arrays["t"][-1] - meta["impact_time_planned"] >= 2.0 - 1e-9
+        assert meta["forearm"]["name"] == "paper-fit" and meta["forearm"]["fitted"]
     png = (folder / "fig6_collision_force.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     summary = json.loads((folder / "summary.json").read_text())
@@ -26,6 +38,9 @@ def test_reproduce_collision_writes_logs_plot_summary_and_table(tmp_path, capsys
     out = capsys.readouterr().out
     assert "67.78" in out and f"{peak:.2f}" in out  # the paper's number beside ours
     assert np.isclose(peak, 67.78, rtol=0.02)
+    # The fitted forearm's rows say so, every one of them.
+    rows = [line for line in out.splitlines() if line.startswith("| [planar4")]
+    assert rows and all("fitted to the paper's 67.78 N" in row for row in rows)
 
 
 def test_unknown_scenario_is_an_argparse_error(capsys):

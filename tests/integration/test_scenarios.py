@@ -13,10 +13,13 @@ def collision_runs(planar4):
     """The three runs as ``wbc reproduce collision`` makes them: the controller's default
     release rule, logs :data:`collision.AFTER_IMPACT` (2 s) past the impact."""
     setup = collision.collision_setup(planar4)
-    runs = {"no_reaction": collision.simulate_run(planar4, setup, "no_reaction", False)}
+    fit = "paper-fit"  # these tests check the forearm fitted to the paper's 67.78 N
+    runs = {
+        "no_reaction": collision.simulate_run(planar4, setup, "no_reaction", False, forearm=fit)
+    }
     for i, (m_c, c_c) in enumerate(collision.REACTION_SETS, start=1):
         runs[f"reaction_{i}"] = collision.simulate_run(
-            planar4, setup, f"reaction_{i}", True, m_c, c_c
+            planar4, setup, f"reaction_{i}", True, m_c, c_c, forearm=fit
         )
     arrays = {name: log.arrays() for name, log in runs.items()}
     return setup, arrays, {n: collision.run_metrics(a, planar4) for n, a in arrays.items()}
@@ -95,7 +98,7 @@ def test_collision_logs_carry_the_obstacle_for_viewers(collision_runs):
 def test_sweep_peak_falls_with_lower_mass_and_higher_damping_then_flattens(planar4):
     from wbc.scenarios import sweep
 
-    grid = sweep.sweep(planar4, (0.25, 8.0), (10.0, 800.0), progress=False)
+    grid = sweep.sweep(planar4, (0.25, 8.0), (10.0, 800.0), progress=False, forearm="paper-fit")
     peak, sat = grid["peak"], grid["saturated_ticks"]
     assert peak[1, 0] > peak[0, 0] + 10.0  # lower mass → lower peak
     assert peak[1, 0] > peak[1, 1] + 10.0  # higher damping → lower peak

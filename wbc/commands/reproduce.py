@@ -62,6 +62,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="contact sensing: ideal force sensor, or the momentum observer "
         "on the joint torques (collision only; default ideal)",
     )
+    parser.add_argument(
+        "--forearm",
+        default="iso",
+        choices=["iso", "paper-fit"],
+        help="the person's forearm (collision and sweep): iso = predicted from ISO/TS 15066 "
+        "(2 kg, 40 N/mm; default), paper-fit = fitted to the paper's 67.78 N",
+    )
     parser.add_argument("--quick", action="store_true", help="shorter runs and coarser grids")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument(
@@ -73,10 +80,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def format_table(name: str, rows, elapsed: float) -> str:
-    """The paper-vs-ours table as aligned plain text (markdown-compatible)."""
-    head = ("quantity", "paper", "wbc (simulation)")
-    cells = [head] + [(r.quantity, r.paper, r.ours) for r in rows]
-    widths = [max(len(c[i]) for c in cells) for i in range(3)]
+    """The paper-vs-ours table as aligned plain text (markdown-compatible).
+
+    A "project target" column (between the paper's and ours) appears when a row has one.
+    """
+    if any(getattr(r, "target", "") for r in rows):
+        head: tuple[str, ...] = ("quantity", "paper", "project target", "wbc (simulation)")
+        cells = [head] + [(r.quantity, r.paper, r.target or "—", r.ours) for r in rows]
+    else:
+        head = ("quantity", "paper", "wbc (simulation)")
+        cells = [head] + [(r.quantity, r.paper, r.ours) for r in rows]
+    widths = [max(len(c[i]) for c in cells) for i in range(len(head))]
     lines = [f"## {name}  ({elapsed:.1f} s on {platform.machine()} {platform.system()})"]
     for i, c in enumerate(cells):
         lines.append("| " + " | ".join(x.ljust(w) for x, w in zip(c, widths, strict=True)) + " |")
@@ -111,6 +125,11 @@ def run(args: argparse.Namespace) -> int:
             if name != "collision":
                 continue  # `all` with --sensing: only the collision scenario has sensing
             extra["sensing"] = sensing
+        forearm = getattr(args, "forearm", "iso")
+        if name in ("collision", "sweep"):
+            extra["forearm"] = forearm
+        elif forearm != "iso" and args.scenario != "all":
+            raise ValueError(f"--forearm {forearm} is available for collision and sweep only")
         with base_config(config):
             result = reproduce(
                 out / name,

@@ -8,17 +8,20 @@ Setup (the paper's, with what it leaves open fixed here):
   (the origin of joint 3, the paper's equivalent point) will pass when its speed reaches
   :data:`IMPACT_SPEED` = 0.89 m/s: it is placed from an obstacle-free rehearsal of the same
   closed loop, one link-plus-forearm radius ahead of the tip along its velocity (head-on).
-* The forearm is held by the subject: ISO/TS 15066's 2 kg effective forearm mass behind a
-  spring-damper to its rest pose (:data:`FOREARM_HOLD_STIFFNESS`,
-  :data:`FOREARM_HOLD_DAMPING`), with a Hunt–Crossley surface (``n = 1.5``, ``α = 0.4 s/m``).
+* The forearm (:mod:`wbc.scenarios.forearm`) is by default the **predicted** one of ISO/TS
+  15066 Annex A (2 kg, a linear 40 N/mm surface) held by the person with a relaxed arm's
+  stiffness; ``forearm="paper-fit"`` is the forearm **fitted to the paper's 67.78 N** (a
+  Hunt–Crossley surface, ``n = 1.5``, ``α = 0.4 s/m``, held almost free).
 * Three runs: ``no_reaction`` (``react_to_contacts=False``: the EE task alone, Eq. 47),
   ``reaction_1`` and ``reaction_2`` (Eqs. 41 and 45 with the contact admittances of
   :data:`REACTION_SETS`).
 
-Calibration: the surface stiffness ``k`` is the one free parameter. It was found once by
+Calibration of the fitted forearm only: its surface stiffness ``k`` was found once by
 bisection on ``log k`` over the no-reaction run (:func:`calibrate_stiffness`) so that the
 peak is the paper's 67.78 N, and frozen as :data:`FOREARM_STIFFNESS`; the test re-runs the
-no-reaction case with the constant and checks the peak.
+no-reaction case with the constant and checks the peak. The predicted forearm is not fitted
+to anything; the 1-D two-mass bound ``v √(k μ)`` (:func:`ideal_peak`) is what it predicts
+for a spring hit head-on, before any controller acts.
 
 Pain threshold: :data:`PAIN_THRESHOLD` = 50 N, the usual reading of Yamada et al.'s
 "unified pain tolerance limit" (the paper's ref. [25]). ISO/TS 15066 allows more on the
@@ -40,13 +43,14 @@ from wbc.estimation.comparison import compare_sensing
 from wbc.estimation.estimator import EstimatorConfig
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
 from wbc.robot import Robot
-from wbc.scenarios import plots
+from wbc.safety.effective_mass import effective_mass, reduced_mass
+from wbc.scenarios import collision_report, plots
+from wbc.scenarios.forearm import DEFAULT_FOREARM, PAPER_FIT, Forearm, forearm_named
 from wbc.scenarios.provenance import scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import (
     Capsule,
-    HuntCrossley,
     Obstacle,
     Plant,
     PlantConfig,
@@ -116,20 +120,21 @@ def load_arm(robot_name: str) -> Robot:
 
 
 FOREARM_RADIUS = 0.04
-FOREARM_MASS = 2.0  # kg, ISO/TS 15066 effective mass of the lower arm
-FOREARM_HOLD_STIFFNESS = 20.0  # N/m: the subject's arm yields to a sustained push ...
-FOREARM_HOLD_DAMPING = 8.0  # N·s/m: ... resisting mostly by damping
-FOREARM_ALPHA = 0.4  # s/m, Hunt–Crossley damping factor (restitution ≈ 0.64 at 0.89 m/s)
-FOREARM_EXPONENT = 1.5
+#: The forearm **fitted to the paper's 67.78 N** (``forearm="paper-fit"``,
+#: :data:`wbc.scenarios.forearm.PAPER_FIT`): 2 kg (ISO/TS 15066's lower arm) ...
+FOREARM_MASS = PAPER_FIT.mass
+FOREARM_HOLD_STIFFNESS = PAPER_FIT.hold_stiffness  # N/m: yields to a sustained push ...
+FOREARM_HOLD_DAMPING = PAPER_FIT.hold_damping  # N·s/m: ... resisting mostly by damping
+FOREARM_ALPHA = PAPER_FIT.surface.alpha  # s/m (restitution ≈ 0.64 at 0.89 m/s)
+FOREARM_EXPONENT = PAPER_FIT.surface.exponent
 #: Calibrated with :func:`calibrate_stiffness` (no-reaction peak = 67.78 N), N/m^1.5.
-FOREARM_STIFFNESS = 6.13e3
-
-#: The forearm's surface in the MuJoCo plant. MuJoCo takes no force law: the impedance rises
-#: linearly from 0.001 at the surface to 0.95 at 5 cm (``solimp``), so that, like the
-#: Hunt–Crossley law, the force starts at zero and stiffens with depth; the time constant
-#: (``solref``, critically damped) was fitted by hand on the no-reaction run for the same
-#: 67.78 N peak. See docs/mujoco.md.
-FOREARM_SOFT = SoftContact(solref=(0.0156, 1.0), solimp=(0.001, 0.95, 0.05, 0.5, 1.0))
+FOREARM_STIFFNESS = PAPER_FIT.surface.stiffness
+#: The fitted forearm's surface in the MuJoCo plant. MuJoCo takes no force law: the
+#: impedance rises linearly from 0.001 at the surface to 0.95 at 5 cm (``solimp``), so that,
+#: like the Hunt–Crossley law, the force starts at zero and stiffens with depth; the time
+#: constant (``solref``, critically damped) was fitted by hand on the no-reaction run for the
+#: same 67.78 N peak. See docs/mujoco.md.
+FOREARM_SOFT: SoftContact = PAPER_FIT.soft  # type: ignore[assignment]
 
 #: Contact admittances ``(M_c kg, C_c N·s/m)`` of the two reaction runs (Fig. 6).
 REACTION_SETS = ((2.0, 50.0), (0.5, 200.0))
@@ -166,6 +171,8 @@ class CollisionSetup:
     forearm: Capsule
     impact_time: float
     impact_speed: float
+    #: The arm's effective mass at the contact link's tip along its velocity (kg).
+    effective_mass: float = math.nan
 
 
 def _controller(
@@ -238,7 +245,8 @@ def place_forearm(
             direction[: tip_velocity.size] = tip_velocity[:3] / tip_speed
             centre = tip + reach * direction
             forearm = Capsule(centre - [0, 0, 0.15], centre + [0, 0, 0.15], FOREARM_RADIUS)
-            return CollisionSetup(forearm, k * DEFAULT_PERIOD, tip_speed)
+            m_u = effective_mass(robot, plant.q, arm.contact_link, tip, direction)
+            return CollisionSetup(forearm, k * DEFAULT_PERIOD, tip_speed, m_u)
         cmd = controller.step(plant.q, plant.qdot, task_velocity=arm.task_velocity)
         plant.advance(cmd.qdot, DEFAULT_PERIOD)
     raise ValueError(f"the link-2 tip never reached {speed} m/s within {horizon} s")
@@ -259,16 +267,31 @@ def collision_setup(robot: Robot, method: str = "kkt", plant: str = "pinocchio")
     return place_forearm(robot, method, speed=2 * target - measured, plant_kind=plant)
 
 
-def forearm_obstacle(setup: CollisionSetup, stiffness: float = FOREARM_STIFFNESS) -> Obstacle:
-    return Obstacle(
-        "forearm",
-        setup.forearm,
-        HuntCrossley(stiffness, FOREARM_EXPONENT, FOREARM_ALPHA),
-        mass=FOREARM_MASS,
-        hold_stiffness=FOREARM_HOLD_STIFFNESS,
-        hold_damping=FOREARM_HOLD_DAMPING,
-        soft=FOREARM_SOFT,
-    )
+def forearm_obstacle(
+    setup: CollisionSetup,
+    stiffness: float | None = None,
+    forearm: str | Forearm = DEFAULT_FOREARM,
+    hold_stiffness: float | None = None,
+) -> Obstacle:
+    """The forearm ``forearm`` where ``setup`` placed it; ``stiffness`` / ``hold_stiffness``
+    replace its surface and hold stiffness (None: its own)."""
+    chosen = forearm_named(forearm).varied(stiffness, hold_stiffness)
+    return chosen.obstacle(setup.forearm, setup.effective_mass)
+
+
+def ideal_peak(setup: CollisionSetup, forearm: str | Forearm = DEFAULT_FOREARM) -> float:
+    """The 1-D two-mass bound ``F = v √(k μ)`` (N) of a linear spring hit at ``v``.
+
+    ``μ = (1/m_H + 1/m_u)⁻¹`` is the reduced mass of the forearm and the arm's effective mass
+    at the impact (ISO/TS 15066 Annex A's model): the peak of an undamped spring between two
+    free masses, with no controller acting. For a non-linear (Hunt–Crossley) surface ``k`` is
+    not defined and the bound is ``nan``.
+    """
+    chosen = forearm_named(forearm)
+    if chosen.surface.exponent != 1.0:
+        return math.nan
+    mu = reduced_mass(chosen.mass, setup.effective_mass)
+    return setup.impact_speed * math.sqrt(chosen.surface.stiffness * mu)
 
 
 def simulate_run(
@@ -278,7 +301,7 @@ def simulate_run(
     react: bool,
     contact_mass: float = 1.0,
     contact_damping: float = 100.0,
-    stiffness: float = FOREARM_STIFFNESS,
+    stiffness: float | None = None,
     method: str = "kkt",
     after_impact: float = AFTER_IMPACT,
     plant_config: PlantConfig | None = None,
@@ -287,13 +310,18 @@ def simulate_run(
     clip_onset: bool = False,
     release_hold: float | None = RELEASE_HOLD,
     sensing: SensingConfig | None = None,
+    forearm: str | Forearm = DEFAULT_FOREARM,
+    hold_stiffness: float | None = None,
 ) -> RunLog:
     """One collision run; the log's ``meta`` holds the forearm and the admittance.
 
     ``sensing``: ``None`` for the ideal force sensor, else the momentum observer's set-up
     (:class:`wbc.estimation.sensed.SensingConfig`): contacts come from joint torques.
+    ``forearm``: ``"iso"`` (predicted, default) or ``"paper-fit"``
+    (:mod:`wbc.scenarios.forearm`); ``stiffness`` / ``hold_stiffness`` vary it.
     """
-    obstacle = forearm_obstacle(setup, stiffness)
+    chosen = forearm_named(forearm).varied(stiffness, hold_stiffness)
+    obstacle = forearm_obstacle(setup, forearm=chosen)
     arm = arm_of(robot)
     plant_config = plant_config or PlantConfig(link_shape=arm.link_shape)
     plant = make_plant(
@@ -325,6 +353,7 @@ def simulate_run(
         "plant": plant_kind,
         "clip_onset": clip_onset,
         "sensing": "ideal" if sensing is None else "observer",
+        "forearm": chosen.describe(),
     }
     observer = None
     if sensing is not None:
@@ -377,6 +406,10 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
         "released": bool(released),
         "time_above_pain": float(np.sum(peak_series > PAIN_THRESHOLD) * (t[1] - t[0])),
         "servo_saturated_ticks": int(np.sum(arrays["tau_saturated"].any(axis=1))),
+        # A joint at its torque limit during the impact: the peak is the servo's there.
+        "impact_saturated_ticks": int(
+            np.sum(arrays["tau_saturated"][first : window[-1] + 1].any(axis=1))
+        ),
         "first_peak_force": first_peak,
         "first_contact_end": float(t[end]) if end < len(t) else math.nan,
         "restrike_force": restrike,
@@ -421,14 +454,21 @@ def calibrate_stiffness(
     iterations: int = 14,
     method: str = "kkt",
 ) -> float:
-    """Bisection on ``log k`` so that the no-reaction peak equals ``target`` (N).
+    """Bisection on ``log k`` so that the fitted forearm's no-reaction peak is ``target`` (N).
 
     The peak grows monotonically with the surface stiffness; ``bounds`` must bracket it.
     """
 
     def peak(k: float) -> float:
         log = simulate_run(
-            robot, setup, "calibration", False, stiffness=k, method=method, after_impact=0.1
+            robot,
+            setup,
+            "calibration",
+            False,
+            stiffness=k,
+            method=method,
+            after_impact=0.1,
+            forearm=PAPER_FIT,
         )
         return run_metrics(log.arrays())["peak_force"]
 
@@ -456,8 +496,13 @@ def reproduce(
     progress: bool = True,
     plant: str = "pinocchio",
     sensing: str = "ideal",
+    forearm: str = DEFAULT_FOREARM,
 ) -> ScenarioResult:
     """Fig. 6: the three runs, their logs, the plot and the summary, under ``out_dir``.
+
+    ``forearm``: ``"iso"`` (predicted, default) or ``"paper-fit"`` (fitted to the paper's
+    67.78 N), :mod:`wbc.scenarios.forearm`. Unless ``quick``, the sensitivity of the peaks
+    to the tissue and hold stiffness is plotted too (:mod:`wbc.scenarios.collision_report`).
 
     ``quick`` only skips the observer's model-error sweep: every run lasts
     :data:`AFTER_IMPACT` past the impact, which the re-strike check needs.
@@ -467,6 +512,7 @@ def reproduce(
     """
     if sensing not in ("ideal", "observer"):
         raise ValueError(f"unknown sensing {sensing!r}: use ideal or observer")
+    chosen = forearm_named(forearm)
     robot = load_arm(robot_name)
     setup = collision_setup(robot, method, plant)
     after = AFTER_IMPACT
@@ -494,6 +540,7 @@ def reproduce(
                 progress=advance,
                 plant_kind=plant,
                 clip_onset=clip,
+                forearm=chosen,
             )
             files.append(log.save(out_dir / f"{name}.npz"))
             arrays = log.arrays()
@@ -515,6 +562,7 @@ def reproduce(
             out_dir,
             progress,
             quick,
+            chosen,
         )
         files += observer_files
     no_reaction = logs[0][1]
@@ -527,7 +575,7 @@ def reproduce(
     )
     arm = drawn.geometry.segments(_placed(drawn))
     labels = (
-        ["no reaction"]
+        [f"no reaction ({chosen.label})"]
         + [
             f"reaction {i}: M_c={m:g} kg, C_c={c:g} N·s/m"
             for i, (m, c) in enumerate(REACTION_SETS, start=1)
@@ -541,7 +589,7 @@ def reproduce(
             PAIN_THRESHOLD,
             PAPER_PEAK_NO_REACTION,
             arm,
-            forearm_obstacle(setup).to_dict(),
+            forearm_obstacle(setup, forearm=chosen).to_dict(),
             no_reaction["ee_pos"],
             out_dir / "fig6_collision_force.png",
         )
@@ -551,7 +599,9 @@ def reproduce(
         "method": method,
         "plant": plant,
         "pain_threshold": PAIN_THRESHOLD,
-        "forearm_stiffness": FOREARM_STIFFNESS,
+        "forearm": chosen.describe(),
+        "effective_mass": setup.effective_mass,
+        "ideal_peak": ideal_peak(setup, chosen),
         "impact_speed_paper": IMPACT_SPEED,
         "paper_peak_no_reaction": PAPER_PEAK_NO_REACTION,
         "runs": metrics,
@@ -559,68 +609,23 @@ def reproduce(
     }
     if comparison:
         summary["observer"] = comparison
+    if not quick:
+        sensitivity = collision_report.sensitivity(robot, setup, chosen, method, plant)
+        summary["sensitivity"] = sensitivity
+        files.append(
+            plots.sensitivity_figure(sensitivity, chosen.label, out_dir / "sensitivity.png")
+        )
     files.append(write_summary(out_dir / "summary.json", summary))
-    nr = metrics["no_reaction"]
-    table = [
-        TableRow(
-            f"impact speed of the link-{arm_of(robot).contact_link} tip (m/s)",
-            f"{IMPACT_SPEED}" if robot.name == "planar4" else "—",
-            _fmt(nr.get("impact_speed"), digits=3),
-        ),
-        TableRow(
-            "no reaction: peak force (N)",
-            f"{PAPER_PEAK_NO_REACTION}",
-            _fmt(nr["peak_force"], digits=2),
-        ),
-        TableRow(
-            "no reaction: force 0.5 s after impact (N)", "> 0 (clamping)", _fmt(nr["force_at_0_5s"])
-        ),
-        TableRow(
-            f"logged after the impact (s), release rule {_release_rule()}",
-            "—",
-            _fmt(nr["logged_after_impact"], digits=2),
-        ),
-    ]
-    for i, (m_c, c_c) in enumerate(REACTION_SETS, start=1):
-        r = metrics[f"reaction_{i}"]
-        table += [
-            TableRow(
-                f"reaction {i} (M_c={m_c:g}, C_c={c_c:g}): peak force (N)",
-                f"well under {PAIN_THRESHOLD:.0f}",
-                _fmt(r["peak_force"]),
-            ),
-            TableRow(
-                f"reaction {i}: back under {RELEASE_FORCE:g} N after the peak (s)",
-                "soon (no clamping)",
-                _fmt(r["time_to_release"], digits=3),
-            ),
-            TableRow(
-                f"reaction {i}: largest later force / re-strike limit (N)",
-                "no second strike",
-                _restrike(r),
-            ),
-        ]
-    for i in range(1, len(REACTION_SETS) + 1):
-        r = metrics[f"reaction_{i}_clip"]
-        table += [
-            TableRow(
-                f"reaction {i}, onset clipped: peak force (N)",
-                "— (not in the paper)",
-                _fmt(r["peak_force"]),
-            ),
-            TableRow(
-                f"reaction {i}, onset clipped: largest later force / limit (N)",
-                "no second strike",
-                _restrike(r),
-            ),
-        ]
+    table = collision_report.table(
+        metrics, robot, setup, chosen, plant, _release_rule(), summary.get("sensitivity")
+    )
     if sensing == "observer":
         table += observer_rows
     return ScenarioResult("collision", summary, tuple(table), tuple(files))
 
 
 def _observer_runs(
-    robot, setup, runs, ideal_logs, method, after, plant, out_dir, progress, quick
+    robot, setup, runs, ideal_logs, method, after, plant, out_dir, progress, quick, forearm
 ) -> tuple[list[TableRow], dict[str, dict], list[Path]]:
     """The runs again with observer sensing, their logs and the comparison rows.
 
@@ -647,6 +652,7 @@ def _observer_runs(
                 progress=advance,
                 plant_kind=plant,
                 sensing=config,
+                forearm=forearm,
             )
             files.append(log.save(out_dir / f"{name}_observer.npz"))
             comparison[name] = compare_sensing(ideal_logs[name], log.arrays())
@@ -710,6 +716,7 @@ def _observer_runs(
                 after_impact=after,
                 plant_kind=plant,
                 sensing=sweep_config,
+                forearm=forearm,
             )
             c = compare_sensing(ideal_logs[name], log.arrays())
             sweep[f"{error:+.2f}"] = c
@@ -724,12 +731,6 @@ def _observer_runs(
             )
         comparison["mass_error_sweep"] = sweep
     return rows, comparison, files
-
-
-def _restrike(r: dict) -> str:
-    """``later / limit`` and whether it struck again."""
-    verdict = "re-strike" if r["restrike"] else "ok"
-    return f"{_fmt(r['restrike_force'])} / {_fmt(r['restrike_limit'])} ({verdict})"
 
 
 def _release_rule() -> str:

@@ -119,8 +119,13 @@ def sweep_figure(
     saturated_ticks: np.ndarray,
     pain_threshold: float,
     path: Path,
+    ideal_peak: float = float("nan"),
+    forearm_label: str = "",
 ) -> Path:
-    """Fig. 7: peak force over (M_c, C_c) as a heat map and as lines, saturation marked."""
+    """Fig. 7: peak force over (M_c, C_c) as a heat map and as lines, saturation marked.
+
+    ``ideal_peak``: the 1-D bound ``v √(k μ)`` (N), drawn beside the lines when finite.
+    """
     fig, (ax_h, ax_l) = plt.subplots(1, 2, figsize=(12, 4.6))
     image = ax_h.imshow(peak, origin="lower", cmap="viridis", aspect="auto")
     ax_h.set_xticks(range(len(dampings)), [f"{c:g}" for c in dampings])
@@ -142,6 +147,10 @@ def sweep_figure(
         sat = saturated_ticks[i] > 0
         ax_l.plot(np.asarray(dampings)[sat], peak[i][sat], "o", color=color, mfc="none")
     ax_l.axhline(pain_threshold, color="k", ls=":", lw=1.2, label=f"pain {pain_threshold:.0f} N")
+    if np.isfinite(ideal_peak):
+        ax_l.axhline(ideal_peak, color="r", ls="--", lw=1.2, label=f"1-D bound {ideal_peak:.0f} N")
+    if forearm_label:
+        fig.suptitle(f"forearm: {forearm_label}", fontsize=9)
     ax_l.set_xscale("log")
     ax_l.set_xlabel("contact damping C_c (N·s/m)")
     ax_l.set_ylabel("peak force (N)")
@@ -365,5 +374,32 @@ def unified_figure(
     for a in axes:
         a.grid(alpha=0.3)
     axes[0].set_title("Unified run: cooperative → autonomous → contact → resume")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def sensitivity_figure(sensitivity: dict, forearm_label: str, path: Path) -> Path:
+    """Impact peaks against the tissue stiffness and the hold stiffness (a few points)."""
+    fig, (ax_k, ax_h) = plt.subplots(1, 2, figsize=(11, 4.2))
+    linear = sensitivity["stiffness_unit"] == "N/m"
+    k = np.asarray(sensitivity["stiffness"]) * (1e-3 if linear else 1.0)
+    for name, peaks in sensitivity["peak_by_stiffness"].items():
+        ax_k.plot(k, peaks, "o-", label=name.replace("_", " "))
+    ax_k.axvline(sensitivity["own_stiffness"] * (1e-3 if linear else 1.0), color="k", ls=":", lw=1)
+    ax_k.set_xscale("log")
+    ax_k.set_xlabel("tissue stiffness " + ("(N/mm)" if linear else "(N/m^1.5)"))
+    ax_k.set_ylabel("impact peak (N)")
+    ax_k.set_ylim(0, None)
+    ax_k.set_title("peak vs tissue stiffness (dotted: this forearm)")
+    for name, peaks in sensitivity["peak_by_hold"].items():
+        ax_h.plot(sensitivity["hold_stiffness"], peaks, "o-", label=name.replace("_", " "))
+    ax_h.axvline(sensitivity["own_hold"], color="k", ls=":", lw=1)
+    ax_h.set_xlabel("hold stiffness (N/m)")
+    ax_h.set_ylim(0, None)
+    ax_h.set_title("peak vs the person's hold")
+    for ax in (ax_k, ax_h):
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.suptitle(f"Collision sensitivity, forearm {forearm_label}", fontsize=10)
     fig.tight_layout()
     return _save(fig, path)

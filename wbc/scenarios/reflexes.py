@@ -141,7 +141,7 @@ def simulate_strategy(
     if strategy not in STRATEGIES:
         raise ValueError(f"unknown strategy {strategy!r}: choose from {STRATEGIES}")
     sensing = ObserverSensing(robot, SensingConfig())
-    obstacle = collision.forearm_obstacle(setup)
+    obstacle = collision.forearm_obstacle(setup, forearm="paper-fit")
     plant_config = PlantConfig()
     sim = make_plant(
         plant,

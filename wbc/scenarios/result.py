@@ -15,11 +15,16 @@ from wbc._optional import require
 
 @dataclass(frozen=True)
 class TableRow:
-    """One line of the printed comparison: a quantity, the paper's value, ours."""
+    """One line of the printed comparison: a quantity, the paper's value, ours.
+
+    ``paper`` holds only what the paper itself states (its numbers or words, "—" where it
+    states nothing); a project target (a bound we set ourselves) goes into ``target``.
+    """
 
     quantity: str
     paper: str
     ours: str
+    target: str = ""
 
 
 @dataclass(frozen=True)

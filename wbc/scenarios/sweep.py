@@ -9,6 +9,13 @@ robot's dynamic limits stop the trend. Here those limits are the plant's URDF to
 a stiff contact admittance (small ``M_c / C_c``) asks for a deceleration the servo cannot
 deliver, the joints saturate (``tau_saturated`` in the logs, counted per run in the summary)
 and the peak stops falling.
+
+Beside the grid the table prints the 1-D ideal bound ``v √(k μ)`` of the forearm (the peak of
+an undamped spring between the forearm and the arm's effective mass, no controller): a
+peak near it means the reaction did nothing yet when the peak came. Cells where a joint
+reached its torque limit are flagged (``*`` in the heat map, listed in the table), and the
+monotonicity the paper claims is checked on the cells outside saturation only
+(:func:`monotonicity_violations`).
 """
 
 from __future__ import annotations
@@ -20,6 +27,8 @@ import numpy as np
 import wbc
 from wbc.controller.config import DEFAULT_PERIOD
 from wbc.scenarios import collision, plots
+from wbc.scenarios.collision_report import prefix
+from wbc.scenarios.forearm import DEFAULT_FOREARM, Forearm, forearm_named
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 
 CONTACT_MASSES = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
@@ -27,6 +36,8 @@ CONTACT_DAMPINGS = (10.0, 25.0, 50.0, 100.0, 200.0, 400.0, 800.0)
 QUICK_MASSES = (0.25, 2.0, 16.0)
 QUICK_DAMPINGS = (10.0, 100.0, 800.0)
 AFTER_IMPACT = 0.12
+#: Two peaks differing by less than this (N) count as equal in the monotonicity check.
+MONOTONE_TOLERANCE = 0.5
 
 
 def sweep(
@@ -37,12 +48,15 @@ def sweep(
     out_dir: Path | None = None,
     progress: bool = True,
     plant: str = "pinocchio",
+    forearm: str | Forearm = DEFAULT_FOREARM,
 ) -> dict[str, np.ndarray]:
     """Peak force (N) and saturated ticks over the ``masses × dampings`` grid.
 
-    Returns arrays ``peak`` and ``saturated_ticks`` of shape ``(len(masses), len(dampings))``;
-    with ``out_dir`` each run's log is saved as ``M{m}_C{c}.npz``.
+    Returns arrays ``peak`` and ``saturated_ticks`` of shape ``(len(masses), len(dampings))``
+    and ``ideal_peak`` (the 1-D bound, N; ``nan`` for a non-linear surface); with
+    ``out_dir`` each run's log is saved as ``M{m}_C{c}.npz``.
     """
+    chosen = forearm_named(forearm)
     setup = collision.collision_setup(robot, method, plant)
     peak = np.zeros((len(masses), len(dampings)))
     saturated = np.zeros_like(peak, dtype=int)
@@ -61,6 +75,7 @@ def sweep(
                     after_impact=AFTER_IMPACT,
                     progress=advance,
                     plant_kind=plant,
+                    forearm=chosen,
                 )
                 log.meta["scenario"] = "sweep"
                 if out_dir is not None:
@@ -68,7 +83,33 @@ def sweep(
                 metrics = collision.run_metrics(log.arrays())
                 peak[i, j] = metrics["peak_force"]
                 saturated[i, j] = metrics["servo_saturated_ticks"]
-    return {"peak": peak, "saturated_ticks": saturated}
+    return {
+        "peak": peak,
+        "saturated_ticks": saturated,
+        "ideal_peak": np.array(collision.ideal_peak(setup, chosen)),
+    }
+
+
+def monotonicity_violations(
+    peak: np.ndarray, saturated: np.ndarray, tolerance: float = MONOTONE_TOLERANCE
+) -> list[str]:
+    """Neighbouring cells outside saturation where the paper's trend breaks.
+
+    The paper's claim: a lower ``M_c`` (row index) and a higher ``C_c`` (column index) give
+    a lower peak. Each pair of neighbours (along ``M_c`` and along ``C_c``) with neither
+    cell saturated must follow it to ``tolerance``; returns the pairs that do not.
+    """
+    out = []
+    free = saturated == 0
+    for i in range(peak.shape[0]):
+        for j in range(peak.shape[1]):
+            if i + 1 < peak.shape[0] and free[i, j] and free[i + 1, j]:
+                if peak[i + 1, j] < peak[i, j] - tolerance:
+                    out.append(f"M_c row {i}->{i + 1} at C_c column {j}")
+            if j + 1 < peak.shape[1] and free[i, j] and free[i, j + 1]:
+                if peak[i, j + 1] > peak[i, j] + tolerance:
+                    out.append(f"C_c column {j}->{j + 1} at M_c row {i}")
+    return out
 
 
 def reproduce(
@@ -78,6 +119,7 @@ def reproduce(
     quick: bool = False,
     progress: bool = True,
     plant: str = "pinocchio",
+    forearm: str = DEFAULT_FOREARM,
 ) -> ScenarioResult:
     """Fig. 7 over the grid (3 × 3 with ``quick``): logs, heat map + line plot, summary."""
     if robot_name != "planar4":
@@ -85,7 +127,9 @@ def reproduce(
     robot = wbc.load_robot(robot_name)
     masses = QUICK_MASSES if quick else CONTACT_MASSES
     dampings = QUICK_DAMPINGS if quick else CONTACT_DAMPINGS
-    grid = sweep(robot, masses, dampings, method, out_dir, progress, plant)
+    chosen = forearm_named(forearm)
+    grid = sweep(robot, masses, dampings, method, out_dir, progress, plant, chosen)
+    bound = float(grid["ideal_peak"])
     files = list(sorted(out_dir.glob("M*_C*.npz")))
     files.append(
         plots.sweep_figure(
@@ -95,6 +139,8 @@ def reproduce(
             grid["saturated_ticks"],
             collision.PAIN_THRESHOLD,
             out_dir / "fig7_sweep.png",
+            ideal_peak=bound,
+            forearm_label=chosen.label,
         )
     )
     peak, sat = grid["peak"], grid["saturated_ticks"]
@@ -107,25 +153,56 @@ def reproduce(
         "peak_force": peak.tolist(),
         "servo_saturated_ticks": sat.tolist(),
         "pain_threshold": collision.PAIN_THRESHOLD,
+        "forearm": chosen.describe(),
+        "ideal_peak": bound,
+        "monotonicity_violations": monotonicity_violations(peak, sat),
     }
     files.append(write_summary(out_dir / "summary.json", summary))
     floor = float(peak.min())
+    p = prefix(robot, plant, chosen)
+    saturated_cells = [
+        f"{masses[i]:g}/{dampings[j]:g}"
+        for i in range(len(masses))
+        for j in range(len(dampings))
+        if sat[i, j] > 0
+    ]
+    violations = summary["monotonicity_violations"]
     table = (
         TableRow(
-            "heaviest, least damped corner: peak (N)",
-            "highest",
-            f"{peak[-1, 0]:.1f} (M_c={masses[-1]:g}, C_c={dampings[0]:g})",
+            f"{p}1-D ideal bound v·√(kμ), no controller (N)",
+            "—",
+            f"{bound:.1f}" if np.isfinite(bound) else "— (non-linear surface)",
         ),
         TableRow(
-            "lightest, most damped corner: peak (N)",
-            "lowest",
-            f"{peak[0, -1]:.1f} (M_c={masses[0]:g}, C_c={dampings[-1]:g})",
+            f"{p}heaviest, least damped corner: peak (N)",
+            "—",
+            f"{peak[-1, 0]:.1f}{_flag(sat[-1, 0])} (M_c={masses[-1]:g}, C_c={dampings[0]:g})",
+            "highest on the grid",
         ),
-        TableRow("lowest peak on the grid (N)", "flattens (robot limits)", f"{floor:.1f}"),
         TableRow(
-            "runs with torque saturation",
-            "beyond the limit",
-            f"{int((sat > 0).sum())} of {sat.size}",
+            f"{p}lightest, most damped corner: peak (N)",
+            "—",
+            f"{peak[0, -1]:.1f}{_flag(sat[0, -1])} (M_c={masses[0]:g}, C_c={dampings[-1]:g})",
+        ),
+        TableRow(
+            f"{p}lowest peak on the grid (N)",
+            "stops dropping (the robot's dynamic capabilities)",
+            f"{floor:.1f}",
+        ),
+        TableRow(
+            f"{p}cells with a joint at its torque limit (M_c/C_c)",
+            "—",
+            f"{len(saturated_cells)} of {sat.size}: " + (", ".join(saturated_cells) or "none"),
+        ),
+        TableRow(
+            f"{p}neighbours against the trend, outside saturation",
+            "lower M_c and higher C_c give a lower peak",
+            f"{len(violations)}" + (f" ({'; '.join(violations)})" if violations else ""),
+            "0",
         ),
     )
     return ScenarioResult("sweep", summary, table, tuple(files))
+
+
+def _flag(saturated_ticks: int) -> str:
+    return " (servo saturated)" if saturated_ticks > 0 else ""

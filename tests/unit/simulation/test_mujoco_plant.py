@@ -102,7 +102,15 @@ def test_reaction_lowers_the_peak_in_mujoco(planar4):
         ("reaction_1", True, collision.REACTION_SETS[0]),
     ):
         log = collision.simulate_run(
-            planar4, setup, name, react, m_c, c_c, after_impact=0.12, plant_kind="mujoco"
+            planar4,
+            setup,
+            name,
+            react,
+            m_c,
+            c_c,
+            after_impact=0.12,
+            plant_kind="mujoco",
+            forearm="paper-fit",
         )
         peaks[name] = collision.run_metrics(log.arrays())["peak_force"]
     # The fitted surface gives the paper's unreacted peak, and reacting takes off over half.
@@ -137,7 +145,9 @@ def test_no_restrike_in_mujoco_with_the_default_release_rule(planar4, run):
     """After the first contact has ended no later force exceeds min(50, max(peak, 10)) N."""
     setup = collision.collision_setup(planar4, plant="mujoco")
     m_c, c_c = collision.REACTION_SETS[int(run[-1]) - 1]
-    log = collision.simulate_run(planar4, setup, run, True, m_c, c_c, plant_kind="mujoco")
+    log = collision.simulate_run(
+        planar4, setup, run, True, m_c, c_c, plant_kind="mujoco", forearm="paper-fit"
+    )
     r = collision.run_metrics(log.arrays(), planar4)
     assert r["logged_after_impact"] >= 2.0 - 1e-9
     assert r["first_contact_end"] < r["impact_time"] + 1.0
@@ -162,9 +172,13 @@ def test_reproduce_collision_prints_the_same_table_on_both_plants(tmp_path, caps
         )
         assert code == 0
         tables[kind] = _table(capsys.readouterr().out)
-    quantities = {k: [row[0] for row in t] for k, t in tables.items()}
+    # Every row names its plant: "[planar4, mujoco, iso] ..."; the rest is the same.
+    quantities = {
+        k: [row[0].replace(f", {k}, ", ", PLANT, ") for row in t] for k, t in tables.items()
+    }
     assert quantities["pinocchio"] == quantities["mujoco"]
-    assert len(quantities["mujoco"]) == 15  # header + 14 rows (re-strike and clipped-onset rows)
+    assert all("PLANT" in q for q in quantities["mujoco"][1:])
+    assert len(quantities["mujoco"]) == 18  # header + 17 rows (bound, re-strike, clip, saturation)
     import json
 
     summary = json.loads((tmp_path / "mujoco" / "collision" / "summary.json").read_text())
@@ -214,7 +228,15 @@ def test_panda_collision_reaction_lowers_the_peak_in_both_plants(kind):
         ("reaction_2", True, collision.REACTION_SETS[1]),
     ):
         log = collision.simulate_run(
-            panda, setup, name, react, m_c, c_c, after_impact=0.1, plant_kind=kind
+            panda,
+            setup,
+            name,
+            react,
+            m_c,
+            c_c,
+            after_impact=0.1,
+            plant_kind=kind,
+            forearm="paper-fit",
         )
         arrays = log.arrays()
         assert log.meta["link_shape"] == "fitted"

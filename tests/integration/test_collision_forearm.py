@@ -1,0 +1,122 @@
+"""The collision with the predicted forearm (ISO/TS 15066): claims that could fail.
+
+Nothing here is fitted: the forearm is ISO's 2 kg behind a 40 N/mm spring. The 1-D two-mass
+bound ``v √(k μ)`` predicts the unreacted peak; the reaction must come in under it, the
+runs must say when the servo saturated, Fig. 7 must follow the paper's trend wherever it
+did not, and no later contact may be harder than the first.
+"""
+
+import numpy as np
+import pytest
+
+from wbc.scenarios import collision, collision_report, sweep
+from wbc.scenarios.forearm import FOREARMS, ISO, PAPER_FIT, forearm_named
+
+PLANTS = ["pinocchio", "mujoco"]
+
+
+@pytest.fixture(scope="module", params=PLANTS)
+def iso_runs(request, planar4):
+    plant = request.param
+    setup = collision.collision_setup(planar4, plant=plant)
+    runs = {"no_reaction": (False, 1.0, 100.0)} | {
+        f"reaction_{i}": (True, m_c, c_c)
+        for i, (m_c, c_c) in enumerate(collision.REACTION_SETS, start=1)
+    }
+    metrics, arrays = {}, {}
+    for name, (react, m_c, c_c) in runs.items():
+        log = collision.simulate_run(planar4, setup, name, react, m_c, c_c, plant_kind=plant)
+        assert log.meta["forearm"]["name"] == "iso"
+        arrays[name] = log.arrays()
+        metrics[name] = collision.run_metrics(arrays[name], planar4)
+    return plant, setup, metrics, arrays
+
+
+def test_the_default_forearm_is_predicted_and_the_fitted_one_is_named():
+    assert forearm_named("iso") is ISO and set(FOREARMS) == {"iso", "paper-fit"}
+    assert ISO.mass == 2.0 and ISO.surface.stiffness == 40e3  # ISO/TS 15066: 2 kg, 40 N/mm
+    assert ISO.surface.exponent == 1.0 and ISO.surface.alpha == 0.0  # a linear spring
+    assert not ISO.fitted and PAPER_FIT.fitted
+    assert "fitted to the paper's 67.78 N" in PAPER_FIT.label
+    with pytest.raises(ValueError, match="unknown forearm"):
+        forearm_named("soft")
+
+
+def test_no_reaction_peak_is_the_1d_bound(iso_runs):
+    """Predicted, not fitted: the unreacted peak lies within 25 % of v √(k μ)."""
+    plant, setup, metrics, _ = iso_runs
+    bound = collision.ideal_peak(setup)
+    assert 100.0 < bound < 300.0
+    assert metrics["no_reaction"]["peak_force"] == pytest.approx(bound, rel=0.25), plant
+    assert np.isnan(collision.ideal_peak(setup, "paper-fit"))  # Hunt–Crossley: no single k
+
+
+@pytest.mark.parametrize("run", ["reaction_1", "reaction_2"])
+def test_reaction_peak_is_below_the_no_reaction_peak(iso_runs, run):
+    plant, _, metrics, _ = iso_runs
+    assert metrics[run]["peak_force"] < 0.95 * metrics["no_reaction"]["peak_force"], plant
+
+
+@pytest.mark.parametrize("run", ["reaction_1", "reaction_2"])
+def test_no_later_contact_is_harder_than_the_first(iso_runs, run):
+    plant, _, metrics, _ = iso_runs
+    r = metrics[run]
+    assert r["logged_after_impact"] >= 2.0 - 1e-9
+    assert r["first_contact_end"] < r["impact_time"] + 0.1
+    assert r["restrike_force"] < r["first_peak_force"], plant
+
+
+@pytest.mark.parametrize(
+    "run",
+    [
+        pytest.param(
+            "reaction_1",
+            marks=pytest.mark.xfail(
+                reason="with the stiff ISO forearm the slowed arm meets the knocked forearm "
+                "again about 0.9 s later, link 3 at about 0.27 m/s: 57.9 N (Pinocchio), "
+                "63.3 N (MuJoCo) against the 50 N limit (docs/collision.md)",
+                strict=False,
+            ),
+        ),
+        "reaction_2",
+    ],
+)
+def test_no_restrike_with_the_predicted_forearm(iso_runs, run):
+    plant, _, metrics, _ = iso_runs
+    r = metrics[run]
+    assert r["restrike_force"] <= r["restrike_limit"], f"{plant}: {r['restrike_force']:.1f} N"
+
+
+def test_impact_saturation_is_counted_in_the_window(iso_runs):
+    _, _, metrics, arrays = iso_runs
+    for name, m in metrics.items():
+        sat = arrays[name]["tau_saturated"].any(axis=1)
+        assert 0 <= m["impact_saturated_ticks"] <= min(m["servo_saturated_ticks"], sat.sum())
+        assert m["impact_saturated_ticks"] <= round(collision.IMPACT_WINDOW / 1e-3) + 1
+
+
+def test_monotonicity_check_finds_a_break_outside_saturation_only():
+    peak = np.array([[10.0, 8.0], [12.0, 13.0]])  # row 1: higher C_c gives a *higher* peak
+    free = np.zeros((2, 2), dtype=int)
+    assert sweep.monotonicity_violations(peak, free) == ["C_c column 0->1 at M_c row 1"]
+    saturated = free.copy()
+    saturated[1, 1] = 3
+    assert sweep.monotonicity_violations(peak, saturated) == []
+    peak[1, 0] = 5.0  # heavier M_c with a lower peak
+    assert "M_c row 0->1 at C_c column 0" in sweep.monotonicity_violations(peak, free)
+
+
+def test_fig7_follows_the_trend_outside_saturation_with_the_predicted_forearm(planar4):
+    grid = sweep.sweep(planar4, (0.5, 2.0, 8.0), (25.0, 100.0, 400.0), progress=False)
+    peak, sat = grid["peak"], grid["saturated_ticks"]
+    assert sweep.monotonicity_violations(peak, sat) == []
+    assert (sat == 0).sum() >= 2  # some cells outside saturation to check
+    assert peak.max() < 1.1 * float(grid["ideal_peak"])  # no cell above the 1-D bound (+10 %)
+
+
+def test_peaks_rise_with_tissue_stiffness(planar4):
+    setup = collision.collision_setup(planar4)
+    s = collision_report.sensitivity(planar4, setup, ISO, "kkt", "pinocchio")
+    for name, peaks in s["peak_by_stiffness"].items():
+        assert np.all(np.diff(peaks) > 0.0), name
+    assert len(s["peak_by_hold"]["no_reaction"]) == len(collision_report.HOLD_STIFFNESSES)
