@@ -17,6 +17,7 @@ nav:
       - Contact estimation: estimation.md
       - MuJoCo plant: mujoco.md
       - ISO/TS 15066: iso15066.md
+      - Collision experiments: collision.md
 theme:
   name: mkdocs
 plugins:

@@ -85,7 +85,6 @@ def table(
             f"{p}no reaction: peak force (N)",
             PAPER_NO_REACTION,
             _fmt(nr["peak_force"], 2) + _saturation(nr),
-            f"> {pain:.0f} (pain threshold)",
         ),
         TableRow(
             f"{p}no reaction: force 0.5 s after impact (N)",

@@ -160,11 +160,11 @@ def reproduce(
     files.append(write_summary(out_dir / "summary.json", summary))
     floor = float(peak.min())
     p = prefix(robot, plant, chosen)
-    saturated_cells = [
+    free_cells = [
         f"{masses[i]:g}/{dampings[j]:g}"
         for i in range(len(masses))
         for j in range(len(dampings))
-        if sat[i, j] > 0
+        if sat[i, j] == 0
     ]
     violations = summary["monotonicity_violations"]
     table = (
@@ -190,9 +190,9 @@ def reproduce(
             f"{floor:.1f}",
         ),
         TableRow(
-            f"{p}cells with a joint at its torque limit (M_c/C_c)",
+            f"{p}cells with a joint at its torque limit; the others (M_c/C_c)",
             "—",
-            f"{len(saturated_cells)} of {sat.size}: " + (", ".join(saturated_cells) or "none"),
+            f"{int((sat > 0).sum())} of {sat.size}; " + (", ".join(free_cells) or "none"),
         ),
         TableRow(
             f"{p}neighbours against the trend, outside saturation",

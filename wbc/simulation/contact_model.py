@@ -13,9 +13,10 @@ Forearm values (used by the collision scenario):
 
 * radius 4 cm (an adult forearm is 7–9 cm across);
 * ``n = 1.5``, ``α = 0.4 s/m`` (``e ≈ 0.64`` at the paper's 0.89 m/s — soft tissue is lossy);
-* ``k`` is the one free parameter, calibrated so that the unreacted collision peaks at the
-  paper's 67.78 N (:data:`wbc.scenarios.collision.FOREARM_STIFFNESS`). For context, ISO/TS
-  15066 models the forearm as a 40 N/mm linear spring behind a 2 kg effective mass.
+* ``k`` is the one free parameter of the forearm *fitted to the paper's 67.78 N*
+  (:data:`wbc.scenarios.collision.FOREARM_STIFFNESS`, ``--forearm paper-fit``). The default
+  forearm is predicted instead: ISO/TS 15066's 40 N/mm linear spring (``n = 1``, ``α = 0``)
+  behind a 2 kg effective mass (:mod:`wbc.scenarios.forearm`, docs/collision.md).
 """
 
 from __future__ import annotations
