@@ -45,6 +45,12 @@ from wbc.controller.contact_merge import Report, Touch, merge_reports
 from wbc.robot import Robot
 from wbc.solvers.problem import ContactRows
 
+#: A touch has gone quiet (its neighbours join the memory) after this many ticks in a row
+#: at or under the onset threshold: a shorter dip is the same impact (MuJoCo's force fades
+#: under the floor for a few ticks at onset; guarding then slowed the task mid-impact and
+#: raised the fitted forearm's reaction-2 peak from 12.4 to 34.7 N).
+GUARD_QUIET_TICKS = 10
+
 
 @dataclass(frozen=True)
 class ContactTick:
@@ -82,6 +88,7 @@ class _Active:
         self.local_point: np.ndarray | None = None
         self.reported: tuple[tuple[int, np.ndarray], ...] = ()  # members' local points
         self.normal = normal
+        self.quiet_ticks = 0  # ticks in a row without pressing force
         self.guarded = False  # its neighbours are in the memory (once the touch went quiet)
 
 
@@ -228,7 +235,8 @@ class ContactSet:
             if onset:
                 active.admittance.start(self._seed(active.normal, S, qdot, last_command))
             velocity = active.admittance.step(f_c).copy()
-            if not active.guarded and not self._pressing(f_c):
+            active.quiet_ticks = 0 if self._pressing(f_c) else active.quiet_ticks + 1
+            if not active.guarded and active.quiet_ticks >= GUARD_QUIET_TICKS:
                 self._guard_neighbours(active)
                 active.guarded = True
             if active.admittance.released:
@@ -375,7 +383,7 @@ class ContactSet:
         return f_c is not None and math.sqrt(float(f_c @ f_c)) > threshold
 
     def _guard_neighbours(self, active: _Active) -> None:
-        """Once the touch went quiet, the links next to the touched ones are remembered.
+        """Once the touch went quiet (:data:`GUARD_QUIET_TICKS`), the next links are remembered.
 
         The contact's admittance and rows hold only the touched links; the task could swing
         the next link onto the same person while the contact lasts (seen with a stiff,
