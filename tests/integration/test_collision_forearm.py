@@ -73,8 +73,8 @@ def test_no_later_contact_is_harder_than_the_first(iso_runs, run):
             "reaction_1",
             marks=pytest.mark.xfail(
                 reason="with the stiff ISO forearm the slowed arm meets the knocked forearm "
-                "again about 0.9 s later, link 3 at about 0.27 m/s: 57.9 N (Pinocchio), "
-                "63.3 N (MuJoCo) against the 50 N limit (docs/collision.md)",
+                "again about 0.9 s later, link 3 at about 0.27 m/s: 57.0 N (Pinocchio), "
+                "62.8 N (MuJoCo) against the 50 N limit (docs/collision.md)",
                 strict=False,
             ),
         ),
