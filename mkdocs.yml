@@ -18,6 +18,7 @@ nav:
       - MuJoCo plant: mujoco.md
       - ISO/TS 15066: iso15066.md
       - Collision experiments: collision.md
+      - Contact cases and robustness: contact_cases.md
 theme:
   name: mkdocs
 plugins:

@@ -1,0 +1,254 @@
+"""The priority order every method holds, and the closed forms' fallbacks.
+
+Levels, highest first (``docs/safety_model.md``, "Priority order and solver fallbacks"):
+
+(a) the joint velocity box ``lower₀ ≤ q̇ ≤ upper₀``, with ``lower₀ = min(lower, 0)`` and
+    ``upper₀ = max(upper, 0)``: never relaxed (it always contains ``q̇ = 0``);
+(b) the inequality rows ``G q̇ ≥ h`` (non-penetration): relaxed only if (a) excludes them,
+    then by the least squared violation;
+(a′) the part of a bound that excludes zero (``lower > 0`` or ``upper < 0``: a position-limit
+    recovery): held unless it would break (b);
+(c) the hard equality ``C q̇ = d`` (Eq. 40's contact rows; the EE task for task priority):
+    least squares when it conflicts with the levels above;
+(d) the soft cost ``½‖A q̇ − b‖² + ½ε‖q̇‖²``.
+
+Every closed form is linear in its two targets, ``q̇(d, b) = q̇(d, 0) + q̇(0, b)``, and
+``C q̇(0, b) = 0`` wherever the hard level can be met. :func:`largest_task_scale` finds the
+largest ``α ∈ [0, 1]`` for which ``q̇(d, 0) + α q̇(0, b)`` keeps (a), (a′) and (b): the task
+part gives way, the reaction is kept whole. Where even ``α = 0`` fails,
+:func:`lexicographic_solve` solves the levels one after the other as small dense
+least-squares QPs (:mod:`wbc.solvers.active_set`: exact, the same bits in every run and
+thread), each level's optimum fixed for the next, and
+:func:`polish` makes the rows the solution touches hold to rounding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from wbc.solvers.active_set import inequality_rows, solve_least_squares
+from wbc.solvers.kkt import split_constraint
+
+#: A row counts as met (and a closed form kept) within this (m/s, rad/s): rounding only.
+ROUNDING_TOL = 1e-12
+#: Rows closer than this to their bound are held as equalities by :func:`polish`.
+ACTIVE_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class Levels:
+    """The inequality levels of one solve: box (a), recovery (a′), rows (b)."""
+
+    box_lower: np.ndarray  # (a): min(lower, 0), −∞ where unbounded
+    box_upper: np.ndarray  # (a): max(upper, 0), +∞ where unbounded
+    lower: np.ndarray  # (a) and (a′): the bounds as given
+    upper: np.ndarray
+    G: np.ndarray  # (b): r × n
+    h: np.ndarray  # (b): r
+
+    @classmethod
+    def build(
+        cls,
+        n: int,
+        lower: np.ndarray | None,
+        upper: np.ndarray | None,
+        G: np.ndarray | None,
+        h: np.ndarray | None,
+    ) -> Levels:
+        lo = np.full(n, -np.inf) if lower is None else np.asarray(lower, dtype=float)
+        hi = np.full(n, np.inf) if upper is None else np.asarray(upper, dtype=float)
+        G = np.zeros((0, n)) if G is None else G
+        h = np.zeros(0) if h is None else h
+        return cls(np.minimum(lo, 0.0), np.maximum(hi, 0.0), lo, hi, G, h)
+
+    @property
+    def has_recovery(self) -> bool:
+        return bool(np.any(self.lower > 0.0) or np.any(self.upper < 0.0))
+
+    def excess(self, x: np.ndarray) -> tuple[float, float]:
+        """``(normal excess, bound excess)``: how far ``x`` misses (b) and (a, a′); ≥ 0."""
+        rows = float((self.h - self.G @ x).max()) if self.h.size else 0.0
+        bounds = float(max((self.lower - x).max(), (x - self.upper).max()))
+        return max(rows, 0.0), max(bounds, 0.0)
+
+    def met(self, x: np.ndarray, tol: float = ROUNDING_TOL) -> bool:
+        rows, bounds = self.excess(x)
+        return rows <= tol and bounds <= tol
+
+
+def largest_task_scale(x_reaction: np.ndarray, x_task: np.ndarray, levels: Levels) -> float | None:
+    """Largest ``α ∈ [0, 1]`` with ``x_reaction + α x_task`` meeting the levels; ``None`` if
+    ``x_reaction`` itself misses them (the set of good ``α`` is an interval containing 0).
+
+    Each row reads ``c₀ + α c₁ ≥ 0`` with ``c₀ ≥ 0``; rows with ``c₁ < 0`` bound ``α`` by
+    ``c₀ / (−c₁)``.
+    """
+    if not levels.met(x_reaction):
+        return None
+    slack = [x_reaction - levels.lower, levels.upper - x_reaction]
+    rate = [x_task, -x_task]
+    if levels.h.size:
+        slack.append(levels.G @ x_reaction - levels.h)
+        rate.append(levels.G @ x_task)
+    c0, c1 = np.concatenate(slack), np.concatenate(rate)
+    shrinking = c1 < 0.0
+    if not shrinking.any():
+        return 1.0
+    with np.errstate(invalid="ignore"):  # ∞ slack over a finite rate is ∞, fine
+        ratios = np.maximum(c0[shrinking], 0.0) / -c1[shrinking]
+    return float(min(1.0, np.nanmin(ratios)))
+
+
+# ---------------------------------------------------------------------- lexicographic solve
+@dataclass(frozen=True)
+class LexicographicResult:
+    qdot: np.ndarray
+    hard_exact: bool  # the hard equality held exactly (not only by least squares)
+    message: str
+    task_optimal: bool = True  # False: the task level stopped at its iteration cap
+
+
+def lexicographic_solve(
+    A: np.ndarray,
+    b: np.ndarray,
+    damping: float,
+    C: np.ndarray,
+    d: np.ndarray,
+    levels: Levels,
+    rcond: float,
+    tol: float,
+) -> LexicographicResult:
+    """Levels (a) > (b) > (a′) > (c) > (d), solved one after the other.
+
+    Each level minimises its squared violation over the optimal set of the levels above it
+    (:func:`wbc.solvers.active_set.solve_least_squares`, exact and deterministic):
+
+    1. (b) over (a): ``min ½‖s‖²`` s.t. ``G q̇ + s ≥ h``, ``s ≥ 0``, box (a); where the rows
+       reach their bound they are kept as given, else ``h`` is lowered to what was reached;
+    2. (a′) over (a), (b): the closest reachable recovery speed, bounds relaxed to it;
+    3. (c) over the above: ``x₂ = argmin ½‖C q̇ − d‖²`` (Eq. 40's contact rows in safety
+       priority). ``‖C q̇ − d‖`` is strictly convex in ``C q̇``, so every minimiser has
+       ``C q̇ = C x₂``;
+    4. (d) over the optimal set of (c): ``min ½‖A q̇ − b‖² + ½ε‖q̇‖²`` s.t. ``C q̇ = C x₂``
+       (independent rows of ``C``) and the levels above.
+
+    Each level starts from the previous level's solution, which meets its constraints, so
+    every level is feasible by construction and only its optimality can be missed (the
+    iteration cap, never seen in the tests): then its feasible iterate is kept and said so.
+    """
+    n = A.shape[1]
+    notes: list[str] = []
+    h, x = _relaxed_rows(levels, notes)
+    lower, upper, x = _relaxed_recovery(levels, h, x, notes)
+    G, g = inequality_rows(levels.G, h, lower, upper)
+    split = split_constraint(C, rcond)
+    no_rows = np.zeros((0, n))
+    # (c) by least squares over (a, a′, b): feasible at x (the levels above are met there).
+    if C.shape[0]:
+        contact = solve_least_squares(C, d, 0.0, no_rows, np.zeros(0), G, g, x)
+        x2 = contact.x
+        if not contact.converged:
+            notes.append("contact level stopped at its iteration cap: not optimal")
+    else:
+        x2 = x
+    residual = float(np.abs(C @ x2 - split.feasible_rhs(d)).max(initial=0.0))
+    hard_exact = residual <= tol
+    eq_rows, eq_rhs = split.reduced(C, C @ x2) if C.shape[0] else (no_rows, np.zeros(0))
+    task = solve_least_squares(A, b, damping, eq_rows, eq_rhs, G, g, x2)
+    if not task.converged:
+        notes.append("task level stopped at its iteration cap: task not optimised")
+    if not hard_exact:
+        notes.append("hard equality met by least squares only")
+    qdot = polish(task.x, eq_rows, eq_rhs, levels.G, h, lower, upper)
+    qdot = np.clip(qdot, levels.box_lower, levels.box_upper)  # (a) exactly, never relaxed
+    return LexicographicResult(qdot, hard_exact, "; ".join(notes), task.converged)
+
+
+def _relaxed_rows(levels: Levels, notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(b)'s lower sides after its level (``h`` unless the box excludes it) and a point
+    that meets them within the box."""
+    h = levels.h
+    n = levels.G.shape[1]
+    if not h.size or (h <= 0.0).all():
+        return h, np.zeros(n)  # q̇ = 0 meets (a) and (b): nothing to relax
+    r = h.size
+    # min ½‖s‖² over (q̇, s): G q̇ + s ≥ h, s ≥ 0, box (a); feasible at (0, max(h, 0)).
+    cost = np.hstack([np.zeros((r, n)), np.eye(r)])
+    rows = np.hstack([levels.G, np.eye(r)])
+    lo = np.concatenate([levels.box_lower, np.zeros(r)])
+    hi = np.concatenate([levels.box_upper, np.full(r, np.inf)])
+    G, g = inequality_rows(rows, h, lo, hi)
+    start = np.concatenate([np.zeros(n), np.maximum(h, 0.0)])
+    slack = solve_least_squares(
+        cost, np.zeros(r), 0.0, np.zeros((0, n + r)), np.zeros(0), G, g, start
+    )
+    if not slack.converged:
+        notes.append("non-penetration level stopped at its iteration cap: rows relaxed more")
+    x = np.clip(slack.x[:n], levels.box_lower, levels.box_upper)
+    reached = levels.G @ x
+    if (reached >= h - ROUNDING_TOL).all():
+        return h, x
+    notes.append("non-penetration rows infeasible within the joint bounds: least violation")
+    return np.minimum(h, reached), x
+
+
+def _relaxed_recovery(
+    levels: Levels, h: np.ndarray, x: np.ndarray, notes: list[str]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(a′): the recovery bounds, relaxed where (b) forbids them, and a point meeting all."""
+    if not levels.has_recovery:
+        return levels.lower, levels.upper, np.clip(x, levels.lower, levels.upper)
+    n = x.size
+    above, below = levels.lower > 0.0, levels.upper < 0.0
+    target = np.where(above, levels.lower, np.where(below, levels.upper, 0.0))
+    recovering = np.flatnonzero(above | below)
+    # min ½‖x_R − target_R‖² over (a) and (b): the closest reachable recovery.
+    G, g = inequality_rows(levels.G, h, levels.box_lower, levels.box_upper)
+    cost = np.eye(n)[recovering]
+    result = solve_least_squares(
+        cost, target[recovering], 0.0, np.zeros((0, n)), np.zeros(0), G, g, x
+    )
+    if not result.converged:
+        notes.append("recovery level stopped at its iteration cap: recovery slowed more")
+    x = result.x
+    lower = np.where(above, np.minimum(levels.lower, np.maximum(x, 0.0)), levels.lower)
+    upper = np.where(below, np.maximum(levels.upper, np.minimum(x, 0.0)), levels.upper)
+    if np.any(lower < levels.lower - ROUNDING_TOL) or np.any(upper > levels.upper + ROUNDING_TOL):
+        notes.append("position-limit recovery slowed to keep the non-penetration rows")
+        return lower, upper, np.clip(x, lower, upper)
+    return levels.lower, levels.upper, np.clip(x, levels.lower, levels.upper)
+
+
+def polish(
+    x: np.ndarray,
+    E: np.ndarray,
+    e: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    rounds: int = 3,
+) -> np.ndarray:
+    """Make the rows ``x`` touches hold to rounding: the least correction ``Δ`` that puts
+    every active or violated row of ``G x ≥ h``, ``lower ≤ x ≤ upper`` at its bound (an
+    iterative solver leaves ~1e-9 there), keeping ``E x = e`` too where that fits.
+    Unchanged if nothing is violated.
+    """
+    for _ in range(rounds):
+        gap = G @ x - h if h.size else np.zeros(0)
+        low, high = x - lower, upper - x
+        if (gap >= 0.0).all() and (low >= 0.0).all() and (high >= 0.0).all():
+            return x
+        act_g, act_lo, act_hi = gap < ACTIVE_TOL, low < ACTIVE_TOL, high < ACTIVE_TOL
+        eye = np.eye(x.size)
+        R = np.vstack([G[act_g], eye[act_lo], eye[act_hi]])
+        r = np.concatenate([-gap[act_g], -low[act_lo], high[act_hi]])
+        # Keep the equality too where both fit; else the inequalities win (they rank higher).
+        both = np.linalg.lstsq(np.vstack([E, R]), np.concatenate([e - E @ x, r]), rcond=None)[0]
+        if np.abs(R @ both - r).max(initial=0.0) <= ROUNDING_TOL:
+            x = x + both
+        else:
+            x = x + np.linalg.lstsq(R, r, rcond=None)[0]
+    return x
