@@ -72,9 +72,9 @@ def test_no_later_contact_is_harder_than_the_first(iso_runs, run):
         pytest.param(
             "reaction_1",
             marks=pytest.mark.xfail(
-                reason="with the stiff ISO forearm the slowed arm meets the knocked forearm "
-                "again about 0.9 s later, link 3 at about 0.27 m/s: 57.0 N (Pinocchio), "
-                "62.8 N (MuJoCo) against the 50 N limit (docs/collision.md)",
+                reason="with the stiff, elastic ISO forearm link 2 bounces off and link 3, "
+                "swept on by the task while link 2's contact is still held, strikes the "
+                "forearm again above 50 N (docs/collision.md)",
                 strict=False,
             ),
         ),

@@ -15,9 +15,7 @@ rows of the safety-priority solve (Eq. 40 and the non-penetration constraint):
 4. **update** — ``ṗ_c(k+1) = A ṗ_c(k) + b f_c(k)`` (Eq. 21); the normal ``n = f_c/‖f_c‖``
    (the force on the robot, out of the obstacle) is kept from the last tick with force;
 5. **release** — the admittance's rule (quiet for ``hold_time``, decayed); the released
-   contact goes into the contact memory (:mod:`wbc.controller.contact_memory`). The links
-   next to a touched one go into the memory already at onset (both segment ends), so that
-   the task cannot swing them onto the same person while the contact lasts.
+   contact goes into the contact memory (:mod:`wbc.controller.contact_memory`).
 
 Rows per active contact: the equality ``Vᵀ J* q̇ = ṗ_c`` (Eq. 40) at its point, and the
 non-penetration rows ``nᵀ Vᵀ J_p q̇ ≥ min(0, nᵀ ṗ_c)`` — at its point (and each merged
@@ -44,12 +42,6 @@ from wbc.controller.contact_memory import ContactMemory
 from wbc.controller.contact_merge import Report, Touch, merge_reports
 from wbc.robot import Robot
 from wbc.solvers.problem import ContactRows
-
-#: A touch has gone quiet (its neighbours join the memory) after this many ticks in a row
-#: at or under the onset threshold: a shorter dip is the same impact (MuJoCo's force fades
-#: under the floor for a few ticks at onset; guarding then slowed the task mid-impact and
-#: raised the fitted forearm's reaction-2 peak from 12.4 to 34.7 N).
-GUARD_QUIET_TICKS = 10
 
 
 @dataclass(frozen=True)
@@ -88,8 +80,6 @@ class _Active:
         self.local_point: np.ndarray | None = None
         self.reported: tuple[tuple[int, np.ndarray], ...] = ()  # members' local points
         self.normal = normal
-        self.quiet_ticks = 0  # ticks in a row without pressing force
-        self.guarded = False  # its neighbours are in the memory (once the touch went quiet)
 
 
 class ContactSet:
@@ -235,10 +225,6 @@ class ContactSet:
             if onset:
                 active.admittance.start(self._seed(active.normal, S, qdot, last_command))
             velocity = active.admittance.step(f_c).copy()
-            active.quiet_ticks = 0 if self._pressing(f_c) else active.quiet_ticks + 1
-            if not active.guarded and active.quiet_ticks >= GUARD_QUIET_TICKS:
-                self._guard_neighbours(active)
-                active.guarded = True
             if active.admittance.released:
                 self._forget(active, point)
                 continue
@@ -376,31 +362,6 @@ class ContactSet:
         if self._cfg.contact_safety.clip_onset:
             along = max(along, 0.0)
         return v + (along - commanded) * normal
-
-    def _pressing(self, f_c: np.ndarray | None) -> bool:
-        """The touch still presses this tick (force above the onset threshold)."""
-        threshold = self._cfg.contact_release.force_threshold
-        return f_c is not None and math.sqrt(float(f_c @ f_c)) > threshold
-
-    def _guard_neighbours(self, active: _Active) -> None:
-        """Once the touch went quiet (:data:`GUARD_QUIET_TICKS`), the next links are remembered.
-
-        The contact's admittance and rows hold only the touched links; the task could swing
-        the next link onto the same person while the contact lasts (seen with a stiff,
-        elastic forearm: it bounced off link 2 and link 3 struck it 60 ms later, harder
-        than the first impact). Remembered at both ends, a neighbour's whole segment stays
-        under ``memory_speed`` near where it was. Not at onset: slowing the task during the
-        impact takes the drives' torque from the reaction (the servo saturated and the
-        first peak rose from 119 to 172 N in that case).
-        """
-        members = set(active.links)
-        neighbours = set()
-        for link in members:
-            neighbours.add(self._parents[link])
-            neighbours.update(i for i, parent in enumerate(self._parents) if parent == link)
-        for link in sorted(neighbours - members - {0}):
-            for end in self._segment(link):
-                self._memory.remember(link, end)
 
     def _forget(self, active: _Active, point: np.ndarray) -> None:
         """Released: its points go into the memory."""
