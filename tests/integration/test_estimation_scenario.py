@@ -72,6 +72,7 @@ def test_without_the_drift_test_detection_is_later(setup):
             c_c,
             after_impact=0.05,
             sensing=SensingConfig(estimator=estimator),
+            forearm="paper-fit",  # the soft fitted surface: its bias cancels slowly
         ).arrays()
     delays = {}
     for baseline, arrays in runs.items():

@@ -120,6 +120,8 @@ def load_arm(robot_name: str) -> Robot:
 
 
 FOREARM_RADIUS = 0.04
+#: How rows name the default forearm (the predicted one, :data:`wbc.scenarios.forearm.ISO`).
+FOREARM_LABEL = forearm_named(DEFAULT_FOREARM).label
 #: The forearm **fitted to the paper's 67.78 N** (``forearm="paper-fit"``,
 #: :data:`wbc.scenarios.forearm.PAPER_FIT`): 2 kg (ISO/TS 15066's lower arm) ...
 FOREARM_MASS = PAPER_FIT.mass

@@ -43,6 +43,10 @@ PERIODS = (0.001, 0.002, 0.004)
 PLANT_DT = 1e-4
 #: Largest relative change of an impact peak when the plant step is halved.
 CONVERGENCE_TOLERANCE = 0.01
+#: The forearm of these runs: the one fitted to the paper's 67.78 N, which the claims'
+#: bounds were written for (the collision scenario's default is now the predicted ISO
+#: forearm, docs/collision.md; switching needs new bounds).
+FOREARM = "paper-fit"
 AFTER_IMPACT = 0.5
 NOISE_SEEDS = (0, 1, 2)
 
@@ -113,7 +117,7 @@ def simulate(
         arm.start_q,
         start.qdot,
         plant_config,
-        obstacles=[collision.forearm_obstacle(setup)],
+        obstacles=[collision.forearm_obstacle(setup, forearm=FOREARM)],
     )
     loop = LoopConfig(
         period=period,
@@ -140,11 +144,13 @@ def simulate(
 
 
 def forearm_label(setup: collision.CollisionSetup) -> str:
-    """Which forearm the collision module's default is (its own label when it has one)."""
-    label = getattr(collision, "FOREARM_LABEL", None)
+    """Which forearm these runs use (:data:`FOREARM`), as the printed rows name it."""
+    from wbc.scenarios.forearm import forearm_named
+
+    label = forearm_named(FOREARM).label
     if isinstance(label, str):
         return label
-    obstacle = collision.forearm_obstacle(setup)
+    obstacle = collision.forearm_obstacle(setup, forearm=FOREARM)
     contact = obstacle.contact
     return f"forearm k={contact.stiffness:.3g}, n={contact.exponent:g}, {obstacle.mass:g} kg"
 

@@ -55,10 +55,10 @@ class PeakStiffness:
 
 
 def surface_obstacle(setup: collision.CollisionSetup, surface: str) -> Obstacle:
-    """The forearm as the collision runs use it, or the same capsule fixed with defaults."""
+    """The forearm fitted to the paper's 67.78 N, or the same capsule fixed with defaults."""
     if surface not in SURFACES:
         raise ValueError(f"unknown surface {surface!r}: choose from {SURFACES}")
-    forearm = collision.forearm_obstacle(setup)
+    forearm = collision.forearm_obstacle(setup, forearm="paper-fit")  # the fitted one
     if surface == "wall":
         return replace(
             forearm, name="wall", mass=None, hold_stiffness=0.0, hold_damping=0.0, soft=None
