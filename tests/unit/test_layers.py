@@ -14,8 +14,8 @@ Leaves and low layers may import only what is listed (a whitelist):
   of ``wbc``;
   ``contact`` (the report shared by sensing and control) and ``robots_catalog`` only ``errors``;
 * ``mjcf_limits`` (an MJCF file's joint limits, read through MuJoCo) only ``_optional``;
-* ``robot`` only ``errors``, ``defaults``, ``joint_rules``, ``kinematics``,
-  ``robots_catalog`` and ``mjcf_limits``;
+* ``robot`` only ``errors``, ``defaults``, ``joint_rules``, ``kinematics`` and
+  ``robots_catalog``; ``robot_loading`` those, ``robot`` and ``mjcf_limits``;
 * ``admittance``, ``linalg`` and ``projection`` import nothing above them.
 
 The other layers must never import what is listed (a blacklist):
@@ -60,14 +60,16 @@ ALLOWED = {
     "robots_catalog": {"robots_catalog", "errors"},
     "kinematics": {"kinematics"},
     "mjcf_limits": {"mjcf_limits", "_optional"},
-    "robot": {
+    "robot": {"robot", "errors", "defaults", "joint_rules", "robots_catalog", "kinematics"},
+    "robot_loading": {
+        "robot_loading",
         "robot",
+        "mjcf_limits",
         "errors",
         "defaults",
         "joint_rules",
         "robots_catalog",
         "kinematics",
-        "mjcf_limits",
     },
     "linalg": {"linalg", "errors", "defaults"},
     "projection": {"projection", "linalg", "errors", "defaults"},

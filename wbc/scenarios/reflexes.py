@@ -33,7 +33,7 @@ import pinocchio as pin
 
 import wbc
 from wbc.defaults import DEFAULT_PERIOD
-from wbc.estimation.comparison import contact_episodes
+from wbc.estimation.comparison import contact_episodes, observer_metrics
 from wbc.estimation.rehearsal import default_gravity
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
 from wbc.robot import Robot
@@ -84,8 +84,11 @@ class ReflexPolicy:
         self.resumed_at = math.nan
         self._qdot_reflex = np.zeros(self.robot.nv)
 
-    def _torque_command(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        # The servo applies M K_v (q̇_cmd − q̇) + h: choose q̇_cmd so that it applies τ_d.
+    def torque_command(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """The velocity command ``q̇ + (K_v M)⁻¹ (τ_d − h)`` whose servo applies ``τ_d = tau``.
+
+        The servo applies ``M K_v (q̇_cmd − q̇) + h``; the torque strategies drive it this way.
+        """
         M = pin.crba(self.model, self.data, q)
         M = np.triu(M) + np.triu(M, 1).T
         h = pin.rnea(self.model, self.data, q, qdot, np.zeros(self.robot.nv))
@@ -114,9 +117,9 @@ class ReflexPolicy:
         if self.strategy == "stop":
             qdot_cmd = np.zeros(self.robot.nv)
         elif self.strategy == "zero_gravity":
-            qdot_cmd = self._torque_command(q, qdot, g)
+            qdot_cmd = self.torque_command(q, qdot, g)
         elif self.strategy == "reflex_torque":
-            qdot_cmd = self._torque_command(q, qdot, g + REFLEX_TORQUE_GAIN * r)
+            qdot_cmd = self.torque_command(q, qdot, g + REFLEX_TORQUE_GAIN * r)
         else:  # admittance_reflex: exact ZOH of M_r v̇ + D_r v = r
             mass, damping = JOINT_ADMITTANCE
             a = math.exp(-self.period * damping / mass)
@@ -198,6 +201,8 @@ def strategy_metrics(
         "restrike_peak": max((float(peak[a : b + 1].max()) for a, b in episodes[1:]), default=0.0),
         "task_progress": float(progress),
         "impact_time": float(onset),
+        # Detections that start while nothing touches the arm (the shipped set-up's).
+        "false_detections": observer_metrics(arrays)["false_detections"],
     }
     if policy is None:
         out["resume_after"] = 0.0  # the EE task never stops (kept in the null space)
@@ -267,10 +272,12 @@ def reproduce(
         )
         table.append(
             TableRow(
-                f"{strategy}: peak / 0.5 s later / re-strikes (largest) / task progress / resumes",
+                f"{strategy}: peak / 0.5 s later / re-strikes (largest) / task progress / "
+                "resumes / false detections",
                 EXPECTED[strategy],
                 f"{m['peak_force']:.1f} N / {m['force_at_0_5s']:.1f} N / {m['restrikes']} "
-                f"({m['restrike_peak']:.1f} N) / {100 * m['task_progress']:.0f} % / {resume}",
+                f"({m['restrike_peak']:.1f} N) / {100 * m['task_progress']:.0f} % / {resume} / "
+                f"{m['false_detections']}",
             )
         )
     return ScenarioResult("reflexes", summary, tuple(table), tuple(files))

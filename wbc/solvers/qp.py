@@ -24,10 +24,17 @@ place every tick, so that a live solver only receives ``update`` calls.
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
-from wbc.solvers.base import Roles
+from wbc.linalg import DEFAULT_RCOND
+from wbc.solvers.base import DEFAULT_CONSTRAINT_TOL, SafetySolver
+from wbc.solvers.hard_soft import Attempt, HardSoftProblem
+from wbc.solvers.problem import SafetyProblem
 
 #: Finite stand-in for an infinite bound (OSQP and ProxSuite treat it as unbounded).
 QP_INFINITY = 1e20
@@ -52,11 +59,11 @@ def check_time_budget(budget: object) -> float | None:
     return value
 
 
-def qp_structure(roles: Roles) -> tuple[int, int, bool, int]:
+def qp_structure(hard_soft: HardSoftProblem) -> tuple[int, int, bool, int]:
     """``(n, n_eq, bounded, n_ineq)``: what fixes the shapes (and sparsity) of the QP."""
-    n = roles.cost_rows.shape[1]
-    n_eq = roles.rank
-    return n, n_eq, roles.lower is not None or roles.upper is not None, roles.n_ineq
+    n = hard_soft.cost_rows.shape[1]
+    n_eq = hard_soft.rank
+    return n, n_eq, hard_soft.lower is not None or hard_soft.upper is not None, hard_soft.n_ineq
 
 
 class QPWorkspace:
@@ -74,24 +81,24 @@ class QPWorkspace:
         self.upper = np.full(n if bounded else 0, QP_INFINITY)
         self._diagonal = self.H.reshape(-1)[:: n + 1]  # a view: ε goes on it
 
-    def fill(self, roles: Roles) -> None:
+    def fill(self, hard_soft: HardSoftProblem) -> None:
         """Write this tick's QP into the arrays (no reallocation of the QP data)."""
-        A_cost, b_cost = roles.cost_rows, roles.cost_target
+        A_cost, b_cost = hard_soft.cost_rows, hard_soft.cost_target
         np.matmul(A_cost.T, A_cost, out=self.H)
-        self._diagonal += roles.damping
+        self._diagonal += hard_soft.damping
         np.matmul(A_cost.T, b_cost, out=self.g)
         np.negative(self.g, out=self.g)
-        C, d = roles.constraint_rows, roles.constraint_target
-        if roles.rank_deficient:
-            C, d = roles.split.reduced(C, d)
+        C, d = hard_soft.constraint_rows, hard_soft.constraint_target
+        if hard_soft.rank_deficient:
+            C, d = hard_soft.split.reduced(C, d)
         self.A[...] = C
         self.b[...] = d
         if self.h.size:
-            self.G[...] = roles.ineq_rows
-            self.h[...] = roles.ineq_lower
+            self.G[...] = hard_soft.ineq_rows
+            self.h[...] = hard_soft.ineq_lower
         if self.structure[2]:
-            self._set_bound(self.lower, roles.lower, -QP_INFINITY)
-            self._set_bound(self.upper, roles.upper, QP_INFINITY)
+            self._set_bound(self.lower, hard_soft.lower, -QP_INFINITY)
+            self._set_bound(self.upper, hard_soft.upper, QP_INFINITY)
 
     @staticmethod
     def _set_bound(out: np.ndarray, bound: np.ndarray | None, infinity: float) -> None:
@@ -99,3 +106,70 @@ class QPWorkspace:
             out.fill(infinity)
         else:
             np.clip(bound, -QP_INFINITY, QP_INFINITY, out=out)
+
+
+#: ``(n, n_eq, bounded, n_ineq)`` of :func:`qp_structure`.
+Structure = tuple[int, int, bool, int]
+
+
+class LiveQP(Protocol):
+    """One live solver of a QP method, for one :func:`qp_structure` (warm starts, buffers)."""
+
+    def solve(self, hard_soft: HardSoftProblem) -> Attempt: ...
+
+
+class LiveQPSolver(SafetySolver):
+    """A QP method that keeps one live solver per QP structure: the arguments they share.
+
+    Args:
+        priority, rcond, constraint_tol: see :class:`~wbc.solvers.base.SafetySolver`.
+        time_budget: wall-clock budget of one solve in seconds (default
+            :data:`DEFAULT_TIME_BUDGET`), ``None`` for none; past it the solve stops at its
+            next chunk of iterations and the tick falls back to ``kkt``.
+        **settings: the backend's settings overriding the method's :attr:`DEFAULTS`; unknown
+            or invalid ones raise at construction (:meth:`_validate`), not at the first contact.
+    """
+
+    is_qp = True
+    #: The method's own settings for a safety equality; user options override them.
+    DEFAULTS: ClassVar[dict[str, object]] = {}
+
+    def __init__(
+        self,
+        *,
+        priority: str = "safety",
+        rcond: float = DEFAULT_RCOND,
+        constraint_tol: float = DEFAULT_CONSTRAINT_TOL,
+        time_budget: float | None = DEFAULT_TIME_BUDGET,
+        **settings: object,
+    ) -> None:
+        super().__init__(priority=priority, rcond=rcond, constraint_tol=constraint_tol)
+        self.time_budget = check_time_budget(time_budget)
+        self.settings: dict[str, Any] = {**self.DEFAULTS, **settings}
+        self._validate(self.settings)
+        self._live: dict[Structure, LiveQP] = {}
+
+    @abstractmethod
+    def _validate(self, settings: dict[str, Any]) -> None:
+        """Raise if a setting is unknown or invalid for the backend."""
+
+    @abstractmethod
+    def _new_live(self, structure: Structure) -> LiveQP:
+        """A live solver for one QP structure."""
+
+    def reset(self) -> None:
+        """Drop every live solver: the next tick of each structure starts cold, as when new."""
+        super().reset()
+        self._live.clear()
+
+    def _solve(self, problem: SafetyProblem, hard_soft: HardSoftProblem) -> Attempt:
+        structure = qp_structure(hard_soft)
+        live = self._live.get(structure)
+        if live is None:
+            live = self._live[structure] = self._new_live(structure)
+        return live.solve(hard_soft)
+
+    @property
+    def live_solvers(self) -> Mapping[Structure, object]:
+        """The live solvers by QP structure (read-only view)."""
+        return MappingProxyType(self._live)
