@@ -140,7 +140,7 @@ def test_installed_wheel_loads_planar4_and_runs_a_scenario(
         robot = wbc.load_robot("planar4")
         assert robot.nv == 4 and robot.urdf_path.is_relative_to(pathlib.Path(wbc.__file__).parent)
         code = main(["reproduce", "collision", "--quick", "--no-progress",
-                     "--out", {str(tmp_path / "out")!r}])
+                     "--forearm", "paper-fit", "--out", {str(tmp_path / "out")!r}])
         summary = json.loads((pathlib.Path({str(tmp_path / "out")!r}) / "collision"
                               / "summary.json").read_text())
         print("OK", code, wbc.__file__, summary["runs"]["no_reaction"]["peak_force"])
