@@ -7,7 +7,7 @@ import scipy.linalg
 import wbc
 from wbc.admittance.contact import ContactAdmittance
 from wbc.admittance.discrete import euler_coefficients, zoh_coefficients
-from wbc.controller.config import ContactReleaseConfig, ControllerConfig
+from wbc.controller.config import ContactReleaseConfig, ContactSafetyConfig, ControllerConfig
 
 T = 1e-3
 Q0 = np.array([0.3, 0.6, 0.5, 0.4])
@@ -86,19 +86,29 @@ def test_contact_point_follows_the_admittance_and_ee_keeps_its_task():
     np.testing.assert_allclose(state.velocity, force[:2] / 100.0, rtol=1e-3)
 
 
-def test_task_resumes_after_release():
+@pytest.mark.parametrize("memory_time", [0.0, 0.3])
+def test_task_resumes_after_release(memory_time):
+    """Released, the task resumes: at once without contact memory; with a memory (0.3 s
+    here, 2 s by default) slowed along its own direction while the point is remembered, in
+    full after."""
     robot = wbc.load_robot("planar4")
     rule = ContactReleaseConfig(force_threshold=1.0, hold_time=0.01, release_speed=5e-3)
-    ctrl = make_controller(robot, contact_release=rule)
+    memory = ContactSafetyConfig(memory_time=memory_time)
+    ctrl = make_controller(robot, contact_release=rule, contact_safety=memory)
     q, qdot, task = Q0.copy(), np.zeros(4), np.array([0.0, 0.2])
     for k in range(600):
         contacts = [wbc.Contact(3, [0.0, -40.0, 0.0])] if k < 50 else []
         cmd = ctrl.step(q, qdot, contacts=contacts, task_velocity=task)
         if 0 < k < 50:
             assert len(cmd.contacts) == 1
+        if memory_time > 0.0 and k == 150:
+            slowed = robot.ee_jacobian(q) @ cmd.qdot
+            assert cmd.remembered_points > 0
+            assert 0.0 < slowed[1] < task[1] and abs(slowed[0]) < 1e-6  # along the task
         q_tick, qdot = q, cmd.qdot
         q = q + T * qdot
     assert cmd.contacts == () and ctrl.active_contacts == ()
+    assert cmd.remembered_points == 0
     J = robot.ee_jacobian(q_tick)
     np.testing.assert_allclose(J @ cmd.qdot, task, atol=1e-9)
 
