@@ -88,16 +88,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def format_table(name: str, rows, elapsed: float) -> str:
-    """The paper-vs-ours table as aligned plain text (markdown-compatible).
-
-    A "project target" column (between the paper's and ours) appears when a row has one.
-    """
-    if any(getattr(r, "target", "") for r in rows):
-        head: tuple[str, ...] = ("quantity", "paper", "project target", "wbc (simulation)")
-        cells = [head] + [(r.quantity, r.paper, r.target or "—", r.ours) for r in rows]
-    else:
-        head = ("quantity", "paper", "wbc (simulation)")
-        cells = [head] + [(r.quantity, r.paper, r.ours) for r in rows]
+    """The paper-vs-ours table as aligned plain text (markdown-compatible)."""
+    head: tuple[str, ...] = ("quantity", "paper", "wbc (simulation)")
+    cells = [head] + [(r.quantity, r.paper, r.ours) for r in rows]
+    if any(getattr(r, "target", "") or getattr(r, "setup", "") for r in rows):
+        # Who claims what: the paper's words, the project's own target, the set-up.
+        head = ("quantity", "paper (its words)", "wbc (simulation)", "project target", "set-up")
+        cells = [head] + [(r.quantity, r.paper, r.ours, r.target, r.setup) for r in rows]
     widths = [max(len(c[i]) for c in cells) for i in range(len(head))]
     lines = [f"## {name}  ({elapsed:.1f} s on {platform.machine()} {platform.system()})"]
     for i, c in enumerate(cells):
