@@ -45,6 +45,7 @@ from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFi
 from wbc.controller.command import Command
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
+from wbc.controller.contact_memory import govern_task
 from wbc.controller.contact_set import ContactSet, ContactTick
 from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.inputs import (
@@ -162,7 +163,9 @@ class UnifiedController:
             slice(0, k) if params.contact_axes == tuple(range(k)) else list(params.contact_axes)
         )
         none = np.zeros((0, robot.nv))
-        self._no_contacts = ContactTick((), (), none, np.zeros(0), none, np.zeros(0), (), 0)
+        self._no_contacts = ContactTick(
+            (), (), none, np.zeros(0), none, np.zeros(0), (), 0, none, np.zeros(0)
+        )
         self._link_index: dict[int | str, int] = {}
         self._contact_set = ContactSet(
             self.robot,
@@ -435,23 +438,38 @@ class UnifiedController:
         """Stage 5: the safety-priority solve, under power-and-force limiting if configured.
 
         The limiter scales the task only (never the reaction); the EE state keeps the scaled
-        velocity, so that it does not wind up while held. Returns the result, the EE velocity
-        actually asked for and the limiter's report.
+        velocity, so that it does not wind up while held. The contact memory then holds for
+        every method the same way: where a remembered point would go too fast the task is
+        slowed further (:func:`wbc.controller.contact_memory.govern_task`). Returns the
+        result, the EE velocity actually asked for and the limiter's report.
         """
         problem = self._problem(J, velocity, reaction, bounds)
-        limiter = self.power_force_limiter
+        limiter, pfl = self.power_force_limiter, None
         if limiter is None:
-            return self._solver.solve(problem), velocity, None
+            result = self._solver.solve(problem)
+        else:
 
-        def solve_scaled(scale: float) -> SafetyResult:
-            if scale == 1.0:
-                return self._solver.solve(problem)
-            return self._solver.solve(self._problem(J, scale * velocity, reaction, bounds))
+            def solve_scaled(scale: float) -> SafetyResult:
+                if scale == 1.0:
+                    return self._solver.solve(problem)
+                return self._solver.solve(self._problem(J, scale * velocity, reaction, bounds))
 
-        result, pfl, scale = limiter.limit(q, solve_scaled)
-        if scale < 1.0:
-            velocity = scale * velocity
-            self._ee.hold_velocity(velocity)
+            result, pfl, scale = limiter.limit(q, solve_scaled)
+            if scale < 1.0:
+                velocity = scale * velocity
+                self._ee.hold_velocity(velocity)
+        if reaction.memory_rows.shape[0]:
+            base = velocity
+
+            def solve_memory(scale: float) -> SafetyResult:
+                return self._solver.solve(self._problem(J, scale * base, reaction, bounds))
+
+            result, memory_scale = govern_task(
+                reaction.memory_rows, reaction.memory_lower, result, solve_memory
+            )
+            if memory_scale < 1.0:
+                velocity = memory_scale * velocity
+                self._ee.hold_velocity(velocity)
         return result, velocity, pfl
 
     def _anti_windup(self, J: np.ndarray, velocity: np.ndarray, result: SafetyResult) -> bool:
