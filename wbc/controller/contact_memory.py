@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wbc.robot import Robot
-from wbc.solvers.problem import SafetyResult
+from wbc.solvers.result import SafetyResult
 
 
 @dataclass

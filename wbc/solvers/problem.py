@@ -341,3 +341,12 @@ def _normal_rows(
     G.flags.writeable = False
     h.flags.writeable = False
     return G, h
+
+
+def __getattr__(name: str) -> object:
+    """``SafetyResult`` moved to :mod:`wbc.solvers.result`; the old import still works."""
+    if name == "SafetyResult":
+        from wbc.solvers.result import SafetyResult
+
+        return SafetyResult
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
