@@ -45,6 +45,7 @@ from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFi
 from wbc.controller.command import Command
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
+from wbc.controller.contact_memory import govern_task
 from wbc.controller.contact_set import ContactSet, ContactTick
 from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.inputs import (
@@ -80,6 +81,20 @@ _KEPT_STATE = (
 WINDUP_TOLERANCE = 1e-6
 
 
+def _checked_solver(solver: SafetySolver | None, cfg: ControllerConfig) -> SafetySolver:
+    """The config's solver, or the given one once it is shown to solve the config's problem."""
+    if solver is None:
+        return make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
+    if not isinstance(solver, SafetySolver):
+        raise ValueError(f"solver must be a wbc SafetySolver, got {type(solver).__name__}")
+    if solver.method != cfg.method or solver.priority != cfg.priority:
+        raise ValueError(
+            f"solver {solver!r} does not match the config "
+            f"(method={cfg.method!r}, priority={cfg.priority!r})"
+        )
+    return solver
+
+
 class UnifiedController:
     """Variable-admittance control of an arm in its three modes (the paper's Fig. 1).
 
@@ -89,9 +104,23 @@ class UnifiedController:
             given robot's ``data``, so controllers sharing one ``Robot`` may run in parallel
             threads.
         config: parameters; ``None`` uses the documented defaults of :class:`ControllerConfig`.
+        solver: the :class:`~wbc.solvers.SafetySolver` to use instead of the one
+            ``make_solver`` builds from the config, e.g. a subclass of a wbc method with a
+            hook overridden (a custom linear-algebra path, or fault injection in tests:
+            ``fast_solve`` or the method's attempt ``_solve``). Its ``method`` and
+            ``priority`` must match the config's; ``config.solver_options`` are not applied
+            to it (it carries its own). It is kept across :meth:`update_config`.
+
+    Raises:
+        ValueError: an invalid robot, config or solver.
     """
 
-    def __init__(self, robot: Robot, config: ControllerConfig | None = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        config: ControllerConfig | None = None,
+        solver: SafetySolver | None = None,
+    ) -> None:
         if not isinstance(robot, Robot):
             raise ValueError(f"robot must be a wbc.Robot, got {type(robot).__name__}")
         cfg = ControllerConfig() if config is None else config
@@ -116,7 +145,7 @@ class UnifiedController:
         # Held joints (wbc.joint_rules) get zero Jacobian columns: no method asks them to move.
         self._held = held_joints(robot.model, mimic_followers(robot.urdf_path))[0]
         self._held_list = self._held.tolist()
-        self._solver = make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
+        self._solver = _checked_solver(solver, cfg)
         pfl = cfg.power_force_limiting
         #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
         self.power_force_limiter = None if pfl is None else PowerForceLimiter(self.robot, pfl)
@@ -134,7 +163,9 @@ class UnifiedController:
             slice(0, k) if params.contact_axes == tuple(range(k)) else list(params.contact_axes)
         )
         none = np.zeros((0, robot.nv))
-        self._no_contacts = ContactTick((), (), none, np.zeros(0), none, np.zeros(0), (), 0)
+        self._no_contacts = ContactTick(
+            (), (), none, np.zeros(0), none, np.zeros(0), (), 0, none, np.zeros(0)
+        )
         self._link_index: dict[int | str, int] = {}
         self._contact_set = ContactSet(
             self.robot,
@@ -407,23 +438,38 @@ class UnifiedController:
         """Stage 5: the safety-priority solve, under power-and-force limiting if configured.
 
         The limiter scales the task only (never the reaction); the EE state keeps the scaled
-        velocity, so that it does not wind up while held. Returns the result, the EE velocity
-        actually asked for and the limiter's report.
+        velocity, so that it does not wind up while held. The contact memory then holds for
+        every method the same way: where a remembered point would go too fast the task is
+        slowed further (:func:`wbc.controller.contact_memory.govern_task`). Returns the
+        result, the EE velocity actually asked for and the limiter's report.
         """
         problem = self._problem(J, velocity, reaction, bounds)
-        limiter = self.power_force_limiter
+        limiter, pfl = self.power_force_limiter, None
         if limiter is None:
-            return self._solver.solve(problem), velocity, None
+            result = self._solver.solve(problem)
+        else:
 
-        def solve_scaled(scale: float) -> SafetyResult:
-            if scale == 1.0:
-                return self._solver.solve(problem)
-            return self._solver.solve(self._problem(J, scale * velocity, reaction, bounds))
+            def solve_scaled(scale: float) -> SafetyResult:
+                if scale == 1.0:
+                    return self._solver.solve(problem)
+                return self._solver.solve(self._problem(J, scale * velocity, reaction, bounds))
 
-        result, pfl, scale = limiter.limit(q, solve_scaled)
-        if scale < 1.0:
-            velocity = scale * velocity
-            self._ee.hold_velocity(velocity)
+            result, pfl, scale = limiter.limit(q, solve_scaled)
+            if scale < 1.0:
+                velocity = scale * velocity
+                self._ee.hold_velocity(velocity)
+        if reaction.memory_rows.shape[0]:
+            base = velocity
+
+            def solve_memory(scale: float) -> SafetyResult:
+                return self._solver.solve(self._problem(J, scale * base, reaction, bounds))
+
+            result, memory_scale = govern_task(
+                reaction.memory_rows, reaction.memory_lower, result, solve_memory
+            )
+            if memory_scale < 1.0:
+                velocity = memory_scale * velocity
+                self._ee.hold_velocity(velocity)
         return result, velocity, pfl
 
     def _anti_windup(self, J: np.ndarray, velocity: np.ndarray, result: SafetyResult) -> bool:

@@ -146,7 +146,7 @@ def simulate_strategy(
     arm = collision.arm_of(robot)
     plant_config = PlantConfig(link_shape=arm.link_shape)
     sensing = ObserverSensing(robot, SensingConfig(), plant_config.link_geometry(robot))
-    obstacle = collision.forearm_obstacle(setup)
+    obstacle = collision.forearm_obstacle(setup, forearm="paper-fit")
     sim = make_plant(
         plant,
         robot,
