@@ -214,8 +214,9 @@ def table(
         TableRow(
             "held: force early → late (N), variable stiffness",
             "—",
-            f"{vs['hold_force_early']:.1f} → {vs['hold_force_late']:.1f}",
-            "late < 1.3 × early",
+            f"{vs['hold_force_early']:.1f} → {vs['hold_force_late']:.1f} (kept state: "
+            f"{kept['hold_force_early']:.1f} → {kept['hold_force_late']:.1f})",
+            "late < 0.2 × kept's; growth < 0.25 × kept's",
             setup,
         ),
         TableRow(
