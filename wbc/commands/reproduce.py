@@ -70,6 +70,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="contact sensing: ideal force sensor, or the momentum observer "
         "on the joint torques (collision only; default ideal)",
     )
+    parser.add_argument(
+        "--forearm",
+        default="iso",
+        choices=["iso", "paper-fit"],
+        help="the person's forearm (collision and sweep): iso = predicted from ISO/TS 15066 "
+        "(2 kg, 40 N/mm; default), paper-fit = fitted to the paper's 67.78 N",
+    )
     parser.add_argument("--quick", action="store_true", help="shorter runs and coarser grids")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument(
@@ -123,6 +130,11 @@ def run(args: argparse.Namespace) -> int:
             if name != "collision":
                 continue  # `all` with --sensing: only the collision scenario has sensing
             extra["sensing"] = sensing
+        forearm = getattr(args, "forearm", "iso")
+        if name in ("collision", "sweep"):
+            extra["forearm"] = forearm
+        elif forearm != "iso" and args.scenario != "all":
+            raise ValueError(f"--forearm {forearm} is available for collision and sweep only")
         with base_config(config):
             result = reproduce(
                 out / name,
