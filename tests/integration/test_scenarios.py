@@ -171,7 +171,6 @@ def resume_runs(planar4):
 
 
 def test_variable_stiffness_resumes_from_the_measured_state_without_force_build_up(resume_runs):
-    from wbc.controller.config import ControllerConfig
     from wbc.scenarios import resume
 
     vs, kept, free = (resume_runs[k] for k in ("variable_stiffness", "kept_state", "free"))
@@ -181,7 +180,7 @@ def test_variable_stiffness_resumes_from_the_measured_state_without_force_build_
     assert growth < 0.25 * kept_growth
     # While held the command follows the measured (zero) speed: resume_gap plus what the law
     # adds in the 20 ms pull-back time, a tenth of the kept state's command at most ...
-    assert ControllerConfig().resume_gap < vs["command_speed_late_in_hold"]
+    assert resume.RESUME_GAP < vs["command_speed_late_in_hold"]
     assert vs["command_speed_late_in_hold"] < 0.1 * kept["command_speed_late_in_hold"]
     # ... so the release is no jump: the peak acceleration after it is no larger than the
     # same motion's own without a hold (times the factor), its jerk (the grip letting go is

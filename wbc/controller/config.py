@@ -403,7 +403,9 @@ class ControllerConfig(_DictIO):
             velocity ``J q̇``, in its own direction, by this much per axis (m/s; rad/s on
             angular axes) before it is pulled back to it (20 ms time constant): a held or
             blocked arm resumes from its measured state, with no built-up command
-            (``None``: the state is never reseeded).
+            (``None``, the default: the state is never reseeded; 0.005 m/s is what the
+            ``resume`` scenario uses. Off by default because with it the Panda long run's
+            closed form stalled against position limits in 7 of 10 goals, against 2).
         contact_mass: contact admittance mass ``M_c`` (kg), scalar or per contact axis.
         contact_damping: contact admittance damping ``C_c`` (N·s/m), scalar or per axis.
         contact_axes: the contact space (``V``'s columns, Eq. 25) as indices of linear
@@ -448,7 +450,7 @@ class ControllerConfig(_DictIO):
     contact_release: ContactReleaseConfig = field(default_factory=ContactReleaseConfig)
     contact_safety: ContactSafetyConfig = field(default_factory=ContactSafetyConfig)
     power_force_limiting: PowerForceLimitingConfig | None = None
-    resume_gap: float | None = 0.005
+    resume_gap: float | None = None
 
     def __post_init__(self) -> None:
         normalise_fields(self)

@@ -39,6 +39,8 @@ HOLD_END = 1.8
 HOLD_STIFFNESS = 2.0e4  # N/m: a firm grip
 HOLD_DAMPING = 300.0  # N·s/m
 RUNS = ("variable_stiffness", "kept_state", "tracker", "free")
+#: ``resume_gap`` of the reseeded runs (m/s per axis; the controller's default is off).
+RESUME_GAP = 0.005
 #: After the release, the peak acceleration may exceed the same motion's own peak without a
 #: hold by this factor at most (the project's bound; the paper says "resume smoothly").
 SMOOTH_FACTOR = 1.5
@@ -75,13 +77,12 @@ def simulate(
     held = which != "free"
     hold = Hold(HOLD_START, HOLD_END, HOLD_STIFFNESS, HOLD_DAMPING) if held else None
     plant = make_plant(plant_kind, robot, q0, ee_force=hold)
-    if which in ("variable_stiffness", "free"):
-        policy = autonomous.controller(robot, method)
-    elif which == "kept_state":
+    if which in ("variable_stiffness", "free", "kept_state"):
+        gap = None if which == "kept_state" else RESUME_GAP
         policy = wbc.UnifiedController(
             robot,
             scenario_config(
-                period=DEFAULT_PERIOD, method=method, v_max=autonomous.V_MAX, resume_gap=None
+                period=DEFAULT_PERIOD, method=method, v_max=autonomous.V_MAX, resume_gap=gap
             ),
         )
     elif which == "tracker":
@@ -223,7 +224,7 @@ def table(
             "held: commanded EE speed late in the hold (m/s), reseeded / kept state",
             '"using its actual position and velocity as initial condition"',
             f"{vs['command_speed_late_in_hold']:.3f} / {kept['command_speed_late_in_hold']:.3f}",
-            "reseeded < 0.1 × kept",
+            "reseeded (resume_gap=0.005) < 0.1 × kept",
             setup,
         ),
         TableRow(
