@@ -10,7 +10,14 @@ This module imports nothing, so every layer of the package may raise these.
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "InvalidInputError", "RobotModelError", "SolverError", "WbcError"]
+__all__ = [
+    "ConfigError",
+    "InvalidInputError",
+    "RobotModelError",
+    "SolverError",
+    "UnsupportedRobotError",
+    "WbcError",
+]
 
 
 class WbcError(ValueError):
@@ -32,6 +39,13 @@ class ConfigError(WbcError):
 class RobotModelError(WbcError):
     """A robot cannot be loaded, or a name looked up in its model does not exist
     (unknown robot, missing URDF, unknown EE frame or link)."""
+
+
+class UnsupportedRobotError(RobotModelError):
+    """A scenario does not run on the robot asked for (its set-up is written for other arms).
+
+    ``wbc reproduce all --robot R`` skips such scenarios with one line instead of stopping.
+    """
 
 
 class SolverError(WbcError):

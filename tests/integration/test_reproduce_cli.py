@@ -68,3 +68,39 @@ def test_view_flag_hands_the_run_folder_to_the_viewer(tmp_path, monkeypatch):
     assert code == 0
     assert seen == [tmp_path / "autonomous"]
     assert list(seen[0].glob("*.npz"))  # the viewer is given a folder that holds the logs
+
+
+def test_all_skips_scenarios_that_do_not_run_on_the_robot(tmp_path, monkeypatch, capsys):
+    """`all --robot R` runs what R can and names what it skipped; a lone scenario still fails."""
+    import wbc.scenarios
+    from wbc.errors import UnsupportedRobotError
+    from wbc.scenarios import ScenarioResult, TableRow
+
+    def planar_only(out_dir, robot_name, **_):
+        raise UnsupportedRobotError(f"planar_only runs on planar4, not {robot_name!r}")
+
+    def anywhere(out_dir, robot_name, **_):
+        return ScenarioResult("anywhere", {}, (TableRow("robot", "—", robot_name),), ())
+
+    fakes = {"planar_only": planar_only, "anywhere": anywhere}
+    monkeypatch.setattr(wbc.scenarios, "SCENARIOS", dict.fromkeys(fakes, "unused"))
+    monkeypatch.setattr(wbc.scenarios, "get_scenario", fakes.__getitem__)
+    args = ["reproduce", "all", "--robot", "panda", "--out", str(tmp_path), "--no-progress"]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    assert "planar_only: skipped (planar_only runs on planar4, not 'panda')" in captured.err
+    assert "panda" in captured.out  # the other scenario ran, on the Panda
+    # Every scenario skipped is an error, and so is one asked for by name.
+    monkeypatch.setattr(wbc.scenarios, "SCENARIOS", {"planar_only": "unused"})
+    assert main(args) == 2
+    assert "no scenario runs on --robot panda" in capsys.readouterr().err
+
+
+def test_a_planar_only_scenario_on_the_panda_is_an_unsupported_robot_error(tmp_path):
+    from wbc.errors import RobotModelError, UnsupportedRobotError
+    from wbc.scenarios import get_scenario
+
+    for name in ("cooperative", "unified", "contact1d", "robustness"):
+        with pytest.raises(UnsupportedRobotError, match="planar4") as err:
+            get_scenario(name)(tmp_path / name, robot_name="panda", quick=True, progress=False)
+        assert isinstance(err.value, RobotModelError | ValueError)

@@ -107,6 +107,7 @@ def format_table(name: str, rows, elapsed: float) -> str:
 def run(args: argparse.Namespace) -> int:
     from wbc._optional import require
     from wbc.controller.config_io import load_config
+    from wbc.errors import UnsupportedRobotError
     from wbc.scenarios import SCENARIOS, get_scenario
     from wbc.scenarios.provenance import base_config, overridden
 
@@ -123,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
     if sensing != "ideal" and args.scenario not in ("collision", "all"):
         raise ValueError(f"--sensing {sensing} is available for collision only")
     scenarios = {name: get_scenario(name) for name in names}
+    skipped: list[str] = []
     for name, reproduce in scenarios.items():
         start = time.perf_counter()
         extra = {}
@@ -136,15 +138,23 @@ def run(args: argparse.Namespace) -> int:
         elif forearm != "iso" and args.scenario != "all":
             raise ValueError(f"--forearm {forearm} is available for collision and sweep only")
         with base_config(config):
-            result = reproduce(
-                out / name,
-                robot_name=args.robot,
-                method=method,
-                quick=args.quick,
-                progress=not args.no_progress,
-                plant=args.plant,
-                **extra,
-            )
+            try:
+                result = reproduce(
+                    out / name,
+                    robot_name=args.robot,
+                    method=method,
+                    quick=args.quick,
+                    progress=not args.no_progress,
+                    plant=args.plant,
+                    **extra,
+                )
+            except UnsupportedRobotError as exc:
+                if args.scenario != "all":
+                    raise
+                # `all --robot R` runs what R can run; each scenario checks before simulating.
+                print(f"{name}: skipped ({exc})", file=sys.stderr)
+                skipped.append(name)
+                continue
             replaced = overridden()
         print(format_table(name, result.table, time.perf_counter() - start))
         if replaced:
@@ -154,8 +164,10 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
         print(f"wrote {len(result.files)} files to {out / name}\n")
+    if skipped and len(skipped) == len(names):
+        raise UnsupportedRobotError(f"no scenario runs on --robot {args.robot}")
     if args.view:
         from wbc.viz import view_run
 
-        return view_run(out / names[-1])
+        return view_run(out / [n for n in names if n not in skipped][-1])
     return 0

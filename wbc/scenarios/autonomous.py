@@ -25,6 +25,7 @@ import wbc
 from wbc.admittance.autonomous import reference_damping, stiffness_cap, variable_stiffness
 from wbc.admittance.discrete import spring_step
 from wbc.controller.config import DEFAULT_PERIOD
+from wbc.errors import UnsupportedRobotError
 from wbc.scenarios import plots
 from wbc.scenarios.provenance import scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
@@ -42,7 +43,9 @@ STARTS = {
 
 def load(robot_name: str) -> wbc.Robot:
     if robot_name not in STARTS:
-        raise ValueError(f"autonomous scenarios run on {sorted(STARTS)}, not {robot_name!r}")
+        raise UnsupportedRobotError(
+            f"autonomous scenarios run on {sorted(STARTS)}, not {robot_name!r}"
+        )
     return wbc.load_robot(robot_name, m=None if robot_name == "planar4" else 3)
 
 

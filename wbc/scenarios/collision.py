@@ -39,6 +39,7 @@ import numpy as np
 
 import wbc
 from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig, ContactSafetyConfig
+from wbc.errors import UnsupportedRobotError
 from wbc.estimation.comparison import compare_sensing
 from wbc.estimation.estimator import EstimatorConfig
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
@@ -112,7 +113,7 @@ def arm_of(robot: Robot) -> Arm:
 def load_arm(robot_name: str) -> Robot:
     """The robot as the collision experiment drives it (the Panda's task is its EE position)."""
     if robot_name not in ARMS:
-        raise ValueError(
+        raise UnsupportedRobotError(
             f"the collision experiment runs on {sorted(ARMS)}: use --robot "
             f"planar4 or --robot panda, not {robot_name!r}"
         )

@@ -39,6 +39,7 @@ import numpy as np
 
 import wbc
 from wbc.controller.config import DEFAULT_PERIOD
+from wbc.errors import UnsupportedRobotError
 from wbc.robot import Robot
 from wbc.scenarios.provenance import scenario_config
 from wbc.scenarios.recorder import RecordingController, contact_claims
@@ -178,7 +179,7 @@ def reproduce(
 ) -> ScenarioResult:
     """The three runs, their logs and the table (the paper's example has no numbers)."""
     if robot_name != "planar4":
-        raise ValueError(
+        raise UnsupportedRobotError(
             "contact1d is the paper's planar 4-DOF example: use --robot planar4, "
             f"not {robot_name!r}"
         )

@@ -37,6 +37,7 @@ import pinocchio as pin
 import wbc
 from wbc.admittance.stability import critical_damping
 from wbc.controller.config import DEFAULT_PERIOD, CooperativeConfig
+from wbc.errors import UnsupportedRobotError
 from wbc.scenarios import plots
 from wbc.scenarios.provenance import scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
@@ -223,7 +224,7 @@ def reproduce(
 ) -> ScenarioResult:
     """Every controller at every (human stiffness, delay): logs, plot, summary, table."""
     if robot_name != "planar4":
-        raise ValueError("the cooperative scenario runs on planar4")
+        raise UnsupportedRobotError("the cooperative scenario runs on planar4")
     robot = wbc.load_robot(robot_name)
     stiffnesses = QUICK_STIFFNESSES if quick else HUMAN_STIFFNESSES
     conditions = [(k_h, d) for d in DELAYS for k_h in stiffnesses]

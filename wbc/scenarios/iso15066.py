@@ -34,6 +34,7 @@ import numpy as np
 
 import wbc
 from wbc.defaults import DEFAULT_PERIOD
+from wbc.errors import UnsupportedRobotError
 from wbc.robot import Robot
 from wbc.safety import BODY_MODEL, effective_mass, predicted_peak_force, reduced_mass
 from wbc.safety.pfl_config import PowerForceLimitingConfig
@@ -99,7 +100,9 @@ class Iso15066Setup:
 
 def load(robot_name: str) -> Robot:
     if robot_name not in SETUPS:
-        raise ValueError(f"the iso15066 scenario runs on {sorted(SETUPS)}, not {robot_name!r}")
+        raise UnsupportedRobotError(
+            f"the iso15066 scenario runs on {sorted(SETUPS)}, not {robot_name!r}"
+        )
     return wbc.load_robot(robot_name, m=None if robot_name == "planar4" else 3)
 
 

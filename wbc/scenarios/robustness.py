@@ -28,6 +28,7 @@ import numpy as np
 
 import wbc
 from wbc.controller.config import ContactReleaseConfig
+from wbc.errors import UnsupportedRobotError
 from wbc.robot import Robot
 from wbc.scenarios import collision
 from wbc.scenarios.provenance import scenario_config
@@ -229,7 +230,7 @@ def reproduce(
     ``progress`` is accepted for the common signature; the studies print no bar.
     """
     if robot_name != "planar4":
-        raise ValueError(
+        raise UnsupportedRobotError(
             "robustness reruns the paper's planar collision: use --robot planar4, "
             f"not {robot_name!r}"
         )

@@ -27,6 +27,7 @@ import numpy as np
 
 import wbc
 from wbc.controller.config import DEFAULT_PERIOD, ControllerConfig
+from wbc.errors import UnsupportedRobotError
 from wbc.scenarios import collision, plots
 from wbc.scenarios.cooperative import Hand
 from wbc.scenarios.provenance import scenario_config
@@ -187,7 +188,7 @@ def reproduce(
     plant: str = "pinocchio",
 ) -> ScenarioResult:
     if robot_name != "planar4":
-        raise ValueError("the unified scenario runs on planar4")
+        raise UnsupportedRobotError("the unified scenario runs on planar4")
     robot = wbc.load_robot(robot_name)
     with progress_bar(int(DURATION / DEFAULT_PERIOD), "unified", progress) as advance:
         log, target = simulate(robot, method, DURATION, advance, plant)
