@@ -14,227 +14,34 @@ scaled by ``inertia / mass`` so that their time constants match the linear axes.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field
 from typing import Any
-
-import numpy as np
 
 from wbc.admittance.contact import (
     DEFAULT_FORCE_THRESHOLD,
     DEFAULT_HOLD_TIME,
     DEFAULT_RELEASE_SPEED,
 )
+from wbc.controller.config_fields import (
+    NESTED_CONFIGS,
+    DictIO,
+    PerAxis,
+    axis_values,
+    check_non_negative,
+    check_positive,
+    normalise_fields,
+)
 from wbc.defaults import DEFAULT_PERIOD  # also importable from here (the scenarios do)
 from wbc.errors import ConfigError
 from wbc.safety.pfl_config import PowerForceLimitingConfig
 
-PerAxis = float | tuple[float, ...]
-
-#: Every number of a configuration lies within ±CONFIG_LIMIT, and every positive one above
-#: 1/CONFIG_LIMIT: products and squares of such numbers (``4ζ² m v²``, ``√(K M)``, ``T/m``)
-#: stay far from overflow, so the state stays finite (a ``v_max = 1e160`` once overflowed).
-CONFIG_LIMIT = 1e9
 #: Largest ``delay_samples``: the stability frontier is an eigenvalue problem of size
 #: ``3 + delay`` solved ~2000 times at construction.
 MAX_DELAY = 100
 
 
-def _number(where: str, value: Any) -> float:
-    """A real number (int, float, NumPy scalar) as float; strings and bools are rejected."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        kind = "string" if isinstance(value, str) else type(value).__name__
-        raise ConfigError(f"{where} must be a number, got the {kind} {value!r}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ConfigError(f"{where} must be finite, got {value!r}")
-    return x
-
-
-def _coerce(where: str, kind: str, value: Any) -> Any:
-    """``value`` checked against the field's annotation ``kind`` and put in canonical form."""
-    if kind == "PerAxis":
-        if isinstance(value, (tuple, list, np.ndarray)):
-            items = (
-                np.asarray(value, dtype=object).reshape(-1)
-                if isinstance(value, np.ndarray)
-                else value
-            )
-            if isinstance(value, np.ndarray) and value.ndim != 1:
-                raise ConfigError(
-                    f"{where} must be a number or a 1-D sequence, got shape {value.shape}"
-                )
-            if len(items) == 0:
-                raise ConfigError(f"{where} must not be empty")
-            return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(items))
-        return _number(where, value)
-    if kind == "tuple[int, ...]":
-        if not isinstance(value, (tuple, list, np.ndarray)):
-            raise ConfigError(f"{where} must be a sequence of axis indices, got {value!r}")
-        out = []
-        for i, v in enumerate(np.asarray(value, dtype=object).reshape(-1)):
-            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
-                raise ConfigError(f"{where}[{i}] must be an integer, got {v!r}")
-            out.append(int(v))
-        return tuple(out)
-    if kind == "float":
-        return _number(where, value)
-    if kind == "float | None":
-        return None if value is None else _number(where, value)
-    if kind == "bool":
-        if not isinstance(value, (bool, np.bool_)):
-            raise ConfigError(f"{where} must be true or false, got {value!r}")
-        return bool(value)
-    if kind == "int":
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-            raise ConfigError(f"{where} must be an integer, got {value!r}")
-        return int(value)
-    if kind == "str":
-        if not isinstance(value, str):
-            raise ConfigError(f"{where} must be a string, got {value!r}")
-        return value
-    if kind == "dict[str, Any]":
-        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
-            raise ConfigError(f"{where} must be a table (dict) with string keys, got {value!r}")
-        return dict(value)
-    if kind == "PowerForceLimitingConfig | None":
-        return _pfl(where, value)
-    nested = _NESTED.get(kind)
-    if nested is not None:
-        if isinstance(value, dict):
-            if not hasattr(nested, "from_dict"):
-                try:
-                    return nested(**value)
-                except TypeError as err:
-                    raise ConfigError(f"{where}: {err}") from None
-            return nested.from_dict(value, prefix=f"{where}.")
-        if not isinstance(value, nested):
-            raise ConfigError(f"{where} must be a {kind} or a dict, got {type(value).__name__}")
-        return value
-    raise TypeError(f"no rule for {where}: {kind}")  # a new field type: add a rule above
-
-
-def _pfl(where: str, value: Any) -> Any:
-    """``power_force_limiting``: None, a PowerForceLimitingConfig, or its fields as a dict."""
-    if value is None or isinstance(value, PowerForceLimitingConfig):
-        return value
-    if not isinstance(value, dict):
-        raise ConfigError(
-            f"{where} must be a PowerForceLimitingConfig, a dict or None, "
-            f"got {type(value).__name__}"
-        )
-    from wbc.safety.pfl_config import MonitoredPoint
-
-    fields_ = dict(value)
-    points = fields_.get("points", ())
-    if isinstance(points, (list, tuple)):
-        fields_["points"] = tuple(MonitoredPoint(**p) if isinstance(p, dict) else p for p in points)
-    try:
-        return PowerForceLimitingConfig(**fields_)
-    except TypeError as err:
-        raise ConfigError(f"{where}: {err}") from None
-
-
-def normalise_fields(config: Any, prefix: str = "") -> None:
-    """Check every field's type and store it in canonical form (frozen: ``object.__setattr__``).
-
-    Raises:
-        ValueError: naming the field (``prefix`` + name), e.g. ``"cooperative.min_damping"``.
-    """
-    for f in fields(config):
-        value = _coerce(prefix + f.name, str(f.type), getattr(config, f.name))
-        object.__setattr__(config, f.name, value)
-
-
-def _to_plain(value: Any) -> Any:
-    if isinstance(value, tuple):
-        return list(value)
-    if isinstance(value, dict):
-        return {k: _to_plain(v) for k, v in value.items()}
-    if hasattr(value, "to_dict"):
-        return value.to_dict()
-    if is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _to_plain(getattr(value, f.name)) for f in fields(value)}
-    return value
-
-
-class _DictIO:
-    """``to_dict`` / ``from_dict`` shared by the config dataclasses."""
-
-    def to_dict(self) -> dict[str, Any]:
-        """Every field as plain Python (tuples become lists, nested configs dicts)."""
-        return {f.name: _to_plain(getattr(self, f.name)) for f in fields(self)}  # type: ignore[arg-type]
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any], prefix: str = ""):  # noqa: ANN206
-        """Build from a (possibly partial) dict; missing fields keep their defaults.
-
-        Raises:
-            ValueError: not a dict, an unknown key, or a bad value (the message names it).
-        """
-        if not isinstance(data, dict):
-            raise ConfigError(
-                f"{prefix.rstrip('.') or cls.__name__} must be a table (dict), "
-                f"got {type(data).__name__}"
-            )
-        known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(
-                f"unknown field {prefix}{unknown[0]} in {cls.__name__} "
-                f"(known: {', '.join(sorted(known))})"
-            )
-        values = {}
-        for f in fields(cls):  # type: ignore[arg-type]
-            if f.name in data:
-                values[f.name] = _coerce(prefix + f.name, str(f.type), data[f.name])
-        try:
-            return cls(**values)
-        except ValueError as err:
-            if prefix and not str(err).startswith(prefix):
-                raise ConfigError(f"{prefix}{err}") from None
-            raise
-
-
-def _values(name: str, value: PerAxis) -> tuple[float, ...]:
-    items = value if isinstance(value, tuple) else (value,)
-    if not items:
-        raise ConfigError(f"{name} must not be empty")
-    out = []
-    for v in items:
-        try:
-            x = float(v)
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(
-                f"{name} must be a number or a tuple of numbers, got {value!r}"
-            ) from exc
-        if not math.isfinite(x):
-            raise ConfigError(f"{name} must be finite, got {value!r}")
-        if abs(x) > CONFIG_LIMIT:
-            raise ConfigError(
-                f"{name}={value!r} is beyond ±{CONFIG_LIMIT:g}: no arm needs it, and the "
-                "controller's products of such numbers would overflow"
-            )
-        out.append(x)
-    return tuple(out)
-
-
-def _positive(name: str, value: PerAxis) -> None:
-    if any(v <= 0.0 for v in _values(name, value)):
-        raise ConfigError(f"{name} must be > 0, got {value!r}")
-    if any(v < 1.0 / CONFIG_LIMIT for v in _values(name, value)):
-        raise ConfigError(
-            f"{name}={value!r} is below {1.0 / CONFIG_LIMIT:g}: its inverse would overflow"
-        )
-
-
-def _non_negative(name: str, value: PerAxis) -> None:
-    if any(v < 0.0 for v in _values(name, value)):
-        raise ConfigError(f"{name} must be ≥ 0, got {value!r}")
-
-
 @dataclass(frozen=True)
-class CooperativeConfig(_DictIO):
+class CooperativeConfig(DictIO):
     """Cooperative motion (Section 2, Eqs. 2–6; a reconstruction, see docs/cooperative.md).
 
     Attributes:
@@ -289,26 +96,26 @@ class CooperativeConfig(_DictIO):
     def __post_init__(self) -> None:
         normalise_fields(self)
         if self.tank_capacity is not None:
-            _positive("tank_capacity", self.tank_capacity)
+            check_positive("tank_capacity", self.tank_capacity)
         if self.stiffness_max_rise is not None:
-            _positive("stiffness_max_rise", self.stiffness_max_rise)
+            check_positive("stiffness_max_rise", self.stiffness_max_rise)
             if not self.stiffness_max_rise > 1.0:
                 raise ValueError(f"stiffness_max_rise must be > 1, got {self.stiffness_max_rise!r}")
         if not 0.0 <= self.tank_refill < 1.0:
             raise ValueError(f"tank_refill must lie in [0, 1), got {self.tank_refill!r}")
         for name in ("nominal_damping", "min_damping", "max_damping", "intention_gain"):
-            _non_negative(name, getattr(self, name))
+            check_non_negative(name, getattr(self, name))
         for name in ("force_rate_time_constant", "stability_margin", "human_damping", "robot_lag"):
-            _non_negative(name, getattr(self, name))
-        _positive("human_stiffness_min", self.human_stiffness_min)
-        _positive("human_stiffness_max", self.human_stiffness_max)
-        _positive("human_stiffness_initial", self.human_stiffness_initial)
+            check_non_negative(name, getattr(self, name))
+        check_positive("human_stiffness_min", self.human_stiffness_min)
+        check_positive("human_stiffness_max", self.human_stiffness_max)
+        check_positive("human_stiffness_initial", self.human_stiffness_initial)
         if not self.human_stiffness_min < self.human_stiffness_max:
             raise ConfigError("human_stiffness_max must be > human_stiffness_min")
         if not self.human_stiffness_min <= self.human_stiffness_initial <= self.human_stiffness_max:
             raise ConfigError("human_stiffness_initial must lie in [human_stiffness_min, max]")
         if self.tank_stiffness is not None:
-            _positive("tank_stiffness", self.tank_stiffness)
+            check_positive("tank_stiffness", self.tank_stiffness)
         if not 0.0 < self.stiffness_forgetting <= 1.0:
             raise ConfigError(
                 f"stiffness_forgetting must be in (0, 1], got {self.stiffness_forgetting}"
@@ -317,13 +124,16 @@ class CooperativeConfig(_DictIO):
             raise ConfigError(
                 f"delay_samples must be an int in [0, {MAX_DELAY}], got {self.delay_samples!r}"
             )
-        lo, hi = _values("min_damping", self.min_damping), _values("max_damping", self.max_damping)
+        lo, hi = (
+            axis_values("min_damping", self.min_damping),
+            axis_values("max_damping", self.max_damping),
+        )
         if len(lo) == len(hi) and any(a > b for a, b in zip(lo, hi, strict=True)):
             raise ConfigError("min_damping must be ≤ max_damping")
 
 
 @dataclass(frozen=True)
-class ContactReleaseConfig(_DictIO):
+class ContactReleaseConfig(DictIO):
     """Onset and release of a contact admittance (Section 4.1; rule in docs/departures.md §7).
 
     Attributes:
@@ -339,7 +149,7 @@ class ContactReleaseConfig(_DictIO):
     def __post_init__(self) -> None:
         normalise_fields(self)
         for name in ("force_threshold", "hold_time", "release_speed"):
-            _non_negative(name, getattr(self, name))
+            check_non_negative(name, getattr(self, name))
 
 
 @dataclass(frozen=True)
@@ -379,12 +189,12 @@ class ContactSafetyConfig:
 
     def __post_init__(self) -> None:
         for name in ("merge_distance", "memory_speed", "memory_time", "memory_distance"):
-            _non_negative(name, getattr(self, name))
-        _positive("force_limit", self.force_limit)
+            check_non_negative(name, getattr(self, name))
+        check_positive("force_limit", self.force_limit)
 
 
 @dataclass(frozen=True)
-class ControllerConfig(_DictIO):
+class ControllerConfig(DictIO):
     """Everything the unified controller (Eqs. 44–47) needs.
 
     Attributes:
@@ -458,13 +268,13 @@ class ControllerConfig(_DictIO):
     def __post_init__(self) -> None:
         normalise_fields(self)
         if self.resume_gap is not None:
-            _positive("resume_gap", self.resume_gap)
+            check_positive("resume_gap", self.resume_gap)
         names = ("period", "v_max", "omega_max", "zeta", "cap_distance", "angular_cap_distance")
         for name in names:
-            _positive(name, getattr(self, name))
+            check_positive(name, getattr(self, name))
         for name in ("mass", "inertia", "contact_mass"):
-            _positive(name, getattr(self, name))
-        _non_negative("contact_damping", self.contact_damping)
+            check_positive(name, getattr(self, name))
+        check_non_negative("contact_damping", self.contact_damping)
         if len(set(self.contact_axes)) != len(self.contact_axes) or any(
             not 0 <= a <= 2 for a in self.contact_axes
         ):
@@ -472,11 +282,11 @@ class ControllerConfig(_DictIO):
                 f"contact_axes must be distinct linear axis indices (0, 1 or 2), "
                 f"got {self.contact_axes!r}"
             )
-        _non_negative("limit_recovery_speed", self.limit_recovery_speed)
+        check_non_negative("limit_recovery_speed", self.limit_recovery_speed)
         if isinstance(self.limit_recovery_speed, tuple):
             raise ValueError("limit_recovery_speed must be a scalar")
         if self.regularization is not None:
-            _non_negative("regularization", self.regularization)
+            check_non_negative("regularization", self.regularization)
         if self.discretization not in ("zoh", "euler"):
             raise ConfigError(
                 f"discretization must be 'zoh' or 'euler', got {self.discretization!r}"
@@ -496,8 +306,10 @@ class ControllerConfig(_DictIO):
             raise ConfigError("power_force_limiting must be a PowerForceLimitingConfig or None")
 
 
-_NESTED: dict[str, type[Any]] = {
-    "CooperativeConfig": CooperativeConfig,
-    "ContactReleaseConfig": ContactReleaseConfig,
-    "ContactSafetyConfig": ContactSafetyConfig,
-}
+NESTED_CONFIGS.update(
+    {
+        "CooperativeConfig": CooperativeConfig,
+        "ContactReleaseConfig": ContactReleaseConfig,
+        "ContactSafetyConfig": ContactSafetyConfig,
+    }
+)
