@@ -1,8 +1,8 @@
 """``wbc reproduce iso15066``: unlimited, the first peak exceeds the forearm's transient limit;
 limited, it stays under, and the EE still reaches its goal: with ``kkt``, whose limit scales
-the task (both robots, both plants). The QP route (inequality rows, each run meeting the
-forearm at its own hardest hit) is not run here: one planar run took 12 min on the loaded
-2-core VM, and its limited EE did not arrive (README)."""
+the task (both robots, both plants), and with ProxSuite on the planar arm, whose QP holds
+the limit as inequality rows and whose runs each meet the forearm at their own hardest hit
+(the Panda and the other plant on that route: README, too slow for the suite here)."""
 
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ QUASI_STATIC = 160.0
         ("panda", "pinocchio", "kkt"),
         ("planar4", "mujoco", "kkt"),
         ("panda", "mujoco", "kkt"),
+        ("planar4", "pinocchio", "proxsuite"),
     ],
     ids=lambda p: f"{p[0]}-{p[1]}-{p[2]}",
 )
@@ -117,3 +118,16 @@ def test_an_unsupported_robot_is_a_clear_error(tmp_path, capsys):
     )
     assert code == 2
     assert "iso15066" in capsys.readouterr().err
+
+
+def test_the_qp_route_never_falls_back_to_kkt(planar_run):
+    """On the rows route every tick's command is the QP's exact minimiser (or, where the QP is
+    infeasible, the lexicographic solve): never the scaled kkt fallback, whatever the load."""
+    folder, _ = planar_run
+    if _route(folder) != "rows":
+        pytest.skip("the closed forms scale the task: no QP")
+    for name in ("unlimited", "limited"):
+        arrays, _ = load_log(folder / f"{name}.npz")
+        assert not np.any(arrays["solver_method"] == "kkt"), name
+    runs = json.loads((folder / "summary.json").read_text())["runs"]
+    assert runs["limited"]["kkt_ticks"] == 0

@@ -25,7 +25,7 @@ Per tick:
 Force samples beyond ``contact_safety.force_limit`` are sensor faults: not used, reported in
 ``Command.sensor_faults`` (docs/safety_model.md).
 
-Size: about 570 lines, over the ~300 of the other modules, because the six stages are
+Size: about 615 lines, over the ~300 of the other modules, because the six stages are
 methods of the one object whose state they share (the EE admittance, the contact set, the
 solver and its warm starts, the goal latch, the anti-windup record) and :meth:`update_config`
 carries that state over; each stage reads on one screen, and the concepts that do not need
@@ -448,9 +448,16 @@ class UnifiedController:
         """
         problem = self._problem(J, velocity, reaction, bounds)
         limiter, pfl, rows = self.power_force_limiter, None, None
+        governed = False
         if limiter is None:
             result = self._solver.solve(problem)
         elif self._solver.is_qp and self.config.priority == "safety":
+            if reaction.memory_rows.shape[0] or reaction.zone_rows.shape[0]:
+                # The memory and the zones first, without the rows: the solve is linear in
+                # the task scale then (two or three solves; with the rows it is not, and the
+                # governor bisected, 67 solves a tick). The rows follow on the governed task.
+                velocity = self._governed(J, velocity, reaction, bounds, problem)
+                problem, governed = self._problem(J, velocity, reaction, bounds), True
 
             def solve_rows(speed: SpeedRows | None) -> SafetyResult:
                 if speed is None:
@@ -471,7 +478,10 @@ class UnifiedController:
             if scale < 1.0:
                 velocity = scale * velocity
                 self._ee.hold_velocity(velocity)
-        if reaction.memory_rows.shape[0] or reaction.zone_rows.shape[0]:
+        # Governed before the rows: again only if the rows were used (they are not linear).
+        if (reaction.memory_rows.shape[0] or reaction.zone_rows.shape[0]) and (
+            rows is not None or not governed
+        ):
             base = velocity
 
             def solve_memory(scale: float) -> SafetyResult:
@@ -492,6 +502,32 @@ class UnifiedController:
                 velocity = memory_scale * velocity
                 self._ee.hold_velocity(velocity)
         return result, velocity, pfl
+
+    def _governed(
+        self,
+        J: np.ndarray,
+        velocity: np.ndarray,
+        reaction: ContactTick,
+        bounds: tuple[np.ndarray | None, np.ndarray | None],
+        problem: SafetyProblem,
+    ) -> np.ndarray:
+        """The task velocity the contact memory and zones allow (no speed rows in the solve)."""
+
+        def solve_scaled(scale: float) -> SafetyResult:
+            return self._solver.solve(self._problem(J, scale * velocity, reaction, bounds))
+
+        _, scale = govern_task(
+            reaction.memory_rows,
+            reaction.memory_lower,
+            self._solver.solve(problem),
+            solve_scaled,
+            reaction.zone_rows,
+            self._zone_bound,
+        )
+        if scale < 1.0:
+            velocity = scale * velocity
+            self._ee.hold_velocity(velocity)
+        return velocity
 
     def _anti_windup(self, J: np.ndarray, velocity: np.ndarray, result: SafetyResult) -> bool:
         """Stage 6: remember the command, and whether the solve held the EE task back."""

@@ -16,9 +16,8 @@ Two runs, both with the contact reaction on (default contact admittance):
   the reaction can act and exceeds the forearm's transient limit;
 * ``limited``: ``ControllerConfig.power_force_limiting`` with the forearm region on every
   link (direction toward the person unknown: every direction is limited). The task is
-  slowed wherever a point would hit too hard; the peak stays under 320 N and, on the scaled
-  route, the EE still reaches its goal, later (on the QP route, in the one run made, it had
-  not arrived when the run ended: README).
+  slowed wherever a point would hit too hard; the peak stays under 320 N and the EE still
+  reaches its goal.
 
 With a closed form (``kkt``, ``paper``) the limit scales the task: the joint path is the
 same in both runs (only scaled in time), so the same link meets the same forearm at the same
@@ -26,7 +25,7 @@ place. With a QP method the limit is held by inequality rows, which hold back on
 offending motion and so change the joint path: the forearm placed on the unlimited path is
 then missed. Each run then meets its own forearm, placed the same way from a rehearsal of
 that run (:func:`~wbc.scenarios.iso15066_setup.place_forearm` with ``limited=True``, over
-every link's far end, since the rows may make another link lead): the unlimited run's
+every link's far end but the EE's, since the rows may make another link lead): the unlimited run's
 hardest hit against the limited run's hardest hit. The obstacle-free
 rehearsals' arrival times give the slowdown by the limit alone.
 """
@@ -109,6 +108,8 @@ class _Recorder:
 
     def __init__(self, ctrl: wbc.UnifiedController) -> None:
         self.ctrl, self.scale, self.reaction_over, self.fallback = ctrl, [], [], []
+        self.qp_missed: list[bool] = []
+        self.method: list[str] = []
 
     def step(self, *args, **kwargs):
         cmd = self.ctrl.step(*args, **kwargs)
@@ -116,6 +117,8 @@ class _Recorder:
         self.scale.append(1.0 if report is None else report.scale)
         self.reaction_over.append(False if report is None else report.reaction_over_limit)
         self.fallback.append(cmd.solve.fallback)
+        self.qp_missed.append(cmd.solve.qp_missed)
+        self.method.append(cmd.solve.method)
         return cmd
 
 
@@ -127,7 +130,9 @@ def simulate_run(
     plant_kind: str = "pinocchio",
 ) -> dict[str, np.ndarray]:
     """One run; the log's arrays (the usual keys plus ``pfl_scale``, ``pfl_reaction_over``,
-    ``solver_fallback``)."""
+    ``solver_fallback``, ``qp_missed`` and ``solver_method``: per tick, the method whose
+    answer was commanded, and whether the QP backend missed a speed-row QP that the exact
+    active set then answered, :mod:`wbc.solvers.speed_level`)."""
     robot = setup.robot
     q0 = SETUPS[robot.name][2]
     obstacle = forearm_obstacle(setup)
@@ -174,6 +179,8 @@ def simulate_run(
     arrays["pfl_scale"] = np.array(recorder.scale)
     arrays["pfl_reaction_over"] = np.array(recorder.reaction_over)
     arrays["solver_fallback"] = np.array(recorder.fallback)
+    arrays["qp_missed"] = np.array(recorder.qp_missed)
+    arrays["solver_method"] = np.array(recorder.method)
     peak = getattr(plant, "peak_contact", None)  # MuJoCo: (‖F‖, penetration, t) at the peak
     if peak is not None and peak[1] > 0.0:
         arrays["mujoco_peak_stiffness"] = np.array(peak[0] / peak[1])

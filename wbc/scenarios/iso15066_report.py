@@ -42,6 +42,11 @@ def run_metrics(arrays: dict[str, np.ndarray], goal: np.ndarray, planar: bool) -
         "reaction_over_limit_ticks": int(arrays["pfl_reaction_over"].sum()),
         "solver_fallback_ticks": int(np.sum(arrays.get("solver_fallback", 0))),
     }
+    if "solver_method" in arrays:  # which answer each tick commanded
+        method = arrays["solver_method"]
+        out["kkt_ticks"] = int(np.sum(method == "kkt"))  # a QP's fallback on the rows route
+        out["lexicographic_ticks"] = int(np.sum(method == "lexicographic"))
+        out["qp_missed_ticks"] = int(np.sum(arrays["qp_missed"]))
     if touching.size:
         k = int(np.argmax(peaks))
         later = t >= t[k] + QUASI_STATIC_AFTER
@@ -145,11 +150,26 @@ def table(summary: dict) -> tuple[TableRow, ...]:
                 "—",
                 f"{lim['reaction_over_limit_ticks']}",
             ),
-            TableRow(
-                f"[{tag}] limited: ticks the solver fell back to kkt (limit then held by scaling)",
-                "—",
-                f"{lim.get('solver_fallback_ticks', 0)}",
-            ),
+        )
+        + (
+            (
+                TableRow(
+                    f"[{tag}] limited: ticks commanded by the kkt fallback / the lexicographic "
+                    "solve (QP infeasible) / the exact active set (QP missed)",
+                    "—",
+                    f"{lim.get('kkt_ticks', 0)} / {lim.get('lexicographic_ticks', 0)} / "
+                    f"{lim.get('qp_missed_ticks', 0)}",
+                ),
+            )
+            if rows
+            else (
+                TableRow(
+                    f"[{tag}] limited: ticks the solver fell back to kkt (limit then held by "
+                    "scaling)",
+                    "—",
+                    f"{lim.get('solver_fallback_ticks', 0)}",
+                ),
+            )
         )
         + tuple(
             TableRow(

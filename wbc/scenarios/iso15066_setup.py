@@ -195,10 +195,13 @@ def rehearse(
 
     A candidate is a link's far end at a tick, head-on (moving along its velocity), with the
     two-mass model's predicted peak there: the contact link's of :data:`SETUPS`, or with
-    ``every_link`` every link's.
+    ``every_link`` every link's but the last (the EE's).
     """
     speed, contact_link, q0, offset = SETUPS[robot.name]
-    links = range(1, robot.nv + 1) if every_link else (contact_link,)
+    # Not the EE's own link: the EE struck head-on knocks the forearm along the task's path
+    # to the goal, and then meets it again and again (each touch restarting the contact
+    # memory): the planar QP run's EE was still 0.46 m short when the run ended.
+    links = range(1, robot.nv) if every_link else (contact_link,)
     goal = robot.ee_pose(q0) + offset
     plant = Plant(robot, q0, start_velocity(robot, q0, goal, speed, method, limited))
     ctrl = controller(robot, limited, method)

@@ -29,6 +29,7 @@ from wbc.solvers.kkt import (
 from wbc.solvers.priority_order import PriorityOrder
 from wbc.solvers.problem import SafetyProblem
 from wbc.solvers.result import LEVEL_TOL, Run, SafetyResult, build_result, finite_or_stop
+from wbc.solvers.speed_level import finish_speed_level
 
 PRIORITIES = ("safety", "task")
 
@@ -122,14 +123,18 @@ class SafetySolver(PriorityOrder):
         if not problem.contacts and not normal and not speed and (not self.is_qp or not bounded):
             qdot = self._unconstrained(problem, S, v_contact, bounded, run)
         else:
-            speed_lower = self._qp_speed_lower(problem, run) if speed and self.is_qp else None
+            speed_lower, reaction = (
+                self._qp_speed_lower(problem, run) if speed and self.is_qp else (None, None)
+            )
             hard_soft = self._hard_soft(problem, S, v_contact, speed_lower)
+            hard_soft.speed_start = reaction
             qdot = self._constrained(problem, hard_soft, bounded, normal or speed, run)
         qdot = finite_or_stop(qdot, problem.n, run)
         return build_result(self, problem, S, v_contact, qdot, hard_soft, run, start)
 
-    def _qp_speed_lower(self, problem: SafetyProblem, run: Run) -> np.ndarray:
-        """The speed rows' ``h_s`` for a QP: lowered to the reaction's own where it misses them.
+    def _qp_speed_lower(self, problem: SafetyProblem, run: Run) -> tuple[np.ndarray, np.ndarray]:
+        """The speed rows' ``h_s`` for a QP, lowered to the reaction's own where it misses
+        them, and the reaction's command (where :mod:`.speed_level` starts).
 
         The QP holds every inequality row as hard as the contact equality, so rows that the
         reaction alone (this solve with ``ṗ_o = 0``, without the speed rows) misses would make
@@ -143,13 +148,13 @@ class SafetySolver(PriorityOrder):
         assert problem.speed_rows is not None and problem.speed_lower is not None
         reached = problem.speed_rows @ reaction.qdot
         if (reached >= problem.speed_lower).all():
-            return problem.speed_lower
+            return problem.speed_lower, reaction.qdot
         run.speed_relaxed = int(np.count_nonzero(reached < problem.speed_lower - LEVEL_TOL))
         if run.speed_relaxed:
             run.notes.append(
                 f"{run.speed_relaxed} speed row(s) lowered to the reaction's own speed (kept)"
             )
-        return np.minimum(problem.speed_lower, reached)
+        return np.minimum(problem.speed_lower, reached), reaction.qdot
 
     def _unconstrained(
         self,
@@ -213,6 +218,19 @@ class SafetySolver(PriorityOrder):
         if attempt.message:
             run.notes.append(attempt.message)
         failure = self._check(attempt, hard_soft) if self.is_qp else ""
+        if self.is_qp and hard_soft.speed_start is not None:
+            # The speed-row QP is nearly degenerate: its minimiser is computed exactly, from
+            # the backend's answer or, when that failed, from the reaction (.speed_level).
+            finished = finish_speed_level(
+                hard_soft, None if failure else qdot, hard_soft.speed_start
+            )
+            if finished.converged:
+                qdot = finished.qdot
+                run.notes.append(f"speed rows: exact minimiser ({finished.route})")
+                if failure:
+                    run.qp_missed = True
+                    run.notes.append(f"{self.method} failed ({failure}); not needed")
+                failure = ""
         if failure:
             run.method, run.status, run.fallback = "kkt", "fallback", True
             run.notes.append(f"{self.method} failed ({failure}); kkt closed form used")

@@ -41,6 +41,7 @@ class HardSoftProblem:
         "speed_rows",
         "speed_lower",
         "speed_relaxed",
+        "speed_start",
         "extra_damping",
         "_rcond",
         "_split",
@@ -74,6 +75,9 @@ class HardSoftProblem:
         self.speed_rows = np.zeros((0, n)) if speed_rows is None else speed_rows
         self.speed_lower = np.zeros(0) if speed_lower is None else speed_lower
         self.speed_relaxed = 0  # how many speed rows gave way to the hard level
+        # A QP's reaction alone (ṗ_o = 0): meets every level of the speed-row QP, which
+        # wbc.solvers.speed_level starts from (None without speed rows, or for a closed form).
+        self.speed_start: np.ndarray | None = None
         # λ² of the adaptive damping (:mod:`.damping`), already included in ``damping``.
         self.extra_damping = 0.0
         self._rcond = rcond

@@ -68,6 +68,9 @@ class SafetyResult:
         speed_violation: ``max(0, max_i(h_s,i − G_s,i q̇))`` against the given speed rows
             (m/s; 0 without them): non-zero only where a row gave way to the reaction.
         speed_relaxed: how many speed rows gave way to the reaction (level (c′)).
+        qp_missed: the QP backend failed on a QP with speed rows (e.g. its time budget) and
+            the exact active-set method answered instead (:mod:`wbc.solvers.speed_level`):
+            the command is the same as if it had not.
     """
 
     qdot: np.ndarray
@@ -90,6 +93,7 @@ class SafetyResult:
     relaxed_level: str = ""
     speed_violation: float = 0.0
     speed_relaxed: int = 0
+    qp_missed: bool = False
 
 
 #: A level counts as given way when it is missed by more than this (m/s or rad/s).
@@ -108,6 +112,7 @@ class Run:
     task_scale: float = 1.0
     task_unoptimised: bool = False
     speed_relaxed: int = 0
+    qp_missed: bool = False
 
 
 def finite_or_stop(qdot: np.ndarray, n: int, run: Run) -> np.ndarray:
@@ -196,6 +201,7 @@ def build_result(
         relaxed_level=relaxed,
         speed_violation=speed_violation,
         speed_relaxed=run.speed_relaxed,
+        qp_missed=run.qp_missed,
     )
 
 

@@ -95,13 +95,17 @@ def test_the_lexicographic_solve_gives_the_speed_rows_their_least_violation():
     assert "gave way" in result.message
 
 
-def test_a_qp_that_fails_falls_back_and_still_holds_the_rows():
-    """OSQP stopped after one iteration: the kkt fallback scales the task into the rows."""
-    solver = make_solver("osqp", max_iter=1, time_budget=None)
-    result = solver.solve(_contact_problem(-J[:1], [-0.3]))
-    assert result.fallback
+def test_a_qp_that_fails_is_finished_exactly_and_still_holds_the_rows():
+    """OSQP stopped after one iteration: the exact active set answers (no kkt fallback), the
+    same command as the converged QP, the rows held."""
+    problem = _contact_problem(-J[:1], [-0.3])
+    result = make_solver("osqp", max_iter=1, time_budget=None).solve(problem)
+    assert not result.fallback and result.qp_missed and result.status == "solved"
     assert result.contact_residual <= 1e-9
     assert (J @ result.qdot)[0] <= 0.3 + 1e-9
+    converged = _solver("osqp").solve(problem)
+    assert not converged.qp_missed
+    np.testing.assert_allclose(result.qdot, converged.qdot, atol=1e-9)
 
 
 def test_speed_rows_are_validated():

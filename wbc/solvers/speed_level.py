@@ -1,0 +1,118 @@
+"""The QP with speed rows, finished exactly: the same command whatever the backend did.
+
+A QP method holds the ISO/TS 15066 speed rows (level (c′), :mod:`wbc.solvers.priority`) in
+its QP. That QP is nearly degenerate: with the default ``ε = 1e-9`` the cost
+``½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²`` is flat to ~1e-9 along the task's null space, so a solver
+whose dual residual is 1e-9 may stop anywhere on a face of near-optimal commands, and the
+rows couple that face to the task. Measured on the planar4 rows QPs of ``wbc reproduce
+iso15066`` (docs/iso15066.md): ProxSuite's ``SOLVED`` points lay 0.24–0.50 rad/s from the
+minimiser (its proximal step contracts that direction by only ``ε/(ε + ρ)`` per
+iteration, and one solve took 1.1·10⁶ inner iterations); OSQP's lay 2.4 rad/s from it (its
+polishing failed). The command, and so the joint path, then depended on the backend, on the
+warm start and, through the 2 ms budget, on the machine's load.
+
+The minimiser itself is unique (``ε > 0``), and :func:`finish_speed_level` computes it:
+
+1. **on the backend's active set**: the rows the QP's answer touches, held as equalities
+   with ``C q̇ = d``, one least-squares solve; kept if it meets every row and its
+   multipliers are non-negative (then it is the KKT point, the exact minimiser);
+2. **else, by the exact active-set method** (:mod:`wbc.solvers.active_set`) started from
+   the reaction alone (``ṗ_o = 0``): the solve the speed rows were lowered to, so it meets
+   every row. This is also what answers when the backend failed (its time budget, a status):
+   no ``kkt`` fallback, no dependence on the clock.
+
+Either way the answer is the QP's minimiser, to rounding: the same for ProxSuite and OSQP.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from wbc.solvers.active_set import RCOND, inequality_rows, solve_least_squares
+from wbc.solvers.hard_soft import HardSoftProblem
+
+#: A row this close to its bound at the backend's answer is taken into its active set.
+GUESS_TOL = 1e-6
+#: The active-set guess is kept only if it meets every row to this (m/s, rad/s).
+FEASIBLE_TOL = 1e-10
+#: Multipliers above ``−MULTIPLIER_TOL · (1 + ‖∇f‖∞)`` count as non-negative.
+MULTIPLIER_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class FinishedSpeedLevel:
+    qdot: np.ndarray
+    route: str  # "active set of the QP" or "active-set method from the reaction"
+    converged: bool
+
+
+def finish_speed_level(
+    hard_soft: HardSoftProblem, qp_answer: np.ndarray | None, start: np.ndarray
+) -> FinishedSpeedLevel:
+    """The exact minimiser of the QP with speed rows (module docstring).
+
+    Args:
+        hard_soft: the solve's split, with its speed rows already lowered to ``start``.
+        qp_answer: the backend's accepted answer, ``None`` when it failed.
+        start: the reaction alone, a point that meets every level of the QP.
+    """
+    A, b, mu = hard_soft.cost_rows, hard_soft.cost_target, hard_soft.damping
+    E, e = hard_soft.constraint_rows, hard_soft.constraint_target
+    if E.shape[0] and hard_soft.rank_deficient:
+        E, e = hard_soft.split.reduced(E, e)
+    n = A.shape[1]
+    lower = np.full(n, -np.inf) if hard_soft.lower is None else hard_soft.lower
+    upper = np.full(n, np.inf) if hard_soft.upper is None else hard_soft.upper
+    G, h = inequality_rows(
+        np.vstack([hard_soft.ineq_rows, hard_soft.speed_rows]),
+        np.concatenate([hard_soft.ineq_lower, hard_soft.speed_lower]),
+        lower,
+        upper,
+    )
+    if qp_answer is not None:
+        guess = _on_active_set(A, b, mu, E, e, G, h, qp_answer)
+        if guess is not None:
+            return FinishedSpeedLevel(guess, "active set of the QP", True)
+    result = solve_least_squares(A, b, mu, E, e, G, h, start)
+    return FinishedSpeedLevel(result.x, "active-set method from the reaction", result.converged)
+
+
+def _on_active_set(
+    A: np.ndarray,
+    b: np.ndarray,
+    mu: float,
+    E: np.ndarray,
+    e: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    x: np.ndarray,
+) -> np.ndarray | None:
+    """The minimiser with the rows ``x`` touches held as equalities, if it is the KKT point."""
+    n = x.size
+    active = np.flatnonzero(G @ x - h <= GUESS_TOL * (1.0 + np.abs(h)))
+    K = np.vstack([E, G[active]])
+    k = np.concatenate([e, h[active]])
+    # min ½‖Ax − b‖² + ½μ‖x‖² on K x = k: a particular solution plus a null-space step.
+    if K.shape[0]:
+        U, s, Vt = np.linalg.svd(K, full_matrices=True)
+        rank = int(np.count_nonzero(s > RCOND * s[0])) if s.size and s[0] > 0.0 else 0
+        if rank < K.shape[0]:
+            return None  # dependent active rows: let the active-set method choose among them
+        x0 = Vt[:rank].T @ ((U[:, :rank].T @ k) / s[:rank])
+        Z = Vt[rank:].T
+    else:
+        x0, Z = np.zeros(n), np.eye(n)
+    if Z.shape[1]:
+        M = np.vstack([A @ Z, np.sqrt(mu) * Z])
+        r = np.concatenate([b - A @ x0, -np.sqrt(mu) * x0])
+        x0 = x0 + Z @ np.linalg.lstsq(M, r, rcond=RCOND)[0]
+    if G.shape[0] and float((G @ x0 - h).min()) < -FEASIBLE_TOL:
+        return None
+    if active.size:
+        gradient = A.T @ (A @ x0 - b) + mu * x0
+        multipliers = np.linalg.lstsq(K.T, gradient, rcond=RCOND)[0][E.shape[0] :]
+        if float(multipliers.min()) < -MULTIPLIER_TOL * (1.0 + np.abs(gradient).max()):
+            return None
+    return x0
