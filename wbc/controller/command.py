@@ -72,6 +72,12 @@ class Command:
             ``contact_safety.force_limit``), e.g. ``("ee_force",)``; see
             docs/safety_model.md for the reaction.
         remembered_points: points held slow by the contact memory this tick.
+        governor_scale: the factor the contact governor applied to the EE task this tick to
+            hold the contact memory and the contact zones (1 = the task as asked, 0 = the
+            reaction alone; :func:`wbc.controller.contact_memory.govern_task`). Not
+            ``solve.task_scale`` (the solve's own scale into the bounds); power-and-force
+            limiting reports its scale in ``power_force_limit``; ``ee_velocity`` is the task
+            after all of them.
         ee_state_limited: the EE admittance state was set back to the motion the arm
             executed (anti-windup: in contact, at limits).
         tank_energy: the passivity monitor's energy (J; one tank for the port, repeated per
@@ -99,6 +105,7 @@ class Command:
     solve: SafetyResult
     sensor_faults: tuple[str, ...] = ()
     remembered_points: int = 0
+    governor_scale: float = 1.0
     ee_state_limited: bool = False
     tank_energy: np.ndarray | None = None
     power_force_limit: PowerForceLimitReport | None = None

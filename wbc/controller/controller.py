@@ -290,9 +290,9 @@ class UnifiedController:
         ee, velocity = self._ee_admittance(tick, J, error, latched)  # 3 (and 6's hold-back)
         reaction = self._contact_reaction(tick, previous_goal)  # 4
         bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
-        result, velocity, pfl = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
+        result, velocity, pfl, scale = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
         limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
-        return self._command(tick, ee, velocity, error, reaction, result, limited, pfl)
+        return self._command(tick, ee, velocity, error, reaction, result, limited, pfl, scale)
 
     # ------------------------------------------------------------------ stages
     def _validated(
@@ -434,7 +434,7 @@ class UnifiedController:
         reaction: ContactTick,
         bounds: tuple[np.ndarray | None, np.ndarray | None],
         q: np.ndarray,
-    ) -> tuple[SafetyResult, np.ndarray, PowerForceLimitReport | None]:
+    ) -> tuple[SafetyResult, np.ndarray, PowerForceLimitReport | None, float]:
         """Stage 5: the safety-priority solve, under power-and-force limiting if configured.
 
         Closed forms: the limiter scales the task only (never the reaction); the EE state
@@ -443,11 +443,12 @@ class UnifiedController:
         (:meth:`~wbc.safety.limiter.PowerForceLimiter.limit_rows`). The contact memory then
         holds for every method the same way: where a remembered point would go too fast the
         task is slowed further (:func:`wbc.controller.contact_memory.govern_task`), the speed
-        rows kept. Returns the result, the EE velocity actually asked for and the limiter's
-        report.
+        rows kept. Returns the result, the EE velocity actually asked for, the limiter's
+        report and the governor's task scale (1.0 when it did nothing).
         """
         problem = self._problem(J, velocity, reaction, bounds)
         limiter, pfl, rows = self.power_force_limiter, None, None
+        memory_scale = 1.0
         if limiter is None:
             result = self._solver.solve(problem)
         elif self._solver.is_qp and self.config.priority == "safety":
@@ -491,7 +492,7 @@ class UnifiedController:
             if memory_scale < 1.0:
                 velocity = memory_scale * velocity
                 self._ee.hold_velocity(velocity)
-        return result, velocity, pfl
+        return result, velocity, pfl, memory_scale
 
     def _anti_windup(self, J: np.ndarray, velocity: np.ndarray, result: SafetyResult) -> bool:
         """Stage 6: remember the command, and whether the solve held the EE task back."""
@@ -512,6 +513,7 @@ class UnifiedController:
         result: SafetyResult,
         limited: bool,
         pfl: PowerForceLimitReport | None,
+        governor_scale: float,
     ) -> Command:
         """The :class:`Command` of the tick: the solve and every stage's diagnostics."""
         return Command(
@@ -532,6 +534,7 @@ class UnifiedController:
             solve=result,
             sensor_faults=tick.faults + reaction.faults,
             remembered_points=reaction.remembered,
+            governor_scale=governor_scale,
             ee_state_limited=limited,
             tank_energy=ee.tank_energy,
             power_force_limit=pfl,

@@ -57,6 +57,9 @@ def test_a_remembered_point_stays_under_the_memory_speed(planar, method, enforce
     scale = float(ee @ TASK / (TASK @ TASK))
     assert 0.05 < scale < 1.0
     np.testing.assert_allclose(cmd.ee_velocity, scale * TASK, atol=1e-6)
+    # The command reports the governor's scale; a controller with nothing to remember, 1.
+    assert cmd.governor_scale == pytest.approx(scale, abs=1e-6)
+    assert free.step(Q0, np.zeros(4), task_velocity=TASK).governor_scale == 1.0
 
 
 def test_largest_scale_is_the_tightest_row():

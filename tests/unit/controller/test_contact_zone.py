@@ -120,7 +120,8 @@ def test_a_quiet_contact_keeps_the_task_from_folding_the_next_link_onto_it(plana
     free, _ = _held_quietly(planar4, method, zone=1e-9)  # the same without a zone
     cmd = ctrl.step(Q0, np.zeros(4), task_velocity=TASK)
     reaction = alone.step(Q0, np.zeros(4), task_velocity=np.zeros(2)).qdot
-    unlimited = free.step(Q0, np.zeros(4), task_velocity=TASK).qdot
+    free_cmd = free.step(Q0, np.zeros(4), task_velocity=TASK)
+    unlimited = free_cmd.qdot
     assert cmd.contacts, "still held"
     planar4.update(Q0)
     radius = ctrl.config.contact_safety.memory_distance
@@ -135,6 +136,10 @@ def test_a_quiet_contact_keeps_the_task_from_folding_the_next_link_onto_it(plana
     assert max(speeds) > 2.0 * bound  # without the zone the task would fold it much faster
     # Slowed, not stopped, and the contact's reaction is untouched.
     assert 0.0 < float(cmd.ee_velocity @ TASK) < float(TASK @ TASK)
+    # The command reports the zone's task scale: the EE task it kept, as a fraction.
+    assert 0.0 < cmd.governor_scale < 1.0
+    np.testing.assert_allclose(cmd.ee_velocity, cmd.governor_scale * TASK, atol=1e-12)
+    assert free_cmd.governor_scale == 1.0
     S2 = planar4.point_jacobian(2, point)[:2]
     np.testing.assert_allclose(S2 @ cmd.qdot, cmd.contacts[0].velocity, atol=1e-6)
 
