@@ -21,6 +21,7 @@ Forearm values (used by the collision scenario):
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,3 +96,31 @@ def capsule_contact(link: Capsule, obstacle: Capsule) -> CapsuleContact | None:
         norm = float(np.linalg.norm(normal))
         normal = normal / norm if norm > 1e-12 else np.array([1.0, 0.0, 0.0])
     return CapsuleContact(depth=depth, normal=normal, point=c_link - link.radius * normal)
+
+
+def overlap_groups(
+    hits: Mapping[int, CapsuleContact], parents: Sequence[int], radii: Sequence[float]
+) -> list[list[int]]:
+    """The links of ``hits`` (1-based link → its overlap with one obstacle) grouped by touch.
+
+    Consecutive capsules share the sphere at their joint, so one body pressed there overlaps
+    both: a link and its parent (``parents[link]``) whose contact points lie within the sum
+    of their radii (``radii[link − 1]``) are one touch. Each group is sorted, proximal first.
+    """
+    root = {link: link for link in hits}
+
+    def find(link: int) -> int:
+        while root[link] != link:
+            link = root[link]
+        return link
+
+    for link, hit in hits.items():
+        parent = parents[link]
+        if parent in hits:
+            reach = radii[link - 1] + radii[parent - 1]
+            if np.linalg.norm(hit.point - hits[parent].point) <= reach:
+                root[find(link)] = find(parent)
+    groups: dict[int, list[int]] = {}
+    for link in sorted(hits):
+        groups.setdefault(find(link), []).append(link)
+    return list(groups.values())

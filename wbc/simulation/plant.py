@@ -16,6 +16,16 @@ feed-forward, and the saturations are the URDF's velocity and effort limits — 
 reported every tick. ``F_c`` are the Hunt–Crossley forces of the obstacles on the link
 capsules; ``F_ee`` an optional force on the end effector (a simulated hand, a hold).
 
+One body pressed where two consecutive capsules meet (the sphere at their joint) overlaps
+both; ``shared_touch`` says how that overlap is applied and reported. ``"deepest"``
+(default): the deeper of the two neighbours carries and reports it alone. ``"split"``: it is
+one touch (:func:`~wbc.simulation.contact_model.overlap_groups`), one force, that of the
+deepest overlap (the depth of the arm's surface, the union of the capsules), applied once;
+every touching link carries and reports its share, in proportion to its depth, at its own
+point, as skins on both links would sense it, and the controller merges the reports
+(docs/safety_model.md). The MuJoCo plant always reports both links. Why ``"split"`` is not
+the default yet: docs/collision.md, "A touch on two links".
+
 Integrators: ``"symplectic_euler"`` (default; semi-implicit: ``q̇ ← q̇ + dt q̈(q, q̇)`` then
 ``q ← q ⊕ dt q̇`` with ``pinocchio.integrate``; first order, energy error bounded without
 drift on conservative systems) or ``"rk4"`` (classical Runge–Kutta, fourth order; the servo
@@ -33,7 +43,7 @@ import pinocchio as pin
 
 from wbc.kinematics import point_linear_jacobian
 from wbc.robot import Robot
-from wbc.simulation.contact_model import capsule_contact
+from wbc.simulation.contact_model import CapsuleContact, capsule_contact, overlap_groups
 from wbc.simulation.geometry import Capsule, LinkGeometry
 from wbc.simulation.interface import EEForce, LinkForce, TickResult
 from wbc.simulation.obstacle import Obstacle, ObstacleState
@@ -54,6 +64,9 @@ class PlantConfig:
         link_shape: ``"joints"``: each link the capsule from its joint to the next one with
             ``link_radius``; ``"fitted"``: capsules fitted to the URDF's collision meshes
             (:mod:`wbc.simulation.capsule_fit`, e.g. the Panda's).
+        shared_touch: one overlap of two neighbouring capsules: ``"deepest"`` (the deeper
+            link carries and reports it) or ``"split"`` (one force shared by depth, every
+            touching link reports its share; module docstring).
     """
 
     dt: float = 1e-4
@@ -62,6 +75,7 @@ class PlantConfig:
     integrator: str = "symplectic_euler"
     link_radius: float | tuple[float, ...] | None = None
     link_shape: str = "joints"
+    shared_touch: str = "deepest"
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0.0):
@@ -72,6 +86,8 @@ class PlantConfig:
             raise ValueError(f"unknown integrator {self.integrator!r} (symplectic_euler, rk4)")
         if self.link_shape not in ("joints", "fitted"):
             raise ValueError(f"unknown link_shape {self.link_shape!r} (joints, fitted)")
+        if self.shared_touch not in ("deepest", "split"):
+            raise ValueError(f"unknown shared_touch {self.shared_touch!r} (deepest, split)")
 
     def link_geometry(self, robot: Robot) -> LinkGeometry:
         """The link capsules these settings give ``robot``."""
@@ -162,24 +178,28 @@ class Plant:
                 zip(obstacle_capsules, obstacle_velocities, strict=True)
             ):
                 hits = {i: capsule_contact(c, ob_capsule) for i, c in enumerate(capsules, 1)}
-                for link in range(1, len(capsules) + 1):
-                    hit = hits[link]
-                    if hit is None:
-                        continue
-                    # Consecutive capsules share the sphere at their joint: one overlap there
-                    # must not count twice, so of two touching neighbours the deeper one wins.
-                    prev, nxt = hits.get(link - 1), hits.get(link + 1)
-                    if (prev is not None and prev.depth >= hit.depth) or (
-                        nxt is not None and nxt.depth > hit.depth
-                    ):
-                        continue
-                    J = point_linear_jacobian(model, data, link, hit.point, "local_world_aligned")
-                    rate = -float((J @ v - ob_vel) @ hit.normal)
-                    f = states[k].obstacle.contact.force(hit.depth, rate) * hit.normal
-                    tau_ext += J.T @ f
-                    obstacle_forces[k] -= f
-                    totals[link] = totals.get(link, np.zeros(3)) + f
-                    points[link] = hit.point
+                touching = {i: hit for i, hit in hits.items() if hit is not None}
+                for group in self._touches(touching):
+                    # One touch, one force (the deepest overlap's), counted once; each link
+                    # carries its depth's share of it at its own point.
+                    Js = {
+                        i: point_linear_jacobian(
+                            model, data, i, touching[i].point, "local_world_aligned"
+                        )
+                        for i in group
+                    }
+                    deep = max(group, key=lambda i: touching[i].depth)
+                    deepest = touching[deep]
+                    rate = -float((Js[deep] @ v - ob_vel) @ deepest.normal)
+                    total = states[k].obstacle.contact.force(deepest.depth, rate)
+                    depth_sum = sum(touching[i].depth for i in group)
+                    for link in group:
+                        share = 1.0 if len(group) == 1 else touching[link].depth / depth_sum
+                        f = total * share * deepest.normal
+                        tau_ext += Js[link].T @ f
+                        obstacle_forces[k] -= f
+                        totals[link] = totals.get(link, np.zeros(3)) + f
+                        points[link] = touching[link].point
             link_forces = [LinkForce(i, totals[i], points[i]) for i in sorted(totals)]
         ee_force = np.zeros(3)
         if self.ee_force_fn is not None:
@@ -189,6 +209,18 @@ class Plant:
             tau_ext += J6[:3].T @ ee_force
         a = pin.aba(model, data, q, v, tau + tau_ext).copy()
         return a, tau, saturated, obstacle_forces, link_forces, ee_force
+
+    def _touches(self, touching: dict[int, CapsuleContact]) -> list[list[int]]:
+        """The touching links grouped by touch (``shared_touch``)."""
+        if self.config.shared_touch == "split":
+            return overlap_groups(touching, self.model.parents, self.geometry.radii)
+        # "deepest": of two touching neighbours the deeper one alone carries the overlap.
+        kept = []
+        for link, hit in touching.items():
+            prev, nxt = touching.get(link - 1), touching.get(link + 1)
+            if (prev is None or prev.depth < hit.depth) and (nxt is None or nxt.depth <= hit.depth):
+                kept.append([link])
+        return kept
 
     def _active(self, t: float) -> list[int]:
         return [k for k, s in enumerate(self.obstacles) if s.obstacle.active(t)]

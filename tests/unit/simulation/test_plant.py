@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from wbc.simulation import Capsule, HuntCrossley, Obstacle, Plant, PlantConfig
+from wbc.simulation.contact_model import CapsuleContact, capsule_contact, overlap_groups
 
 Q0 = np.array([0.3, 0.5, -0.2, 0.4])
 
@@ -91,3 +92,54 @@ def test_bad_input_is_rejected(planar4):
         plant.advance(np.zeros(3), 1e-3)
     with pytest.raises(ValueError):
         PlantConfig(integrator="euler")
+
+
+def test_a_touch_on_the_shared_joint_sphere_is_one_force_reported_by_both_links(planar4):
+    """A body pressed where links 2 and 3 meet overlaps both capsules. With
+    ``shared_touch="split"`` the plant applies one force (the deepest overlap's), once, and
+    each link reports its depth's share at its own point, as skins on both links would; the
+    default ("deepest") gives the same force to the deeper link alone."""
+    q0 = np.array([0.0, 0.0, 0.4, 0.0])  # link 3 bent toward +y at joint 3 (x = 0.8)
+    surface = HuntCrossley(stiffness=2e5, exponent=1.0, alpha=0.0)
+    post = Obstacle("post", Capsule(np.array([0.79, 0.07, -0.2]), [0.79, 0.07, 0.2], 0.04), surface)
+    plant = Plant(planar4, q0, config=PlantConfig(shared_touch="split"), obstacles=[post])
+    caps = plant.link_capsules()
+    hits = {i: capsule_contact(caps[i - 1], post.capsule) for i in (2, 3)}
+    assert all(h is not None for h in hits.values())
+    assert abs(hits[2].depth - hits[3].depth) > 1e-4  # a real share, not a tie
+    res = plant.advance(np.zeros(4), plant.config.dt)  # one sub-step, from rest
+    reports = {f.link: f for f in res.link_forces}
+    assert set(reports) == {2, 3}
+    deepest = max(h.depth for h in hits.values())
+    total = surface.force(deepest, 0.0)
+    assert np.linalg.norm(res.contact_force) == pytest.approx(total, rel=1e-9)
+    depth_sum = hits[2].depth + hits[3].depth
+    for link, hit in hits.items():
+        share = total * hit.depth / depth_sum
+        assert np.linalg.norm(reports[link].force) == pytest.approx(share, rel=1e-9)
+        np.testing.assert_allclose(reports[link].point, hit.point)
+    deeper = Plant(planar4, q0, obstacles=[post]).advance(np.zeros(4), plant.config.dt)
+    (alone,) = deeper.link_forces
+    assert alone.link == max(hits, key=lambda i: hits[i].depth)
+    assert np.linalg.norm(alone.force) == pytest.approx(total, rel=1e-9)
+    with pytest.raises(ValueError, match="shared_touch"):
+        PlantConfig(shared_touch="both")
+
+
+def test_touches_far_apart_on_neighbouring_links_are_two_forces(planar4):
+    """Only an overlap at the shared joint is one touch: a long body lying across links 2
+    and 3 away from their joint presses each with its own force."""
+    contacts = {
+        2: CapsuleContact(0.002, np.array([0.0, 1.0, 0.0]), np.array([0.6, 0.04, 0.0])),
+        3: CapsuleContact(0.003, np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.04, 0.0])),
+    }
+    parents, radii = planar4.model.parents, (0.04,) * 4
+    assert overlap_groups(contacts, parents, radii) == [[2], [3]]
+    # Both near joint 3 (x = 0.8), 3 cm apart: one touch of the shared sphere.
+    near = {
+        2: CapsuleContact(0.002, np.array([0.0, 1.0, 0.0]), np.array([0.79, 0.04, 0.0])),
+        3: CapsuleContact(0.003, np.array([0.0, 1.0, 0.0]), np.array([0.82, 0.04, 0.0])),
+    }
+    assert overlap_groups(near, parents, radii) == [[2, 3]]
+    # Links 1 and 3 are not neighbours: never one touch, however close.
+    assert overlap_groups({1: near[2], 3: near[3]}, parents, radii) == [[1], [3]]
