@@ -17,7 +17,7 @@ import pytest
 
 import wbc
 import wbc.admittance.ee_admittance as ee_module
-import wbc.controller.contact_set as contact_module
+from wbc.admittance.contact import ContactAdmittance
 from wbc.controller.config import CooperativeConfig
 
 PANDA = wbc.load_robot("panda")
@@ -113,7 +113,7 @@ def test_a_tick_whose_state_would_be_non_finite_is_rejected_and_rolled_back(stag
             self.ticks += 1
             return self.velocity
 
-        monkeypatch.setattr(contact_module.ContactAdmittance, "step", diverging)
+        monkeypatch.setattr(ContactAdmittance, "step", diverging)
     with pytest.raises(ValueError, match="rolled back"):
         used.step(Q_PLANAR, np.full(4, 0.05), ee_force=[9.0, -4.0], contacts=contact)
     monkeypatch.undo()
