@@ -22,9 +22,6 @@ LIMIT = 330
 PENDING = {
     "wbc/solvers/priority.py": "issue 10's rows were being added to the levels",
     "wbc/scenarios/robustness.py": "issue 13's re-verification was editing it",
-    "wbc/controller/config.py": "the configuration dataclasses grew past 330 lines with issues 10, "
-    "11 and 16 landing their options at the session's end (their field checks already live in "
-    "controller/config_fields.py)",
 }
 
 
