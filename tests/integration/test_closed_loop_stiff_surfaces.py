@@ -47,7 +47,8 @@ def push_into_wall(stiffness: float, delay: int) -> dict[str, np.ndarray]:
     q, qdot = Q0.copy(), np.zeros(4)
     wall = PLANAR.ee_pose(Q0)[0] + 0.01
     queue = deque([np.zeros(4)] * delay)
-    log = {k: np.zeros(TICKS) for k in ("force", "speed", "margin", "lowered", "tank", "side")}
+    names = ("force", "speed", "margin", "lowered", "tank", "side", "held", "fault", "task")
+    log = {k: np.zeros(TICKS) for k in names}
     for k in range(TICKS):
         x = PLANAR.ee_pose(q)
         depth = x[0] - wall
@@ -62,6 +63,9 @@ def push_into_wall(stiffness: float, delay: int) -> dict[str, np.ndarray]:
         log["lowered"][k] = np.min(command.damping - command.intention_damping)
         log["tank"][k] = command.tank_energy.min()
         log["side"][k] = command.damping[1]  # the axis along the wall
+        log["held"][k] = command.ee_held
+        log["fault"][k] = bool(command.sensor_faults)
+        log["task"][k] = np.abs(command.ee_velocity).max()
     return log
 
 
@@ -111,3 +115,22 @@ def test_a_hand_guiding_the_panda_does_not_lock_it():
         tank.append(command.tank_energy[0])
     assert min(tank) > 0.0
     assert np.max(damping) <= CooperativeConfig().max_damping
+
+
+@pytest.mark.parametrize("delay", [1, 2])
+def test_an_impact_beyond_the_force_limit_holds_the_ee_instead_of_pushing_on(delay):
+    """A 1e7 N/m wall: the impact exceeds ``contact_safety.force_limit`` (2000 N), so the EE
+    samples are sensor faults. The EE is held on every such tick (``ee_held``, ``ṗ_o = 0``):
+    only the ``delay`` commands already sent still move it, so the force stays under the
+    limit plus ``delay + 1`` ticks of penetration at the approach speed. Zero force instead
+    (before) let the admittance drift on at ``M/C`` and the kinematic arm pushed to ~1e5 N."""
+    stiffness = 1e7
+    log = push_into_wall(stiffness, delay)
+    force, speed, fault = log["force"], log["speed"], log["fault"] > 0
+    first = int(np.argmax(force > 0.0))
+    approach = float(speed[: first + 1].max())
+    limit = wbc.ControllerConfig().contact_safety.force_limit
+    assert fault.any(), "the impact never exceeded the force limit: the case is not tested"
+    assert np.array_equal(log["held"] > 0, fault)  # held exactly on the faulty ticks
+    assert np.all(log["task"][fault] == 0.0)
+    assert force.max() <= limit + stiffness * approach * T * (delay + 1)

@@ -33,7 +33,7 @@ The step is the exact ZOH of the mass–spring–damper (or forward Euler, Eq. 2
 the spring). A tick whose state would become non-finite is rolled back and rejected with a
 ``ValueError`` (:class:`NonFiniteStateError`).
 
-Size: about 390 lines, over the ~300 of the other modules: one object, whose state (``ṗ``,
+Size: about 440 lines, over the ~300 of the other modules: one object, whose state (``ṗ``,
 the ``ḟ`` filter, the ``k_h`` estimate, the tank, the frontier lookup) every term of Eq. 45
 reads each tick and a rejected tick rolls back as a whole; the laws themselves live in
 :mod:`.cooperative`, :mod:`.autonomous`, :mod:`.stability`, :mod:`.energy_tank` and
@@ -198,6 +198,37 @@ class EEAdmittance:
         The state takes the scaled velocity, so that it does not wind up while held back.
         """
         self._velocity = np.array(velocity, dtype=float)
+
+    def hold(self, displacement: np.ndarray) -> EEAdmittanceOutput:
+        """A tick without a usable force sample (a sensor fault): the EE motion stops.
+
+        ``ṗ ← 0``; the estimators (``ḟ``, ``k_h``, the tank) skip the tick, since its force
+        is unknown: the next plausible sample is compared with the last one before the
+        fault (its increment then spans the fault, with the motion integrated over it).
+        Zero force instead, as before, kept a kinematic arm pushing into a wall for
+        ``M/C`` (~0.2 s) and read the jump back to zero as a soft environment.
+        """
+        self._saved = self.snapshot()
+        self._position = self._position + displacement
+        self._velocity = np.zeros(self._m)
+        estimate = self._human.estimate.copy()
+        frontier = estimate
+        if self._tank is not None:
+            frontier = np.maximum(self._tank_stiffness.assumed, estimate)
+        critical, stable = self._critical(frontier)
+        return EEAdmittanceOutput(
+            velocity=self._velocity.copy(),
+            delta=1,
+            damping=self._previous_damping.copy(),
+            intention_damping=self._c_vi.copy(),
+            reference_damping=np.zeros(self._m),
+            critical_damping=critical.copy(),
+            stability_damping=stable.copy(),
+            stiffness=np.zeros(self._m),
+            human_stiffness=estimate,
+            frontier_stiffness=frontier,
+            tank_energy=None if self._tank is None else self._tank.per_axis(),
+        )
 
     # ------------------------------------------------------------------ rollback
     def snapshot(self) -> tuple[object, ...]:

@@ -71,6 +71,9 @@ class Command:
         sensor_faults: force samples rejected this tick as implausible (beyond
             ``contact_safety.force_limit``), e.g. ``("ee_force",)``; see
             docs/safety_model.md for the reaction.
+        ee_held: the EE motion was held this tick (``ee_velocity`` zero, the admittance
+            state reset to rest) because the EE force sample was a sensor fault: what the EE
+            pushes into is unknown, so it is not driven further (docs/safety_model.md).
         remembered_points: points held slow by the contact memory this tick.
         ee_state_limited: the EE admittance state was set back to the motion the arm
             executed (anti-windup: in contact, at limits).
@@ -98,6 +101,7 @@ class Command:
     contacts: tuple[ContactState, ...]
     solve: SafetyResult
     sensor_faults: tuple[str, ...] = ()
+    ee_held: bool = False
     remembered_points: int = 0
     ee_state_limited: bool = False
     tank_energy: np.ndarray | None = None

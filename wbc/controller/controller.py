@@ -23,9 +23,10 @@ Per tick:
    state can't build motion the arm couldn't execute, and it stays continuous (bumpless).
 
 Force samples beyond ``contact_safety.force_limit`` are sensor faults: not used, reported in
-``Command.sensor_faults`` (docs/safety_model.md).
+``Command.sensor_faults``; an EE one holds the EE motion that tick (``Command.ee_held``,
+docs/safety_model.md).
 
-Size: about 570 lines, over the ~300 of the other modules, because the six stages are
+Size: about 590 lines, over the ~300 of the other modules, because the six stages are
 methods of the one object whose state they share (the EE admittance, the contact set, the
 solver and its warm starts, the goal latch, the anti-windup record) and :meth:`update_config`
 carries that state over; each stage reads on one screen, and the concepts that do not need
@@ -313,8 +314,8 @@ class UnifiedController:
         force = self._zeros if ee_force is None else self._vector(ee_force, "ee_force")
         faults: tuple[str, ...] = ()
         if not float(np.sqrt(force @ force)) <= self._force_limit:
-            # Sensor fault: the sample is not used (a zero force lets the EE admittance
-            # decelerate); reported in the Command.
+            # Sensor fault: the sample is not used and the EE motion is held (ṗ_o = 0,
+            # stage 3): what the EE pushes into is unknown; reported in the Command.
             force, faults = self._zeros, ("ee_force",)
         task = None if task_velocity is None else self._vector(task_velocity, "task_velocity")
         autonomous = mode == "autonomous"
@@ -359,9 +360,15 @@ class UnifiedController:
         After a tick whose solve held the task back, the anti-windup (stage 6) keeps only the
         part of the new velocity that does not widen the gap to what was executed.
         """
+        displacement = self._period * (J @ tick.qdot)
+        if tick.faults:  # the EE force sample is a sensor fault: hold the EE (no motion)
+            ee = self._ee.hold(displacement)
+            if tick.autonomous:
+                self._goal, self._latched = tick.goal, latched
+            return ee, ee.velocity
         ee = self._ee.step(
             force=tick.force,
-            displacement=self._period * (J @ tick.qdot),
+            displacement=displacement,
             error=error if tick.autonomous else None,
             task=tick.task,
             commanded=None
@@ -531,6 +538,7 @@ class UnifiedController:
             contacts=reaction.states,
             solve=result,
             sensor_faults=tick.faults + reaction.faults,
+            ee_held=bool(tick.faults),
             remembered_points=reaction.remembered,
             ee_state_limited=limited,
             tank_energy=ee.tank_energy,

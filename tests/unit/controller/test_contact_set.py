@@ -165,9 +165,29 @@ def test_an_implausible_ee_force_is_a_reported_fault_and_moves_nothing(planar):
     ctrl = wbc.UnifiedController(planar)
     cmd = ctrl.step(Q0, np.zeros(4), ee_force=np.array([1e12, 0.0]))
     assert cmd.sensor_faults == ("ee_force",)
+    assert cmd.ee_held
     np.testing.assert_array_equal(cmd.qdot, np.zeros(4))
     assert np.all(ctrl.ee_velocity_state == 0.0)
-    assert ctrl.step(Q0, np.zeros(4), ee_force=np.array([5.0, 0.0])).sensor_faults == ()
+    later = ctrl.step(Q0, np.zeros(4), ee_force=np.array([5.0, 0.0]))
+    assert later.sensor_faults == () and not later.ee_held
+
+
+def test_an_implausible_ee_force_holds_a_moving_ee_and_teaches_the_estimate_nothing(planar):
+    """The EE moves under a 10 N push; one sample beyond ``force_limit`` stops its motion
+    that tick (ṗ_o = 0, state at rest, ``ee_held``), and the stiffness estimate and the
+    force-rate filter skip the sample (its force is unknown)."""
+    ctrl = wbc.UnifiedController(planar)
+    q, qdot = Q0.copy(), np.zeros(4)
+    for _ in range(50):
+        cmd = ctrl.step(q, qdot, ee_force=np.array([10.0, 0.0]))
+        q, qdot = q + 1e-3 * cmd.qdot, cmd.qdot
+    assert cmd.ee_velocity[0] > 0.05 and not cmd.ee_held
+    held = ctrl.step(q, qdot, ee_force=np.array([-1e5, 0.0]))
+    assert held.ee_held and held.sensor_faults == ("ee_force",)
+    np.testing.assert_array_equal(held.ee_velocity, np.zeros(2))
+    np.testing.assert_array_equal(held.qdot, np.zeros(4))
+    np.testing.assert_array_equal(held.human_stiffness, cmd.human_stiffness)
+    assert np.all(ctrl.ee_velocity_state == 0.0)
 
 
 def test_an_implausible_contact_force_is_a_fault_that_slows_its_link(planar):
