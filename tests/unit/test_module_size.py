@@ -20,7 +20,6 @@ LIMIT = 330
 #: Modules over the limit that are still to be split: path (from the repository root) → why
 #: not yet. Issue 14's module splits landed while other branches were changing these.
 PENDING = {
-    "wbc/solvers/priority.py": "issue 10's rows were being added to the levels",
     "wbc/scenarios/robustness.py": "issue 13's re-verification was editing it",
 }
 

@@ -27,7 +27,7 @@ Policy (every method, every tick):
    cost. QP methods hold (a), (a′), (b) as inequality rows beside the equality (and polish a
    solution onto the rows it touches; a QP the hard constraint alone shows infeasible is not
    run); ``paper``/``kkt`` keep their exact form where it meets them, else solve the levels
-   lexicographically (``method="lexicographic"``, :mod:`.priority`). Without contact and
+   lexicographically (``method="lexicographic"``, :mod:`.lexicographic`). Without contact and
    rows the closed forms scale Eq. 47 uniformly into the bounds (clip if they exclude zero).
    ``SafetyResult.relaxed_level`` names the highest level that gave way; ``status`` is
    ``"<level>_relaxed"`` for (b), (a′), (c) — never ``"solved"`` when the equality was missed.

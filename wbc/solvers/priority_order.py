@@ -20,12 +20,11 @@ from wbc.solvers.hard_soft import (
 from wbc.solvers.kkt import (
     solve_constrained_lsq,
 )
+from wbc.solvers.lexicographic import lexicographic_solve, polish
 from wbc.solvers.priority import (
     Levels,
     fixed_row_conflict,
     largest_task_scale,
-    lexicographic_solve,
-    polish,
 )
 from wbc.solvers.problem import SafetyProblem
 from wbc.solvers.result import LEVEL_TOL, Run

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 
 from wbc.errors import InvalidInputError
 from wbc.solvers import SafetyProblem, make_solver
-from wbc.solvers.priority import Levels, lexicographic_solve
+from wbc.solvers.lexicographic import lexicographic_solve
+from wbc.solvers.priority import Levels
 
 METHODS = ("kkt", "paper", "osqp", "proxsuite")
 QP_METHODS = ("osqp", "proxsuite")
