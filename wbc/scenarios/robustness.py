@@ -16,42 +16,60 @@ default, and the one fitted to the paper's 67.78 N; every printed row names its 
 3. **Plant integration step** halved (:data:`PLANT_DT` → half): the peaks must move by less
    than :data:`CONVERGENCE_TOLERANCE` (relative), else the simulation, not the controller,
    is what the numbers show.
+
+One run is :func:`wbc.scenarios.robustness_run.simulate`; the printed rows are
+:mod:`wbc.scenarios.robustness_report`'s (both importable from here).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-import wbc
 from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig
 from wbc.errors import UnsupportedRobotError
-from wbc.robot import Robot
 from wbc.scenarios import collision
-from wbc.scenarios.forearm import DEFAULT_FOREARM, PAPER_FIT, forearm_named
-from wbc.scenarios.provenance import scenario_config
-from wbc.scenarios.recorder import RecordingController
-from wbc.scenarios.result import ScenarioResult, TableRow, write_summary
-from wbc.scenarios.runner import LoopConfig, run_loop
-from wbc.simulation import PlantConfig, SensorConfig, make_plant
+from wbc.scenarios.forearm import DEFAULT_FOREARM, PAPER_FIT
+from wbc.scenarios.result import ScenarioResult, write_summary
+from wbc.scenarios.robustness_report import forearm_label, study_rows, table_rows
+from wbc.scenarios.robustness_run import AFTER_IMPACT, PLANT_DT, runs, simulate
+from wbc.simulation import SensorConfig
 
 NOISE_STD = 0.5  # N per axis, before the sensor's low-pass
 NOISE_CUTOFF = 200.0  # Hz, the sensor's low-pass
 FLOOR_SIGMAS = 6.0
 PERIODS = (DEFAULT_PERIOD, 2 * DEFAULT_PERIOD, 4 * DEFAULT_PERIOD)
-PLANT_DT = 1e-4
 #: Largest relative change of an impact peak when the plant step is halved.
 CONVERGENCE_TOLERANCE = 0.01
 #: The forearms of these runs: the predicted one (ISO/TS 15066, the collision scenario's
 #: default, docs/collision.md) and the one fitted to the paper's 67.78 N (the paper's own
 #: numbers), each study run on both.
 FOREARMS = (DEFAULT_FOREARM, PAPER_FIT.name)
-AFTER_IMPACT = 0.5
 NOISE_SEEDS = (0, 1, 2)
+
+__all__ = [
+    "AFTER_IMPACT",
+    "CONVERGENCE_TOLERANCE",
+    "FLOOR_SIGMAS",
+    "FOREARMS",
+    "NOISE_CUTOFF",
+    "NOISE_SEEDS",
+    "NOISE_STD",
+    "PERIODS",
+    "PLANT_DT",
+    "convergence",
+    "filtered_noise_std",
+    "forearm_label",
+    "noise_study",
+    "period_sweep",
+    "reproduce",
+    "runs",
+    "sensing_floor",
+    "simulate",
+    "study_rows",
+    "table_rows",
+]
 
 
 def filtered_noise_std(noise_std: float, cutoff_hz: float, period: float) -> float:
@@ -73,95 +91,13 @@ def sensing_floor(
     return max(minimum, sigmas * filtered_noise_std(noise_std, cutoff_hz, period))
 
 
-def _runs() -> list[tuple[str, bool, float, float]]:
-    return [("no_reaction", False, 1.0, 100.0)] + [
-        (f"reaction_{i}", True, m, c) for i, (m, c) in enumerate(collision.REACTION_SETS, start=1)
-    ]
-
-
-def simulate(
-    robot: Robot,
-    setup: collision.CollisionSetup,
-    react: bool,
-    mass: float,
-    damping: float,
-    period: float = DEFAULT_PERIOD,
-    sensor: SensorConfig | None = None,
-    floor: float | None = None,
-    plant_dt: float = PLANT_DT,
-    plant: str = "pinocchio",
-    method: str = "kkt",
-    progress=None,
-    forearm: str = DEFAULT_FOREARM,
-) -> dict[str, Any]:
-    """One collision run; its :func:`collision.run_metrics` plus ``false_reactions``.
-
-    ``floor`` (N) replaces the controller's onset/release threshold (``None``: default).
-    """
-    arm = collision.arm_of(robot)
-    release = (
-        {} if floor is None else {"contact_release": ContactReleaseConfig(force_threshold=floor)}
-    )
-    config = scenario_config(
-        period=period,
-        method=method,
-        react_to_contacts=react,
-        contact_mass=mass,
-        contact_damping=damping,
-        **release,
-    )
-    controller = RecordingController(wbc.UnifiedController(robot, config))
-    start = wbc.UnifiedController(robot, replace(config, react_to_contacts=False)).step(
-        arm.start_q, np.zeros(robot.nv), task_velocity=arm.task_velocity
-    )
-    plant_config = PlantConfig(dt=plant_dt, link_shape=arm.link_shape)
-    sim = make_plant(
-        plant,
-        robot,
-        arm.start_q,
-        start.qdot,
-        plant_config,
-        obstacles=[collision.forearm_obstacle(setup, forearm=forearm)],
-    )
-    loop = LoopConfig(
-        period=period,
-        duration=setup.impact_time + AFTER_IMPACT,
-        sensor=sensor or SensorConfig(),
-    )
-    meta = {"robot": robot.name, "scenario": "robustness", "plant": plant, "period": period}
-
-    def inputs(t: float, p: Any) -> dict[str, Any]:
-        return {"mode": "cooperative", "task_velocity": arm.task_velocity}
-
-    arrays = run_loop(robot, controller, sim, loop, inputs, meta, progress).arrays()
-    metrics = collision.run_metrics(arrays, robot)
-    true_peak = arrays["contact_force_peak"]
-    false = [
-        k
-        for k, tick in enumerate(controller.ticks)
-        if any(c.onset for c in tick["contacts"]) and (k == 0 or true_peak[k - 1] <= 0.0)
-    ]
-    impact = metrics["impact_time"]
-    metrics["false_reactions"] = len(false)
-    metrics["false_reactions_before_impact"] = sum(1 for k in false if not arrays["t"][k] >= impact)
-    return metrics
-
-
-def forearm_label(forearm: str = DEFAULT_FOREARM) -> str:
-    """How the printed rows name ``forearm``: ``"ISO forearm"`` (as the other scenarios'
-    rows do) or ``"paper-fit forearm, fitted to the paper's 67.78 N"``."""
-    chosen = forearm_named(forearm)
-    name = "ISO" if chosen.name == DEFAULT_FOREARM else chosen.name
-    return f"{name} forearm, {chosen.label}" if chosen.fitted else f"{name} forearm"
-
-
 def noise_study(
     robot, setup, plant, method, seeds=NOISE_SEEDS, forearm: str = DEFAULT_FOREARM
 ) -> dict[str, Any]:
     """Reaction 1 under sensing noise: default levels against the sensing floor, per seed."""
     floor = sensing_floor(NOISE_STD)
     out: dict[str, Any] = {"floor_level": floor, "noise_std": NOISE_STD, "seeds": list(seeds)}
-    (_, _, mass, damping) = _runs()[1]
+    (_, _, mass, damping) = runs()[1]
     out["ideal"] = simulate(
         robot, setup, True, mass, damping, plant=plant, method=method, forearm=forearm
     )
@@ -215,7 +151,7 @@ def period_sweep(
                 method=method,
                 forearm=forearm,
             )["peak_force"]
-            for name, react, m, c in _runs()
+            for name, react, m, c in runs()
         }
     return out
 
@@ -226,7 +162,7 @@ def convergence(
     """Impact peaks with the plant step ``dt`` and ``dt / 2``, and their relative change."""
     out = {}
     kinds = {"plant": plant, "method": method, "forearm": forearm}
-    for name, react, m, c in _runs():
+    for name, react, m, c in runs():
         coarse = simulate(robot, setup, react, m, c, plant_dt=dt, **kinds)
         fine = simulate(robot, setup, react, m, c, plant_dt=dt / 2, **kinds)
         a, b = coarse["peak_force"], fine["peak_force"]
@@ -271,61 +207,3 @@ def reproduce(
     }
     files = (write_summary(out_dir / "summary.json", summary),)
     return ScenarioResult("robustness", summary, tuple(table_rows(summary)), files)
-
-
-def table_rows(summary: dict[str, Any]) -> list[TableRow]:
-    """The printed rows of every forearm's studies, each naming the plant and the forearm."""
-    rows = []
-    for study in summary["forearms"].values():
-        rows += study_rows(summary["plant"], study, summary["convergence_tolerance"])
-    return rows
-
-
-def study_rows(plant: str, study: dict[str, Any], tolerance: float) -> list[TableRow]:
-    """The rows of one forearm's three studies."""
-    where = f"{plant} · {study['forearm']}"
-    noise = study["noise"]
-    rows = []
-    for label, text in (
-        ("default", "sensor 0.5 N / onset 1 N"),
-        ("floor", f"floor {noise['floor_level']:.2f} N"),
-    ):
-        n = noise[label]
-        rows.append(
-            TableRow(
-                f"[{where}] noise {noise['noise_std']:g} N, {text}: false reactions "
-                f"(before impact) per seed",
-                "— (not in the paper)",
-                ", ".join(
-                    f"{a} ({b})"
-                    for a, b in zip(
-                        n["false_reactions"], n["false_reactions_before_impact"], strict=True
-                    )
-                ),
-            )
-        )
-        rows.append(
-            TableRow(
-                f"[{where}] noise {noise['noise_std']:g} N, {text}: reaction 1 peak (N), "
-                f"ideal sensing {noise['ideal']['peak_force']:.1f}",
-                "—",
-                ", ".join(f"{p:.1f}" if p > 0 else "never touched" for p in n["peak_force"]),
-            )
-        )
-    for period, peaks in study["period_sweep"].items():
-        rows.append(
-            TableRow(
-                f"[{where}] T_s = {period}: peak no reaction / reaction 1 / reaction 2 (N)",
-                "—",
-                " / ".join(f"{peaks[n]:.1f}" for n in ("no_reaction", "reaction_1", "reaction_2")),
-            )
-        )
-    for name, c in study["convergence"].items():
-        rows.append(
-            TableRow(
-                f"[{where}] plant dt {PLANT_DT:g} → {PLANT_DT / 2:g} s: {name} peak (N)",
-                f"moves < {100 * tolerance:g} %",
-                f"{c['dt']:.2f} → {c['dt_half']:.2f} ({100 * c['relative_change']:.2f} %)",
-            )
-        )
-    return rows
