@@ -206,5 +206,28 @@ def switch_index(e: float, e_star: float) -> int:
 
 
 def diagonal_switch_index(damping: np.ndarray, critical: np.ndarray) -> int:
-    """Eqs. 2–5 for diagonal ``C_vi`` with ``G = I``: the pivots are ``c_vi − c_c`` directly."""
+    """Eqs. 2–5 for diagonal ``C_vi`` with ``G = I``: the pivots are ``c_vi − c_c`` directly.
+
+    The diagonal form of :func:`lu_pivot_indices` + :func:`switch_index` (no factorisation:
+    ``D`` is diagonal, so its pivots are its entries; a test holds the two together). It
+    compares exactly (no ``tol``): the tick's switch uses it.
+    """
     return 1 if bool(np.all(damping >= critical)) else 0
+
+
+def switched_damping(
+    damping: np.ndarray, stable: np.ndarray, per_axis: bool = False
+) -> tuple[np.ndarray, int | np.ndarray]:
+    """Eq. 6 with the switch of Eqs. 2–5 (``G = I``) against the stable floor ``C_s``.
+
+    Returns the damping in use and ``δ``. With the paper's single scalar
+    ``δ = diagonal_switch_index(c, C_s)``: ``δ = 1`` keeps ``c``; ``δ = 0`` gives
+    ``max(c, C_s)`` per axis, never lowering an axis below what it had (the paper's
+    ``C_s`` alone would lower a well-damped axis to the floor of another). With
+    ``per_axis`` one ``δ_i = [c_i ≥ C_s,i]`` per axis, and ``C_s,i`` where it is 0.
+    """
+    if per_axis:
+        keep = damping >= stable
+        return np.where(keep, damping, stable), keep.astype(int)
+    delta = diagonal_switch_index(damping, stable)
+    return (damping, delta) if delta else (np.maximum(damping, stable), delta)

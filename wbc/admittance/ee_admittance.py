@@ -33,7 +33,7 @@ The step is the exact ZOH of the mass–spring–damper (or forward Euler, Eq. 2
 the spring). A tick whose state would become non-finite is rolled back and rejected with a
 ``ValueError`` (:class:`NonFiniteStateError`).
 
-Size: about 440 lines, over the ~300 of the other modules: one object, whose state (``ṗ``,
+Size: about 430 lines, over the ~300 of the other modules: one object, whose state (``ṗ``,
 the ``ḟ`` filter, the ``k_h`` estimate, the tank, the frontier lookup) every term of Eq. 45
 reads each tick and a rejected tick rolls back as a whole; the laws themselves live in
 :mod:`.cooperative`, :mod:`.autonomous`, :mod:`.stability`, :mod:`.energy_tank` and
@@ -47,8 +47,13 @@ from typing import Any
 
 import numpy as np
 
-from wbc.admittance.autonomous import VariableStiffness
-from wbc.admittance.cooperative import ForceRateFilter, HumanStiffnessEstimator, intention_damping
+from wbc.admittance.autonomous import VariableStiffness, reference_damping
+from wbc.admittance.cooperative import (
+    ForceRateFilter,
+    HumanStiffnessEstimator,
+    intention_damping,
+    switched_damping,
+)
 from wbc.admittance.discrete import spring_step
 from wbc.admittance.ee_parameters import EEAdmittanceOutput, EEAdmittanceParameters
 from wbc.admittance.energy_tank import EnergyTank, TankStiffness
@@ -114,12 +119,10 @@ class EEAdmittance:
         if p.euler:
             self._check_euler_bounded()
         self._mass_list = p.mass.tolist()
-        self._two_zeta = 2.0 * p.zeta
         self._zero_list = [0.0] * m
         self._c_vi = np.zeros(m)
         self._critical_key: list[float] | None = None
         self._critical_cache = (np.zeros(m), np.zeros(m))
-        self._critical_lists: tuple[list[float], list[float]] = ([], [])
         self.reset()
         self._saved = self.snapshot()
 
@@ -336,34 +339,17 @@ class EEAdmittance:
         )
         critical, stable = self._critical(human)
         if error is not None:
-            stiffness = self._stiffness(error)
-            # Eq. 8 (Eq. 46 with H = 1), on Python floats: m ≤ 6 axes.
-            damping = [
-                self._two_zeta * math.sqrt(k * mass)
-                for k, mass in zip(stiffness, self._mass_list, strict=True)
-            ]
-            c_ref = np.array(damping)
-            error_list = error.tolist()
+            stiffness = np.array(self._stiffness(error))  # Eq. 16
+            c_ref = reference_damping(stiffness, p.mass, p.zeta)  # Eq. 8
+            damping = c_ref  # Eq. 46 with H = 1
         else:
-            stiffness, c_ref = self._zero_list, np.zeros(self._m)
-            damping = c_vi.tolist()  # Eq. 46 with H = 0
-            error_list = self._zero_list
+            stiffness, c_ref = np.zeros(self._m), np.zeros(self._m)
+            damping = c_vi.copy()  # Eq. 46 with H = 0
         delta: int | np.ndarray = 1
         if p.stability:
-            critical_list, stable_list = self._critical_lists
-            # Pivots of the diagonal D (Eqs. 2–4, G = I).
-            keep = [c >= c_s for c, c_s in zip(damping, stable_list, strict=True)]
-            if p.per_axis_switch:
-                delta = np.array(keep, dtype=int)
-                damping = [
-                    c if k else c_s for c, k, c_s in zip(damping, keep, stable_list, strict=True)
-                ]
-            else:
-                delta = int(all(keep))
-                if not delta:  # Eq. 6 with δ = 0, but never lowering an axis (max)
-                    damping = [max(c, c_s) for c, c_s in zip(damping, stable_list, strict=True)]
+            damping, delta = switched_damping(damping, stable, p.per_axis_switch)  # Eqs. 2–6
         tank_energy = None if self._tank is None else self._tank.per_axis()
-        self._previous_damping = np.array(damping)
+        self._previous_damping = damping.copy()
         if error is not None and p.resume_gap is not None:
             # Autonomous motion starts from the measured state (Section 3: "using its actual
             # position and velocity as initial condition"): a held or blocked arm does not
@@ -392,13 +378,15 @@ class EEAdmittance:
         if task is not None:
             velocity = task.copy()
         else:
+            # The exact ZOH (or Euler) step per axis, spring_step's float form of
+            # spring_zoh_coefficients (its benchmark row and property test: admittance/discrete).
             velocity = np.array(
                 spring_step(
                     self._mass_list,
-                    damping,
-                    stiffness,
+                    damping.tolist(),
+                    stiffness.tolist(),
                     p.period,
-                    error_list,
+                    self._zero_list if error is None else error.tolist(),
                     self._velocity.tolist(),
                     force.tolist(),
                     p.euler,
@@ -408,12 +396,12 @@ class EEAdmittance:
         return EEAdmittanceOutput(
             velocity=velocity,
             delta=delta,
-            damping=np.array(damping),
+            damping=damping.copy(),
             intention_damping=c_vi.copy(),
             reference_damping=c_ref,
             critical_damping=critical.copy(),
             stability_damping=stable.copy(),
-            stiffness=np.array(stiffness),
+            stiffness=stiffness,
             human_stiffness=estimate.copy(),
             frontier_stiffness=human.copy(),
             tank_energy=tank_energy,
@@ -434,5 +422,4 @@ class EEAdmittance:
         stable = (1.0 + self.parameters.stability_margin) * critical
         self._critical_key = key
         self._critical_cache = (critical, stable)
-        self._critical_lists = (critical.tolist(), stable.tolist())
         return critical, stable

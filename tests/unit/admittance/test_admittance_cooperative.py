@@ -13,6 +13,7 @@ from wbc.admittance.cooperative import (
     intention_damping,
     lu_pivot_indices,
     switch_index,
+    switched_damping,
 )
 from wbc.admittance.stability import (
     StabilityDampingTable,
@@ -134,6 +135,24 @@ def test_diagonal_switch_equals_lu_test(c_vi, c_c):
     critical = np.full_like(c_vi, c_c)
     e, e_star = lu_pivot_indices(np.diag(c_vi) - np.diag(critical))
     assert diagonal_switch_index(c_vi, critical) == switch_index(e, e_star)
+
+
+@settings(max_examples=40)
+@given(
+    st.lists(st.tuples(st.floats(0.0, 200.0), st.floats(0.0, 200.0)), min_size=1, max_size=6),
+    st.booleans(),
+)
+def test_the_switch_keeps_the_damping_or_raises_it_to_the_stable_floor(pairs, per_axis):
+    """Eq. 6 as the tick uses it: never below ``C_s`` nor below ``c``; ``δ`` by Eqs. 2–5."""
+    damping, stable = (np.array(column) for column in zip(*pairs, strict=True))
+    used, delta = switched_damping(damping, stable, per_axis)
+    np.testing.assert_array_equal(used, np.maximum(damping, stable))
+    if per_axis:
+        np.testing.assert_array_equal(delta, (damping >= stable).astype(int))
+    else:
+        assert delta == diagonal_switch_index(damping, stable)
+        if delta:
+            np.testing.assert_array_equal(used, damping)  # δ = 1: the damping as it was
 
 
 # ---------------------------------------------------------------- stability frontier
