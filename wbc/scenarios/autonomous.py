@@ -27,7 +27,7 @@ from wbc.admittance.discrete import spring_step
 from wbc.controller.config import DEFAULT_PERIOD
 from wbc.errors import UnsupportedRobotError
 from wbc.scenarios import plots
-from wbc.scenarios.provenance import scenario_config
+from wbc.scenarios.provenance import collects_runs, scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import RunLog, make_plant
@@ -171,6 +171,7 @@ def motion_metrics(arrays: dict[str, np.ndarray], goal: np.ndarray, start: np.nd
     }
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "planar4",

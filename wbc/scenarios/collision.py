@@ -82,6 +82,7 @@ from wbc.scenarios.collision_run import (
     simulate_run,
 )
 from wbc.scenarios.forearm import DEFAULT_FOREARM, forearm_named
+from wbc.scenarios.provenance import collects_runs
 from wbc.scenarios.result import ScenarioResult, progress_bar, write_summary
 from wbc.simulation import Plant, PlantConfig
 
@@ -130,6 +131,7 @@ __all__ = [
 ]
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "planar4",

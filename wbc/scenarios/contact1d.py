@@ -41,7 +41,7 @@ import wbc
 from wbc.controller.config import DEFAULT_PERIOD
 from wbc.errors import UnsupportedRobotError
 from wbc.robot import Robot
-from wbc.scenarios.provenance import scenario_config
+from wbc.scenarios.provenance import collects_runs, scenario_config
 from wbc.scenarios.recorder import RecordingController, contact_claims
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
@@ -171,6 +171,7 @@ def tracking_metrics(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
     }
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "planar4",

@@ -60,7 +60,7 @@ from wbc.scenarios.cooperative_setup import (
     Hand,
     cooperative_config,
 )
-from wbc.scenarios.provenance import scenario_config
+from wbc.scenarios.provenance import collects_runs, scenario_config
 from wbc.scenarios.result import ScenarioResult, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import PlantConfig, RunLog, make_plant
@@ -141,6 +141,7 @@ def run_name(kind: str, human_stiffness: float, delay: int) -> str:
     return f"{kind}_kh{human_stiffness:g}_d{delay}"
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "planar4",

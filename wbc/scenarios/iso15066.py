@@ -66,6 +66,7 @@ from wbc.scenarios.iso15066_setup import (
     task_velocity,
     uses_rows,
 )
+from wbc.scenarios.provenance import collects_runs
 from wbc.scenarios.result import ScenarioResult, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import REQUIRED_KEYS, RunLog, SimulatedPlant, make_plant
@@ -190,6 +191,7 @@ def save(arrays: dict[str, np.ndarray], path: Path) -> Path:
     return path
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "planar4",

@@ -33,7 +33,7 @@ import wbc
 from wbc.controller.config import DEFAULT_PERIOD
 from wbc.robot import Robot
 from wbc.scenarios.collision import REACTION_SETS, run_metrics
-from wbc.scenarios.provenance import scenario_config
+from wbc.scenarios.provenance import collects_runs, scenario_config
 from wbc.scenarios.recorder import RecordingController, contact_claims
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
@@ -195,6 +195,7 @@ def run_all(
     return metrics, logs
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "panda",

@@ -6,17 +6,25 @@ config. ``wbc reproduce --config FILE`` sets a *base* configuration with :func:`
 a scenario builds its controllers with :func:`scenario_config`, which starts from the base
 and applies the fields the experiment is about (e.g. the contact mass and damping of the
 paper's Fig. 6 runs); :func:`overridden` lists the file's fields a scenario replaced.
+
+The configs a summary lists are those of the runs made *within the scenario's reproduce*:
+each ``reproduce`` is decorated with :func:`collects_runs`, which gives it a fresh list for
+the call (a context variable, no module-level list), :func:`record_run` appends to it and
+:func:`drain_runs` empties it into the summary. A run simulated outside any reproduce (a
+test's, a user's script) is recorded in its own log's ``meta`` only, so it can never reach the
+next scenario's summary.
 """
 
 from __future__ import annotations
 
+import functools
 import platform
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import replace
 from importlib import metadata
-from typing import Any
+from typing import Any, TypeVar, cast
 
 from wbc.controller.config import ControllerConfig
 
@@ -34,8 +42,11 @@ LIBRARIES = {
 
 _BASE: ContextVar[ControllerConfig | None] = ContextVar("wbc_base_config", default=None)
 _OVERRIDDEN: ContextVar[set[str] | None] = ContextVar("wbc_overridden", default=None)
-#: Configs of the runs since the last summary: (run name, config dict).
-_RUNS: list[tuple[str, dict[str, Any]]] = []
+#: Configs of the current reproduce's runs since its last summary: (run name, config dict);
+#: ``None`` outside a reproduce (:func:`collects_runs`).
+_RUNS: ContextVar[list[tuple[str, dict[str, Any]]] | None] = ContextVar("wbc_runs", default=None)
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 
 def library_versions() -> dict[str, str | None]:
@@ -83,26 +94,47 @@ def overridden() -> list[str]:
     return sorted(_OVERRIDDEN.get() or ())
 
 
+def collects_runs(reproduce: F) -> F:
+    """Decorate a scenario's ``reproduce``: the runs of each call go to its own summaries."""
+
+    @functools.wraps(reproduce)
+    def collecting(*args: Any, **kwargs: Any) -> Any:
+        token = _RUNS.set([])
+        try:
+            return reproduce(*args, **kwargs)
+        finally:
+            _RUNS.reset(token)
+
+    return cast(F, collecting)
+
+
 def record_run(meta: dict[str, Any], controller: Any) -> None:
-    """Put the controller's full config and the versions into a run's ``meta``."""
+    """Put the controller's full config and the versions into a run's ``meta``; within a
+    reproduce (:func:`collects_runs`) also keep the config for its summary."""
     config = getattr(controller, "config", None)
     if isinstance(config, ControllerConfig):
         meta["config"] = config.to_dict()
-        _RUNS.append((str(meta.get("run", len(_RUNS))), meta["config"]))
+        runs = _RUNS.get()
+        if runs is not None:
+            runs.append((str(meta.get("run", len(runs))), meta["config"]))
     meta["versions"] = library_versions()
 
 
 def drain_runs() -> dict[str, Any]:
-    """The ``provenance`` block of a summary: versions and the configs recorded since the last.
+    """The ``provenance`` block of a summary: versions and the configs the current reproduce
+    recorded since its last summary (none outside a reproduce).
 
     Runs sharing a name (e.g. a sweep's grid) are numbered ``name#2``, ``name#3``, …
     """
+    runs = _RUNS.get()
+    if runs is None:
+        runs = []
     configs: dict[str, Any] = {}
-    for name, config in _RUNS:
+    for name, config in runs:
         key, k = name, 1
         while key in configs:
             k += 1
             key = f"{name}#{k}"
         configs[key] = config
-    _RUNS.clear()
+    runs.clear()
     return {"versions": library_versions(), "configs": configs}

@@ -29,6 +29,7 @@ from wbc.estimation.comparison import contact_episodes, observer_metrics
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
 from wbc.robot import Robot
 from wbc.scenarios import collision
+from wbc.scenarios.provenance import collects_runs
 from wbc.scenarios.reflex_policy import (
     JOINT_ADMITTANCE,
     REFLEX_TORQUE_GAIN,
@@ -138,6 +139,7 @@ def strategy_metrics(
     return out
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "planar4",

@@ -29,7 +29,7 @@ import wbc
 from wbc.controller.config import DEFAULT_PERIOD
 from wbc.controller.config import RESUME_GAP as CONTROLLER_RESUME_GAP
 from wbc.scenarios import autonomous, plots
-from wbc.scenarios.provenance import scenario_config
+from wbc.scenarios.provenance import collects_runs, scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.scenarios.tracker import TrajectoryTracker
@@ -155,6 +155,7 @@ def resume_metrics(arrays: dict[str, np.ndarray], m: int) -> dict[str, float]:
     }
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "planar4",

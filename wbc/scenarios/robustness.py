@@ -31,6 +31,7 @@ from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig
 from wbc.errors import UnsupportedRobotError
 from wbc.scenarios import collision
 from wbc.scenarios.forearm import DEFAULT_FOREARM, PAPER_FIT
+from wbc.scenarios.provenance import collects_runs
 from wbc.scenarios.result import ScenarioResult, write_summary
 from wbc.scenarios.robustness_report import forearm_label, study_rows, table_rows
 from wbc.scenarios.robustness_run import AFTER_IMPACT, PLANT_DT, runs, simulate
@@ -170,6 +171,7 @@ def convergence(
     return out
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "planar4",

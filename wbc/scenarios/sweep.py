@@ -29,6 +29,7 @@ from wbc.controller.config import DEFAULT_PERIOD
 from wbc.scenarios import collision, plots
 from wbc.scenarios.collision_report import prefix
 from wbc.scenarios.forearm import DEFAULT_FOREARM, Forearm, forearm_named
+from wbc.scenarios.provenance import collects_runs
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 
 CONTACT_MASSES = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
@@ -112,6 +113,7 @@ def monotonicity_violations(
     return out
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "planar4",

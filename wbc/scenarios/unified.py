@@ -30,7 +30,7 @@ from wbc.controller.config import DEFAULT_PERIOD, ControllerConfig
 from wbc.errors import UnsupportedRobotError
 from wbc.scenarios import collision, plots
 from wbc.scenarios.cooperative import Hand
-from wbc.scenarios.provenance import scenario_config
+from wbc.scenarios.provenance import collects_runs, scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import Capsule, HuntCrossley, Obstacle, RunLog, SimulatedPlant, make_plant
@@ -179,6 +179,7 @@ def unified_metrics(arrays: dict[str, np.ndarray], target: np.ndarray) -> dict:
     }
 
 
+@collects_runs
 def reproduce(
     out_dir: Path,
     robot_name: str = "planar4",
