@@ -99,7 +99,7 @@ def capsule_contact(link: Capsule, obstacle: Capsule) -> CapsuleContact | None:
 
 
 def overlap_groups(
-    hits: Mapping[int, CapsuleContact], parents: Sequence[int], radii: Sequence[float]
+    hits: Mapping[int, CapsuleContact], parents: Sequence[int], radii: Sequence[float] | np.ndarray
 ) -> list[list[int]]:
     """The links of ``hits`` (1-based link → its overlap with one obstacle) grouped by touch.
 
