@@ -245,8 +245,9 @@ def table_rows(metrics: dict[str, dict[str, Any]], plant: str) -> list[TableRow]
         rows.append(
             TableRow(
                 f"[{where}] reaction {i} (M_c={m_c:g}, C_c={c_c:g}): peak (N) / vs none",
-                "lower than no reaction",
+                "—",
                 f"{r['peak_force']:.1f} / {100 * (r['peak_force'] / nr['peak_force'] - 1):+.0f} %",
+                "< no reaction",
             )
         )
         rows.append(
@@ -261,17 +262,19 @@ def table_rows(metrics: dict[str, dict[str, Any]], plant: str) -> list[TableRow]
         rows.append(
             TableRow(
                 f"[{where}] reaction {i}: later force / re-strike limit (N)",
-                "no second strike",
+                "—",
                 f"{r['restrike_force']:.1f} / {r['restrike_limit']:.1f}"
                 f" ({'re-strike' if r['restrike'] else 'ok'})",
+                "≤ min(50, max(first peak, 10))",
             )
         )
     if plant == "mujoco":
         rows.append(
             TableRow(
                 f"[{where}] MuJoCo surface stiffness at the largest force (N/mm)",
-                "40 (ISO/TS 15066)",
+                "—",
                 f"{nr.get('mujoco_stiffness_n_per_mm') or float('nan'):.0f}",
+                "≈ 40 (ISO/TS 15066's forearm)",
             )
         )
     return rows

@@ -68,8 +68,9 @@ def study_rows(plant: str, study: dict[str, Any], tolerance: float) -> list[Tabl
         rows.append(
             TableRow(
                 f"[{where}] plant dt {PLANT_DT:g} → {PLANT_DT / 2:g} s: {name} peak (N)",
-                f"moves < {100 * tolerance:g} %",
+                "—",
                 f"{c['dt']:.2f} → {c['dt_half']:.2f} ({100 * c['relative_change']:.2f} %)",
+                f"moves < {100 * tolerance:g} %",
             )
         )
     return rows
