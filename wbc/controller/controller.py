@@ -23,9 +23,10 @@ Per tick:
    state can't build motion the arm couldn't execute, and it stays continuous (bumpless).
 
 Force samples beyond ``contact_safety.force_limit`` are sensor faults: not used, reported in
-``Command.sensor_faults`` (docs/safety_model.md).
+``Command.sensor_faults``; an EE one holds the EE motion that tick (``Command.ee_held``,
+docs/safety_model.md).
 
-Size: about 615 lines, over the ~300 of the other modules, because the six stages are
+Size: about 620 lines, over the ~300 of the other modules, because the six stages are
 methods of the one object whose state they share (the EE admittance, the contact set, the
 solver and its warm starts, the goal latch, the anti-windup record) and :meth:`update_config`
 carries that state over; each stage reads on one screen, and the concepts that do not need
@@ -290,9 +291,9 @@ class UnifiedController:
         ee, velocity = self._ee_admittance(tick, J, error, latched)  # 3 (and 6's hold-back)
         reaction = self._contact_reaction(tick, previous_goal)  # 4
         bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
-        result, velocity, pfl = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
+        result, velocity, pfl, scale = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
         limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
-        return self._command(tick, ee, velocity, error, reaction, result, limited, pfl)
+        return self._command(tick, ee, velocity, error, reaction, result, limited, pfl, scale)
 
     # ------------------------------------------------------------------ stages
     def _validated(
@@ -313,8 +314,8 @@ class UnifiedController:
         force = self._zeros if ee_force is None else self._vector(ee_force, "ee_force")
         faults: tuple[str, ...] = ()
         if not float(np.sqrt(force @ force)) <= self._force_limit:
-            # Sensor fault: the sample is not used (a zero force lets the EE admittance
-            # decelerate); reported in the Command.
+            # Sensor fault: the sample is not used and the EE motion is held (ṗ_o = 0,
+            # stage 3): what the EE pushes into is unknown; reported in the Command.
             force, faults = self._zeros, ("ee_force",)
         task = None if task_velocity is None else self._vector(task_velocity, "task_velocity")
         autonomous = mode == "autonomous"
@@ -359,9 +360,15 @@ class UnifiedController:
         After a tick whose solve held the task back, the anti-windup (stage 6) keeps only the
         part of the new velocity that does not widen the gap to what was executed.
         """
+        displacement = self._period * (J @ tick.qdot)
+        if tick.faults:  # the EE force sample is a sensor fault: hold the EE (no motion)
+            ee = self._ee.hold(displacement)
+            if tick.autonomous:
+                self._goal, self._latched = tick.goal, latched
+            return ee, ee.velocity
         ee = self._ee.step(
             force=tick.force,
-            displacement=self._period * (J @ tick.qdot),
+            displacement=displacement,
             error=error if tick.autonomous else None,
             task=tick.task,
             commanded=None
@@ -434,7 +441,7 @@ class UnifiedController:
         reaction: ContactTick,
         bounds: tuple[np.ndarray | None, np.ndarray | None],
         q: np.ndarray,
-    ) -> tuple[SafetyResult, np.ndarray, PowerForceLimitReport | None]:
+    ) -> tuple[SafetyResult, np.ndarray, PowerForceLimitReport | None, float]:
         """Stage 5: the safety-priority solve, under power-and-force limiting if configured.
 
         Closed forms: the limiter scales the task only (never the reaction); the EE state
@@ -443,12 +450,12 @@ class UnifiedController:
         (:meth:`~wbc.safety.limiter.PowerForceLimiter.limit_rows`). The contact memory then
         holds for every method the same way: where a remembered point would go too fast the
         task is slowed further (:func:`wbc.controller.contact_memory.govern_task`), the speed
-        rows kept. Returns the result, the EE velocity actually asked for and the limiter's
-        report.
+        rows kept. Returns the result, the EE velocity actually asked for, the limiter's
+        report and the governor's task scale (1.0 when it did nothing).
         """
         problem = self._problem(J, velocity, reaction, bounds)
         limiter, pfl, rows = self.power_force_limiter, None, None
-        governed = False
+        governed, memory_scale = False, 1.0
         if limiter is None:
             result = self._solver.solve(problem)
         elif self._solver.is_qp and self.config.priority == "safety":
@@ -456,7 +463,7 @@ class UnifiedController:
                 # The memory and the zones first, without the rows: the solve is linear in
                 # the task scale then (two or three solves; with the rows it is not, and the
                 # governor bisected, 67 solves a tick). The rows follow on the governed task.
-                velocity = self._governed(J, velocity, reaction, bounds, problem)
+                velocity, memory_scale = self._governed(J, velocity, reaction, bounds, problem)
                 problem, governed = self._problem(J, velocity, reaction, bounds), True
 
             def solve_rows(speed: SpeedRows | None) -> SafetyResult:
@@ -490,7 +497,7 @@ class UnifiedController:
                     scaled = scaled.replaced(None, rows.rows, rows.lower)
                 return self._solver.solve(scaled)
 
-            result, memory_scale = govern_task(
+            result, again = govern_task(
                 reaction.memory_rows,
                 reaction.memory_lower,
                 result,
@@ -498,10 +505,10 @@ class UnifiedController:
                 reaction.zone_rows,
                 self._zone_bound,
             )
-            if memory_scale < 1.0:
-                velocity = memory_scale * velocity
+            if again < 1.0:
+                velocity, memory_scale = again * velocity, again * memory_scale
                 self._ee.hold_velocity(velocity)
-        return result, velocity, pfl
+        return result, velocity, pfl, memory_scale
 
     def _governed(
         self,
@@ -510,8 +517,9 @@ class UnifiedController:
         reaction: ContactTick,
         bounds: tuple[np.ndarray | None, np.ndarray | None],
         problem: SafetyProblem,
-    ) -> np.ndarray:
-        """The task velocity the contact memory and zones allow (no speed rows in the solve)."""
+    ) -> tuple[np.ndarray, float]:
+        """The task velocity the contact memory and zones allow (no speed rows in the solve),
+        and the governor's scale."""
 
         def solve_scaled(scale: float) -> SafetyResult:
             return self._solver.solve(self._problem(J, scale * velocity, reaction, bounds))
@@ -527,7 +535,7 @@ class UnifiedController:
         if scale < 1.0:
             velocity = scale * velocity
             self._ee.hold_velocity(velocity)
-        return velocity
+        return velocity, scale
 
     def _anti_windup(self, J: np.ndarray, velocity: np.ndarray, result: SafetyResult) -> bool:
         """Stage 6: remember the command, and whether the solve held the EE task back."""
@@ -548,6 +556,7 @@ class UnifiedController:
         result: SafetyResult,
         limited: bool,
         pfl: PowerForceLimitReport | None,
+        governor_scale: float,
     ) -> Command:
         """The :class:`Command` of the tick: the solve and every stage's diagnostics."""
         return Command(
@@ -567,7 +576,9 @@ class UnifiedController:
             contacts=reaction.states,
             solve=result,
             sensor_faults=tick.faults + reaction.faults,
+            ee_held=bool(tick.faults),
             remembered_points=reaction.remembered,
+            governor_scale=governor_scale,
             ee_state_limited=limited,
             tank_energy=ee.tank_energy,
             power_force_limit=pfl,
