@@ -29,7 +29,7 @@ from wbc.solvers.kkt import (
 from wbc.solvers.priority_order import PriorityOrder
 from wbc.solvers.problem import SafetyProblem
 from wbc.solvers.result import LEVEL_TOL, Run, SafetyResult, build_result, finite_or_stop
-from wbc.solvers.speed_level import finish_speed_level
+from wbc.solvers.speed_level import finish_speed_qp
 
 PRIORITIES = ("safety", "task")
 
@@ -123,11 +123,8 @@ class SafetySolver(PriorityOrder):
         if not problem.contacts and not normal and not speed and (not self.is_qp or not bounded):
             qdot = self._unconstrained(problem, S, v_contact, bounded, run)
         else:
-            speed_lower, reaction = (
-                self._qp_speed_lower(problem, run) if speed and self.is_qp else (None, None)
-            )
-            hard_soft = self._hard_soft(problem, S, v_contact, speed_lower)
-            hard_soft.speed_start = reaction
+            lowered = self._qp_speed_lower(problem, run) if speed and self.is_qp else None
+            hard_soft = self._hard_soft(problem, S, v_contact, lowered)
             qdot = self._constrained(problem, hard_soft, bounded, normal or speed, run)
         qdot = finite_or_stop(qdot, problem.n, run)
         return build_result(self, problem, S, v_contact, qdot, hard_soft, run, start)
@@ -218,19 +215,8 @@ class SafetySolver(PriorityOrder):
         if attempt.message:
             run.notes.append(attempt.message)
         failure = self._check(attempt, hard_soft) if self.is_qp else ""
-        if self.is_qp and hard_soft.speed_start is not None:
-            # The speed-row QP is nearly degenerate: its minimiser is computed exactly, from
-            # the backend's answer or, when that failed, from the reaction (.speed_level).
-            finished = finish_speed_level(
-                hard_soft, None if failure else qdot, hard_soft.speed_start
-            )
-            if finished.converged:
-                qdot = finished.qdot
-                run.notes.append(f"speed rows: exact minimiser ({finished.route})")
-                if failure:
-                    run.qp_missed = True
-                    run.notes.append(f"{self.method} failed ({failure}); not needed")
-                failure = ""
+        if self.is_qp and hard_soft.speed_start is not None:  # nearly degenerate: .speed_level
+            qdot, failure = finish_speed_qp(hard_soft, qdot, failure, self.method, run)
         if failure:
             run.method, run.status, run.fallback = "kkt", "fallback", True
             run.notes.append(f"{self.method} failed ({failure}); kkt closed form used")
@@ -279,7 +265,7 @@ class SafetySolver(PriorityOrder):
         problem: SafetyProblem,
         S: np.ndarray,
         v_contact: np.ndarray,
-        speed_lower: np.ndarray | None = None,
+        lowered: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> HardSoftProblem:
         """The problem's hard constraint and soft cost for this priority, adaptive damping in."""
         if self.priority == "safety":
@@ -298,8 +284,9 @@ class SafetySolver(PriorityOrder):
             problem.normal_rows,
             problem.normal_lower,
             problem.speed_rows,
-            problem.speed_lower if speed_lower is None else speed_lower,
+            problem.speed_lower if lowered is None else lowered[0],
         )
+        hard_soft.speed_start = None if lowered is None else lowered[1]  # the reaction alone
         hard_soft.extra_damping = self._extra_damping(
             hard_soft.cost_rows, hard_soft.split.null_basis if hard_soft.rows else None
         )

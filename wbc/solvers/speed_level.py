@@ -32,6 +32,7 @@ import numpy as np
 
 from wbc.solvers.active_set import RCOND, inequality_rows, solve_least_squares
 from wbc.solvers.hard_soft import HardSoftProblem
+from wbc.solvers.result import Run
 
 #: A row this close to its bound at the backend's answer is taken into its active set.
 GUESS_TOL = 1e-6
@@ -77,6 +78,22 @@ def finish_speed_level(
             return FinishedSpeedLevel(guess, "active set of the QP", True)
     result = solve_least_squares(A, b, mu, E, e, G, h, start)
     return FinishedSpeedLevel(result.x, "active-set method from the reaction", result.converged)
+
+
+def finish_speed_qp(
+    hard_soft: HardSoftProblem, qdot: np.ndarray, failure: str, method: str, run: Run
+) -> tuple[np.ndarray, str]:
+    """The pipeline's step after a QP attempt with speed rows: the exact minimiser, and the
+    failure left to handle (``""`` once the minimiser is found, whatever the backend did)."""
+    assert hard_soft.speed_start is not None
+    finished = finish_speed_level(hard_soft, None if failure else qdot, hard_soft.speed_start)
+    if not finished.converged:
+        return qdot, failure
+    run.notes.append(f"speed rows: exact minimiser ({finished.route})")
+    if failure:
+        run.qp_missed = True
+        run.notes.append(f"{method} failed ({failure}); not needed")
+    return finished.qdot, ""
 
 
 def _on_active_set(
