@@ -289,7 +289,8 @@ def stall(robot: str, method: str, adaptive: bool) -> tuple[LoopRecord, float]:
     shape = SETUPS[robot][6]
     centre = place_in_path(arm, q0, task, link, lead, along=SETUPS[robot][5])
     held = dataclasses.replace(forearm(centre, **shape), hold_stiffness=5e3, hold_damping=300.0)
-    options = {"adaptive_damping": AdaptiveDamping()} if adaptive else {}
+    # The controller damps singular configurations by default; None: the constant ε.
+    options = {"adaptive_damping": AdaptiveDamping() if adaptive else None}
     config = ControllerConfig(method=method, solver_options=options)
     rec = run_contact_loop(arm, config, q0, [held], 600, task)
     return rec, _largest_steady_change(rec)

@@ -22,6 +22,8 @@ from hypothesis import strategies as st
 
 import wbc
 from wbc.linalg import matrix_rank
+from wbc.solvers.damping import DEFAULT_MAX_DAMPING
+from wbc.solvers.problem import DEFAULT_REGULARIZATION
 
 PLANAR = wbc.load_robot("planar4")
 PANDA = wbc.load_robot("panda")
@@ -57,8 +59,17 @@ def test_unreachable_task_direction_gives_zero_not_infinity(q, method):
     command = ctrl.step(q, np.zeros(4), task_velocity=[1.0, 0.0])
     assert np.all(np.isfinite(command.qdot))
     np.testing.assert_allclose(command.qdot, 0.0, atol=1e-9)
-    # The reachable direction (y) is tracked exactly.
+    # The reachable direction (y) is tracked, short only by the controller's default damping
+    # at the singularity (wbc.solvers.damping: σ_min = 0, so ε + λ²_max), σ²/(σ² + ε + λ²).
     command = ctrl.step(q, np.zeros(4), task_velocity=[0.0, 0.3])
+    sigma2 = float(np.sum(PLANAR.ee_jacobian(q)[1] ** 2))
+    tracked = 0.3 * sigma2 / (sigma2 + DEFAULT_REGULARIZATION + DEFAULT_MAX_DAMPING)
+    np.testing.assert_allclose(PLANAR.ee_jacobian(q) @ command.qdot, [0.0, tracked], atol=1e-6)
+    # Without the damping (the constant ε) it is tracked exactly.
+    undamped = controller(
+        PLANAR, method, joint_limits=False, solver_options={"adaptive_damping": None}
+    )
+    command = undamped.step(q, np.zeros(4), task_velocity=[0.0, 0.3])
     np.testing.assert_allclose(PLANAR.ee_jacobian(q) @ command.qdot, [0.0, 0.3], atol=1e-6)
 
 

@@ -61,6 +61,7 @@ from wbc.robot import Robot
 from wbc.safety.limiter import PowerForceLimiter, PowerForceLimitReport
 from wbc.safety.speed_rows import SpeedRows
 from wbc.solvers import SafetyProblem, SafetyResult, SafetySolver, make_solver
+from wbc.solvers.damping import AdaptiveDamping
 from wbc.solvers.problem import DEFAULT_REGULARIZATION
 
 MODES = ("cooperative", "autonomous")
@@ -89,9 +90,17 @@ def _task_share(J: np.ndarray, velocity: np.ndarray, qdot: np.ndarray) -> float:
 
 
 def _checked_solver(solver: SafetySolver | None, cfg: ControllerConfig) -> SafetySolver:
-    """The config's solver, or the given one once it is shown to solve the config's problem."""
+    """The config's solver, or the given one once it is shown to solve the config's problem.
+
+    The config's solver damps singular configurations (:mod:`wbc.solvers.damping`) unless
+    ``solver_options`` say otherwise (``{"adaptive_damping": None}``: the constant ``ε``).
+    Without it an arm whose task pulls it out of reach chatters at the stretched
+    singularity, its command flipping between the velocity limits tick to tick
+    (docs/safety_model.md, "Regularisation near singularities").
+    """
     if solver is None:
-        return make_solver(cfg.method, priority=cfg.priority, **cfg.solver_options)
+        options = {"adaptive_damping": AdaptiveDamping(), **cfg.solver_options}
+        return make_solver(cfg.method, priority=cfg.priority, **options)
     if not isinstance(solver, SafetySolver):
         raise ValueError(f"solver must be a wbc SafetySolver, got {type(solver).__name__}")
     if solver.method != cfg.method or solver.priority != cfg.priority:
