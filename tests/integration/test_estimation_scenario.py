@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 import wbc
-from wbc.estimation.comparison import compare_sensing, contact_episodes
+from wbc.estimation.comparison import (
+    STRIKE_WINDOW,
+    compare_sensing,
+    contact_episodes,
+    observer_metrics,
+)
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
 from wbc.scenarios import collision
 from wbc.simulation import Plant
@@ -51,6 +56,8 @@ def test_observer_sensed_collision_logs_and_reacts(setup, plant):
     # on our plant, 2 ms on MuJoCo's stiffer forearm), thanks to the drift test.
     assert c["detection_delay"] <= 0.010 + 1e-9
     assert c["right_link_share"] > 0.9
+    # This short run is the strike: its own metrics (the first 120 ms) say the same.
+    assert c["right_link_share_strike"] > 0.9 and c["point_error_median_strike"] < 0.05
     # The observer does react: far below the no-reaction peak of 67.78 N.
     assert c["observer_peak_force"] < 45.0
     assert log.meta["sensing"] == "observer" and log.meta["observer"]["mass_error"] == 0.05
@@ -101,6 +108,57 @@ def test_free_motion_of_the_collision_task_raises_no_detection(setup, error, lev
         tick = plant.advance(cmd.qdot, 1e-3)
         estimate = sensing.after_tick(tick.tau_mean, None, plant.q, plant.qdot)
         assert not estimate.detected
+
+
+@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
+def test_the_no_reaction_run_raises_no_false_detection(setup, plant):
+    """The whole no-reaction run (2 s past the impact): the arm, pushed on out of reach,
+    stretches out and rests. Before the controller damped singular configurations it
+    chattered there, the servo whipped the joints to 29 rad/s and the observer took that for
+    contacts (2 false detections on our plant, 3 on MuJoCo)."""
+    robot, placed = setup
+    log = collision.simulate_run(
+        robot,
+        placed,
+        "no_reaction",
+        False,
+        plant_kind=plant,
+        sensing=SensingConfig(),
+        forearm="paper-fit",
+    )
+    arrays = log.arrays()
+    assert observer_metrics(arrays)["false_detections"] == 0
+    after = arrays["t"] > arrays["t"][-1] - 0.5  # the last 0.5 s: stretched, at rest
+    assert np.abs(arrays["qdot"][after]).max() < 1.0
+    assert np.abs(np.diff(arrays["qdot_cmd"], axis=0)).max() < 2.0
+
+
+def test_the_strike_is_measured_apart_from_a_lingering_contact():
+    """A strike isolated right, then a light contact put on the wrong link for longer: the
+    whole-run share is low, the strike's (its first STRIKE_WINDOW) is not."""
+    n = 400
+    t = np.arange(n) * 1e-3
+    point = np.tile([0.5, 0.2, 0.0], (n, 1))
+    force = np.tile([10.0, 0.0, 0.0], (n, 1))
+    touching = (t >= 0.05) & (t < 0.35)
+    arrays = {
+        "t": t,
+        "contact_force_peak": np.where(touching, 10.0, 0.0),
+        "contact_force": np.where(touching[:, None], force, 0.0),
+        "contact_link": np.where(touching, 2, 0),
+        "contact_point": np.where(touching[:, None], point, np.nan),
+        "detected": touching,
+        "estimated_link": np.where(touching, 2, -1),
+        "estimated_point": np.where(touching[:, None], point, np.nan),
+        "estimated_force": np.where(touching[:, None], force, 0.0),
+    }
+    late = t >= 0.05 + STRIKE_WINDOW + 0.01
+    arrays["estimated_link"][late & touching] = 1
+    arrays["estimated_point"][late & touching] = [0.1, 0.0, 0.0]
+    m = observer_metrics(arrays)
+    assert m["right_link_share_strike"] == 1.0 and m["point_error_median_strike"] == 0.0
+    assert m["right_link_share"] < 0.5 and m["point_error_median"] > 0.4
+    assert m["ticks_detected_in_strike"] == round(STRIKE_WINDOW * 1e3) + 1
 
 
 def test_contact_episodes_and_restrikes():

@@ -11,6 +11,11 @@ Given the log of a run whose controller was fed by the observer (``estimated_for
   link is the touched one;
 * **point error** and **force error**: ``‖x̂ − x‖`` and ``‖F̂ − F‖`` over those ticks (median)
   and at the tick of the peak force;
+* the same three over the **strike** alone (suffix ``_strike``): the ticks within
+  :data:`STRIKE_WINDOW` of the first true contact. A reacting arm may rest against the person
+  at a few newtons for seconds after the strike (the collision scenario's forearm yields to
+  a sustained push); that light contact is isolated and located far worse than the strike
+  and, being longer, sets the whole-run medians;
 * **peaks and re-strikes**: the peak force of each run, and how many separate contact
   episodes followed the first one (a gap of at least :data:`RESTRIKE_GAP` without force)
   with the largest force among them.
@@ -26,6 +31,9 @@ from wbc.defaults import DEFAULT_PERIOD
 
 #: Contact episodes closer than this (s) count as one.
 RESTRIKE_GAP = 0.01
+#: The strike: the ticks this long after the first true contact (s), as the collision
+#: scenario's impact window (its peak comes 30–60 ms after the touch).
+STRIKE_WINDOW = 0.12
 
 
 def contact_episodes(t: np.ndarray, peak: np.ndarray) -> list[tuple[int, int]]:
@@ -70,6 +78,27 @@ def _right_link(arrays: dict[str, np.ndarray], both: np.ndarray, tolerance: floa
     return (est == true) | ((np.abs(est - true) == 1) & near)
 
 
+def _isolation(arrays: dict[str, np.ndarray], ticks: np.ndarray, tolerance: float) -> dict:
+    """Right-link share and median point and force errors over ``ticks`` (nan if none)."""
+    if not ticks.any():
+        return dict.fromkeys(
+            ("right_link_share", "point_error_median", "force_error_median"), math.nan
+        )
+    point_err = np.linalg.norm(
+        arrays["estimated_point"][ticks] - arrays["contact_point"][ticks], axis=1
+    )
+    force_err = np.linalg.norm(
+        arrays["estimated_force"][ticks] - arrays["contact_force"][ticks], axis=1
+    )
+    return {
+        "right_link_share": float(np.mean(_right_link(arrays, ticks, tolerance))),
+        "point_error_median": (
+            float(np.nanmedian(point_err)) if np.isfinite(point_err).any() else math.nan
+        ),
+        "force_error_median": float(np.median(force_err)),
+    }
+
+
 def observer_metrics(arrays: dict[str, np.ndarray], tolerance: float = 0.05) -> dict[str, float]:
     """Detection, isolation and identification quality of one observer-sensed run.
 
@@ -94,18 +123,11 @@ def observer_metrics(arrays: dict[str, np.ndarray], tolerance: float = 0.05) -> 
     both = touching & detected & np.all(np.isfinite(arrays["contact_point"]), axis=1)
     out["ticks_in_contact"] = int(touching.sum())
     out["ticks_detected_in_contact"] = int(both.sum())
+    strike = both & (t <= t[first] + STRIKE_WINDOW + 1e-9)
+    out["ticks_detected_in_strike"] = int(strike.sum())
     if both.any():
-        out["right_link_share"] = float(np.mean(_right_link(arrays, both, tolerance)))
-        point_err = np.linalg.norm(
-            arrays["estimated_point"][both] - arrays["contact_point"][both], axis=1
-        )
-        force_err = np.linalg.norm(
-            arrays["estimated_force"][both] - arrays["contact_force"][both], axis=1
-        )
-        out["point_error_median"] = (
-            float(np.nanmedian(point_err)) if np.isfinite(point_err).any() else math.nan
-        )
-        out["force_error_median"] = float(np.median(force_err))
+        out |= _isolation(arrays, both, tolerance)
+        out |= {f"{k}_strike": v for k, v in _isolation(arrays, strike, tolerance).items()}
         k = int(np.argmax(np.where(both, peak, -1.0)))
         out["point_error_at_peak"] = float(
             np.linalg.norm(arrays["estimated_point"][k] - arrays["contact_point"][k])

@@ -2,8 +2,8 @@
 
 :func:`observer_runs` reruns the three runs of Fig. 6 with the momentum observer's shipped
 set-up (:class:`~wbc.estimation.sensed.SensingConfig`) and compares each with its ideal-sensing
-twin (:mod:`wbc.estimation.comparison`); unless ``quick``, reaction 1 again for the model
-errors of :data:`MASS_ERROR_SWEEP`.
+twin (:mod:`wbc.estimation.comparison`: over the whole run and over the strike alone);
+unless ``quick``, reaction 1 again for the model errors of :data:`MASS_ERROR_SWEEP`.
 """
 
 from __future__ import annotations
@@ -12,13 +12,15 @@ import math
 from pathlib import Path
 
 from wbc.controller.config import DEFAULT_PERIOD
-from wbc.estimation.comparison import compare_sensing
+from wbc.estimation.comparison import STRIKE_WINDOW, compare_sensing
 from wbc.estimation.estimator import EstimatorConfig
 from wbc.estimation.sensed import SensingConfig
 from wbc.scenarios.collision_arm import REACTION_SETS
 from wbc.scenarios.collision_run import simulate_run
 from wbc.scenarios.result import TableRow, progress_bar
 
+#: The strike's window in the rows (ms): :data:`wbc.estimation.comparison.STRIKE_WINDOW`.
+STRIKE_MS = 1e3 * STRIKE_WINDOW
 #: Model mass errors of the observer sweep (signed; thresholds set for each one's size).
 MASS_ERROR_SWEEP = (0.0, 0.02, -0.02, -0.05, 0.10, -0.10)
 
@@ -89,6 +91,16 @@ def observer_runs(
                 f"{100 * c.get('right_link_share', math.nan):.0f} % / "
                 f"{1e3 * c.get('point_error_median', math.nan):.1f} mm / "
                 f"{c.get('force_error_median', math.nan):.1f} N",
+            )
+        )
+        rows.append(
+            TableRow(
+                f"observer, {label[name]}: the strike alone (first {STRIKE_MS:g} ms): right link "
+                "/ point error / force error (median)",
+                "—",
+                f"{100 * c.get('right_link_share_strike', math.nan):.0f} % / "
+                f"{1e3 * c.get('point_error_median_strike', math.nan):.1f} mm / "
+                f"{c.get('force_error_median_strike', math.nan):.1f} N",
             )
         )
         rows.append(
