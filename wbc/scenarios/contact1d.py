@@ -32,6 +32,7 @@ What is checked on every tick the contact is active (:func:`contact_metrics`):
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -101,16 +102,19 @@ def hand_obstacle(robot: Robot, plant: str = "pinocchio", method: str = "kkt") -
 
 
 def _controller(robot: Robot, axes: tuple[int, ...], react: bool, method: str):
-    return wbc.UnifiedController(
-        robot,
-        scenario_config(
-            method=method,
-            contact_axes=axes,
-            react_to_contacts=react,
-            contact_mass=CONTACT_MASS,
-            contact_damping=CONTACT_DAMPING,
-        ),
+    config = scenario_config(
+        method=method,
+        contact_axes=axes,
+        react_to_contacts=react,
+        contact_mass=CONTACT_MASS,
+        contact_damping=CONTACT_DAMPING,
     )
+    # The paper's least squares exactly (the constant ε): Eq. 39's orthogonality is its
+    # optimality condition, which the controller's default damping near singular
+    # configurations (docs/safety_model.md) would shift by ε_eff Nᵀ q̇ (the 2-D contact's
+    # task on the contact null space comes below σ₀ here).
+    options = {**config.solver_options, "adaptive_damping": None}
+    return wbc.UnifiedController(robot, replace(config, solver_options=options))
 
 
 def _initial_velocity(robot: Robot, method: str) -> np.ndarray:
