@@ -133,6 +133,29 @@ def test_the_no_reaction_run_raises_no_false_detection(setup, plant):
     assert np.abs(np.diff(arrays["qdot_cmd"], axis=0)).max() < 2.0
 
 
+def test_the_panda_releasing_a_light_touch_raises_no_false_detection():
+    """The Panda's reaction 2 on MuJoCo (the whole run): a light touch the absolute test
+    missed rests on the arm when a detection freezes the drift baseline; the touch ends, the
+    arm speeds up, and against the stale baseline the slowing arm read as new contacts (4
+    false detections, 1.111–1.142 s) until the baseline restarted where a detection ends."""
+    pytest.importorskip("mujoco")
+    robot = collision.load_arm("panda")
+    placed = collision.collision_setup(robot, plant="mujoco")
+    name, react, m_c, c_c = "reaction_2", True, *collision.REACTION_SETS[1]
+    log = collision.simulate_run(
+        robot,
+        placed,
+        name,
+        react,
+        m_c,
+        c_c,
+        plant_kind="mujoco",
+        sensing=SensingConfig(),
+        forearm="paper-fit",
+    )
+    assert observer_metrics(log.arrays())["false_detections"] == 0
+
+
 def test_the_strike_is_measured_apart_from_a_lingering_contact():
     """A strike isolated right, then a light contact put on the wrong link for longer: the
     whole-run share is low, the strike's (its first STRIKE_WINDOW) is not."""

@@ -16,7 +16,8 @@ torque's change over the same filter,
 
 with ``ε^d_0`` calibrated like ``ε_0`` (:func:`wbc.estimation.thresholds.calibrate_thresholds`
 with ``baseline_time``), on the same free motions, mismatched models, friction and noise. The
-baseline is frozen while a contact is detected, so it never absorbs the contact it found. A
+baseline is frozen while a contact is detected, so it never absorbs the contact it found,
+and restarts from the residual of the moment the detection ends. A
 contact that builds up slower than ``T_b`` (a slow push, clamping) is absorbed by the
 baseline and seen by the absolute test alone, which the estimator keeps: detection is the
 *or* of both tests, isolation the last joint above either.
@@ -59,6 +60,13 @@ class ResidualBaseline:
 
     def reset(self) -> None:
         self.residual = self.torque = None
+
+    def restart(self, residual: np.ndarray, tau_bar: np.ndarray) -> None:
+        """Start again from this sample: after a detection ends, the baseline frozen at its
+        onset is stale (the contact may have been resting on the arm, undetected, when the
+        baseline froze, and the motion has changed since): against it the release itself,
+        and the motion after it, would read as new contacts until it caught up."""
+        self.residual, self.torque = residual.copy(), np.array(tau_bar, dtype=float)
 
     def deviation(
         self, residual: np.ndarray, tau_bar: np.ndarray, frozen: bool

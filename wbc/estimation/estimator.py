@@ -244,7 +244,11 @@ class ContactEstimator:
             # Frozen while a contact is held: the baseline must not absorb it.
             d, dtau = self.baseline.deviation(residual, tau_bar, self.detector.detected)
             drift = (d, self._drift_eps + self.torque_ratio * np.abs(dtau))
+        held = self.detector.detected
         link = self.detector.update(residual, extra, drift)
+        if drift is not None and held and not self.detector.detected:
+            assert self.baseline is not None
+            self.baseline.restart(residual, tau_bar)
         ident = None
         if link > 0:
             ident = self.identify(link, residual)

@@ -7,7 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import wbc
 from wbc.estimation.drift import ResidualBaseline, baseline_deviation
+from wbc.estimation.estimator import ContactEstimator, EstimatorConfig
 from wbc.estimation.isolation import ContactDetector
 
 
@@ -60,3 +62,31 @@ def test_detector_fires_on_either_test_and_the_drift_test_has_no_hysteresis():
     # Absolute test above on joint 1: detected there, then held down to half its threshold.
     assert detector.update(np.array([6.0, 0.0]), None, (np.zeros(2), drift_eps)) == 1
     assert detector.update(np.array([3.0, 0.0]), None, (np.zeros(2), drift_eps)) == 1
+
+
+def test_the_baseline_restarts_when_a_detection_ends():
+    """A light touch the absolute test misses rests on a still planar4 (the baseline absorbs
+    it), a strike comes on top (detected, the baseline frozen), then both are gone. The
+    baseline frozen at the strike's onset still holds the light touch; kept, it would read
+    the release, and any motion after it, as a contact until it caught up. It restarts from
+    the residual of the tick the detection ends."""
+    robot = wbc.load_robot("planar4")
+    estimator = ContactEstimator(robot, EstimatorConfig(mass_error=0.05))
+    q, still = np.array([0.3, 0.6, 0.5, 0.4]), np.zeros(4)
+
+    def feed(tau_ext, ticks):  # a still arm: the drives hold what the contact pushes
+        return [estimator.update(q, still, -np.asarray(tau_ext, float)) for _ in range(ticks)]
+
+    feed([0.0, 0.0, 0.0, 1.0], 300)  # the light touch, under the thresholds
+    assert not estimator.last.detected
+    assert estimator.baseline.residual[3] == pytest.approx(1.0, abs=0.01)
+    assert feed([0.0, 0.0, 0.0, 8.0], 30)[-1].detected  # the strike
+    for _ in range(50):  # released: until the detection ends
+        if not feed(np.zeros(4), 1)[0].detected:
+            break
+    assert not estimator.last.detected
+    # The tick the detection ended, the baseline restarted from its residual: no deviation
+    # (the baseline frozen at the strike's onset would still read the light touch, −1 N·m).
+    d, _ = estimator.baseline.deviation(estimator.last.residual, np.zeros(4), frozen=True)
+    assert np.abs(d).max() < 1e-12
+    assert not any(e.detected for e in feed(np.zeros(4), 200))
