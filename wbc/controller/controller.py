@@ -26,12 +26,12 @@ Force samples beyond ``contact_safety.force_limit`` are sensor faults: not used,
 ``Command.sensor_faults``; an EE one holds the EE motion that tick (``Command.ee_held``,
 docs/safety_model.md).
 
-Size: about 590 lines, over the ~300 of the other modules, because the six stages are
-methods of the one object whose state they share (the EE admittance, the contact set, the
-solver and its warm starts, the goal latch, the anti-windup record) and :meth:`update_config`
-carries that state over; each stage reads on one screen, and the concepts that do not need
-the state live apart (:mod:`.inputs`, :mod:`.live_update`, :mod:`.contact_set`, :mod:`.goal`,
-:mod:`.parameters`).
+Size: about 500 lines, over the ~300 of the other modules, because the stages are methods
+of the one object whose state they share (the EE admittance, the contact set, the solver and
+its warm starts, the goal latch, the anti-windup record) and :meth:`update_config` carries
+that state over; each stage reads on one screen, and what does not need the state lives
+apart (:mod:`.inputs`, :mod:`.live_update`, :mod:`.contact_set`, :mod:`.goal`,
+:mod:`.parameters`, :mod:`.bounds`, :mod:`.solve_stage`).
 """
 
 from __future__ import annotations
@@ -43,10 +43,10 @@ from typing import Any
 import numpy as np
 
 from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFiniteStateError
+from wbc.controller.bounds import JointVelocityBounds
 from wbc.controller.command import Command
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
-from wbc.controller.contact_memory import govern_task
 from wbc.controller.contact_set import ContactSet, ContactTick
 from wbc.controller.goal import Goal, goal_error, parse_target
 from wbc.controller.inputs import (
@@ -56,12 +56,12 @@ from wbc.controller.inputs import (
     resolve_contacts,
 )
 from wbc.controller.live_update import live_config
-from wbc.controller.parameters import AxisParameters, ee_parameters, joint_bounds
+from wbc.controller.parameters import AxisParameters, ee_parameters
+from wbc.controller.solve_stage import SolveSettings, solve_tick
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
 from wbc.safety.limiter import PowerForceLimiter, PowerForceLimitReport
-from wbc.safety.speed_rows import SpeedRows
-from wbc.solvers import SafetyProblem, SafetyResult, SafetySolver, make_solver
+from wbc.solvers import SafetyResult, SafetySolver, make_solver
 from wbc.solvers.problem import DEFAULT_REGULARIZATION
 
 MODES = ("cooperative", "autonomous")
@@ -79,14 +79,6 @@ _KEPT_STATE = (
 #: The EE admittance state is held back (anti-windup) after a tick whose solve left the task
 #: this far from its velocity (m/s, rad/s): far above solver round-off.
 WINDUP_TOLERANCE = 1e-6
-
-
-def _task_share(J: np.ndarray, velocity: np.ndarray, qdot: np.ndarray) -> float:
-    """``ṗ_oᵀ J q̇ / ‖ṗ_o‖²`` in [0, 1]: how much of the task a command makes along it."""
-    norm2 = float(velocity @ velocity)
-    if norm2 == 0.0:
-        return 1.0
-    return float(min(1.0, max(0.0, float(velocity @ (J @ qdot)) / norm2)))
 
 
 def _checked_solver(solver: SafetySolver | None, cfg: ControllerConfig) -> SafetySolver:
@@ -149,7 +141,7 @@ class UnifiedController:
                     f"T·contact_damping/contact_mass = {ratio.max():.3g} ≥ 2 (Eq. 22); use "
                     "'zoh', a larger contact_mass or a smaller contact_damping"
                 )
-        self._vel_lo, self._vel_hi, self._pos_lo, self._pos_hi = joint_bounds(robot)
+        self._bounds = JointVelocityBounds(robot, T, cfg.limit_recovery_speed)
         # Held joints (wbc.joint_rules) get zero Jacobian columns: no method asks them to move.
         self._held = held_joints(robot.model, mimic_followers(robot.urdf_path))[0]
         self._held_list = self._held.tolist()
@@ -174,7 +166,12 @@ class UnifiedController:
         self._no_contacts = ContactTick(
             (), (), none, np.zeros(0), none, np.zeros(0), (), 0, none, np.zeros(0), none
         )
-        self._zone_bound = cfg.contact_safety.memory_speed / math.sqrt(k)
+        self._solve_settings = SolveSettings(
+            self._eps,
+            cfg.contact_safety.enforce_rows,
+            cfg.priority,
+            cfg.contact_safety.memory_speed / math.sqrt(k),
+        )
         self._link_index: dict[int | str, int] = {}
         self._contact_set = ContactSet(
             self.robot,
@@ -404,36 +401,6 @@ class UnifiedController:
             )
         return reaction
 
-    def _problem(
-        self,
-        J: np.ndarray,
-        velocity: np.ndarray,
-        reaction: ContactTick,
-        bounds: tuple[np.ndarray | None, np.ndarray | None],
-    ) -> SafetyProblem:
-        """Stage 5's problem: the EE task, the contact rows, the bounds, non-penetration."""
-        # The contact points' rows only: the memory's rows (last among them) are held by
-        # slowing the whole task (govern_task in _solve). Held in the solve instead, they let
-        # the task run at full speed past the remembered points, and the next link struck the
-        # ISO forearm again at 320 N 1 s after the release (reaction 2, docs/safety_model.md).
-        contact_rows = reaction.normal_rows.shape[0] - reaction.memory_rows.shape[0]
-        normal_rows: np.ndarray | None = reaction.normal_rows[:contact_rows]
-        normal_lower: np.ndarray | None = reaction.normal_lower[:contact_rows]
-        if not self.config.contact_safety.enforce_rows or not contact_rows:
-            normal_rows = normal_lower = None
-        return SafetyProblem.trusted(
-            J,
-            velocity,
-            reaction.contacts,
-            reaction.rows,
-            reaction.rhs,
-            self._eps,
-            bounds[0],
-            bounds[1],
-            normal_rows,
-            normal_lower,
-        )
-
     def _solve(
         self,
         J: np.ndarray,
@@ -442,64 +409,22 @@ class UnifiedController:
         bounds: tuple[np.ndarray | None, np.ndarray | None],
         q: np.ndarray,
     ) -> tuple[SafetyResult, np.ndarray, PowerForceLimitReport | None, float]:
-        """Stage 5: the safety-priority solve, under power-and-force limiting if configured.
-
-        Closed forms: the limiter scales the task only (never the reaction); the EE state
-        keeps the scaled velocity, so that it does not wind up while held. QP methods (safety
-        priority): the limits are inequality rows below the contact equality
-        (:meth:`~wbc.safety.limiter.PowerForceLimiter.limit_rows`). The contact memory then
-        holds for every method the same way: where a remembered point would go too fast the
-        task is slowed further (:func:`wbc.controller.contact_memory.govern_task`), the speed
-        rows kept. Returns the result, the EE velocity actually asked for, the limiter's
-        report and the governor's task scale (1.0 when it did nothing).
-        """
-        problem = self._problem(J, velocity, reaction, bounds)
-        limiter, pfl, rows = self.power_force_limiter, None, None
-        memory_scale = 1.0
-        if limiter is None:
-            result = self._solver.solve(problem)
-        elif self._solver.is_qp and self.config.priority == "safety":
-
-            def solve_rows(speed: SpeedRows | None) -> SafetyResult:
-                if speed is None:
-                    return self._solver.solve(problem)
-                return self._solver.solve(problem.replaced(None, speed.rows, speed.lower))
-
-            result, pfl, rows = limiter.limit_rows(
-                q, solve_rows, lambda r: _task_share(J, velocity, r.qdot)
-            )
-        else:
-
-            def solve_scaled(scale: float) -> SafetyResult:
-                if scale == 1.0:
-                    return self._solver.solve(problem)
-                return self._solver.solve(self._problem(J, scale * velocity, reaction, bounds))
-
-            result, pfl, scale = limiter.limit(q, solve_scaled)
-            if scale < 1.0:
-                velocity = scale * velocity
-                self._ee.hold_velocity(velocity)
-        if reaction.memory_rows.shape[0] or reaction.zone_rows.shape[0]:
-            base = velocity
-
-            def solve_memory(scale: float) -> SafetyResult:
-                scaled = self._problem(J, scale * base, reaction, bounds)
-                if rows is not None:
-                    scaled = scaled.replaced(None, rows.rows, rows.lower)
-                return self._solver.solve(scaled)
-
-            result, memory_scale = govern_task(
-                reaction.memory_rows,
-                reaction.memory_lower,
-                result,
-                solve_memory,
-                reaction.zone_rows,
-                self._zone_bound,
-            )
-            if memory_scale < 1.0:
-                velocity = memory_scale * velocity
-                self._ee.hold_velocity(velocity)
-        return result, velocity, pfl, memory_scale
+        """Stage 5 (:func:`wbc.controller.solve_stage.solve_tick`): the safety-priority solve,
+        under power-and-force limiting if configured, the contact memory held. Where the task
+        was scaled, the EE state keeps the scaled velocity, so that it does not wind up."""
+        solved = solve_tick(
+            self._solver,
+            self.power_force_limiter,
+            self._solve_settings,
+            J,
+            velocity,
+            reaction,
+            bounds,
+            q,
+        )
+        if solved.held:
+            self._ee.hold_velocity(solved.velocity)
+        return solved.result, solved.velocity, solved.power_force_limit, solved.governor_scale
 
     def _anti_windup(self, J: np.ndarray, velocity: np.ndarray, result: SafetyResult) -> bool:
         """Stage 6: remember the command, and whether the solve held the EE task back."""
@@ -562,29 +487,8 @@ class UnifiedController:
     def joint_velocity_bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The joint velocity bounds ``(lower, upper)`` the tick gives the solve at ``q``.
 
-        The ones of stage 5 when ``joint_limits`` is on (see :meth:`_bounds`); ``q`` is
-        checked like :meth:`step`'s.
+        The ones of stage 5 when ``joint_limits`` is on
+        (:class:`~wbc.controller.bounds.JointVelocityBounds`); ``q`` is checked like
+        :meth:`step`'s.
         """
         return self._bounds(self._vector(q, "q", self._n))
-
-    def _bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Velocity bounds: URDF speed limits and the position limits over one period.
-
-        Inside the position limits the bound is ``(limit − q)/T`` (one period at the command
-        stays inside). Beyond a limit it pulls back at most at ``limit_recovery_speed``, not
-        at ``(limit − q)/T`` (which was 5 rad/s 5 mm past the limit): a bound that excludes
-        zero, which every solver holds below the non-penetration rows
-        (``docs/safety_model.md``), so the recovery never drives a contact point inward.
-        """
-        recovery = self.config.limit_recovery_speed
-        lower = np.subtract(self._pos_lo, q)
-        lower /= self._period
-        np.minimum(lower, recovery, out=lower)  # beyond the lower limit: gentle pull back
-        np.maximum(lower, self._vel_lo, out=lower)
-        np.minimum(lower, self._vel_hi, out=lower)
-        upper = np.subtract(self._pos_hi, q)
-        upper /= self._period
-        np.maximum(upper, -recovery, out=upper)  # beyond the upper limit: gentle pull back
-        np.minimum(upper, self._vel_hi, out=upper)
-        np.maximum(upper, lower, out=upper)
-        return lower, upper

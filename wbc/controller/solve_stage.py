@@ -1,0 +1,161 @@
+"""Stage 5 of the tick: the safety-priority solve, power-and-force limiting, the memory governor.
+
+The problem (:func:`safety_problem`) is the EE task ``ṗ_o``, the contact equality of Eq. 40,
+the joint bounds and the non-penetration rows of the contact points. :func:`solve_tick` then:
+
+* without power-and-force limiting, solves it;
+* with it, on a QP method in safety priority, holds the ISO/TS 15066 speed limits as
+  inequality rows below the contact equality
+  (:meth:`~wbc.safety.limiter.PowerForceLimiter.limit_rows`); on the closed forms (or task
+  priority), scales the EE task only, never the reaction
+  (:meth:`~wbc.safety.limiter.PowerForceLimiter.limit`);
+* holds the contact memory and the contact zones the same way for every method: where a
+  remembered point would go too fast, the task is slowed further
+  (:func:`wbc.controller.contact_memory.govern_task`), the speed rows kept.
+
+Where the task was scaled, the EE admittance state must take the scaled velocity (so that it
+does not wind up while held): :attr:`SolvedTick.held` says so and the controller does it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from wbc.controller.contact_memory import govern_task
+from wbc.controller.contact_tick import ContactTick
+from wbc.safety.limiter import PowerForceLimiter, PowerForceLimitReport
+from wbc.safety.speed_rows import SpeedRows
+from wbc.solvers import SafetyProblem, SafetyResult, SafetySolver
+
+Bounds = tuple[np.ndarray | None, np.ndarray | None]
+
+
+@dataclass(frozen=True)
+class SolveSettings:
+    """What stage 5 reads of the configuration (fixed for a controller).
+
+    Attributes:
+        regularization: ``ε`` of the solve.
+        enforce_rows: pass the contact points' non-penetration rows to the solve.
+        priority: ``"safety"`` or ``"task"``.
+        zone_bound: ``memory_speed/√k``, the contact zones' speed bound per axis (m/s).
+    """
+
+    regularization: float
+    enforce_rows: bool
+    priority: str
+    zone_bound: float
+
+
+@dataclass(frozen=True)
+class SolvedTick:
+    """The solve's result, the EE velocity actually asked for, the limiter's report and the
+    governor's task scale (1.0 when it did nothing); ``held``: the task was scaled."""
+
+    result: SafetyResult
+    velocity: np.ndarray
+    power_force_limit: PowerForceLimitReport | None
+    governor_scale: float
+    held: bool
+
+
+def task_share(J: np.ndarray, velocity: np.ndarray, qdot: np.ndarray) -> float:
+    """``ṗ_oᵀ J q̇ / ‖ṗ_o‖²`` in [0, 1]: how much of the task a command makes along it."""
+    norm2 = float(velocity @ velocity)
+    if norm2 == 0.0:
+        return 1.0
+    return float(min(1.0, max(0.0, float(velocity @ (J @ qdot)) / norm2)))
+
+
+def safety_problem(
+    J: np.ndarray,
+    velocity: np.ndarray,
+    reaction: ContactTick,
+    bounds: Bounds,
+    settings: SolveSettings,
+) -> SafetyProblem:
+    """Stage 5's problem: the EE task, the contact rows, the bounds, non-penetration."""
+    # The contact points' rows only: the memory's rows (last among them) are held by
+    # slowing the whole task (govern_task in solve_tick). Held in the solve instead, they let
+    # the task run at full speed past the remembered points, and the next link struck the
+    # ISO forearm again at 320 N 1 s after the release (reaction 2, docs/safety_model.md).
+    contact_rows = reaction.normal_rows.shape[0] - reaction.memory_rows.shape[0]
+    normal_rows: np.ndarray | None = reaction.normal_rows[:contact_rows]
+    normal_lower: np.ndarray | None = reaction.normal_lower[:contact_rows]
+    if not settings.enforce_rows or not contact_rows:
+        normal_rows = normal_lower = None
+    return SafetyProblem.trusted(
+        J,
+        velocity,
+        reaction.contacts,
+        reaction.rows,
+        reaction.rhs,
+        settings.regularization,
+        bounds[0],
+        bounds[1],
+        normal_rows,
+        normal_lower,
+    )
+
+
+def solve_tick(
+    solver: SafetySolver,
+    limiter: PowerForceLimiter | None,
+    settings: SolveSettings,
+    J: np.ndarray,
+    velocity: np.ndarray,
+    reaction: ContactTick,
+    bounds: Bounds,
+    q: np.ndarray,
+) -> SolvedTick:
+    """Stage 5 (rules in the module docstring)."""
+    problem = safety_problem(J, velocity, reaction, bounds, settings)
+    pfl, rows = None, None
+    memory_scale = 1.0
+    held = False
+    if limiter is None:
+        result = solver.solve(problem)
+    elif solver.is_qp and settings.priority == "safety":
+
+        def solve_rows(speed: SpeedRows | None) -> SafetyResult:
+            if speed is None:
+                return solver.solve(problem)
+            return solver.solve(problem.replaced(None, speed.rows, speed.lower))
+
+        result, pfl, rows = limiter.limit_rows(
+            q, solve_rows, lambda r: task_share(J, velocity, r.qdot)
+        )
+    else:
+
+        def solve_scaled(scale: float) -> SafetyResult:
+            if scale == 1.0:
+                return solver.solve(problem)
+            return solver.solve(safety_problem(J, scale * velocity, reaction, bounds, settings))
+
+        result, pfl, scale = limiter.limit(q, solve_scaled)
+        if scale < 1.0:
+            velocity = scale * velocity
+            held = True
+    if reaction.memory_rows.shape[0] or reaction.zone_rows.shape[0]:
+        base = velocity
+
+        def solve_memory(scale: float) -> SafetyResult:
+            scaled = safety_problem(J, scale * base, reaction, bounds, settings)
+            if rows is not None:
+                scaled = scaled.replaced(None, rows.rows, rows.lower)
+            return solver.solve(scaled)
+
+        result, memory_scale = govern_task(
+            reaction.memory_rows,
+            reaction.memory_lower,
+            result,
+            solve_memory,
+            reaction.zone_rows,
+            settings.zone_bound,
+        )
+        if memory_scale < 1.0:
+            velocity = memory_scale * velocity
+            held = True
+    return SolvedTick(result, velocity, pfl, memory_scale, held)
