@@ -22,9 +22,10 @@ import numpy as np
 
 import wbc
 from wbc.controller.config import ControllerConfig
+from wbc.defaults import DEFAULT_PERIOD
 from wbc.simulation import Capsule, ForceSensor, HuntCrossley, Obstacle, Plant, SensorConfig
 
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 
 
 @dataclass

@@ -15,8 +15,9 @@ import pytest
 
 import wbc
 from wbc.admittance.cooperative import HumanStiffnessEstimator
+from wbc.defaults import DEFAULT_PERIOD
 
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 Q0 = np.array([0.3, 0.6, 0.5, 0.4])
 OFFSET = np.array([0.05, 0.02])  # anchor of the hand spring, from the EE's start (m)
 

@@ -23,11 +23,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wbc
+from wbc.defaults import DEFAULT_PERIOD
 from wbc.robots_catalog import robots_dir
 
 PLANAR = wbc.load_robot("planar4")
 PANDA = wbc.load_robot("panda")
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 Q_PLANAR = np.array([0.3, 0.6, -0.4, 0.5])
 Q_PANDA = np.array([0.1, 0.5, 0.2, -1.5, 0.3, 1.2, 0.4])
 

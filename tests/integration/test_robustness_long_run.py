@@ -26,13 +26,14 @@ import numpy as np
 import pytest
 
 import wbc
+from wbc.defaults import DEFAULT_PERIOD
 
 #: ProxSuite's fresh-controller tolerance stated in the README ("Determinism"), rad/s.
 PROXSUITE_TOLERANCE = 1e-8
 
 PANDA = wbc.load_robot("panda")
 Q0 = np.array([0.1, 0.5, 0.2, -1.5, 0.3, 1.2, 0.4])
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 SEGMENT = 2_500
 TICKS = 100_000
 WINDOW = 10_000

@@ -18,10 +18,11 @@ import numpy as np
 import pytest
 
 import wbc
+from wbc.defaults import DEFAULT_PERIOD
 
 PANDA = wbc.load_robot("panda")
 Q0 = np.array([0.1, 0.5, 0.2, -1.5, 0.3, 1.2, 0.4])
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 #: README, "Failure behaviour": two fresh ProxSuite controllers may differ by this much.
 PROXSUITE_TOLERANCE = 1e-8
 

@@ -17,11 +17,12 @@ from hypothesis import strategies as st
 
 import wbc
 from wbc.controller.parameters import joint_bounds
+from wbc.defaults import DEFAULT_PERIOD
 from wbc.solvers.qp import DEFAULT_TIME_BUDGET
 
 PLANAR = wbc.load_robot("planar4")
 PANDA = wbc.load_robot("panda")
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 Q_PLANAR = np.array([0.3, 0.6, -0.4, 0.5])
 #: Asks ~100 m/s of link 3: infeasible within the velocity limits, though the equality (two
 #: rows on three joints) fixes no joint and no row, so only the QP can find that out.

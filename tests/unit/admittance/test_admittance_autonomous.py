@@ -16,8 +16,9 @@ from wbc.admittance.autonomous import (
     variable_stiffness,
 )
 from wbc.controller.config import ControllerConfig
+from wbc.defaults import DEFAULT_PERIOD
 
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 V_MAX = 0.25
 
 

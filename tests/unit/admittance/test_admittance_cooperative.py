@@ -22,8 +22,9 @@ from wbc.admittance.stability import (
     spectral_radius,
 )
 from wbc.controller.config import ControllerConfig, CooperativeConfig
+from wbc.defaults import DEFAULT_PERIOD
 
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 
 
 # ---------------------------------------------------------------- intention damping

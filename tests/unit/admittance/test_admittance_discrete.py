@@ -17,8 +17,9 @@ from wbc.admittance.discrete import (
     spring_zoh_scalar,
     zoh_coefficients,
 )
+from wbc.defaults import DEFAULT_PERIOD
 
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 masses = st.floats(1e-3, 1e3)
 dampings = st.floats(0.0, 1e5)
 

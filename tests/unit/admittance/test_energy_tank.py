@@ -9,8 +9,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from wbc.admittance.energy_tank import TANK_RISE, EnergyTank, TankStiffness
+from wbc.defaults import DEFAULT_PERIOD
 
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 CAPACITY = 0.01
 
 

@@ -13,13 +13,8 @@ Q0 = np.array([0.3, 0.6, 0.5, 0.4])
 TASK = np.array([1.5, -1.0])  # fast: the remembered point would move at about 1 m/s
 
 
-@pytest.fixture(scope="module")
-def planar():
-    return wbc.load_robot("planar4")
-
-
 def _released(
-    planar, method: str, enforce_rows: bool = True
+    planar4, method: str, enforce_rows: bool = True
 ) -> tuple[wbc.UnifiedController, np.ndarray]:
     """A controller whose contact on link 2 (at a point) has just been released."""
     cfg = ControllerConfig(
@@ -27,9 +22,9 @@ def _released(
         contact_release=ContactReleaseConfig(hold_time=0.0),
         contact_safety=ContactSafetyConfig(enforce_rows=enforce_rows),
     )
-    ctrl = wbc.UnifiedController(planar, cfg)
-    planar.update(Q0)
-    point = planar.equivalent_point(2) + np.array([-0.05, 0.0, 0.0])
+    ctrl = wbc.UnifiedController(planar4, cfg)
+    planar4.update(Q0)
+    point = planar4.equivalent_point(2) + np.array([-0.05, 0.0, 0.0])
     ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact(2, [0.0, 5.0, 0.0], point)])
     for _ in range(30):  # the admittance decays and the contact is released
         ctrl.step(Q0, np.zeros(4), task_velocity=np.zeros(2))
@@ -39,21 +34,21 @@ def _released(
 
 @pytest.mark.parametrize("enforce_rows", [True, False], ids=["rows", "governor"])
 @pytest.mark.parametrize("method", ["kkt", "paper", "osqp", "proxsuite"])
-def test_a_remembered_point_stays_under_the_memory_speed(planar, method, enforce_rows):
+def test_a_remembered_point_stays_under_the_memory_speed(planar4, method, enforce_rows):
     """With or without the non-penetration rows in the solve, :func:`govern_task` holds the
     memory's box by slowing the task along its own direction (never the reaction)."""
-    ctrl, point = _released(planar, method, enforce_rows)
-    free = wbc.UnifiedController(planar, ControllerConfig(method=method))
+    ctrl, point = _released(planar4, method, enforce_rows)
+    free = wbc.UnifiedController(planar4, ControllerConfig(method=method))
     unlimited = free.step(Q0, np.zeros(4), task_velocity=TASK).qdot
-    planar.update(Q0)
-    S = planar.point_jacobian(2, point)[:2]
+    planar4.update(Q0)
+    S = planar4.point_jacobian(2, point)[:2]
     bound = ctrl.config.contact_safety.memory_speed / np.sqrt(2)
     assert np.max(np.abs(S @ unlimited)) > 2.0 * bound  # the task alone would break the box
     cmd = ctrl.step(Q0, np.zeros(4), task_velocity=TASK)
     assert cmd.remembered_points == 1
     assert np.max(np.abs(S @ cmd.qdot)) <= bound + 1e-9
     # Slowed, not stopped: the EE still moves along the task, at a fraction of it.
-    ee = planar.ee_jacobian() @ cmd.qdot
+    ee = planar4.ee_jacobian() @ cmd.qdot
     scale = float(ee @ TASK / (TASK @ TASK))
     assert 0.05 < scale < 1.0
     np.testing.assert_allclose(cmd.ee_velocity, scale * TASK, atol=1e-6)

@@ -13,11 +13,6 @@ Q0 = np.array([0.3, 0.6, 0.5, 0.4])
 PARENTS = (0, 0, 1, 2, 3)  # planar4: joint i's parent is i − 1
 
 
-@pytest.fixture(scope="module")
-def planar():
-    return wbc.load_robot("planar4")
-
-
 # ---------------------------------------------------------------------------- geometry
 coords = st.floats(-1.0, 1.0, allow_nan=False)
 vec = st.tuples(coords, coords, coords).map(np.array)
@@ -74,10 +69,10 @@ def test_pointless_neighbours_merge_at_their_shared_joint():
     assert touch.point is None and touch.link == 2 and touch.links == (2, 3)
 
 
-def test_controller_reports_one_merged_contact(planar):
-    ctrl = wbc.UnifiedController(planar)
-    planar.update(Q0)
-    joint3 = planar.equivalent_point(2)
+def test_controller_reports_one_merged_contact(planar4):
+    ctrl = wbc.UnifiedController(planar4)
+    planar4.update(Q0)
+    joint3 = planar4.equivalent_point(2)
     contacts = [
         wbc.Contact(2, [0.0, 4.0, 0.0], joint3 + [0.0, -0.01, 0.0]),
         wbc.Contact(3, [0.0, 3.0, 0.0], joint3 + [0.01, -0.01, 0.0]),
@@ -89,9 +84,9 @@ def test_controller_reports_one_merged_contact(planar):
 
 
 # ---------------------------------------------------------------------------- onset seed
-def _moving(planar, glitch: np.ndarray | None):
+def _moving(planar4, glitch: np.ndarray | None):
     """Ten ticks of a task, then a contact on link 2 whose onset sample may be glitched."""
-    ctrl = wbc.UnifiedController(planar)
+    ctrl = wbc.UnifiedController(planar4)
     task = np.array([0.3, -0.2])
     q = Q0.copy()
     cmd = None
@@ -99,8 +94,8 @@ def _moving(planar, glitch: np.ndarray | None):
         cmd = ctrl.step(q, np.zeros(4) if cmd is None else cmd.qdot, task_velocity=task)
         q = q + 1e-3 * cmd.qdot
     last = cmd.qdot
-    planar.update(q)
-    J = planar.contact_jacobian(2, q=q)[0][:2]
+    planar4.update(q)
+    J = planar4.contact_jacobian(2, q=q)[0][:2]
     normal = -J @ last / np.linalg.norm(J @ last)  # the force opposes the motion: head-on
     measured = last + (0.0 if glitch is None else glitch)
     onset = ctrl.step(
@@ -110,24 +105,24 @@ def _moving(planar, glitch: np.ndarray | None):
 
 
 @pytest.mark.parametrize("glitch", [10.0, -10.0])
-def test_a_glitched_qdot_sample_cannot_seed_an_inward_onset(planar, glitch):
+def test_a_glitched_qdot_sample_cannot_seed_an_inward_onset(planar4, glitch):
     """One 10 rad/s sample at onset: the start is never more inward than the command's."""
-    clean, n, v_cmd = _moving(planar, None)
-    glitched, _, _ = _moving(planar, np.array([0.0, glitch, 0.0, 0.0]))
-    planar.update(Q0)
+    clean, n, v_cmd = _moving(planar4, None)
+    glitched, _, _ = _moving(planar4, np.array([0.0, glitch, 0.0, 0.0]))
+    planar4.update(Q0)
     assert n @ v_cmd < -0.05  # the point was heading into the obstacle
     assert n @ glitched.velocity >= n @ clean.velocity - 1e-12
     # The raw sample would have started it this far inward (the glitch's normal part).
-    J = planar.contact_jacobian(2, q=Q0)[0][:2]
+    J = planar4.contact_jacobian(2, q=Q0)[0][:2]
     raw = n @ (v_cmd + J @ np.array([0.0, glitch, 0.0, 0.0]))
     if raw < n @ v_cmd:
         assert n @ glitched.velocity - n @ clean.velocity == pytest.approx(0.0, abs=1e-12)
 
 
 # ---------------------------------------------------------------------------- memory
-def test_release_leaves_a_memory_that_expires(planar):
+def test_release_leaves_a_memory_that_expires(planar4):
     safety = ContactSafetyConfig(memory_time=0.1)
-    ctrl = wbc.UnifiedController(planar, ControllerConfig(contact_safety=safety))
+    ctrl = wbc.UnifiedController(planar4, ControllerConfig(contact_safety=safety))
     force = [wbc.Contact(2, [0.0, 5.0, 0.0])]
     ctrl.step(Q0, np.zeros(4), contacts=force)
     remembered = []
@@ -140,29 +135,29 @@ def test_release_leaves_a_memory_that_expires(planar):
     assert sum(r > 0 for r in remembered) == pytest.approx(100, abs=2)
 
 
-def test_memory_rows_limit_speed_in_every_direction(planar):
+def test_memory_rows_limit_speed_in_every_direction(planar4):
     from wbc.controller.contact_set import ContactSet
     from wbc.controller.parameters import AxisParameters
 
     cfg = ControllerConfig(contact_release=ContactReleaseConfig(hold_time=0.0))
-    params = AxisParameters.build(planar, cfg)
+    params = AxisParameters.build(planar4, cfg)
     axes = np.array(params.contact_axes)
-    cs = ContactSet(planar, cfg, params.contact_mass, params.contact_damping, slice(0, 2), axes)
-    planar.update(Q0)
-    point = planar.equivalent_point(2) + np.array([-0.05, 0.0, 0.0])
+    cs = ContactSet(planar4, cfg, params.contact_mass, params.contact_damping, slice(0, 2), axes)
+    planar4.update(Q0)
+    point = planar4.equivalent_point(2) + np.array([-0.05, 0.0, 0.0])
     cs.update({2: wbc.Contact(2, [0.0, 5.0, 0.0], point)}, np.zeros(4), np.zeros(4))
     for _ in range(50):
         tick = cs.update({}, np.zeros(4), np.zeros(4))
     assert tick.remembered == 1 and not tick.states
-    S = planar.point_jacobian(2, point)[:2]
+    S = planar4.point_jacobian(2, point)[:2]
     bound = cfg.contact_safety.memory_speed / np.sqrt(2)
     np.testing.assert_allclose(tick.normal_rows, np.vstack([S[0], -S[0], S[1], -S[1]]))
     np.testing.assert_allclose(tick.normal_lower, -bound)
 
 
 # ---------------------------------------------------------------------------- sensor faults
-def test_an_implausible_ee_force_is_a_reported_fault_and_moves_nothing(planar):
-    ctrl = wbc.UnifiedController(planar)
+def test_an_implausible_ee_force_is_a_reported_fault_and_moves_nothing(planar4):
+    ctrl = wbc.UnifiedController(planar4)
     cmd = ctrl.step(Q0, np.zeros(4), ee_force=np.array([1e12, 0.0]))
     assert cmd.sensor_faults == ("ee_force",)
     assert cmd.ee_held
@@ -172,11 +167,11 @@ def test_an_implausible_ee_force_is_a_reported_fault_and_moves_nothing(planar):
     assert later.sensor_faults == () and not later.ee_held
 
 
-def test_an_implausible_ee_force_holds_a_moving_ee_and_teaches_the_estimate_nothing(planar):
+def test_an_implausible_ee_force_holds_a_moving_ee_and_teaches_the_estimate_nothing(planar4):
     """The EE moves under a 10 N push; one sample beyond ``force_limit`` stops its motion
     that tick (ṗ_o = 0, state at rest, ``ee_held``), and the stiffness estimate and the
     force-rate filter skip the sample (its force is unknown)."""
-    ctrl = wbc.UnifiedController(planar)
+    ctrl = wbc.UnifiedController(planar4)
     q, qdot = Q0.copy(), np.zeros(4)
     for _ in range(50):
         cmd = ctrl.step(q, qdot, ee_force=np.array([10.0, 0.0]))
@@ -190,8 +185,8 @@ def test_an_implausible_ee_force_holds_a_moving_ee_and_teaches_the_estimate_noth
     assert np.all(ctrl.ee_velocity_state == 0.0)
 
 
-def test_an_implausible_contact_force_is_a_fault_that_slows_its_link(planar):
-    ctrl = wbc.UnifiedController(planar)
+def test_an_implausible_contact_force_is_a_fault_that_slows_its_link(planar4):
+    ctrl = wbc.UnifiedController(planar4)
     cmd = ctrl.step(
         Q0,
         np.zeros(4),
@@ -204,16 +199,16 @@ def test_an_implausible_contact_force_is_a_fault_that_slows_its_link(planar):
 
 
 # ---------------------------------------------------------------------------- windup
-def test_ee_state_cannot_wind_up_while_a_contact_holds_the_arm(planar):
+def test_ee_state_cannot_wind_up_while_a_contact_holds_the_arm(planar4):
     """A hand pushes the EE along x while a contact on the last link pushes it back.
 
     Unchecked, the EE state would settle at ``f/C`` (20 N over ~30 N·s/m: 0.67 m/s) that the
     arm never executes, and lunge there on release; here it can't move away from what the
     arm executes.
     """
-    ctrl = wbc.UnifiedController(planar)
-    planar.update(Q0)
-    J = planar.ee_jacobian(Q0)
+    ctrl = wbc.UnifiedController(planar4)
+    planar4.update(Q0)
+    J = planar4.ee_jacobian(Q0)
     states, executed = [], []
     for _ in range(2000):
         cmd = ctrl.step(

@@ -96,8 +96,16 @@ def _held_quietly(planar, method: str = "kkt", zone: float = 0.15):
 
 
 def test_a_loud_contact_has_no_zone_a_quiet_one_has_and_the_solve_never_sees_it(planar4):
-    ctrl = wbc.UnifiedController(planar4, ControllerConfig())
-    robot, contact_set = ctrl.robot, ctrl._contact_set  # the controller's own view
+    from wbc.controller.contact_set import ContactSet
+    from wbc.controller.parameters import AxisParameters
+
+    cfg = ControllerConfig()
+    params = AxisParameters.build(planar4, cfg)
+    axes = np.array(params.contact_axes)
+    robot = planar4
+    contact_set = ContactSet(
+        robot, cfg, params.contact_mass, params.contact_damping, slice(0, 2), axes
+    )
     robot.update(Q0)
     point = robot.equivalent_point(2) + np.array([-0.02, 0.0, 0.0])
     touch = wbc.Contact(2, [0.0, 5.0, 0.0], point)

@@ -8,8 +8,9 @@ import pytest
 
 import wbc
 from wbc.controller.config import ControllerConfig
+from wbc.defaults import DEFAULT_PERIOD
 
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 Q0 = np.array([0.3, 0.6, 0.5, 0.4])
 
 

@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 import wbc
+from wbc.defaults import DEFAULT_PERIOD
 from wbc.estimation import (
     MomentumObserver,
     Touch,
@@ -15,7 +16,7 @@ from wbc.estimation import (
     sinusoid_reference,
 )
 
-T = 1e-3
+T = DEFAULT_PERIOD  # the controller's default T_s
 
 
 def momentum_euler_run(robot, gain, steps, touch_link, touch_point, force, q0=None):

@@ -58,11 +58,6 @@ def panda() -> Robot:
     return wbc.load_robot("panda")
 
 
-@pytest.fixture(scope="module")
-def planar4() -> Robot:
-    return wbc.load_robot("planar4")
-
-
 def _rotation_z(angle: float) -> np.ndarray:
     return pin.utils.rotate("z", angle)
 

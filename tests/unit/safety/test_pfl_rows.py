@@ -26,11 +26,6 @@ PANDA_Q = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
 
 
 @pytest.fixture(scope="module")
-def planar4() -> wbc.Robot:
-    return wbc.load_robot("planar4")
-
-
-@pytest.fixture(scope="module")
 def panda() -> wbc.Robot:
     return wbc.load_robot("panda")
 

@@ -18,11 +18,6 @@ FOREARM = PowerForceLimitingConfig(default_region="forearm_wrist")
 
 
 @pytest.fixture(scope="module")
-def planar4() -> wbc.Robot:
-    return wbc.load_robot("planar4")
-
-
-@pytest.fixture(scope="module")
 def panda() -> wbc.Robot:
     return wbc.load_robot("panda")
 

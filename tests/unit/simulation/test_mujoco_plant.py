@@ -16,11 +16,6 @@ Q0 = np.array([0.3, 0.5, -0.2, 0.4])
 FREE_MOTION_TOLERANCE = 1e-9  # rad
 
 
-@pytest.fixture(scope="module")
-def planar4():
-    return wbc.load_robot("planar4")
-
-
 def test_servo_tracks_and_saturates_at_urdf_limits(planar4):
     plant = make_plant("mujoco", planar4, Q0)
     cmd = np.array([1.0, -1.0, 0.5, 0.2])

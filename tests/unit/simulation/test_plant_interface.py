@@ -16,11 +16,6 @@ from wbc.simulation import (
 Q0 = np.array([0.3, 0.5, -0.2, 0.4])
 
 
-@pytest.fixture(scope="module")
-def planar4():
-    return wbc.load_robot("planar4")
-
-
 class KinematicPlant:
     """A plant that is not ours: integrates the command exactly, one fixed contact report."""
 
