@@ -19,6 +19,7 @@ nav:
       - ISO/TS 15066: iso15066.md
       - Collision experiments: collision.md
       - Contact cases and robustness: contact_cases.md
+      - Compiled core: compiled_core.md
 theme:
   name: mkdocs
 plugins:

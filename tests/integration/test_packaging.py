@@ -1,5 +1,10 @@
 """Packaging: the built wheel carries the shipped robots and runs from outside the checkout;
-the core imports and runs without the optional dependencies."""
+the core imports and runs without the optional dependencies.
+
+The wheel is built by scikit-build-core. Compiling the C++ core takes minutes on the 2-core
+VM, so outside CI the wheel is built without it (``WBC_BUILD_CORE=OFF``); with ``CI=true`` it
+is compiled in and imported from the installed wheel, outside the checkout.
+"""
 
 from __future__ import annotations
 
@@ -18,8 +23,8 @@ ROOT = Path(__file__).resolve().parents[2]
 #: that the build sees neither the checkout's caches nor its tests).
 SOURCES = (
     "pyproject.toml",
-    "setup.py",
-    "MANIFEST.in",
+    "CMakeLists.txt",
+    "src",
     "README.md",
     "LICENSE",
     "CHANGELOG.md",
@@ -29,14 +34,16 @@ SOURCES = (
 )
 
 
+#: Build the compiled core into the test wheel (slow), as CI does.
+WITH_CORE = os.environ.get("CI") == "true"
+
+
 def _pip_can_build() -> str | None:
-    try:
-        import setuptools
-    except ImportError:
-        return "setuptools is not installed"
-    major = int(setuptools.__version__.split(".")[0])
-    if major < 77:
-        return f"setuptools {setuptools.__version__} < 77 (pip install 'wbc[test]')"
+    for module in ("scikit_build_core", "nanobind"):
+        try:
+            __import__(module)
+        except ImportError:
+            return f"{module} is not installed (pip install 'wbc[test]')"
     if subprocess.run([sys.executable, "-m", "pip", "--version"], capture_output=True).returncode:
         return "pip is not available"
     return None
@@ -69,6 +76,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
             "-q",
             "-w",
             str(dist),
+            *([] if WITH_CORE else ["--config-settings=cmake.define.WBC_BUILD_CORE=OFF"]),
             str(src),
         ],
         check=True,
@@ -152,6 +160,34 @@ def test_installed_wheel_loads_planar4_and_runs_a_scenario(
     assert last[0] == "OK" and last[1] == "0"
     assert last[2].startswith(str(target))
     assert float(last[3]) == pytest.approx(67.78, rel=0.02)
+
+
+@pytest.mark.skipif(not WITH_CORE, reason="the wheel is built without the core outside CI")
+def test_installed_wheel_carries_a_working_compiled_core(
+    installed: tuple[Path, Path], tmp_path: Path
+) -> None:
+    """The core in the wheel imports outside the checkout and computes Pinocchio's Jacobian."""
+    wheel, target = installed
+    assert any(n.startswith("_wbc_core.") for n in zipfile.ZipFile(wheel).namelist())
+    result = _run_outside(
+        target,
+        """
+        import numpy as np, pinocchio as pin, _wbc_core, wbc
+        from wbc.compiled.model_export import compiled_kinematics
+        robot = wbc.load_robot("planar4")
+        kin = compiled_kinematics(robot.model)
+        q = np.array([0.3, 0.6, 0.5, 0.4])
+        robot.update(q)
+        kin.update(q)
+        frame = robot.model.getFrameId(robot.ee_frame)
+        J = pin.getFrameJacobian(robot.model, robot.data, frame, pin.LOCAL_WORLD_ALIGNED)
+        print("CORE", _wbc_core.__file__, np.abs(kin.frame_jacobian(frame, 2) - J).max())
+        """,
+        cwd=tmp_path,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    _, path, error = result.stdout.strip().splitlines()[-1].split()
+    assert path.startswith(str(target)) and float(error) < 1e-12
 
 
 BLOCKED = ("osqp", "proxsuite", "qpsolvers", "meshcat", "matplotlib", "tqdm", "mujoco", "pink")

@@ -22,6 +22,8 @@ The other layers must never import what is listed (a blacklist):
 
 * ``solvers`` never import ``controller``, ``simulation``, ``scenarios`` or ``viz`` (nor
   ``safety``, ``estimation`` and what sits above);
+* ``compiled`` (the optional C++ core and its Python references, beside the solvers) never
+  imports ``controller``, ``safety``, ``simulation``, ``estimation``, ``scenarios`` or ``viz``;
 * ``safety`` (power-and-force limiting, called by the controller) never imports ``controller``
   or anything that drives it;
 * ``controller`` never imports ``simulation``, ``scenarios`` or ``viz`` (nor ``estimation``);
@@ -78,6 +80,7 @@ ALLOWED = {
 #: Layer → the top-level parts of ``wbc`` it must never import.
 FORBIDDEN = {
     "solvers": {"controller", "simulation", "scenarios", "viz", "safety", "estimation"} | _DRIVERS,
+    "compiled": {"controller", "simulation", "scenarios", "viz", "safety", "estimation"} | _DRIVERS,
     "safety": {"controller", "simulation", "estimation", "viz"} | _DRIVERS,
     "controller": {"simulation", "scenarios", "viz", "estimation"} | _DRIVERS,
     "simulation": {"controller", "solvers", "safety", "estimation", "viz"} | _DRIVERS,

@@ -1,0 +1,45 @@
+// The kkt method's closed-form solve (wbc/solvers/kkt.py, wbc/solvers/base.py):
+//   min 1/2 |A x - b|^2 + 1/2 eps |x|^2  over the least-squares solutions of  C x = d,
+// by the direct path (one Cholesky or LU solve, declined below a reciprocal condition
+// estimate) else the SVD null-space path, with the adaptive damping of wbc/solvers/damping.py.
+#pragma once
+
+#include <optional>
+
+#include <Eigen/Core>
+
+namespace wbc_core {
+
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using MatRef = Eigen::Ref<const RowMatrixXd>;
+using VecRef = Eigen::Ref<const Eigen::VectorXd>;
+
+// FAST_RCOND of wbc/solvers/kkt.py: smallest accepted reciprocal condition estimate.
+constexpr double kFastRcond = 1e-8;
+
+// Which path produced the minimiser (wbc.compiled.kkt.PATHS).
+enum KKTPath : int { DIRECT_RANGE = 0, DIRECT_KKT = 1, NULL_SPACE = 2 };
+
+struct KKTSolution {
+  Eigen::VectorXd x;
+  int path = NULL_SPACE;
+  int rank = 0;               // rank of C (its row count on the direct path)
+  double extra_damping = 0;   // lambda^2 of the adaptive damping, included in the solve
+};
+
+// FastKKT.solve: the minimiser, or nothing if the system is (nearly) singular.
+std::optional<Eigen::VectorXd> fast_solve(const MatRef& A, const VecRef& b, const MatRef& C,
+                                          const VecRef& d, double damping, int* path = nullptr);
+
+// solve_constrained_lsq: the null-space path (ranks decided by SVD with threshold rcond).
+Eigen::VectorXd constrained_lsq(const MatRef& A, const VecRef& b, const MatRef& C,
+                                const VecRef& d, double damping, double rcond,
+                                int* rank = nullptr);
+
+// SafetySolver._hard_soft + _kkt_closed_form: regularization plus the adaptive damping
+// lambda^2(sigma_min(A N)) (threshold 0 disables it), then the direct or null-space path.
+KKTSolution hard_soft_solve(const MatRef& A, const VecRef& b, const MatRef& C, const VecRef& d,
+                            double regularization, double rcond, double threshold,
+                            double max_damping);
+
+}  // namespace wbc_core
