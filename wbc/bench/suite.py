@@ -90,8 +90,11 @@ def bench_robot(
     part_names: list[str] = []
     if parts:
         from wbc.bench.breakdown import part_variants
+        from wbc.bench.compiled_parts import compiled_part_variants
 
+        # The compiled core's kernels beside their Python references (none without the core).
         extra = part_variants(robot, trajectory, problems)
+        extra += compiled_part_variants(robot, trajectory, problems)
         variants += extra
         part_names = [v.name for v in extra]
     if progress:

@@ -98,7 +98,11 @@ def test_dependent_hard_rows_take_the_null_space_path(
     N = np.linalg.svd(C)[2][rank:].T
     AN = A @ N
     cond = np.linalg.cond(AN.T @ AN + regularization * np.eye(N.shape[1]))
-    assume(cond < 1e6)
+    # ... and no singular value of A N at round-off level (relative to |A|): damped_lstsq's
+    # threshold is relative to σ_max(A N) itself, so where A N is zero up to round-off (the
+    # task blind to ker C) both sides keep their own round-off and amplify it by 1/ε.
+    sigma = np.linalg.svd(AN, compute_uv=False)
+    assume(cond < 1e6 and bool((sigma > 1e-6 * max(np.linalg.norm(A, 2), 1e-300)).all()))
     _assert_equal(got, expected, rel=1e-10)
 
 

@@ -1,0 +1,69 @@
+"""Rows of the tick's kernels, Python reference beside the compiled core (``_wbc_core``).
+
+Two kernels of a ``kkt`` tick, each timed both ways on the same ticks by the same harness
+(so the ratio is not a machine artefact):
+
+* ``kinematics`` — ``update(q)`` (joint Jacobians and frame placements), the EE Jacobian ``J``
+  on the operational axes and the contact point's ``J*`` (Eq. 24): :class:`wbc.Robot` through
+  Pinocchio's Python bindings, against :class:`_wbc_core.Kinematics`;
+* ``kkt kernel`` — the closed-form solve on the tick's arrays
+  (:func:`wbc.compiled.kkt.reference_solve`, built from the tick's own functions, against
+  ``_wbc_core.hard_soft_solve``); not the whole ``SafetySolver.solve`` of the ``part:kkt
+  solve`` row, which also builds the result.
+
+Without the core there are no such rows (the bench prints the others).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from wbc.bench.harness import Variant
+from wbc.bench.trajectories import Trajectory
+from wbc.compiled import load_core
+from wbc.compiled.kkt import reference_solve
+from wbc.compiled.model_export import compiled_kinematics
+from wbc.linalg import DEFAULT_RCOND
+from wbc.robot import Robot
+from wbc.solvers.problem import SafetyProblem
+
+
+def compiled_part_variants(
+    robot: Robot, trajectory: Trajectory, problems: Sequence[SafetyProblem]
+) -> list[Variant]:
+    """Four rows named ``part:<kernel>, python|compiled``; none without the core."""
+    core = load_core()
+    if core is None:
+        return []
+    kin = compiled_kinematics(robot.model)
+    q, axes = trajectory.q, robot.axes
+    link = robot.link_index(trajectory.contact_link)
+    ee = robot.model.getFrameId(robot.ee_frame)
+    points = []
+    for k in range(trajectory.ticks):  # the contact point the tick uses, outside the timing
+        robot.update(q[k])
+        points.append(robot.equivalent_point(link))
+    arrays = [(p.J, p.v_task, *p.contact_matrix(), p.regularization) for p in problems]
+    pick = slice(None) if axes.size == 6 else axes
+
+    def kinematics_python(k: int) -> object:
+        robot.update(q[k])
+        return robot.ee_jacobian(), robot.point_jacobian(link, points[k])
+
+    def kinematics_compiled(k: int) -> object:
+        kin.update(q[k])
+        return kin.frame_jacobian(ee, 2)[pick], kin.point_jacobian(link, points[k])[pick]
+
+    def kkt_python(k: int) -> object:
+        return reference_solve(*arrays[k])
+
+    def kkt_compiled(k: int) -> object:
+        J, v, S, d, eps = arrays[k]
+        return core.hard_soft_solve(J, v, S, d, eps, DEFAULT_RCOND, 0.0, 0.0)
+
+    return [
+        Variant("part:kinematics, python", kinematics_python),
+        Variant("part:kinematics, compiled", kinematics_compiled),
+        Variant("part:kkt kernel, python", kkt_python),
+        Variant("part:kkt kernel, compiled", kkt_compiled),
+    ]
