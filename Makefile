@@ -10,7 +10,11 @@ EXTRAS      = qp,viz,sim,bench,test,docs
 
 .PHONY: demo test typecheck lint bench docs clean
 
-$(STAMP): pyproject.toml $(CONSTRAINTS)
+# The compiled core (CMakeLists.txt, src/wbc_core/) is built by the install: a change to its
+# sources reinstalls (an editable install rebuilds Python files live, not C++).
+CORE_SOURCES = CMakeLists.txt $(wildcard src/wbc_core/*)
+
+$(STAMP): pyproject.toml $(CONSTRAINTS) $(CORE_SOURCES)
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) on PATH (or make PYTHON=python3)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --upgrade pip
