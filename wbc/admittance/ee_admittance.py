@@ -10,7 +10,8 @@ Per axis, with ``H`` the Heaviside of Eq. 44 (1 autonomous, 0 cooperative)::
   ``2ζ√(K M)`` the reference damping of Eq. 8;
 * ``C_s = (1 + margin) C_c``: ``C_c`` at the stability frontier for the estimated human
   stiffness ``k_h`` (:class:`~wbc.admittance.cooperative.HumanStiffnessEstimator`,
-  :class:`~wbc.admittance.stability.StabilityDampingTable`);
+  :class:`~wbc.admittance.stability.StabilityDampingTable`), or for the stiffness the axis
+  has shown in contact if that is higher (:mod:`~wbc.admittance.contact_stiffness`);
 * ``δ``: the switch of Eqs. 2–5 (``G = I``), tested against the stable floor: ``δ = 1`` iff
   every ``c_i ≥ C_s,i`` (docs/cooperative.md §5: just above ``C_c`` the loop is barely
   damped). One scalar as in the paper (the default) or one per axis (``per_axis_switch``).
@@ -48,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from wbc.admittance.autonomous import VariableStiffness
+from wbc.admittance.contact_stiffness import ContactStiffness
 from wbc.admittance.cooperative import ForceRateFilter, HumanStiffnessEstimator, intention_damping
 from wbc.admittance.discrete import spring_step
 from wbc.admittance.ee_parameters import EEAdmittanceOutput, EEAdmittanceParameters
@@ -98,6 +100,13 @@ class EEAdmittance:
             p.stiffness_initial,
             p.stiffness_forgetting,
             max_rise=p.stiffness_max_rise,
+        )
+        # The stiffness each axis has shown in contact: the frontier assumes at least it.
+        resolution = p.stiffness_force_resolution
+        self._shown = (
+            None
+            if resolution is None or not p.stability
+            else ContactStiffness(m, resolution, p.stiffness_max, p.period)
         )
         self._stiffness = VariableStiffness(p.mass, p.zeta, p.groups)
         # No tank without the switch either: stability=False is the bare C_vi, for studies.
@@ -162,6 +171,8 @@ class EEAdmittance:
         self._position = np.zeros(self._m)
         self._rate.reset()
         self._human.reset()
+        if self._shown is not None:
+            self._shown.reset()
         self._critical_key = None
         self._previous_damping = np.zeros(self._m)
         self._sent = np.zeros(self._m)
@@ -213,8 +224,10 @@ class EEAdmittance:
         self._velocity = np.zeros(self._m)
         estimate = self._human.estimate.copy()
         frontier = estimate
+        if self._shown is not None:
+            frontier = np.maximum(frontier, self._shown.held)
         if self._tank is not None:
-            frontier = np.maximum(self._tank_stiffness.assumed, estimate)
+            frontier = np.maximum(self._tank_stiffness.assumed, frontier)
         critical, stable = self._critical(frontier)
         return EEAdmittanceOutput(
             velocity=self._velocity.copy(),
@@ -241,6 +254,7 @@ class EEAdmittance:
             self._position,
             self._rate.snapshot(),
             self._human.snapshot(),
+            None if self._shown is None else self._shown.snapshot(),
             tank,
             self._previous_damping,
             self._sent,
@@ -251,11 +265,13 @@ class EEAdmittance:
         self.restore(self._saved)
 
     def restore(self, saved: tuple[Any, ...]) -> None:
-        velocity, position, rate, human, tank, previous, self._sent = saved
+        velocity, position, rate, human, shown, tank, previous, self._sent = saved
         self._velocity = velocity
         self._position = position
         self._rate.restore(rate)
         self._human.restore(human)
+        if self._shown is not None:
+            self._shown.restore(shown)
         if self._tank is not None:
             self._tank.restore(tank[0])
             self._tank_stiffness.assumed = tank[1]
@@ -319,6 +335,8 @@ class EEAdmittance:
         self._position = self._position + displacement
         human = self._human.update(self._position, force)
         estimate = human
+        if self._shown is not None:
+            human = np.maximum(human, self._shown.update(self._position, force))
         if self._tank is not None:
             # The balance of the last tick: what it sent, the motion it produced, its state.
             net = self._tank.update(

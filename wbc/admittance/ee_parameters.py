@@ -46,6 +46,7 @@ class EEAdmittanceParameters:
     robot_lag: float
     delay_samples: int
     stiffness_max_rise: float | None  # k_h may grow by this factor per tick at most
+    stiffness_force_resolution: np.ndarray | None  # N; None: no held contact stiffness
     tank_capacity: float | None  # J, the port's tank; None switches the tank off
     tank_refill: float
     tank_stiffness: np.ndarray | None  # the tank may raise k_h up to this (None: the clamp top)

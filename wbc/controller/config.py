@@ -67,6 +67,11 @@ class CooperativeConfig(DictIO):
         stiffness_forgetting: RLS forgetting factor ``λ`` (per tick).
         stiffness_max_rise: largest growth factor of the ``k_h`` estimate per tick (``None``:
             unlimited), so that one force step is not taken for a stiff environment.
+        stiffness_force_resolution: force increments (N per tick) below this show no
+            stiffness: above it, a force rising against the motion is held as the stiffness
+            the frontier assumes at least (docs/cooperative.md §3; set it above the force
+            sensor's noise). ``None``: no held stiffness (the paper's Eq. 6 on the RLS
+            estimate alone).
         tank_capacity: the EE port's energy tank (J; one for all axes), the passivity
             monitor; ``None`` = no tank
             (nor is there one with ``stability=False``).
@@ -97,6 +102,7 @@ class CooperativeConfig(DictIO):
     robot_lag: float = 0.0
     delay_samples: int = 1
     stiffness_max_rise: float | None = 1.5
+    stiffness_force_resolution: float | None = 0.5
     tank_capacity: float | None = 0.01
     tank_refill: float = 0.5
     tank_stiffness: float | None = None
@@ -106,6 +112,8 @@ class CooperativeConfig(DictIO):
         normalise_fields(self)
         if self.tank_capacity is not None:
             check_positive("tank_capacity", self.tank_capacity)
+        if self.stiffness_force_resolution is not None:
+            check_positive("stiffness_force_resolution", self.stiffness_force_resolution)
         if self.stiffness_max_rise is not None:
             check_positive("stiffness_max_rise", self.stiffness_max_rise)
             if not self.stiffness_max_rise > 1.0:

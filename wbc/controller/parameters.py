@@ -120,6 +120,9 @@ def ee_parameters(params: AxisParameters, config: ControllerConfig) -> EEAdmitta
         robot_lag=coop.robot_lag,
         delay_samples=coop.delay_samples,
         stiffness_max_rise=coop.stiffness_max_rise,
+        stiffness_force_resolution=None
+        if coop.stiffness_force_resolution is None
+        else coop.stiffness_force_resolution * params.angular_scale,
         tank_capacity=coop.tank_capacity,
         tank_refill=coop.tank_refill,
         tank_release_time=coop.tank_release_time,

@@ -13,10 +13,13 @@ cooperative mode. Five controllers, over a grid of human stiffness ``k_h`` and c
   scheme minus the switch;
 * ``switch_only``: Eq. 6 (``C_vi``, switched to ``C_s`` when it falls under the stability
   frontier ``C_c`` for the estimated ``k_h``), told the loop it runs in (the delay, the
-  servo's lag ``1/K_v``), without the energy tank;
-* ``scheme``: the controller's default, Eq. 6 and the energy tank (the passivity monitor:
-  while it is empty, an axis that keeps creating energy gets the stable damping of a stiffer
-  environment, raised tick by tick until the creation stops; docs/cooperative.md §7).
+  servo's lag ``1/K_v``), on the RLS estimate alone: without the energy tank and without
+  the held contact stiffness;
+* ``scheme``: the controller's default, Eq. 6 on the higher of the estimate and the
+  stiffness each axis has shown in contact (docs/cooperative.md §3), and the energy tank
+  (the passivity monitor: while it is empty, an axis that keeps creating energy gets the
+  stable damping of a stiffer environment, raised tick by tick until the creation stops;
+  docs/cooperative.md §7).
 
 The loop has what makes admittance control go unstable on a stiff environment: a light
 virtual mass (:data:`VIRTUAL_MASS`), a stiff velocity servo (:data:`SERVO_GAIN`) and a

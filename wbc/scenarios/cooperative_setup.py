@@ -94,9 +94,12 @@ def cooperative_config(kind: str, delay: int = COMMAND_DELAY) -> CooperativeConf
         c = HIGH_DAMPING
     elif kind == "no_switch":
         return CooperativeConfig(stability=False)
-    elif kind == "switch_only":  # Eq. 6 on the k_h estimate, without the energy tank
+    elif kind == "switch_only":  # Eq. 6 on the RLS k_h estimate: no tank, no held stiffness
         return CooperativeConfig(
-            robot_lag=1.0 / SERVO_GAIN, delay_samples=delay, tank_capacity=None
+            robot_lag=1.0 / SERVO_GAIN,
+            delay_samples=delay,
+            tank_capacity=None,
+            stiffness_force_resolution=None,
         )
     elif kind == "scheme":
         return CooperativeConfig(robot_lag=1.0 / SERVO_GAIN, delay_samples=delay)
