@@ -97,3 +97,6 @@ def test_every_row_names_its_plant_and_forearm(forearm, noise, sweep, convergenc
     assert len(rows) == 2 * each
     assert all(r.quantity.startswith(f"[pinocchio · {label}]") for r in rows[:each])
     assert all(r.quantity.startswith("[pinocchio · other forearm]") for r in rows[each:])
+    # The plant-step tolerance is the project's bound, not the paper's words (issue 13).
+    steps = [r for r in rows if "plant dt" in r.quantity]
+    assert steps and all(r.paper == "—" and r.target.startswith("moves <") for r in steps)
