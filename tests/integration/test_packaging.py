@@ -106,11 +106,21 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return wheel, target
 
 
+# `make test` installs the checkout in editable mode. scikit-build-core's editable install puts
+# a finder on sys.meta_path (and the checkout on sys.path) that outranks PYTHONPATH, so the
+# subprocess would import the checkout's `wbc` and `_wbc_core` instead of the wheel's: drop both.
+_ONLY_THE_WHEEL = f"""
+import sys
+sys.meta_path[:] = [f for f in sys.meta_path if not type(f).__name__.startswith("ScikitBuild")]
+sys.path[:] = [p for p in sys.path if p != {str(ROOT)!r}]
+"""
+
+
 def _run_outside(target: Path, code: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["PYTHONPATH"] = str(target)  # the installed wheel, not the checkout
     return subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(code)],
+        [sys.executable, "-c", _ONLY_THE_WHEEL + textwrap.dedent(code)],
         cwd=cwd,
         env=env,
         capture_output=True,
