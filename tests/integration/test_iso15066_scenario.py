@@ -120,14 +120,17 @@ def test_an_unsupported_robot_is_a_clear_error(tmp_path, capsys):
     assert "iso15066" in capsys.readouterr().err
 
 
-def test_the_qp_route_never_falls_back_to_kkt(planar_run):
-    """On the rows route every tick's command is the QP's exact minimiser (or, where the QP is
-    infeasible, the lexicographic solve): never the scaled kkt fallback, whatever the load."""
+def test_each_method_takes_its_route_and_the_qp_route_never_falls_back_to_kkt(planar_run):
+    """A QP method holds the limits as rows, a closed form scales the task; on the rows route
+    every tick's command is the QP's exact minimiser (or, where the QP is infeasible, the
+    lexicographic solve): never the scaled kkt fallback, whatever the load."""
     folder, _ = planar_run
-    if _route(folder) != "rows":
-        pytest.skip("the closed forms scale the task: no QP")
+    summary = json.loads((folder / "summary.json").read_text())
+    qp = summary["method"] in ("osqp", "proxsuite")
+    assert summary["route"] == ("rows" if qp else "scaled")
+    if not qp:
+        return
     for name in ("unlimited", "limited"):
         arrays, _ = load_log(folder / f"{name}.npz")
         assert not np.any(arrays["solver_method"] == "kkt"), name
-    runs = json.loads((folder / "summary.json").read_text())["runs"]
-    assert runs["limited"]["kkt_ticks"] == 0
+    assert summary["runs"]["limited"]["kkt_ticks"] == 0
