@@ -54,13 +54,13 @@ def main() -> None:
     Jstar[:, 4:] = 0.0
     v, vc = rng.standard_normal(6), rng.standard_normal(3)
     checked = SafetyProblem(J, v, Jstar, 4, (0, 1, 2), vc)
-    S, rhs = checked.contact_matrix()
+    S, _ = checked.contact_matrix()
     rows.append(
         (
             "SafetyProblem, Panda, one contact",
-            "SafetyProblem.trusted",
-            best_us(lambda: SafetyProblem.trusted(J, v, checked.contacts, S, rhs, 1e-9)),
-            "validating constructor",
+            "from ContactRows (the tick)",
+            best_us(lambda: SafetyProblem(J, v, contacts=checked.contacts)),
+            "from the four contact fields",
             best_us(lambda: SafetyProblem(J, v, Jstar, 4, (0, 1, 2), vc), number=500),
         )
     )

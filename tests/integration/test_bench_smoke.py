@@ -87,7 +87,7 @@ def test_quick_rows_have_the_schema_and_consistent_statistics(quick_run: tuple[d
     assert rows["peer"], "pink is installed: its peer rows must be there"
     assert set(rows["parts"]) >= {
         "pinocchio kinematics",
-        "SafetyProblem.trusted",
+        "SafetyProblem(contacts=...)",
         "SafetyProblem(...) validating (not in the tick)",
         "kkt solve",
     }

@@ -5,10 +5,12 @@ ticks. The parts are the calls :meth:`wbc.UnifiedController.step` makes, in its 
 
 * ``pinocchio kinematics`` — ``robot.update(q)`` (joint Jacobians and frame placements);
 * ``ee_jacobian`` and ``contact_jacobian`` — ``J`` and ``J*`` (Eq. 24) from that data;
-* ``SafetyProblem.trusted`` — building the problem the way the tick does (from inputs the
-  controller validated itself: no checks, no copies);
-* ``SafetyProblem(...) validating (not in the tick)`` — the public, validating constructor a
-  user calls with their own arrays, for comparison; the tick does not pay it;
+* ``SafetyProblem(contacts=...)`` — building the problem the way the tick does: the
+  constructor given the contact set's :class:`~wbc.solvers.contact_rows.ContactRows` (their
+  indices checked at contact onset), checking ``J``, ``ṗ_o``, the bounds, ``J*`` and ``ṗ_c``;
+* ``SafetyProblem(...) validating (not in the tick)`` — the same constructor given the four
+  contact fields, as a user calls it with their own arrays, for comparison: it also checks
+  the contact's indices, which the tick does not do again;
 * ``kkt solve`` — ``make_solver("kkt").solve(problem)``;
 * ``lapack dgesv (reference)`` — not a part of the tick: the raw LAPACK solve of the same
   problem's KKT system ``[[JᵀJ + εI, Sᵀ], [S, 0]]`` (assembled beforehand), the call floor a
@@ -63,13 +65,15 @@ def part_variants(
             qdot_upper=p.qdot_upper,
         )
 
-    stacked = [p.contact_matrix() for p in problems]
-
-    def build_trusted(k: int) -> SafetyProblem:
+    def build_from_rows(k: int) -> SafetyProblem:
         p = problems[k]
-        rows, rhs = stacked[k]
-        return SafetyProblem.trusted(
-            p.J, p.v_task, p.contacts, rows, rhs, p.regularization, p.qdot_lower, p.qdot_upper
+        return SafetyProblem(
+            p.J,
+            p.v_task,
+            regularization=p.regularization,
+            qdot_lower=p.qdot_lower,
+            qdot_upper=p.qdot_upper,
+            contacts=p.contacts,
         )
 
     def kkt_solve(k: int) -> object:
@@ -84,7 +88,7 @@ def part_variants(
         Variant("part:pinocchio kinematics", kinematics),
         Variant("part:ee_jacobian", ee_jacobian),
         Variant("part:contact_jacobian", contact_jacobian),
-        Variant("part:SafetyProblem.trusted", build_trusted),
+        Variant("part:SafetyProblem(contacts=...)", build_from_rows),
         Variant("part:SafetyProblem(...) validating (not in the tick)", build_problem),
         Variant("part:kkt solve", kkt_solve),
         Variant("part:lapack dgesv (reference)", lapack_reference),

@@ -23,6 +23,7 @@ import numpy as np
 from wbc.admittance.contact import ContactAdmittance
 from wbc.controller.contact_merge import Touch
 from wbc.robot import Robot
+from wbc.solvers.contact_rows import checked_upstream
 
 
 class ActiveContact:
@@ -163,9 +164,13 @@ class ContactGeometry:
         return push
 
     def upstream_of(self, link: int) -> np.ndarray:
-        """The joints upstream of ``link`` (read-only, cached)."""
+        """The joints upstream of ``link`` (read-only, cached): checked once, at the first
+        contact onset on ``link`` (:func:`wbc.solvers.contact_rows.checked_upstream`), so that
+        the rows built from them need no checks per tick."""
         upstream = self._upstream.get(link)
         if upstream is None:
-            upstream = self._upstream[link] = self.robot.upstream_joints(link)
+            found = self.robot.upstream_joints(link)
+            upstream = checked_upstream(f"contact on link {link}", self.robot.nv, found)
             upstream.flags.writeable = False
+            self._upstream[link] = upstream
         return upstream

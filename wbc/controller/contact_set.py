@@ -53,7 +53,7 @@ from wbc.controller.contact_onset import joined_onsets, new_contact, onset_veloc
 from wbc.controller.contact_tick import ContactTick, TickRows
 from wbc.controller.contact_zone import Zone, zone_rows
 from wbc.robot import Robot
-from wbc.solvers.problem import ContactRows
+from wbc.solvers.contact_rows import ContactRows, checked_axes
 
 __all__ = ["ContactSet", "ContactTick"]
 
@@ -82,7 +82,11 @@ class ContactSet:
     ) -> None:
         self._robot, self._cfg = robot, config
         self._mass, self._damping = contact_mass, contact_damping
-        self._index, self._axes = contact_index, axes
+        # Checked once here (the upstream joints once per link, at its first onset): the
+        # tick's ContactRows then hold their invariant by construction.
+        self._index = contact_index
+        self._axes = checked_axes("contact", len(robot.axes), axes)
+        self._axes.flags.writeable = False
         self._axis_tuple = tuple(int(a) for a in axes)
         self._k = k = axes.size
         safety = config.contact_safety

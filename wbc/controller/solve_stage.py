@@ -88,17 +88,15 @@ def safety_problem(
     normal_lower: np.ndarray | None = reaction.normal_lower[:contact_rows]
     if not settings.enforce_rows or not contact_rows:
         normal_rows = normal_lower = None
-    return SafetyProblem.trusted(
+    return SafetyProblem(
         J,
         velocity,
-        reaction.contacts,
-        reaction.rows,
-        reaction.rhs,
-        settings.regularization,
-        bounds[0],
-        bounds[1],
-        normal_rows,
-        normal_lower,
+        regularization=settings.regularization,
+        qdot_lower=bounds[0],
+        qdot_upper=bounds[1],
+        normal_rows=normal_rows,
+        normal_lower=normal_lower,
+        contacts=reaction.contacts,
     )
 
 

@@ -9,6 +9,8 @@ is scaled
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from wbc.solvers.base import Attempt, HardSoftProblem, SafetySolver
@@ -48,19 +50,11 @@ class PaperSolver(SafetySolver):
         """Eqs. 32–43 are linear in ``(ṗ_c, ṗ_o)``: evaluated with one target zeroed."""
         if kkt:
             return super()._parts(problem, hard_soft, kkt)
-        S, v_contact = problem.contact_matrix()
+        J, eps = problem.J, problem.regularization
+        still = tuple(replace(c, v_contact=np.zeros_like(c.v_contact)) for c in problem.contacts)
         zero_task = np.zeros_like(problem.v_task)
-        contact_only = SafetyProblem.trusted(
-            problem.J, zero_task, problem.contacts, S, v_contact, problem.regularization
-        )
-        task_only = SafetyProblem.trusted(
-            problem.J,
-            problem.v_task,
-            problem.contacts,
-            S,
-            np.zeros_like(v_contact),
-            problem.regularization,
-        )
+        contact_only = SafetyProblem(J, zero_task, regularization=eps, contacts=problem.contacts)
+        task_only = SafetyProblem(J, problem.v_task, regularization=eps, contacts=still)
         extra = hard_soft.extra_damping
         contact_part, task_part = self._paper(contact_only, extra), self._paper(task_only, extra)
         if self.priority == "safety":

@@ -19,16 +19,14 @@ that may slow the task but never the contact reaction (e.g. ISO/TS 15066 speed l
 monitored points, ``docs/iso15066.md``): held below the contact equality and above the task.
 Where the reaction alone (the solve with ``ṗ_o = 0``) misses a row, that row gives way to it.
 
-The contact rows are validated once: by the constructor for user input
-(:func:`wbc.solvers.contact_rows.parse_contacts`), or by construction for the controller's
-per-tick problem, which it builds with :meth:`SafetyProblem.trusted` from its own
-:class:`ContactRows`. Either way the problem holds one representation: the normalised rows.
-The checks themselves are in :mod:`wbc.solvers.problem_checks`.
-
-Size: about 350 lines, over the ~300 of the other modules: one class, whose constructor
-documents every public input (the API reference is generated from it), beside its unchecked
-twin for the controller (:meth:`SafetyProblem.trusted`), the per-contact views and the
-``qpsolvers`` export.
+One representation, one constructor: the problem holds its contacts as
+:class:`ContactRows` (the four contact fields read back as views of them), and every problem,
+the user's and the controller's per-tick one alike, is built by the validating constructor.
+A contact comes either as the four fields (checked whole by
+:func:`wbc.solvers.contact_rows.parse_contacts`) or as ``contacts``, :class:`ContactRows`
+whose indices were checked where they were built (the controller's contact set checks them
+at contact onset); the constructor then checks only what changes each tick, ``J*`` and
+``ṗ_c``. The checks themselves are in :mod:`wbc.solvers.problem_checks`.
 """
 
 from __future__ import annotations
@@ -78,10 +76,14 @@ class SafetyProblem:
         speed_rows: rows ``G_s`` (r_s × n) of inequalities ``G_s q̇ ≥ h_s`` held below the
             contact equality and above the task (module docstring), or ``None``.
         speed_lower: ``h_s`` (r_s); given together with ``speed_rows``.
+        contacts: the contacts as :class:`ContactRows` instead of the four contact fields
+            (which must then be ``None``): e.g. another problem's ``contacts``, or
+            :meth:`ContactRows.checked`'s.
 
     Raises:
-        ValueError: wrong shapes, NaN/inf, negative ε, contact axes out of range, an
-            incomplete contact description, or ``normal_rows`` without ``normal_lower`` (or
+        ValueError: (:class:`~wbc.errors.InvalidInputError`) wrong shapes, NaN/inf, negative
+            ε, contact axes out of range, an incomplete contact description, both the
+            contact fields and ``contacts``, or ``normal_rows`` without ``normal_lower`` (or
             the reverse).
     """
 
@@ -113,6 +115,7 @@ class SafetyProblem:
         normal_lower: ArrayLike | None = None,
         speed_rows: np.ndarray | None = None,
         speed_lower: ArrayLike | None = None,
+        contacts: Sequence[ContactRows] | None = None,
     ) -> None:
         self._assign(
             *checked_problem(
@@ -129,62 +132,9 @@ class SafetyProblem:
                 normal_lower,
                 speed_rows,
                 speed_lower,
+                contacts,
             )
         )
-
-    @classmethod
-    def trusted(
-        cls,
-        J: np.ndarray,
-        v_task: np.ndarray,
-        contacts: tuple[ContactRows, ...],
-        rows: np.ndarray,
-        rhs: np.ndarray,
-        regularization: float,
-        qdot_lower: np.ndarray | None = None,
-        qdot_upper: np.ndarray | None = None,
-        normal_rows: np.ndarray | None = None,
-        normal_lower: np.ndarray | None = None,
-        speed_rows: np.ndarray | None = None,
-        speed_lower: np.ndarray | None = None,
-    ) -> SafetyProblem:
-        """A problem from inputs that already hold the constructor's invariant: no checks.
-
-        For the controller's per-tick problem (its ``J``, ``J*`` come from Pinocchio, its
-        velocities and bounds from its own validated state); far cheaper than the validating
-        constructor (benchmarks/README.md), which stays the one for user input. The arrays
-        are taken as they are (not copied); ``rows`` and ``rhs`` are made read-only.
-
-        Args:
-            J: float m × n array, finite.
-            v_task: float array (m), finite.
-            contacts: one :class:`ContactRows` per contact, each holding its invariant.
-            rows: the stacked ``S`` of those contacts (``(0, n)`` without contact).
-            rhs: the stacked ``ṗ_c`` of those contacts (``(0,)`` without contact).
-            regularization: ``ε ≥ 0``.
-            qdot_lower: lower bounds (n) or ``None``; ``lower ≤ upper``, no NaN.
-            qdot_upper: upper bounds (n) or ``None``.
-            normal_rows: ``G`` (r × n), finite, or ``None`` (with ``normal_lower``).
-            normal_lower: ``h`` (r), finite, or ``None`` (with ``normal_rows``).
-            speed_rows: ``G_s`` (r_s × n), finite, or ``None`` (with ``speed_lower``).
-            speed_lower: ``h_s`` (r_s), finite, or ``None`` (with ``speed_rows``).
-        """
-        problem = object.__new__(cls)
-        problem._assign(
-            J,
-            v_task,
-            contacts,
-            rows,
-            rhs,
-            regularization,
-            qdot_lower,
-            qdot_upper,
-            normal_rows,
-            normal_lower,
-            speed_rows,
-            speed_lower,
-        )
-        return problem
 
     def replaced(
         self,
@@ -193,27 +143,24 @@ class SafetyProblem:
         speed_lower: np.ndarray | None = None,
         drop_speed_rows: bool = False,
     ) -> SafetyProblem:
-        """This problem with another task velocity and/or speed rows (no checks, no copies)."""
-        rows, rhs = self.contact_matrix()
+        """This problem with another task velocity and/or speed rows (checked like any)."""
         if drop_speed_rows:
             speed_rows = speed_lower = None
         elif speed_rows is None and speed_lower is None:
             speed_rows, speed_lower = self.speed_rows, self.speed_lower
         elif speed_rows is None:
             speed_rows = self.speed_rows
-        return SafetyProblem.trusted(
+        return SafetyProblem(
             self.J,
             self.v_task if v_task is None else v_task,
-            self.contacts,
-            rows,
-            rhs,
-            self.regularization,
-            self.qdot_lower,
-            self.qdot_upper,
-            self.normal_rows,
-            self.normal_lower,
-            speed_rows,
-            speed_lower,
+            regularization=self.regularization,
+            qdot_lower=self.qdot_lower,
+            qdot_upper=self.qdot_upper,
+            normal_rows=self.normal_rows,
+            normal_lower=self.normal_lower,
+            speed_rows=speed_rows,
+            speed_lower=speed_lower,
+            contacts=self.contacts,
         )
 
     def _assign(
@@ -231,7 +178,8 @@ class SafetyProblem:
         speed_rows: np.ndarray | None = None,
         speed_lower: np.ndarray | None = None,
     ) -> None:
-        """The one place the (otherwise frozen) attributes are written."""
+        """The one place the (otherwise frozen) attributes are written: by the constructor,
+        with what :func:`checked_problem` returned."""
         rows.flags.writeable = False
         rhs.flags.writeable = False
         put = object.__setattr__

@@ -4,9 +4,10 @@
 runs on user input: shapes and finiteness of ``J`` and ``ṗ_o``, ``ε ≥ 0``, joint-velocity
 bounds that allow some velocity and are ordered (:func:`checked_bound`), inequality rows
 given with their lower bounds (:func:`checked_rows`), and each contact's rows
-(:func:`~wbc.solvers.contact_rows.parse_contacts`). It returns validated copies, in the order
-``SafetyProblem`` stores them; the controller's per-tick problem skips these checks
-(``SafetyProblem.trusted``), its inputs holding the invariant by construction.
+(:func:`~wbc.solvers.contact_rows.parse_contacts`), or, for contacts given as
+:class:`ContactRows`, their per-tick part (:func:`~wbc.solvers.contact_rows.checked_contacts`).
+It returns validated copies, in the order ``SafetyProblem`` stores them. Every problem goes
+through it, the controller's per-tick one too.
 """
 
 from __future__ import annotations
@@ -16,7 +17,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from wbc.errors import InvalidInputError
-from wbc.solvers.contact_rows import ContactRows, parse_contacts, require_finite
+from wbc.solvers.contact_rows import (
+    ContactRows,
+    checked_contacts,
+    parse_contacts,
+    require_finite,
+)
 
 ArrayLike = np.ndarray | Sequence[float]
 
@@ -52,6 +58,7 @@ def checked_problem(
     normal_lower: ArrayLike | None,
     speed_rows: np.ndarray | None,
     speed_lower: ArrayLike | None,
+    given_contacts: Sequence[ContactRows] | None = None,
 ) -> CheckedProblem:
     """Validated copies of ``SafetyProblem``'s inputs (its docstring says what is checked)."""
     J_ = np.array(J, dtype=float, copy=True)
@@ -68,11 +75,19 @@ def checked_problem(
         raise InvalidInputError(f"regularization must be a finite number ≥ 0, got {regularization}")
     lower = checked_bound("qdot_lower", qdot_lower, n, np.inf)
     upper = checked_bound("qdot_upper", qdot_upper, n, -np.inf)
-    if lower is not None and upper is not None and np.any(lower > upper):
+    if lower is not None and upper is not None and (lower > upper).any():
         raise InvalidInputError("qdot_lower must be ≤ qdot_upper on every joint")
     G, h = checked_rows(normal_rows, normal_lower, n)
     Gs, hs = checked_rows(speed_rows, speed_lower, n, "speed_rows", "speed_lower")
-    contacts = parse_contacts(m, n, J_contact, n_upstream, contact_axes, v_contact)
+    if given_contacts is None:
+        contacts = parse_contacts(m, n, J_contact, n_upstream, contact_axes, v_contact)
+    elif any(f is not None for f in (J_contact, n_upstream, contact_axes, v_contact)):
+        raise InvalidInputError(
+            "give the contacts either as J_contact, n_upstream, contact_axes and v_contact "
+            "or as contacts (ContactRows), not both"
+        )
+    else:
+        contacts = checked_contacts(m, n, given_contacts)
     if contacts:
         rows = np.vstack([c.rows for c in contacts])
         rhs = np.concatenate([c.v_contact for c in contacts])
@@ -90,9 +105,9 @@ def checked_bound(
     b = np.array(bound, dtype=float, copy=True).reshape(-1)
     if b.shape != (n,):
         raise InvalidInputError(f"{name} must have shape ({n},), got {b.shape}")
-    if np.any(np.isnan(b)):
+    if np.isnan(b).any():
         raise InvalidInputError(f"{name} contains NaN")
-    if np.any(b == wrong_way):
+    if (b == wrong_way).any():
         raise InvalidInputError(f"{name} contains {wrong_way} (no velocity allowed)")
     return b
 

@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from wbc.errors import InvalidInputError
+from wbc.solvers.contact_rows import ContactRows
 from wbc.solvers.problem import SafetyProblem
 
 J = np.array([[1.0, 0.5, 0.2, 0.1], [0.0, 1.0, 0.4, 0.3]])
@@ -79,6 +81,41 @@ def test_bad_input_raises_a_clear_value_error(kwargs, match):
 def test_mismatched_contact_sequences_raise():
     with pytest.raises(ValueError, match="same length"):
         SafetyProblem(J, [1.0, 0.0], [J_STAR, J_STAR], [2], [(0,), (1,)], [[0.1], [0.2]])
+
+
+def test_contacts_given_as_rows_make_the_same_problem():
+    fields = SafetyProblem(J, [1.0, 0.0], J_STAR, 2, (1,), [0.4], qdot_upper=np.ones(4))
+    rows = SafetyProblem(J, [1.0, 0.0], qdot_upper=np.ones(4), contacts=fields.contacts)
+    assert rows.contacts == fields.contacts
+    for a, b in zip(rows.contact_matrix(), fields.contact_matrix(), strict=True):
+        np.testing.assert_array_equal(a, b)
+        assert not a.flags.writeable
+    checked = ContactRows.checked("contact", 2, 4, J_STAR, 2, (1,), [0.4])
+    np.testing.assert_array_equal(checked.rows, fields.contacts[0].rows)
+    assert SafetyProblem(J, [1.0, 0.0], contacts=()).has_contact is False
+
+
+def _rows(J_contact=J_STAR, v_contact=(0.4,)) -> ContactRows:
+    return ContactRows(
+        np.asarray(J_contact, dtype=float), np.arange(2), np.array([1]), np.array(v_contact)
+    )
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"contacts": [_rows()], "J_contact": J_STAR}, "not both"),
+        ({"contacts": [J_STAR]}, "expected ContactRows"),
+        ({"contacts": 3}, "sequence of ContactRows"),
+        ({"contacts": [_rows(J_contact=np.ones((2, 3)))]}, "J_contact must have shape"),
+        ({"contacts": [_rows(), _rows(J_contact=np.full((2, 4), np.nan))]}, "contact 1"),
+        ({"contacts": [_rows(v_contact=(np.inf,))]}, "NaN or inf"),
+        ({"contacts": [_rows(v_contact=(0.1, 0.2))]}, "one entry per contact axis"),
+    ],
+)
+def test_bad_contact_rows_raise_a_clear_error(kwargs, match):
+    with pytest.raises(InvalidInputError, match=match):
+        SafetyProblem(J, [1.0, 0.0], **kwargs)
 
 
 def test_normal_rows_are_validated_copied_and_read_only():

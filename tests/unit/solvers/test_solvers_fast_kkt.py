@@ -63,7 +63,7 @@ def test_full_row_rank_test():
 
 
 @pytest.mark.parametrize("method", ["kkt", "proxsuite", "osqp", "paper"])
-def test_trusted_problem_solves_like_the_validated_one(method):
+def test_problem_from_contact_rows_solves_like_the_one_from_fields(method):
     robot = wbc.load_robot("panda")
     robot.update(robot.neutral() + 0.3)
     J = robot.ee_jacobian()
@@ -73,12 +73,11 @@ def test_trusted_problem_solves_like_the_validated_one(method):
     checked = SafetyProblem(
         J, v_task, J_star, upstream, (0, 1, 2), v_contact, qdot_lower=-bound, qdot_upper=bound
     )
-    S, rhs = checked.contact_matrix()
-    trusted = SafetyProblem.trusted(
-        J, v_task, checked.contacts, S.copy(), rhs.copy(), checked.regularization, -bound, bound
+    from_rows = SafetyProblem(
+        J, v_task, qdot_lower=-bound, qdot_upper=bound, contacts=checked.contacts
     )
-    assert trusted.has_contact and trusted.has_bounds and trusted.n == 7
+    assert from_rows.has_contact and from_rows.has_bounds and from_rows.n == 7
     first = make_solver(method).solve(checked)
-    second = make_solver(method).solve(trusted)
+    second = make_solver(method).solve(from_rows)
     np.testing.assert_array_equal(first.qdot, second.qdot)
     assert first.status == second.status
