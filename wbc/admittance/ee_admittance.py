@@ -27,18 +27,19 @@ Per axis, with ``H`` the Heaviside of Eq. 44 (1 autonomous, 0 cooperative)::
 
 In autonomous mode a velocity state that leads the measured EE velocity (in its own direction)
 by more than ``resume_gap`` is first pulled back toward that gap (time constant
-:data:`RESUME_TIME_CONSTANT`): the arm resumes from its measured state after being held or
-blocked.
+:data:`~wbc.admittance.resume_gap.RESUME_TIME_CONSTANT`): the arm resumes from its measured
+state after being held or blocked (:mod:`wbc.admittance.resume_gap`).
 
 The step is the exact ZOH of the mass–spring–damper (or forward Euler, Eq. 22 extended by
 the spring). A tick whose state would become non-finite is rolled back and rejected with a
 ``ValueError`` (:class:`NonFiniteStateError`).
 
-Size: about 430 lines, over the ~300 of the other modules: one object, whose state (``ṗ``,
+Size: about 420 lines, over the ~300 of the other modules: one object, whose state (``ṗ``,
 the ``ḟ`` filter, the ``k_h`` estimate, the tank, the frontier lookup) every term of Eq. 45
 reads each tick and a rejected tick rolls back as a whole; the laws themselves live in
-:mod:`.cooperative`, :mod:`.autonomous`, :mod:`.stability`, :mod:`.energy_tank` and
-:mod:`.discrete`, the stage's parameters and output in :mod:`.ee_parameters`.
+:mod:`.cooperative`, :mod:`.autonomous`, :mod:`.stability`, :mod:`.energy_tank`,
+:mod:`.resume_gap` and :mod:`.discrete`, the stage's parameters and output in
+:mod:`.ee_parameters`.
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ from wbc.admittance.cooperative import (
 from wbc.admittance.discrete import spring_step
 from wbc.admittance.ee_parameters import EEAdmittanceOutput, EEAdmittanceParameters
 from wbc.admittance.energy_tank import EnergyTank, TankStiffness
+from wbc.admittance.resume_gap import RESUME_TIME_CONSTANT, resumed_velocity
 from wbc.admittance.stability import StabilityDampingTable
 
 __all__ = [
@@ -68,11 +70,6 @@ __all__ = [
     "NonFiniteStateError",
     "RESUME_TIME_CONSTANT",
 ]
-
-
-#: Time constant (s) with which a velocity state leading the measured motion by more than
-#: ``resume_gap`` is pulled back to it (autonomous mode).
-RESUME_TIME_CONSTANT = 0.02
 
 
 class NonFiniteStateError(ValueError):
@@ -369,30 +366,12 @@ class EEAdmittance:
         tank_energy = None if self._tank is None else self._tank.per_axis()
         self._previous_damping = damping.copy()
         if error is not None and p.resume_gap is not None:
-            # Autonomous motion starts from the measured state (Section 3: "using its actual
-            # position and velocity as initial condition"): a held or blocked arm does not
-            # keep a velocity it is not executing, so on release it accelerates from where it
-            # is, by the law's own dynamics, instead of jumping to the kept command.
-            # One-sided: only a state that leads the measured velocity, in its own direction,
-            # by more than the gap is brought back (an arm pushed faster than commanded is not
-            # sped up: that would let an unsensed push drive the autonomous motion).
-            # Pulled back with the time constant RESUME_TIME_CONSTANT, not at once: the command
-            # stays continuous (bumpless also when a mode switch finds such a lead).
-            # Only the lead the arm failed to execute counts (the last command minus the
-            # measured motion): a lead the controller chose itself (the task scaled into
-            # joint limits, a contact reaction) is the anti-windup's, which keeps the state
-            # continuous there; reseeding it too moved the arm's redundant posture after
-            # every push, until a later segment rested a joint on its limit (docs/departures.md).
-            measured = displacement / p.period
-            ahead = np.sign(self._velocity)
-            lead = self._velocity - measured
-            if commanded is not None:
-                shortfall = ahead * (commanded / p.period - measured)
-                lead = ahead * np.minimum(ahead * lead, shortfall)
-            excess = ahead * lead - p.resume_gap
-            if (excess > 0.0).any():
-                pull = -math.expm1(-p.period / RESUME_TIME_CONSTANT)
-                self._velocity = self._velocity - ahead * pull * np.maximum(excess, 0.0)
+            # Resume from the measured state: a lead the arm failed to execute is pulled back
+            # (admittance/resume_gap.py).
+            commanded_velocity = None if commanded is None else commanded / p.period
+            self._velocity = resumed_velocity(
+                self._velocity, displacement / p.period, commanded_velocity, p.resume_gap, p.period
+            )
         if task is not None:
             velocity = task.copy()
         else:

@@ -1,13 +1,24 @@
-"""What one control tick returns: the joint command and its diagnostics."""
+"""What one control tick returns: the joint command and its diagnostics.
+
+:class:`Command` is the tick's answer, :class:`ContactState` one contact's part of it, and
+:func:`tick_command` gathers it from the stages' outputs (the last step of
+:meth:`wbc.UnifiedController.step`).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wbc.safety.limiter import PowerForceLimitReport
 from wbc.solvers.result import SafetyResult
+
+if TYPE_CHECKING:  # the stages' outputs (those modules import ContactState from here)
+    from wbc.admittance.ee_admittance import EEAdmittanceOutput
+    from wbc.controller.contact_tick import ContactTick
+    from wbc.controller.inputs import TickInputs
 
 
 @dataclass(frozen=True)
@@ -114,3 +125,54 @@ class Command:
     tank_energy: np.ndarray | None = None
     power_force_limit: PowerForceLimitReport | None = None
     frontier_stiffness: np.ndarray | None = None
+
+
+def tick_command(
+    tick: TickInputs,
+    ee: EEAdmittanceOutput,
+    velocity: np.ndarray,
+    error: np.ndarray,
+    reaction: ContactTick,
+    result: SafetyResult,
+    limited: bool,
+    pfl: PowerForceLimitReport | None,
+    governor_scale: float,
+) -> Command:
+    """The :class:`Command` of a tick: the solve and every stage's diagnostics.
+
+    Args:
+        tick: the checked inputs (stage 1).
+        ee: the EE admittance's output (stage 3).
+        velocity: the EE task velocity ``ṗ_o`` the solve was given (after any scaling).
+        error: the goal error ``Δ`` (zeros in cooperative mode).
+        reaction: the contact set's tick (stage 4).
+        result: the safety-priority solve (stage 5).
+        limited: the solve held the EE task back (stage 6's anti-windup record).
+        pfl: the power-and-force limiter's report, ``None`` when it is off.
+        governor_scale: the contact memory's task scale (1.0: it did nothing).
+    """
+    return Command(
+        qdot=result.qdot,
+        mode=tick.mode,
+        ee_velocity=velocity.copy(),
+        heaviside=int(tick.autonomous),
+        delta=ee.delta,
+        damping=ee.damping,
+        intention_damping=ee.intention_damping,
+        reference_damping=ee.reference_damping,
+        critical_damping=ee.critical_damping,
+        stability_damping=ee.stability_damping,
+        stiffness=ee.stiffness,
+        human_stiffness=ee.human_stiffness,
+        goal_error=np.array(error),
+        contacts=reaction.states,
+        solve=result,
+        sensor_faults=tick.faults + reaction.faults,
+        ee_held=bool(tick.faults),
+        remembered_points=reaction.remembered,
+        governor_scale=governor_scale,
+        ee_state_limited=limited,
+        tank_energy=ee.tank_energy,
+        power_force_limit=pfl,
+        frontier_stiffness=ee.frontier_stiffness,
+    )

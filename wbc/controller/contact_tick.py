@@ -47,6 +47,13 @@ class ContactTick:
     memory_lower: np.ndarray
     zone_rows: np.ndarray
 
+    @classmethod
+    def empty(cls, n: int) -> ContactTick:
+        """No contact, nothing remembered: the tick when the contact set is idle (``n``
+        joints)."""
+        none = np.zeros((0, n))
+        return cls((), (), none, np.zeros(0), none, np.zeros(0), (), 0, none, np.zeros(0), none)
+
 
 @dataclass
 class TickRows:

@@ -26,12 +26,14 @@ Force samples beyond ``contact_safety.force_limit`` are sensor faults: not used,
 ``Command.sensor_faults``; an EE one holds the EE motion that tick (``Command.ee_held``,
 docs/safety_model.md).
 
-Size: about 500 lines, over the ~300 of the other modules, because the stages are methods
-of the one object whose state they share (the EE admittance, the contact set, the solver and
-its warm starts, the goal latch, the anti-windup record) and :meth:`update_config` carries
-that state over; each stage reads on one screen, and what does not need the state lives
-apart (:mod:`.inputs`, :mod:`.live_update`, :mod:`.contact_set`, :mod:`.goal`,
-:mod:`.parameters`, :mod:`.bounds`, :mod:`.solve_stage`).
+Size: about 350 lines, over the ~300 of the other modules, because the stages that change
+the controller's state are methods of the one object that holds it (the EE admittance, the
+contact set, the solver and its warm starts, the goal latch, the anti-windup record), which
+:meth:`update_config` carries over; each reads on one screen. What does not need the state
+lives apart: the input checks (:mod:`.inputs`), the live changes (:mod:`.live_update`), the
+contact set (:mod:`.contact_set`), the goal (:mod:`.goal`), the per-axis constants
+(:mod:`.parameters`), the bounds (:mod:`.bounds`), the solve (:mod:`.solve_stage`) and the
+``Command`` (:mod:`.command`).
 """
 
 from __future__ import annotations
@@ -44,28 +46,21 @@ import numpy as np
 
 from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFiniteStateError
 from wbc.controller.bounds import JointVelocityBounds
-from wbc.controller.command import Command
+from wbc.controller.command import Command, tick_command
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
 from wbc.controller.contact_set import ContactSet, ContactTick
-from wbc.controller.goal import Goal, goal_error, parse_target
-from wbc.controller.inputs import (
-    TickInputs,
-    checked_vector,
-    contact_sequence,
-    resolve_contacts,
-)
-from wbc.controller.live_update import live_config
-from wbc.controller.parameters import AxisParameters, ee_parameters
-from wbc.controller.solve_stage import SolveSettings, solve_tick
+from wbc.controller.goal import Goal, tracked_goal
+from wbc.controller.inputs import MODES, InputChecks, TickInputs
+from wbc.controller.live_update import adopt_robot_view, live_config
+from wbc.controller.parameters import AxisParameters, check_euler, ee_parameters
+from wbc.controller.solve_stage import SolveSettings, checked_solver, solve_tick
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
 from wbc.safety.limiter import PowerForceLimiter, PowerForceLimitReport
-from wbc.solvers import SafetyResult, SafetySolver, make_solver
-from wbc.solvers.damping import AdaptiveDamping
-from wbc.solvers.problem import DEFAULT_REGULARIZATION
+from wbc.solvers import SafetyResult, SafetySolver
 
-MODES = ("cooperative", "autonomous")
+__all__ = ["MODES", "WINDUP_TOLERANCE", "UnifiedController"]
 
 #: State (besides the EE admittance's) that update_config carries over to the new parameters.
 _KEPT_STATE = (
@@ -73,35 +68,12 @@ _KEPT_STATE = (
     "_latched",
     "_solver",
     "_link_index",
-    "_upstream",
     "_last_command",
     "_windup",
 )
 #: The EE admittance state is held back (anti-windup) after a tick whose solve left the task
 #: this far from its velocity (m/s, rad/s): far above solver round-off.
 WINDUP_TOLERANCE = 1e-6
-
-
-def _checked_solver(solver: SafetySolver | None, cfg: ControllerConfig) -> SafetySolver:
-    """The config's solver, or the given one once it is shown to solve the config's problem.
-
-    The config's solver damps singular configurations (:mod:`wbc.solvers.damping`) unless
-    ``solver_options`` say otherwise (``{"adaptive_damping": None}``: the constant ``ε``).
-    Without it an arm whose task pulls it out of reach chatters at the stretched
-    singularity, its command flipping between the velocity limits tick to tick
-    (docs/safety_model.md, "Regularisation near singularities").
-    """
-    if solver is None:
-        options = {"adaptive_damping": AdaptiveDamping(), **cfg.solver_options}
-        return make_solver(cfg.method, priority=cfg.priority, **options)
-    if not isinstance(solver, SafetySolver):
-        raise ValueError(f"solver must be a wbc SafetySolver, got {type(solver).__name__}")
-    if solver.method != cfg.method or solver.priority != cfg.priority:
-        raise ValueError(
-            f"solver {solver!r} does not match the config "
-            f"(method={cfg.method!r}, priority={cfg.priority!r})"
-        )
-    return solver
 
 
 class UnifiedController:
@@ -142,56 +114,32 @@ class UnifiedController:
         self._period = T
         self._m = m
         self._ee = EEAdmittance(ee_parameters(params, cfg))
-        if cfg.discretization == "euler":
-            ratio = T * params.contact_damping / params.contact_mass
-            if np.any(ratio >= 2.0):
-                raise ValueError(
-                    "discretization='euler' makes the contact admittance diverge: "
-                    f"T·contact_damping/contact_mass = {ratio.max():.3g} ≥ 2 (Eq. 22); use "
-                    "'zoh', a larger contact_mass or a smaller contact_damping"
-                )
+        check_euler(cfg, params)
         self._bounds = JointVelocityBounds(robot, T, cfg.limit_recovery_speed)
         # Held joints (wbc.joint_rules) get zero Jacobian columns: no method asks them to move.
         self._held = held_joints(robot.model, mimic_followers(robot.urdf_path))[0]
         self._held_list = self._held.tolist()
-        self._solver = _checked_solver(solver, cfg)
+        self._solver = checked_solver(solver, cfg)
         pfl = cfg.power_force_limiting
         #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
         self.power_force_limiter = None if pfl is None else PowerForceLimiter(self.robot, pfl)
-        self._eps = (
-            DEFAULT_REGULARIZATION if cfg.regularization is None else float(cfg.regularization)
-        )
         # Per-tick constants, built once (the tick only reads them).
         self._n = robot.nv
         self._zeros = np.zeros(m)
-        self._k = k = len(params.contact_axes)
-        self._axes_array = np.array(params.contact_axes)
-        self._axes_array.flags.writeable = False
-        # V selects the first k axes (x, y[, z]): a slice, so that S = Vᵀ J* is a view.
-        self._contact_index = (
-            slice(0, k) if params.contact_axes == tuple(range(k)) else list(params.contact_axes)
-        )
-        none = np.zeros((0, robot.nv))
-        self._no_contacts = ContactTick(
-            (), (), none, np.zeros(0), none, np.zeros(0), (), 0, none, np.zeros(0), none
-        )
-        self._solve_settings = SolveSettings(
-            self._eps,
-            cfg.contact_safety.enforce_rows,
-            cfg.priority,
-            cfg.contact_safety.memory_speed / math.sqrt(k),
-        )
+        self._no_contacts = ContactTick.empty(robot.nv)
+        contact_index, axes = params.contact_selection()
+        self._solve_settings = SolveSettings.of(cfg, axes.size)
         self._link_index: dict[int | str, int] = {}
         self._contact_set = ContactSet(
             self.robot,
             cfg,
             params.contact_mass,
             params.contact_damping,
-            self._contact_index,
-            self._axes_array,
+            contact_index,
+            axes,
             self._held_list,
         )
-        self._force_limit = cfg.contact_safety.force_limit
+        self._inputs = InputChecks(self.robot, cfg.contact_safety.force_limit)
         self.reset()
 
     # ------------------------------------------------------------------ live changes
@@ -220,12 +168,7 @@ class UnifiedController:
         fresh = UnifiedController(self.robot, new)
         # Everything must keep reading this controller's robot view (its Data is what step
         # updates), not the view the new controller made for itself.
-        view = fresh.robot
-        fresh.robot = self.robot
-        for part in list(vars(fresh).values()):
-            for key, value in list(getattr(part, "__dict__", {}).items()):
-                if value is view:
-                    setattr(part, key, self.robot)
+        adopt_robot_view(fresh, self.robot)
         fresh._ee.restore(self._ee.snapshot())  # ṗ, the ḟ filter, the k_h estimate
         for name in _KEPT_STATE:
             if name in vars(self):
@@ -290,7 +233,8 @@ class UnifiedController:
                 autonomous mode. The state is then unchanged.
         """
         # The stages of the module docstring, in order.
-        tick = self._validated(q, qdot, ee_force, contacts, mode, target, task_velocity)  # 1
+        inputs = (q, qdot, ee_force, contacts, mode, target, task_velocity)
+        tick = self._inputs(self._link_index, *inputs)  # 1
         J, error, latched = self._kinematics(tick)  # 2
         # ---- from here on the state changes (a non-finite state is rolled back).
         previous_goal = (self._goal, self._latched)
@@ -299,43 +243,9 @@ class UnifiedController:
         bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
         result, velocity, pfl, scale = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
         limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
-        return self._command(tick, ee, velocity, error, reaction, result, limited, pfl, scale)
+        return tick_command(tick, ee, velocity, error, reaction, result, limited, pfl, scale)
 
     # ------------------------------------------------------------------ stages
-    def _validated(
-        self,
-        q: object,
-        qdot: object,
-        ee_force: object,
-        contacts: object,
-        mode: str,
-        target: object,
-        task_velocity: object,
-    ) -> TickInputs:
-        """Stage 1: every input checked; only then may the memos learn from them."""
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        q = self._vector(q, "q", self._n)
-        qdot = self._vector(qdot, "qdot", self._n)
-        force = self._zeros if ee_force is None else self._vector(ee_force, "ee_force")
-        faults: tuple[str, ...] = ()
-        if not float(np.sqrt(force @ force)) <= self._force_limit:
-            # Sensor fault: the sample is not used and the EE motion is held (ṗ_o = 0,
-            # stage 3): what the EE pushes into is unknown; reported in the Command.
-            force, faults = self._zeros, ("ee_force",)
-        task = None if task_velocity is None else self._vector(task_velocity, "task_velocity")
-        autonomous = mode == "autonomous"
-        goal = self._parse_goal(target) if autonomous or target is not None else None
-        if not isinstance(contacts, (tuple, list)):
-            contacts = contact_sequence(contacts)
-        reports, new_links = (
-            resolve_contacts(self.robot, self._link_index, contacts) if contacts else ({}, None)
-        )
-        # Every input is valid: only now may the memos learn from it.
-        if new_links:
-            self._link_index.update(new_links)
-        return TickInputs(q, qdot, force, faults, mode, autonomous, goal, task, reports)
-
     def _kinematics(self, tick: TickInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Stage 2: ``J`` (held joints zeroed), the goal error and the latched EE rotation.
 
@@ -347,16 +257,10 @@ class UnifiedController:
         J = robot.ee_jacobian()
         if self._held_list:
             J[:, self._held_list] = 0.0
-        latched = self._latched
         if not tick.autonomous:
-            return J, self._zeros, latched
-        goal = tick.goal
-        assert goal is not None  # parsed in stage 1: autonomous mode requires a target
-        placement = robot.ee_placement()
-        same_goal = goal is self._goal or goal.same_as(self._goal)
-        if self._m == 6 and goal.rotation is None and not (same_goal and latched is not None):
-            latched = placement.rotation.copy()
-        return J, goal_error(robot, placement, goal, latched), latched
+            return J, self._zeros, self._latched
+        assert tick.goal is not None  # parsed in stage 1: autonomous mode requires a target
+        return J, *tracked_goal(robot, tick.goal, self._goal, self._latched)
 
     def _ee_admittance(
         self, tick: TickInputs, J: np.ndarray, error: np.ndarray, latched: np.ndarray | None
@@ -444,55 +348,6 @@ class UnifiedController:
         self._windup = (velocity.copy(), executed) if limited else None
         return limited
 
-    def _command(
-        self,
-        tick: TickInputs,
-        ee: EEAdmittanceOutput,
-        velocity: np.ndarray,
-        error: np.ndarray,
-        reaction: ContactTick,
-        result: SafetyResult,
-        limited: bool,
-        pfl: PowerForceLimitReport | None,
-        governor_scale: float,
-    ) -> Command:
-        """The :class:`Command` of the tick: the solve and every stage's diagnostics."""
-        return Command(
-            qdot=result.qdot,
-            mode=tick.mode,
-            ee_velocity=velocity.copy(),
-            heaviside=int(tick.autonomous),
-            delta=ee.delta,
-            damping=ee.damping,
-            intention_damping=ee.intention_damping,
-            reference_damping=ee.reference_damping,
-            critical_damping=ee.critical_damping,
-            stability_damping=ee.stability_damping,
-            stiffness=ee.stiffness,
-            human_stiffness=ee.human_stiffness,
-            goal_error=np.array(error),
-            contacts=reaction.states,
-            solve=result,
-            sensor_faults=tick.faults + reaction.faults,
-            ee_held=bool(tick.faults),
-            remembered_points=reaction.remembered,
-            governor_scale=governor_scale,
-            ee_state_limited=limited,
-            tank_energy=ee.tank_energy,
-            power_force_limit=pfl,
-            frontier_stiffness=ee.frontier_stiffness,
-        )
-
-    # ------------------------------------------------------------------ helpers
-    def _vector(self, value: object, name: str, size: int | None = None) -> np.ndarray:
-        return checked_vector(value, name, self._m if size is None else size)
-
-    def _parse_goal(self, target: object) -> Goal:
-        """:func:`parse_target`, its position checked like every other input vector."""
-        goal = parse_target(self.robot, target)
-        self._vector(goal.position, "target", goal.position.size)
-        return goal
-
     def joint_velocity_bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The joint velocity bounds ``(lower, upper)`` the tick gives the solve at ``q``.
 
@@ -500,4 +355,4 @@ class UnifiedController:
         (:class:`~wbc.controller.bounds.JointVelocityBounds`); ``q`` is checked like
         :meth:`step`'s.
         """
-        return self._bounds(self._vector(q, "q", self._n))
+        return self._bounds(self._inputs.vector(q, "q", self._n))

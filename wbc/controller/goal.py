@@ -98,3 +98,18 @@ def goal_error(
     if goal_rotation is None:
         raise InvalidInputError("a 6-D goal needs a rotation, or the latched one (none given)")
     return np.concatenate((error, orientation_error(placement.rotation, goal_rotation)))
+
+
+def tracked_goal(
+    robot: Robot, goal: Goal, previous: Goal | None, latched: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The goal error ``Δ`` at the robot's current placement, and the latched EE rotation.
+
+    A 6-D goal without a rotation holds the EE rotation latched when the goal was first given
+    (``previous`` the goal of the last tick, ``latched`` its rotation; docs/conventions.md).
+    """
+    placement = robot.ee_placement()
+    same_goal = goal is previous or goal.same_as(previous)
+    if robot.m == 6 and goal.rotation is None and not (same_goal and latched is not None):
+        latched = placement.rotation.copy()
+    return goal_error(robot, placement, goal, latched), latched

@@ -5,7 +5,12 @@ the controller unchanged (so a caller may catch it and keep going). The checks:
 
 * vectors have the right shape, are finite and below :data:`MAGNITUDE_LIMIT` (no arm has
   larger values, and their squares in the RLS and the norms would overflow);
-* contacts are :class:`wbc.Contact` objects on known links, one resultant per link.
+* contacts are :class:`wbc.Contact` objects on known links, one resultant per link;
+* the mode is one of :data:`MODES`; autonomous mode has a valid target (:mod:`.goal`).
+
+An EE force beyond ``contact_safety.force_limit`` is not an error but a sensor fault: the
+sample is replaced by zero and reported (:attr:`TickInputs.faults`). :class:`InputChecks`
+runs the whole stage.
 """
 
 from __future__ import annotations
@@ -16,8 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from wbc.controller.contact import Contact
-from wbc.controller.goal import Goal
+from wbc.controller.goal import Goal, parse_target
 from wbc.robot import Robot
+
+#: The two modes of :meth:`wbc.UnifiedController.step` (the paper's ``H = 0`` and ``H = 1``).
+MODES = ("cooperative", "autonomous")
 
 #: Inputs beyond this magnitude (rad, m, m/s, N) are rejected: no arm has them, and squares of
 #: them (RLS, norms) would overflow into a non-finite state.
@@ -91,3 +99,65 @@ def resolve_contacts(
             raise ValueError(f"link {c.link!r} reported twice: give one resultant per link")
         reports[link] = c
     return reports, new_links
+
+
+class InputChecks:
+    """Stage 1 of the tick: every input of :meth:`wbc.UnifiedController.step` checked.
+
+    Args:
+        robot: the controller's robot view (its sizes, link names and kinematic kind).
+        force_limit: ``contact_safety.force_limit`` (N): an EE force beyond it is a fault.
+    """
+
+    def __init__(self, robot: Robot, force_limit: float) -> None:
+        self.robot = robot
+        self._n, self._m = robot.nv, robot.m
+        self._zeros = np.zeros(robot.m)
+        self._force_limit = force_limit
+
+    def __call__(
+        self,
+        link_index: dict[int | str, int],
+        q: object,
+        qdot: object,
+        ee_force: object,
+        contacts: object,
+        mode: str,
+        target: object,
+        task_velocity: object,
+    ) -> TickInputs:
+        """The tick's inputs, checked; only then does ``link_index`` (the controller's memo of
+        link names) learn the new links."""
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        q = self.vector(q, "q", self._n)
+        qdot = self.vector(qdot, "qdot", self._n)
+        force = self._zeros if ee_force is None else self.vector(ee_force, "ee_force")
+        faults: tuple[str, ...] = ()
+        if not float(np.sqrt(force @ force)) <= self._force_limit:
+            # Sensor fault: the sample is not used and the EE motion is held (ṗ_o = 0,
+            # stage 3): what the EE pushes into is unknown; reported in the Command.
+            force, faults = self._zeros, ("ee_force",)
+        task = None if task_velocity is None else self.vector(task_velocity, "task_velocity")
+        autonomous = mode == "autonomous"
+        goal = self.goal(target) if autonomous or target is not None else None
+        if not isinstance(contacts, (tuple, list)):
+            contacts = contact_sequence(contacts)
+        reports, new_links = (
+            resolve_contacts(self.robot, link_index, contacts) if contacts else ({}, None)
+        )
+        # Every input is valid: only now may the memo learn from it.
+        if new_links:
+            link_index.update(new_links)
+        return TickInputs(q, qdot, force, faults, mode, autonomous, goal, task, reports)
+
+    def vector(self, value: object, name: str, size: int | None = None) -> np.ndarray:
+        """:func:`checked_vector`, ``m`` entries unless ``size`` says otherwise."""
+        return checked_vector(value, name, self._m if size is None else size)
+
+    def goal(self, target: object) -> Goal:
+        """:func:`~wbc.controller.goal.parse_target`, its position checked like every other
+        input vector."""
+        goal = parse_target(self.robot, target)
+        self.vector(goal.position, "target", goal.position.size)
+        return goal

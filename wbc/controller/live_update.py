@@ -4,6 +4,8 @@
 state. Only :data:`LIVE_FIELDS` and, of ``cooperative``, :data:`LIVE_COOPERATIVE_FIELDS` may
 change: the others define the solver, the discretisation, the filters, the ``k_h``
 estimator or the stability tables, whose state would not mean the same under new values.
+The new controller is built aside and takes over the old one's robot view
+(:func:`adopt_robot_view`) and state.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from dataclasses import fields, replace
 from typing import Any
 
 from wbc.controller.config import ControllerConfig
+from wbc.robot import Robot
 
 #: Fields :meth:`~wbc.UnifiedController.update_config` changes live (the state is kept).
 LIVE_FIELDS = (
@@ -85,3 +88,15 @@ def live_config(
             "depends on it): build a new UnifiedController"
         )
     return new
+
+
+def adopt_robot_view(controller: Any, view: Robot) -> None:
+    """Make ``controller`` and each of its parts read ``view`` instead of the robot view it
+    made for itself (one attribute level deep; a part holding the view deeper takes it over
+    in its own ``continue_from``, as the contact set's geometry does)."""
+    own = controller.robot
+    controller.robot = view
+    for part in list(vars(controller).values()):
+        for key, value in list(getattr(part, "__dict__", {}).items()):
+            if value is own:
+                setattr(part, key, view)

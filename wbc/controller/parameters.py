@@ -94,6 +94,15 @@ class AxisParameters:
             contact_damping=per_axis("contact_damping", config.contact_damping, k),
         )
 
+    def contact_selection(self) -> tuple[slice | list[int], np.ndarray]:
+        """``V`` (Eq. 25) as a row index into ``J*`` and as a read-only int array. The first
+        ``k`` axes (x, y[, z]) are a slice, so that ``S = Vᵀ J*`` is a view."""
+        k = len(self.contact_axes)
+        axes = np.array(self.contact_axes)
+        axes.flags.writeable = False
+        index = slice(0, k) if self.contact_axes == tuple(range(k)) else list(self.contact_axes)
+        return index, axes
+
 
 def ee_parameters(params: AxisParameters, config: ControllerConfig) -> EEAdmittanceParameters:
     """The EE admittance stage's constants from the per-axis arrays and the config."""
@@ -152,3 +161,17 @@ def joint_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     lower, upper = robot.position_lower, robot.position_upper
     finite = np.isfinite(lower) & np.isfinite(upper)
     return -speed, speed, np.where(finite, lower, -np.inf), np.where(finite, upper, np.inf)
+
+
+def check_euler(config: ControllerConfig, params: AxisParameters) -> None:
+    """``ValueError`` if ``discretization='euler'`` makes the contact admittance diverge:
+    Eq. 22's explicit step is stable only for ``T·C_c/M_c < 2`` on every contact axis."""
+    if config.discretization != "euler":
+        return
+    ratio = config.period * params.contact_damping / params.contact_mass
+    if np.any(ratio >= 2.0):
+        raise ValueError(
+            "discretization='euler' makes the contact admittance diverge: "
+            f"T·contact_damping/contact_mass = {ratio.max():.3g} ≥ 2 (Eq. 22); use "
+            "'zoh', a larger contact_mass or a smaller contact_damping"
+        )

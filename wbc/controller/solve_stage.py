@@ -17,19 +17,24 @@ the joint bounds and the non-penetration rows of the contact points. :func:`solv
 
 Where the task was scaled, the EE admittance state must take the scaled velocity (so that it
 does not wind up while held): :attr:`SolvedTick.held` says so and the controller does it.
+:func:`checked_solver` gives the controller its solver, once.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.controller.config import ControllerConfig
 from wbc.controller.contact_memory import govern_task
 from wbc.controller.contact_tick import ContactTick
 from wbc.safety.limiter import PowerForceLimiter, PowerForceLimitReport
 from wbc.safety.speed_rows import SpeedRows
-from wbc.solvers import SafetyProblem, SafetyResult, SafetySolver
+from wbc.solvers import SafetyProblem, SafetyResult, SafetySolver, make_solver
+from wbc.solvers.damping import AdaptiveDamping
+from wbc.solvers.problem import DEFAULT_REGULARIZATION
 
 Bounds = tuple[np.ndarray | None, np.ndarray | None]
 
@@ -50,6 +55,18 @@ class SolveSettings:
     priority: str
     zone_bound: float
 
+    @classmethod
+    def of(cls, config: ControllerConfig, k: int) -> SolveSettings:
+        """The settings of ``config`` with ``k`` contact axes (``ε``: the config's, or
+        :data:`~wbc.solvers.problem.DEFAULT_REGULARIZATION`)."""
+        eps = config.regularization
+        return cls(
+            DEFAULT_REGULARIZATION if eps is None else float(eps),
+            config.contact_safety.enforce_rows,
+            config.priority,
+            config.contact_safety.memory_speed / math.sqrt(k),
+        )
+
 
 @dataclass(frozen=True)
 class SolvedTick:
@@ -61,6 +78,28 @@ class SolvedTick:
     power_force_limit: PowerForceLimitReport | None
     governor_scale: float
     held: bool
+
+
+def checked_solver(solver: SafetySolver | None, cfg: ControllerConfig) -> SafetySolver:
+    """The config's solver, or the given one once it is shown to solve the config's problem.
+
+    The config's solver damps singular configurations (:mod:`wbc.solvers.damping`) unless
+    ``solver_options`` say otherwise (``{"adaptive_damping": None}``: the constant ``ε``).
+    Without it an arm whose task pulls it out of reach chatters at the stretched
+    singularity, its command flipping between the velocity limits tick to tick
+    (docs/safety_model.md, "Regularisation near singularities").
+    """
+    if solver is None:
+        options = {"adaptive_damping": AdaptiveDamping(), **cfg.solver_options}
+        return make_solver(cfg.method, priority=cfg.priority, **options)
+    if not isinstance(solver, SafetySolver):
+        raise ValueError(f"solver must be a wbc SafetySolver, got {type(solver).__name__}")
+    if solver.method != cfg.method or solver.priority != cfg.priority:
+        raise ValueError(
+            f"solver {solver!r} does not match the config "
+            f"(method={cfg.method!r}, priority={cfg.priority!r})"
+        )
+    return solver
 
 
 def task_share(J: np.ndarray, velocity: np.ndarray, qdot: np.ndarray) -> float:
