@@ -92,11 +92,36 @@ def test_monotonicity_check_finds_a_break_outside_saturation_only():
     assert "M_c row 0->1 at C_c column 0" in sweep.monotonicity_violations(peak, free)
 
 
-def test_fig7_follows_the_trend_outside_saturation_with_the_predicted_forearm(planar4):
-    grid = sweep.sweep(planar4, (0.5, 2.0, 8.0), (25.0, 100.0, 400.0), progress=False)
-    peak, sat = grid["peak"], grid["saturated_ticks"]
-    assert sweep.monotonicity_violations(peak, sat) == []
-    assert (sat == 0).sum() >= 2  # some cells outside saturation to check
+def test_saturation_by_the_peak_counts_only_what_came_before_it(iso_runs):
+    """A joint at its torque limit after the peak cannot have shaped it: it is not counted
+    by the peak, and moving such ticks earlier makes them count."""
+    plant, _, metrics, arrays = iso_runs
+    for name, m in metrics.items():
+        sat = arrays[name]["tau_saturated"].any(axis=1)
+        k = int(np.flatnonzero(arrays[name]["t"] == m["peak_time"])[0])
+        assert m["peak_saturated_ticks"] == int(sat[: k + 1].sum()), (plant, name)
+        assert m["peak_saturated_ticks"] <= m["servo_saturated_ticks"]
+    # Synthetic: saturation only after the peak, then only before it.
+    run = {key: value.copy() for key, value in arrays["reaction_1"].items()}
+    k = int(np.flatnonzero(run["t"] == metrics["reaction_1"]["peak_time"])[0])
+    run["tau_saturated"][:] = False
+    run["tau_saturated"][k + 1 : k + 6, 0] = True
+    after = collision.run_metrics(run)
+    assert after["peak_saturated_ticks"] == 0 and after["servo_saturated_ticks"] == 5
+    run["tau_saturated"][:] = False
+    run["tau_saturated"][k - 4 : k + 1, 1] = True
+    assert collision.run_metrics(run)["peak_saturated_ticks"] == 5
+
+
+@pytest.mark.parametrize("plant", PLANTS)
+def test_fig7_follows_the_trend_outside_saturation_with_the_predicted_forearm(planar4, plant):
+    """The paper's trend on the cells whose peak came before any torque saturation, on both
+    plants (on MuJoCo every cell saturates somewhere in the run, mostly after the peak)."""
+    grid = sweep.sweep(planar4, (0.5, 2.0, 8.0), (25.0, 100.0, 400.0), progress=False, plant=plant)
+    peak, sat = grid["peak"], grid["peak_saturated_ticks"]
+    assert np.all(sat <= grid["saturated_ticks"])
+    assert sweep.monotonicity_violations(peak, sat) == [], plant
+    assert (sat == 0).sum() >= 4, plant  # enough cells outside saturation to check
     assert peak.max() < 1.1 * float(grid["ideal_peak"])  # no cell above the 1-D bound (+10 %)
 
 

@@ -45,6 +45,12 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
     contact through it); ``restrike_force`` is the largest force after that (0 if
     none), and ``restrike`` says whether it exceeds ``min(RESTRIKE_LIMIT, max(first peak,
     RESTRIKE_FLOOR))``. ``first_peak_force`` is the first contact's peak.
+
+    Saturation is counted three ways: ``servo_saturated_ticks`` (the whole run),
+    ``impact_saturated_ticks`` (the impact window) and ``peak_saturated_ticks`` (from the
+    start to the peak's tick). The peak depends only on what came before it, so a joint
+    that reaches its torque limit only after the peak (e.g. when a contact zone cuts the
+    task once the touch went quiet, docs/collision.md) did not shape it.
     """
     t = arrays["t"]
     force = np.linalg.norm(arrays["contact_force"], axis=1)
@@ -76,10 +82,13 @@ def run_metrics(arrays: dict[str, np.ndarray], robot: Robot | None = None) -> di
         "released": bool(released),
         "time_above_pain": float(np.sum(peak_series > PAIN_THRESHOLD) * (t[1] - t[0])),
         "servo_saturated_ticks": int(np.sum(arrays["tau_saturated"].any(axis=1))),
-        # A joint at its torque limit during the impact: the peak is the servo's there.
+        # A joint at its torque limit during the impact window.
         "impact_saturated_ticks": int(
             np.sum(arrays["tau_saturated"][first : window[-1] + 1].any(axis=1))
         ),
+        # ... and up to the peak (its tick included): only these can have shaped the peak, so
+        # a run without them reached its peak with the servo following the command.
+        "peak_saturated_ticks": int(np.sum(arrays["tau_saturated"][: peak_index + 1].any(axis=1))),
         "first_peak_force": first_peak,
         "first_contact_end": float(t[end]) if end < len(t) else math.nan,
         "restrike_force": restrike,

@@ -45,8 +45,13 @@ def _fmt(value: float | None, digits: int = 1) -> str:
 
 
 def _saturation(r: dict[str, Any]) -> str:
+    """The impact's saturation flag: ticks in the window, and how many came by the peak
+    (only those can have shaped it, :func:`~wbc.scenarios.collision_metrics.run_metrics`)."""
     ticks = int(r.get("impact_saturated_ticks", 0))
-    return f" (servo saturated {ticks} ticks)" if ticks else ""
+    if not ticks:
+        return ""
+    before = int(r.get("peak_saturated_ticks", ticks))
+    return f" (servo saturated {ticks} ticks, {before} by the peak)"
 
 
 def table(
@@ -139,10 +144,11 @@ def table(
         ]
     rows.append(
         TableRow(
-            f"{p}ticks with a joint at its torque limit, impact window / whole run",
+            f"{p}ticks with a joint at its torque limit, by the peak / impact window / whole run",
             "—",
             ", ".join(
-                f"{name} {m.get('impact_saturated_ticks', 0)}/{m['servo_saturated_ticks']}"
+                f"{name} {m.get('peak_saturated_ticks', 0)}/{m.get('impact_saturated_ticks', 0)}"
+                f"/{m['servo_saturated_ticks']}"
                 for name, m in metrics.items()
             ),
         )

@@ -12,9 +12,15 @@ and the peak stops falling.
 
 Beside the grid the table prints the 1-D ideal bound ``v √(k μ)`` of the forearm (the peak of
 an undamped spring between the forearm and the arm's effective mass, no controller): a
-peak near it means the reaction did nothing yet when the peak came. Cells where a joint
-reached its torque limit are flagged (``*`` in the heat map, listed in the table), and the
-monotonicity the paper claims is checked on the cells outside saturation only
+peak near it means the reaction did nothing yet when the peak came.
+
+Saturation is flagged per cell two ways. *Before the peak* (``*`` in the heat map): a joint
+reached its torque limit at or before the peak's tick, so the peak may be the servo's, not
+the admittance's. *After the peak only* (``+``): the peak was reached with the servo
+following the command, and the saturation came later (on both plants mostly when the touch
+went quiet and its contact zone cut the EE task in one tick, docs/collision.md); a peak
+depends only on what came before it, so these cells still test the paper's trend. The
+monotonicity the paper claims is checked on the cells without saturation before the peak
 (:func:`monotonicity_violations`).
 """
 
@@ -53,14 +59,16 @@ def sweep(
 ) -> dict[str, np.ndarray]:
     """Peak force (N) and saturated ticks over the ``masses × dampings`` grid.
 
-    Returns arrays ``peak`` and ``saturated_ticks`` of shape ``(len(masses), len(dampings))``
-    and ``ideal_peak`` (the 1-D bound, N; ``nan`` for a non-linear surface); with
-    ``out_dir`` each run's log is saved as ``M{m}_C{c}.npz``.
+    Returns arrays ``peak``, ``saturated_ticks`` (whole run) and ``peak_saturated_ticks``
+    (up to the peak, :func:`wbc.scenarios.collision_metrics.run_metrics`) of shape
+    ``(len(masses), len(dampings))`` and ``ideal_peak`` (the 1-D bound, N; ``nan`` for a
+    non-linear surface); with ``out_dir`` each run's log is saved as ``M{m}_C{c}.npz``.
     """
     chosen = forearm_named(forearm)
     setup = collision.collision_setup(robot, method, plant)
     peak = np.zeros((len(masses), len(dampings)))
     saturated = np.zeros_like(peak, dtype=int)
+    before_peak = np.zeros_like(peak, dtype=int)
     ticks = int(round((setup.impact_time + AFTER_IMPACT) / DEFAULT_PERIOD)) * peak.size
     with progress_bar(ticks, "sweep", progress) as advance:
         for i, m_c in enumerate(masses):
@@ -84,9 +92,11 @@ def sweep(
                 metrics = collision.run_metrics(log.arrays())
                 peak[i, j] = metrics["peak_force"]
                 saturated[i, j] = metrics["servo_saturated_ticks"]
+                before_peak[i, j] = metrics["peak_saturated_ticks"]
     return {
         "peak": peak,
         "saturated_ticks": saturated,
+        "peak_saturated_ticks": before_peak,
         "ideal_peak": np.array(collision.ideal_peak(setup, chosen)),
     }
 
@@ -99,6 +109,7 @@ def monotonicity_violations(
     The paper's claim: a lower ``M_c`` (row index) and a higher ``C_c`` (column index) give
     a lower peak. Each pair of neighbours (along ``M_c`` and along ``C_c``) with neither
     cell saturated must follow it to ``tolerance``; returns the pairs that do not.
+    ``saturated``: the ticks that count (the sweep passes those up to each cell's peak).
     """
     out = []
     free = saturated == 0
@@ -136,14 +147,15 @@ def reproduce(
             masses,
             dampings,
             grid["peak"],
-            grid["saturated_ticks"],
+            grid["peak_saturated_ticks"],
             collision.PAIN_THRESHOLD,
             out_dir / "fig7_sweep.png",
             ideal_peak=bound,
             forearm_label=chosen.label,
+            later_saturated_ticks=grid["saturated_ticks"],
         )
     )
-    peak, sat = grid["peak"], grid["saturated_ticks"]
+    peak, sat, whole = grid["peak"], grid["peak_saturated_ticks"], grid["saturated_ticks"]
     summary = {
         "robot": robot_name,
         "method": method,
@@ -151,7 +163,8 @@ def reproduce(
         "contact_masses": list(masses),
         "contact_dampings": list(dampings),
         "peak_force": peak.tolist(),
-        "servo_saturated_ticks": sat.tolist(),
+        "servo_saturated_ticks": whole.tolist(),
+        "peak_saturated_ticks": sat.tolist(),
         "pain_threshold": collision.PAIN_THRESHOLD,
         "forearm": chosen.describe(),
         "ideal_peak": bound,
@@ -166,6 +179,7 @@ def reproduce(
         for j in range(len(dampings))
         if sat[i, j] == 0
     ]
+    later_only = int(((sat == 0) & (whole > 0)).sum())
     violations = summary["monotonicity_violations"]
     table = (
         TableRow(
@@ -190,12 +204,17 @@ def reproduce(
             f"{floor:.1f}",
         ),
         TableRow(
-            f"{p}cells with a joint at its torque limit; the others (M_c/C_c)",
+            f"{p}cells with a joint at its torque limit before the peak; the others (M_c/C_c)",
             "—",
             f"{int((sat > 0).sum())} of {sat.size}; " + (", ".join(free_cells) or "none"),
         ),
         TableRow(
-            f"{p}neighbours against the trend, outside saturation",
+            f"{p}cells saturated only after the peak; saturated anywhere in the run",
+            "—",
+            f"{later_only}; {int((whole > 0).sum())} of {whole.size}",
+        ),
+        TableRow(
+            f"{p}neighbours against the trend, outside saturation before the peak",
             "lower M_c and higher C_c give a lower peak",
             f"{len(violations)}" + (f" ({'; '.join(violations)})" if violations else ""),
             "0",
@@ -205,4 +224,4 @@ def reproduce(
 
 
 def _flag(saturated_ticks: int) -> str:
-    return " (servo saturated)" if saturated_ticks > 0 else ""
+    return " (servo saturated before the peak)" if saturated_ticks > 0 else ""

@@ -114,11 +114,16 @@ def sweep_figure(
     path: Path,
     ideal_peak: float = float("nan"),
     forearm_label: str = "",
+    later_saturated_ticks: np.ndarray | None = None,
 ) -> Path:
     """Fig. 7: peak force over (M_c, C_c) as a heat map and as lines, saturation marked.
 
-    ``ideal_peak``: the 1-D bound ``v √(k μ)`` (N), drawn beside the lines when finite.
+    ``saturated_ticks``: per cell, the ticks with a joint at its torque limit up to the peak
+    (``*``, open circles); ``later_saturated_ticks``: over the whole run (``+`` where only
+    after the peak). ``ideal_peak``: the 1-D bound ``v √(k μ)`` (N), drawn beside the lines
+    when finite.
     """
+    later = saturated_ticks if later_saturated_ticks is None else later_saturated_ticks
     fig, (ax_h, ax_l) = plt.subplots(1, 2, figsize=(12, 4.6))
     image = ax_h.imshow(peak, origin="lower", cmap="viridis", aspect="auto")
     ax_h.set_xticks(range(len(dampings)), [f"{c:g}" for c in dampings])
@@ -127,13 +132,13 @@ def sweep_figure(
     ax_h.set_ylabel("contact mass M_c (kg)")
     for i in range(len(masses)):
         for j in range(len(dampings)):
-            mark = "*" if saturated_ticks[i, j] > 0 else ""
+            mark = "*" if saturated_ticks[i, j] > 0 else ("+" if later[i, j] > 0 else "")
             shade = "white" if peak[i, j] < 0.6 * peak.max() else "black"
             ax_h.text(
                 j, i, f"{peak[i, j]:.0f}{mark}", ha="center", va="center", fontsize=8, color=shade
             )
     fig.colorbar(image, ax=ax_h, label="peak force (N)")
-    ax_h.set_title("Fig. 7 — peak force at 0.89 m/s (* = torque saturation)")
+    ax_h.set_title("Fig. 7 — peak at 0.89 m/s (* saturated before the peak, + only after)")
     for i, m in enumerate(masses):
         color = plt.cm.plasma(i / max(len(masses) - 1, 1))
         ax_l.plot(dampings, peak[i], "-", color=color, label=f"M_c = {m:g} kg")
@@ -148,7 +153,7 @@ def sweep_figure(
     ax_l.set_xlabel("contact damping C_c (N·s/m)")
     ax_l.set_ylabel("peak force (N)")
     ax_l.set_ylim(0, None)
-    ax_l.set_title("open circles: servo saturated during the impact")
+    ax_l.set_title("open circles: servo saturated before the peak")
     ax_l.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax_l.grid(alpha=0.3, which="both")
     fig.tight_layout()
