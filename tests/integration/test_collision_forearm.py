@@ -81,6 +81,37 @@ def test_impact_saturation_is_counted_in_the_window(iso_runs):
         assert m["impact_saturated_ticks"] <= round(collision.IMPACT_WINDOW / 1e-3) + 1
 
 
+def test_the_printed_table_says_who_claims_what_and_flags_saturation(iso_runs, planar4):
+    """Every row names its robot, plant and forearm; the ``paper`` column holds only the
+    paper's words or numbers (no project bound); a saturated impact says so, with the
+    ticks by the peak."""
+    plant, setup, metrics, _ = iso_runs
+    rows = collision_report.table(metrics, planar4, setup, ISO, plant, "1 N for 50 ms")
+    paper_words = {
+        "—",
+        f"{collision.IMPACT_SPEED}",
+        collision_report.PAPER_NO_REACTION,
+        collision_report.PAPER_REMAINING,
+        collision_report.PAPER_REACTION,
+        collision_report.PAPER_RELEASE,
+    }
+    for row in rows:
+        assert row.quantity.startswith(f"[planar4, {plant}, iso] "), row.quantity
+        assert row.paper in paper_words, row.paper
+        assert not any(bound in row.paper for bound in ("<", "≤", "≥")), row.paper
+    for name in ("reaction_1", "reaction_2"):
+        m = metrics[name]
+        (peak_row,) = [
+            r
+            for r in rows
+            if r.quantity.endswith(": peak force (N)") and f"reaction {name[-1]} (" in r.quantity
+        ]
+        flagged = "servo saturated" in peak_row.ours
+        assert flagged == (m["impact_saturated_ticks"] > 0), (plant, name, peak_row.ours)
+        if flagged:
+            assert f"{m['peak_saturated_ticks']} by the peak" in peak_row.ours
+
+
 def test_monotonicity_check_finds_a_break_outside_saturation_only():
     peak = np.array([[10.0, 8.0], [12.0, 13.0]])  # row 1: higher C_c gives a *higher* peak
     free = np.zeros((2, 2), dtype=int)
