@@ -157,6 +157,19 @@ def test_autonomous_profile_is_comparable_to_trapezoid_and_quintic(autonomous_ru
     assert s[-1] == pytest.approx(distance) and np.max(np.diff(s) / 0.01) <= 0.2501
 
 
+def test_autonomous_table_quotes_the_paper_and_names_the_set_up(tmp_path):
+    """Who claims what: the ``paper`` column holds the paper's words only (quoted, or "—"),
+    the tests' bounds are in ``project target``, and every row names robot and plant."""
+    from wbc.scenarios import autonomous
+
+    result = autonomous.reproduce(tmp_path, quick=True, progress=False)
+    for row in result.table:
+        assert row.paper.startswith(('"', "—")), row.paper
+        assert not any(bound in row.paper for bound in ("<", "≤", "≥", "≈")), row.paper
+        assert row.target, row.quantity
+        assert row.setup.startswith("planar4, "), row.setup
+
+
 # ---------------------------------------------------------------------------- resume
 
 

@@ -224,25 +224,53 @@ def reproduce(
     }
     files.append(write_summary(out_dir / "summary.json", summary))
     pa = summary["per_axis_limited"]
+    free_motion = f"{robot_name}, {plant} plant, free motion to the goal"
+    per_axis = f"{robot_name}, per-axis v_max profile (no plant)"
+    comparison = f"{robot_name}, {plant} plant; trapezoid and quintic profiles (no plant)"
     table = (
-        TableRow("peak speed / v_max (Eq. 15)", "≤ 1", f"{metrics['peak_speed'] / V_MAX:.3f}"),
+        # ``paper``: the paper's own words (Section 6.1); ``target``: the tests' bounds.
         TableRow(
-            "arrival spread between axes (s)", "≈ 0 (Fig. 2)", f"{metrics['arrival_spread']:.3f}"
+            "peak speed / v_max (Eq. 15)",
+            '"velocity is always under v_max"',
+            f"{metrics['peak_speed'] / V_MAX:.3f}",
+            "≤ 1.02",
+            free_motion,
+        ),
+        TableRow(
+            "arrival spread between axes (s)",
+            '"synchronize the motion on all axes" (Fig. 2)',
+            f"{metrics['arrival_spread']:.3f}",
+            "< 0.05",
+            free_motion,
         ),
         TableRow(
             "per-axis v_max instead: spread (s)",
-            "> 0 (not synchronised)",
+            '"a non-synchronized motion on each axis"',
             f"{pa['arrival_spread']:.3f}",
+            "> 0.5",
+            per_axis,
         ),
         TableRow(
-            "per-axis v_max instead: peak speed / v_max", "> 1", f"{pa['peak_speed'] / V_MAX:.3f}"
+            "per-axis v_max instead: peak speed / v_max",
+            '"the norm of the robot velocity will be above the value of v_max"',
+            f"{pa['peak_speed'] / V_MAX:.3f}",
+            "> 1.2",
+            per_axis,
         ),
-        TableRow("overshoot (mm), ζ = 1", "none", f"{metrics['overshoot'] * 1e3:.2f}"),
+        TableRow(
+            "overshoot (mm), ζ = 1",
+            '— (too low a damping: "an oscillatory behaviour")',
+            f"{metrics['overshoot'] * 1e3:.2f}",
+            "< 1",
+            free_motion,
+        ),
         TableRow(
             "arrival (s) vs trapezoid / quintic",
-            "comparable (Fig. 3)",
+            '"similar to those produced by other approaches" (Fig. 3)',
             f"{metrics['arrival']:.2f} vs {summary['trapezoid']['duration']:.2f} / "
             f"{summary['quintic']['duration']:.2f}",
+            "between the v_max bound and the quintic",
+            comparison,
         ),
     )
     return ScenarioResult("autonomous", summary, table, tuple(files))
