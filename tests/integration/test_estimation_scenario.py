@@ -156,6 +156,44 @@ def test_the_panda_releasing_a_light_touch_raises_no_false_detection():
     assert observer_metrics(log.arrays())["false_detections"] == 0
 
 
+@pytest.mark.parametrize(
+    ("plant", "name"), [("pinocchio", "reaction_1"), ("mujoco", "no_reaction")]
+)
+def test_the_panda_runs_that_raised_false_detections_after_a_detection_ended(plant, name):
+    """The two false detections the Panda's `collision --sensing observer` printed, each just
+    after a detection ended (whole runs, paper-fit forearm):
+
+    * reaction 1 on our plant, 0.800 s: the saturated joint 3 reversed from −3 to +3 rad/s
+      at a constant 87 N·m; the estimator's friction error (it compensates a friction the
+      plant lacks) moved 1.7 N·m against a drift threshold that only followed the torque;
+    * no reaction on MuJoCo, 1.435 s: the detection ended with 2.6 N still on the arm, and
+      the rest of the fading contact read, against the restarted baseline, as a new one.
+
+    Both are gone: the drift thresholds follow the friction error's change and the
+    baseline restarts with a release allowance (wbc.estimation.drift). Detection stays
+    within 10 ms of the onset."""
+    if plant == "mujoco":
+        pytest.importorskip("mujoco")
+    robot = collision.load_arm("panda")
+    placed = collision.collision_setup(robot, plant=plant)
+    react = name != "no_reaction"
+    m_c, c_c = collision.REACTION_SETS[0] if react else (1.0, 100.0)
+    log = collision.simulate_run(
+        robot,
+        placed,
+        name,
+        react,
+        m_c,
+        c_c,
+        plant_kind=plant,
+        sensing=SensingConfig(),
+        forearm="paper-fit",
+    )
+    metrics = observer_metrics(log.arrays())
+    assert metrics["false_detections"] == 0
+    assert metrics["detection_delay"] <= 0.010 + 1e-9
+
+
 def test_the_strike_is_measured_apart_from_a_lingering_contact():
     """A strike isolated right, then a light contact put on the wrong link for longer: the
     whole-run share is low, the strike's (its first STRIKE_WINDOW) is not."""

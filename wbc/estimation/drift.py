@@ -21,6 +21,22 @@ and restarts from the residual of the moment the detection ends. A
 contact that builds up slower than ``T_b`` (a slow push, clamping) is absorbed by the
 baseline and seen by the absolute test alone, which the estimator keeps: detection is the
 *or* of both tests, isolation the last joint above either.
+
+Two parts of the model error the torque term does not follow, both seen as false detections
+on the Panda (``docs/estimation.md``, "Drift test after a detection"):
+
+* **friction**: the residual carries the error of the friction model, which follows the joint
+  *velocity*, not the torque (at a saturated, constant drive torque the velocity still
+  reverses). The estimator adds ``|φ_j − φ_{b,j}|`` to ``ε^d_j``, with
+  ``φ_j = f̃_v q̇_j + f̃_c tanh(q̇_j / v_s)`` the friction error it must tolerate and ``φ_b``
+  its low-pass (:meth:`ResidualBaseline.friction_deviation`);
+* **the release**: a detection may end while the contact is still fading (below the release
+  thresholds, not yet zero). The restarted baseline then holds what is left of it, and its
+  fading reads as a new contact of the opposite sign. The rest of the residual's way back
+  to the level frozen at the onset, ``g = r_{b,frozen} − r_end``, is therefore *not* a
+  deviation: :meth:`ResidualBaseline.deviation` takes ``d`` between 0 and ``g`` off, an
+  allowance that fades like the baseline catching up (by ``1 − T/T_b`` each sample). A new
+  contact pushing the other way, or further than the old level, is still seen.
 """
 
 from __future__ import annotations
@@ -49,6 +65,8 @@ class ResidualBaseline:
     period: float
     residual: np.ndarray | None = field(default=None, init=False)
     torque: np.ndarray | None = field(default=None, init=False)
+    friction: np.ndarray | None = field(default=None, init=False)
+    release: np.ndarray | None = field(default=None, init=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.time_constant) and self.time_constant > self.period > 0.0):
@@ -59,14 +77,23 @@ class ResidualBaseline:
         self._a = self.period / self.time_constant
 
     def reset(self) -> None:
-        self.residual = self.torque = None
+        self.residual = self.torque = self.friction = self.release = None
 
-    def restart(self, residual: np.ndarray, tau_bar: np.ndarray) -> None:
+    def restart(
+        self, residual: np.ndarray, tau_bar: np.ndarray, friction: np.ndarray | None = None
+    ) -> None:
         """Start again from this sample: after a detection ends, the baseline frozen at its
         onset is stale (the contact may have been resting on the arm, undetected, when the
         baseline froze, and the motion has changed since): against it the release itself,
-        and the motion after it, would read as new contacts until it caught up."""
+        and the motion after it, would read as new contacts until it caught up.
+
+        What is left of the residual's way back to the frozen level, ``r_{b,frozen} − r``,
+        becomes the release allowance (module docstring): the fading rest of the contact."""
+        if self.residual is not None:
+            self.release = self.residual - residual
         self.residual, self.torque = residual.copy(), np.array(tau_bar, dtype=float)
+        if friction is not None:
+            self.friction = np.array(friction, dtype=float)
 
     def deviation(
         self, residual: np.ndarray, tau_bar: np.ndarray, frozen: bool
@@ -79,7 +106,23 @@ class ResidualBaseline:
         if not frozen:
             self.residual = self.residual + self._a * d
             self.torque = self.torque + self._a * dtau
+        if self.release is not None:
+            # The release allowance: the part of d on the way back to the frozen level.
+            g = self.release
+            d = d - np.clip(d, np.minimum(g, 0.0), np.maximum(g, 0.0))
+            self.release = (1.0 - self._a) * g
         return d, dtau
+
+    def friction_deviation(self, friction: np.ndarray, frozen: bool) -> np.ndarray:
+        """``φ − φ_b``: the friction error's change against its low-pass before this sample,
+        then the low-pass updated unless ``frozen``; it starts at the first sample and
+        :meth:`restart` starts it again with the residual's."""
+        if self.friction is None:
+            self.friction = np.array(friction, dtype=float)
+        dphi = friction - self.friction
+        if not frozen:
+            self.friction = self.friction + self._a * dphi
+        return dphi
 
 
 def baseline_deviation(

@@ -30,6 +30,8 @@ from wbc.estimation.isolation import ContactDetector
 from wbc.estimation.observer import MomentumObserver
 from wbc.estimation.rehearsal import default_gravity
 from wbc.estimation.thresholds import (
+    CALIBRATION_COULOMB,
+    CALIBRATION_VISCOUS,
     TORQUE_RATIO_PER_MASS_ERROR,
     default_drift_thresholds,
     default_thresholds,
@@ -67,6 +69,11 @@ class EstimatorConfig:
             runs beside the absolute one; ``None`` turns it off.
         drift_thresholds: ``ε^d_{0,j}`` of the drift test (N·m); ``None`` takes the
             calibrated defaults at ``mass_error`` (shipped robots, default ``T_b`` only).
+        friction_error_viscous, friction_error_coulomb: the friction model error ``f̃_v``
+            (N·m·s/rad), ``f̃_c`` (N·m) the drift test tolerates on top of ``ε^d_0``:
+            ``ε^d_j += |φ_j − φ_{b,j}|``, ``φ = f̃_v q̇ + f̃_c tanh(q̇/v_s)``
+            (:mod:`wbc.estimation.drift`); default the unmodelled friction the thresholds
+            were calibrated with. One value or one per joint; 0 turns the term off.
     """
 
     period: float = DEFAULT_PERIOD
@@ -82,6 +89,8 @@ class EstimatorConfig:
     coulomb_speed: float = 0.01
     baseline_time: float | None = DEFAULT_BASELINE_TIME
     drift_thresholds: tuple[float, ...] | None = None
+    friction_error_viscous: float | tuple[float, ...] = CALIBRATION_VISCOUS
+    friction_error_coulomb: float | tuple[float, ...] = CALIBRATION_COULOMB
 
 
 @dataclass(frozen=True)
@@ -178,6 +187,8 @@ class ContactEstimator:
         self._ee = model.getFrameId(robot.ee_frame)
         self._fv = np.broadcast_to(np.asarray(cfg.viscous, dtype=float), (robot.nv,)).copy()
         self._fc = np.broadcast_to(np.asarray(cfg.coulomb, dtype=float), (robot.nv,)).copy()
+        self._fv_error = _per_joint(cfg.friction_error_viscous, robot.nv, "friction_error_viscous")
+        self._fc_error = _per_joint(cfg.friction_error_coulomb, robot.nv, "friction_error_coulomb")
         if not (np.isfinite(self.torque_ratio) and 0.0 <= self.torque_ratio < 1.0):
             raise ValueError(f"torque_ratio must be in [0, 1), got {self.torque_ratio}")
         self._tau_filtered: np.ndarray | None = None
@@ -242,13 +253,20 @@ class ContactEstimator:
         if self.baseline is not None and self._drift_eps is not None:
             tau_bar = self._tau_filtered if self._tau_filtered is not None else 0.0 * residual
             # Frozen while a contact is held: the baseline must not absorb it.
-            d, dtau = self.baseline.deviation(residual, tau_bar, self.detector.detected)
-            drift = (d, self._drift_eps + self.torque_ratio * np.abs(dtau))
+            held = self.detector.detected
+            d, dtau = self.baseline.deviation(residual, tau_bar, held)
+            # The friction model's error follows the velocity, not the torque.
+            friction = self._fv_error * qdot + self._fc_error * np.tanh(
+                qdot / self.config.coulomb_speed
+            )
+            dphi = self.baseline.friction_deviation(friction, held)
+            eps_d = self._drift_eps + self.torque_ratio * np.abs(dtau) + np.abs(dphi)
+            drift = (d, eps_d)
         held = self.detector.detected
         link = self.detector.update(residual, extra, drift)
         if drift is not None and held and not self.detector.detected:
             assert self.baseline is not None
-            self.baseline.restart(residual, tau_bar)
+            self.baseline.restart(residual, tau_bar, friction)
         ident = None
         if link > 0:
             ident = self.identify(link, residual)
@@ -314,6 +332,17 @@ class ContactEstimator:
             self.robot.kind == "planar",
             link,
         )
+
+
+def _per_joint(value: float | Sequence[float], n: int, name: str) -> np.ndarray:
+    """``value`` broadcast to one finite, non-negative entry per joint."""
+    try:
+        out = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except ValueError:
+        raise ValueError(f"{name} needs one value or {n}, got {value!r}") from None
+    if not np.all(np.isfinite(out)) or np.any(out < 0.0):
+        raise ValueError(f"{name} must be finite and ≥ 0, got {value!r}")
+    return out
 
 
 def _check_force(ee_force: Sequence[float] | np.ndarray | None) -> np.ndarray | None:

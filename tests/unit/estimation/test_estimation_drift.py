@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -90,3 +91,87 @@ def test_the_baseline_restarts_when_a_detection_ends():
     d, _ = estimator.baseline.deviation(estimator.last.residual, np.zeros(4), frozen=True)
     assert np.abs(d).max() < 1e-12
     assert not any(e.detected for e in feed(np.zeros(4), 200))
+
+
+def _free_run_at_constant_torque(estimator: ContactEstimator, ticks: int) -> list[bool]:
+    """planar4 (no gravity, frictionless) under a constant drive torque that reverses joint
+    1 from −4 rad/s at 200 rad/s² (the Panda's saturated joint 3 after the reaction-1 strike,
+    log of `collision --robot panda --sensing observer`, reversed −3 → +3 rad/s in 40 ms at
+    87 N·m). Returns ``detected`` per tick."""
+    model = pin.Model(estimator.robot.model)
+    model.gravity.linear[:] = 0.0
+    data = model.createData()
+    q, qdot = np.array([0.3, 0.6, 0.5, 0.4]), np.array([-4.0, 0.0, 0.0, 0.0])
+    tau = pin.crba(model, data, q) @ np.array([200.0, 0.0, 0.0, 0.0])
+    estimator.observe(q, qdot)
+    detected = []
+    for _ in range(ticks):
+        for _ in range(10):  # 0.1 ms semi-implicit Euler sub-steps
+            qdot = qdot + 1e-4 * pin.aba(model, data, q, qdot, tau)
+            q = pin.integrate(model, q, 1e-4 * qdot)
+        estimator.hold(tau)
+        detected.append(estimator.observe(q, qdot).detected)
+    return detected
+
+
+@pytest.mark.parametrize("friction_error", [True, False])
+def test_the_drift_test_allows_for_the_friction_error_of_a_reversing_joint(friction_error):
+    """The estimator compensates a friction (0.2 N·m·s/rad, 0.3 N·m) the arm lacks, so the
+    residual carries ``f_v q̇ + f_c tanh(q̇/v_s)``; at a constant torque the ``ρ |Δτ̄|`` term is
+    zero while joint 1 reverses and that error moves 1.5 N·m in 40 ms. The drift thresholds
+    follow the friction error's change, ``|φ − φ_b|``: no detection. Without that term
+    (``friction_error_* = 0``) the reversal is read as a contact."""
+    f_v, f_c = (0.2, 0.3) if friction_error else (0.0, 0.0)
+    config = EstimatorConfig(
+        mass_error=0.0,  # masses exact: ρ = 0, only the friction is wrong
+        thresholds=(5.0,) * 4,
+        drift_thresholds=(1.0,) * 4,
+        viscous=0.2,
+        coulomb=0.3,
+        friction_error_viscous=f_v,
+        friction_error_coulomb=f_c,
+    )
+    detected = _free_run_at_constant_torque(ContactEstimator(wbc.load_robot("planar4"), config), 60)
+    if friction_error:
+        assert not any(detected)
+    else:
+        assert any(detected)
+
+
+@pytest.mark.parametrize("allowance", [True, False])
+def test_a_contact_still_fading_when_its_detection_ends_is_no_new_contact(allowance):
+    """A still planar4, perfect model: r = τ_ext. A strike on joint 4 is detected (the
+    baseline frozen at 0); while it is held the rest of the residual drifts by −0.6 N·m (the
+    model error moving, as in the Panda's MuJoCo no-reaction log: frozen −2.16, end −0.90,
+    after the release −2.75 N·m on joint 2). The strike fades to 1.5 N·m: r = 0.9, under the
+    drift (1.0) and release (2.5) thresholds, so the detection ends with 1.5 N·m still on the
+    arm and the baseline restarts at 0.9. The remaining 1.5 N·m then fades in 5 ms: against
+    the restarted baseline a −1.5 N·m deviation, read as a new contact without the release
+    allowance; with it, the way back to the frozen level (−0.9) is no deviation."""
+    robot = wbc.load_robot("planar4")
+    config = EstimatorConfig(mass_error=0.0, thresholds=(5.0,) * 4, drift_thresholds=(1.0,) * 4)
+    estimator = ContactEstimator(robot, config)
+    q, still = np.array([0.3, 0.6, 0.5, 0.4]), np.zeros(4)
+    if not allowance:
+        restart = estimator.baseline.restart
+
+        def without_allowance(*args, **kwargs):
+            restart(*args, **kwargs)
+            estimator.baseline.release = None
+
+        estimator.baseline.restart = without_allowance
+
+    def feed(joint4):  # a still arm: the drives hold what the contact pushes
+        return estimator.update(q, still, -np.array([0.0, 0.0, 0.0, joint4])).detected
+
+    assert not any(feed(0.0) for _ in range(100))
+    strike = [feed(6.0) for _ in range(30)]
+    assert all(strike[5:])  # detected within the observer's lag
+    assert all(feed(6.0 - 0.6 * k / 20) for k in range(1, 21))  # the model error drifts
+    ends = [feed(1.5 - 0.6) for _ in range(30)]
+    assert not ends[-1] and not any(ends[ends.index(False) :])  # the detection ended
+    after = [feed((1.5 - 1.5 * min(k, 5) / 5) - 0.6) for k in range(1, 200)]
+    if allowance:
+        assert not any(after)
+    else:
+        assert any(after)
