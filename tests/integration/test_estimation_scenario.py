@@ -17,6 +17,22 @@ from wbc.scenarios import collision
 from wbc.simulation import Plant
 
 
+def observed_run(robot, placed, name, react, *admittance, plant="pinocchio", **kwargs):
+    """``collision.simulate_run`` sensed by the momentum observer (``SensingConfig()``), on the
+    paper-fit forearm (the fitted surface this file's bounds were set on)."""
+    return collision.simulate_run(
+        robot,
+        placed,
+        name,
+        react,
+        *admittance,
+        plant_kind=plant,
+        sensing=SensingConfig(),
+        forearm="paper-fit",
+        **kwargs,
+    )
+
+
 @pytest.fixture(scope="module")
 def setup():
     robot = wbc.load_robot("planar4")
@@ -31,18 +47,7 @@ def test_observer_sensed_collision_logs_and_reacts(setup, plant):
     ideal = collision.simulate_run(
         robot, placed, name, react, m_c, c_c, after_impact=0.15, plant_kind=plant, forearm=fit
     ).arrays()
-    log = collision.simulate_run(
-        robot,
-        placed,
-        name,
-        react,
-        m_c,
-        c_c,
-        after_impact=0.15,
-        plant_kind=plant,
-        sensing=SensingConfig(),
-        forearm=fit,
-    )
+    log = observed_run(robot, placed, name, react, m_c, c_c, plant=plant, after_impact=0.15)
     arrays = log.arrays()
     T = len(arrays["t"])
     assert arrays["estimated_force"].shape == (T, 3)
@@ -117,15 +122,7 @@ def test_the_no_reaction_run_raises_no_false_detection(setup, plant):
     chattered there, the servo whipped the joints to 29 rad/s and the observer took that for
     contacts (2 false detections on our plant, 3 on MuJoCo)."""
     robot, placed = setup
-    log = collision.simulate_run(
-        robot,
-        placed,
-        "no_reaction",
-        False,
-        plant_kind=plant,
-        sensing=SensingConfig(),
-        forearm="paper-fit",
-    )
+    log = observed_run(robot, placed, "no_reaction", False, plant=plant)
     arrays = log.arrays()
     assert observer_metrics(arrays)["false_detections"] == 0
     after = arrays["t"] > arrays["t"][-1] - 0.5  # the last 0.5 s: stretched, at rest
@@ -142,17 +139,7 @@ def test_the_panda_releasing_a_light_touch_raises_no_false_detection():
     robot = collision.load_arm("panda")
     placed = collision.collision_setup(robot, plant="mujoco")
     name, react, m_c, c_c = "reaction_2", True, *collision.REACTION_SETS[1]
-    log = collision.simulate_run(
-        robot,
-        placed,
-        name,
-        react,
-        m_c,
-        c_c,
-        plant_kind="mujoco",
-        sensing=SensingConfig(),
-        forearm="paper-fit",
-    )
+    log = observed_run(robot, placed, name, react, m_c, c_c, plant="mujoco")
     assert observer_metrics(log.arrays())["false_detections"] == 0
 
 
@@ -178,17 +165,7 @@ def test_the_panda_runs_that_raised_false_detections_after_a_detection_ended(pla
     placed = collision.collision_setup(robot, plant=plant)
     react = name != "no_reaction"
     m_c, c_c = collision.REACTION_SETS[0] if react else (1.0, 100.0)
-    log = collision.simulate_run(
-        robot,
-        placed,
-        name,
-        react,
-        m_c,
-        c_c,
-        plant_kind=plant,
-        sensing=SensingConfig(),
-        forearm="paper-fit",
-    )
+    log = observed_run(robot, placed, name, react, m_c, c_c, plant=plant)
     metrics = observer_metrics(log.arrays())
     assert metrics["false_detections"] == 0
     assert metrics["detection_delay"] <= 0.010 + 1e-9

@@ -21,7 +21,8 @@ from wbc.errors import UnsupportedRobotError
 from wbc.robot import Robot
 from wbc.safety.effective_mass import reduced_mass
 from wbc.scenarios.forearm import DEFAULT_FOREARM, PAPER_FIT, Forearm, forearm_named
-from wbc.scenarios.provenance import scenario_config
+from wbc.scenarios.provenance import reaction_config
+from wbc.scenarios.runner import moving_start
 from wbc.simulation import Capsule, Obstacle, SimulatedPlant
 from wbc.simulation.soft_contact import SoftContact
 
@@ -140,27 +141,22 @@ def collision_controller(
         if release_hold is None
         else ContactReleaseConfig(hold_time=release_hold)
     )
-    return wbc.UnifiedController(
-        robot,
-        scenario_config(
-            period=DEFAULT_PERIOD,
-            method=method,
-            react_to_contacts=react,
-            contact_mass=contact_mass,
-            contact_damping=contact_damping,
-            contact_release=release,
-            contact_safety=ContactSafetyConfig(clip_onset=clip_onset),
-        ),
+    config = reaction_config(
+        method,
+        react,
+        contact_mass,
+        contact_damping,
+        period=DEFAULT_PERIOD,
+        contact_release=release,
+        contact_safety=ContactSafetyConfig(clip_onset=clip_onset),
     )
+    return wbc.UnifiedController(robot, config)
 
 
 def initial_velocity(robot: Robot, method: str) -> np.ndarray:
     """``q̇ = J^I ṗ_o`` at the start (a throw-away controller, so no state leaks)."""
     arm = arm_of(robot)
-    cmd = collision_controller(robot, method, False).step(
-        arm.start_q, np.zeros(robot.nv), task_velocity=arm.task_velocity
-    )
-    return cmd.qdot
+    return moving_start(collision_controller(robot, method, False), arm.start_q, arm.task_velocity)
 
 
 def task_inputs(t: float, plant: SimulatedPlant) -> dict:

@@ -42,10 +42,10 @@ import wbc
 from wbc.controller.config import DEFAULT_PERIOD
 from wbc.errors import UnsupportedRobotError
 from wbc.robot import Robot
-from wbc.scenarios.provenance import collects_runs, scenario_config
+from wbc.scenarios.provenance import collects_runs, reaction_config
 from wbc.scenarios.recorder import RecordingController, contact_claims
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
-from wbc.scenarios.runner import LoopConfig, run_loop
+from wbc.scenarios.runner import LoopConfig, moving_start, run_loop
 from wbc.simulation import Capsule, HuntCrossley, Obstacle, PlantConfig, RunLog, make_plant
 from wbc.simulation.soft_contact import SoftContact
 
@@ -102,13 +102,7 @@ def hand_obstacle(robot: Robot, plant: str = "pinocchio", method: str = "kkt") -
 
 
 def _controller(robot: Robot, axes: tuple[int, ...], react: bool, method: str):
-    config = scenario_config(
-        method=method,
-        contact_axes=axes,
-        react_to_contacts=react,
-        contact_mass=CONTACT_MASS,
-        contact_damping=CONTACT_DAMPING,
-    )
+    config = reaction_config(method, react, CONTACT_MASS, CONTACT_DAMPING, contact_axes=axes)
     # The paper's least squares exactly (the constant ε): Eq. 39's orthogonality is its
     # optimality condition, which the controller's default damping near singular
     # configurations (docs/safety_model.md) would shift by ε_eff Nᵀ q̇ (the 2-D contact's
@@ -118,10 +112,7 @@ def _controller(robot: Robot, axes: tuple[int, ...], react: bool, method: str):
 
 
 def _initial_velocity(robot: Robot, method: str) -> np.ndarray:
-    cmd = _controller(robot, (0,), False, method).step(
-        START_Q, np.zeros(robot.nv), task_velocity=TASK_VELOCITY
-    )
-    return cmd.qdot
+    return moving_start(_controller(robot, (0,), False, method), START_Q, TASK_VELOCITY)
 
 
 def simulate(

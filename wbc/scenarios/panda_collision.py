@@ -33,10 +33,10 @@ import wbc
 from wbc.controller.config import DEFAULT_PERIOD
 from wbc.robot import Robot
 from wbc.scenarios.collision import REACTION_SETS, run_metrics
-from wbc.scenarios.provenance import collects_runs, scenario_config
+from wbc.scenarios.provenance import collects_runs, reaction_config
 from wbc.scenarios.recorder import RecordingController, contact_claims
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
-from wbc.scenarios.runner import LoopConfig, run_loop
+from wbc.scenarios.runner import LoopConfig, moving_start, run_loop
 from wbc.simulation import (
     Capsule,
     HuntCrossley,
@@ -72,22 +72,12 @@ def load_panda() -> Robot:
 
 
 def _controller(robot: Robot, react: bool, mass: float, damping: float, method: str, **extra):
-    config = scenario_config(
-        method=method,
-        react_to_contacts=react,
-        contact_mass=mass,
-        contact_damping=damping,
-        **extra,
-    )
-    return wbc.UnifiedController(robot, config)
+    return wbc.UnifiedController(robot, reaction_config(method, react, mass, damping, **extra))
 
 
 def initial_velocity(robot: Robot, method: str = "kkt") -> np.ndarray:
     """``q̇ = J^I ṗ_o`` at the start: the arm is already moving with the task."""
-    cmd = _controller(robot, False, 1.0, 100.0, method).step(
-        START_Q, np.zeros(robot.nv), task_velocity=TASK_VELOCITY
-    )
-    return cmd.qdot
+    return moving_start(_controller(robot, False, 1.0, 100.0, method), START_Q, TASK_VELOCITY)
 
 
 def place_forearm(robot: Robot, method: str = "kkt") -> tuple[Obstacle, float]:

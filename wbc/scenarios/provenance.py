@@ -5,7 +5,8 @@ Every run log's ``meta`` gets ``config`` (:meth:`wbc.ControllerConfig.to_dict`) 
 config. ``wbc reproduce --config FILE`` sets a *base* configuration with :func:`base_config`:
 a scenario builds its controllers with :func:`scenario_config`, which starts from the base
 and applies the fields the experiment is about (e.g. the contact mass and damping of the
-paper's Fig. 6 runs); :func:`overridden` lists the file's fields a scenario replaced.
+paper's Fig. 6 runs, :func:`reaction_config`); :func:`overridden` lists the file's fields a
+scenario replaced.
 
 The configs a summary lists are those of the runs made *within the scenario's reproduce*:
 each ``reproduce`` is decorated with :func:`collects_runs`, which gives it a fresh list for
@@ -87,6 +88,21 @@ def scenario_config(**fields: Any) -> ControllerConfig:
             if getattr(base, name) != getattr(default, name) and getattr(base, name) != value
         )
     return replace(base, **fields)
+
+
+def reaction_config(
+    method: str, react: bool, contact_mass: float, contact_damping: float, **fields: Any
+) -> ControllerConfig:
+    """:func:`scenario_config` of a contact-reaction run: the solve ``method``, whether the
+    controller reacts to contacts, the contact admittance ``M_c``, ``C_c`` (Eq. 19) and any
+    other ``fields`` of the experiment."""
+    return scenario_config(
+        method=method,
+        react_to_contacts=react,
+        contact_mass=contact_mass,
+        contact_damping=contact_damping,
+        **fields,
+    )
 
 
 def overridden() -> list[str]:

@@ -11,16 +11,14 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any
 
-import numpy as np
-
 import wbc
 from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig
 from wbc.robot import Robot
 from wbc.scenarios import collision
 from wbc.scenarios.forearm import DEFAULT_FOREARM
-from wbc.scenarios.provenance import scenario_config
+from wbc.scenarios.provenance import reaction_config
 from wbc.scenarios.recorder import RecordingController
-from wbc.scenarios.runner import LoopConfig, run_loop
+from wbc.scenarios.runner import LoopConfig, moving_start, run_loop
 from wbc.simulation import PlantConfig, SensorConfig, make_plant
 
 PLANT_DT = 1e-4
@@ -57,24 +55,16 @@ def simulate(
     release = (
         {} if floor is None else {"contact_release": ContactReleaseConfig(force_threshold=floor)}
     )
-    config = scenario_config(
-        period=period,
-        method=method,
-        react_to_contacts=react,
-        contact_mass=mass,
-        contact_damping=damping,
-        **release,
-    )
+    config = reaction_config(method, react, mass, damping, period=period, **release)
     controller = RecordingController(wbc.UnifiedController(robot, config))
-    start = wbc.UnifiedController(robot, replace(config, react_to_contacts=False)).step(
-        arm.start_q, np.zeros(robot.nv), task_velocity=arm.task_velocity
-    )
+    approach = wbc.UnifiedController(robot, replace(config, react_to_contacts=False))
+    start = moving_start(approach, arm.start_q, arm.task_velocity)
     plant_config = PlantConfig(dt=plant_dt, link_shape=arm.link_shape)
     sim = make_plant(
         plant,
         robot,
         arm.start_q,
-        start.qdot,
+        start,
         plant_config,
         obstacles=[collision.forearm_obstacle(setup, forearm=forearm)],
     )

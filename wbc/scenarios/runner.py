@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from wbc.controller.config import DEFAULT_PERIOD
+from wbc.controller.controller import UnifiedController
 from wbc.robot import Robot
 from wbc.scenarios.provenance import record_run
 from wbc.simulation import ForceSensor, RunLog, SensorConfig, SimulatedPlant
@@ -62,6 +63,14 @@ def ee_force_on_axes(robot: Robot, force3: np.ndarray) -> np.ndarray:
 def _per_axis(command: Any, name: str, m: int) -> np.ndarray:
     value = getattr(command, name, None)
     return np.zeros(m) if value is None else np.asarray(value, dtype=float)
+
+
+def moving_start(
+    controller: UnifiedController, q0: np.ndarray, task_velocity: np.ndarray
+) -> np.ndarray:
+    """``q̇ = J^I ṗ_o`` at ``q0``: the arm starts already moving with its task. One tick at
+    rest of ``controller``, a throw-away one (so that no state leaks into the run)."""
+    return controller.step(q0, np.zeros(controller.robot.nv), task_velocity=task_velocity).qdot
 
 
 def run_loop(
