@@ -58,18 +58,33 @@ def test_reaction_stays_well_under_the_pain_threshold_and_releases(collision_run
     assert arrays[run]["contact_active"].any()
 
 
+@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
 @pytest.mark.parametrize("run", ["reaction_1", "reaction_2"])
-def test_no_restrike_after_the_first_contact_ends(collision_runs, run):
+def test_no_restrike_after_the_first_contact_ends(collision_runs, planar4, plant, run):
     """After the first contact has ended (force under the release threshold for the
-    release hold), no later force exceeds min(50 N, max(first peak, 10 N))."""
-    _, arrays, metrics = collision_runs
-    r = metrics[run]
-    a = arrays[run]
+    release hold), no later force exceeds min(50 N, max(first peak, 10 N)): on both plants,
+    with the default release rule (the MuJoCo twin of this test, formerly in
+    test_mujoco_plant.py, merged here with its assertions)."""
+    if plant == "pinocchio":
+        _, arrays, metrics = collision_runs
+        r, a = metrics[run], arrays[run]
+    else:
+        pytest.importorskip("mujoco")
+        setup = collision.collision_setup(planar4, plant="mujoco")
+        m_c, c_c = collision.REACTION_SETS[int(run[-1]) - 1]
+        log = collision.simulate_run(
+            planar4, setup, run, True, m_c, c_c, plant_kind="mujoco", forearm="paper-fit"
+        )
+        a = log.arrays()
+        r = collision.run_metrics(a, planar4)
+    assert r["logged_after_impact"] >= 2.0 - 1e-9
     end = r["first_contact_end"]
+    assert end < r["impact_time"] + 1.0
     assert end < a["t"][-1] - 1.0  # ended, with more than a second of log after it
     later = a["contact_force_peak"][a["t"] >= end]
     limit = min(50.0, max(r["first_peak_force"], 10.0))
     assert later.max() <= limit, f"{run}: {later.max():.1f} N after {end:.3f} s > {limit:.1f}"
+    assert r["restrike_force"] <= limit, f"{r['restrike_force']:.1f} N > {limit:.1f} N"
     assert not r["restrike"]
 
 

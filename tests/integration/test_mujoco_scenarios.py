@@ -1,0 +1,126 @@
+"""The scenarios on the MuJoCo plant beside our own: the reaction helps there too, and the
+printed tables name their plant and agree (closed loop; the plant itself is unit-tested in
+tests/unit/simulation/test_mujoco_plant.py)."""
+
+import re
+
+import pytest
+
+from wbc.cli import main
+from wbc.scenarios import collision
+
+pytest.importorskip("mujoco")
+
+
+def test_reaction_lowers_the_peak_in_mujoco(planar4):
+    setup = collision.collision_setup(planar4, plant="mujoco")
+    peaks = {}
+    for name, react, (m_c, c_c) in (
+        ("no_reaction", False, (1.0, 100.0)),
+        ("reaction_1", True, collision.REACTION_SETS[0]),
+    ):
+        log = collision.simulate_run(
+            planar4,
+            setup,
+            name,
+            react,
+            m_c,
+            c_c,
+            after_impact=0.12,
+            plant_kind="mujoco",
+            forearm="paper-fit",
+        )
+        peaks[name] = collision.run_metrics(log.arrays())["peak_force"]
+    # The fitted surface gives the paper's unreacted peak, and reacting takes off over half.
+    assert peaks["no_reaction"] == pytest.approx(collision.PAPER_PEAK_NO_REACTION, rel=0.03)
+    assert peaks["reaction_1"] < 0.5 * peaks["no_reaction"]
+    assert peaks["reaction_1"] < collision.PAIN_THRESHOLD
+
+
+def _table(out: str) -> list[list[str]]:
+    rows = [line for line in out.splitlines() if line.startswith("| ")]
+    return [[c.strip() for c in re.split(r"\s\|\s", row.strip("| "))] for row in rows]
+
+
+def test_reproduce_collision_prints_the_same_table_on_both_plants(tmp_path, capsys):
+    tables = {}
+    for kind in ("pinocchio", "mujoco"):
+        code = main(
+            [
+                "reproduce",
+                "collision",
+                "--plant",
+                kind,
+                "--quick",
+                "--no-progress",
+                "--out",
+                str(tmp_path / kind),
+            ]
+        )
+        assert code == 0
+        tables[kind] = _table(capsys.readouterr().out)
+    # Every row names its plant: "[planar4, mujoco, iso] ..."; the rest is the same.
+    quantities = {
+        k: [row[0].replace(f", {k}, ", ", PLANT, ") for row in t] for k, t in tables.items()
+    }
+    assert quantities["pinocchio"] == quantities["mujoco"]
+    assert all("PLANT" in q for q in quantities["mujoco"][1:])
+    assert len(quantities["mujoco"]) == 18  # header + 17 rows (bound, re-strike, clip, saturation)
+    import json
+
+    summary = json.loads((tmp_path / "mujoco" / "collision" / "summary.json").read_text())
+    assert summary["plant"] == "mujoco"
+
+
+@pytest.mark.parametrize("kind", ["pinocchio", "mujoco"])
+def test_panda_collision_reaction_lowers_the_peak_in_both_plants(kind):
+    panda = collision.load_arm("panda")
+    setup = collision.collision_setup(panda, plant=kind)
+    assert setup.impact_time > 0.05  # the forearm is placed ahead, not on the arm
+    peaks = {}
+    for name, react, (m_c, c_c) in (
+        ("no_reaction", False, (1.0, 100.0)),
+        ("reaction_2", True, collision.REACTION_SETS[1]),
+    ):
+        log = collision.simulate_run(
+            panda,
+            setup,
+            name,
+            react,
+            m_c,
+            c_c,
+            after_impact=0.1,
+            plant_kind=kind,
+            forearm="paper-fit",
+        )
+        arrays = log.arrays()
+        assert log.meta["link_shape"] == "fitted"
+        peaks[name] = collision.run_metrics(arrays)["peak_force"]
+    assert peaks["no_reaction"] > 40.0  # a real strike under gravity, on fitted capsules
+    assert peaks["reaction_2"] < 0.5 * peaks["no_reaction"]
+
+
+def test_contact_free_scenarios_print_the_same_table_on_both_plants(tmp_path, capsys):
+    """``resume`` holds the EE by a spring (the EE-force path) and never touches an obstacle:
+    both plants must print the very same numbers."""
+    tables = {}
+    for kind in ("pinocchio", "mujoco"):
+        assert (
+            main(
+                [
+                    "reproduce",
+                    "resume",
+                    "--plant",
+                    kind,
+                    "--quick",
+                    "--no-progress",
+                    "--out",
+                    str(tmp_path / kind),
+                ]
+            )
+            == 0
+        )
+        tables[kind] = _table(capsys.readouterr().out)
+    # Every column but the set-up, which names the plant.
+    same = {kind: [row[:4] for row in rows] for kind, rows in tables.items()}
+    assert same["pinocchio"] == same["mujoco"]
