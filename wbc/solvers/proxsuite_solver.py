@@ -35,6 +35,13 @@ from wbc.solvers.qp import (
 #: iterations); a chunk of an infeasible tick costs ~1 ms on the Panda and ~15 ms on Talos
 #: (benchmarks/README.md, worst case).
 CHUNK_ITERATIONS = 10
+#: ProxQP's ``max_iter_in`` within a chunk: the inner (primal-dual Newton) iterations of one
+#: outer iteration. ``max_iter`` alone does not bound a chunk: at ProxQP's default of 1500
+#: per outer iteration one chunk of a nearly degenerate speed-row QP on the planar arm ran
+#: 7538 inner iterations, many times the 2 ms budget, before the clock was read again. With
+#: this cap a chunk is at most ``CHUNK_ITERATIONS · CHUNK_INNER_ITERATIONS`` inner
+#: iterations. A feasible tick needs ≤ 13 in all, so the cap binds only on the slow solves.
+CHUNK_INNER_ITERATIONS = 50
 
 #: Settings for a safety equality; user options override them.
 PROXSUITE_DEFAULTS: dict[str, object] = {
@@ -79,6 +86,9 @@ class _LiveProxQP:
             setattr(self.qp.settings, name, value)
         if self._budget is not None:
             self.qp.settings.max_iter = min(CHUNK_ITERATIONS, self._max_iter)
+            self.qp.settings.max_iter_in = min(
+                CHUNK_INNER_ITERATIONS, int(self.qp.settings.max_iter_in)
+            )
         self.initialised = False
 
     def solve(self, hard_soft: HardSoftProblem) -> Attempt:
@@ -146,7 +156,8 @@ class ProxSuiteSolver(LiveQPSolver):
         priority, rcond, constraint_tol: see :class:`~wbc.solvers.base.SafetySolver`.
         time_budget: wall-clock budget of one solve in seconds (default
             :data:`~wbc.solvers.qp.DEFAULT_TIME_BUDGET`), ``None`` for none; past it the
-            solve stops at the next chunk of :data:`CHUNK_ITERATIONS` and the tick falls back.
+            solve stops at the next chunk of :data:`CHUNK_ITERATIONS` outer iterations, each
+            of at most :data:`CHUNK_INNER_ITERATIONS` inner ones, and the tick falls back.
         **settings: ProxQP settings (attributes of ``qp.settings``) overriding
             :data:`PROXSUITE_DEFAULTS`, e.g. ``max_iter=1``; unknown names raise ``ValueError``.
     """

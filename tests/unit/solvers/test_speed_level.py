@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from wbc.solvers import SafetyProblem, make_solver
+from wbc.solvers import SafetyProblem, make_solver, proxsuite_solver
 
 N = 4
 
@@ -57,3 +57,22 @@ def test_every_backend_and_budget_gives_the_same_minimiser(seed, speed):
     # No worse than the kkt closed form with its task scaled into the rows.
     kkt = make_solver("kkt").solve(problem)
     assert _cost(problem, reference) <= _cost(problem, kkt.qdot) + 1e-12
+
+
+def test_a_proxsuite_chunk_is_bounded_in_inner_iterations_too(monkeypatch):
+    """The budget is read between chunks, so a chunk must be bounded: ``max_iter`` caps
+    only ProxQP's outer iterations, and ``max_iter_in`` (default 1500) the inner ones of
+    each. With a 1 ns budget exactly one chunk runs; on this nearly degenerate QP it stays
+    within ``CHUNK_ITERATIONS · CHUNK_INNER_ITERATIONS`` and is still finished exactly."""
+    problem = _problem(50, 5.0)
+    cap = proxsuite_solver.CHUNK_ITERATIONS * proxsuite_solver.CHUNK_INNER_ITERATIONS
+    chunked = make_solver("proxsuite", time_budget=1e-9).solve(problem)
+    assert chunked.iterations is not None and chunked.iterations <= cap
+    assert chunked.qp_missed and not chunked.fallback
+    assert chunked.speed_violation <= 1e-9
+    exact = make_solver("osqp", time_budget=None).solve(problem)
+    np.testing.assert_allclose(chunked.qdot, exact.qdot, atol=1e-8)
+    # Without the inner cap (ProxQP's own default) the same chunk runs far past it.
+    monkeypatch.setattr(proxsuite_solver, "CHUNK_INNER_ITERATIONS", 1500)
+    uncapped = make_solver("proxsuite", time_budget=1e-9).solve(problem)
+    assert uncapped.iterations is not None and uncapped.iterations > cap
