@@ -241,27 +241,43 @@ def place_forearm(
     Candidates (:func:`rehearse`: the contact link's, or every link's) are ranked by the
     two-mass model's predicted peak; the first one whose link (not another one) touches it
     first along the rehearsed sweep is taken, the forearm one link-plus-forearm radius
-    ahead of it.
+    ahead of it. If the contact link has no such place on this path (every forearm ahead
+    of it is met first by another link, as on the Panda's OSQP path, which differs from
+    ProxSuite's after the first ticks), every link's candidates but the
+    EE's are ranked instead, as for a limited run on the QP route.
     """
     speed = SETUPS[robot.name][0]
     run = rehearse(robot, method, limited, every_link)
+    place = hardest_place(robot, run)
+    if place is None and not every_link:
+        run = rehearse(robot, method, limited, every_link=True)
+        place = hardest_place(robot, run)
+    if place is None:
+        raise ValueError("no place where the candidate's link meets the forearm first")
+    c, forearm = place
+    return Iso15066Setup(
+        robot,
+        run.goal,
+        speed,
+        c.link,
+        forearm,
+        c.tick * PERIOD,
+        c.speed,
+        c.mass,
+        c.force,
+        run.arrival,
+        limited,
+    )
+
+
+def hardest_place(robot: Robot, run: Rehearsal) -> tuple[Candidate, Capsule] | None:
+    """The candidate with the highest predicted peak whose own link touches its forearm
+    first along the sweep, and that forearm; ``None`` if no candidate does."""
     for c in sorted(run.candidates, key=lambda c: -c.force):
         forearm = forearm_capsule(robot, c.point, c.direction, run.reach[c.link - 1])
         if first_touch(run.sweep, forearm) == c.link:
-            return Iso15066Setup(
-                robot,
-                run.goal,
-                speed,
-                c.link,
-                forearm,
-                c.tick * PERIOD,
-                c.speed,
-                c.mass,
-                c.force,
-                run.arrival,
-                limited,
-            )
-    raise ValueError("no place where the candidate's link meets the forearm first")
+            return c, forearm
+    return None
 
 
 def mujoco_surface(setup: Iso15066Setup) -> SoftContact:
