@@ -95,14 +95,46 @@ def solve_least_squares(
         # x minimises the cost on the working set: optimal unless a multiplier is negative.
         if not working:
             return ActiveSetResult(x, True, iteration)
-        gradient = A.T @ (A @ x - b) + mu * x
-        K = np.vstack([E, G[working]])
-        multipliers = np.linalg.lstsq(K.T, gradient, rcond=RCOND)[0][E.shape[0] :]
+        multipliers, scale = inequality_multipliers(A, b, mu, E, G[working], x)
         worst = int(np.argmin(multipliers))
-        if multipliers[worst] >= -MULTIPLIER_TOL * (1.0 + np.abs(gradient).max()):
+        if multipliers[worst] >= -MULTIPLIER_TOL * scale:
             return ActiveSetResult(x, True, iteration)
         del working[worst]
     return ActiveSetResult(x, False, cap)
+
+
+def equality_minimiser(
+    A: np.ndarray, b: np.ndarray, mu: float, K: np.ndarray, k: np.ndarray
+) -> np.ndarray | None:
+    """``min ½‖Ax − b‖² + ½μ‖x‖²`` on ``K x = k``: the particular solution of least norm
+    plus the cost's step in ``ker K``; ``None`` if the rows of ``K`` are dependent."""
+    n = A.shape[1]
+    if K.shape[0] == 0:
+        x0, Z = np.zeros(n), np.eye(n)
+    else:
+        U, s, Vt = np.linalg.svd(K, full_matrices=True)
+        rank = _rank(s)
+        if rank < K.shape[0]:
+            return None
+        x0 = Vt[:rank].T @ ((U[:, :rank].T @ k) / s[:rank])
+        Z = Vt[rank:].T
+    return x0 + _step(A, b, float(np.sqrt(mu)), x0, Z)
+
+
+def inequality_multipliers(
+    A: np.ndarray, b: np.ndarray, mu: float, E: np.ndarray, G: np.ndarray, x: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """The multipliers of the rows ``G`` held as equalities with ``E`` at ``x``, from
+    ``[E; G]ᵀ (ν, λ) = ∇f(x)``, and the scale ``1 + ‖∇f(x)‖∞`` their tolerance is relative to."""
+    gradient = A.T @ (A @ x - b) + mu * x
+    K = np.vstack([E, G])
+    multipliers = np.linalg.lstsq(K.T, gradient, rcond=RCOND)[0][E.shape[0] :]
+    return multipliers, 1.0 + float(np.abs(gradient).max())
+
+
+def _rank(s: np.ndarray) -> int:
+    """The numerical rank from the singular values ``s`` (descending), relative to :data:`RCOND`."""
+    return int(np.count_nonzero(s > RCOND * s[0])) if s.size and s[0] > 0.0 else 0
 
 
 def _null_basis(K: np.ndarray, n: int) -> np.ndarray:
@@ -110,8 +142,7 @@ def _null_basis(K: np.ndarray, n: int) -> np.ndarray:
     if K.shape[0] == 0:
         return np.eye(n)
     _, s, Vt = np.linalg.svd(K, full_matrices=True)
-    rank = int(np.count_nonzero(s > RCOND * s[0])) if s.size and s[0] > 0.0 else 0
-    return Vt[rank:].T
+    return Vt[_rank(s) :].T
 
 
 def _step(A: np.ndarray, b: np.ndarray, root_mu: float, x: np.ndarray, Z: np.ndarray) -> np.ndarray:

@@ -30,7 +30,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wbc.solvers.active_set import RCOND, inequality_rows, solve_least_squares
+from wbc.solvers.active_set import (
+    equality_minimiser,
+    inequality_multipliers,
+    inequality_rows,
+    solve_least_squares,
+)
 from wbc.solvers.hard_soft import HardSoftProblem
 from wbc.solvers.result import Run
 
@@ -38,7 +43,9 @@ from wbc.solvers.result import Run
 GUESS_TOL = 1e-6
 #: The active-set guess is kept only if it meets every row to this (m/s, rad/s).
 FEASIBLE_TOL = 1e-10
-#: Multipliers above ``−MULTIPLIER_TOL · (1 + ‖∇f‖∞)`` count as non-negative.
+#: The guess's multipliers count as non-negative above ``−MULTIPLIER_TOL · (1 + ‖∇f‖∞)``:
+#: looser than the active-set method's own (1e-11), as the guess's rows come from a
+#: backend's tolerance, and a rejected guess only costs the exact method's run.
 MULTIPLIER_TOL = 1e-9
 
 
@@ -107,29 +114,15 @@ def _on_active_set(
     x: np.ndarray,
 ) -> np.ndarray | None:
     """The minimiser with the rows ``x`` touches held as equalities, if it is the KKT point."""
-    n = x.size
     active = np.flatnonzero(G @ x - h <= GUESS_TOL * (1.0 + np.abs(h)))
     K = np.vstack([E, G[active]])
-    k = np.concatenate([e, h[active]])
-    # min ½‖Ax − b‖² + ½μ‖x‖² on K x = k: a particular solution plus a null-space step.
-    if K.shape[0]:
-        U, s, Vt = np.linalg.svd(K, full_matrices=True)
-        rank = int(np.count_nonzero(s > RCOND * s[0])) if s.size and s[0] > 0.0 else 0
-        if rank < K.shape[0]:
-            return None  # dependent active rows: let the active-set method choose among them
-        x0 = Vt[:rank].T @ ((U[:, :rank].T @ k) / s[:rank])
-        Z = Vt[rank:].T
-    else:
-        x0, Z = np.zeros(n), np.eye(n)
-    if Z.shape[1]:
-        M = np.vstack([A @ Z, np.sqrt(mu) * Z])
-        r = np.concatenate([b - A @ x0, -np.sqrt(mu) * x0])
-        x0 = x0 + Z @ np.linalg.lstsq(M, r, rcond=RCOND)[0]
-    if G.shape[0] and float((G @ x0 - h).min()) < -FEASIBLE_TOL:
+    guess = equality_minimiser(A, b, mu, K, np.concatenate([e, h[active]]))
+    if guess is None:
+        return None  # dependent active rows: let the active-set method choose among them
+    if G.shape[0] and float((G @ guess - h).min()) < -FEASIBLE_TOL:
         return None
     if active.size:
-        gradient = A.T @ (A @ x0 - b) + mu * x0
-        multipliers = np.linalg.lstsq(K.T, gradient, rcond=RCOND)[0][E.shape[0] :]
-        if float(multipliers.min()) < -MULTIPLIER_TOL * (1.0 + np.abs(gradient).max()):
+        multipliers, scale = inequality_multipliers(A, b, mu, E, G[active], guess)
+        if float(multipliers.min()) < -MULTIPLIER_TOL * scale:
             return None
-    return x0
+    return guess
