@@ -12,6 +12,12 @@ Each control period the estimator
    as ``[wbc.Contact(link, force, point)]``.
 
 Delay, thresholds and uncertainty are documented in ``docs/estimation.md``.
+
+Size: about 360 lines, over the ~300 of the other modules: the estimator and its
+:class:`EstimatorConfig`, whose docstring documents every setting (the API reference is
+generated from it); the stages themselves live in :mod:`.observer`, :mod:`.isolation`,
+:mod:`.identification`, :mod:`.drift` and :mod:`.thresholds`. The config is the part to move
+out if the module grows again.
 """
 
 from __future__ import annotations
