@@ -62,6 +62,7 @@ from wbc.admittance.ee_parameters import EEAdmittanceOutput, EEAdmittanceParamet
 from wbc.admittance.energy_tank import EnergyTank, TankStiffness
 from wbc.admittance.resume_gap import RESUME_TIME_CONSTANT, resumed_velocity
 from wbc.admittance.stability import StabilityDampingTable
+from wbc.errors import ConfigError, WbcError
 
 __all__ = [
     "EEAdmittance",
@@ -72,7 +73,7 @@ __all__ = [
 ]
 
 
-class NonFiniteStateError(ValueError):
+class NonFiniteStateError(WbcError):
     """A tick would have made the admittance state non-finite; it was rolled back."""
 
 
@@ -149,7 +150,7 @@ class EEAdmittance:
         bad = np.flatnonzero(~((a < 2.0) & (2.0 * a + b < 4.0)))
         if bad.size:
             i = int(bad[0])
-            raise ValueError(
+            raise ConfigError(
                 f"discretization='euler' cannot keep the EE admittance bounded on axis {i}: "
                 f"2·T c/m + T² K/m = {2 * a[i] + b[i]:.3g} ≥ 4 with c up to {c[i]:.3g} "
                 f"(max_damping, the stability damping at human_stiffness_max, Eq. 8) and K up "

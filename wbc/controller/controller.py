@@ -55,6 +55,7 @@ from wbc.controller.inputs import MODES, InputChecks, TickInputs
 from wbc.controller.live_update import adopt_robot_view, live_config
 from wbc.controller.parameters import AxisParameters, check_euler, ee_parameters
 from wbc.controller.solve_stage import SolveSettings, checked_solver, solve_tick
+from wbc.errors import InvalidInputError
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
 from wbc.safety.limiter import PowerForceLimiter, PowerForceLimitReport
@@ -103,10 +104,10 @@ class UnifiedController:
         solver: SafetySolver | None = None,
     ) -> None:
         if not isinstance(robot, Robot):
-            raise ValueError(f"robot must be a wbc.Robot, got {type(robot).__name__}")
+            raise InvalidInputError(f"robot must be a wbc.Robot, got {type(robot).__name__}")
         cfg = ControllerConfig() if config is None else config
         if not isinstance(cfg, ControllerConfig):
-            raise ValueError(f"config must be a ControllerConfig, got {type(cfg).__name__}")
+            raise InvalidInputError(f"config must be a ControllerConfig, got {type(cfg).__name__}")
         # Its own pinocchio.Data: `robot.data` is scratch space (see Robot.with_own_data).
         self.robot, self.config = robot.with_own_data(), cfg
         self._p = params = AxisParameters.build(robot, cfg)

@@ -45,25 +45,25 @@ def check_rotation(rotation: np.ndarray) -> None:
     """
     gram = np.abs(rotation.T @ rotation - np.eye(3)).max()
     if not gram <= ROTATION_TOLERANCE:
-        raise ValueError(
+        raise InvalidInputError(
             f"target rotation is not orthonormal: max|RᵀR − I| = {gram:.3g} > "
             f"{ROTATION_TOLERANCE:g}"
         )
     if not np.linalg.det(rotation) > 0.0:
-        raise ValueError("target rotation is a reflection (det R = −1), not a rotation")
+        raise InvalidInputError("target rotation is a reflection (det R = −1), not a rotation")
 
 
 def parse_target(robot: Robot, target: object) -> Goal:
     """Validate ``target`` for ``robot``; ``ValueError`` with the expected form otherwise."""
     if target is None:
-        raise ValueError("autonomous mode needs a target (the goal p_d)")
+        raise InvalidInputError("autonomous mode needs a target (the goal p_d)")
     if robot.kind == "spatial" and isinstance(target, pin.SE3):
         position = np.array(target.translation, dtype=float)
         rotation = np.array(target.rotation, dtype=float) if robot.m == 6 else None
         finite = bool(np.all(np.isfinite(position)))
         finite = finite and (rotation is None or bool(np.all(np.isfinite(rotation))))
         if not finite:
-            raise ValueError("target SE3 contains NaN or inf")
+            raise InvalidInputError("target SE3 contains NaN or inf")
         if rotation is not None:
             check_rotation(rotation)
         return Goal(position, rotation)
@@ -71,12 +71,12 @@ def parse_target(robot: Robot, target: object) -> Goal:
     try:
         position = np.array(target, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"target must be a {size}-vector, got {target!r}") from exc
+        raise InvalidInputError(f"target must be a {size}-vector, got {target!r}") from exc
     if position.shape != (size,):
         hint = " or a pinocchio.SE3" if robot.kind == "spatial" else ""
-        raise ValueError(f"target must be a {size}-vector{hint}, got shape {position.shape}")
+        raise InvalidInputError(f"target must be a {size}-vector{hint}, got shape {position.shape}")
     if not np.all(np.isfinite(position)):
-        raise ValueError(f"target contains NaN or inf: {position}")
+        raise InvalidInputError(f"target contains NaN or inf: {position}")
     return Goal(position)
 
 

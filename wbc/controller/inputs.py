@@ -22,6 +22,7 @@ import numpy as np
 
 from wbc.controller.contact import Contact
 from wbc.controller.goal import Goal, parse_target
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 
 #: The two modes of :meth:`wbc.UnifiedController.step` (the paper's ``H = 0`` and ``H = 1``).
@@ -52,16 +53,16 @@ def checked_vector(value: object, name: str, size: int) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a {size}-vector, got {value!r}") from exc
+        raise InvalidInputError(f"{name} must be a {size}-vector, got {value!r}") from exc
     if arr.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+        raise InvalidInputError(f"{name} must have shape ({size},), got {arr.shape}")
     # One reduction accepts the usual input (NaN compares False); the errors are told apart
     # only on the way out.
     if np.abs(arr).max() <= MAGNITUDE_LIMIT:
         return arr
     if not np.isfinite(arr).all():
-        raise ValueError(f"{name} contains NaN or inf: {arr}")
-    raise ValueError(f"{name} has entries beyond ±{MAGNITUDE_LIMIT:g}: {arr}")
+        raise InvalidInputError(f"{name} contains NaN or inf: {arr}")
+    raise InvalidInputError(f"{name} has entries beyond ±{MAGNITUDE_LIMIT:g}: {arr}")
 
 
 def contact_sequence(contacts: object) -> Sequence[Contact]:
@@ -69,7 +70,7 @@ def contact_sequence(contacts: object) -> Sequence[Contact]:
     if isinstance(contacts, Contact):
         return (contacts,)
     if isinstance(contacts, (str, bytes)) or not hasattr(contacts, "__iter__"):
-        raise ValueError(
+        raise InvalidInputError(
             f"contacts must be a sequence of wbc.Contact, got {type(contacts).__name__}"
         )
     return tuple(contacts)
@@ -85,7 +86,7 @@ def resolve_contacts(
     new_links: dict[int | str, int] = {}
     for c in contacts:
         if not isinstance(c, Contact):
-            raise ValueError(f"contacts must be wbc.Contact objects, got {type(c).__name__}")
+            raise InvalidInputError(f"contacts must be wbc.Contact objects, got {type(c).__name__}")
         link = link_index.get(c.link)
         if link is None:
             link = new_links[c.link] = robot.link_index(c.link)
@@ -96,7 +97,7 @@ def resolve_contacts(
         if c.point is not None and not np.abs(c.point).max() <= MAGNITUDE_LIMIT:
             checked_vector(c.point, f"contact point on link {c.link!r}", 3)
         if link in reports:
-            raise ValueError(f"link {c.link!r} reported twice: give one resultant per link")
+            raise InvalidInputError(f"link {c.link!r} reported twice: give one resultant per link")
         reports[link] = c
     return reports, new_links
 
@@ -129,7 +130,7 @@ class InputChecks:
         """The tick's inputs, checked; only then does ``link_index`` (the controller's memo of
         link names) learn the new links."""
         if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+            raise InvalidInputError(f"mode must be one of {MODES}, got {mode!r}")
         q = self.vector(q, "q", self._n)
         qdot = self.vector(qdot, "qdot", self._n)
         force = self._zeros if ee_force is None else self.vector(ee_force, "ee_force")

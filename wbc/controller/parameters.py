@@ -12,6 +12,7 @@ import numpy as np
 from wbc.admittance.autonomous import AxisGroup
 from wbc.admittance.ee_admittance import EEAdmittanceParameters
 from wbc.controller.config import ControllerConfig, PerAxis
+from wbc.errors import ConfigError
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
 
@@ -25,7 +26,7 @@ def per_axis(name: str, value: PerAxis, size: int, scale: np.ndarray | None = No
     """A scalar broadcast to ``size`` axes (times ``scale``), or a tuple of exactly ``size``."""
     if isinstance(value, tuple):
         if len(value) != size:
-            raise ValueError(f"{name} has {len(value)} entries, expected {size} (one per axis)")
+            raise ConfigError(f"{name} has {len(value)} entries, expected {size} (one per axis)")
         return np.array(value, dtype=float)
     out = np.full(size, float(value))
     return out if scale is None else out * scale
@@ -67,7 +68,7 @@ class AxisParameters:
         linear = (0, 1) if robot.kind == "planar" else (0, 1, 2)
         contact_axes = tuple(sorted(config.contact_axes)) or linear
         if not set(contact_axes) <= set(linear):
-            raise ValueError(
+            raise ConfigError(
                 f"contact_axes {config.contact_axes} must be among the linear axes {linear} "
                 f"of {robot.name}"
             )
@@ -77,7 +78,7 @@ class AxisParameters:
             per_axis("max_damping", coop.max_damping, m, scale),
         )
         if np.any(low > high):
-            raise ValueError("min_damping must be ≤ max_damping on every axis")
+            raise ConfigError("min_damping must be ≤ max_damping on every axis")
         return cls(
             mass=mass,
             angular_scale=scale,
@@ -144,7 +145,7 @@ def ee_parameters(params: AxisParameters, config: ControllerConfig) -> EEAdmitta
 
 def _scalar(value: PerAxis, name: str) -> float:
     if isinstance(value, tuple):
-        raise ValueError(f"{name} must be a scalar when mass is a scalar")
+        raise ConfigError(f"{name} must be a scalar when mass is a scalar")
     return float(value)
 
 
@@ -170,7 +171,7 @@ def check_euler(config: ControllerConfig, params: AxisParameters) -> None:
         return
     ratio = config.period * params.contact_damping / params.contact_mass
     if np.any(ratio >= 2.0):
-        raise ValueError(
+        raise ConfigError(
             "discretization='euler' makes the contact admittance diverge: "
             f"T·contact_damping/contact_mass = {ratio.max():.3g} ≥ 2 (Eq. 22); use "
             "'zoh', a larger contact_mass or a smaller contact_damping"

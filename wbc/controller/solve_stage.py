@@ -30,6 +30,7 @@ import numpy as np
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact_memory import govern_task
 from wbc.controller.contact_tick import ContactTick
+from wbc.errors import SolverError
 from wbc.safety.limiter import PowerForceLimiter, PowerForceLimitReport
 from wbc.safety.speed_rows import SpeedRows
 from wbc.solvers import SafetyProblem, SafetyResult, SafetySolver, make_solver
@@ -93,9 +94,9 @@ def checked_solver(solver: SafetySolver | None, cfg: ControllerConfig) -> Safety
         options = {"adaptive_damping": AdaptiveDamping(), **cfg.solver_options}
         return make_solver(cfg.method, priority=cfg.priority, **options)
     if not isinstance(solver, SafetySolver):
-        raise ValueError(f"solver must be a wbc SafetySolver, got {type(solver).__name__}")
+        raise SolverError(f"solver must be a wbc SafetySolver, got {type(solver).__name__}")
     if solver.method != cfg.method or solver.priority != cfg.priority:
-        raise ValueError(
+        raise SolverError(
             f"solver {solver!r} does not match the config "
             f"(method={cfg.method!r}, priority={cfg.priority!r})"
         )
