@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import pytest
 
-import wbc
 from wbc.scenarios import contact1d
 
 
 @pytest.fixture(scope="module")
-def runs():
-    robot = wbc.load_robot("planar4")
+def runs(planar4):
+    robot = planar4
     obstacle = contact1d.hand_obstacle(robot)
     out = {}
     for name, axes, react in contact1d.RUNS:

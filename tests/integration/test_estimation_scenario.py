@@ -34,9 +34,8 @@ def observed_run(robot, placed, name, react, *admittance, plant="pinocchio", **k
 
 
 @pytest.fixture(scope="module")
-def setup():
-    robot = wbc.load_robot("planar4")
-    return robot, collision.collision_setup(robot)
+def setup(planar4):
+    return planar4, collision.collision_setup(planar4)
 
 
 @pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])

@@ -15,8 +15,8 @@ from wbc.scenarios import collision, reflex_policy, reflexes
 
 
 @pytest.fixture(scope="module")
-def runs():
-    robot = wbc.load_robot("planar4")
+def runs(planar4):
+    robot = planar4
     setup = collision.collision_setup(robot)
     out = {
         s: reflexes.simulate_strategy(robot, setup, s, after_impact=0.2)

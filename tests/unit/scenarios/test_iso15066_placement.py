@@ -39,11 +39,6 @@ def _rehearsal(candidates: list[setup.Candidate]) -> setup.Rehearsal:
     return setup.Rehearsal(np.zeros(2), candidates, _sweep(), 1.0, (REACH, REACH))
 
 
-@pytest.fixture(scope="module")
-def planar4():
-    return setup.load("planar4")
-
-
 def test_a_candidate_met_first_by_another_link_is_skipped(planar4):
     shadowed, own = _candidate(1, 5, 500.0), _candidate(2, 5, 300.0)
     place = setup.hardest_place(planar4, _rehearsal([shadowed, own]))
