@@ -14,6 +14,7 @@ import pytest
 
 from wbc.bench.harness import QUICK, TimingConfig, Variant, run_interleaved, timing_stats
 from wbc.cli import main
+from wbc.compiled import core_available
 
 #: Equivalence tolerances (docs/equivalences.md): contact residual of exact forms and of QPs,
 #: gap to kkt.
@@ -83,7 +84,9 @@ def test_quick_rows_have_the_schema_and_consistent_statistics(quick_run: tuple[d
     assert robot["dof"] == 4 and robot["unique_minimiser"] is True
     rows = robot["rows"]
     assert {"paper", "kkt", "osqp", "proxsuite", "qpsolvers:osqp"} <= set(rows["solve"])
-    assert set(rows["tick"]) == set(rows["solve"])
+    # One tick row per method, and per method on the compiled backend where it is built.
+    compiled = {f"{m}, compiled" for m in rows["solve"]} if core_available() else set()
+    assert set(rows["tick"]) == set(rows["solve"]) | compiled
     assert rows["peer"], "pink is installed: its peer rows must be there"
     assert set(rows["parts"]) >= {
         "pinocchio kinematics",

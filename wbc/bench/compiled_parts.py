@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from wbc.bench.harness import Variant
 from wbc.bench.trajectories import Trajectory
 from wbc.compiled import load_core
-from wbc.compiled.kkt import reference_solve
+from wbc.compiled.kkt import KKTProblem, reference_solve
 from wbc.compiled.model_export import compiled_kinematics
 from wbc.linalg import DEFAULT_RCOND
 from wbc.robot import Robot
@@ -44,6 +44,7 @@ def compiled_part_variants(
         robot.update(q[k])
         points.append(robot.equivalent_point(link))
     arrays = [(p.J, p.v_task, *p.contact_matrix(), p.regularization) for p in problems]
+    kkt_problems = [KKTProblem(*a) for a in arrays]
     pick = slice(None) if axes.size == 6 else axes
 
     def kinematics_python(k: int) -> object:
@@ -55,7 +56,7 @@ def compiled_part_variants(
         return kin.frame_jacobian(ee, 2)[pick], kin.point_jacobian(link, points[k])[pick]
 
     def kkt_python(k: int) -> object:
-        return reference_solve(*arrays[k])
+        return reference_solve(kkt_problems[k])
 
     def kkt_compiled(k: int) -> object:
         J, v, S, d, eps = arrays[k]

@@ -25,6 +25,7 @@ import pinocchio as pin
 from wbc.bench.accuracy import relative_gaps
 from wbc.bench.harness import Variant
 from wbc.bench.trajectories import Trajectory, home_configuration
+from wbc.compiled import core_available
 from wbc.controller import Command, Contact, ControllerConfig, UnifiedController
 from wbc.robot import Robot
 
@@ -39,9 +40,19 @@ BENCH_V_MAX = 0.1
 BENCH_OMEGA_MAX = 0.2
 
 
+def row_key(method: str, backend: str = "python") -> str:
+    """Key of a tick row: the method, with ``", compiled"`` on the compiled backend."""
+    return method if backend == "python" else f"{method}, {backend}"
+
+
 def row_name(method: str) -> str:
     """Row label of a tick row (distinct from the solve-alone row of the same method)."""
     return f"tick:{method}"
+
+
+def tick_backends() -> tuple[str, ...]:
+    """The ``ControllerConfig.backend`` values timed: ``"compiled"`` too where it is built."""
+    return ("python", "compiled") if core_available() else ("python",)
 
 
 class CommandRecorder:
@@ -105,9 +116,13 @@ def goal_for(robot: Robot) -> np.ndarray | pin.SE3:
 
 
 def controller_variants(
-    robot: Robot, trajectory: Trajectory, methods: Sequence[str]
+    robot: Robot,
+    trajectory: Trajectory,
+    methods: Sequence[str],
+    backends: Sequence[str] | None = None,
 ) -> tuple[list[Variant], dict[str, CommandRecorder]]:
-    """One timed row per method: a controller each, all on the same robot model."""
+    """One timed row per method and backend (:func:`tick_backends` by default): a controller
+    each, all on the same robot model; keyed by :func:`row_key`."""
     # At the link's equivalent point: the contact Eq. 40 places there. Without a point the
     # whole link is held, and its proximal end can outrank the equality (contact_relaxed),
     # which is not what the equivalence rows compare.
@@ -119,7 +134,8 @@ def controller_variants(
     goal = goal_for(robot)
     q, qdot = trajectory.q, trajectory.qdot
     variants, recorders = [], {}
-    for method in methods:
+    rows = [(m, b) for b in (tick_backends() if backends is None else backends) for m in methods]
+    for method, backend in rows:
         controller = UnifiedController(
             robot,
             ControllerConfig(
@@ -127,13 +143,15 @@ def controller_variants(
                 period=trajectory.period,
                 v_max=BENCH_V_MAX,
                 omega_max=BENCH_OMEGA_MAX,
+                backend=backend,
             ),
         )
-        recorder = CommandRecorder(method, robot, trajectory)
+        key = row_key(method, backend)
+        recorder = CommandRecorder(key, robot, trajectory)
 
         def tick(k: int, step=controller.step) -> Command:
             return step(q[k], qdot[k], contacts=contacts[k], mode="autonomous", target=goal)
 
         variants.append(Variant(name=recorder.row_name, tick=tick, observe=recorder))
-        recorders[method] = recorder
+        recorders[key] = recorder
     return variants, recorders

@@ -27,6 +27,24 @@ PATHS = ("direct-range", "direct-kkt", "null-space")
 
 
 @dataclass(frozen=True)
+class KKTProblem:
+    """``min ½‖A x − b‖² + ½ε‖x‖²`` over the least-squares solutions of ``C x = d``.
+
+    ``A`` (m × n) and ``b`` are the soft rows, ``C`` (K × n) and ``d`` the hard ones; ``ε`` is
+    ``regularization`` plus the ``adaptive`` damping's ``λ²`` (``None``: none); ``rcond`` the
+    relative rank threshold of the null-space path.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    d: np.ndarray
+    regularization: float
+    rcond: float = DEFAULT_RCOND
+    adaptive: AdaptiveDamping | None = None
+
+
+@dataclass(frozen=True)
 class KKTSolve:
     """One solve: the minimiser, the path that produced it, ``rank C``, and ``λ²``."""
 
@@ -36,16 +54,10 @@ class KKTSolve:
     extra_damping: float
 
 
-def reference_solve(
-    A: np.ndarray,
-    b: np.ndarray,
-    C: np.ndarray,
-    d: np.ndarray,
-    regularization: float,
-    rcond: float = DEFAULT_RCOND,
-    adaptive: AdaptiveDamping | None = None,
-) -> KKTSolve:
+def reference_solve(problem: KKTProblem) -> KKTSolve:
     """The Python tick's solve (``SafetySolver._hard_soft`` then ``_kkt_closed_form``)."""
+    A, b, C, d = problem.A, problem.b, problem.C, problem.d
+    regularization, rcond, adaptive = problem.regularization, problem.rcond, problem.adaptive
     split = HardSoftProblem(A, b, C, d, regularization, None, None, rcond)
     extra = 0.0
     if adaptive is not None and adaptive.enabled:
@@ -61,35 +73,17 @@ def reference_solve(
     return KKTSolve(qdot, "null-space", split.split.rank, extra)
 
 
-def compiled_solve(
-    A: np.ndarray,
-    b: np.ndarray,
-    C: np.ndarray,
-    d: np.ndarray,
-    regularization: float,
-    rcond: float = DEFAULT_RCOND,
-    adaptive: AdaptiveDamping | None = None,
-) -> KKTSolve:
+def compiled_solve(problem: KKTProblem) -> KKTSolve:
     """:func:`reference_solve` by the compiled core; ``RuntimeError`` if it is not built."""
     core = load_core()
     if core is None:
         raise RuntimeError("the compiled core _wbc_core is not built (docs/compiled_core.md)")
+    adaptive, A = problem.adaptive, np.atleast_2d(problem.A)
     threshold, max_damping = (
-        (0.0, 0.0)
-        if adaptive is None
-        else (
-            adaptive.threshold,
-            adaptive.max_damping,
-        )
+        (0.0, 0.0) if adaptive is None else (adaptive.threshold, adaptive.max_damping)
     )
+    C = np.reshape(problem.C, (-1, A.shape[1]))
     qdot, path, rank, extra = core.hard_soft_solve(
-        np.atleast_2d(A),
-        b,
-        np.reshape(C, (-1, A.shape[1])),
-        d,
-        regularization,
-        rcond,
-        threshold,
-        max_damping,
+        A, problem.b, C, problem.d, problem.regularization, problem.rcond, threshold, max_damping
     )
     return KKTSolve(np.asarray(qdot), PATHS[path], int(rank), float(extra))

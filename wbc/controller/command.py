@@ -89,6 +89,8 @@ class Command:
             how much, the task scale), ``None`` when the option is off.
         frontier_stiffness: the ``k_h`` behind ``critical_damping`` (N/m): the estimate, or
             the higher one the energy tank raised it to (docs/cooperative.md §7).
+        backend: the backend that ran this tick's kernels, ``"python"`` or ``"compiled"``
+            (``ControllerConfig.backend``; ``"python"`` where the core is not built).
     """
 
     qdot: np.ndarray
@@ -114,3 +116,4 @@ class Command:
     tank_energy: np.ndarray | None = None
     power_force_limit: PowerForceLimitReport | None = None
     frontier_stiffness: np.ndarray | None = None
+    backend: str = "python"

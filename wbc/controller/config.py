@@ -40,7 +40,11 @@ from wbc.safety.pfl_config import PowerForceLimitingConfig
 #: pulled back to it (the ``resume`` scenario's value, docs/departures.md).
 RESUME_GAP = 0.005
 
+#: ``ControllerConfig.backend``: the Python reference, or the compiled core's kernels.
+BACKENDS = ("python", "compiled")
+
 __all__ = [
+    "BACKENDS",
     "MAX_DELAY",
     "RESUME_GAP",
     "ContactReleaseConfig",
@@ -97,6 +101,11 @@ class ControllerConfig(DictIO):
             task is scaled so that every monitored point stays under the speed limit of its
             body region at the robot's effective mass there (``docs/iso15066.md``); the
             contact reaction is never scaled. Every method, closed form or QP.
+        backend: which code runs the tick's kernels (docs/compiled_core.md): ``"python"``
+            (default, the readable reference) or ``"compiled"``, the kinematics (``J``, the
+            EE placement, the contact Jacobians ``J*``) and the ``kkt`` direct solve by the
+            compiled core ``_wbc_core``. Where the core is not built, ``"compiled"`` runs the
+            Python reference with a warning; ``Command.backend`` says which ran.
     """
 
     period: float = DEFAULT_PERIOD
@@ -123,6 +132,7 @@ class ControllerConfig(DictIO):
     contact_safety: ContactSafetyConfig = field(default_factory=ContactSafetyConfig)
     power_force_limiting: PowerForceLimitingConfig | None = None
     resume_gap: float | None = RESUME_GAP
+    backend: str = "python"
 
     def __post_init__(self) -> None:
         normalise_fields(self)
@@ -152,6 +162,8 @@ class ControllerConfig(DictIO):
             )
         if self.priority not in ("safety", "task"):
             raise ConfigError(f"priority must be 'safety' or 'task', got {self.priority!r}")
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
         if not isinstance(self.method, str) or not self.method:
             raise ConfigError(f"method must be a non-empty string, got {self.method!r}")
         if not isinstance(self.cooperative, CooperativeConfig):

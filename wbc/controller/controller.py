@@ -43,6 +43,9 @@ from typing import Any
 import numpy as np
 
 from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFiniteStateError
+from wbc.compiled.backend import COMPILED, effective_backend
+from wbc.compiled.robot_view import CompiledRobot
+from wbc.compiled.solver_hook import use_compiled_fast_solve
 from wbc.controller.bounds import JointVelocityBounds
 from wbc.controller.command import Command
 from wbc.controller.config import ControllerConfig
@@ -135,8 +138,13 @@ class UnifiedController:
         cfg = ControllerConfig() if config is None else config
         if not isinstance(cfg, ControllerConfig):
             raise ValueError(f"config must be a ControllerConfig, got {type(cfg).__name__}")
+        #: The backend running the tick's kernels (``config.backend``, or ``"python"`` with
+        #: a warning where the compiled core is not built: :mod:`wbc.compiled.backend`).
+        self.backend = effective_backend(cfg.backend)
+        compiled = self.backend == COMPILED
         # Its own pinocchio.Data: `robot.data` is scratch space (see Robot.with_own_data).
-        self.robot, self.config = robot.with_own_data(), cfg
+        self.robot = CompiledRobot.from_robot(robot) if compiled else robot.with_own_data()
+        self.config = cfg
         self._p = params = AxisParameters.build(robot, cfg)
         m, T = robot.m, cfg.period
         self._period = T
@@ -155,6 +163,8 @@ class UnifiedController:
         self._held = held_joints(robot.model, mimic_followers(robot.urdf_path))[0]
         self._held_list = self._held.tolist()
         self._solver = _checked_solver(solver, cfg)
+        if compiled and solver is None:  # a given solver keeps its own fast_solve hook
+            use_compiled_fast_solve(self._solver)
         pfl = cfg.power_force_limiting
         #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
         self.power_force_limiter = None if pfl is None else PowerForceLimiter(self.robot, pfl)
@@ -481,6 +491,7 @@ class UnifiedController:
             tank_energy=ee.tank_energy,
             power_force_limit=pfl,
             frontier_stiffness=ee.frontier_stiffness,
+            backend=self.backend,
         )
 
     # ------------------------------------------------------------------ helpers

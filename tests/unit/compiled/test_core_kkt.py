@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import wbc
-from wbc.compiled.kkt import KKTSolve, compiled_solve, reference_solve
+from wbc.compiled.kkt import KKTProblem, KKTSolve, compiled_solve, reference_solve
 from wbc.solvers.damping import AdaptiveDamping
 
 ADAPTIVE = (None, AdaptiveDamping())
@@ -69,12 +69,12 @@ def test_random_problems_agree(
     adaptive: AdaptiveDamping | None,
 ) -> None:
     A, b, C, d = problem
-    expected = reference_solve(A, b, C, d, regularization, adaptive=adaptive)
+    expected = reference_solve(KKTProblem(A, b, C, d, regularization, adaptive=adaptive))
     cond = _system_condition(A, C, regularization + expected.extra_damping)
     # Away from the guard (FAST_RCOND = 1e-8; the two estimators may differ by a factor ~n),
     # and well conditioned, so that 1e-10 relative is above the round-off cond · 1e-16.
     assume(cond < 1e5 or cond > 1e11)
-    got = compiled_solve(A, b, C, d, regularization, adaptive=adaptive)
+    got = compiled_solve(KKTProblem(A, b, C, d, regularization, adaptive=adaptive))
     assert got.path == expected.path
     event(f"{expected.path}, {'compared' if cond < 1e5 else 'ill-conditioned'}")
     if cond < 1e5:
@@ -91,9 +91,9 @@ def test_dependent_hard_rows_take_the_null_space_path(
     rank = int(np.count_nonzero(s > 1e-9 * s[0]))
     # The kept singular values well away from the rank threshold: a rank both sides agree on.
     assume(rank == C.shape[0] - 1 and s[rank - 1] > 1e-3 * s[0])
-    expected = reference_solve(A, b, C, d, regularization)
+    expected = reference_solve(KKTProblem(A, b, C, d, regularization))
     assert expected.path == "null-space" and expected.rank == rank
-    got = compiled_solve(A, b, C, d, regularization)
+    got = compiled_solve(KKTProblem(A, b, C, d, regularization))
     # Unique: the minimiser on the least-squares solutions of C x = d (ε > 0).
     N = np.linalg.svd(C)[2][rank:].T
     AN = A @ N
@@ -134,8 +134,8 @@ def test_the_ticks_rows_agree_on_four_robots(
     S, _ = robot.contact_jacobian(link)
     v_task = np.linspace(0.1, -0.2, J.shape[0])
     v_contact = np.linspace(-0.05, 0.05, S.shape[0])
-    expected = reference_solve(J, v_task, S, v_contact, 1e-9, adaptive=adaptive)
-    got = compiled_solve(J, v_task, S, v_contact, 1e-9, adaptive=adaptive)
+    expected = reference_solve(KKTProblem(J, v_task, S, v_contact, 1e-9, adaptive=adaptive))
+    got = compiled_solve(KKTProblem(J, v_task, S, v_contact, 1e-9, adaptive=adaptive))
     cond = _system_condition(J, S, 1e-9 + expected.extra_damping)
     assume(cond < 1e5 or cond > 1e11)
     assert got.path == expected.path
@@ -149,9 +149,14 @@ def test_no_hard_rows_is_eq_47(core: ModuleType) -> None:
     J = np.array([[1.0, 0.5, 0.2], [0.0, 1.0, 0.3]])
     v = np.array([0.1, -0.2])
     for adaptive in ADAPTIVE:
-        expected = reference_solve(J, v, np.zeros((0, 3)), np.zeros(0), 1e-9, adaptive=adaptive)
+        expected = reference_solve(
+            KKTProblem(J, v, np.zeros((0, 3)), np.zeros(0), 1e-9, adaptive=adaptive)
+        )
         _assert_equal(
-            compiled_solve(J, v, np.zeros((0, 3)), np.zeros(0), 1e-9, adaptive=adaptive), expected
+            compiled_solve(
+                KKTProblem(J, v, np.zeros((0, 3)), np.zeros(0), 1e-9, adaptive=adaptive)
+            ),
+            expected,
         )
     assert expected.path == "direct-range"
 

@@ -1,0 +1,176 @@
+"""Whole ``step()`` sequences, compiled backend against the Python reference.
+
+Two controllers with the same config except ``backend`` get the same inputs every tick
+(the plant follows the reference's command): hypothesis sequences of modes, targets, EE
+forces, contact onsets, holds and releases, sensor faults (an EE force beyond
+``force_limit``), and starts at a joint position limit, on planar4, UR5, Panda and Talos.
+
+Every tick must agree: ``q̇`` within 1e-10 relative (the ``kkt`` minimiser is unique: the
+regularisation ``ε > 0``), the internal states (EE velocity state, contact admittance
+states and points, the admittance's damping, stiffness and ``k_h`` estimate) within 1e-12,
+and the same status, method, fallback, ranks, relaxed level, messages and solve path (the
+direct path accepted or declined, recorded at the ``fast_solve`` hook).
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import wbc
+from wbc.controller.config import ControllerConfig
+
+ROBOTS = ("planar4", "ur5", "panda", "talos")
+QDOT_RTOL = 1e-10
+STATE_TOL = 1e-12
+
+
+@cache
+def _robot(name: str) -> wbc.Robot:
+    return wbc.load_robot(name)
+
+
+def _record_paths(controller: wbc.UnifiedController) -> list[bool]:
+    """Wrap the solver's ``fast_solve`` hook: one entry per call, True if it answered."""
+    paths: list[bool] = []
+    solver: Any = controller.solver
+    hook = solver.fast_solve
+
+    def recorded(*args: Any) -> np.ndarray | None:
+        x = hook(*args)
+        paths.append(x is not None)
+        return x
+
+    solver.fast_solve = recorded
+    return paths
+
+
+def _close(a: Any, b: Any, tol: float, what: str) -> None:
+    if a is None or b is None:
+        assert a is None and b is None, what
+        return
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = max(1.0, float(np.max(np.abs(b), initial=0.0)))
+    assert a.shape == b.shape, what
+    assert float(np.max(np.abs(a - b), initial=0.0)) <= tol * scale, what
+
+
+def _same_tick(k: int, got: wbc.Command, ref: wbc.Command) -> None:
+    where = f"tick {k}"
+    _close(got.qdot, ref.qdot, QDOT_RTOL, f"{where}: qdot")
+    for name in (
+        "ee_velocity",
+        "damping",
+        "stiffness",
+        "human_stiffness",
+        "goal_error",
+        "critical_damping",
+        "tank_energy",
+    ):
+        _close(getattr(got, name), getattr(ref, name), STATE_TOL, f"{where}: {name}")
+    assert np.array_equal(got.delta, ref.delta), f"{where}: delta"
+    assert (got.ee_held, got.sensor_faults, got.ee_state_limited) == (
+        ref.ee_held,
+        ref.sensor_faults,
+        ref.ee_state_limited,
+    ), where
+    assert len(got.contacts) == len(ref.contacts), f"{where}: contacts"
+    for a, b in zip(got.contacts, ref.contacts, strict=True):
+        assert (a.link, a.links, a.onset, a.age) == (b.link, b.links, b.onset, b.age), where
+        _close(a.velocity, b.velocity, STATE_TOL, f"{where}: contact velocity")
+        _close(a.point, b.point, STATE_TOL, f"{where}: contact point")
+    s, r = got.solve, ref.solve
+    assert (s.status, s.method, s.fallback, s.contact_rank, s.rank_deficient) == (
+        r.status,
+        r.method,
+        r.fallback,
+        r.contact_rank,
+        r.rank_deficient,
+    ), where
+    assert (s.relaxed_level, s.message) == (r.relaxed_level, r.message), where
+
+
+def _start(robot: wbc.Robot, fractions: list[float], at_limit: int | None) -> np.ndarray:
+    lower = np.where(np.isfinite(robot.position_lower), robot.position_lower, -np.pi)
+    upper = np.where(np.isfinite(robot.position_upper), robot.position_upper, np.pi)
+    q = lower + (0.2 + 0.6 * np.asarray(fractions[: robot.nv])) * (upper - lower)
+    if at_limit is not None:  # one joint exactly at (or just beyond) a position limit
+        j = at_limit % robot.nv
+        q[j] = upper[j] if at_limit % 2 else lower[j] - 1e-3
+    return q
+
+
+TICK = st.fixed_dictionaries(
+    {
+        "ticks": st.integers(1, 6),
+        "mode": st.sampled_from(("cooperative", "autonomous")),
+        "force": st.lists(st.floats(-15.0, 15.0), min_size=6, max_size=6),
+        "target": st.lists(st.floats(-0.08, 0.08), min_size=3, max_size=3),
+        "contact": st.none()
+        | st.tuples(
+            st.integers(0, 10_000),
+            st.lists(st.floats(-25.0, 25.0), min_size=3, max_size=3),
+            st.none() | st.lists(st.floats(-0.02, 0.02), min_size=3, max_size=3),
+        ),
+        "fault": st.sampled_from((False, False, False, False, True)),
+    }
+)
+SEQUENCE = st.lists(TICK, min_size=1, max_size=6)
+FRACTIONS = st.lists(st.floats(0.0, 1.0), min_size=44, max_size=44)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(
+    sequence=SEQUENCE,
+    fractions=FRACTIONS,
+    at_limit=st.none() | st.integers(0, 10_000),
+)
+def test_compiled_step_equals_python_step(
+    core: ModuleType,
+    name: str,
+    sequence: list[dict[str, Any]],
+    fractions: list[float],
+    at_limit: int | None,
+) -> None:
+    robot = _robot(name)
+    cfg = ControllerConfig()
+    reference = wbc.UnifiedController(robot, cfg)
+    compiled = wbc.UnifiedController(robot, ControllerConfig(backend="compiled"))
+    assert compiled.backend == "compiled"
+    ref_paths, got_paths = _record_paths(reference), _record_paths(compiled)
+    q, qdot = _start(robot, fractions, at_limit), np.zeros(robot.nv)
+    home = robot.ee_position(q)
+    m, k = robot.m, 0
+    for segment in sequence:
+        force = np.array(segment["force"][:m])
+        if segment["fault"]:
+            force = force + 1e4  # beyond force_limit: a sensor fault
+        target = None
+        if segment["mode"] == "autonomous":
+            target = (home[:m] if m < 3 else home) + np.array(segment["target"][: min(m, 3)])
+        for _ in range(segment["ticks"]):
+            contacts = []
+            if segment["contact"] is not None:
+                pick, push, offset = segment["contact"]
+                link = 1 + pick % robot.nv
+                point = None
+                if offset is not None:
+                    point = robot.equivalent_point(link, q) + np.array(offset)
+                contacts = [wbc.Contact(link, np.array(push), point)]
+            inputs = (q, qdot, force, contacts, segment["mode"], target)
+            ref = reference.step(*inputs)
+            got = compiled.step(*inputs)
+            assert got.backend == "compiled" and ref.backend == "python"
+            _same_tick(k, got, ref)
+            assert got_paths == ref_paths, f"tick {k}: solve path"
+            _close(compiled.ee_velocity_state, reference.ee_velocity_state, STATE_TOL, "state")
+            qdot = ref.qdot
+            q = q + cfg.period * qdot
+            k += 1
