@@ -258,6 +258,11 @@ class Robot:
             return self.data.oMf[self._ee_frame_id].translation.copy()
         return self.data.oMi[i].translation.copy()
 
+    def joint_placement(self, joint: int) -> pin.SE3:
+        """World placement of joint ``joint`` (the body frame of link ``joint``), from the last
+        :meth:`update`; the live ``data.oMi`` entry, not a copy: read it, don't keep it."""
+        return self.data.oMi[joint]
+
     def upstream_joints(self, link: int | str) -> np.ndarray:
         """Velocity indices of the joints that move link ``i`` (``B``'s columns, Eq. 23)."""
         return self._support[self.link_index(link) - 1].copy()

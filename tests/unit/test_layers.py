@@ -16,6 +16,7 @@ Leaves and low layers may import only what is listed (a whitelist):
 * ``mjcf_limits`` (an MJCF file's joint limits, read through MuJoCo) only ``_optional``;
 * ``robot`` only ``errors``, ``defaults``, ``joint_rules``, ``kinematics`` and
   ``robots_catalog``; ``robot_loading`` those, ``robot`` and ``mjcf_limits``;
+* ``chains`` (the joints on the chains to the EE and the contacts) only ``robot``;
 * ``admittance``, ``linalg`` and ``projection`` import nothing above them.
 
 The other layers must never import what is listed (a blacklist):
@@ -73,6 +74,7 @@ ALLOWED = {
         "robots_catalog",
         "kinematics",
     },
+    "chains": {"chains", "robot"},
     "linalg": {"linalg", "errors", "defaults"},
     "projection": {"projection", "linalg", "errors", "defaults"},
     "admittance": {"admittance", "errors", "defaults"},

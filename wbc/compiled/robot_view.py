@@ -3,11 +3,11 @@
 :meth:`CompiledRobot.update` runs the core's forward kinematics and joint Jacobians
 (``_wbc_core.Kinematics``, rebuilt from the loaded model by :mod:`.model_export`) instead of
 Pinocchio's Python bindings. The queries of the control tick read the core: the EE Jacobian
-``J`` (Eq. 20), the EE placement, the equivalent points and the contact Jacobians ``J*`` of
-world points (Eq. 24).
+``J`` (Eq. 20), the EE placement, the joint placements, the equivalent points and the
+contact Jacobians ``J*`` of world points (Eq. 24).
 
 Everything else stays exact rather than fast: ``data`` (the ``pinocchio.Data`` that the rest
-of wbc may read, e.g. ``data.oMi`` of the contact geometry or the power-and-force limiter) is
+of wbc may read, e.g. the power-and-force limiter) is
 brought up to the last :meth:`update`'s ``q`` by Pinocchio itself the first time it is read
 after an update. So no caller ever sees stale kinematics; it only pays Python's price for
 what the core does not serve.
@@ -89,6 +89,9 @@ class CompiledRobot(Robot):
             self.update(self.check_q(q))
         J6 = self._kinematics.frame_jacobian(self._ee_frame_id, LOCAL_WORLD_ALIGNED)
         return J6 if self._axes.size == 6 else J6[self._axes]
+
+    def joint_placement(self, joint: int) -> pin.SE3:
+        return pin.SE3(self._kinematics.joint_placement(joint))
 
     def equivalent_point(self, link: int | str, q: np.ndarray | None = None) -> np.ndarray:
         if q is not None:

@@ -51,9 +51,11 @@ class ActiveContact:
         if touch.point is None and self.local_point is None and set(touch.links) <= set(self.links):
             return
         self.link, self.links = touch.link, touch.links
-        data = robot.data
-        self.local_point = None if touch.point is None else data.oMi[touch.link].actInv(touch.point)
-        self.reported = tuple((link, data.oMi[link].actInv(p)) for link, p in touch.reported)
+        placement = robot.joint_placement
+        self.local_point = (
+            None if touch.point is None else placement(touch.link).actInv(touch.point)
+        )
+        self.reported = tuple((link, placement(link).actInv(p)) for link, p in touch.reported)
 
     def snapshot(self) -> tuple[Any, ...]:
         """Everything a tick changes on this contact (to undo a rejected tick)."""
@@ -124,7 +126,7 @@ class ContactGeometry:
 
     def segment(self, link: int) -> tuple[np.ndarray, np.ndarray]:
         """World segment of ``link``: its joint origin to its equivalent point."""
-        start = self.robot.data.oMi[link].translation.copy()
+        start = self.robot.joint_placement(link).translation.copy()
         return start, self.robot.equivalent_point(link)
 
     def loci(
@@ -139,7 +141,7 @@ class ContactGeometry:
         """The contact's world point (the anchor's equivalent point if it has none)."""
         if active.local_point is None:
             return self.robot.equivalent_point(active.link)
-        return self.robot.data.oMi[active.link].act(active.local_point)
+        return self.robot.joint_placement(active.link).act(active.local_point)
 
     def protected(
         self, active: ActiveContact, point: np.ndarray, sensed: bool = True
@@ -150,9 +152,9 @@ class ContactGeometry:
         along its link unseen: its whole segments are held, as for a contact without point.
         """
         if active.local_point is not None and sensed:
-            data = self.robot.data
+            placement = self.robot.joint_placement
             return [(active.link, point)] + [
-                (link, data.oMi[link].act(local)) for link, local in active.reported
+                (link, placement(link).act(local)) for link, local in active.reported
             ]
         return [(link, end) for link in active.links for end in self.segment(link)]
 

@@ -99,7 +99,7 @@ class ContactMemory:
         """
         if self._max_ticks == 0:
             return
-        placement = self._robot.data.oMi[link]
+        placement = self._robot.joint_placement(link)
         for p in self._points:
             if p.link == link and np.linalg.norm(p.origin - world_point) <= 1e-6:
                 p.ticks, p.push = 0, push
@@ -133,7 +133,7 @@ class ContactMemory:
         """
         rows: list[np.ndarray] = []
         lower: list[float] = []
-        data, keep = self._robot.data, []
+        keep = []
         for p in self._points:
             p.ticks += 1
             if p.ticks > self._max_ticks:
@@ -141,7 +141,7 @@ class ContactMemory:
             keep.append(p)
             if p.link in busy:
                 continue
-            world = data.oMi[p.link].act(p.local)
+            world = self._robot.joint_placement(p.link).act(p.local)
             if np.linalg.norm(world - p.origin) > self._distance:
                 continue  # moved away: free until it comes back within reach
             S = self._robot.point_jacobian(p.link, world)[self._index]

@@ -10,6 +10,13 @@ regularisation ``ε > 0``), the internal states (EE velocity state, contact admi
 states and points, the admittance's damping, stiffness and ``k_h`` estimate) within 1e-12,
 and the same status, method, fallback, ranks, relaxed level, messages and solve path (the
 direct path accepted or declined, recorded at the ``fast_solve`` hook).
+
+The minimiser is unique but not always well determined: with ``ε`` small, a solve's
+condition number ``κ`` reaches ~4e7 (a contact on the Talos torso, hypothesis found), and the
+kinematics' ~1e-16 round-off becomes ``κ·1e-16`` in ``q̇``, and then in the states fed by
+the last command. Those tolerances are therefore ``max(1e-10 or 1e-12, κ·1e-15)``, with
+``κ`` measured on the solve's own system, and the solve path is compared where ``κ < 1e5``
+(the direct path's guard is a condition estimate, LAPACK's in Python and Eigen's in C++).
 """
 
 from __future__ import annotations
@@ -20,7 +27,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import wbc
@@ -29,6 +36,12 @@ from wbc.controller.config import ControllerConfig
 ROBOTS = ("planar4", "ur5", "panda", "talos")
 QDOT_RTOL = 1e-10
 STATE_TOL = 1e-12
+#: Kinematics agree to ~1e-16 relative; a solve of condition number κ turns that into
+#: ~κ·1e-16 in q̇ (and, through the anti-windup and the contact states, in later states).
+ROUND_OFF = 1e-15
+#: Below this condition number 1e-10 is far above the round-off, and the direct path's
+#: guard (FAST_RCOND = 1e-8) is far away: q̇ to 1e-10, the same path.
+WELL_POSED = 1e5
 
 
 @cache
@@ -36,15 +49,26 @@ def _robot(name: str) -> wbc.Robot:
     return wbc.load_robot(name)
 
 
-def _record_paths(controller: wbc.UnifiedController) -> list[bool]:
-    """Wrap the solver's ``fast_solve`` hook: one entry per call, True if it answered."""
-    paths: list[bool] = []
+def _condition(A: np.ndarray, C: np.ndarray, damping: float) -> float:
+    """Condition number of the system the direct path solves (:class:`FastKKT`'s form)."""
+    m, K, n = A.shape[0], C.shape[0], A.shape[1]
+    if m + K <= n:
+        stacked = np.vstack([A, C])
+        G = stacked @ stacked.T + damping * np.diag(np.r_[np.ones(m), np.zeros(K)])
+    else:
+        G = np.block([[A.T @ A + damping * np.eye(n), C.T], [C, np.zeros((K, K))]])
+    return float(np.linalg.cond(G))
+
+
+def _record_paths(controller: wbc.UnifiedController) -> list[tuple[bool, float]]:
+    """Wrap the solver's ``fast_solve`` hook: one entry per call, (answered, condition)."""
+    paths: list[tuple[bool, float]] = []
     solver: Any = controller.solver
     hook = solver.fast_solve
 
-    def recorded(*args: Any) -> np.ndarray | None:
-        x = hook(*args)
-        paths.append(x is not None)
+    def recorded(A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray, eps: float) -> Any:
+        x = hook(A, b, C, d, eps)
+        paths.append((x is not None, _condition(A, C.reshape(-1, A.shape[1]), eps)))
         return x
 
     solver.fast_solve = recorded
@@ -61,9 +85,11 @@ def _close(a: Any, b: Any, tol: float, what: str) -> None:
     assert float(np.max(np.abs(a - b), initial=0.0)) <= tol * scale, what
 
 
-def _same_tick(k: int, got: wbc.Command, ref: wbc.Command) -> None:
+def _same_tick(k: int, got: wbc.Command, ref: wbc.Command, slack: float) -> None:
+    """``slack``: the round-off bound ``cond · 1e-15`` of this tick's solves (and, for the
+    states, of every earlier one): where it exceeds the tolerances it replaces them."""
     where = f"tick {k}"
-    _close(got.qdot, ref.qdot, QDOT_RTOL, f"{where}: qdot")
+    _close(got.qdot, ref.qdot, max(QDOT_RTOL, slack), f"{where}: qdot")
     for name in (
         "ee_velocity",
         "damping",
@@ -73,7 +99,7 @@ def _same_tick(k: int, got: wbc.Command, ref: wbc.Command) -> None:
         "critical_damping",
         "tank_energy",
     ):
-        _close(getattr(got, name), getattr(ref, name), STATE_TOL, f"{where}: {name}")
+        _close(getattr(got, name), getattr(ref, name), max(STATE_TOL, slack), f"{where}: {name}")
     assert np.array_equal(got.delta, ref.delta), f"{where}: delta"
     assert (got.ee_held, got.sensor_faults, got.ee_state_limited) == (
         ref.ee_held,
@@ -83,8 +109,8 @@ def _same_tick(k: int, got: wbc.Command, ref: wbc.Command) -> None:
     assert len(got.contacts) == len(ref.contacts), f"{where}: contacts"
     for a, b in zip(got.contacts, ref.contacts, strict=True):
         assert (a.link, a.links, a.onset, a.age) == (b.link, b.links, b.onset, b.age), where
-        _close(a.velocity, b.velocity, STATE_TOL, f"{where}: contact velocity")
-        _close(a.point, b.point, STATE_TOL, f"{where}: contact point")
+        _close(a.velocity, b.velocity, max(STATE_TOL, slack), f"{where}: contact velocity")
+        _close(a.point, b.point, max(STATE_TOL, slack), f"{where}: contact point")
     s, r = got.solve, ref.solve
     assert (s.status, s.method, s.fallback, s.contact_rank, s.rank_deficient) == (
         r.status,
@@ -122,11 +148,29 @@ TICK = st.fixed_dictionaries(
     }
 )
 SEQUENCE = st.lists(TICK, min_size=1, max_size=6)
+#: A tick with nothing happening (cooperative, no force, no contact), for explicit examples.
+QUIET = {
+    "mode": "cooperative",
+    "force": [0.0] * 6,
+    "target": [0.0] * 3,
+    "contact": None,
+    "fault": False,
+}
 FRACTIONS = st.lists(st.floats(0.0, 1.0), min_size=44, max_size=44)
 
 
 @pytest.mark.parametrize("name", ROBOTS)
 @settings(max_examples=12, deadline=None, derandomize=True)
+@example(  # found on Talos: a contact on the torso at onset during an EE sensor fault (κ ≈ 4e7)
+    sequence=[
+        {**QUIET, "ticks": 1},
+        {**QUIET, "ticks": 1, "fault": True, "contact": (894, [0.0, 1.0, 8.0], None)},
+        {**QUIET, "ticks": 1, "mode": "autonomous"},
+        {**QUIET, "ticks": 3},
+    ],
+    fractions=[0.8125 if i == 14 else 0.0 for i in range(44)],
+    at_limit=None,
+)
 @given(
     sequence=SEQUENCE,
     fractions=FRACTIONS,
@@ -147,7 +191,7 @@ def test_compiled_step_equals_python_step(
     ref_paths, got_paths = _record_paths(reference), _record_paths(compiled)
     q, qdot = _start(robot, fractions, at_limit), np.zeros(robot.nv)
     home = robot.ee_position(q)
-    m, k = robot.m, 0
+    m, k, worst = robot.m, 0, 1.0
     for segment in sequence:
         force = np.array(segment["force"][:m])
         if segment["fault"]:
@@ -165,12 +209,19 @@ def test_compiled_step_equals_python_step(
                     point = robot.equivalent_point(link, q) + np.array(offset)
                 contacts = [wbc.Contact(link, np.array(push), point)]
             inputs = (q, qdot, force, contacts, segment["mode"], target)
+            calls = len(ref_paths)
             ref = reference.step(*inputs)
             got = compiled.step(*inputs)
             assert got.backend == "compiled" and ref.backend == "python"
-            _same_tick(k, got, ref)
-            assert got_paths == ref_paths, f"tick {k}: solve path"
-            _close(compiled.ee_velocity_state, reference.ee_velocity_state, STATE_TOL, "state")
+            conditions = [c for _, c in ref_paths[calls:]]
+            worst = max(worst, max(conditions, default=1.0))
+            _same_tick(k, got, ref, ROUND_OFF * worst)
+            # The direct path's guard is a condition *estimate* (LAPACK's in Python, Eigen's
+            # in C++): the path is compared where the system is far from FAST_RCOND.
+            well_posed = max(conditions, default=1.0) < WELL_POSED
+            assert not well_posed or [a for a, _ in got_paths] == [a for a, _ in ref_paths], k
+            tol = max(STATE_TOL, ROUND_OFF * worst)
+            _close(compiled.ee_velocity_state, reference.ee_velocity_state, tol, "state")
             qdot = ref.qdot
             q = q + cfg.period * qdot
             k += 1
