@@ -69,12 +69,19 @@ def solve_least_squares(
     h: np.ndarray,
     x0: np.ndarray,
     max_iter: int | None = None,
+    multiplier_tol_mu: float = 0.0,
+    multiplier_tol: float = MULTIPLIER_TOL,
 ) -> ActiveSetResult:
     """``min ½‖Ax − b‖² + ½μ‖x‖²`` s.t. ``E x = e``, ``G x ≥ h`` from a feasible ``x0``.
 
     ``E`` must have independent rows (reduce a rank-deficient equality first) and ``x0``
     must meet ``E x = e`` and ``G x ≥ h`` (to rounding: a row missed by rounding joins the
     working set at the first step).
+
+    A multiplier counts as non-negative above ``−(multiplier_tol · (1 + ‖∇f‖∞)
+    + multiplier_tol_mu · μ (1 + ‖x‖∞))``; the defaults are :data:`MULTIPLIER_TOL` alone.
+    A finish of a QP flat to ``μ`` along a null space passes a smaller ``multiplier_tol``
+    and a ``multiplier_tol_mu`` (:mod:`wbc.solvers.exact_finish`).
     """
     n = x0.size
     x = np.array(x0, dtype=float)
@@ -97,7 +104,10 @@ def solve_least_squares(
             return ActiveSetResult(x, True, iteration)
         multipliers, scale = inequality_multipliers(A, b, mu, E, G[working], x)
         worst = int(np.argmin(multipliers))
-        if multipliers[worst] >= -MULTIPLIER_TOL * scale:
+        tol = multiplier_tol * scale
+        if multiplier_tol_mu:
+            tol += multiplier_tol_mu * mu * (1.0 + float(np.abs(x).max()))
+        if multipliers[worst] >= -tol:
             return ActiveSetResult(x, True, iteration)
         del working[worst]
     return ActiveSetResult(x, False, cap)

@@ -17,6 +17,7 @@ import numpy as np
 
 from wbc.linalg import DEFAULT_RCOND, damped_lstsq
 from wbc.solvers.damping import AdaptiveDamping, smallest_singular_value
+from wbc.solvers.exact_finish import finish_exact_qp
 from wbc.solvers.hard_soft import (
     Attempt,
     HardSoftProblem,
@@ -217,6 +218,8 @@ class SafetySolver(PriorityOrder):
         failure = self._check(attempt, hard_soft) if self.is_qp else ""
         if self.is_qp and hard_soft.speed_start is not None:  # nearly degenerate: .speed_level
             qdot, failure = finish_speed_qp(hard_soft, qdot, failure, self.method, run)
+        elif self.is_qp and not failure:  # flat along the null space: .exact_finish
+            qdot = finish_exact_qp(hard_soft, qdot, self.constraint_tol, run)
         if failure:
             run.method, run.status, run.fallback = "kkt", "fallback", True
             run.notes.append(f"{self.method} failed ({failure}); kkt closed form used")

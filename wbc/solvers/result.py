@@ -71,6 +71,10 @@ class SafetyResult:
         qp_missed: the QP backend failed on a QP with speed rows (e.g. its time budget) and
             the exact active-set method answered instead (:mod:`wbc.solvers.speed_level`):
             the command is the same as if it had not.
+        exact_finish: how a QP answer without speed rows was finished to the exact
+            minimiser (:mod:`wbc.solvers.exact_finish`): ``"active set"`` (the backend's),
+            ``"active-set method"``, ``"failed"`` (the backend's answer used as it came), or
+            ``""`` (no QP answer finished this way: a closed form, a fallback, speed rows).
     """
 
     qdot: np.ndarray
@@ -94,6 +98,7 @@ class SafetyResult:
     speed_violation: float = 0.0
     speed_relaxed: int = 0
     qp_missed: bool = False
+    exact_finish: str = ""
 
 
 #: A level counts as given way when it is missed by more than this (m/s or rad/s).
@@ -113,6 +118,7 @@ class Run:
     task_unoptimised: bool = False
     speed_relaxed: int = 0
     qp_missed: bool = False
+    exact_finish: str = ""
 
 
 def finite_or_stop(qdot: np.ndarray, n: int, run: Run) -> np.ndarray:
@@ -202,6 +208,7 @@ def build_result(
         speed_violation=speed_violation,
         speed_relaxed=run.speed_relaxed,
         qp_missed=run.qp_missed,
+        exact_finish=run.exact_finish,
     )
 
 

@@ -30,23 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wbc.solvers.active_set import (
-    equality_minimiser,
-    inequality_multipliers,
-    inequality_rows,
-    solve_least_squares,
-)
+from wbc.solvers.active_set import solve_least_squares
+from wbc.solvers.exact_finish import exact_qp_rows, minimiser_on_active_set
 from wbc.solvers.hard_soft import HardSoftProblem
 from wbc.solvers.result import Run
-
-#: A row this close to its bound at the backend's answer is taken into its active set.
-GUESS_TOL = 1e-6
-#: The active-set guess is kept only if it meets every row to this (m/s, rad/s).
-FEASIBLE_TOL = 1e-10
-#: The guess's multipliers count as non-negative above ``−MULTIPLIER_TOL · (1 + ‖∇f‖∞)``:
-#: looser than the active-set method's own (1e-11), as the guess's rows come from a
-#: backend's tolerance, and a rejected guess only costs the exact method's run.
-MULTIPLIER_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -66,21 +53,9 @@ def finish_speed_level(
         qp_answer: the backend's accepted answer, ``None`` when it failed.
         start: the reaction alone, a point that meets every level of the QP.
     """
-    A, b, mu = hard_soft.cost_rows, hard_soft.cost_target, hard_soft.damping
-    E, e = hard_soft.constraint_rows, hard_soft.constraint_target
-    if E.shape[0] and hard_soft.rank_deficient:
-        E, e = hard_soft.split.reduced(E, e)
-    n = A.shape[1]
-    lower = np.full(n, -np.inf) if hard_soft.lower is None else hard_soft.lower
-    upper = np.full(n, np.inf) if hard_soft.upper is None else hard_soft.upper
-    G, h = inequality_rows(
-        np.vstack([hard_soft.ineq_rows, hard_soft.speed_rows]),
-        np.concatenate([hard_soft.ineq_lower, hard_soft.speed_lower]),
-        lower,
-        upper,
-    )
+    A, b, mu, E, e, G, h = exact_qp_rows(hard_soft)
     if qp_answer is not None:
-        guess = _on_active_set(A, b, mu, E, e, G, h, qp_answer)
+        guess = minimiser_on_active_set(A, b, mu, E, e, G, h, qp_answer)
         if guess is not None:
             return FinishedSpeedLevel(guess, "active set of the QP", True)
     result = solve_least_squares(A, b, mu, E, e, G, h, start)
@@ -101,28 +76,3 @@ def finish_speed_qp(
         run.qp_missed = True
         run.notes.append(f"{method} failed ({failure}); not needed")
     return finished.qdot, ""
-
-
-def _on_active_set(
-    A: np.ndarray,
-    b: np.ndarray,
-    mu: float,
-    E: np.ndarray,
-    e: np.ndarray,
-    G: np.ndarray,
-    h: np.ndarray,
-    x: np.ndarray,
-) -> np.ndarray | None:
-    """The minimiser with the rows ``x`` touches held as equalities, if it is the KKT point."""
-    active = np.flatnonzero(G @ x - h <= GUESS_TOL * (1.0 + np.abs(h)))
-    K = np.vstack([E, G[active]])
-    guess = equality_minimiser(A, b, mu, K, np.concatenate([e, h[active]]))
-    if guess is None:
-        return None  # dependent active rows: let the active-set method choose among them
-    if G.shape[0] and float((G @ guess - h).min()) < -FEASIBLE_TOL:
-        return None
-    if active.size:
-        multipliers, scale = inequality_multipliers(A, b, mu, E, G[active], guess)
-        if float(multipliers.min()) < -MULTIPLIER_TOL * scale:
-            return None
-    return guess

@@ -1,15 +1,13 @@
-"""Known defect (issue 17, NOT done): without speed rows the QP route uses the backend's
-answer as it comes, and its motion in the task's null space is only as exact as the
-backend's tolerance. On the Panda's iso15066 rehearsal, from the same state, ProxSuite's
-and OSQP's commands at tick 1 differ by ~5e-4 rad/s (README, "The QP route"). Their paths
-then part, and on OSQP's the Panda's unlimited run peaks under 320 N. The minimiser is
-unique (``ε > 0``): once every QP with inequalities is finished exactly, as the speed-row QPs
-are (``wbc/solvers/speed_level.py``), this test passes and the xfail must go."""
+"""Issue 17: without speed rows a QP backend's answer is only as exact as its tolerance in
+the task's null space (the cost is flat to ``ε`` there). On the Panda's iso15066 rehearsal,
+from the same state, ProxSuite's and OSQP's raw answers at tick 1 differed by ~5e-4 rad/s,
+their paths parted, and on OSQP's the unlimited run peaked under 320 N. Every QP with
+inequalities is now finished to its unique minimiser (``wbc/solvers/exact_finish.py``), so
+both backends command the same one."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 import wbc
 from wbc.scenarios import iso15066_setup as setup
@@ -24,7 +22,6 @@ def _controller(robot, method: str) -> wbc.UnifiedController:
     return wbc.UnifiedController(robot, config)
 
 
-@pytest.mark.xfail(strict=True, reason="no-rows QP answers are inexact in the null space")
 def test_proxsuite_and_osqp_command_the_same_minimiser_on_the_unlimited_panda_path():
     robot = setup.load("panda")
     speed, _, q0, offset = setup.SETUPS["panda"]
