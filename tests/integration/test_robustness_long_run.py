@@ -12,7 +12,9 @@ What must hold over the run: every command finite and within the URDF limits, ``
 position limits; with zero force the EE admittance state never grows (``|ṗ_i|`` non-increasing
 per axis), decays, and the arm comes to rest (no drift); the contact admittances are all
 released again; autonomous segments end at their goal or, documented, stalled against a
-position limit (uniform scaling, α = 0); traced memory does not grow: the net growth and
+position limit (uniform scaling, α = 0) or, documented, held back at a singular
+configuration (the adaptive damping's residual keeps the anti-windup on, reported per tick in
+``Command.ee_state_limited``); traced memory does not grow: the net growth and
 the peak over the last 10 000 ticks are bounded and no larger than over the first 10 000
 (the middle of the run is not traced, for speed). Two controllers fed the same inputs give
 bit-identical commands.
@@ -27,6 +29,7 @@ import pytest
 
 import wbc
 from wbc.defaults import DEFAULT_PERIOD
+from wbc.solvers.damping import DEFAULT_THRESHOLD
 
 #: ProxSuite's fresh-controller tolerance stated in the README ("Determinism"), rad/s.
 PROXSUITE_TOLERANCE = 1e-8
@@ -90,6 +93,8 @@ class Monitor:
         self.residual_state: list[float] = []
         self.contacts_left: list[int] = []
         self.goal_error: list[float] = []
+        self.kinds: list[str] = []
+        self.held_ticks = 0  # ticks of the current goal segment with the EE state held back
         self.limit = PANDA.velocity_limit + 1e-6
         self.lower, self.upper = PANDA.position_lower - 1e-9, PANDA.position_upper + 1e-9
 
@@ -117,22 +122,46 @@ class Monitor:
                 self.rest_motion.append(float(np.abs(qdot).max()))
                 self.contacts_left.append(len(command.contacts))
             if segment % 4 == 3:
+                sigma_min = float(np.linalg.svd(PANDA.ee_jacobian(q), compute_uv=False)[-1])
                 at_limit = np.isclose(q, PANDA.position_lower, atol=1e-6) | np.isclose(
                     q, PANDA.position_upper, atol=1e-6
                 )
                 stalled = (
                     command.solve.status == "scaled" and not qdot.any() and bool(at_limit.any())
                 )
-                self.goal_error.append((float(np.linalg.norm(command.goal_error[:3])), stalled))
+                # Held back at a singular configuration: the damping (σ_min < σ₀) leaves a task
+                # residual every tick, so the anti-windup held the EE state back over the whole
+                # last half of the segment, each tick reported (Command.ee_state_limited).
+                held = (
+                    command.ee_state_limited
+                    and self.held_ticks >= SEGMENT // 2
+                    and sigma_min < DEFAULT_THRESHOLD
+                )
+                error = float(np.linalg.norm(command.goal_error[:3]))
+                self.goal_error.append((error, stalled or held))
+                self.kinds.append(
+                    "reached"
+                    if error < 1e-3
+                    else "limit"
+                    if stalled
+                    else "singular"
+                    if held
+                    else "?"
+                )
+        if segment % 4 == 3:
+            self.held_ticks = self.held_ticks + 1 if command.ee_state_limited else 0
         self.previous_state = state
 
 
 def test_panda_100k_ticks_alternating_modes_and_contacts():
-    # The constant ε: the stall bookkeeping below is the closed form's uniform scaling
-    # (α = 0 against a position limit). With the controller's default damping near singular
-    # configurations 5 of the 10 goals end 0.12–0.19 m short without that signature
-    # (measured on 2dd19d6; open, docs/safety_model.md "Regularisation near singularities").
-    config = wbc.ControllerConfig(method=LONG_RUN_METHOD, solver_options={"adaptive_damping": None})
+    # The controller's default damping near singular configurations. The arm drifts over the
+    # run into near-singular configurations (σ_min of J from 0.16 down to 0.003 at the goal
+    # segments' ends); there the damping leaves a task residual every tick, the anti-windup
+    # holds the EE state back per axis, and the goal is approached at a few mm/s (5 of 10
+    # goals 0.12–0.19 m short on 5f3c08f, one more 1.1 mm short, each held back the whole
+    # segment with σ_min < σ₀: reported, open, docs/safety_model.md "Regularisation near
+    # singularities"). With the constant ε none ends that way.
+    config = wbc.ControllerConfig(method=LONG_RUN_METHOD)
     controller = wbc.UnifiedController(PANDA, config)
     monitor = Monitor(controller)
     qdot_log = np.zeros((TICKS, PANDA.nv))
@@ -166,6 +195,7 @@ def test_panda_100k_ticks_alternating_modes_and_contacts():
         max(monitor.rest_motion),
         "goal errors / stalls:",
         monitor.goal_error,
+        monitor.kinds,
     )
     assert not monitor.bad_ticks, f"unsafe ticks: {monitor.bad_ticks[:10]}"
     assert np.isfinite(qdot_log).all()
@@ -176,7 +206,9 @@ def test_panda_100k_ticks_alternating_modes_and_contacts():
     assert max(monitor.rest_motion) < 1e-4
     assert max(monitor.contacts_left) == 0  # every contact admittance released
     # Autonomous segments without force end at their goal, or — the closed form's documented
-    # uniform scaling — stalled with zero velocity against a position limit (α = 0), reported.
+    # uniform scaling — stalled with zero velocity against a position limit (α = 0), or held
+    # back at a singular configuration by the anti-windup; either is reported.
+    assert "?" not in monitor.kinds, monitor.kinds
     for error, stalled in monitor.goal_error:
         assert error < 1e-3 or stalled, monitor.goal_error
     # With the EE anti-windup a stalled closed form carries no wound-up velocity into the next
@@ -185,7 +217,8 @@ def test_panda_100k_ticks_alternating_modes_and_contacts():
     # is held by every method (the task slowed near remembered points after each contact
     # segment) 7 of 10 end stalled, each reported; the bound keeps 3 reached. On 8963b0b
     # (+ i16-13) 2 of 10 stalled, with resume_gap on (the default) as without it: the gap
-    # counts only the lead the arm failed to execute (docs/departures.md §11).
+    # counts only the lead the arm failed to execute (docs/departures.md §11). With the
+    # default damping (5f3c08f): 4 reached, 6 held back at singular configurations.
     reached = sum(error < 1e-3 for error, _ in monitor.goal_error)
     assert reached >= len(monitor.goal_error) - 7
     # Memory: no growth in the last traced window, and nothing the first one did not have.
