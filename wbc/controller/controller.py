@@ -45,6 +45,9 @@ from typing import Any
 import numpy as np
 
 from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFiniteStateError
+from wbc.compiled.backend import COMPILED, effective_backend
+from wbc.compiled.robot_view import CompiledRobot
+from wbc.compiled.solver_hook import use_compiled_fast_solve
 from wbc.controller.bounds import JointVelocityBounds
 from wbc.controller.command import Command, tick_command
 from wbc.controller.config import ControllerConfig
@@ -55,6 +58,7 @@ from wbc.controller.inputs import MODES, InputChecks, TickInputs
 from wbc.controller.live_update import adopt_robot_view, live_config
 from wbc.controller.parameters import AxisParameters, check_euler, ee_parameters
 from wbc.controller.solve_stage import SolveSettings, checked_solver, solve_tick
+from wbc.errors import InvalidInputError
 from wbc.joint_rules import held_joints, mimic_followers
 from wbc.robot import Robot
 from wbc.safety.limiter import PowerForceLimiter, PowerForceLimitReport
@@ -103,12 +107,17 @@ class UnifiedController:
         solver: SafetySolver | None = None,
     ) -> None:
         if not isinstance(robot, Robot):
-            raise ValueError(f"robot must be a wbc.Robot, got {type(robot).__name__}")
+            raise InvalidInputError(f"robot must be a wbc.Robot, got {type(robot).__name__}")
         cfg = ControllerConfig() if config is None else config
         if not isinstance(cfg, ControllerConfig):
-            raise ValueError(f"config must be a ControllerConfig, got {type(cfg).__name__}")
+            raise InvalidInputError(f"config must be a ControllerConfig, got {type(cfg).__name__}")
+        #: The backend running the tick's kernels (``config.backend``, or ``"python"`` with
+        #: a warning where the compiled core is not built: :mod:`wbc.compiled.backend`).
+        self.backend = effective_backend(cfg.backend)
+        compiled = self.backend == COMPILED
         # Its own pinocchio.Data: `robot.data` is scratch space (see Robot.with_own_data).
-        self.robot, self.config = robot.with_own_data(), cfg
+        self.robot = CompiledRobot.from_robot(robot) if compiled else robot.with_own_data()
+        self.config = cfg
         self._p = params = AxisParameters.build(robot, cfg)
         m, T = robot.m, cfg.period
         self._period = T
@@ -120,6 +129,8 @@ class UnifiedController:
         self._held = held_joints(robot.model, mimic_followers(robot.urdf_path))[0]
         self._held_list = self._held.tolist()
         self._solver = checked_solver(solver, cfg)
+        if compiled and solver is None:  # a given solver keeps its own fast_solve hook
+            use_compiled_fast_solve(self._solver)
         pfl = cfg.power_force_limiting
         #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
         self.power_force_limiter = None if pfl is None else PowerForceLimiter(self.robot, pfl)
@@ -243,7 +254,9 @@ class UnifiedController:
         bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
         result, velocity, pfl, scale = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
         limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
-        return tick_command(tick, ee, velocity, error, reaction, result, limited, pfl, scale)
+        return tick_command(
+            tick, ee, velocity, error, reaction, result, limited, pfl, scale, self.backend
+        )
 
     # ------------------------------------------------------------------ stages
     def _kinematics(self, tick: TickInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
