@@ -18,15 +18,8 @@ import numpy as np
 from wbc.linalg import DEFAULT_RCOND, damped_lstsq
 from wbc.solvers.damping import AdaptiveDamping, smallest_singular_value
 from wbc.solvers.exact_finish import finish_exact_qp
-from wbc.solvers.hard_soft import (
-    Attempt,
-    HardSoftProblem,
-    scale_into_bounds,
-)
-from wbc.solvers.kkt import (
-    FastKKT,
-    solve_constrained_lsq,
-)
+from wbc.solvers.hard_soft import Attempt, HardSoftProblem, scale_into_bounds
+from wbc.solvers.kkt import FastKKT, solve_constrained_lsq
 from wbc.solvers.priority_order import PriorityOrder
 from wbc.solvers.problem import SafetyProblem
 from wbc.solvers.result import LEVEL_TOL, Run, SafetyResult, build_result, finite_or_stop
