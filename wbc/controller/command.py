@@ -100,6 +100,8 @@ class Command:
             how much, the task scale), ``None`` when the option is off.
         frontier_stiffness: the ``k_h`` behind ``critical_damping`` (N/m): the estimate, or
             the higher one the energy tank raised it to (docs/cooperative.md §7).
+        backend: the backend that ran this tick's kernels, ``"python"`` or ``"compiled"``
+            (``ControllerConfig.backend``; ``"python"`` where the core is not built).
     """
 
     qdot: np.ndarray
@@ -125,6 +127,7 @@ class Command:
     tank_energy: np.ndarray | None = None
     power_force_limit: PowerForceLimitReport | None = None
     frontier_stiffness: np.ndarray | None = None
+    backend: str = "python"
 
 
 def tick_command(
@@ -137,6 +140,7 @@ def tick_command(
     limited: bool,
     pfl: PowerForceLimitReport | None,
     governor_scale: float,
+    backend: str = "python",
 ) -> Command:
     """The :class:`Command` of a tick: the solve and every stage's diagnostics.
 
@@ -150,6 +154,7 @@ def tick_command(
         limited: the solve held the EE task back (stage 6's anti-windup record).
         pfl: the power-and-force limiter's report, ``None`` when it is off.
         governor_scale: the contact memory's task scale (1.0: it did nothing).
+        backend: the backend that ran the tick's kernels (``UnifiedController.backend``).
     """
     return Command(
         qdot=result.qdot,
@@ -175,4 +180,5 @@ def tick_command(
         tank_energy=ee.tank_energy,
         power_force_limit=pfl,
         frontier_stiffness=ee.frontier_stiffness,
+        backend=backend,
     )
