@@ -29,11 +29,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import RobotModelError
+
 
 def check_model_limits(model: pin.Model, name: str) -> None:
     """Reject a model the controller cannot run: no movable joint, or inverted limits."""
     if model.nv == 0:
-        raise ValueError(f"robot {name!r} has no movable joints: nothing to control")
+        raise RobotModelError(f"robot {name!r} has no movable joints: nothing to control")
     speed = np.asarray(model.velocityLimit, dtype=float)
     negative = [
         model.names[j]
@@ -41,7 +43,7 @@ def check_model_limits(model: pin.Model, name: str) -> None:
         if np.any(speed[model.joints[j].idx_v :][: model.joints[j].nv] < 0.0)
     ]
     if negative:
-        raise ValueError(f"robot {name!r}: joint(s) {negative} have a negative velocity limit")
+        raise RobotModelError(f"robot {name!r}: joint(s) {negative} have a negative velocity limit")
     lower = np.asarray(model.lowerPositionLimit, dtype=float)
     upper = np.asarray(model.upperPositionLimit, dtype=float)
     inverted = [
@@ -51,7 +53,7 @@ def check_model_limits(model: pin.Model, name: str) -> None:
         if lower[i] > upper[i]
     ]
     if inverted:
-        raise ValueError(
+        raise RobotModelError(
             f"robot {name!r}: joint(s) {inverted} have lower > upper position limits "
             "(inverted in the URDF); fix the URDF or lock the joint"
         )

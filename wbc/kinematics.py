@@ -23,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError
+
 _FRAMES = {
     "world": pin.WORLD,
     "local_world_aligned": pin.LOCAL_WORLD_ALIGNED,
@@ -50,7 +52,7 @@ def point_linear_jacobian(
     (the joint frame's axes and coordinates).
     """
     if frame not in _FRAMES:
-        raise ValueError(f"frame must be one of {sorted(_FRAMES)}, got {frame!r}")
+        raise InvalidInputError(f"frame must be one of {sorted(_FRAMES)}, got {frame!r}")
     J = _joint_jacobian(model, data, joint, frame)
     if frame == "local_world_aligned":
         return _shifted(J, point - data.oMi[joint].translation)

@@ -17,6 +17,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 #: Relative threshold under which a singular value counts as zero (rank decisions).
 DEFAULT_RCOND = 1e-9
 
@@ -52,7 +54,7 @@ def damped_pinv(A: np.ndarray, damping: float = 0.0, rcond: float = DEFAULT_RCON
         rcond: singular values ``≤ rcond · σ_max`` are dropped.
     """
     if damping < 0.0:
-        raise ValueError(f"damping must be ≥ 0, got {damping}")
+        raise InvalidInputError(f"damping must be ≥ 0, got {damping}")
     m, n = A.shape
     if A.size == 0:
         return np.zeros((n, m))
@@ -79,7 +81,7 @@ def damped_lstsq(
     without NumPy's wrapper cost).
     """
     if damping < 0.0:
-        raise ValueError(f"damping must be ≥ 0, got {damping}")
+        raise InvalidInputError(f"damping must be ≥ 0, got {damping}")
     n = A.shape[1]
     if A.size == 0:
         return np.zeros(n)

@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc._optional import require
+from wbc.errors import RobotModelError
 
 #: Name prefix of the custom numeric that carries a joint's velocity limit (rad/s or m/s).
 VELOCITY_NUMERIC = "velocity_limit:"
@@ -54,7 +55,7 @@ def apply_mjcf_limits(model: pin.Model, path: Path) -> None:
     try:
         compiled = mj.MjModel.from_xml_path(str(path))
     except Exception as exc:
-        raise ValueError(f"MuJoCo cannot compile the MJCF file {path}: {exc}") from exc
+        raise RobotModelError(f"MuJoCo cannot compile the MJCF file {path}: {exc}") from exc
     numerics = {
         mj.mj_id2name(compiled, mj.mjtObj.mjOBJ_NUMERIC, i): compiled.numeric_data[
             compiled.numeric_adr[i]
@@ -95,4 +96,4 @@ def apply_mjcf_limits(model: pin.Model, path: Path) -> None:
         elif velocity:
             model.velocityLimit[iv] = min(velocity)
     if np.any(model.effortLimit < 0.0) or np.any(model.velocityLimit < 0.0):
-        raise ValueError(f"MJCF file {path}: a joint's force or velocity range excludes zero")
+        raise RobotModelError(f"MJCF file {path}: a joint's force or velocity range excludes zero")

@@ -22,19 +22,21 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 
 def _indices(size: int, selected: int | Sequence[int] | np.ndarray, what: str) -> np.ndarray:
     """``selected`` as sorted unique indices in ``0..size-1`` (an int ``k`` means ``0..k-1``)."""
     if np.ndim(selected) == 0:
         count = int(selected)  # type: ignore[arg-type]
         if not 0 <= count <= size:
-            raise ValueError(f"{what}: count must be in 0..{size}, got {count}")
+            raise InvalidInputError(f"{what}: count must be in 0..{size}, got {count}")
         return np.arange(count)
     idx = np.asarray(selected, dtype=int).reshape(-1)
     if idx.size and (idx.min() < 0 or idx.max() >= size):
-        raise ValueError(f"{what}: indices must lie in 0..{size - 1}, got {idx.tolist()}")
+        raise InvalidInputError(f"{what}: indices must lie in 0..{size - 1}, got {idx.tolist()}")
     if np.unique(idx).size != idx.size:
-        raise ValueError(f"{what}: indices repeat: {idx.tolist()}")
+        raise InvalidInputError(f"{what}: indices repeat: {idx.tolist()}")
     return idx
 
 

@@ -126,7 +126,7 @@ def _models_from_mjcf(path: Path) -> tuple[pin.Model, None, None]:
     try:
         model = pin.buildModelFromMJCF(str(path))
     except Exception as exc:
-        raise ValueError(f"Pinocchio cannot read the MJCF file {path}: {exc}") from exc
+        raise RobotModelError(f"Pinocchio cannot read the MJCF file {path}: {exc}") from exc
     apply_mjcf_limits(model, path)
     return model, None, None
 

@@ -10,10 +10,11 @@ a rule (``test_every_part_of_wbc_has_a_rule``), so a new package must be placed 
 
 Leaves and low layers may import only what is listed (a whitelist):
 
-* ``errors``, ``defaults``, ``_optional``, ``joint_rules`` and ``kinematics`` import nothing
-  of ``wbc``;
+* ``errors``, ``defaults`` and ``_optional`` import nothing of ``wbc``; ``joint_rules`` and
+  ``kinematics`` only ``errors`` (every layer may raise wbc's errors);
   ``contact`` (the report shared by sensing and control) and ``robots_catalog`` only ``errors``;
-* ``mjcf_limits`` (an MJCF file's joint limits, read through MuJoCo) only ``_optional``;
+* ``mjcf_limits`` (an MJCF file's joint limits, read through MuJoCo) only ``_optional`` and
+  ``errors``;
 * ``robot`` only ``errors``, ``defaults``, ``joint_rules``, ``kinematics`` and
   ``robots_catalog``; ``robot_loading`` those, ``robot`` and ``mjcf_limits``;
 * ``chains`` (the joints on the chains to the EE and the contacts) only ``robot``;
@@ -58,11 +59,11 @@ ALLOWED = {
     "errors": {"errors"},
     "defaults": {"defaults"},
     "_optional": {"_optional"},
-    "joint_rules": {"joint_rules"},
+    "joint_rules": {"joint_rules", "errors"},
     "contact": {"contact", "errors"},
     "robots_catalog": {"robots_catalog", "errors"},
-    "kinematics": {"kinematics"},
-    "mjcf_limits": {"mjcf_limits", "_optional"},
+    "kinematics": {"kinematics", "errors"},
+    "mjcf_limits": {"mjcf_limits", "_optional", "errors"},
     "robot": {"robot", "errors", "defaults", "joint_rules", "robots_catalog", "kinematics"},
     "robot_loading": {
         "robot_loading",
@@ -184,7 +185,7 @@ def test_every_part_of_wbc_has_a_rule():
         ("estimation", "wbc.estimation.x", "import wbc\n", {ROOT}),
         ("estimation", "wbc.estimation.x", "from wbc.controller import config\n", {"controller"}),
         ("safety", "wbc.safety.x", "from wbc.controller.config import C\n", {"controller"}),
-        ("joint_rules", "wbc.joint_rules", "from wbc.errors import E\n", {"errors"}),
+        ("joint_rules", "wbc.joint_rules", "from wbc.robot import Robot\n", {"robot"}),
         ("viz", "wbc.viz.x", "from wbc.solvers.kkt import solve\n", {"solvers"}),
         ("bench", "wbc.bench.x", "from wbc.commands import bench\n", {"commands"}),
     ],

@@ -30,11 +30,13 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError
+
 
 def stiffness_cap(mass: np.ndarray | float, speed: float, zeta: float, cap_distance: float):
     """``K_max = 4ζ² m v_max² / r_cap²``: the Eq. 16 stiffness at distance ``r_cap``."""
     if cap_distance <= 0.0:
-        raise ValueError(f"cap_distance must be > 0, got {cap_distance}")
+        raise InvalidInputError(f"cap_distance must be > 0, got {cap_distance}")
     return 4.0 * zeta * zeta * np.asarray(mass, dtype=float) * speed * speed / cap_distance**2
 
 

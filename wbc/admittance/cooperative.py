@@ -21,6 +21,8 @@ import math
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 
 def intention_damping(
     nominal: np.ndarray,
@@ -51,7 +53,7 @@ class ForceRateFilter:
 
     def __init__(self, size: int, period: float, time_constant: float) -> None:
         if period <= 0.0 or time_constant < 0.0:
-            raise ValueError("ForceRateFilter needs period > 0 and time_constant ≥ 0")
+            raise InvalidInputError("ForceRateFilter needs period > 0 and time_constant ≥ 0")
         self._period = period
         self._beta = math.exp(-period / time_constant) if time_constant > 0.0 else 0.0
         self.rate = np.zeros(size)
@@ -106,9 +108,9 @@ class HumanStiffnessEstimator:
         max_rise: float | None = None,
     ) -> None:
         if not 0.0 < forgetting <= 1.0:
-            raise ValueError(f"forgetting must be in (0, 1], got {forgetting}")
+            raise InvalidInputError(f"forgetting must be in (0, 1], got {forgetting}")
         if max_rise is not None and not max_rise > 1.0:
-            raise ValueError(f"max_rise must be > 1 (or None), got {max_rise}")
+            raise InvalidInputError(f"max_rise must be > 1 (or None), got {max_rise}")
         self._max_rise = max_rise
         self._lower = np.broadcast_to(np.asarray(lower, dtype=float), (size,)).copy()
         self._upper = np.broadcast_to(np.asarray(upper, dtype=float), (size,)).copy()
@@ -181,7 +183,7 @@ def lu_pivot_indices(D: np.ndarray, tol: float = 1e-12) -> tuple[float, float]:
     U = np.array(D, dtype=float, copy=True)
     n = U.shape[0]
     if U.shape != (n, n):
-        raise ValueError(f"D must be square, got shape {U.shape}")
+        raise InvalidInputError(f"D must be square, got shape {U.shape}")
     scale = tol * max(float(np.max(np.abs(U))), 1.0) if n else 0.0
     pivots = np.zeros(n)
     for i in range(n):  # n = m ≤ 6: operational axes, not joints

@@ -27,6 +27,8 @@ import math
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 #: Below this ``|d² T²|`` the series of ``cosh`` and ``sinh(x)/x`` are used (error < 1e-17).
 _SERIES_LIMIT = 1e-3
 
@@ -34,11 +36,11 @@ _SERIES_LIMIT = 1e-3
 def _as_axes(name: str, value: np.ndarray | float, positive: bool) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value}")
+        raise InvalidInputError(f"{name} must be finite, got {value}")
     if positive and np.any(arr <= 0.0):
-        raise ValueError(f"{name} must be > 0, got {value}")
+        raise InvalidInputError(f"{name} must be > 0, got {value}")
     if not positive and np.any(arr < 0.0):
-        raise ValueError(f"{name} must be ≥ 0, got {value}")
+        raise InvalidInputError(f"{name} must be ≥ 0, got {value}")
     return arr
 
 
@@ -53,7 +55,7 @@ def zoh_coefficients(
     m = _as_axes("mass", mass, positive=True)
     c = _as_axes("damping", damping, positive=False)
     if not period > 0.0:
-        raise ValueError(f"period must be > 0, got {period}")
+        raise InvalidInputError(f"period must be > 0, got {period}")
     x = period * c / m
     A = np.exp(-x)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -68,7 +70,7 @@ def euler_coefficients(
     m = _as_axes("mass", mass, positive=True)
     c = _as_axes("damping", damping, positive=False)
     if not period > 0.0:
-        raise ValueError(f"period must be > 0, got {period}")
+        raise InvalidInputError(f"period must be > 0, got {period}")
     shape = np.broadcast(m, c).shape
     return 1.0 - period * c / m, np.broadcast_to(period / m, shape).copy()
 
@@ -116,7 +118,7 @@ def spring_zoh_coefficients(
     c = _as_axes("damping", damping, positive=False)
     k = _as_axes("stiffness", stiffness, positive=False)
     if not period > 0.0:
-        raise ValueError(f"period must be > 0, got {period}")
+        raise InvalidInputError(f"period must be > 0, got {period}")
     s = -0.5 * c / m
     C, S = _decayed_cosh_sinhc(s, s * s - k / m, period)  # both already times e^{sT}
     return -(k / m) * S, C + s * S, S / m

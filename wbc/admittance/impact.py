@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections import deque
 
 from wbc.admittance.discrete import spring_zoh_scalar
+from wbc.errors import InvalidInputError
 
 
 def predicted_first_impact(
@@ -59,7 +60,7 @@ def predicted_first_impact(
         ticks: length of each run (s·T); the first impact is over long before.
     """
     if not (stiffness > 0.0 and speed > 0.0 and mass > 0.0 and period > 0.0 and delay >= 0):
-        raise ValueError("predicted_first_impact needs k, v, M, T > 0 and delay ≥ 0")
+        raise InvalidInputError("predicted_first_impact needs k, v, M, T > 0 and delay ≥ 0")
     free = spring_zoh_scalar(mass, first_damping, 0.0, period)
     held = spring_zoh_scalar(mass, contact_damping, 0.0, period)
     worst = 0.0

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 
 def loop_matrix(
     mass: float,
@@ -93,7 +95,7 @@ def critical_damping(
     for the period).
     """
     if mass <= 0.0 or period <= 0.0 or human_stiffness < 0.0 or delay < 0:
-        raise ValueError("critical_damping needs mass > 0, period > 0, k_h ≥ 0, delay ≥ 0")
+        raise InvalidInputError("critical_damping needs mass > 0, period > 0, k_h ≥ 0, delay ≥ 0")
 
     def stable(c: float) -> bool:
         Phi = loop_matrix(mass, c, human_stiffness, period, robot_lag, delay, human_damping)
@@ -107,7 +109,7 @@ def critical_damping(
     while not stable(hi):
         hi *= 2.0
         if hi > limit:
-            raise ValueError(
+            raise InvalidInputError(
                 f"no damping stabilises the loop (m={mass}, k_h={human_stiffness}, T_s={period})"
             )
     lo = 0.0
@@ -143,7 +145,7 @@ class StabilityDampingTable:
     ) -> StabilityDampingTable:
         lo, hi = stiffness_per_mass_range
         if not 0.0 < lo < hi:
-            raise ValueError(f"stiffness range must satisfy 0 < low < high, got {lo}, {hi}")
+            raise InvalidInputError(f"stiffness range must satisfy 0 < low < high, got {lo}, {hi}")
         grid = np.geomspace(lo, hi, points)
         values = np.array(
             [

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
 from wbc.solvers.problem import SafetyProblem
 
 #: Floor for ``‖q̇_kkt‖`` so that a zero reference does not divide by zero.
@@ -63,7 +64,7 @@ def accuracy_summary(
             residual is then reported as ``None`` (not a figure of merit for that job).
     """
     if not np.all(np.isfinite(qdot)):
-        raise ValueError("a benchmark row produced a non-finite joint velocity")
+        raise InvalidInputError("a benchmark row produced a non-finite joint velocity")
     contact = float(np.max(contact_residuals(problems, qdot))) if enforces_contact else None
     gaps = relative_gaps(qdot, reference) if reference is not None else None
     return {

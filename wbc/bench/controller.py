@@ -27,6 +27,7 @@ from wbc.bench.harness import Variant
 from wbc.bench.trajectories import Trajectory, home_configuration
 from wbc.compiled import core_available
 from wbc.controller import Command, Contact, ControllerConfig, UnifiedController
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 
 #: Distance from the home EE position to the autonomous goal (m): far enough that the
@@ -87,7 +88,7 @@ class CommandRecorder:
             task[k] = np.linalg.norm(robot.ee_jacobian() @ self.qdot[k] - self.task_velocity[k])
             v_contact = self.contact_velocity[k]
             if v_contact is None:
-                raise ValueError(f"{self.row_name}: the contact was not active on tick {k}")
+                raise InvalidInputError(f"{self.row_name}: the contact was not active on tick {k}")
             J_star, _ = robot.contact_jacobian(traj.contact_link)
             S = J_star[list(self.contact_axes)]
             contact[k] = np.max(np.abs(S @ self.qdot[k] - v_contact))

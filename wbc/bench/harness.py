@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 #: Libraries whose versions are printed with every result: display name → distribution name.
 LIBRARIES = {
     "numpy": "numpy",
@@ -58,7 +60,7 @@ class TimingConfig:
 
     def __post_init__(self) -> None:
         if self.ticks < 1 or self.chunk < 1 or self.rounds < 1 or self.warmup < 0:
-            raise ValueError(f"invalid timing configuration {self}")
+            raise InvalidInputError(f"invalid timing configuration {self}")
 
 
 QUICK = TimingConfig(ticks=300, chunk=50, rounds=2, warmup=50)

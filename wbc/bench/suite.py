@@ -34,6 +34,7 @@ from wbc.bench.harness import (
 from wbc.bench.peer_pink import PINK_SOLVERS, pink_available, pink_variant
 from wbc.bench.solvers import METHODS, Recorder, available_methods, solver_variants
 from wbc.bench.trajectories import make_trajectory, minimiser_is_unique, safety_problems
+from wbc.errors import InvalidInputError
 from wbc.robot_loading import load_robot
 
 #: Robots of the DOF-scaling sweep (4, 6, 7 and 44 joints).
@@ -63,7 +64,7 @@ def bench_robot(
     problems = safety_problems(robot, trajectory)
     methods = available_methods(methods)
     if "kkt" not in methods:
-        raise ValueError("the benchmark needs the 'kkt' method: it is every row's reference")
+        raise InvalidInputError("the benchmark needs the 'kkt' method: it is every row's reference")
     variants: list[Variant] = []
     solve_recorders: dict[str, Recorder] = {}
     if solve:

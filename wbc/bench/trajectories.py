@@ -19,6 +19,7 @@ import numpy as np
 
 from wbc.controller.config import DEFAULT_PERIOD
 from wbc.controller.parameters import joint_bounds
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 from wbc.solvers.problem import SafetyProblem
 
@@ -110,7 +111,7 @@ def make_trajectory(
             so the contact stays active on every tick.
     """
     if ticks < 10:
-        raise ValueError(f"a trajectory needs at least 10 ticks, got {ticks}")
+        raise InvalidInputError(f"a trajectory needs at least 10 ticks, got {ticks}")
     n, m = robot.nv, robot.m
     lower, upper = robot.position_lower, robot.position_upper
     q0 = home_configuration(robot)

@@ -12,6 +12,8 @@ import re
 import tempfile
 from pathlib import Path
 
+from wbc.errors import InvalidInputError
+
 _ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")  # :func:`wbc.load_robot` -> wbc.load_robot
 
 
@@ -30,19 +32,21 @@ def _writable_ancestor(path: Path, what: str, shown: Path | None = None) -> None
             break
         probe = probe.parent
     if not probe.is_dir():
-        raise ValueError(f"{what} {path}: {probe} is a file, not a folder")
+        raise InvalidInputError(f"{what} {path}: {probe} is a file, not a folder")
     try:  # a real probe (os.access says yes to root even on a read-only mount)
         with tempfile.TemporaryFile(dir=probe):
             pass
     except OSError as err:
-        raise ValueError(f"{what} {path}: cannot write in {probe} ({err.strerror})") from None
+        raise InvalidInputError(
+            f"{what} {path}: cannot write in {probe} ({err.strerror})"
+        ) from None
 
 
 def check_output_dir(path: str | Path, what: str = "output folder") -> Path:
     """Check that ``path`` is (or can be created as) a writable folder; create nothing."""
     path = Path(path)
     if path.exists() and not path.is_dir():
-        raise ValueError(f"{what} {path} is a file, not a folder")
+        raise InvalidInputError(f"{what} {path} is a file, not a folder")
     _writable_ancestor(path, what)
     return path
 
@@ -53,8 +57,8 @@ def check_output_file(
     """Check that ``path`` can be written as a file (its folder may not exist yet)."""
     path = Path(path)
     if suffixes and path.suffix.lower() not in suffixes:
-        raise ValueError(f"{what} {path} must end in {' or '.join(suffixes)}")
+        raise InvalidInputError(f"{what} {path} must end in {' or '.join(suffixes)}")
     if path.is_dir():
-        raise ValueError(f"{what} {path} is a folder, not a file")
+        raise InvalidInputError(f"{what} {path} is a folder, not a file")
     _writable_ancestor(path.parent, what, shown=path)
     return path

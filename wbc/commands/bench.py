@@ -14,6 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from wbc.commands import check_output_file, plain
+from wbc.errors import InvalidInputError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -96,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     for name in ("ticks", "rounds"):
         value = getattr(args, name)
         if value is not None and value < 1:
-            raise ValueError(f"--{name} must be ≥ 1, got {value}")
+            raise InvalidInputError(f"--{name} must be ≥ 1, got {value}")
     if args.plot:
         from wbc._optional import require
 

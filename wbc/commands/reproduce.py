@@ -18,6 +18,7 @@ import sys
 import time
 
 from wbc.commands import check_output_dir, plain
+from wbc.errors import InvalidInputError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -122,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
         require("meshcat", "wbc reproduce --view")
     sensing = getattr(args, "sensing", "ideal")
     if sensing != "ideal" and args.scenario not in ("collision", "all"):
-        raise ValueError(f"--sensing {sensing} is available for collision only")
+        raise InvalidInputError(f"--sensing {sensing} is available for collision only")
     scenarios = {name: get_scenario(name) for name in names}
     skipped: list[str] = []
     for name, reproduce in scenarios.items():
@@ -136,7 +137,9 @@ def run(args: argparse.Namespace) -> int:
         if name in ("collision", "sweep"):
             extra["forearm"] = forearm
         elif forearm != "iso" and args.scenario != "all":
-            raise ValueError(f"--forearm {forearm} is available for collision and sweep only")
+            raise InvalidInputError(
+                f"--forearm {forearm} is available for collision and sweep only"
+            )
         with base_config(config):
             try:
                 result = reproduce(

@@ -6,6 +6,8 @@ import argparse
 import tempfile
 from pathlib import Path
 
+from wbc.errors import InvalidInputError
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -36,16 +38,16 @@ def resolve_run(run: str, robot: str | None = None, method: str = "kkt") -> Path
 
     path = Path(run)
     if path.is_file() and path.suffix.lower() != ".npz":
-        raise ValueError(
+        raise InvalidInputError(
             f"{path} is not a run log: wbc view reads the .npz logs of "
             "wbc reproduce (or a run folder, or a scenario name)"
         )
     if path.exists():
         return find_log(path)
     if path.suffix == ".npz":
-        raise ValueError(f"run log not found: {path}")
+        raise InvalidInputError(f"run log not found: {path}")
     if run not in SCENARIOS:
-        raise ValueError(
+        raise InvalidInputError(
             f"{run!r} is neither a run log / run folder nor a scenario ({sorted(SCENARIOS)})"
         )
     out = Path(tempfile.mkdtemp(prefix=f"wbc-view-{run}-"))

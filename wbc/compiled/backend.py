@@ -12,6 +12,7 @@ controller's ``backend`` and every ``Command.backend`` say which ran.
 from __future__ import annotations
 
 from wbc.compiled.loader import require_core
+from wbc.errors import ConfigError
 
 #: The backends a controller can run (``ControllerConfig.backend``).
 PYTHON, COMPILED = "python", "compiled"
@@ -22,5 +23,5 @@ def effective_backend(requested: str) -> str:
     if requested == COMPILED and require_core("ControllerConfig.backend='compiled'") is None:
         return PYTHON
     if requested not in (PYTHON, COMPILED):
-        raise ValueError(f"backend must be {PYTHON!r} or {COMPILED!r}, got {requested!r}")
+        raise ConfigError(f"backend must be {PYTHON!r} or {COMPILED!r}, got {requested!r}")
     return requested

@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.compiled.loader import load_core
+from wbc.errors import InvalidInputError
 
 #: Joint codes of src/wbc_core/kinematics.hpp (``JointCode``).
 JOINT_CODES = {
@@ -43,7 +44,7 @@ def model_arrays(model: pin.Model) -> dict[str, Any]:
     kinds = [model.joints[i].shortname() for i in joints]
     unknown = sorted({k for k in kinds if k not in JOINT_CODES})
     if unknown:
-        raise ValueError(f"the compiled core has no joint type {unknown}")
+        raise InvalidInputError(f"the compiled core has no joint type {unknown}")
     inertias = [model.inertias[i] for i in joints]
     frames = range(1, model.nframes)  # frame 0 is the universe, made by the Model itself
     return {
@@ -79,5 +80,7 @@ def compiled_kinematics(model: pin.Model) -> Any:
         model.nframes,
         expected,
     ):
-        raise ValueError("the compiled model does not match the Pinocchio model's dimensions")
+        raise InvalidInputError(
+            "the compiled model does not match the Pinocchio model's dimensions"
+        )
     return kinematics

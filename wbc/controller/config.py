@@ -153,7 +153,7 @@ class ControllerConfig(DictIO):
             )
         check_non_negative("limit_recovery_speed", self.limit_recovery_speed)
         if isinstance(self.limit_recovery_speed, tuple):
-            raise ValueError("limit_recovery_speed must be a scalar")
+            raise ConfigError("limit_recovery_speed must be a scalar")
         if self.regularization is not None:
             check_non_negative("regularization", self.regularization)
         if self.discretization not in ("zoh", "euler"):

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from wbc.controller.config import ControllerConfig
+from wbc.errors import ConfigError
 
 SUFFIXES = (".toml", ".json", ".yaml", ".yml")
 
@@ -43,9 +44,9 @@ def load_config(path: str | Path) -> ControllerConfig:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in SUFFIXES:
-        raise ValueError(f"config file {path} must end in {', '.join(SUFFIXES)}")
+        raise ConfigError(f"config file {path} must end in {', '.join(SUFFIXES)}")
     if not path.is_file():
-        raise ValueError(f"config file {path} not found")
+        raise ConfigError(f"config file {path} not found")
     text = path.read_text(encoding="utf-8")
     try:
         if suffix == ".toml":
@@ -57,25 +58,25 @@ def load_config(path: str | Path) -> ControllerConfig:
 
             data = require("yaml", f"reading {path.name}").safe_load(text)
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"config file {path}: not valid {suffix[1:].upper()}: {err}") from None
+        raise ConfigError(f"config file {path}: not valid {suffix[1:].upper()}: {err}") from None
     except ValueError:
         raise
     except Exception as err:  # YAML's own error types
         if type(err).__module__.startswith("yaml"):
-            raise ValueError(f"config file {path}: not valid YAML: {err}") from None
+            raise ConfigError(f"config file {path}: not valid YAML: {err}") from None
         raise
     if data is None:
         data = {}
     try:
         return ControllerConfig.from_dict(data)
     except ValueError as err:
-        raise ValueError(f"config file {path}: {err}") from None
+        raise ConfigError(f"config file {path}: {err}") from None
 
 
 def save_config(config: ControllerConfig, path: str | Path) -> Path:
     """Write ``config`` as TOML (``.toml``) or JSON (``.json``); returns the path."""
     if not isinstance(config, ControllerConfig):
-        raise ValueError(f"expected a ControllerConfig, got {type(config).__name__}")
+        raise ConfigError(f"expected a ControllerConfig, got {type(config).__name__}")
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".toml":
@@ -83,7 +84,7 @@ def save_config(config: ControllerConfig, path: str | Path) -> Path:
     elif suffix == ".json":
         text = json.dumps(config.to_dict(), indent=2) + "\n"
     else:
-        raise ValueError(f"config file {path} must end in .toml or .json")
+        raise ConfigError(f"config file {path} must end in .toml or .json")
     path.write_text(text, encoding="utf-8")
     return path
 
@@ -107,7 +108,7 @@ def dumps_toml(data: dict[str, Any]) -> str:
                 if v is None:
                     continue
                 if isinstance(v, dict):
-                    raise ValueError(
+                    raise ConfigError(
                         f"{key}.{name}: nested tables deeper than one level are not supported"
                     )
                 lines.append(f"{_key(name)} = {_value(f'{key}.{name}', v)}")
@@ -126,13 +127,13 @@ def _value(where: str, v: Any) -> str:
         return str(v)
     if isinstance(v, float):
         if not math.isfinite(v):
-            raise ValueError(f"{where}: non-finite value {v!r} cannot be saved")
+            raise ConfigError(f"{where}: non-finite value {v!r} cannot be saved")
         return repr(v)
     if isinstance(v, str):
         if any(0xD800 <= ord(c) <= 0xDFFF for c in v):
-            raise ValueError(f"{where}: a lone surrogate cannot be written to a UTF-8 file")
+            raise ConfigError(f"{where}: a lone surrogate cannot be written to a UTF-8 file")
         # JSON string escapes are valid TOML basic-string escapes; TOML also forbids raw DEL.
         return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_value(f"{where}[{i}]", x) for i, x in enumerate(v)) + "]"
-    raise ValueError(f"{where}: cannot write a {type(v).__name__} to TOML")
+    raise ConfigError(f"{where}: cannot write a {type(v).__name__} to TOML")

@@ -96,9 +96,11 @@ class CooperativeConfig(DictIO):
         if self.stiffness_max_rise is not None:
             check_positive("stiffness_max_rise", self.stiffness_max_rise)
             if not self.stiffness_max_rise > 1.0:
-                raise ValueError(f"stiffness_max_rise must be > 1, got {self.stiffness_max_rise!r}")
+                raise ConfigError(
+                    f"stiffness_max_rise must be > 1, got {self.stiffness_max_rise!r}"
+                )
         if not 0.0 <= self.tank_refill < 1.0:
-            raise ValueError(f"tank_refill must lie in [0, 1), got {self.tank_refill!r}")
+            raise ConfigError(f"tank_refill must lie in [0, 1), got {self.tank_refill!r}")
         for name in ("nominal_damping", "min_damping", "max_damping", "intention_gain"):
             check_non_negative(name, getattr(self, name))
         for name in ("force_rate_time_constant", "stability_margin", "human_damping", "robot_lag"):

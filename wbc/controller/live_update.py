@@ -14,6 +14,7 @@ from dataclasses import fields, replace
 from typing import Any
 
 from wbc.controller.config import ControllerConfig
+from wbc.errors import ConfigError
 from wbc.robot import Robot
 
 #: Fields :meth:`~wbc.UnifiedController.update_config` changes live (the state is kept).
@@ -61,14 +62,14 @@ def live_config(
             changes["contact_release"] = replace(current.contact_release, **release)
         unknown = sorted(set(changes) - {f.name for f in fields(ControllerConfig)})
         if unknown:
-            raise ValueError(f"unknown field {unknown[0]} in ControllerConfig")
+            raise ConfigError(f"unknown field {unknown[0]} in ControllerConfig")
         new = replace(current, **changes)  # validates every field
     elif isinstance(config, ControllerConfig):
         if changes:
-            raise ValueError("give either a config or the fields to change, not both")
+            raise ConfigError("give either a config or the fields to change, not both")
         new = config
     else:
-        raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
+        raise ConfigError(f"config must be a ControllerConfig, got {type(config).__name__}")
     fixed = [
         f.name
         for f in fields(ControllerConfig)
@@ -83,7 +84,7 @@ def live_config(
         and getattr(new.cooperative, f.name) != getattr(current.cooperative, f.name)
     ]
     if fixed:
-        raise ValueError(
+        raise ConfigError(
             f"{', '.join(fixed)} cannot change live (the controller's state "
             "depends on it): build a new UnifiedController"
         )

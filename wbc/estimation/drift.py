@@ -45,6 +45,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 #: Default baseline time constant ``T_b`` (s). Shorter tracks the model error better (the
 #: planar collision with 5 % mass error: detected 10 / 8 / 7 / 6 ms after the onset with
 #: ``T_b`` = 100 / 50 / 30 / 20 ms) but absorbs more of a contact's rise before it is seen
@@ -70,7 +72,7 @@ class ResidualBaseline:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.time_constant) and self.time_constant > self.period > 0.0):
-            raise ValueError(
+            raise InvalidInputError(
                 f"baseline time constant must exceed the period {self.period} s, "
                 f"got {self.time_constant}"
             )

@@ -30,6 +30,7 @@ import pinocchio as pin
 
 from wbc.contact import Contact
 from wbc.defaults import DEFAULT_PERIOD
+from wbc.errors import InvalidInputError
 from wbc.estimation.drift import DEFAULT_BASELINE_TIME, ResidualBaseline
 from wbc.estimation.identification import Identification, identify_contact
 from wbc.estimation.isolation import ContactDetector
@@ -151,14 +152,14 @@ class ContactEstimator:
         if any(model.parents[j] != j - 1 for j in range(1, model.njoints)) or any(
             model.joints[j].nv != 1 for j in range(1, model.njoints)
         ):
-            raise ValueError(
+            raise InvalidInputError(
                 f"robot {robot.name!r}: the contact estimator needs a serial chain of "
                 "1-DOF joints (isolation reads the residual joint by joint along the chain)"
             )
         gravity = cfg.gravity if cfg.gravity is not None else default_gravity(robot)
         self.observer = MomentumObserver(model, cfg.gain, cfg.period, gravity)
         if not (np.isfinite(cfg.mass_error) and cfg.mass_error >= 0.0):
-            raise ValueError(f"mass_error must be ≥ 0, got {cfg.mass_error}")
+            raise InvalidInputError(f"mass_error must be ≥ 0, got {cfg.mass_error}")
         eps = cfg.thresholds
         if eps is None:
             eps = default_thresholds(robot.name, cfg.mass_error)
@@ -167,7 +168,7 @@ class ContactEstimator:
             level = mass_error_level(cfg.mass_error) if cfg.thresholds is None else cfg.mass_error
             self.torque_ratio = TORQUE_RATIO_PER_MASS_ERROR * level
         if eps is None:
-            raise ValueError(
+            raise InvalidInputError(
                 f"robot {robot.name!r} has no calibrated detection thresholds: pass "
                 "EstimatorConfig(thresholds=...) (see wbc.estimation.calibrate_thresholds)"
             )
@@ -186,7 +187,9 @@ class ContactEstimator:
                 checked = ContactDetector(np.asarray(drift, dtype=float), cfg.release_ratio)
                 self._drift_eps = checked.thresholds
                 if self._drift_eps.shape != (robot.nv,):
-                    raise ValueError(f"drift_thresholds need {robot.nv} values, got {drift!r}")
+                    raise InvalidInputError(
+                        f"drift_thresholds need {robot.nv} values, got {drift!r}"
+                    )
         self.geometry = geometry if geometry is not None else LinkGeometry(robot, cfg.link_radius)
         self.model = model
         self.data = model.createData()
@@ -196,7 +199,7 @@ class ContactEstimator:
         self._fv_error = _per_joint(cfg.friction_error_viscous, robot.nv, "friction_error_viscous")
         self._fc_error = _per_joint(cfg.friction_error_coulomb, robot.nv, "friction_error_coulomb")
         if not (np.isfinite(self.torque_ratio) and 0.0 <= self.torque_ratio < 1.0):
-            raise ValueError(f"torque_ratio must be in [0, 1), got {self.torque_ratio}")
+            raise InvalidInputError(f"torque_ratio must be in [0, 1), got {self.torque_ratio}")
         self._tau_filtered: np.ndarray | None = None
         self._qdot = np.zeros(robot.nv)
         self.last: ContactEstimate | None = None
@@ -345,9 +348,9 @@ def _per_joint(value: float | Sequence[float], n: int, name: str) -> np.ndarray:
     try:
         out = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
     except ValueError:
-        raise ValueError(f"{name} needs one value or {n}, got {value!r}") from None
+        raise InvalidInputError(f"{name} needs one value or {n}, got {value!r}") from None
     if not np.all(np.isfinite(out)) or np.any(out < 0.0):
-        raise ValueError(f"{name} must be finite and ≥ 0, got {value!r}")
+        raise InvalidInputError(f"{name} must be finite and ≥ 0, got {value!r}")
     return out
 
 
@@ -356,5 +359,5 @@ def _check_force(ee_force: Sequence[float] | np.ndarray | None) -> np.ndarray | 
         return None
     f = np.asarray(ee_force, dtype=float).reshape(-1)
     if f.shape != (3,) or not np.all(np.isfinite(f)):
-        raise ValueError(f"ee_force must be a finite 3-vector (N), got {ee_force!r}")
+        raise InvalidInputError(f"ee_force must be a finite 3-vector (N), got {ee_force!r}")
     return f

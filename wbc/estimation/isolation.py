@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 
 def isolate_link(residual: np.ndarray, thresholds: np.ndarray) -> int:
     """The 1-based index of the last joint whose ``|r_j|`` exceeds ``ε_j``; 0 when none."""
@@ -51,11 +53,11 @@ class ContactDetector:
     def __post_init__(self) -> None:
         eps = np.asarray(self.thresholds, dtype=float).reshape(-1)
         if eps.size == 0 or np.any(~np.isfinite(eps)) or np.any(eps <= 0.0):
-            raise ValueError(
+            raise InvalidInputError(
                 f"detection thresholds must be finite and > 0, got {self.thresholds!r}"
             )
         if not 0.0 < self.release_ratio <= 1.0:
-            raise ValueError(f"release_ratio must be in (0, 1], got {self.release_ratio}")
+            raise InvalidInputError(f"release_ratio must be in (0, 1], got {self.release_ratio}")
         self.thresholds = eps
         self.current = eps
         self.detected = False
@@ -79,7 +81,9 @@ class ContactDetector:
         """
         r = np.asarray(residual, dtype=float)
         if r.shape != self.thresholds.shape:
-            raise ValueError(f"residual must have shape {self.thresholds.shape}, got {r.shape}")
+            raise InvalidInputError(
+                f"residual must have shape {self.thresholds.shape}, got {r.shape}"
+            )
         eps = self.thresholds if extra is None else self.thresholds + extra
         self.current = eps
         scale = self.release_ratio if self.detected else 1.0

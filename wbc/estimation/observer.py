@@ -35,6 +35,8 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError
+
 
 class MomentumObserver:
     """Discrete generalised-momentum observer on a Pinocchio model.
@@ -58,14 +60,16 @@ class MomentumObserver:
         gravity: Sequence[float] | np.ndarray | None = None,
     ) -> None:
         if model.nq != model.nv:
-            raise ValueError(f"the observer needs nq == nv (got nq={model.nq}, nv={model.nv})")
+            raise InvalidInputError(
+                f"the observer needs nq == nv (got nq={model.nq}, nv={model.nv})"
+            )
         if not (np.isfinite(period) and period > 0.0):
-            raise ValueError(f"observer period must be > 0, got {period}")
+            raise InvalidInputError(f"observer period must be > 0, got {period}")
         k = np.broadcast_to(np.asarray(gains, dtype=float), (model.nv,)).copy()
         if np.any(~np.isfinite(k)) or np.any(k <= 0.0):
-            raise ValueError(f"observer gains must be finite and > 0, got {gains!r}")
+            raise InvalidInputError(f"observer gains must be finite and > 0, got {gains!r}")
         if np.any(k * period >= 1.0):
-            raise ValueError(
+            raise InvalidInputError(
                 f"observer gains k_i T must be < 1 for the discrete observer to be stable "
                 f"(T = {period} s, max k_i = {k.max()} 1/s)"
             )
@@ -121,7 +125,9 @@ class MomentumObserver:
             self._beta = p.copy()
         else:
             if self._balance is None:
-                raise ValueError("observe() twice without hold(): the period's torque is missing")
+                raise InvalidInputError(
+                    "observe() twice without hold(): the period's torque is missing"
+                )
             self._beta = self._beta + self.period * self._balance
         self.residual = self.gains * (p - self._beta)
         self.momentum = p
@@ -133,7 +139,7 @@ class MomentumObserver:
     def hold(self, tau: np.ndarray) -> None:
         """The joint torque applied from the last :meth:`observe` until the next one."""
         if self.samples == 0:
-            raise ValueError("hold() before the first observe(): no sample to start from")
+            raise InvalidInputError("hold() before the first observe(): no sample to start from")
         tau = _finite(tau, self.n, "tau")
         self._balance = tau + self._model_part + self.residual
 
@@ -141,7 +147,7 @@ class MomentumObserver:
 def _finite(x: np.ndarray, n: int, name: str) -> np.ndarray:
     arr = np.asarray(x, dtype=float).reshape(-1)
     if arr.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},), got {np.shape(x)}")
+        raise InvalidInputError(f"{name} must have shape ({n},), got {np.shape(x)}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains NaN or inf: {arr}")
+        raise InvalidInputError(f"{name} contains NaN or inf: {arr}")
     return arr

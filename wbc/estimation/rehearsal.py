@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.defaults import DEFAULT_PERIOD
+from wbc.errors import InvalidInputError
 from wbc.estimation.sensing import ModelMismatch, TorqueNoise
 from wbc.robot import Robot
 
@@ -172,7 +173,7 @@ def rehearse(
             qdot = qdot + dt * acc
             q = q + dt * qdot
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
-            raise ValueError("rehearsal diverged: lower the reference speed or the gains")
+            raise InvalidInputError("rehearsal diverged: lower the reference speed or the gains")
     return RehearsalLog(
         np.arange(steps) * period,
         out["q"],

@@ -35,6 +35,8 @@ from typing import cast
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError
+
 #: Default white-noise level of the torque measurement (N·m), every joint.
 NOISE_STD = 0.05
 
@@ -42,7 +44,7 @@ NOISE_STD = 0.05
 def _per_joint(value: float | Sequence[float] | np.ndarray, n: int, name: str) -> np.ndarray:
     arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
     if np.any(~np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise InvalidInputError(f"{name} must be finite, got {value!r}")
     return arr
 
 
@@ -62,7 +64,7 @@ class TorqueNoise:
 
     def __post_init__(self) -> None:
         if np.any(np.asarray(self.std, dtype=float) < 0.0):
-            raise ValueError(f"noise std must be ≥ 0, got {self.std!r}")
+            raise InvalidInputError(f"noise std must be ≥ 0, got {self.std!r}")
         self._rng = np.random.default_rng(self.seed)
 
     def measure(self, tau: np.ndarray) -> np.ndarray:
@@ -92,13 +94,13 @@ class ModelMismatch:
 
     def __post_init__(self) -> None:
         if np.any(np.asarray(self.mass_scale, dtype=float) <= 0.0):
-            raise ValueError(f"mass_scale must be > 0, got {self.mass_scale!r}")
+            raise InvalidInputError(f"mass_scale must be > 0, got {self.mass_scale!r}")
         if np.any(np.asarray(self.viscous, dtype=float) < 0.0) or np.any(
             np.asarray(self.coulomb, dtype=float) < 0.0
         ):
-            raise ValueError("friction coefficients must be ≥ 0")
+            raise InvalidInputError("friction coefficients must be ≥ 0")
         if not self.coulomb_speed > 0.0:
-            raise ValueError(f"coulomb_speed must be > 0, got {self.coulomb_speed}")
+            raise InvalidInputError(f"coulomb_speed must be > 0, got {self.coulomb_speed}")
 
     def true_model(self, nominal: pin.Model) -> pin.Model:
         """A copy of ``nominal`` with every link's inertia scaled by ``mass_scale``."""

@@ -30,6 +30,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from wbc.defaults import DEFAULT_PERIOD
+from wbc.errors import InvalidInputError
 from wbc.estimation.drift import DEFAULT_BASELINE_TIME, baseline_deviation
 from wbc.estimation.observer import MomentumObserver
 from wbc.estimation.rehearsal import Reference, default_gravity, rehearse, sinusoid_reference
@@ -86,7 +87,7 @@ def mass_error_level(mass_error: float) -> float:
     for level in MASS_ERROR_LEVELS:
         if mass_error <= level + 1e-12:
             return level
-    raise ValueError(
+    raise InvalidInputError(
         f"mass_error {mass_error} is above the calibrated levels {MASS_ERROR_LEVELS}: pass "
         "EstimatorConfig(thresholds=..., torque_ratio=...) from calibrate_thresholds"
     )

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from wbc.errors import InvalidInputError
+
 #: Where every number of :data:`BODY_MODEL` comes from.
 SOURCE_FORCES = (
     "ISO/TS 15066:2016 Annex A, Table A.2 (quasi-static force; transient = 2x quasi-static); "
@@ -71,7 +73,7 @@ class BodyRegion:
             if self.transient_force is None:
                 return self.quasi_static_force
             return self.transient_force
-        raise ValueError(f"contact must be 'transient' or 'quasi_static', got {contact!r}")
+        raise InvalidInputError(f"contact must be 'transient' or 'quasi_static', got {contact!r}")
 
 
 def _region(
@@ -122,5 +124,5 @@ def body_region(region: str | BodyRegion) -> BodyRegion:
     if isinstance(region, BodyRegion):
         return region
     if region not in BODY_MODEL:
-        raise ValueError(f"unknown body region {region!r}; known: {sorted(BODY_MODEL)}")
+        raise InvalidInputError(f"unknown body region {region!r}; known: {sorted(BODY_MODEL)}")
     return BODY_MODEL[region]

@@ -32,6 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError
 from wbc.kinematics import point_linear_jacobian
 from wbc.robot import Robot
 from wbc.safety.body_model import BodyRegion, body_region
@@ -43,7 +44,7 @@ MOBILITY_TOLERANCE = 1e-12
 def _vector3(name: str, value: Sequence[float] | np.ndarray) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be a finite 3-vector, got {value!r}")
+        raise InvalidInputError(f"{name} must be a finite 3-vector, got {value!r}")
     return arr
 
 
@@ -88,7 +89,7 @@ def effective_mass(
     u = _vector3("direction", direction)
     norm = float(np.linalg.norm(u))
     if norm == 0.0:
-        raise ValueError("direction must be non-zero")
+        raise InvalidInputError("direction must be non-zero")
     pin.computeJointJacobians(robot.model, robot.data, q)
     J = point_linear_jacobian(robot.model, robot.data, joint, p, frame)
     inverse_mass = float(mobility(robot.model, robot.data, q, ((u / norm) @ J)[None, :])[0, 0])
@@ -114,7 +115,7 @@ def worst_case_effective_mass(W: np.ndarray) -> float:
 def reduced_mass(human_mass: float, robot_mass: float) -> float:
     """``μ = (1/m_H + 1/m_u)⁻¹`` (kg); ``m_u = inf`` gives ``m_H``."""
     if not (human_mass > 0.0 and robot_mass > 0.0):
-        raise ValueError(f"masses must be > 0, got m_H={human_mass}, m_u={robot_mass}")
+        raise InvalidInputError(f"masses must be > 0, got m_H={human_mass}, m_u={robot_mass}")
     return 1.0 / (1.0 / human_mass + 1.0 / robot_mass)
 
 

@@ -42,6 +42,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
 from wbc.kinematics import point_linear_jacobian
 from wbc.robot import Robot
 from wbc.safety.body_model import body_region
@@ -90,13 +91,15 @@ class PowerForceLimiter:
         """Set (or forget, ``None``) the world direction toward the person of ``link``'s points."""
         index = self.robot.link_index(link)
         if index not in self._links:
-            raise ValueError(f"link {link!r} is not monitored (monitored: {self._links})")
+            raise InvalidInputError(f"link {link!r} is not monitored (monitored: {self._links})")
         u = None
         if direction is not None:
             u = np.asarray(direction, dtype=float)
             norm = float(np.linalg.norm(u)) if u.shape == (3,) else 0.0
             if not (math.isfinite(norm) and norm > 0.0):
-                raise ValueError(f"direction must be a finite non-zero 3-vector, got {direction!r}")
+                raise InvalidInputError(
+                    f"direction must be a finite non-zero 3-vector, got {direction!r}"
+                )
             u = u / norm
         for k, lk in enumerate(self._links):
             if lk == index:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 
+from wbc.errors import InvalidInputError
 from wbc.scenarios.result import ScenarioResult, TableRow
 
 #: Scenario name → module under :mod:`wbc.scenarios` (imported on demand).
@@ -28,7 +29,9 @@ SCENARIOS: dict[str, str] = {
 def get_scenario(name: str) -> Callable[..., ScenarioResult]:
     """The ``reproduce`` function of scenario ``name``; ``ValueError`` if unknown."""
     if name not in SCENARIOS:
-        raise ValueError(f"unknown scenario {name!r}; choose from {sorted(SCENARIOS)} or 'all'")
+        raise InvalidInputError(
+            f"unknown scenario {name!r}; choose from {sorted(SCENARIOS)} or 'all'"
+        )
     module = importlib.import_module(f"wbc.scenarios.{SCENARIOS[name]}")
     return module.reproduce
 

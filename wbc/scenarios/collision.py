@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig
+from wbc.errors import InvalidInputError
 from wbc.scenarios import collision_report, plots
 from wbc.scenarios.collision_arm import (
     AFTER_IMPACT,
@@ -155,7 +156,7 @@ def reproduce(
     (:mod:`wbc.estimation.comparison`); ideal sensing stays the default.
     """
     if sensing not in ("ideal", "observer"):
-        raise ValueError(f"unknown sensing {sensing!r}: use ideal or observer")
+        raise InvalidInputError(f"unknown sensing {sensing!r}: use ideal or observer")
     chosen = forearm_named(forearm)
     robot = load_arm(robot_name)
     setup = collision_setup(robot, method, plant)

@@ -17,7 +17,7 @@ import numpy as np
 
 import wbc
 from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig, ContactSafetyConfig
-from wbc.errors import UnsupportedRobotError
+from wbc.errors import InvalidInputError, UnsupportedRobotError
 from wbc.robot import Robot
 from wbc.safety.effective_mass import reduced_mass
 from wbc.scenarios.forearm import DEFAULT_FOREARM, PAPER_FIT, Forearm, forearm_named
@@ -71,7 +71,9 @@ ARMS = {
 def arm_of(robot: Robot) -> Arm:
     """The collision setup of ``robot``; ``ValueError`` for a robot without one."""
     if robot.name not in ARMS:
-        raise ValueError(f"the collision experiment runs on {sorted(ARMS)}, not {robot.name!r}")
+        raise InvalidInputError(
+            f"the collision experiment runs on {sorted(ARMS)}, not {robot.name!r}"
+        )
     return ARMS[robot.name]
 
 

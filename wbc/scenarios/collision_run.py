@@ -16,6 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from wbc.controller.config import DEFAULT_PERIOD
+from wbc.errors import InvalidInputError
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
 from wbc.robot import Robot
 from wbc.safety.effective_mass import effective_mass
@@ -70,7 +71,7 @@ def place_forearm(
             return CollisionSetup(forearm, k * DEFAULT_PERIOD, tip_speed, m_u)
         cmd = controller.step(plant.q, plant.qdot, task_velocity=arm.task_velocity)
         plant.advance(cmd.qdot, DEFAULT_PERIOD)
-    raise ValueError(f"the link-2 tip never reached {speed} m/s within {horizon} s")
+    raise InvalidInputError(f"the link-2 tip never reached {speed} m/s within {horizon} s")
 
 
 def collision_setup(robot: Robot, method: str = "kkt", plant: str = "pinocchio") -> CollisionSetup:
@@ -185,7 +186,7 @@ def calibrate_stiffness(
 
     lo, hi = math.log(bounds[0]), math.log(bounds[1])
     if not peak(math.exp(lo)) < target < peak(math.exp(hi)):
-        raise ValueError(f"stiffness bounds {bounds} do not bracket a {target} N peak")
+        raise InvalidInputError(f"stiffness bounds {bounds} do not bracket a {target} N peak")
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
         if peak(math.exp(mid)) < target:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from wbc.controller.config import CooperativeConfig
+from wbc.errors import InvalidInputError
 
 START_Q = np.array([0.3, 0.9, 0.6, 0.3])
 
@@ -104,7 +105,9 @@ def cooperative_config(kind: str, delay: int = COMMAND_DELAY) -> CooperativeConf
     elif kind == "scheme":
         return CooperativeConfig(robot_lag=1.0 / SERVO_GAIN, delay_samples=delay)
     else:
-        raise ValueError(f"unknown cooperative controller {kind!r}; choose from {CONTROLLERS}")
+        raise InvalidInputError(
+            f"unknown cooperative controller {kind!r}; choose from {CONTROLLERS}"
+        )
     return CooperativeConfig(
         nominal_damping=c, min_damping=c, max_damping=c, intention_gain=0.0, stability=False
     )

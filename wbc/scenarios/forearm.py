@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from wbc.errors import InvalidInputError
 from wbc.safety.body_model import BODY_MODEL
 from wbc.safety.effective_mass import reduced_mass
 from wbc.simulation import Capsule, HuntCrossley, Obstacle
@@ -101,7 +102,9 @@ class Forearm:
         if self.soft is not None:
             return self.soft
         if not (math.isfinite(robot_mass) and robot_mass > 0.0):
-            raise ValueError(f"a linear MuJoCo surface needs the robot's mass, got {robot_mass}")
+            raise InvalidInputError(
+                f"a linear MuJoCo surface needs the robot's mass, got {robot_mass}"
+            )
         d = MUJOCO_IMPEDANCE
         mu = reduced_mass(self.mass, robot_mass)
         timeconst = math.sqrt(mu / (d * self.surface.stiffness)) / MUJOCO_DAMPRATIO
@@ -161,5 +164,5 @@ def forearm_named(name: str | Forearm) -> Forearm:
     if isinstance(name, Forearm):
         return name
     if name not in FOREARMS:
-        raise ValueError(f"unknown forearm {name!r}: use one of {sorted(FOREARMS)}")
+        raise InvalidInputError(f"unknown forearm {name!r}: use one of {sorted(FOREARMS)}")
     return FOREARMS[name]

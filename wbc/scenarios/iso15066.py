@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 import wbc
+from wbc.errors import InvalidInputError
 from wbc.scenarios.iso15066_report import QUASI_STATIC_AFTER, SETTLED_WINDOW, run_metrics, table
 from wbc.scenarios.iso15066_setup import (
     ARRIVAL_TOLERANCE,
@@ -192,7 +193,7 @@ def save(arrays: dict[str, np.ndarray], path: Path) -> Path:
     """Write a run's arrays to ``path`` (``.npz``); ``ValueError`` if a required key is missing."""
     missing = [k for k in REQUIRED_KEYS if k not in arrays]
     if missing:
-        raise ValueError(f"run log lacks required keys {missing}")
+        raise InvalidInputError(f"run log lacks required keys {missing}")
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, **arrays)
     return path
@@ -215,7 +216,7 @@ def reproduce(
     """
     del quick  # the runs are as short as the limited arrival allows
     if plant not in PLANT_KINDS:
-        raise ValueError(f"unknown plant {plant!r}; choose from {list(PLANT_KINDS)}")
+        raise InvalidInputError(f"unknown plant {plant!r}; choose from {list(PLANT_KINDS)}")
     robot = load(robot_name)
     rows = uses_rows(method)
     setup = place_forearm(robot, method)

@@ -18,7 +18,7 @@ import numpy as np
 
 import wbc
 from wbc.defaults import DEFAULT_PERIOD
-from wbc.errors import UnsupportedRobotError
+from wbc.errors import InvalidInputError, UnsupportedRobotError
 from wbc.robot import Robot
 from wbc.safety import BODY_MODEL, effective_mass, predicted_peak_force, reduced_mass
 from wbc.safety.pfl_config import PowerForceLimitingConfig
@@ -253,7 +253,7 @@ def place_forearm(
         run = rehearse(robot, method, limited, every_link=True)
         place = hardest_place(robot, run)
     if place is None:
-        raise ValueError("no place where the candidate's link meets the forearm first")
+        raise InvalidInputError("no place where the candidate's link meets the forearm first")
     c, forearm = place
     return Iso15066Setup(
         robot,

@@ -42,6 +42,7 @@ import pinocchio as pin
 
 import wbc
 from wbc.defaults import DEFAULT_PERIOD
+from wbc.errors import InvalidInputError
 from wbc.estimation.rehearsal import default_gravity
 from wbc.estimation.sensed import ObserverSensing
 from wbc.robot import Robot
@@ -107,7 +108,9 @@ class ReflexPolicy:
 
     def __post_init__(self) -> None:
         if self.strategy not in STRATEGIES[1:]:
-            raise ValueError(f"unknown reflex {self.strategy!r}: choose from {STRATEGIES[1:]}")
+            raise InvalidInputError(
+                f"unknown reflex {self.strategy!r}: choose from {STRATEGIES[1:]}"
+            )
         self.model = pin.Model(self.robot.model)
         self.model.gravity.linear = default_gravity(self.robot)
         self.data = self.model.createData()

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from wbc.defaults import DEFAULT_PERIOD
+from wbc.errors import InvalidInputError
 from wbc.estimation.comparison import contact_episodes, observer_metrics
 from wbc.estimation.sensed import ObserverSensing, SensingConfig
 from wbc.robot import Robot
@@ -65,7 +66,7 @@ def simulate_strategy(
 ):
     """One run: returns ``(log, policy or None)``."""
     if strategy not in STRATEGIES:
-        raise ValueError(f"unknown strategy {strategy!r}: choose from {STRATEGIES}")
+        raise InvalidInputError(f"unknown strategy {strategy!r}: choose from {STRATEGIES}")
     arm = collision.arm_of(robot)
     plant_config = PlantConfig(link_shape=arm.link_shape)
     sensing = ObserverSensing(robot, SensingConfig(), plant_config.link_geometry(robot))

@@ -28,6 +28,7 @@ import numpy as np
 import wbc
 from wbc.controller.config import DEFAULT_PERIOD
 from wbc.controller.config import RESUME_GAP as CONTROLLER_RESUME_GAP
+from wbc.errors import InvalidInputError
 from wbc.scenarios import autonomous, plots
 from wbc.scenarios.provenance import collects_runs, scenario_config
 from wbc.scenarios.result import ScenarioResult, TableRow, progress_bar, write_summary
@@ -89,7 +90,7 @@ def simulate(
     elif which == "tracker":
         policy = TrajectoryTracker(robot, start, goal, autonomous.V_MAX)
     else:
-        raise ValueError(f"unknown resume run {which!r}")
+        raise InvalidInputError(f"unknown resume run {which!r}")
     meta = {
         "robot": robot.name,
         "scenario": "resume",

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig
-from wbc.errors import UnsupportedRobotError
+from wbc.errors import InvalidInputError, UnsupportedRobotError
 from wbc.scenarios import collision
 from wbc.scenarios.forearm import DEFAULT_FOREARM, PAPER_FIT
 from wbc.scenarios.provenance import collects_runs
@@ -88,7 +88,7 @@ def sensing_floor(
 ) -> float:
     """The force level (N) under which a reading is noise: ``max(minimum, z σ_f)``."""
     if noise_std < 0.0 or sigmas <= 0.0:
-        raise ValueError("noise_std must be ≥ 0 and sigmas > 0")
+        raise InvalidInputError("noise_std must be ≥ 0 and sigmas > 0")
     return max(minimum, sigmas * filtered_noise_std(noise_std, cutoff_hz, period))
 
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
 from wbc.scenarios import collision
 from wbc.scenarios.runner import LoopConfig, run_loop
 from wbc.simulation import Obstacle, PlantConfig
@@ -57,7 +58,7 @@ class PeakStiffness:
 def surface_obstacle(setup: collision.CollisionSetup, surface: str) -> Obstacle:
     """The forearm fitted to the paper's 67.78 N, or the same capsule fixed with defaults."""
     if surface not in SURFACES:
-        raise ValueError(f"unknown surface {surface!r}: choose from {SURFACES}")
+        raise InvalidInputError(f"unknown surface {surface!r}: choose from {SURFACES}")
     forearm = collision.forearm_obstacle(setup, forearm="paper-fit")  # the fitted one
     if surface == "wall":
         return replace(

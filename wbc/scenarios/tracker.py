@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wbc.controller.config import DEFAULT_PERIOD
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 
 
@@ -54,7 +55,7 @@ class TrajectoryTracker:
         self.delta = np.asarray(goal, dtype=float) - self.start
         distance = float(np.linalg.norm(self.delta))
         if distance <= 0.0 or v_max <= 0.0:
-            raise ValueError("the tracker needs distinct start and goal and v_max > 0")
+            raise InvalidInputError("the tracker needs distinct start and goal and v_max > 0")
         self.duration = 15.0 * distance / (8.0 * v_max)
         self.gain = gain
         self.period = period

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 
 
@@ -59,7 +60,7 @@ def fit_link_capsules(robot: Robot) -> tuple[tuple[np.ndarray, np.ndarray, float
     """One fitted capsule per link (local to its joint frame); ``ValueError`` if a link has no
     mesh or box collision geometry to fit."""
     if robot.collision_model is None:
-        raise ValueError(f"robot {robot.name!r} has no collision model to fit capsules to")
+        raise InvalidInputError(f"robot {robot.name!r} has no collision model to fit capsules to")
     per_link: dict[int, list[np.ndarray]] = {}
     for obj in robot.collision_model.geometryObjects:
         verts = _vertices(obj)
@@ -68,7 +69,7 @@ def fit_link_capsules(robot: Robot) -> tuple[tuple[np.ndarray, np.ndarray, float
     fits = []
     for j in range(1, robot.model.njoints):
         if j not in per_link:
-            raise ValueError(
+            raise InvalidInputError(
                 f"robot {robot.name!r}: link {j} has no mesh or box collision "
                 "geometry to fit a capsule to"
             )

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
 from wbc.simulation.geometry import Capsule, closest_points_segments
 
 
@@ -47,9 +48,9 @@ class HuntCrossley:
         for name in ("stiffness", "exponent"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0.0:
-                raise ValueError(f"Hunt–Crossley {name} must be finite and > 0, got {value}")
+                raise InvalidInputError(f"Hunt–Crossley {name} must be finite and > 0, got {value}")
         if not np.isfinite(self.alpha) or self.alpha < 0.0:
-            raise ValueError(f"Hunt–Crossley alpha must be finite and ≥ 0, got {self.alpha}")
+            raise InvalidInputError(f"Hunt–Crossley alpha must be finite and ≥ 0, got {self.alpha}")
 
     @property
     def damping(self) -> float:

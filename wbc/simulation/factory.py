@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 from wbc.simulation.interface import PLANTS, EEForce, SimulatedPlant
 from wbc.simulation.obstacle import Obstacle
@@ -31,4 +32,4 @@ def make_plant(
         from wbc.simulation.mujoco_plant import MujocoPlant
 
         return MujocoPlant(robot, q0, qdot0, config, obstacles, ee_force)
-    raise ValueError(f"unknown plant {kind!r}; choose from {list(PLANTS)}")
+    raise InvalidInputError(f"unknown plant {kind!r}; choose from {list(PLANTS)}")

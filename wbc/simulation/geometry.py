@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 
 #: Default link radius (m): the planar arm's URDF cylinders are 4 cm in radius.
@@ -87,7 +88,7 @@ def link_radii(robot: Robot, radius: float | tuple[float, ...] | None = None) ->
         return np.full(robot.nv, DEFAULT_LINK_RADIUS)
     radii = np.broadcast_to(np.asarray(radius, dtype=float), (robot.nv,)).copy()
     if np.any(~np.isfinite(radii)) or np.any(radii < 0.0):
-        raise ValueError(f"link radii must be finite and ≥ 0, got {radius!r}")
+        raise InvalidInputError(f"link radii must be finite and ≥ 0, got {radius!r}")
     return radii
 
 
@@ -113,7 +114,7 @@ class LinkGeometry:
         self.fitted = fitted
         if fitted is not None:
             if len(fitted) != robot.nv:
-                raise ValueError(
+                raise InvalidInputError(
                     f"need one fitted capsule per link ({robot.nv}), got {len(fitted)}"
                 )
             self.radii = np.array([float(r) for _, _, r in fitted])

@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 REQUIRED_KEYS = (
     "t",
     "q",
@@ -61,7 +63,7 @@ class RunLog:
         """Add one tick; every tick must give the same keys."""
         if self._rows and set(values) != set(self._rows):
             missing = set(self._rows) ^ set(values)
-            raise ValueError(f"log row keys differ from the first row's: {sorted(missing)}")
+            raise InvalidInputError(f"log row keys differ from the first row's: {sorted(missing)}")
         for key, value in values.items():
             self._rows.setdefault(key, []).append(np.array(value, copy=True))
 
@@ -79,7 +81,7 @@ class RunLog:
         arrays = self.arrays()
         missing = [k for k in REQUIRED_KEYS if k not in arrays]
         if missing:
-            raise ValueError(f"run log lacks required keys {missing}")
+            raise InvalidInputError(f"run log lacks required keys {missing}")
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         payload: dict[str, Any] = dict(arrays)  # numpy's stub reads ** as its own keywords
@@ -92,20 +94,20 @@ def read_npz(path: str | Path) -> dict[str, np.ndarray]:
     :func:`wbc.viz.runlog.load_replay` both use it); ``ValueError`` if it is not one."""
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"run log not found: {path}")
+        raise InvalidInputError(f"run log not found: {path}")
     try:
         with np.load(path, allow_pickle=False) as npz:
             if not hasattr(npz, "files"):
-                raise ValueError("a single array, not a run log")
+                raise InvalidInputError("a single array, not a run log")
             return {k: npz[k] for k in npz.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"{path} is not a run log (.npz): {exc}") from exc
+        raise InvalidInputError(f"{path} is not a run log (.npz): {exc}") from exc
 
 
 def load_log(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Read a run log: the arrays and the decoded ``meta``."""
     arrays = read_npz(path)
     if "meta" not in arrays:
-        raise ValueError(f"run log {path} has no 'meta'")
+        raise InvalidInputError(f"run log {path} has no 'meta'")
     meta = json.loads(str(arrays.pop("meta")))
     return arrays, meta

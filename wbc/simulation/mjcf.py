@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import RobotModelError
 from wbc.mjcf_limits import VELOCITY_NUMERIC
 from wbc.robot import Robot
 from wbc.simulation.geometry import LinkGeometry
@@ -69,12 +70,12 @@ def joint_axis(model: pin.Model, joint: int) -> tuple[str, np.ndarray]:
     pin.computeJointJacobians(model, data, pin.neutral(model))
     S = pin.getJointJacobian(model, data, joint, pin.LOCAL)[:, model.joints[joint].idx_v]
     if model.joints[joint].nv != 1:
-        raise ValueError(f"joint {model.names[joint]!r}: only one-DoF joints are supported")
+        raise RobotModelError(f"joint {model.names[joint]!r}: only one-DoF joints are supported")
     if np.linalg.norm(S[:3]) < 1e-12:
         return "hinge", S[3:] / np.linalg.norm(S[3:])
     if np.linalg.norm(S[3:]) < 1e-12:
         return "slide", S[:3] / np.linalg.norm(S[:3])
-    raise ValueError(f"joint {model.names[joint]!r} is neither revolute nor prismatic")
+    raise RobotModelError(f"joint {model.names[joint]!r} is neither revolute nor prismatic")
 
 
 def robot_mjcf(robot: Robot, geometry: LinkGeometry | None = None) -> str:

@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 from wbc.robot_loading import MJCF_SUFFIXES
 from wbc.simulation import mjcf
@@ -110,7 +111,7 @@ class MujocoPlant:
         self.robot = robot
         self.config = config or PlantConfig()
         if self.config.integrator != "symplectic_euler":
-            raise ValueError(
+            raise InvalidInputError(
                 "the MuJoCo plant integrates with MuJoCo's semi-implicit Euler: "
                 "use integrator='symplectic_euler'"
             )
@@ -146,7 +147,9 @@ class MujocoPlant:
         for j in range(1, pm.njoints):
             jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, pm.names[j])
             if jid < 0:
-                raise ValueError(f"the MuJoCo model of {robot.name!r} has no joint {pm.names[j]!r}")
+                raise InvalidInputError(
+                    f"the MuJoCo model of {robot.name!r} has no joint {pm.names[j]!r}"
+                )
             self._qadr[pm.joints[j].idx_q] = m.jnt_qposadr[jid]
             self._dadr[pm.joints[j].idx_v] = m.jnt_dofadr[jid]
             joint_body[int(m.jnt_bodyid[jid])] = j
@@ -296,7 +299,7 @@ class MujocoPlant:
                     self.peak_contact = (total, self._deepest(), self.t)
         net_force = sum((r.force for r in reports), np.zeros(3))
         if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
-            raise ValueError("MuJoCo plant state diverged (NaN/inf): reduce dt or solref")
+            raise InvalidInputError("MuJoCo plant state diverged (NaN/inf): reduce dt or solref")
         return TickResult(tau, saturated, net_force, peak, reports, fee, tau_sum / steps)
 
     def ee_position(self) -> np.ndarray:

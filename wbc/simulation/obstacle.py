@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
 from wbc.simulation.contact_model import HuntCrossley
 from wbc.simulation.geometry import Capsule
 from wbc.simulation.soft_contact import SoftContact
@@ -51,9 +52,9 @@ class Obstacle:
 
     def __post_init__(self) -> None:
         if self.mass is not None and (not np.isfinite(self.mass) or self.mass <= 0.0):
-            raise ValueError(f"obstacle {self.name!r}: mass must be > 0 or None")
+            raise InvalidInputError(f"obstacle {self.name!r}: mass must be > 0 or None")
         if self.hold_stiffness < 0.0 or self.hold_damping < 0.0:
-            raise ValueError(f"obstacle {self.name!r}: hold stiffness/damping must be ≥ 0")
+            raise InvalidInputError(f"obstacle {self.name!r}: hold stiffness/damping must be ≥ 0")
 
     def active(self, t: float) -> bool:
         return self.active_from <= t < self.active_until

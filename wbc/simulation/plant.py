@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from wbc.errors import InvalidInputError
 from wbc.kinematics import point_linear_jacobian
 from wbc.robot import Robot
 from wbc.simulation.contact_model import CapsuleContact, capsule_contact, overlap_groups
@@ -79,15 +80,17 @@ class PlantConfig:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt) and self.dt > 0.0):
-            raise ValueError(f"dt must be > 0, got {self.dt}")
+            raise InvalidInputError(f"dt must be > 0, got {self.dt}")
         if not (np.isfinite(self.servo_gain) and self.servo_gain >= 0.0):
-            raise ValueError(f"servo_gain must be ≥ 0, got {self.servo_gain}")
+            raise InvalidInputError(f"servo_gain must be ≥ 0, got {self.servo_gain}")
         if self.integrator not in ("symplectic_euler", "rk4"):
-            raise ValueError(f"unknown integrator {self.integrator!r} (symplectic_euler, rk4)")
+            raise InvalidInputError(
+                f"unknown integrator {self.integrator!r} (symplectic_euler, rk4)"
+            )
         if self.link_shape not in ("joints", "fitted"):
-            raise ValueError(f"unknown link_shape {self.link_shape!r} (joints, fitted)")
+            raise InvalidInputError(f"unknown link_shape {self.link_shape!r} (joints, fitted)")
         if self.shared_touch not in ("deepest", "split"):
-            raise ValueError(f"unknown shared_touch {self.shared_touch!r} (deepest, split)")
+            raise InvalidInputError(f"unknown shared_touch {self.shared_touch!r} (deepest, split)")
 
     def link_geometry(self, robot: Robot) -> LinkGeometry:
         """The link capsules these settings give ``robot``."""
@@ -295,7 +298,9 @@ class Plant:
                 peak = max(peak, float(np.linalg.norm(sum(f.force for f in link_forces))))
         total = sum((f.force for f in link_forces), np.zeros(3))
         if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.qdot))):
-            raise ValueError("plant state diverged (NaN/inf): reduce dt or the contact stiffness")
+            raise InvalidInputError(
+                "plant state diverged (NaN/inf): reduce dt or the contact stiffness"
+            )
         return TickResult(tau, saturated, total, peak, tuple(link_forces), fee, tau_sum / steps)
 
     def ee_position(self) -> np.ndarray:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wbc.contact import Contact
+from wbc.errors import InvalidInputError
 from wbc.simulation.interface import LinkForce
 
 
@@ -37,11 +38,11 @@ class SensorConfig:
 
     def __post_init__(self) -> None:
         if self.kind not in ("ideal", "filtered"):
-            raise ValueError(f"unknown sensor kind {self.kind!r} (ideal, filtered)")
+            raise InvalidInputError(f"unknown sensor kind {self.kind!r} (ideal, filtered)")
         if self.noise_std < 0.0 or self.threshold < 0.0:
-            raise ValueError("noise_std and threshold must be ≥ 0")
+            raise InvalidInputError("noise_std and threshold must be ≥ 0")
         if not (np.isfinite(self.cutoff_hz) and self.cutoff_hz > 0.0):
-            raise ValueError(f"cutoff_hz must be > 0, got {self.cutoff_hz}")
+            raise InvalidInputError(f"cutoff_hz must be > 0, got {self.cutoff_hz}")
 
 
 class ForceSensor:
@@ -64,7 +65,9 @@ class ForceSensor:
         """One sample: ``true_forces`` (n_links × 3) → the readings (n_links × 3)."""
         x = np.asarray(true_forces, dtype=float)
         if x.shape != self._state.shape:
-            raise ValueError(f"true_forces must have shape {self._state.shape}, got {x.shape}")
+            raise InvalidInputError(
+                f"true_forces must have shape {self._state.shape}, got {x.shape}"
+            )
         if self.config.kind == "ideal":
             self._state = x.copy()
         else:

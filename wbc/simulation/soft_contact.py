@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 
 @dataclass(frozen=True)
 class SoftContact:
@@ -39,11 +41,13 @@ class SoftContact:
         ref = np.asarray(self.solref, dtype=float)
         imp = np.asarray(self.solimp, dtype=float)
         if ref.shape != (2,) or not np.all(np.isfinite(ref)) or np.any(ref <= 0.0):
-            raise ValueError(f"solref must be two positive numbers, got {self.solref!r}")
+            raise InvalidInputError(f"solref must be two positive numbers, got {self.solref!r}")
         if imp.shape != (5,) or not np.all(np.isfinite(imp)):
-            raise ValueError(f"solimp must be five finite numbers, got {self.solimp!r}")
+            raise InvalidInputError(f"solimp must be five finite numbers, got {self.solimp!r}")
         if not (0.0 < imp[0] < 1.0 and 0.0 < imp[1] < 1.0 and imp[2] >= 0.0):
-            raise ValueError(f"solimp needs 0 < d0, d_width < 1 and width ≥ 0, got {self.solimp!r}")
+            raise InvalidInputError(
+                f"solimp needs 0 < d0, d_width < 1 and width ≥ 0, got {self.solimp!r}"
+            )
 
     def stiffness_per_mass(self) -> float:
         """``d_width · k`` (1/s²): the force per penetration per kg of effective mass, deep in."""

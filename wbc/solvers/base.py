@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from wbc.errors import InvalidInputError, SolverError
 from wbc.linalg import DEFAULT_RCOND, damped_lstsq
 from wbc.solvers.damping import AdaptiveDamping, smallest_singular_value
 from wbc.solvers.exact_finish import finish_exact_qp
@@ -70,11 +71,11 @@ class SafetySolver(PriorityOrder):
         constraint_tol: float = DEFAULT_CONSTRAINT_TOL,
     ) -> None:
         if priority not in PRIORITIES:
-            raise ValueError(f"priority must be one of {PRIORITIES}, got {priority!r}")
+            raise SolverError(f"priority must be one of {PRIORITIES}, got {priority!r}")
         if not (np.isfinite(rcond) and 0.0 < rcond < 1.0):
-            raise ValueError(f"rcond must lie in (0, 1), got {rcond}")
+            raise SolverError(f"rcond must lie in (0, 1), got {rcond}")
         if not (np.isfinite(constraint_tol) and constraint_tol > 0.0):
-            raise ValueError(f"constraint_tol must be a positive number, got {constraint_tol}")
+            raise SolverError(f"constraint_tol must be a positive number, got {constraint_tol}")
         self.priority = priority
         self.rcond = float(rcond)
         self.constraint_tol = float(constraint_tol)
@@ -106,7 +107,7 @@ class SafetySolver(PriorityOrder):
         if no finite command came out; the residuals, ranks and status of the result.
         """
         if not isinstance(problem, SafetyProblem):
-            raise ValueError(f"expected a SafetyProblem, got {type(problem).__name__}")
+            raise InvalidInputError(f"expected a SafetyProblem, got {type(problem).__name__}")
         start = perf_counter()
         S, v_contact = problem.contact_matrix()
         run = Run(self.method)
@@ -134,7 +135,9 @@ class SafetySolver(PriorityOrder):
         ``x_reaction``.
         """
         if self.priority != "safety":
-            raise ValueError("speed rows are held below the contact equality: safety priority only")
+            raise InvalidInputError(
+                "speed rows are held below the contact equality: safety priority only"
+            )
         reaction = self.solve(problem.replaced(np.zeros(problem.m), drop_speed_rows=True))
         assert problem.speed_rows is not None and problem.speed_lower is not None
         reached = problem.speed_rows @ reaction.qdot

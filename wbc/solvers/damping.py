@@ -33,6 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dgesdd
 
+from wbc.errors import SolverError
+
 #: ``σ₀``: below this smallest singular value of the task on the contact null space the
 #: damping rises.
 DEFAULT_THRESHOLD = 0.05
@@ -51,7 +53,7 @@ class AdaptiveDamping:
         for name in ("threshold", "max_damping"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
-                raise ValueError(f"adaptive damping {name} must be a finite number ≥ 0")
+                raise SolverError(f"adaptive damping {name} must be a finite number ≥ 0")
 
     @property
     def enabled(self) -> bool:

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from proxsuite import proxqp
 
+from wbc.errors import SolverError
 from wbc.solvers.base import Attempt, HardSoftProblem
 from wbc.solvers.qp import (
     QP_INFINITY,
@@ -170,11 +171,11 @@ class ProxSuiteSolver(LiveQPSolver):
         probe = proxqp.dense.QP(1, 0, 0)
         for name, value in settings.items():
             if not hasattr(probe.settings, name):
-                raise ValueError(f"unknown ProxSuite setting {name!r}")
+                raise SolverError(f"unknown ProxSuite setting {name!r}")
             try:
                 setattr(probe.settings, name, value)
             except TypeError as err:
-                raise ValueError(f"invalid ProxSuite setting {name}={value!r}: {err}") from None
+                raise SolverError(f"invalid ProxSuite setting {name}={value!r}: {err}") from None
 
     def _new_live(self, structure: Structure) -> _LiveProxQP:
         return _LiveProxQP(structure, self.settings, self.time_budget)

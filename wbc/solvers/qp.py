@@ -33,6 +33,7 @@ from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
+from wbc.errors import SolverError
 from wbc.solvers.base import SafetySolver, pop_shared_arguments
 from wbc.solvers.hard_soft import Attempt, HardSoftProblem
 from wbc.solvers.problem import SafetyProblem
@@ -52,11 +53,11 @@ def check_time_budget(budget: object) -> float | None:
     try:
         value = float(budget)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise ValueError(
+        raise SolverError(
             f"time_budget must be a number of seconds or None, got {budget!r}"
         ) from None
     if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"time_budget must be > 0 seconds (or None), got {budget!r}")
+        raise SolverError(f"time_budget must be > 0 seconds (or None), got {budget!r}")
     return value
 
 

@@ -18,6 +18,7 @@ import numpy as np
 import qpsolvers
 import scipy.sparse as sp
 
+from wbc.errors import SolverError
 from wbc.solvers.base import Attempt, HardSoftProblem, SafetySolver, pop_shared_arguments
 from wbc.solvers.problem import SafetyProblem
 from wbc.solvers.qp import QPWorkspace, qp_structure
@@ -60,7 +61,7 @@ class QpsolversSolver(SafetySolver):
     def __init__(self, backend: str, **options: Any) -> None:
         super().__init__(**pop_shared_arguments(options))
         if backend not in qpsolvers.available_solvers:
-            raise ValueError(
+            raise SolverError(
                 f"qpsolvers backend {backend!r} is not available; installed: "
                 f"{sorted(qpsolvers.available_solvers)}"
             )

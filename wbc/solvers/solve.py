@@ -14,6 +14,7 @@ from collections import OrderedDict
 from collections.abc import Callable, Hashable
 
 from wbc._optional import MissingDependencyError, missing_message
+from wbc.errors import InvalidInputError, SolverError
 from wbc.solvers.base import SafetySolver
 from wbc.solvers.damping import AdaptiveDamping
 from wbc.solvers.problem import SafetyProblem
@@ -40,15 +41,15 @@ def solver_class(method: str) -> Callable[..., SafetySolver]:
             names the extra to install).
     """
     if method not in _SOLVER_CLASSES:
-        raise ValueError(f"unknown method {method!r}; choose from {METHODS}")
+        raise SolverError(f"unknown method {method!r}; choose from {METHODS}")
     module_name, class_name = _SOLVER_CLASSES[method]
     try:
         module = importlib.import_module(module_name)
     except ModuleNotFoundError as err:
         top = (err.name or "?").split(".")[0]
-        raise ValueError(missing_message(top, f"method {method!r}")) from None
+        raise SolverError(missing_message(top, f"method {method!r}")) from None
     except MissingDependencyError as err:
-        raise ValueError(str(err)) from None
+        raise SolverError(str(err)) from None
     return getattr(module, class_name)
 
 
@@ -64,21 +65,21 @@ def make_solver(method: str = "kkt", **options: object) -> SafetySolver:
         ValueError: unknown method, unknown or invalid option, backend not installed.
     """
     if not isinstance(method, str):
-        raise ValueError(f"method must be a string, got {type(method).__name__}")
+        raise SolverError(f"method must be a string, got {type(method).__name__}")
     options = dict(options)
     adaptive = options.pop("adaptive_damping", None)
     if adaptive is not None and not isinstance(adaptive, AdaptiveDamping):
-        raise ValueError("adaptive_damping must be an AdaptiveDamping or None")
+        raise SolverError("adaptive_damping must be an AdaptiveDamping or None")
     try:
         if method.startswith("qpsolvers:"):
             backend = method.split(":", 1)[1]
             solver: SafetySolver = solver_class("qpsolvers")(backend, **options)
         elif method == "qpsolvers":
-            raise ValueError(f"unknown method {method!r}; choose from {METHODS}")
+            raise SolverError(f"unknown method {method!r}; choose from {METHODS}")
         else:
             solver = solver_class(method)(**options)
     except TypeError as err:
-        raise ValueError(f"invalid options for method {method!r}: {err}") from None
+        raise SolverError(f"invalid options for method {method!r}: {err}") from None
     solver.adaptive_damping = adaptive
     return solver
 
@@ -92,7 +93,7 @@ def solve_safety_priority(
     live QP solver (update + warm start) exactly like a held :func:`make_solver` object.
     """
     if not isinstance(problem, SafetyProblem):
-        raise ValueError(f"expected a SafetyProblem, got {type(problem).__name__}")
+        raise InvalidInputError(f"expected a SafetyProblem, got {type(problem).__name__}")
     key = (method, _freeze(options), problem.m, problem.n)
     solver = _cache.get(key)
     if solver is None:

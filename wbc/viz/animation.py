@@ -17,6 +17,7 @@ from meshcat.animation import Animation
 from meshcat.commands import SetAnimation
 from meshcat.transformations import quaternion_from_matrix
 
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 from wbc.simulation.geometry import closest_points_segments
 from wbc.viz.geometry import HIDDEN_SCALE, arrow_transforms, force_color
@@ -38,9 +39,9 @@ class PlaybackConfig:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.speed) and self.speed > 0):
-            raise ValueError(f"speed must be a positive number, got {self.speed}")
+            raise InvalidInputError(f"speed must be a positive number, got {self.speed}")
         if not (np.isfinite(self.fps) and self.fps > 0):
-            raise ValueError(f"fps must be a positive number, got {self.fps}")
+            raise InvalidInputError(f"fps must be a positive number, got {self.fps}")
 
 
 def frame_times(t: np.ndarray, config: PlaybackConfig) -> tuple[np.ndarray, float]:

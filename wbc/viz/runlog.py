@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
 from wbc.simulation.geometry import Capsule
 from wbc.simulation.log import read_npz
 
@@ -62,11 +63,13 @@ def _as_xyz(arr: np.ndarray, name: str, T: int) -> np.ndarray:
     """``(T, 3)`` float array; planar ``(T, 2)`` data gets ``z = 0``."""
     a = np.asarray(arr, dtype=float)
     if a.ndim != 2 or a.shape[0] != T or a.shape[1] not in (2, 3):
-        raise ValueError(f"log key {name!r} must have shape ({T}, 3) or ({T}, 2), got {a.shape}")
+        raise InvalidInputError(
+            f"log key {name!r} must have shape ({T}, 3) or ({T}, 2), got {a.shape}"
+        )
     if a.shape[1] == 2:
         a = np.hstack([a, np.zeros((T, 1))])
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"log key {name!r} contains NaN or inf")
+        raise InvalidInputError(f"log key {name!r} contains NaN or inf")
     return a
 
 
@@ -75,7 +78,7 @@ def _point(value: Any, name: str) -> np.ndarray:
     if p.shape[0] == 2:
         p = np.append(p, 0.0)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise ValueError(f"meta {name!r} must be a finite 2- or 3-vector, got {value!r}")
+        raise InvalidInputError(f"meta {name!r} must be a finite 2- or 3-vector, got {value!r}")
     return p
 
 
@@ -83,9 +86,9 @@ def _capsule(ob: Any) -> Capsule:
     try:
         p0, p1, radius = ob["p0"], ob["p1"], float(ob["radius"])
     except (KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"an obstacle needs p0, p1 and radius, got {ob!r}") from exc
+        raise InvalidInputError(f"an obstacle needs p0, p1 and radius, got {ob!r}") from exc
     if not radius > 0.0:
-        raise ValueError(f"obstacle radius must be positive, got {radius!r}")
+        raise InvalidInputError(f"obstacle radius must be positive, got {radius!r}")
     return Capsule(_point(p0, "obstacle p0"), _point(p1, "obstacle p1"), radius)
 
 
@@ -101,9 +104,9 @@ def parse_meta(raw: Any) -> dict[str, Any]:
     try:
         meta = json.loads(str(text))
     except json.JSONDecodeError as exc:
-        raise ValueError(f"log 'meta' is not valid JSON: {exc}") from exc
+        raise InvalidInputError(f"log 'meta' is not valid JSON: {exc}") from exc
     if not isinstance(meta, dict):
-        raise ValueError("log 'meta' must be a JSON object")
+        raise InvalidInputError("log 'meta' must be a JSON object")
     return meta
 
 
@@ -112,7 +115,7 @@ def load_replay(path: str | Path, robot: str | None = None) -> Replay:
     arrays = read_npz(path)
     missing = [k for k in REQUIRED_KEYS if k not in arrays]
     if missing:
-        raise ValueError(f"run log {path} lacks required keys {missing}")
+        raise InvalidInputError(f"run log {path} lacks required keys {missing}")
     meta = parse_meta(arrays.get("meta"))
     return replay_from_arrays(arrays, meta, robot)
 
@@ -124,10 +127,10 @@ def replay_from_arrays(
     t = np.asarray(arrays["t"], dtype=float).reshape(-1)
     T = t.shape[0]
     if T < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
-        raise ValueError("log 't' must be a non-empty, finite, non-decreasing time vector")
+        raise InvalidInputError("log 't' must be a non-empty, finite, non-decreasing time vector")
     q = np.asarray(arrays["q"], dtype=float)
     if q.ndim != 2 or q.shape[0] != T or not np.all(np.isfinite(q)):
-        raise ValueError(f"log 'q' must be a finite ({T}, n) array, got shape {q.shape}")
+        raise InvalidInputError(f"log 'q' must be a finite ({T}, n) array, got shape {q.shape}")
     zeros = np.zeros((T, 3))
     ee_pos = _as_xyz(arrays["ee_pos"], "ee_pos", T) if "ee_pos" in arrays else None
     ee_force = _as_xyz(arrays["ee_force"], "ee_force", T) if "ee_force" in arrays else zeros
@@ -149,10 +152,10 @@ def replay_from_arrays(
         else np.zeros(T, dtype=int)
     )
     if active.shape != (T,) or mode.shape != (T,):
-        raise ValueError("log 'contact_active' and 'mode' must have one entry per tick")
+        raise InvalidInputError("log 'contact_active' and 'mode' must have one entry per tick")
     name = robot or meta.get("robot")
     if not name:
-        raise ValueError("the log's meta has no 'robot'; pass --robot NAME")
+        raise InvalidInputError("the log's meta has no 'robot'; pass --robot NAME")
     described = meta.get("obstacles") or meta.get("obstacle") or []
     if isinstance(described, dict):
         described = [described]

@@ -23,6 +23,7 @@ import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 from pinocchio.visualize.meshcat_visualizer import Cone, hasMeshFileInfo
 
+from wbc.errors import InvalidInputError
 from wbc.robot import Robot
 from wbc.viz.geometry import HIDDEN_SCALE, ArrowStyle, force_color, segment_transform
 from wbc.viz.runlog import Replay
@@ -160,9 +161,11 @@ def build_scene(
     """Replace the viewer's ``wbc`` tree by the scene of ``log``, posed at its first tick."""
     style = style or SceneStyle()
     if robot.visual_model is None:
-        raise ValueError(f"robot {robot.name!r} has no visual geometry to show")
+        raise InvalidInputError(f"robot {robot.name!r} has no visual geometry to show")
     if log.q.shape[1] != robot.nv:
-        raise ValueError(f"log has {log.q.shape[1]} joints but robot {robot.name!r} has {robot.nv}")
+        raise InvalidInputError(
+            f"log has {log.q.shape[1]} joints but robot {robot.name!r} has {robot.nv}"
+        )
     vis[ROOT].delete()
     ee_positions = ee_positions_of(robot, log)
     offset = scene_offset(robot, log, ee_positions)

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wbc.errors import InvalidInputError
+
 CHROMIUM_FLAGS = (
     "--headless",
     "--no-sandbox",
@@ -47,7 +49,7 @@ def screenshot(
     """Render ``url`` and save a PNG; ``ValueError`` if Chromium is missing or writes nothing."""
     binary = chromium or find_chromium()
     if binary is None:
-        raise ValueError("headless Chromium not found (apt-get install chromium)")
+        raise InvalidInputError("headless Chromium not found (apt-get install chromium)")
     out = Path(out).resolve()
     out.unlink(missing_ok=True)
     with tempfile.TemporaryDirectory(prefix="wbc-chromium-") as profile:
@@ -67,7 +69,7 @@ def screenshot(
             check=False,
         )
     if not out.is_file():
-        raise ValueError(f"Chromium wrote no screenshot for {url}")
+        raise InvalidInputError(f"Chromium wrote no screenshot for {url}")
     return out
 
 

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import meshcat
 
+from wbc.errors import InvalidInputError
+
 #: Pauses the animation at ``?t=`` once the viewer has one, and keeps it there (commands
 #: that arrive later, e.g. a scene replayed to a new browser, cannot move it on).
 TIME_HOOK_JS = """
@@ -48,7 +50,7 @@ def hooked(html: str) -> str:
     """``html`` with :data:`TIME_HOOK_JS` before its closing body tag."""
     marker = "</body>"
     if marker not in html:
-        raise ValueError("not a Meshcat page: no </body>")
+        raise InvalidInputError("not a Meshcat page: no </body>")
     head, _, tail = html.rpartition(marker)
     return head + TIME_HOOK_JS + marker + tail
 
@@ -86,7 +88,7 @@ class MeshcatServer:
             if line.startswith(f"{key}="):
                 return line.strip().split("=", 1)[1]
         self.process.wait()
-        raise ValueError(
+        raise InvalidInputError(
             f"the Meshcat server exited with code {self.process.returncode} before giving its "
             f"{key} (port already in use?)"
         )

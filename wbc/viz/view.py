@@ -10,6 +10,7 @@ from pathlib import Path
 
 import meshcat
 
+from wbc.errors import InvalidInputError
 from wbc.robot_loading import load_robot
 from wbc.viz.animation import PlaybackConfig, build_animation, send_animation
 from wbc.viz.runlog import Replay, load_replay
@@ -53,8 +54,8 @@ def find_log(out_dir_or_log: str | Path) -> Path:
         logs = sorted(path.rglob("*.npz"), key=lambda p: p.stat().st_mtime)
         if logs:
             return logs[-1]
-        raise ValueError(f"no run log (*.npz) under {path}")
-    raise ValueError(f"no such run log or folder: {path}")
+        raise InvalidInputError(f"no run log (*.npz) under {path}")
+    raise InvalidInputError(f"no such run log or folder: {path}")
 
 
 def view_log(log_path: str | Path, options: ViewOptions, say: Callable[[str], None] = print) -> int:
