@@ -270,15 +270,15 @@ def rest_speed(method: str) -> tuple[float, float]:
     [
         "kkt",
         "paper",
-        "osqp",  # polishing lands on the active-set solution: no drift
-        pytest.param("proxsuite", marks=pytest.mark.xfail(strict=True, reason="null-space drift")),
+        "osqp",
+        "proxsuite",
     ],
 )
 def test_zero_force_means_the_arm_comes_to_rest(method):
-    # Known failure of ProxSuite on a redundant arm: with H = JᵀJ + εI, ε = 1e-9, any
-    # null-space velocity up to ~eps_abs/ε is optimal within the solver's tolerance, and the
-    # warm start carries it from tick to tick: the EE stays still while the joints keep
-    # moving (~5e-3 rad/s measured). Documented in the README, "Failure behaviour".
+    # With H = JᵀJ + εI, ε = 1e-9, any null-space velocity up to ~eps_abs/ε is optimal within
+    # a QP backend's tolerance, and ProxSuite's warm start carried it from tick to tick (the
+    # joints kept moving at ~5e-3 rad/s). Every QP with inequalities is now finished to its
+    # exact minimiser (wbc/solvers/exact_finish.py), so the drift is gone for every backend.
     state, speed = rest_speed(method)
     assert state < 1e-6
     assert speed < 1e-5
