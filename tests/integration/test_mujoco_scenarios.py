@@ -12,25 +12,35 @@ from wbc.scenarios import collision
 pytest.importorskip("mujoco")
 
 
-def test_reaction_lowers_the_peak_in_mujoco(planar4):
-    setup = collision.collision_setup(planar4, plant="mujoco")
+def _fitted_peaks(robot, plant: str, reaction: str, after_impact: float) -> dict[str, float]:
+    """The peak contact force of the no-reaction run and of ``reaction``, fitted forearm."""
+    setup = collision.collision_setup(robot, plant=plant)
+    assert setup.impact_time > 0.05  # the forearm is placed ahead, not on the arm
+    index = {"reaction_1": 0, "reaction_2": 1}[reaction]
     peaks = {}
     for name, react, (m_c, c_c) in (
         ("no_reaction", False, (1.0, 100.0)),
-        ("reaction_1", True, collision.REACTION_SETS[0]),
+        (reaction, True, collision.REACTION_SETS[index]),
     ):
         log = collision.simulate_run(
-            planar4,
+            robot,
             setup,
             name,
             react,
             m_c,
             c_c,
-            after_impact=0.12,
-            plant_kind="mujoco",
+            after_impact=after_impact,
+            plant_kind=plant,
             forearm="paper-fit",
         )
+        if robot.name == "panda":
+            assert log.meta["link_shape"] == "fitted"
         peaks[name] = collision.run_metrics(log.arrays())["peak_force"]
+    return peaks
+
+
+def test_reaction_lowers_the_peak_in_mujoco(planar4):
+    peaks = _fitted_peaks(planar4, "mujoco", "reaction_1", after_impact=0.12)
     # The fitted surface gives the paper's unreacted peak, and reacting takes off over half.
     assert peaks["no_reaction"] == pytest.approx(collision.PAPER_PEAK_NO_REACTION, rel=0.03)
     assert peaks["reaction_1"] < 0.5 * peaks["no_reaction"]
@@ -74,28 +84,7 @@ def test_reproduce_collision_prints_the_same_table_on_both_plants(tmp_path, caps
 
 @pytest.mark.parametrize("kind", ["pinocchio", "mujoco"])
 def test_panda_collision_reaction_lowers_the_peak_in_both_plants(kind):
-    panda = collision.load_arm("panda")
-    setup = collision.collision_setup(panda, plant=kind)
-    assert setup.impact_time > 0.05  # the forearm is placed ahead, not on the arm
-    peaks = {}
-    for name, react, (m_c, c_c) in (
-        ("no_reaction", False, (1.0, 100.0)),
-        ("reaction_2", True, collision.REACTION_SETS[1]),
-    ):
-        log = collision.simulate_run(
-            panda,
-            setup,
-            name,
-            react,
-            m_c,
-            c_c,
-            after_impact=0.1,
-            plant_kind=kind,
-            forearm="paper-fit",
-        )
-        arrays = log.arrays()
-        assert log.meta["link_shape"] == "fitted"
-        peaks[name] = collision.run_metrics(arrays)["peak_force"]
+    peaks = _fitted_peaks(collision.load_arm("panda"), kind, "reaction_2", after_impact=0.1)
     assert peaks["no_reaction"] > 40.0  # a real strike under gravity, on fitted capsules
     assert peaks["reaction_2"] < 0.5 * peaks["no_reaction"]
 
