@@ -52,23 +52,18 @@ def _table(out: str) -> list[list[str]]:
     return [[c.strip() for c in re.split(r"\s\|\s", row.strip("| "))] for row in rows]
 
 
-def test_reproduce_collision_prints_the_same_table_on_both_plants(tmp_path, capsys):
+def _tables_on_both_plants(scenario: str, tmp_path, capsys) -> dict[str, list[list[str]]]:
+    """``wbc reproduce SCENARIO --quick`` on each plant: the table it printed, by plant."""
     tables = {}
     for kind in ("pinocchio", "mujoco"):
-        code = main(
-            [
-                "reproduce",
-                "collision",
-                "--plant",
-                kind,
-                "--quick",
-                "--no-progress",
-                "--out",
-                str(tmp_path / kind),
-            ]
-        )
-        assert code == 0
+        args = ["reproduce", scenario, "--plant", kind, "--quick", "--no-progress"]
+        assert main([*args, "--out", str(tmp_path / kind)]) == 0
         tables[kind] = _table(capsys.readouterr().out)
+    return tables
+
+
+def test_reproduce_collision_prints_the_same_table_on_both_plants(tmp_path, capsys):
+    tables = _tables_on_both_plants("collision", tmp_path, capsys)
     # Every row names its plant: "[planar4, mujoco, iso] ..."; the rest is the same.
     quantities = {
         k: [row[0].replace(f", {k}, ", ", PLANT, ") for row in t] for k, t in tables.items()
@@ -92,24 +87,7 @@ def test_panda_collision_reaction_lowers_the_peak_in_both_plants(kind):
 def test_contact_free_scenarios_print_the_same_table_on_both_plants(tmp_path, capsys):
     """``resume`` holds the EE by a spring (the EE-force path) and never touches an obstacle:
     both plants must print the very same numbers."""
-    tables = {}
-    for kind in ("pinocchio", "mujoco"):
-        assert (
-            main(
-                [
-                    "reproduce",
-                    "resume",
-                    "--plant",
-                    kind,
-                    "--quick",
-                    "--no-progress",
-                    "--out",
-                    str(tmp_path / kind),
-                ]
-            )
-            == 0
-        )
-        tables[kind] = _table(capsys.readouterr().out)
+    tables = _tables_on_both_plants("resume", tmp_path, capsys)
     # Every column but the set-up, which names the plant.
     same = {kind: [row[:4] for row in rows] for kind, rows in tables.items()}
     assert same["pinocchio"] == same["mujoco"]
