@@ -25,6 +25,7 @@ import pinocchio as pin
 from wbc.bench.accuracy import relative_gaps
 from wbc.bench.harness import Variant
 from wbc.bench.trajectories import Trajectory, home_configuration
+from wbc.chains import chain_columns
 from wbc.compiled import core_available
 from wbc.controller import Command, Contact, ControllerConfig, UnifiedController
 from wbc.errors import InvalidInputError
@@ -49,6 +50,10 @@ def row_key(method: str, backend: str = "python") -> str:
 def row_name(method: str) -> str:
     """Row label of a tick row (distinct from the solve-alone row of the same method)."""
     return f"tick:{method}"
+
+
+#: Key suffix of the tick row with ``ControllerConfig.chain_reduction`` on (``kkt``, Python).
+CHAINS = "chains"
 
 
 def tick_backends() -> tuple[str, ...]:
@@ -123,7 +128,8 @@ def controller_variants(
     backends: Sequence[str] | None = None,
 ) -> tuple[list[Variant], dict[str, CommandRecorder]]:
     """One timed row per method and backend (:func:`tick_backends` by default): a controller
-    each, all on the same robot model; keyed by :func:`row_key`."""
+    each, all on the same robot model; keyed by :func:`row_key`. On a robot whose EE chain
+    leaves joints out (Talos) also ``"kkt, chains"``: ``ControllerConfig.chain_reduction``."""
     # At the link's equivalent point: the contact Eq. 40 places there. Without a point the
     # whole link is held, and its proximal end can outrank the equality (contact_relaxed),
     # which is not what the equivalence rows compare.
@@ -135,8 +141,12 @@ def controller_variants(
     goal = goal_for(robot)
     q, qdot = trajectory.q, trajectory.qdot
     variants, recorders = [], {}
-    rows = [(m, b) for b in (tick_backends() if backends is None else backends) for m in methods]
-    for method, backend in rows:
+    rows = [
+        (m, b, False) for b in (tick_backends() if backends is None else backends) for m in methods
+    ]
+    if chain_columns(robot).size < robot.nv:  # a humanoid: the kkt tick on its chains too
+        rows.append(("kkt", "python", True))
+    for method, backend, chains in rows:
         controller = UnifiedController(
             robot,
             ControllerConfig(
@@ -145,9 +155,10 @@ def controller_variants(
                 v_max=BENCH_V_MAX,
                 omega_max=BENCH_OMEGA_MAX,
                 backend=backend,
+                chain_reduction=chains,
             ),
         )
-        key = row_key(method, backend)
+        key = f"{method}, {CHAINS}" if chains else row_key(method, backend)
         recorder = CommandRecorder(key, robot, trajectory)
 
         def tick(k: int, step=controller.step) -> Command:

@@ -106,6 +106,11 @@ class ControllerConfig(DictIO):
             EE placement, the contact Jacobians ``J*``) and the ``kkt`` direct solve by the
             compiled core ``_wbc_core``. Where the core is not built, ``"compiled"`` runs the
             Python reference with a warning; ``Command.backend`` says which ran.
+        chain_reduction: solve ``kkt`` on the chains from the base to the EE and the contact
+            links only, where that is exact (:mod:`wbc.controller.chain_solve`: a humanoid's
+            other limbs dropped). Off by default: the Python solve costs the same on 9 as on
+            44 columns (call overhead, not arithmetic), so the reduction's own bookkeeping
+            made the Talos tick slower (benchmarks/README.md, "The 44-DOF chain reduction").
     """
 
     period: float = DEFAULT_PERIOD
@@ -133,6 +138,7 @@ class ControllerConfig(DictIO):
     power_force_limiting: PowerForceLimitingConfig | None = None
     resume_gap: float | None = RESUME_GAP
     backend: str = "python"
+    chain_reduction: bool = False
 
     def __post_init__(self) -> None:
         normalise_fields(self)
@@ -164,6 +170,10 @@ class ControllerConfig(DictIO):
             raise ConfigError(f"priority must be 'safety' or 'task', got {self.priority!r}")
         if self.backend not in BACKENDS:
             raise ConfigError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
+        if not isinstance(self.chain_reduction, bool):
+            raise ConfigError(
+                f"chain_reduction must be True or False, got {self.chain_reduction!r}"
+            )
         if not isinstance(self.method, str) or not self.method:
             raise ConfigError(f"method must be a non-empty string, got {self.method!r}")
         if not isinstance(self.cooperative, CooperativeConfig):

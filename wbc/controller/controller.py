@@ -49,6 +49,7 @@ from wbc.compiled.backend import COMPILED, effective_backend
 from wbc.compiled.robot_view import CompiledRobot
 from wbc.compiled.solver_hook import use_compiled_fast_solve
 from wbc.controller.bounds import JointVelocityBounds
+from wbc.controller.chain_solve import ChainReduction
 from wbc.controller.command import Command, tick_command
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
@@ -71,6 +72,7 @@ _KEPT_STATE = (
     "_goal",
     "_latched",
     "_solver",
+    "chain_reduction",  # decided with the solver (a given one: none)
     "_link_index",
     "_last_command",
     "_windup",
@@ -131,6 +133,13 @@ class UnifiedController:
         self._solver = checked_solver(solver, cfg)
         if compiled and solver is None:  # a given solver keeps its own fast_solve hook
             use_compiled_fast_solve(self._solver)
+        #: ``config.chain_reduction``: the kkt solve on the chains to the EE and the
+        #: contacts, where exact (``None``: off, or nothing to drop, or a given solver).
+        self.chain_reduction = (
+            ChainReduction(robot, self._held)
+            if cfg.chain_reduction and ChainReduction.wanted(robot, cfg.method, solver is not None)
+            else None
+        )
         pfl = cfg.power_force_limiting
         #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
         self.power_force_limiter = None if pfl is None else PowerForceLimiter(self.robot, pfl)
@@ -347,6 +356,7 @@ class UnifiedController:
             reaction,
             bounds,
             q,
+            self.chain_reduction,
         )
         if solved.held:
             self._ee.hold_velocity(solved.velocity)

@@ -23,10 +23,13 @@ does not wind up while held): :attr:`SolvedTick.held` says so and the controller
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
+from wbc.controller.chain_solve import ChainReduction
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact_memory import govern_task
 from wbc.controller.contact_tick import ContactTick
@@ -149,28 +152,31 @@ def solve_tick(
     reaction: ContactTick,
     bounds: Bounds,
     q: np.ndarray,
+    reduction: ChainReduction | None = None,
 ) -> SolvedTick:
-    """Stage 5 (rules in the module docstring)."""
+    """Stage 5 (rules in the module docstring); every solve on the chain columns where
+    ``reduction`` shows that exact (:mod:`wbc.controller.chain_solve`)."""
+    solve = solver.solve if reduction is None else partial(reduction.solve, solver)
     problem = safety_problem(J, velocity, reaction, bounds, settings)
     pfl, rows = None, None
     memory_scale = 1.0
     held = governed = False
     if limiter is None:
-        result = solver.solve(problem)
+        result = solve(problem)
     elif solver.is_qp and settings.priority == "safety":
         if reaction.memory_rows.shape[0] or reaction.zone_rows.shape[0]:
             # The memory and the zones first, without the rows: the solve is linear in the
             # task scale then (two or three solves; with the rows it is not, and the governor
             # bisected, 67 solves a tick). The rows follow on the governed task.
             problem, velocity, memory_scale = _governed(
-                solver, settings, J, velocity, reaction, bounds, problem
+                solve, settings, J, velocity, reaction, bounds, problem
             )
             governed, held = True, memory_scale < 1.0
 
         def solve_rows(speed: SpeedRows | None) -> SafetyResult:
             if speed is None:
-                return solver.solve(problem)
-            return solver.solve(problem.replaced(None, speed.rows, speed.lower))
+                return solve(problem)
+            return solve(problem.replaced(None, speed.rows, speed.lower))
 
         result, pfl, rows = limiter.limit_rows(
             q, solve_rows, lambda r: task_share(J, velocity, r.qdot)
@@ -179,8 +185,8 @@ def solve_tick(
 
         def solve_scaled(scale: float) -> SafetyResult:
             if scale == 1.0:
-                return solver.solve(problem)
-            return solver.solve(safety_problem(J, scale * velocity, reaction, bounds, settings))
+                return solve(problem)
+            return solve(safety_problem(J, scale * velocity, reaction, bounds, settings))
 
         result, pfl, scale = limiter.limit(q, solve_scaled)
         if scale < 1.0:
@@ -196,7 +202,7 @@ def solve_tick(
             scaled = safety_problem(J, scale * base, reaction, bounds, settings)
             if rows is not None:
                 scaled = scaled.replaced(None, rows.rows, rows.lower)
-            return solver.solve(scaled)
+            return solve(scaled)
 
         result, again = govern_task(
             reaction.memory_rows,
@@ -213,7 +219,7 @@ def solve_tick(
 
 
 def _governed(
-    solver: SafetySolver,
+    solve: Callable[[SafetyProblem], SafetyResult],
     settings: SolveSettings,
     J: np.ndarray,
     velocity: np.ndarray,
@@ -225,12 +231,12 @@ def _governed(
     without speed rows)."""
 
     def solve_scaled(scale: float) -> SafetyResult:
-        return solver.solve(safety_problem(J, scale * velocity, reaction, bounds, settings))
+        return solve(safety_problem(J, scale * velocity, reaction, bounds, settings))
 
     _, scale = govern_task(
         reaction.memory_rows,
         reaction.memory_lower,
-        solver.solve(problem),
+        solve(problem),
         solve_scaled,
         reaction.zone_rows,
         settings.zone_bound,
