@@ -12,6 +12,10 @@ ticks. The parts are the calls :meth:`wbc.UnifiedController.step` makes, in its 
   contact fields, as a user calls it with their own arrays, for comparison: it also checks
   the contact's indices, which the tick does not do again;
 * ``kkt solve`` — ``make_solver("kkt").solve(problem)``;
+* on a robot whose EE chain leaves joints out (Talos), ``kkt solve, chain columns only``
+  — the same solve of the problem restricted beforehand to the chain columns (what the
+  arithmetic saves), and ``kkt solve, chain-reduced`` — the reduction as the tick runs it,
+  its checks, restriction and padding included (:mod:`wbc.controller.chain_solve`);
 * ``lapack dgesv (reference)`` — not a part of the tick: the raw LAPACK solve of the same
   problem's KKT system ``[[JᵀJ + εI, Sᵀ], [S, 0]]`` (assembled beforehand), the call floor a
   lean exact solve could reach; with the Pinocchio row it calibrates the machine.
@@ -84,7 +88,7 @@ def part_variants(
     def lapack_reference(k: int) -> object:
         return dgesv(*systems[k])
 
-    return [
+    rows = [
         Variant("part:pinocchio kinematics", kinematics),
         Variant("part:ee_jacobian", ee_jacobian),
         Variant("part:contact_jacobian", contact_jacobian),
@@ -92,6 +96,34 @@ def part_variants(
         Variant("part:SafetyProblem(...) validating (not in the tick)", build_problem),
         Variant("part:kkt solve", kkt_solve),
         Variant("part:lapack dgesv (reference)", lapack_reference),
+    ]
+    return rows + _chain_variants(robot, problems)
+
+
+def _chain_variants(robot: Robot, problems: Sequence[SafetyProblem]) -> list[Variant]:
+    """The ``kkt`` solve on the chain columns, alone and as the tick reduces (none where
+    the EE chain is every joint)."""
+    from wbc import make_solver
+    from wbc.chains import chain_columns
+    from wbc.controller.chain_solve import ChainReduction, restricted_problem
+    from wbc.joint_rules import held_joints, mimic_followers
+
+    if chain_columns(robot).size == robot.nv:
+        return []
+    solver = make_solver("kkt")
+    reduction = ChainReduction(robot, held_joints(robot.model, mimic_followers(robot.urdf_path))[0])
+    columns = np.unique(np.concatenate([chain_columns(robot), problems[0].contacts[0].upstream]))
+    small = [restricted_problem(p, columns) for p in problems]
+
+    def on_columns(k: int) -> object:
+        return solver.solve(small[k])
+
+    def reduced(k: int) -> object:
+        return reduction.solve(solver, problems[k])
+
+    return [
+        Variant("part:kkt solve, chain columns only", on_columns),
+        Variant("part:kkt solve, chain-reduced", reduced),
     ]
 
 

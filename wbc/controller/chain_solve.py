@@ -145,6 +145,13 @@ class _Chain:
         return cls(columns, np.flatnonzero(~inside), np.flatnonzero(~inside & free))
 
 
+def restricted_problem(problem: SafetyProblem, columns: np.ndarray) -> SafetyProblem:
+    """``problem`` on ``columns`` only (which must hold every contact's upstream joints)."""
+    position = np.full(problem.n, -1, dtype=int)
+    position[columns] = np.arange(columns.size)
+    return _restricted(problem, columns, position)
+
+
 def _restricted(problem: SafetyProblem, columns: np.ndarray, position: np.ndarray) -> SafetyProblem:
     """``problem`` on ``columns`` only (the contacts' upstream joints renumbered).
 

@@ -191,3 +191,23 @@ def test_a_live_change_keeps_the_reduction() -> None:
 def test_chain_reduction_must_be_a_bool() -> None:
     with pytest.raises(ValueError, match="chain_reduction"):
         ControllerConfig(chain_reduction="yes")  # type: ignore[arg-type]
+
+
+def test_the_bench_rows_solve_the_same_problem() -> None:
+    """``wbc bench``'s chain rows (Talos): the same minimiser as the full solve, padded."""
+    from wbc.bench.breakdown import _chain_variants
+    from wbc.bench.trajectories import make_trajectory, safety_problems
+
+    robot = _robot("talos")
+    problems = safety_problems(robot, make_trajectory(robot, 10))
+    rows = {v.name: v.tick for v in _chain_variants(robot, problems)}
+    assert set(rows) == {"part:kkt solve, chain columns only", "part:kkt solve, chain-reduced"}
+    assert _chain_variants(_robot("panda"), problems) == []
+    solver = make_solver("kkt")
+    for k, problem in enumerate(problems):
+        full = solver.solve(problem).qdot
+        reduced: Any = rows["part:kkt solve, chain-reduced"](k)
+        alone: Any = rows["part:kkt solve, chain columns only"](k)
+        scale = max(1.0, float(np.abs(full).max()))
+        assert np.abs(reduced.qdot - full).max() <= QDOT_RTOL * scale
+        assert alone.qdot.size < robot.nv
