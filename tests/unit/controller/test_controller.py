@@ -75,7 +75,10 @@ def test_joint_limits_bound_the_command(planar4):
 
 
 def snapshot(ctrl):
-    return copy.deepcopy({k: v for k, v in vars(ctrl).items() if k not in ("robot", "_solver")})
+    # The robot view is kinematic scratch space, not state: shared, never copied (the
+    # compiled backend's view holds the core's workspace, which cannot be copied).
+    state = {k: v for k, v in vars(ctrl).items() if k not in ("robot", "_solver")}
+    return copy.deepcopy(state, memo={id(ctrl.robot): ctrl.robot})
 
 
 def assert_same_state(a, b):
