@@ -9,8 +9,10 @@ did not, and no later contact may be harder than the first.
 import numpy as np
 import pytest
 
+from wbc.safety.effective_mass import reduced_mass
 from wbc.scenarios import collision, collision_report, sweep
-from wbc.scenarios.forearm import FOREARMS, ISO, PAPER_FIT, forearm_named
+from wbc.scenarios.forearm import FOREARMS, ISO, MUJOCO_IMPEDANCE, PAPER_FIT, forearm_named
+from wbc.simulation import PlantConfig
 
 PLANTS = ["pinocchio", "mujoco"]
 
@@ -162,3 +164,41 @@ def test_peaks_rise_with_tissue_stiffness(planar4):
     for name, peaks in s["peak_by_stiffness"].items():
         assert np.all(np.diff(peaks) > 0.0), name
     assert len(s["peak_by_hold"]["no_reaction"]) == len(collision_report.HOLD_STIFFNESSES)
+
+
+@pytest.mark.parametrize("plant", PLANTS)
+def test_mujocos_contact_force_answers_the_servo_within_one_tick(planar4, plant):
+    """Why one Fig. 7 pair goes against the trend on MuJoCo only (docs/collision.md).
+
+    MuJoCo's contact is a soft *constraint*: its force is ``d μ (a_ref − a_unc)``, so with
+    the impedance ``d`` = 0.99 it cancels 99 % of the contact point's unconstrained
+    acceleration ``a_unc`` and the servo's braking (``K_v`` times its velocity error) enters
+    the force within the tick. Our plant's forearm is a spring: its force follows the
+    penetration only. Two reactions whose commands first differ in the same tick, from the
+    same state: on MuJoCo the force differs by ``d μ K_v n·J Δq̇_cmd`` (to 30 %), on our plant
+    by less than a tenth of that.
+    """
+    setup = collision.collision_setup(planar4, plant=plant)
+    logs = [
+        collision.simulate_run(
+            planar4, setup, f"C{c_c:g}", True, 1.0, c_c, after_impact=0.005, plant_kind=plant
+        ).arrays()
+        for c_c in (200.0, 400.0)
+    ]
+    first = int(np.flatnonzero(logs[0]["contact_force_peak"] > 0.0)[0])
+    k = first + 1  # the first tick whose commands differ
+    for key in ("q", "qdot", "qdot_cmd"):
+        np.testing.assert_array_equal(logs[0][key][:k], logs[1][key][:k])
+    assert not np.allclose(logs[0]["qdot_cmd"][k], logs[1]["qdot_cmd"][k])
+    J, _ = planar4.contact_jacobian(2, q=logs[0]["q"][first - 1])
+    tip = (J @ logs[0]["qdot"][first - 1])[:2]
+    normal = tip / np.linalg.norm(tip)
+    command_gap = float(normal @ (J @ (logs[0]["qdot_cmd"][k] - logs[1]["qdot_cmd"][k]))[:2])
+    mu = reduced_mass(ISO.mass, setup.effective_mass)
+    servo_share = MUJOCO_IMPEDANCE * mu * PlantConfig().servo_gain * command_gap
+    force_gap = float(logs[0]["contact_force_peak"][k] - logs[1]["contact_force_peak"][k])
+    assert servo_share > 10.0  # the stiffer reaction brakes harder: a sizeable share
+    if plant == "mujoco":
+        assert force_gap == pytest.approx(servo_share, rel=0.3)
+    else:
+        assert abs(force_gap) < 0.1 * servo_share

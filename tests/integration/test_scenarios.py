@@ -295,6 +295,34 @@ def test_the_scheme_never_damps_an_axis_below_its_own_floor(cooperative_runs):
             assert run["min_damping"] >= CooperativeConfig().min_damping
 
 
+def test_damping_is_under_the_true_frontier_only_where_the_scheme_assumed_a_softer_hand(
+    planar4, cooperative_runs
+):
+    """Issue 13's "damping never below the frontier on any axis", at the hand's *true* k_h.
+
+    The switch meets the frontier at the stiffness it assumes on every tick: each tick under
+    ``C_c(true k_h)`` is one where that assumption was below the true ``k_h`` (a hand moving
+    with the EE shows no stiffness in its force increments). Told the true ``k_h`` as a floor
+    (``human_stiffness_min``), the scheme never drops under it, still comes back to rest, and
+    costs the hand less work than the fixed high damping.
+    """
+    from wbc.scenarios import cooperative
+
+    for (kind, k_h, delay), run in cooperative_runs.items():
+        if kind in ("switch_only", "scheme"):
+            assert run["ticks_below_true_frontier_assuming_it"] == 0, (kind, k_h, delay)
+    default = cooperative_runs["scheme", 50000.0, 2]
+    assert default["ticks_below_true_frontier"] > 0  # the estimate reads the moving hand soft
+    log, hand = cooperative.simulate(
+        planar4, "scheme", 50000.0, delay=2, human_stiffness_floor=50000.0
+    )
+    told = cooperative.energy_and_effort(planar4, log.arrays(), hand, 2)
+    assert told["ticks_below_true_frontier"] == 0
+    assert np.min(log.arrays()["damping"]) > told["true_frontier"]
+    assert told["energy_final"] < 1e-3 and told["energy_peak"] < 1.0
+    assert told["human_work"] < cooperative_runs["fixed_high", 50000.0, 2]["human_work"]
+
+
 def test_guidance_by_a_soft_hand_is_not_locked(cooperative_runs):
     """The damping felt while a soft hand guides is C_vi's (c_0 = 30 N·s/m, within its clamp),
     not the stiff surface's (C_s at 1e6 N/m is 1100 N·s/m at M = 5 kg)."""

@@ -31,6 +31,7 @@ human's effort is the work ``∫ F · ḣ dt`` their hand does.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import wbc
@@ -106,16 +107,30 @@ def simulate(
     progress=None,
     plant_kind: str = "pinocchio",
     delay: int = COMMAND_DELAY,
+    human_stiffness_floor: float | None = None,
 ) -> tuple[RunLog, Hand]:
+    """One controller guided by the hand for :data:`DURATION`; returns its log and the hand.
+
+    ``human_stiffness_floor``: a lower bound on ``k_h`` the controller is told (its estimate's
+    clamp floor and start, ``CooperativeConfig.human_stiffness_min``/``_initial``). Without it
+    the frontier assumes what the force increments show, which a hand moving with the EE
+    does not (docs/cooperative.md §3); with the true ``k_h`` as the floor the damping never
+    drops below the frontier at the true ``k_h``.
+    """
+    config = cooperative_config(kind, delay)
+    if human_stiffness_floor is not None:
+        config = replace(
+            config,
+            human_stiffness_min=human_stiffness_floor,
+            human_stiffness_initial=max(config.human_stiffness_initial, human_stiffness_floor),
+        )
     hand = Hand(robot.ee_position(START_Q), HAND_DISPLACEMENT, HAND_DURATION, human_stiffness)
     plant = make_plant(
         plant_kind, robot, START_Q, config=PlantConfig(servo_gain=SERVO_GAIN), ee_force=hand
     )
     ctrl = wbc.UnifiedController(
         robot,
-        scenario_config(
-            method=method, mass=VIRTUAL_MASS, cooperative=cooperative_config(kind, delay)
-        ),
+        scenario_config(method=method, mass=VIRTUAL_MASS, cooperative=config),
     )
     meta = {
         "robot": robot.name,
@@ -135,6 +150,8 @@ def simulate(
             "duration": HAND_DURATION,
         },
     }
+    if human_stiffness_floor is not None:
+        meta["human_stiffness_floor"] = human_stiffness_floor
     loop = LoopConfig(duration=duration, command_delay=delay)
     log = run_loop(robot, ctrl, plant, loop, lambda t, p: {"mode": "cooperative"}, meta, progress)
     return log, hand

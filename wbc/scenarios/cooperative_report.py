@@ -57,6 +57,7 @@ def energy_and_effort(
     final = t >= t[-1] - 0.3
     damping = arrays["damping"]
     frontier = true_frontier(hand.stiffness, delay)
+    k_true = hand.stiffness
     return {
         "energy": energy,
         "energy_peak": float(energy.max()),
@@ -68,6 +69,11 @@ def energy_and_effort(
         # Ticks where some axis's damping is under the frontier at the true k_h, and the
         # smallest margin to the frontier the controller itself computed (its k_h estimate).
         "ticks_below_true_frontier": int(np.sum(np.any(damping < frontier, axis=1))),
+        # ... of which those where the frontier the controller used assumed at least the true
+        # k_h on that axis: zero unless the switch missed the frontier it was given.
+        "ticks_below_true_frontier_assuming_it": int(
+            np.sum(np.any((damping < frontier) & (arrays["frontier_stiffness"] >= k_true), axis=1))
+        ),
         "min_margin_to_own_frontier": float(np.min(damping - arrays["critical_damping"])),
         # ... and to the stable floor C_s = (1 + margin) C_c the switch holds every axis to.
         "min_margin_to_own_floor": float(np.min(damping - arrays["stability_damping"])),
