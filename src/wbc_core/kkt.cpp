@@ -26,25 +26,6 @@ int numerical_rank(const Eigen::VectorXd& s, double rcond) {
   return r;
 }
 
-// damped_lstsq of wbc/linalg.py: V diag(s / (s^2 + eps)) U^T b over the kept singular values.
-Eigen::VectorXd damped_lstsq(const Eigen::MatrixXd& M, const Eigen::VectorXd& rhs,
-                             double damping, double rcond) {
-  if (M.size() == 0) return Eigen::VectorXd::Zero(M.cols());
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(M, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const Eigen::VectorXd& s = svd.singularValues();
-  const int r = numerical_rank(s, rcond);
-  Eigen::VectorXd coeff = Eigen::VectorXd::Zero(s.size());
-  const Eigen::VectorXd projected = svd.matrixU().transpose() * rhs;
-  for (int i = 0; i < r; ++i) coeff[i] = s[i] / (s[i] * s[i] + damping) * projected[i];
-  return svd.matrixV() * coeff;
-}
-
-double smallest_singular_value(const Eigen::MatrixXd& M) {
-  if (M.size() == 0) return std::numeric_limits<double>::infinity();
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(M);
-  return svd.singularValues()[svd.singularValues().size() - 1];
-}
-
 // SVD split of C: rank, min-norm solution C^+ d and null basis N (K = 0: N = I).
 struct Split {
   int rank = 0;
@@ -80,6 +61,25 @@ Eigen::VectorXd null_space_solve(const MatRef& A, const VecRef& b, const Split& 
 }
 
 }  // namespace
+
+// damped_lstsq of wbc/linalg.py: V diag(s / (s^2 + eps)) U^T b over the kept singular values.
+Eigen::VectorXd damped_lstsq(const Eigen::MatrixXd& M, const Eigen::VectorXd& rhs,
+                             double damping, double rcond) {
+  if (M.size() == 0) return Eigen::VectorXd::Zero(M.cols());
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(M, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd& s = svd.singularValues();
+  const int r = numerical_rank(s, rcond);
+  Eigen::VectorXd coeff = Eigen::VectorXd::Zero(s.size());
+  const Eigen::VectorXd projected = svd.matrixU().transpose() * rhs;
+  for (int i = 0; i < r; ++i) coeff[i] = s[i] / (s[i] * s[i] + damping) * projected[i];
+  return svd.matrixV() * coeff;
+}
+
+double smallest_singular_value(const Eigen::MatrixXd& M) {
+  if (M.size() == 0) return std::numeric_limits<double>::infinity();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(M);
+  return svd.singularValues()[svd.singularValues().size() - 1];
+}
 
 std::optional<Eigen::VectorXd> fast_solve(const MatRef& A, const VecRef& b, const MatRef& C,
                                           const VecRef& d, double damping, int* path) {

@@ -31,6 +31,13 @@ struct KKTSolution {
 std::optional<Eigen::VectorXd> fast_solve(const MatRef& A, const VecRef& b, const MatRef& C,
                                           const VecRef& d, double damping, int* path = nullptr);
 
+// damped_lstsq of wbc/linalg.py (Eq. 47's q = J^I p when the direct path declines).
+Eigen::VectorXd damped_lstsq(const Eigen::MatrixXd& M, const Eigen::VectorXd& rhs, double damping,
+                             double rcond);
+
+// smallest_singular_value of wbc/solvers/damping.py (infinity for an empty matrix).
+double smallest_singular_value(const Eigen::MatrixXd& M);
+
 // solve_constrained_lsq: the null-space path (ranks decided by SVD with threshold rcond).
 Eigen::VectorXd constrained_lsq(const MatRef& A, const VecRef& b, const MatRef& C,
                                 const VecRef& d, double damping, double rcond,

@@ -8,10 +8,82 @@
 
 #include "kinematics.hpp"
 #include "kkt.hpp"
+#include "tick.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
 using wbc_core::Kinematics;
+
+namespace {
+
+// wbc_core::TickParams from the dict that wbc/compiled/tick.py builds (every key required).
+wbc_core::TickParams tick_params(const nb::dict& d) {
+  wbc_core::TickParams p;
+  auto f = [&](const char* key) { return nb::cast<double>(d[key]); };
+  auto b = [&](const char* key) { return nb::cast<bool>(d[key]); };
+  auto v = [&](const char* key) { return nb::cast<Eigen::VectorXd>(d[key]); };
+  auto ints = [&](const char* key) { return nb::cast<std::vector<int>>(d[key]); };
+  p.ee_frame = nb::cast<int>(d["ee_frame"]);
+  p.rows = ints("rows");
+  p.held = ints("held");
+  p.planar = b("planar");
+  p.period = f("period");
+  p.mass = v("mass");
+  p.nominal_damping = v("nominal_damping");
+  p.intention_gain = v("intention_gain");
+  p.min_damping = v("min_damping");
+  p.max_damping = v("max_damping");
+  p.stiffness_min = v("stiffness_min");
+  p.stiffness_max = v("stiffness_max");
+  p.stiffness_initial = v("stiffness_initial");
+  p.group_axes = nb::cast<std::vector<std::vector<int>>>(d["group_axes"]);
+  p.stiffness_cap = v("stiffness_cap");
+  p.stiffness_numerator = v("stiffness_numerator");
+  p.zeta = f("zeta");
+  p.euler = b("euler");
+  p.rate_beta = f("rate_beta");
+  p.forgetting = f("forgetting");
+  p.covariance_limit = f("covariance_limit");
+  p.has_max_rise = b("has_max_rise");
+  p.max_rise = f("max_rise");
+  p.stability = b("stability");
+  p.stability_margin = f("stability_margin");
+  p.per_axis_switch = b("per_axis_switch");
+  for (nb::handle t : nb::cast<nb::list>(d["tables"])) {
+    nb::tuple table = nb::cast<nb::tuple>(t);
+    wbc_core::FrontierTable ft;
+    ft.axes = nb::cast<std::vector<int>>(table[0]);
+    ft.log_stiffness = nb::cast<Eigen::VectorXd>(table[1]);
+    ft.log_damping = nb::cast<Eigen::VectorXd>(table[2]);
+    p.tables.push_back(std::move(ft));
+  }
+  p.has_shown = b("has_shown");
+  p.shown_resolution = v("shown_resolution");
+  p.shown_ceiling = v("shown_ceiling");
+  p.shown_release = f("shown_release");
+  p.has_tank = b("has_tank");
+  p.tank_capacity = f("tank_capacity");
+  p.tank_refill = f("tank_refill");
+  p.tank_ceiling = v("tank_ceiling");
+  p.tank_release = f("tank_release");
+  p.has_resume_gap = b("has_resume_gap");
+  p.resume_gap = f("resume_gap");
+  p.force_limit = f("force_limit");
+  p.joint_limits = b("joint_limits");
+  p.vel_lo = v("vel_lo");
+  p.vel_hi = v("vel_hi");
+  p.pos_lo = v("pos_lo");
+  p.pos_hi = v("pos_hi");
+  p.recovery = f("recovery");
+  p.regularization = f("regularization");
+  p.rcond = f("rcond");
+  p.damping_threshold = f("damping_threshold");
+  p.damping_max = f("damping_max");
+  p.windup_tolerance = f("windup_tolerance");
+  return p;
+}
+
+}  // namespace
 
 NB_MODULE(_wbc_core, m) {
   m.doc() = "wbc's compiled core: Pinocchio kinematics and the kkt closed-form solve.";
@@ -43,6 +115,23 @@ NB_MODULE(_wbc_core, m) {
       .def("point_jacobian", &Kinematics::point_jacobian, "joint"_a, "point"_a)
       .def("mass_matrix", &Kinematics::mass_matrix, "q"_a)
       .def("mobility", &Kinematics::mobility, "q"_a, "J"_a);
+
+  nb::class_<wbc_core::Tick>(m, "Tick")
+      .def(
+          "__init__",
+          [](wbc_core::Tick* self, Kinematics& kinematics, const nb::dict& params) {
+            new (self) wbc_core::Tick(kinematics, tick_params(params));
+          },
+          "kinematics"_a, "params"_a, nb::keep_alive<1, 2>())
+      .def_prop_ro("m", &wbc_core::Tick::m)
+      .def_prop_ro("n", &wbc_core::Tick::n)
+      .def_prop_ro("output_size", &wbc_core::Tick::output_size)
+      .def_prop_ro("state_size", &wbc_core::Tick::state_size)
+      .def("step", &wbc_core::Tick::step, "q"_a, "qdot"_a, "force"_a, "flags"_a, "goal"_a,
+           "rotation"_a, "task"_a, "out"_a.noconvert())
+      .def("state", &wbc_core::Tick::state)
+      .def("set_state", &wbc_core::Tick::set_state, "state"_a)
+      .def("critical", &wbc_core::Tick::critical, "human"_a);
 
   m.def(
       "fast_solve",

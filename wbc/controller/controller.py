@@ -48,6 +48,7 @@ from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFi
 from wbc.compiled.backend import COMPILED, effective_backend
 from wbc.compiled.robot_view import CompiledRobot
 from wbc.compiled.solver_hook import use_compiled_fast_solve
+from wbc.compiled.tick import CompiledTick, config_decline, declined_label
 from wbc.controller.bounds import JointVelocityBounds
 from wbc.controller.command import Command, tick_command
 from wbc.controller.config import ControllerConfig
@@ -151,6 +152,12 @@ class UnifiedController:
             self._held_list,
         )
         self._inputs = InputChecks(self.robot, cfg.contact_safety.force_limit)
+        # The one-call tick (wbc.compiled.tick): None on the Python backend; on the compiled
+        # one, the reason the config declines it (every tick then runs in Python), or the tick.
+        self._tick: CompiledTick | None = None
+        self._declined = config_decline(self, solver is not None) if compiled else None
+        if compiled and self._declined is None:
+            self._tick = CompiledTick(self, WINDUP_TOLERANCE)
         self.reset()
 
     # ------------------------------------------------------------------ live changes
@@ -177,9 +184,13 @@ class UnifiedController:
         new = live_config(self.config, config, changes)
         # A controller for the new config, built aside: any error leaves this one untouched.
         fresh = UnifiedController(self.robot, new)
+        if self._tick is not None:
+            self._tick.release(self)  # the state, back in the Python objects
         # Everything must keep reading this controller's robot view (its Data is what step
         # updates), not the view the new controller made for itself.
         adopt_robot_view(fresh, self.robot)
+        if fresh._tick is not None:  # its one-call tick on this view's kinematics too
+            fresh._tick = CompiledTick(fresh, WINDUP_TOLERANCE)
         fresh._ee.restore(self._ee.snapshot())  # ṗ, the ḟ filter, the k_h estimate
         for name in _KEPT_STATE:
             if name in vars(self):
@@ -192,6 +203,8 @@ class UnifiedController:
     def reset(self) -> None:
         """Forget every state: EE velocity, filters, ``k_h`` estimate, contacts, goal, and the
         solver's warm starts. Afterwards the controller behaves exactly like a fresh one."""
+        if self._tick is not None:
+            self._tick.owned = False  # the Python objects hold the (fresh) state
         self._solver.reset()
         self._ee.reset()
         self._contact_set.reset()
@@ -203,6 +216,8 @@ class UnifiedController:
     @property
     def ee_velocity_state(self) -> np.ndarray:
         """The EE admittance velocity state ``ṗ`` (copy)."""
+        if self._tick is not None and self._tick.owned:
+            return self._tick.velocity_state()
         return self._ee.velocity.copy()
 
     @property
@@ -243,6 +258,14 @@ class UnifiedController:
                 wrong shapes, unknown link, a link reported twice, or a missing target in
                 autonomous mode. The state is then unchanged.
         """
+        fast = self._tick
+        if fast is not None:  # the one-call tick, unless it declines (before acting)
+            reason = fast.decline(contacts, self._contact_set)
+            if reason is None:
+                command = self._compiled_step(fast, q, qdot, ee_force, mode, target, task_velocity)
+                if command is not None:
+                    return command
+            fast.release(self)
         # The stages of the module docstring, in order.
         inputs = (q, qdot, ee_force, contacts, mode, target, task_velocity)
         tick = self._inputs(self._link_index, *inputs)  # 1
@@ -254,9 +277,38 @@ class UnifiedController:
         bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
         result, velocity, pfl, scale = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
         limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
+        backend = self.backend
+        if backend == COMPILED and (fast is None or reason is not None):
+            backend = declined_label(self._declined or reason)
         return tick_command(
-            tick, ee, velocity, error, reaction, result, limited, pfl, scale, self.backend
+            tick, ee, velocity, error, reaction, result, limited, pfl, scale, backend
         )
+
+    def _compiled_step(
+        self,
+        fast: CompiledTick,
+        q: Any,
+        qdot: Any,
+        ee_force: Any,
+        mode: str,
+        target: object,
+        task_velocity: Any,
+    ) -> Command | None:
+        """The one-call tick (:mod:`wbc.compiled.tick`) on inputs of the exact types it takes
+        (else Python's checks first); ``None``: it declined before acting."""
+        if mode not in MODES or (mode == "autonomous" and target is None):
+            return None  # Python's checks raise
+        n, vector = self._n, self._inputs.vector
+        if not (type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (n,)):
+            q = vector(q, "q", n)
+        if not (type(qdot) is np.ndarray and qdot.dtype == np.float64 and qdot.shape == (n,)):
+            qdot = vector(qdot, "qdot", n)
+        force = self._zeros if ee_force is None else ee_force
+        if not (type(force) is np.ndarray and force.dtype == np.float64):
+            force = vector(force, "ee_force")
+        if task_velocity is not None:
+            task_velocity = vector(task_velocity, "task_velocity")
+        return fast.step(self, q, qdot, force, mode, target, task_velocity)
 
     # ------------------------------------------------------------------ stages
     def _kinematics(self, tick: TickInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:

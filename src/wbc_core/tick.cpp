@@ -1,0 +1,527 @@
+// The free-motion kkt tick in one call: line by line wbc/controller/controller.py with
+// wbc/admittance/ee_admittance.py (and the laws it calls), wbc/controller/bounds.py and
+// SafetySolver._unconstrained (wbc/solvers/base.py). Same operations in the same order, so the
+// two agree to round-off (tests/unit/compiled/test_step_differential.py).
+#include "tick.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "kkt.hpp"
+#include "pinocchio/spatial.hpp"
+
+namespace wbc_core {
+namespace {
+
+constexpr double kMagnitudeLimit = 1e15;  // wbc.controller.inputs.MAGNITUDE_LIMIT
+constexpr double kTankRise = 1.5;         // wbc.admittance.energy_tank.TANK_RISE
+constexpr double kSeriesLimit = 1e-3;     // wbc.admittance.discrete._SERIES_LIMIT
+constexpr double kResumeTime = 0.02;      // wbc.admittance.resume_gap.RESUME_TIME_CONSTANT
+constexpr double kLevelTol = 1e-9;        // wbc.solvers.result.LEVEL_TOL
+
+// Output layout (wbc/compiled/tick.py, OUTPUT_VECTORS then OUTPUT_SCALARS).
+constexpr int kVectors = 12;  // velocity .. delta: m entries each
+constexpr int kScalars = 11 + 9;
+
+bool within_limit(const Eigen::Ref<const Eigen::VectorXd>& v) {
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    if (!(std::abs(v[i]) <= kMagnitudeLimit)) return false;  // NaN fails too
+  }
+  return true;
+}
+
+double sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : (x == 0.0 ? 0.0 : x)); }
+
+// numpy's add.reduce of a short array: the first entry plus the rest summed in order.
+double numpy_sum(const Eigen::VectorXd& v) {
+  if (v.size() == 0) return 0.0;
+  double rest = 0.0;
+  for (Eigen::Index i = 1; i < v.size(); ++i) rest += v[i];
+  return v[0] + rest;
+}
+
+// np.interp(x, xp, fp) for one x (numpy's arr_interp, increasing xp).
+double interp(double x, const Eigen::VectorXd& xp, const Eigen::VectorXd& fp) {
+  const Eigen::Index len = xp.size();
+  if (std::isnan(x)) return x;
+  if (x > xp[len - 1]) return fp[len - 1];
+  if (x < xp[0]) return fp[0];
+  if (x == xp[len - 1]) return fp[len - 1];
+  const Eigen::Index j =
+      std::upper_bound(xp.data(), xp.data() + len, x) - xp.data() - 1;  // xp[j] <= x < xp[j+1]
+  if (xp[j] == x) return fp[j];
+  const double slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j]);
+  double out = slope * (x - xp[j]) + fp[j];
+  if (std::isnan(out)) {
+    out = slope * (x - xp[j + 1]) + fp[j + 1];
+    if (std::isnan(out) && fp[j] == fp[j + 1]) out = fp[j];
+  }
+  return out;
+}
+
+// spring_zoh_scalar of wbc/admittance/discrete.py: (a_x, a_v, b).
+void spring_zoh(double mass, double damping, double stiffness, double T, double* a_x,
+                double* a_v, double* b) {
+  const double s = -0.5 * damping / mass;
+  const double d2 = s * s - stiffness / mass;
+  const double z = d2 * T * T;
+  double C, S;
+  if (std::abs(z) < kSeriesLimit) {
+    const double decay = std::exp(s * T);
+    C = decay * (1.0 + z / 2.0 + z * z / 24.0);
+    S = decay * T * (1.0 + z / 6.0 + z * z / 120.0);
+  } else if (z > 0.0) {
+    const double d = std::sqrt(d2);
+    const double e1 = std::exp((stiffness / mass) / (s - d) * T);
+    const double e2 = std::exp((s - d) * T);
+    C = 0.5 * (e1 + e2);
+    S = 0.5 * (e1 - e2) / d;
+  } else {
+    const double w = std::sqrt(-d2);
+    const double decay = std::exp(s * T);
+    C = decay * std::cos(w * T);
+    S = decay * std::sin(w * T) / w;
+  }
+  *a_x = -(stiffness / mass) * S;
+  *a_v = C + s * S;
+  *b = S / mass;
+}
+
+}  // namespace
+
+Tick::Tick(Kinematics& kinematics, TickParams params)
+    : kin_(kinematics), p_(std::move(params)) {
+  m_ = static_cast<int>(p_.rows.size());
+  n_ = kin_.nv();
+  if (m_ < 1 || m_ > 6 || p_.mass.size() != m_) {
+    throw std::invalid_argument("tick: 1 to 6 operational axes, one mass each");
+  }
+  for (int r : p_.rows) {
+    if (r < 0 || r > 5) throw std::invalid_argument("tick: operational rows are 0..5");
+  }
+  for (int j : p_.held) {
+    if (j < 0 || j >= n_) throw std::invalid_argument("tick: held joint out of range");
+  }
+  if (p_.tables.empty()) throw std::invalid_argument("tick: at least one frontier table");
+  if (p_.joint_limits && (p_.vel_lo.size() != n_ || p_.vel_hi.size() != n_ ||
+                          p_.pos_lo.size() != n_ || p_.pos_hi.size() != n_)) {
+    throw std::invalid_argument("tick: one bound of each kind per joint");
+  }
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(m_);
+  s_.velocity = s_.position = s_.rate = s_.rate_previous = zero;
+  s_.estimate = s_.covariance = s_.previous_position = s_.previous_force = zero;
+  s_.held = s_.shown_position = s_.shown_force = zero;
+  s_.informative = Eigen::Array<bool, Eigen::Dynamic, 1>::Constant(m_, false);
+  s_.assumed = s_.previous_damping = s_.sent = s_.c_vi = zero;
+  s_.last_command = Eigen::VectorXd::Zero(n_);
+  s_.windup_before = s_.windup_executed = zero;
+}
+
+int Tick::output_size() const { return n_ + kVectors * m_ + kScalars; }
+
+// State layout: 15 m-vectors (velocity, position, rate, rate_previous, estimate, covariance,
+// previous_position, previous_force, held, shown_position, shown_force, informative, assumed,
+// previous_damping, sent), c_vi, windup_before, windup_executed (18 in all), last_command (n),
+// then the scalars rate_primed, estimate_primed, shown_previous, tank_energy, has_last,
+// has_windup.
+int Tick::state_size() const { return 18 * m_ + n_ + 6; }
+
+Eigen::VectorXd Tick::state() const {
+  Eigen::VectorXd out(state_size());
+  Eigen::Index k = 0;
+  auto put = [&](const Eigen::VectorXd& v) {
+    out.segment(k, v.size()) = v;
+    k += v.size();
+  };
+  put(s_.velocity), put(s_.position), put(s_.rate), put(s_.rate_previous);
+  put(s_.estimate), put(s_.covariance), put(s_.previous_position), put(s_.previous_force);
+  put(s_.held), put(s_.shown_position), put(s_.shown_force);
+  put(s_.informative.cast<double>().matrix());
+  put(s_.assumed), put(s_.previous_damping), put(s_.sent), put(s_.c_vi);
+  put(s_.windup_before), put(s_.windup_executed), put(s_.last_command);
+  out[k++] = s_.rate_primed, out[k++] = s_.estimate_primed, out[k++] = s_.shown_previous;
+  out[k++] = s_.tank_energy, out[k++] = s_.has_last, out[k++] = s_.has_windup;
+  return out;
+}
+
+void Tick::set_state(const Eigen::Ref<const Eigen::VectorXd>& state) {
+  if (state.size() != state_size()) throw std::invalid_argument("tick: wrong state size");
+  Eigen::Index k = 0;
+  auto get = [&](Eigen::VectorXd& v) {
+    v = state.segment(k, v.size());
+    k += v.size();
+  };
+  get(s_.velocity), get(s_.position), get(s_.rate), get(s_.rate_previous);
+  get(s_.estimate), get(s_.covariance), get(s_.previous_position), get(s_.previous_force);
+  get(s_.held), get(s_.shown_position), get(s_.shown_force);
+  s_.informative = state.segment(k, m_).array() != 0.0;
+  k += m_;
+  get(s_.assumed), get(s_.previous_damping), get(s_.sent), get(s_.c_vi);
+  get(s_.windup_before), get(s_.windup_executed), get(s_.last_command);
+  s_.rate_primed = state[k++] != 0.0, s_.estimate_primed = state[k++] != 0.0;
+  s_.shown_previous = state[k++] != 0.0, s_.tank_energy = state[k++];
+  s_.has_last = state[k++] != 0.0, s_.has_windup = state[k++] != 0.0;
+}
+
+Eigen::VectorXd Tick::critical(const Eigen::Ref<const Eigen::VectorXd>& human) const {
+  Eigen::VectorXd out(m_);
+  for (const FrontierTable& t : p_.tables) {
+    for (int a : t.axes) {
+      const double ratio = std::log(human[a] / p_.mass[a]);
+      out[a] = p_.mass[a] * std::exp(interp(ratio, t.log_stiffness, t.log_damping));
+    }
+  }
+  return out;
+}
+
+int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
+               const Eigen::Ref<const Eigen::VectorXd>& qdot,
+               const Eigen::Ref<const Eigen::VectorXd>& force_in, int flags,
+               const Eigen::Ref<const Eigen::VectorXd>& goal,
+               const Eigen::Ref<const Eigen::VectorXd>& rotation,
+               const Eigen::Ref<const Eigen::VectorXd>& task, Eigen::Ref<Eigen::VectorXd> out) {
+  const int m = m_, n = n_;
+  const double T = p_.period;
+  const bool autonomous = flags & AUTONOMOUS, has_task = flags & HAS_TASK;
+  // ---- stage 1's numeric checks (the Python checks run, and raise, where these fail)
+  if (q.size() != n || qdot.size() != n || force_in.size() != m || out.size() != output_size() ||
+      (has_task && task.size() != m) || !within_limit(q) || !within_limit(qdot) ||
+      !within_limit(force_in) || (has_task && !within_limit(task))) {
+    return TICK_BAD_INPUT;
+  }
+  if (autonomous && goal.size() != (p_.planar ? m : 3)) return TICK_BAD_INPUT;
+  if ((flags & GOAL_ROTATION) && rotation.size() != 9) return TICK_BAD_INPUT;
+  Eigen::VectorXd force = force_in;
+  const bool fault = !(std::sqrt(force.dot(force)) <= p_.force_limit);
+  if (fault) force.setZero();  // a sensor fault: the sample is not used, the EE is held
+
+  // ---- stage 2: kinematics, J (held joints zeroed), the goal error
+  kin_.update(q);
+  const Eigen::MatrixXd J6 = kin_.frame_jacobian(p_.ee_frame, 2);  // LOCAL_WORLD_ALIGNED
+  Eigen::MatrixXd J(m, n);
+  for (int i = 0; i < m; ++i) J.row(i) = J6.row(p_.rows[i]);
+  for (int j : p_.held) J.col(j).setZero();
+  Eigen::VectorXd error = Eigen::VectorXd::Zero(m);
+  Eigen::Matrix3d latched = Eigen::Matrix3d::Zero();
+  if (autonomous) {
+    const Eigen::Matrix4d placement = kin_.frame_placement(p_.ee_frame);
+    const Eigen::Matrix3d R = placement.topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = placement.topRightCorner<3, 1>();
+    if (p_.planar) {
+      error[0] = t[0] - goal[0];
+      error[1] = t[1] - goal[1];
+      if (m == 3) {
+        const double theta = std::atan2(R(1, 0), R(0, 0));
+        error[2] = std::remainder(theta - goal[2], 2.0 * M_PI);
+      }
+    } else {
+      error.head<3>() = t - goal.head<3>();
+      if (m == 6) {
+        Eigen::Matrix3d Rg;
+        if (flags & LATCH) {
+          Rg = latched = R;
+        } else {
+          Rg = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(rotation.data());
+        }
+        const Eigen::Matrix3d relative = Rg * R.transpose();
+        error.tail<3>() = -pinocchio::log3(relative);
+      }
+    }
+  }
+
+  // ---- stage 3: the EE admittance (Eqs. 44-46 with the Eq. 6 switch)
+  const Eigen::VectorXd displacement = T * (J * qdot);
+  Eigen::VectorXd damping, stiffness = Eigen::VectorXd::Zero(m), c_ref = Eigen::VectorXd::Zero(m);
+  Eigen::VectorXd critical_c, stable, estimate, frontier, delta = Eigen::VectorXd::Ones(m);
+  bool delta_scalar = true;
+  if (fault) {  // EEAdmittance.hold
+    s_.position = s_.position + displacement;
+    s_.velocity.setZero();
+    estimate = s_.estimate;
+    frontier = estimate;
+    if (p_.has_shown) frontier = frontier.cwiseMax(s_.held);
+    if (p_.has_tank) frontier = s_.assumed.cwiseMax(frontier);
+    critical_c = critical(frontier);
+    stable = (1.0 + p_.stability_margin) * critical_c;
+    damping = s_.previous_damping;
+  } else {
+    const State saved = s_;
+    // ForceRateFilter.update
+    if (s_.rate_primed) {
+      s_.rate = (s_.rate * p_.rate_beta + (force - s_.rate_previous) * ((1.0 - p_.rate_beta) / T))
+                    .eval();
+    }
+    s_.rate_previous = force;
+    s_.rate_primed = true;
+    s_.position = s_.position + displacement;
+    // HumanStiffnessEstimator.update
+    if (s_.estimate_primed) {
+      for (int i = 0; i < m; ++i) {
+        const double phi = s_.previous_position[i] - s_.position[i];
+        const double innovation = (force[i] - s_.previous_force[i]) - phi * s_.estimate[i];
+        const double cphi = s_.covariance[i] * phi;
+        const double gain = cphi / (p_.forgetting + phi * cphi);
+        double value = s_.estimate[i] + gain * innovation;
+        bool held = false;
+        if (p_.has_max_rise) {
+          const double ceiling = std::min(s_.estimate[i] * p_.max_rise, p_.stiffness_max[i]);
+          held = value > ceiling;
+          value = std::min(value, ceiling);
+        }
+        s_.estimate[i] = std::min(std::max(value, p_.stiffness_min[i]), p_.stiffness_max[i]);
+        const double decay = held ? 1.0 : 1.0 - gain * phi;
+        s_.covariance[i] =
+            std::min(s_.covariance[i] * decay / p_.forgetting, p_.covariance_limit);
+      }
+    }
+    s_.previous_position = s_.position;
+    s_.previous_force = force;
+    s_.estimate_primed = true;
+    estimate = s_.estimate;
+    Eigen::VectorXd human = estimate;
+    // ContactStiffness.update
+    if (p_.has_shown) {
+      if (s_.shown_previous) {
+        for (int i = 0; i < m; ++i) {
+          const double dp = s_.position[i] - s_.shown_position[i];
+          const double df = force[i] - s_.shown_force[i];
+          const double shown = dp != 0.0 ? -df / dp : 0.0;
+          double held = s_.held[i];
+          if (held * std::abs(dp) >= 2.0 * p_.shown_resolution[i] && shown < held) {
+            held = held * p_.shown_release;
+          }
+          const bool informative = std::abs(df) >= p_.shown_resolution[i] && df * dp < 0.0;
+          const bool taken = informative && s_.informative[i];
+          s_.informative[i] = informative;
+          if (taken) held = std::max(held, std::min(shown, p_.shown_ceiling[i]));
+          s_.held[i] = held;
+        }
+      }
+      s_.shown_position = s_.position;
+      s_.shown_force = force;
+      s_.shown_previous = true;
+      human = human.cwiseMax(s_.held);
+    }
+    // EnergyTank.update and TankStiffness.update
+    if (p_.has_tank) {
+      Eigen::VectorXd net(m);
+      for (int i = 0; i < m; ++i) {
+        const double measured = displacement[i] / T;
+        net[i] = T * (force[i] * (s_.sent[i] - measured) -
+                      p_.tank_refill * s_.previous_damping[i] * s_.velocity[i] * s_.velocity[i]);
+      }
+      s_.tank_energy = std::min(p_.tank_capacity,
+                                std::max(-p_.tank_capacity, s_.tank_energy - numpy_sum(net)));
+      Eigen::VectorXd assumed = s_.assumed;
+      if (s_.tank_energy < 0.0) {
+        for (int i = 0; i < m; ++i) {
+          const double raised =
+              std::min(std::max(assumed[i], human[i]) * kTankRise, p_.tank_ceiling[i]);
+          if (net[i] > 0.0) assumed[i] = std::max(raised, assumed[i]);
+        }
+      } else if (s_.tank_energy >= p_.tank_capacity) {
+        assumed = assumed * p_.tank_release;
+      }
+      s_.assumed = assumed.cwiseMax(human);
+      human = s_.assumed;
+    }
+    // intention_damping
+    for (int i = 0; i < m; ++i) {
+      s_.c_vi[i] = std::min(
+          std::max(p_.nominal_damping[i] - p_.intention_gain[i] * (sign(s_.velocity[i]) * s_.rate[i]),
+                   p_.min_damping[i]),
+          p_.max_damping[i]);
+    }
+    frontier = human;
+    critical_c = critical(human);
+    stable = (1.0 + p_.stability_margin) * critical_c;
+    if (autonomous) {  // Eq. 16 (VariableStiffness) and Eq. 8
+      stiffness = p_.stiffness_cap;
+      for (const std::vector<int>& axes : p_.group_axes) {
+        double d2 = 0.0;
+        for (int i : axes) d2 += error[i] * error[i];
+        if (d2 > 0.0) {
+          for (int i : axes) {
+            const double k = p_.stiffness_numerator[i] / d2;
+            if (k < stiffness[i]) stiffness[i] = k;
+          }
+        }
+      }
+      for (int i = 0; i < m; ++i) c_ref[i] = 2.0 * p_.zeta * std::sqrt(stiffness[i] * p_.mass[i]);
+      damping = c_ref;
+    } else {
+      damping = s_.c_vi;
+    }
+    if (p_.stability) {  // switched_damping (Eqs. 2-6, G = I)
+      if (p_.per_axis_switch) {
+        delta_scalar = false;
+        for (int i = 0; i < m; ++i) {
+          const bool keep = damping[i] >= stable[i];
+          delta[i] = keep ? 1.0 : 0.0;
+          if (!keep) damping[i] = stable[i];
+        }
+      } else {
+        const bool keep = (damping.array() >= stable.array()).all();
+        delta.setConstant(keep ? 1.0 : 0.0);
+        if (!keep) damping = damping.cwiseMax(stable);
+      }
+    }
+    s_.previous_damping = damping;
+    if (autonomous && p_.has_resume_gap) {  // resumed_velocity
+      Eigen::VectorXd ahead(m), lead(m), excess(m);
+      for (int i = 0; i < m; ++i) {
+        const double measured = displacement[i] / T;
+        ahead[i] = sign(s_.velocity[i]);
+        lead[i] = s_.velocity[i] - measured;
+      }
+      if (s_.has_last) {
+        const Eigen::VectorXd commanded = T * (J * s_.last_command);
+        for (int i = 0; i < m; ++i) {
+          const double shortfall = ahead[i] * (commanded[i] / T - displacement[i] / T);
+          lead[i] = ahead[i] * std::min(ahead[i] * lead[i], shortfall);
+        }
+      }
+      bool any = false;
+      for (int i = 0; i < m; ++i) {
+        excess[i] = ahead[i] * lead[i] - p_.resume_gap;
+        any = any || excess[i] > 0.0;
+      }
+      if (any) {
+        const double pull = -std::expm1(-T / kResumeTime);
+        for (int i = 0; i < m; ++i) {
+          s_.velocity[i] = s_.velocity[i] - ahead[i] * pull * std::max(excess[i], 0.0);
+        }
+      }
+    }
+    if (has_task) {
+      s_.velocity = task;
+    } else {  // spring_step: the exact ZOH (or Euler) per axis
+      Eigen::VectorXd next(m);
+      for (int i = 0; i < m; ++i) {
+        const double mi = p_.mass[i], c = damping[i], k = stiffness[i];
+        const double x = autonomous ? error[i] : 0.0, v = s_.velocity[i], f = force[i];
+        if (p_.euler) {
+          next[i] = v + T / mi * (f - c * v - k * x);
+        } else {
+          double a_x, a_v, b;
+          spring_zoh(mi, c, k, T, &a_x, &a_v, &b);
+          next[i] = a_x * x + a_v * v + b * f;
+        }
+      }
+      s_.velocity = next;
+    }
+    // EEAdmittance.step's check: a non-finite state rolls the tick back (Python then raises).
+    if (!std::isfinite(s_.velocity.dot(s_.velocity)) || !std::isfinite(numpy_sum(estimate)) ||
+        !std::isfinite(s_.rate.dot(s_.rate))) {
+      s_ = saved;
+      return TICK_NON_FINITE;
+    }
+    if (s_.has_windup && !has_task) {  // EEAdmittance.hold_back (anti-windup)
+      for (int i = 0; i < m; ++i) {
+        const double change = s_.velocity[i] - s_.windup_before[i];
+        if (change * (s_.windup_before[i] - s_.windup_executed[i]) > 0.0) {
+          s_.velocity[i] = s_.windup_before[i];
+        }
+      }
+    }
+  }
+  const Eigen::VectorXd velocity = s_.velocity;
+
+  // ---- stage 5: the bounds and Eq. 47 (SafetySolver._unconstrained)
+  Eigen::VectorXd lower, upper;
+  if (p_.joint_limits) {
+    lower = ((p_.pos_lo - q) / T).cwiseMin(p_.recovery).cwiseMax(p_.vel_lo).cwiseMin(p_.vel_hi);
+    upper = ((p_.pos_hi - q) / T).cwiseMax(-p_.recovery).cwiseMin(p_.vel_hi).cwiseMax(lower);
+  }
+  double eps = p_.regularization;
+  if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {
+    const double sigma = smallest_singular_value(J);
+    if (!(sigma >= p_.damping_threshold)) {
+      const double ratio = sigma / p_.damping_threshold;
+      eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
+    }
+  }
+  const RowMatrixXd Jr = J;
+  const RowMatrixXd C0(0, n);
+  const Eigen::VectorXd d0(0);
+  Eigen::VectorXd x;
+  bool direct = false;
+  if (auto fast = fast_solve(Jr, velocity, C0, d0, eps)) {
+    x = std::move(*fast);
+    direct = true;
+  } else {
+    x = damped_lstsq(J, velocity, eps, p_.rcond);
+  }
+  double alpha = 1.0, scale_kind = 0.0;
+  if (p_.joint_limits) {  // scale_into_bounds
+    const bool inside = (x.array() >= lower.array()).all() && (x.array() <= upper.array()).all();
+    if (!inside) {
+      if ((lower.array() > 0.0).any() || (upper.array() < 0.0).any()) {
+        x = x.cwiseMax(lower).cwiseMin(upper);
+        alpha = 0.0;
+        scale_kind = 2.0;
+      } else {
+        alpha = 1.0;
+        double ratio_hi = 1.0, ratio_lo = 1.0;
+        for (int j = 0; j < n; ++j) {
+          ratio_hi = std::min(ratio_hi, x[j] > upper[j] ? upper[j] / x[j] : 1.0);
+          ratio_lo = std::min(ratio_lo, x[j] < lower[j] ? lower[j] / x[j] : 1.0);
+        }
+        alpha = std::min(std::min(ratio_hi, ratio_lo), 1.0);
+        x = alpha * x;
+        const bool in = (x.array() >= lower.array()).all() && (x.array() <= upper.array()).all();
+        if (!in) x = x.cwiseMax(lower).cwiseMin(upper);
+        scale_kind = 1.0;
+      }
+    }
+  }
+  const bool stopped = !std::isfinite(x.dot(x)) && !x.allFinite();  // finite_or_stop
+  if (stopped) x.setZero();
+  const Eigen::VectorXd task_error = J * x - velocity;
+  const double task_residual = std::sqrt(task_error.dot(task_error));
+  double bound_violation = 0.0;
+  if (p_.joint_limits) {
+    bound_violation = std::max(bound_violation, (lower - x).maxCoeff());
+    bound_violation = std::max(bound_violation, (x - upper).maxCoeff());
+  }
+
+  // ---- stage 6: the anti-windup record
+  const Eigen::VectorXd executed = J * x;
+  s_.last_command = x;
+  s_.has_last = true;
+  s_.sent = executed;
+  const bool limited = task_residual > p_.windup_tolerance;
+  s_.has_windup = limited;
+  if (limited) {
+    s_.windup_before = velocity;
+    s_.windup_executed = executed;
+  }
+
+  // ---- the outputs
+  Eigen::Index k = 0;
+  auto put = [&](const Eigen::VectorXd& v) {
+    out.segment(k, v.size()) = v;
+    k += v.size();
+  };
+  put(x), put(velocity), put(damping), put(s_.c_vi), put(c_ref), put(critical_c), put(stable);
+  put(stiffness), put(estimate), put(frontier), put(error), put(delta);
+  out[k++] = s_.tank_energy;
+  out[k++] = alpha;
+  out[k++] = scale_kind;
+  out[k++] = bound_violation;
+  out[k++] = task_residual;
+  out[k++] = stopped;
+  out[k++] = direct;
+  out[k++] = limited;
+  out[k++] = fault;
+  out[k++] = delta_scalar;
+  out[k++] = bound_violation > kLevelTol;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out[k++] = latched(r, c);
+  }
+  return TICK_OK;
+}
+
+}  // namespace wbc_core

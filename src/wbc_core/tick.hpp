@@ -1,0 +1,128 @@
+// The control tick in one compiled call (docs/compiled_core.md, "The one-call tick").
+//
+// The free-motion kkt tick of wbc/controller/controller.py: the kinematics, the goal error,
+// the EE admittance of Eqs. 44-46 with the Eq. 6 switch (the force-rate filter, the k_h
+// estimate, the held contact stiffness, the energy tank, the frontier table, Eq. 16's
+// stiffness, the resume gap, the exact ZOH step, the anti-windup), the joint bounds and
+// Eq. 47 (the adaptive damping, the direct path else the SVD, the scaling into the bounds).
+// Line by line the Python reference; wbc/compiled/tick.py declines every tick this does not
+// cover (contacts, the QP methods, ...) before it acts, and moves the state across.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kinematics.hpp"
+
+namespace wbc_core {
+
+// One frontier table (wbc/admittance/stability.py): log(k_h/m) grid and log(C_c/m).
+struct FrontierTable {
+  std::vector<int> axes;
+  Eigen::VectorXd log_stiffness, log_damping;
+};
+
+// The constants of the tick (wbc/compiled/tick.py builds them from the controller).
+struct TickParams {
+  int ee_frame = 0;
+  std::vector<int> rows;  // operational rows of the 6 x n frame Jacobian (m of them)
+  std::vector<int> held;  // joint columns zeroed in J
+  bool planar = false;
+  double period = 1e-3;
+  // EE admittance (EEAdmittanceParameters).
+  Eigen::VectorXd mass, nominal_damping, intention_gain, min_damping, max_damping;
+  Eigen::VectorXd stiffness_min, stiffness_max, stiffness_initial;
+  std::vector<std::vector<int>> group_axes;
+  Eigen::VectorXd stiffness_cap, stiffness_numerator;  // VariableStiffness.cap, _numerator
+  double zeta = 1.0;
+  bool euler = false;
+  double rate_beta = 0.0;
+  double forgetting = 0.99, covariance_limit = 1e12;
+  bool has_max_rise = false;
+  double max_rise = 1.5;
+  bool stability = true;
+  double stability_margin = 0.5;
+  bool per_axis_switch = false;
+  std::vector<FrontierTable> tables;
+  bool has_shown = false;
+  Eigen::VectorXd shown_resolution, shown_ceiling;
+  double shown_release = 0.0;
+  bool has_tank = false;
+  double tank_capacity = 0.0, tank_refill = 0.0;
+  Eigen::VectorXd tank_ceiling;
+  double tank_release = 0.0;
+  bool has_resume_gap = false;
+  double resume_gap = 0.0;
+  double force_limit = 2000.0;
+  // Bounds (JointVelocityBounds) and the solve (SafetySolver, kkt).
+  bool joint_limits = true;
+  Eigen::VectorXd vel_lo, vel_hi, pos_lo, pos_hi;
+  double recovery = 0.1;
+  double regularization = 1e-6;
+  double rcond = 1e-9;
+  double damping_threshold = 0.0, damping_max = 0.0;  // AdaptiveDamping (0: off)
+  double windup_tolerance = 1e-6;
+};
+
+// Inputs of one tick besides q, qdot and the EE force.
+enum TickFlags : int {
+  AUTONOMOUS = 1,
+  HAS_TASK = 2,      // task_velocity given: it is the EE velocity state
+  GOAL_ROTATION = 4, // the goal (or the latched one) has a rotation: m = 6 orientation error
+  LATCH = 8,         // latch the EE rotation now (a 6-D goal without one, newly given)
+};
+
+// Return codes of Tick::step: the tick ran, or it declined before changing anything.
+enum TickCode : int { TICK_OK = 0, TICK_NON_FINITE = 1, TICK_BAD_INPUT = 2 };
+
+class Tick {
+ public:
+  Tick(Kinematics& kinematics, TickParams params);
+
+  int m() const { return m_; }
+  int n() const { return n_; }
+  // Sizes of the flat buffers (see tick.cpp for the layouts; wbc/compiled/tick.py reads them).
+  int output_size() const;
+  int state_size() const;
+
+  // One tick. goal: the goal position (3 or m entries); rotation: the goal's (or the latched)
+  // rotation, row-major 3 x 3, read with GOAL_ROTATION; task: with HAS_TASK. Writes `out`.
+  int step(const Eigen::Ref<const Eigen::VectorXd>& q,
+           const Eigen::Ref<const Eigen::VectorXd>& qdot,
+           const Eigen::Ref<const Eigen::VectorXd>& force, int flags,
+           const Eigen::Ref<const Eigen::VectorXd>& goal,
+           const Eigen::Ref<const Eigen::VectorXd>& rotation,
+           const Eigen::Ref<const Eigen::VectorXd>& task, Eigen::Ref<Eigen::VectorXd> out);
+
+  // The admittance and anti-windup state as one flat vector, and back.
+  Eigen::VectorXd state() const;
+  void set_state(const Eigen::Ref<const Eigen::VectorXd>& state);
+
+  // Testing hooks: the frontier table C_c(k_h) and the ZOH step coefficients.
+  Eigen::VectorXd critical(const Eigen::Ref<const Eigen::VectorXd>& human) const;
+
+ private:
+  struct State {
+    Eigen::VectorXd velocity, position, rate, rate_previous;
+    bool rate_primed = false;
+    Eigen::VectorXd estimate, covariance, previous_position, previous_force;
+    bool estimate_primed = false;
+    Eigen::VectorXd held, shown_position, shown_force;
+    bool shown_previous = false;
+    Eigen::Array<bool, Eigen::Dynamic, 1> informative;
+    double tank_energy = 0.0;
+    Eigen::VectorXd assumed, previous_damping, sent, c_vi;
+    bool has_last = false;
+    Eigen::VectorXd last_command;
+    bool has_windup = false;
+    Eigen::VectorXd windup_before, windup_executed;
+  };
+
+  Kinematics& kin_;  // shared with the controller's robot view (CompiledRobot)
+  TickParams p_;
+  int m_, n_;
+  State s_;
+};
+
+}  // namespace wbc_core
