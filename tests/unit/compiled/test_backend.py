@@ -65,7 +65,12 @@ def test_compiled_backend_routes_through_the_core(core: ModuleType, planar4: wbc
     assert is_compiled(controller.solver)
     assert controller.solver.method == "kkt"
     commands = _run(controller, planar4)
-    assert all(c.backend == "compiled" for c in commands)
+    # The one-call tick runs the free-motion ticks; the contact ticks (and the ticks after a
+    # release, while the contact memory holds the point) are declined to the Python tick.
+    declined = "python (compiled declined: "
+    assert [c.backend for c in commands] == ["compiled"] * 2 + [f"{declined}contacts)"] * 3 + [
+        f"{declined}contact set active)"
+    ]
     assert any(c.contacts for c in commands)
 
 

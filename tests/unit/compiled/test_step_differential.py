@@ -5,6 +5,14 @@ Two controllers with the same config except ``backend`` get the same inputs ever
 forces, contact onsets, holds and releases, sensor faults (an EE force beyond
 ``force_limit``), and starts at a joint position limit, on planar4, UR5, Panda and Talos.
 
+Free-motion ticks run the compiled backend's one-call tick (``wbc.compiled.tick``); the
+ticks with contacts, and those while the contact set is active (the contact memory after a
+release), are declined to the Python tick, whose kinematics and direct path are still the
+core's. Every tick checks which of the two ran, and the state moves between them. A second
+config releases a contact 2 ticks after its force went and forgets it at once
+(``memory_time = 0``), so that sequences also go back from the Python tick to the compiled
+one.
+
 Every tick must agree: ``q̇`` within 1e-10 relative (the ``kkt`` minimiser is unique: the
 regularisation ``ε > 0``), the internal states (EE velocity state, contact admittance
 states and points, the admittance's damping and stiffness) within 1e-12, the ``k_h`` estimate
@@ -38,7 +46,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import wbc
-from wbc.controller.config import ControllerConfig
+from wbc.controller.config import ContactReleaseConfig, ContactSafetyConfig, ControllerConfig
 
 ROBOTS = ("planar4", "ur5", "panda", "talos")
 QDOT_RTOL = 1e-10
@@ -191,6 +199,18 @@ QUIET = {
 FRACTIONS = st.lists(st.floats(0.0, 1.0), min_size=44, max_size=44)
 
 
+#: The configs compared: the default, and one whose contact set goes idle 2 ticks after the
+#: contact force went (no memory), so the compiled tick takes the state back from Python's.
+CONFIGS = {
+    "default": {},
+    "quick-release": {
+        "contact_release": ContactReleaseConfig(hold_time=0.002, release_speed=1.0),
+        "contact_safety": ContactSafetyConfig(memory_time=0.0),
+    },
+}
+
+
+@pytest.mark.parametrize("config", CONFIGS)
 @pytest.mark.parametrize("name", ROBOTS)
 @settings(max_examples=12, deadline=None, derandomize=True)
 @example(  # found on Talos: a contact on the torso at onset during an EE sensor fault (κ ≈ 4e7)
@@ -219,14 +239,15 @@ FRACTIONS = st.lists(st.floats(0.0, 1.0), min_size=44, max_size=44)
 def test_compiled_step_equals_python_step(
     core: ModuleType,
     name: str,
+    config: str,
     sequence: list[dict[str, Any]],
     fractions: list[float],
     at_limit: int | None,
 ) -> None:
     robot = _robot(name)
-    cfg = ControllerConfig()
+    cfg = ControllerConfig(**CONFIGS[config])
     reference = wbc.UnifiedController(robot, cfg)
-    compiled = wbc.UnifiedController(robot, ControllerConfig(backend="compiled"))
+    compiled = wbc.UnifiedController(robot, ControllerConfig(**CONFIGS[config], backend="compiled"))
     assert compiled.backend == "compiled"
     ref_paths, got_paths = _record_paths(reference), _record_paths(compiled)
     q, qdot = _start(robot, fractions, at_limit), np.zeros(robot.nv)
@@ -250,9 +271,17 @@ def test_compiled_step_equals_python_step(
                 contacts = [wbc.Contact(link, np.array(push), point)]
             inputs = (q, qdot, force, contacts, segment["mode"], target)
             calls = len(ref_paths)
+            one_call = not contacts and compiled._contact_set.idle  # before the tick
             ref = reference.step(*inputs)
             got = compiled.step(*inputs)
-            assert got.backend == "compiled" and ref.backend == "python"
+            assert ref.backend == "python"
+            if one_call:
+                assert got.backend == "compiled", k
+                assert compiled._tick is not None
+                got_paths.append((compiled._tick.direct, 0.0))  # the core's one solve
+            else:
+                reason = "contacts" if contacts else "contact set active"
+                assert got.backend == f"python (compiled declined: {reason})", k
             conditions = [c for _, c in ref_paths[calls:]]
             worst = max(worst, max(conditions, default=1.0))
             if _levels_differ(got, ref, max(QDOT_RTOL, ROUND_OFF * worst)):

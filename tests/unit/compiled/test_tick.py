@@ -1,0 +1,222 @@
+"""The one-call tick (``wbc.compiled.tick``): its options, its declines, the state handover.
+
+The compiled backend runs a free-motion ``kkt`` tick in one call of the core and declines
+everything else to the Python tick *before acting* (``Command.backend`` says why). Here:
+
+* config variants of every option the one-call tick covers (Euler, per-axis switch, no tank,
+  no held stiffness, no switch, no resume gap, no joint limits, no rise limit, a hand
+  damping, a given ``ṗ_o``): 60 ticks of mode changes, forces and a sensor fault, each equal
+  to the Python reference (``q̇`` 1e-10 relative, states 1e-12, same status and message);
+* the state handed over in both directions: compiled → Python at a contact, Python →
+  compiled once the contact set is idle again, across a reset and a live config change;
+* the config-level declines and their labels;
+* bad inputs raise the Python tick's errors, and leave the state unchanged.
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+import pytest
+
+import wbc
+from wbc.controller.config import (
+    ContactReleaseConfig,
+    ContactSafetyConfig,
+    ControllerConfig,
+    CooperativeConfig,
+)
+from wbc.safety.pfl_config import PowerForceLimitingConfig
+from wbc.solvers import make_solver
+
+DECLINED = "python (compiled declined: "
+STATE_FIELDS = (
+    "ee_velocity",
+    "damping",
+    "intention_damping",
+    "reference_damping",
+    "critical_damping",
+    "stability_damping",
+    "stiffness",
+    "goal_error",
+    "tank_energy",
+    "frontier_stiffness",
+)
+
+
+def _same(k: int, got: wbc.Command, ref: wbc.Command) -> None:
+    where = f"tick {k}"
+    np.testing.assert_allclose(got.qdot, ref.qdot, rtol=1e-10, atol=1e-12, err_msg=where)
+    for name in STATE_FIELDS:
+        a, b = getattr(got, name), getattr(ref, name)
+        if b is None:
+            assert a is None, f"{where}: {name}"
+            continue
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=f"{where}: {name}")
+    np.testing.assert_allclose(got.human_stiffness, ref.human_stiffness, rtol=1e-10)
+    assert np.array_equal(got.delta, ref.delta), where
+    assert type(got.delta) is type(ref.delta), where
+    for name in ("mode", "heaviside", "sensor_faults", "ee_held", "ee_state_limited"):
+        assert getattr(got, name) == getattr(ref, name), f"{where}: {name}"
+    s, r = got.solve, ref.solve
+    for name in ("status", "method", "fallback", "message", "relaxed_level", "priority"):
+        assert getattr(s, name) == getattr(r, name), f"{where}: {name}"
+    for name in ("task_residual", "bound_violation", "contact_residual"):
+        assert abs(getattr(s, name) - getattr(r, name)) <= 1e-10, f"{where}: {name}"
+
+
+def _pair(robot: wbc.Robot, **options: Any) -> tuple[wbc.UnifiedController, ...]:
+    reference = wbc.UnifiedController(robot, ControllerConfig(**options))
+    compiled = wbc.UnifiedController(robot, ControllerConfig(**options, backend="compiled"))
+    return reference, compiled
+
+
+def _inputs(robot: wbc.Robot, k: int, home: np.ndarray) -> dict[str, Any]:
+    """Tick ``k`` of a deterministic sequence: modes, targets, forces, one sensor fault."""
+    m = robot.m
+    force = 6.0 * np.sin(0.3 * k + np.arange(m))
+    if k == 23:
+        force = force + 1e4  # beyond force_limit: a sensor fault
+    autonomous = (k // 15) % 2 == 1
+    target = (home[:m] if m < 3 else home) + 0.04 * np.cos(0.1 * k) if autonomous else None
+    return {
+        "ee_force": force,
+        "mode": "autonomous" if autonomous else "cooperative",
+        "target": target,
+    }
+
+
+VARIANTS = {
+    "euler": {"discretization": "euler"},
+    "per-axis switch": {"cooperative": CooperativeConfig(per_axis_switch=True)},
+    "no tank": {"cooperative": CooperativeConfig(tank_capacity=None)},
+    "no held stiffness": {"cooperative": CooperativeConfig(stiffness_force_resolution=None)},
+    "no switch": {"cooperative": CooperativeConfig(stability=False)},
+    "no rise limit": {"cooperative": CooperativeConfig(stiffness_max_rise=None)},
+    "hand damping": {"cooperative": CooperativeConfig(human_damping=20.0)},
+    "no resume gap": {"resume_gap": None},
+    "no joint limits": {"joint_limits": False},
+    "task priority": {"priority": "task"},
+    "no adaptive damping": {"solver_options": {"adaptive_damping": None}},
+}
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+@pytest.mark.parametrize("name", ["planar4", "panda"])
+def test_one_call_tick_equals_python_tick_on_every_option(
+    core: ModuleType, name: str, variant: str, request: pytest.FixtureRequest
+) -> None:
+    robot = request.getfixturevalue(name) if name == "planar4" else wbc.load_robot(name)
+    reference, compiled = _pair(robot, **VARIANTS[variant])
+    q = robot.neutral() + 0.3
+    qdot = np.zeros(robot.nv)
+    home = robot.ee_position(q)
+    for k in range(60):
+        inputs = _inputs(robot, k, home)
+        ref, got = reference.step(q, qdot, **inputs), compiled.step(q, qdot, **inputs)
+        assert got.backend == "compiled", k
+        _same(k, got, ref)
+        qdot = ref.qdot
+        q = q + reference.config.period * qdot
+    np.testing.assert_allclose(compiled.ee_velocity_state, reference.ee_velocity_state, atol=1e-12)
+
+
+def test_given_task_velocity_is_the_state(core: ModuleType, planar4: wbc.Robot) -> None:
+    reference, compiled = _pair(planar4)
+    q, qdot = planar4.neutral() + 0.3, np.zeros(planar4.nv)
+    for k in range(8):
+        task = np.array([0.02 * k, -0.01])
+        ref = reference.step(q, qdot, task_velocity=task)
+        got = compiled.step(q, qdot, task_velocity=list(task))  # any vector-like, as in Python
+        assert got.backend == "compiled"
+        _same(k, got, ref)
+        q, qdot = q + 1e-3 * ref.qdot, ref.qdot
+
+
+def test_state_moves_between_the_ticks(core: ModuleType, planar4: wbc.Robot) -> None:
+    """Compiled → Python at a contact, Python → compiled once the contact set is idle (a
+    quick release without memory), then across a reset and a live config change."""
+    options = {
+        "contact_release": ContactReleaseConfig(hold_time=0.002, release_speed=1.0),
+        "contact_safety": ContactSafetyConfig(memory_time=0.0),
+    }
+    reference, compiled = _pair(planar4, **options)
+    q, qdot = planar4.neutral() + 0.3, np.zeros(planar4.nv)
+    home = planar4.ee_position(q)
+    labels = []
+    for k in range(90):
+        if k == 60:
+            for controller in (reference, compiled):
+                controller.reset()
+        if k == 70:
+            for controller in (reference, compiled):
+                controller.update_config(contact_damping=150.0, v_max=0.2)
+        contacts = [wbc.Contact(3, np.array([5.0, -3.0, 0.0]))] if 10 <= k < 14 else []
+        inputs = _inputs(planar4, k, home)
+        ref = reference.step(q, qdot, contacts=contacts, **inputs)
+        got = compiled.step(q, qdot, contacts=contacts, **inputs)
+        labels.append(got.backend)
+        _same(k, got, ref)
+        qdot = ref.qdot
+        q = q + reference.config.period * qdot
+    assert labels[:10] == ["compiled"] * 10
+    assert labels[10:14] == [f"{DECLINED}contacts)"] * 4
+    back = labels.index("compiled", 14)  # the contact released: the one-call tick again
+    assert set(labels[14:back]) == {f"{DECLINED}contact set active)"}
+    assert back < 40 and labels[back:] == ["compiled"] * (90 - back)
+
+
+def test_config_declines_are_reported(core: ModuleType, planar4: wbc.Robot) -> None:
+    pfl = PowerForceLimitingConfig()
+    cases = {
+        "method paper": ({"method": "paper"}, None),
+        "power-and-force limiting": ({"power_force_limiting": pfl}, None),
+        "a given solver": ({}, make_solver("kkt")),
+    }
+    for reason, (options, solver) in cases.items():
+        reference = wbc.UnifiedController(planar4, ControllerConfig(**options), solver=solver)
+        compiled = wbc.UnifiedController(
+            planar4,
+            ControllerConfig(**options, backend="compiled"),
+            solver=None if solver is None else make_solver("kkt"),
+        )
+        q, qdot = planar4.neutral() + 0.3, np.zeros(planar4.nv)
+        for k in range(5):
+            ref = reference.step(q, qdot, np.array([4.0, -1.0]))
+            got = compiled.step(q, qdot, np.array([4.0, -1.0]))
+            assert got.backend == f"{DECLINED}{reason})", reason
+            _same(k, got, ref)
+            q, qdot = q + 1e-3 * ref.qdot, ref.qdot
+
+
+BAD_INPUTS = {
+    "q": {"q": np.full(4, np.nan)},
+    "qdot": {"qdot": np.zeros(3)},
+    "ee_force": {"ee_force": np.array([np.inf, 0.0])},
+    "mode": {"mode": "dancing"},
+    "target": {"mode": "autonomous"},
+    "task_velocity": {"task_velocity": np.array([1.0, 2.0, 3.0])},
+}
+
+
+@pytest.mark.parametrize("bad", BAD_INPUTS)
+def test_bad_inputs_raise_like_python(core: ModuleType, planar4: wbc.Robot, bad: str) -> None:
+    reference, compiled = _pair(planar4)
+    q, qdot = planar4.neutral() + 0.3, np.zeros(planar4.nv)
+    force = np.array([3.0, 1.0])
+    for k, controller in enumerate((reference, compiled)):
+        controller.step(q, qdot, force)
+        inputs = {"q": q, "qdot": qdot, "ee_force": force, **BAD_INPUTS[bad]}
+        with pytest.raises(ValueError) as raised:
+            controller.step(**inputs)
+        if k == 0:
+            expected = str(raised.value)
+        else:
+            assert str(raised.value) == expected
+    # The state is unchanged: the next ticks agree (and the compiled one is back in the core).
+    for k in range(3):
+        ref, got = reference.step(q, qdot, force), compiled.step(q.tolist(), qdot, force)
+        assert got.backend == "compiled"
+        _same(k, got, ref)
