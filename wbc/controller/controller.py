@@ -48,9 +48,9 @@ from wbc.admittance.ee_admittance import EEAdmittance, EEAdmittanceOutput, NonFi
 from wbc.compiled.backend import COMPILED, effective_backend
 from wbc.compiled.robot_view import CompiledRobot
 from wbc.compiled.solver_hook import use_compiled_fast_solve
-from wbc.compiled.tick import CompiledTick, config_decline, declined_label
 from wbc.controller.bounds import JointVelocityBounds
 from wbc.controller.command import Command, tick_command
+from wbc.controller.compiled_tick import CompiledTick, config_decline, declined_label, run_compiled
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
 from wbc.controller.contact_set import ContactSet, ContactTick
@@ -258,16 +258,13 @@ class UnifiedController:
                 wrong shapes, unknown link, a link reported twice, or a missing target in
                 autonomous mode. The state is then unchanged.
         """
-        fast = self._tick
-        if fast is not None:  # the one-call tick, unless it declines (before acting)
-            reason = fast.decline(contacts, self._contact_set)
-            if reason is None:
-                command = self._compiled_step(fast, q, qdot, ee_force, mode, target, task_velocity)
-                if command is not None:
-                    return command
-            fast.release(self)
-        # The stages of the module docstring, in order.
         inputs = (q, qdot, ee_force, contacts, mode, target, task_velocity)
+        reason = self._declined
+        if self._tick is not None:  # the one-call tick, unless it declines (before acting)
+            command, reason = run_compiled(self, self._tick, inputs)
+            if command is not None:
+                return command
+        # The stages of the module docstring, in order.
         tick = self._inputs(self._link_index, *inputs)  # 1
         J, error, latched = self._kinematics(tick)  # 2
         # ---- from here on the state changes (a non-finite state is rolled back).
@@ -277,38 +274,10 @@ class UnifiedController:
         bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
         result, velocity, pfl, scale = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
         limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
-        backend = self.backend
-        if backend == COMPILED and (fast is None or reason is not None):
-            backend = declined_label(self._declined or reason)
+        backend = self.backend if reason is None else declined_label(reason)
         return tick_command(
             tick, ee, velocity, error, reaction, result, limited, pfl, scale, backend
         )
-
-    def _compiled_step(
-        self,
-        fast: CompiledTick,
-        q: Any,
-        qdot: Any,
-        ee_force: Any,
-        mode: str,
-        target: object,
-        task_velocity: Any,
-    ) -> Command | None:
-        """The one-call tick (:mod:`wbc.compiled.tick`) on inputs of the exact types it takes
-        (else Python's checks first); ``None``: it declined before acting."""
-        if mode not in MODES or (mode == "autonomous" and target is None):
-            return None  # Python's checks raise
-        n, vector = self._n, self._inputs.vector
-        if not (type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (n,)):
-            q = vector(q, "q", n)
-        if not (type(qdot) is np.ndarray and qdot.dtype == np.float64 and qdot.shape == (n,)):
-            qdot = vector(qdot, "qdot", n)
-        force = self._zeros if ee_force is None else ee_force
-        if not (type(force) is np.ndarray and force.dtype == np.float64):
-            force = vector(force, "ee_force")
-        if task_velocity is not None:
-            task_velocity = vector(task_velocity, "task_velocity")
-        return fast.step(self, q, qdot, force, mode, target, task_velocity)
 
     # ------------------------------------------------------------------ stages
     def _kinematics(self, tick: TickInputs) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:

@@ -48,6 +48,9 @@ STATE_FIELDS = (
 
 def _same(k: int, got: wbc.Command, ref: wbc.Command) -> None:
     where = f"tick {k}"
+    # The compiled tick fills its frozen dataclasses field by field: every field is set.
+    assert vars(got).keys() == vars(ref).keys(), where
+    assert vars(got.solve).keys() == vars(ref.solve).keys(), where
     np.testing.assert_allclose(got.qdot, ref.qdot, rtol=1e-10, atol=1e-12, err_msg=where)
     for name in STATE_FIELDS:
         a, b = getattr(got, name), getattr(ref, name)

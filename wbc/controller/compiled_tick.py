@@ -25,121 +25,23 @@ it from them before the next compiled tick. The goal and the latched rotation st
 
 from __future__ import annotations
 
-from dataclasses import MISSING, fields
 from time import perf_counter
 from typing import Any
 
 import numpy as np
 
 from wbc.compiled.loader import load_core
+from wbc.compiled.tick_setup import config_decline, tick_params
 from wbc.controller.command import Command
-from wbc.solvers.result import SafetyResult
+from wbc.controller.compiled_command import tick_command
+from wbc.controller.inputs import MODES
 
-#: The output buffer's m-vectors, in order (``src/wbc_core/tick.cpp``, stage "outputs").
-OUTPUT_VECTORS = (
-    "velocity",
-    "damping",
-    "intention_damping",
-    "reference_damping",
-    "critical_damping",
-    "stability_damping",
-    "stiffness",
-    "human_stiffness",
-    "frontier_stiffness",
-    "goal_error",
-    "delta",
-)
+__all__ = ["CompiledTick", "config_decline", "declined_label", "run_compiled"]
+
 #: ``TickFlags`` and ``TickCode`` of ``src/wbc_core/tick.hpp``.
 AUTONOMOUS, HAS_TASK, GOAL_ROTATION, LATCH = 1, 2, 4, 8
 TICK_OK = 0
-#: Solver options the one-call tick reads from the built solver itself.
-SUPPORTED_OPTIONS = frozenset({"adaptive_damping", "rcond", "constraint_tol"})
-EQ47_NOTE = "no contact: Eq. 47, q̇ = J^I ṗ_o"
-STOP_NOTE = "no finite command: stopped (zero velocity)"
 _EMPTY = np.zeros(0)
-
-
-def config_decline(controller: Any, solver_given: bool) -> str | None:
-    """The first feature of the controller's config the compiled tick does not run."""
-    cfg = controller.config
-    if cfg.method != "kkt":
-        return f"method {cfg.method}"
-    if cfg.power_force_limiting is not None:
-        return "power-and-force limiting"
-    if solver_given:
-        return "a given solver"
-    unknown = sorted(set(cfg.solver_options) - SUPPORTED_OPTIONS)
-    if unknown:
-        return f"solver option {unknown[0]}"
-    return None
-
-
-def tick_params(controller: Any, windup_tolerance: float) -> dict[str, Any]:
-    """The constants of ``_wbc_core.Tick`` for ``controller`` (read from its built parts)."""
-    robot, ee, cfg = controller.robot, controller._ee, controller.config
-    p = ee.parameters
-    m = p.mass.size
-    bounds = controller._bounds
-    solver = controller.solver
-    adaptive = solver.adaptive_damping
-    enabled = adaptive is not None and adaptive.enabled
-    shown, tank = ee._shown, ee._tank
-    zeros = np.zeros(m)
-    return {
-        "ee_frame": int(robot._ee_frame_id),
-        "rows": [int(a) for a in robot._axes],
-        "held": list(controller._held_list),
-        "planar": robot.kind == "planar",
-        "period": float(p.period),
-        "mass": p.mass,
-        "nominal_damping": p.nominal_damping,
-        "intention_gain": p.intention_gain,
-        "min_damping": p.min_damping,
-        "max_damping": p.max_damping,
-        "stiffness_min": ee._human._lower,
-        "stiffness_max": ee._human._upper,
-        "stiffness_initial": ee._human._initial,
-        "group_axes": [[int(i) for i in g.axes] for g in p.groups],
-        "stiffness_cap": ee._stiffness.cap,
-        "stiffness_numerator": ee._stiffness._numerator,
-        "zeta": float(ee._stiffness.zeta),
-        "euler": bool(p.euler),
-        "rate_beta": float(ee._rate._beta),
-        "forgetting": float(ee._human._lambda),
-        "covariance_limit": float(ee._human._p_max),
-        "has_max_rise": ee._human._max_rise is not None,
-        "max_rise": float(ee._human._max_rise or 0.0),
-        "stability": bool(p.stability),
-        "stability_margin": float(p.stability_margin),
-        "per_axis_switch": bool(p.per_axis_switch),
-        "tables": [
-            ([int(i) for i in axes], table.log_stiffness, table.log_damping)
-            for axes, table in ee._tables
-        ],
-        "has_shown": shown is not None,
-        "shown_resolution": zeros if shown is None else shown._resolution,
-        "shown_ceiling": zeros if shown is None else shown._ceiling,
-        "shown_release": 0.0 if shown is None else float(shown._release),
-        "has_tank": tank is not None,
-        "tank_capacity": 0.0 if tank is None else float(tank.capacity),
-        "tank_refill": 0.0 if tank is None else float(tank.refill),
-        "tank_ceiling": np.broadcast_to(ee._tank_stiffness._ceiling, (m,)).astype(float),
-        "tank_release": float(ee._tank_stiffness._release),
-        "has_resume_gap": p.resume_gap is not None,
-        "resume_gap": float(p.resume_gap or 0.0),
-        "force_limit": float(cfg.contact_safety.force_limit),
-        "joint_limits": bool(cfg.joint_limits),
-        "vel_lo": bounds._vel_lo,
-        "vel_hi": bounds._vel_hi,
-        "pos_lo": bounds._pos_lo,
-        "pos_hi": bounds._pos_hi,
-        "recovery": float(bounds._recovery),
-        "regularization": float(controller._solve_settings.regularization),
-        "rcond": float(solver.rcond),
-        "damping_threshold": float(adaptive.threshold) if enabled else 0.0,
-        "damping_max": float(adaptive.max_damping) if enabled else 0.0,
-        "windup_tolerance": float(windup_tolerance),
-    }
 
 
 class CompiledTick:
@@ -267,7 +169,7 @@ class CompiledTick:
         input: the Python tick then raises its error)."""
         start = perf_counter()
         autonomous = mode == "autonomous"
-        goal = None
+        goal: Any = None
         if autonomous or target is not None:
             try:
                 goal = self.goal(controller, target)
@@ -307,95 +209,13 @@ class CompiledTick:
             controller._goal = goal
             if latch:
                 controller._latched = out[s + 11 : s + 20].reshape(3, 3)
-        return self._command(out, mode, autonomous, start)
-
-    def _command(self, out: np.ndarray, mode: str, autonomous: bool, start: float) -> Command:
-        m, n = self._m, self._n
-        s = n + 11 * m
-        tank, alpha, kind, bound, residual, stopped, direct, limited, fault, scalar, relaxed = out[
-            s : s + 11
-        ].tolist()
-        self.direct = bool(direct)
-        notes = [EQ47_NOTE]
-        status, method = "solved", "kkt"
-        if kind == 1.0:
-            notes.append(f"command scaled by {alpha:.6g} into the velocity bounds")
-        elif kind == 2.0:
-            notes.append("bounds exclude zero velocity: command clipped")
-        if kind and alpha < 1.0:
-            status = "scaled"
-        if stopped:
-            method, status = "stop", "stopped"
-            notes.append(STOP_NOTE)
-        level = "recovery" if relaxed else ""
-        if level and status != "stopped":
-            status = "recovery_relaxed"
-        qdot = out[:n]
-        # The frozen dataclasses filled field by field (their __init__ costs ~5 µs each):
-        # every field is given, so the objects equal those their constructors would build.
-        result = _frozen(
-            SafetyResult,
-            _RESULT_DEFAULTS,
-            qdot=qdot,
-            method=method,
-            status=status,
-            task_residual=residual,
-            solve_time=perf_counter() - start,
-            fallback=bool(stopped),
-            message="; ".join(notes),
-            priority=self._priority,
-            bound_violation=bound,
-            relaxed_level=level,
+        command, self.direct = tick_command(
+            out, (n, m), mode, self._priority, self._has_tank, start
         )
-        vec = list(out[n : n + 11 * m].reshape(11, m))  # row views, one per vector
-        return _frozen(
-            Command,
-            _COMMAND_DEFAULTS,
-            qdot=qdot,
-            mode=mode,
-            ee_velocity=vec[0],
-            heaviside=int(autonomous),
-            delta=int(vec[10][0]) if scalar else vec[10].astype(int),
-            damping=vec[1],
-            intention_damping=vec[2],
-            reference_damping=vec[3],
-            critical_damping=vec[4],
-            stability_damping=vec[5],
-            stiffness=vec[6],
-            human_stiffness=vec[7],
-            goal_error=vec[9],
-            solve=result,
-            sensor_faults=("ee_force",) if fault else (),
-            ee_held=bool(fault),
-            ee_state_limited=bool(limited),
-            tank_energy=np.full(m, tank) if self._has_tank else None,
-            frontier_stiffness=vec[8],
-        )
+        return command
 
 
-#: The fields a compiled tick's result and command share with every such tick.
-_RESULT_DEFAULTS = {f.name: f.default for f in fields(SafetyResult) if f.default is not MISSING} | {
-    "requested_method": "kkt",
-    "contact_residual": 0.0,
-    "contact_rank": 0,
-    "rank_deficient": False,
-    "iterations": None,
-}
-_COMMAND_DEFAULTS = {f.name: f.default for f in fields(Command) if f.default is not MISSING} | {
-    "contacts": (),
-    "backend": "compiled",
-}
-
-
-def _frozen(cls: type, defaults: dict[str, Any], **values: Any) -> Any:
-    """An instance of the frozen dataclass ``cls`` with every field set, without __init__."""
-    obj = object.__new__(cls)
-    obj.__dict__.update(defaults)
-    obj.__dict__.update(values)
-    return obj
-
-
-def _same_target(target: object, goal: Any) -> bool:
+def _same_target(target: Any, goal: Any) -> bool:
     """``target`` still holds the values ``goal`` was parsed from (it may be mutated)."""
     if isinstance(target, np.ndarray):
         return target.shape == goal.position.shape and bool((target == goal.position).all())
@@ -410,3 +230,49 @@ def _same_target(target: object, goal: Any) -> bool:
 def declined_label(reason: str) -> str:
     """``Command.backend`` of a tick the compiled core declined."""
     return f"python (compiled declined: {reason})"
+
+
+def run_compiled(
+    controller: Any,
+    fast: CompiledTick,
+    inputs: tuple[Any, Any, Any, Any, str, object, Any],
+) -> tuple[Command | None, str]:
+    """The one-call tick on ``step``'s inputs, or ``(None, reason)`` where it declined (before
+    acting; the state is then back in the Python objects, and the Python tick runs, raising
+    its error on a bad input)."""
+    q, qdot, ee_force, contacts, mode, target, task = inputs
+    reason = fast.decline(contacts, controller._contact_set)
+    if reason is None:
+        command = _checked_step(controller, fast, q, qdot, ee_force, mode, target, task)
+        if command is not None:
+            return command, ""
+        reason = "input checks"
+    fast.release(controller)
+    return None, reason
+
+
+def _checked_step(
+    controller: Any,
+    fast: CompiledTick,
+    q: Any,
+    qdot: Any,
+    ee_force: Any,
+    mode: str,
+    target: object,
+    task: Any,
+) -> Command | None:
+    """:meth:`CompiledTick.step` on float vectors; other vector-likes pass Python's checks
+    first (in Python's order, so that a bad one raises Python's error)."""
+    if mode not in MODES or (mode == "autonomous" and target is None):
+        return None  # Python's checks raise
+    n, vector = controller._n, controller._inputs.vector
+    if not (type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (n,)):
+        q = vector(q, "q", n)
+    if not (type(qdot) is np.ndarray and qdot.dtype == np.float64 and qdot.shape == (n,)):
+        qdot = vector(qdot, "qdot", n)
+    force = controller._zeros if ee_force is None else ee_force
+    if not (type(force) is np.ndarray and force.dtype == np.float64):
+        force = vector(force, "ee_force")
+    if task is not None:
+        task = vector(task, "task_velocity")
+    return fast.step(controller, q, qdot, force, mode, target, task)

@@ -1,0 +1,134 @@
+"""The :class:`~wbc.controller.command.Command` of a compiled tick, from the core's output.
+
+``_wbc_core.Tick.step`` writes one flat buffer (``src/wbc_core/tick.cpp``, "the outputs"):
+``q̇`` (n), then the m-vectors of :data:`OUTPUT_VECTORS`, then the scalars (tank energy, the
+scale into the bounds and its kind, the bound violation, the task residual, stop, direct
+path, anti-windup, sensor fault, scalar ``δ``, recovery level given way, the latched
+rotation). :func:`tick_command` reads them into the same ``SafetyResult`` and ``Command`` the
+Python tick builds (``wbc.solvers.base.SafetySolver._unconstrained`` and
+``wbc.solvers.result.build_result`` for a tick without contact or row): the same status,
+method, fallback, message and relaxed level.
+"""
+
+from __future__ import annotations
+
+from dataclasses import MISSING, fields
+from time import perf_counter
+from typing import Any
+
+import numpy as np
+
+from wbc.controller.command import Command
+from wbc.solvers.result import SafetyResult
+
+OUTPUT_VECTORS = (
+    "velocity",
+    "damping",
+    "intention_damping",
+    "reference_damping",
+    "critical_damping",
+    "stability_damping",
+    "stiffness",
+    "human_stiffness",
+    "frontier_stiffness",
+    "goal_error",
+    "delta",
+)
+EQ47_NOTE = "no contact: Eq. 47, q̇ = J^I ṗ_o"
+STOP_NOTE = "no finite command: stopped (zero velocity)"
+
+
+def tick_command(
+    out: np.ndarray,
+    sizes: tuple[int, int],
+    mode: str,
+    priority: str,
+    has_tank: bool,
+    start: float,
+) -> tuple[Command, bool]:
+    """The tick's ``Command`` and whether the direct path answered (``sizes``: ``(n, m)``)."""
+    n, m = sizes
+    autonomous = mode == "autonomous"
+    s = n + 11 * m
+    tank, alpha, kind, bound, residual, stopped, direct, limited, fault, scalar, relaxed = out[
+        s : s + 11
+    ].tolist()
+    notes = [EQ47_NOTE]
+    status, method = "solved", "kkt"
+    if kind == 1.0:
+        notes.append(f"command scaled by {alpha:.6g} into the velocity bounds")
+    elif kind == 2.0:
+        notes.append("bounds exclude zero velocity: command clipped")
+    if kind and alpha < 1.0:
+        status = "scaled"
+    if stopped:
+        method, status = "stop", "stopped"
+        notes.append(STOP_NOTE)
+    level = "recovery" if relaxed else ""
+    if level and status != "stopped":
+        status = "recovery_relaxed"
+    qdot = out[:n]
+    # The frozen dataclasses filled field by field (their __init__ costs ~5 µs each):
+    # every field is given, so the objects equal those their constructors would build.
+    result = _frozen(
+        SafetyResult,
+        _RESULT_DEFAULTS,
+        qdot=qdot,
+        method=method,
+        status=status,
+        task_residual=residual,
+        solve_time=perf_counter() - start,
+        fallback=bool(stopped),
+        message="; ".join(notes),
+        priority=priority,
+        bound_violation=bound,
+        relaxed_level=level,
+    )
+    vec = list(out[n : n + 11 * m].reshape(11, m))  # row views, one per vector
+    command = _frozen(
+        Command,
+        _COMMAND_DEFAULTS,
+        qdot=qdot,
+        mode=mode,
+        ee_velocity=vec[0],
+        heaviside=int(autonomous),
+        delta=int(vec[10][0]) if scalar else vec[10].astype(int),
+        damping=vec[1],
+        intention_damping=vec[2],
+        reference_damping=vec[3],
+        critical_damping=vec[4],
+        stability_damping=vec[5],
+        stiffness=vec[6],
+        human_stiffness=vec[7],
+        goal_error=vec[9],
+        solve=result,
+        sensor_faults=("ee_force",) if fault else (),
+        ee_held=bool(fault),
+        ee_state_limited=bool(limited),
+        tank_energy=np.full(m, tank) if has_tank else None,
+        frontier_stiffness=vec[8],
+    )
+    return command, bool(direct)
+
+
+#: The fields a compiled tick's result and command share with every such tick.
+_RESULT_DEFAULTS = {f.name: f.default for f in fields(SafetyResult) if f.default is not MISSING} | {
+    "requested_method": "kkt",
+    "contact_residual": 0.0,
+    "contact_rank": 0,
+    "rank_deficient": False,
+    "iterations": None,
+}
+_COMMAND_DEFAULTS = {f.name: f.default for f in fields(Command) if f.default is not MISSING} | {
+    "contacts": (),
+    "backend": "compiled",
+}
+
+
+def _frozen(cls: type, defaults: dict[str, Any], **values: Any) -> Any:
+    """An instance of the frozen dataclass ``cls`` with every field set, without __init__
+    (``tests/unit/compiled/test_tick.py`` checks that no field is missing)."""
+    obj: Any = object.__new__(cls)
+    obj.__dict__.update(defaults)
+    obj.__dict__.update(values)
+    return obj
