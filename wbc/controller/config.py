@@ -102,9 +102,10 @@ class ControllerConfig(DictIO):
             body region at the robot's effective mass there (``docs/iso15066.md``); the
             contact reaction is never scaled. Every method, closed form or QP.
         backend: which code runs the tick's kernels (docs/compiled_core.md): ``"python"``
-            (default, the readable reference) or ``"compiled"``, the kinematics (``J``, the
-            EE placement, the contact Jacobians ``J*``) and the ``kkt`` direct solve by the
-            compiled core ``_wbc_core``. Where the core is not built, ``"compiled"`` runs the
+            (default, the readable reference) or ``"compiled"``: a free-motion ``kkt`` tick
+            in one call of the compiled core ``_wbc_core``, any other tick in Python with the
+            core's kinematics and ``kkt`` direct solve (the supported set and the declines:
+            docs/compiled_core.md). Where the core is not built, ``"compiled"`` runs the
             Python reference with a warning; ``Command.backend`` says which ran.
     """
 
