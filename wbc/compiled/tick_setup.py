@@ -26,6 +26,8 @@ def config_decline(controller: Any, solver_given: bool) -> str | None:
         return "power-and-force limiting"
     if solver_given:
         return "a given solver"
+    if getattr(cfg, "chain_reduction", False):
+        return "chain reduction"
     unknown = sorted(set(cfg.solver_options) - SUPPORTED_OPTIONS)
     if unknown:
         return f"solver option {unknown[0]}"
