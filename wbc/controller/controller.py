@@ -49,7 +49,9 @@ from wbc.compiled.backend import COMPILED, effective_backend
 from wbc.compiled.robot_view import CompiledRobot
 from wbc.compiled.solver_hook import use_compiled_fast_solve
 from wbc.controller.bounds import JointVelocityBounds
+from wbc.controller.chain_solve import ChainReduction
 from wbc.controller.command import Command, tick_command
+from wbc.controller.compiled_tick import CompiledTick, config_decline, declined_label, run_compiled
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
 from wbc.controller.contact_set import ContactSet, ContactTick
@@ -71,6 +73,7 @@ _KEPT_STATE = (
     "_goal",
     "_latched",
     "_solver",
+    "chain_reduction",  # decided with the solver (a given one: none)
     "_link_index",
     "_last_command",
     "_windup",
@@ -131,6 +134,13 @@ class UnifiedController:
         self._solver = checked_solver(solver, cfg)
         if compiled and solver is None:  # a given solver keeps its own fast_solve hook
             use_compiled_fast_solve(self._solver)
+        #: ``config.chain_reduction``: the kkt solve on the chains to the EE and the
+        #: contacts, where exact (``None``: off, or nothing to drop, or a given solver).
+        self.chain_reduction = (
+            ChainReduction(robot, self._held)
+            if cfg.chain_reduction and ChainReduction.wanted(robot, cfg.method, solver is not None)
+            else None
+        )
         pfl = cfg.power_force_limiting
         #: ISO/TS 15066 speed limiting (``set_direction`` tells it where the person is).
         self.power_force_limiter = None if pfl is None else PowerForceLimiter(self.robot, pfl)
@@ -151,6 +161,12 @@ class UnifiedController:
             self._held_list,
         )
         self._inputs = InputChecks(self.robot, cfg.contact_safety.force_limit)
+        # The one-call tick (wbc.compiled.tick): None on the Python backend; on the compiled
+        # one, the reason the config declines it (every tick then runs in Python), or the tick.
+        self._tick: CompiledTick | None = None
+        self._declined = config_decline(self, solver is not None) if compiled else None
+        if compiled and self._declined is None:
+            self._tick = CompiledTick(self, WINDUP_TOLERANCE)
         self.reset()
 
     # ------------------------------------------------------------------ live changes
@@ -177,9 +193,13 @@ class UnifiedController:
         new = live_config(self.config, config, changes)
         # A controller for the new config, built aside: any error leaves this one untouched.
         fresh = UnifiedController(self.robot, new)
+        if self._tick is not None:
+            self._tick.release(self)  # the state, back in the Python objects
         # Everything must keep reading this controller's robot view (its Data is what step
         # updates), not the view the new controller made for itself.
         adopt_robot_view(fresh, self.robot)
+        if fresh._tick is not None:  # its one-call tick on this view's kinematics too
+            fresh._tick = CompiledTick(fresh, WINDUP_TOLERANCE)
         fresh._ee.restore(self._ee.snapshot())  # ṗ, the ḟ filter, the k_h estimate
         for name in _KEPT_STATE:
             if name in vars(self):
@@ -192,6 +212,8 @@ class UnifiedController:
     def reset(self) -> None:
         """Forget every state: EE velocity, filters, ``k_h`` estimate, contacts, goal, and the
         solver's warm starts. Afterwards the controller behaves exactly like a fresh one."""
+        if self._tick is not None:
+            self._tick.owned = False  # the Python objects hold the (fresh) state
         self._solver.reset()
         self._ee.reset()
         self._contact_set.reset()
@@ -203,6 +225,8 @@ class UnifiedController:
     @property
     def ee_velocity_state(self) -> np.ndarray:
         """The EE admittance velocity state ``ṗ`` (copy)."""
+        if self._tick is not None and self._tick.owned:
+            return self._tick.velocity_state()
         return self._ee.velocity.copy()
 
     @property
@@ -243,8 +267,13 @@ class UnifiedController:
                 wrong shapes, unknown link, a link reported twice, or a missing target in
                 autonomous mode. The state is then unchanged.
         """
-        # The stages of the module docstring, in order.
         inputs = (q, qdot, ee_force, contacts, mode, target, task_velocity)
+        reason = self._declined
+        if self._tick is not None:  # the one-call tick, unless it declines (before acting)
+            command, reason = run_compiled(self, self._tick, inputs)
+            if command is not None:
+                return command
+        # The stages of the module docstring, in order.
         tick = self._inputs(self._link_index, *inputs)  # 1
         J, error, latched = self._kinematics(tick)  # 2
         # ---- from here on the state changes (a non-finite state is rolled back).
@@ -254,8 +283,9 @@ class UnifiedController:
         bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
         result, velocity, pfl, scale = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
         limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
+        backend = self.backend if reason is None else declined_label(reason)
         return tick_command(
-            tick, ee, velocity, error, reaction, result, limited, pfl, scale, self.backend
+            tick, ee, velocity, error, reaction, result, limited, pfl, scale, backend
         )
 
     # ------------------------------------------------------------------ stages
@@ -347,6 +377,7 @@ class UnifiedController:
             reaction,
             bounds,
             q,
+            self.chain_reduction,
         )
         if solved.held:
             self._ee.hold_velocity(solved.velocity)
