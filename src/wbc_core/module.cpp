@@ -80,6 +80,8 @@ wbc_core::TickParams tick_params(const nb::dict& d) {
   p.damping_threshold = f("damping_threshold");
   p.damping_max = f("damping_max");
   p.windup_tolerance = f("windup_tolerance");
+  p.contact_index = ints("contact_index");
+  p.constraint_tol = f("constraint_tol");
   return p;
 }
 
@@ -128,7 +130,7 @@ NB_MODULE(_wbc_core, m) {
       .def_prop_ro("output_size", &wbc_core::Tick::output_size)
       .def_prop_ro("state_size", &wbc_core::Tick::state_size)
       .def("step", &wbc_core::Tick::step, "q"_a, "qdot"_a, "force"_a, "flags"_a, "goal"_a,
-           "rotation"_a, "task"_a, "out"_a.noconvert())
+           "rotation"_a, "task"_a, "contact"_a, "out"_a.noconvert())
       .def("state", &wbc_core::Tick::state)
       .def("set_state", &wbc_core::Tick::set_state, "state"_a)
       .def("critical", &wbc_core::Tick::critical, "human"_a);

@@ -24,6 +24,7 @@ constexpr double kLevelTol = 1e-9;        // wbc.solvers.result.LEVEL_TOL
 // Output layout (wbc/compiled/tick.py, OUTPUT_VECTORS then OUTPUT_SCALARS).
 constexpr int kVectors = 12;  // velocity .. delta: m entries each
 constexpr int kScalars = 11 + 9;
+constexpr int kContactScalars = 3 + 3;  // ticks, contact residual, normal violation, point
 
 bool within_limit(const Eigen::Ref<const Eigen::VectorXd>& v) {
   for (Eigen::Index i = 0; i < v.size(); ++i) {
@@ -95,6 +96,10 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
     : kin_(kinematics), p_(std::move(params)) {
   m_ = static_cast<int>(p_.rows.size());
   n_ = kin_.nv();
+  k_ = static_cast<int>(p_.contact_index.size());
+  for (int r : p_.contact_index) {
+    if (r < 0 || r >= m_ || r > 2) throw std::invalid_argument("tick: contact axes are 0..2");
+  }
   if (m_ < 1 || m_ > 6 || p_.mass.size() != m_) {
     throw std::invalid_argument("tick: 1 to 6 operational axes, one mass each");
   }
@@ -117,21 +122,25 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
   s_.assumed = s_.previous_damping = s_.sent = s_.c_vi = zero;
   s_.last_command = Eigen::VectorXd::Zero(n_);
   s_.windup_before = s_.windup_executed = zero;
+  s_.normal = s_.contact_velocity = s_.contact_A = s_.contact_b = Eigen::VectorXd::Zero(k_);
 }
 
-int Tick::output_size() const { return n_ + kVectors * m_ + kScalars; }
+int Tick::output_size() const {
+  return n_ + kVectors * m_ + kScalars + kContactScalars + 3 * k_;
+}
 
 // State layout: 15 m-vectors (velocity, position, rate, rate_previous, estimate, covariance,
 // previous_position, previous_force, held, shown_position, shown_force, informative, assumed,
 // previous_damping, sent), c_vi, windup_before, windup_executed (18 in all), last_command (n),
 // then the scalars rate_primed, estimate_primed, shown_previous, tank_energy, has_last,
-// has_windup.
-int Tick::state_size() const { return 18 * m_ + n_ + 6; }
+// has_windup; then the contact: has_contact, link, local_point (3), normal, velocity, A, b
+// (k each), quiet_time, ticks, force_threshold, hold_time, release_speed.
+int Tick::state_size() const { return 18 * m_ + n_ + 6 + 10 + 4 * k_; }
 
 Eigen::VectorXd Tick::state() const {
   Eigen::VectorXd out(state_size());
   Eigen::Index k = 0;
-  auto put = [&](const Eigen::VectorXd& v) {
+  auto put = [&](const auto& v) {
     out.segment(k, v.size()) = v;
     k += v.size();
   };
@@ -143,6 +152,11 @@ Eigen::VectorXd Tick::state() const {
   put(s_.windup_before), put(s_.windup_executed), put(s_.last_command);
   out[k++] = s_.rate_primed, out[k++] = s_.estimate_primed, out[k++] = s_.shown_previous;
   out[k++] = s_.tank_energy, out[k++] = s_.has_last, out[k++] = s_.has_windup;
+  out[k++] = s_.has_contact, out[k++] = s_.link;
+  put(s_.local_point);
+  put(s_.normal), put(s_.contact_velocity), put(s_.contact_A), put(s_.contact_b);
+  out[k++] = s_.quiet_time, out[k++] = s_.ticks, out[k++] = s_.force_threshold;
+  out[k++] = s_.hold_time, out[k++] = s_.release_speed;
   return out;
 }
 
@@ -163,6 +177,15 @@ void Tick::set_state(const Eigen::Ref<const Eigen::VectorXd>& state) {
   s_.rate_primed = state[k++] != 0.0, s_.estimate_primed = state[k++] != 0.0;
   s_.shown_previous = state[k++] != 0.0, s_.tank_energy = state[k++];
   s_.has_last = state[k++] != 0.0, s_.has_windup = state[k++] != 0.0;
+  s_.has_contact = state[k++] != 0.0, s_.link = static_cast<int>(state[k++]);
+  s_.local_point = state.segment<3>(k);
+  k += 3;
+  get(s_.normal), get(s_.contact_velocity), get(s_.contact_A), get(s_.contact_b);
+  s_.quiet_time = state[k++], s_.ticks = state[k++], s_.force_threshold = state[k++];
+  s_.hold_time = state[k++], s_.release_speed = state[k++];
+  if (s_.has_contact && (s_.link < 1 || s_.link >= kin_.njoints())) {
+    throw std::invalid_argument("tick: contact link out of range");
+  }
 }
 
 Eigen::VectorXd Tick::critical(const Eigen::Ref<const Eigen::VectorXd>& human) const {
@@ -181,8 +204,10 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
                const Eigen::Ref<const Eigen::VectorXd>& force_in, int flags,
                const Eigen::Ref<const Eigen::VectorXd>& goal,
                const Eigen::Ref<const Eigen::VectorXd>& rotation,
-               const Eigen::Ref<const Eigen::VectorXd>& task, Eigen::Ref<Eigen::VectorXd> out) {
-  const int m = m_, n = n_;
+               const Eigen::Ref<const Eigen::VectorXd>& task,
+               const Eigen::Ref<const Eigen::VectorXd>& contact, Eigen::Ref<Eigen::VectorXd> out) {
+  const int m = m_, n = n_, kc = k_;
+  const bool with_contact = flags & CONTACT;
   const double T = p_.period;
   const bool autonomous = flags & AUTONOMOUS, has_task = flags & HAS_TASK;
   // ---- stage 1's numeric checks (the Python checks run, and raise, where these fail)
@@ -193,6 +218,12 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   }
   if (autonomous && goal.size() != (p_.planar ? m : 3)) return TICK_BAD_INPUT;
   if ((flags & GOAL_ROTATION) && rotation.size() != 9) return TICK_BAD_INPUT;
+  if (with_contact && (!s_.has_contact || contact.size() != 6 || !within_limit(contact))) {
+    return TICK_BAD_INPUT;
+  }
+  // Everything below may still decline (a contact's tick the core does not run): the state
+  // is restored from here, so a declined tick changes nothing.
+  const State before_tick = s_;
   Eigen::VectorXd force = force_in;
   const bool fault = !(std::sqrt(force.dot(force)) <= p_.force_limit);
   if (fault) force.setZero();  // a sensor fault: the sample is not used, the EE is held
@@ -429,6 +460,53 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   }
   const Eigen::VectorXd velocity = s_.velocity;
 
+  // ---- stage 4: the one steady contact (ContactSet.update for an active contact reported
+  // again on its own link, with a point): take, J*, Eq. 21, the non-penetration row.
+  Eigen::Vector3d contact_point = Eigen::Vector3d::Zero();
+  Eigen::VectorXd f_c = Eigen::VectorXd::Zero(kc);
+  RowMatrixXd S(0, n), G(0, n);
+  Eigen::VectorXd h(0);
+  if (with_contact) {
+    const Eigen::Vector3d force3 = contact.head<3>(), reported = contact.tail<3>();
+    if (!(std::sqrt(force3.dot(force3)) <= p_.force_limit)) {  // a sensor fault
+      s_ = before_tick;
+      return TICK_CONTACT_DECLINED;
+    }
+    for (int i = 0; i < kc; ++i) f_c[i] = force3[p_.contact_index[i]];
+    const double magnitude = std::sqrt(f_c.dot(f_c));
+    if (magnitude > s_.force_threshold) s_.normal = f_c / magnitude;  // ActiveContact.take
+    const Eigen::Matrix4d oMi = kin_.joint_placement(s_.link);
+    const Eigen::Matrix3d R = oMi.topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = oMi.topRightCorner<3, 1>();
+    s_.local_point = R.transpose() * (reported - t);
+    contact_point = R * s_.local_point + t;
+    const Eigen::MatrixXd J6star = kin_.point_jacobian(s_.link, contact_point);
+    RowMatrixXd Jstar(m, n);
+    for (int i = 0; i < m; ++i) Jstar.row(i) = J6star.row(p_.rows[i]);
+    for (int j : p_.held) Jstar.col(j).setZero();
+    S.resize(kc, n);
+    for (int i = 0; i < kc; ++i) S.row(i) = Jstar.row(p_.contact_index[i]);
+    // ContactAdmittance.step
+    s_.contact_velocity = s_.contact_velocity.cwiseProduct(s_.contact_A);
+    s_.contact_velocity += s_.contact_b.cwiseProduct(f_c);
+    const bool quiet_force = std::sqrt(f_c.dot(f_c)) <= s_.force_threshold;
+    s_.quiet_time = quiet_force ? s_.quiet_time + T : 0.0;
+    s_.ticks += 1.0;
+    const double speed = std::sqrt(s_.contact_velocity.dot(s_.contact_velocity));
+    const bool released = s_.quiet_time >= s_.hold_time && speed <= s_.release_speed;
+    const bool quiet = f_c.dot(f_c) <= s_.force_threshold * s_.force_threshold;
+    if (released || quiet || !std::isfinite(speed)) {  // memory, zones, a rollback: Python's
+      s_ = before_tick;
+      return TICK_CONTACT_DECLINED;
+    }
+    const double bound = std::min(0.0, s_.normal.dot(s_.contact_velocity));
+    const Eigen::RowVectorXd row = s_.normal.transpose() * S;
+    if (row.dot(row) > 0.0) {
+      G = row;
+      h = Eigen::VectorXd::Constant(1, std::min(bound, 0.0));
+    }
+  }
+
   // ---- stage 5: the bounds and Eq. 47 (SafetySolver._unconstrained)
   Eigen::VectorXd lower, upper;
   if (p_.joint_limits) {
@@ -436,6 +514,28 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     upper = ((p_.pos_hi - q) / T).cwiseMax(-p_.recovery).cwiseMin(p_.vel_hi).cwiseMax(lower);
   }
   double eps = p_.regularization;
+  double alpha = 1.0, scale_kind = 0.0;
+  Eigen::VectorXd x;
+  bool direct = false;
+  if (with_contact) {
+    // SafetySolver._hard_soft + _kkt_closed_form (kkt.cpp), then _hold_levels: the direct
+    // path that meets the bounds and the row is the command; else Python's levels decide.
+    const KKTSolution solution = hard_soft_solve(J, velocity, S, s_.contact_velocity,
+                                                 p_.regularization, p_.rcond,
+                                                 p_.damping_threshold, p_.damping_max);
+    x = solution.x;
+    direct = solution.path != NULL_SPACE;
+    double rows_excess = 0.0, bounds_excess = 0.0;
+    if (G.rows()) rows_excess = std::max((h - G * x).maxCoeff(), 0.0);
+    if (p_.joint_limits) {
+      bounds_excess = std::max(std::max((lower - x).maxCoeff(), (x - upper).maxCoeff()), 0.0);
+    }
+    constexpr double kRoundingTol = 1e-12;  // wbc.solvers.priority.ROUNDING_TOL
+    if (!direct || !x.allFinite() || rows_excess > kRoundingTol || bounds_excess > kRoundingTol) {
+      s_ = before_tick;
+      return TICK_CONTACT_DECLINED;
+    }
+  } else {
   if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {
     const double sigma = smallest_singular_value(J);
     if (!(sigma >= p_.damping_threshold)) {
@@ -446,15 +546,12 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   const RowMatrixXd Jr = J;
   const RowMatrixXd C0(0, n);
   const Eigen::VectorXd d0(0);
-  Eigen::VectorXd x;
-  bool direct = false;
   if (auto fast = fast_solve(Jr, velocity, C0, d0, eps)) {
     x = std::move(*fast);
     direct = true;
   } else {
     x = damped_lstsq(J, velocity, eps, p_.rcond);
   }
-  double alpha = 1.0, scale_kind = 0.0;
   if (p_.joint_limits) {  // scale_into_bounds
     const bool inside = (x.array() >= lower.array()).all() && (x.array() <= upper.array()).all();
     if (!inside) {
@@ -477,6 +574,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       }
     }
   }
+  }
   const bool stopped = !std::isfinite(x.dot(x)) && !x.allFinite();  // finite_or_stop
   if (stopped) x.setZero();
   const Eigen::VectorXd task_error = J * x - velocity;
@@ -485,6 +583,11 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   if (p_.joint_limits) {
     bound_violation = std::max(bound_violation, (lower - x).maxCoeff());
     bound_violation = std::max(bound_violation, (x - upper).maxCoeff());
+  }
+  double contact_residual = 0.0, normal_violation = 0.0;
+  if (with_contact) {
+    contact_residual = (S * x - s_.contact_velocity).cwiseAbs().maxCoeff();
+    if (G.rows()) normal_violation = std::max(0.0, (h - G * x).maxCoeff());
   }
 
   // ---- stage 6: the anti-windup record
@@ -501,7 +604,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
 
   // ---- the outputs
   Eigen::Index k = 0;
-  auto put = [&](const Eigen::VectorXd& v) {
+  auto put = [&](const auto& v) {
     out.segment(k, v.size()) = v;
     k += v.size();
   };
@@ -517,10 +620,16 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   out[k++] = limited;
   out[k++] = fault;
   out[k++] = delta_scalar;
-  out[k++] = bound_violation > kLevelTol;
+  // The level given way (build_result's _status): 1 recovery, 2 the contact equality.
+  out[k++] = bound_violation > kLevelTol ? 1.0
+             : (with_contact && contact_residual > p_.constraint_tol) ? 2.0 : 0.0;
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) out[k++] = latched(r, c);
   }
+  out[k++] = s_.ticks;
+  out[k++] = contact_residual;
+  out[k++] = normal_violation;
+  put(contact_point), put(f_c), put(s_.contact_velocity), put(s_.normal);
   return TICK_OK;
 }
 

@@ -63,6 +63,9 @@ struct TickParams {
   double rcond = 1e-9;
   double damping_threshold = 0.0, damping_max = 0.0;  // AdaptiveDamping (0: off)
   double windup_tolerance = 1e-6;
+  // One steady contact (wbc/controller/contact_set.py): V as rows of J* (and of the force).
+  std::vector<int> contact_index;
+  double constraint_tol = 1e-6;
 };
 
 // Inputs of one tick besides q, qdot and the EE force.
@@ -71,10 +74,18 @@ enum TickFlags : int {
   HAS_TASK = 2,      // task_velocity given: it is the EE velocity state
   GOAL_ROTATION = 4, // the goal (or the latched one) has a rotation: m = 6 orientation error
   LATCH = 8,         // latch the EE rotation now (a 6-D goal without one, newly given)
+  CONTACT = 16,      // the one active contact is reported again: `contact` = [f (3), p (3)]
 };
 
 // Return codes of Tick::step: the tick ran, or it declined before changing anything.
-enum TickCode : int { TICK_OK = 0, TICK_NON_FINITE = 1, TICK_BAD_INPUT = 2 };
+// TICK_CONTACT_DECLINED: the contact's tick needs what the core does not run (a sensor fault,
+// a quiet or released contact, the null-space path, the priority levels); nothing changed.
+enum TickCode : int {
+  TICK_OK = 0,
+  TICK_NON_FINITE = 1,
+  TICK_BAD_INPUT = 2,
+  TICK_CONTACT_DECLINED = 3,
+};
 
 class Tick {
  public:
@@ -93,7 +104,8 @@ class Tick {
            const Eigen::Ref<const Eigen::VectorXd>& force, int flags,
            const Eigen::Ref<const Eigen::VectorXd>& goal,
            const Eigen::Ref<const Eigen::VectorXd>& rotation,
-           const Eigen::Ref<const Eigen::VectorXd>& task, Eigen::Ref<Eigen::VectorXd> out);
+           const Eigen::Ref<const Eigen::VectorXd>& task,
+           const Eigen::Ref<const Eigen::VectorXd>& contact, Eigen::Ref<Eigen::VectorXd> out);
 
   // The admittance and anti-windup state as one flat vector, and back.
   Eigen::VectorXd state() const;
@@ -117,11 +129,18 @@ class Tick {
     Eigen::VectorXd last_command;
     bool has_windup = false;
     Eigen::VectorXd windup_before, windup_executed;
+    // The one active contact (ActiveContact and its ContactAdmittance).
+    bool has_contact = false;
+    int link = 0;
+    Eigen::Vector3d local_point = Eigen::Vector3d::Zero();
+    Eigen::VectorXd normal, contact_velocity, contact_A, contact_b;
+    double quiet_time = 0.0, ticks = 0.0;
+    double force_threshold = 0.0, hold_time = 0.0, release_speed = 0.0;
   };
 
   Kinematics& kin_;  // shared with the controller's robot view (CompiledRobot)
   TickParams p_;
-  int m_, n_;
+  int m_, n_, k_;
   State s_;
 };
 

@@ -99,4 +99,6 @@ def tick_params(controller: Any, windup_tolerance: float) -> dict[str, Any]:
         "damping_threshold": float(adaptive.threshold) if enabled else 0.0,
         "damping_max": float(adaptive.max_damping) if enabled else 0.0,
         "windup_tolerance": float(windup_tolerance),
+        "contact_index": [int(a) for a in controller._contact_set._axes],
+        "constraint_tol": float(solver.constraint_tol),
     }

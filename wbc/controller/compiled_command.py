@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from wbc.controller.command import Command
+from wbc.controller.command import Command, ContactState
 from wbc.solvers.result import SafetyResult
 
 OUTPUT_VECTORS = (
@@ -45,6 +45,7 @@ def tick_command(
     priority: str,
     has_tank: bool,
     start: float,
+    contact: tuple[ContactState, float, float] | None = None,
 ) -> tuple[Command, bool]:
     """The tick's ``Command`` and whether the direct path answered (``sizes``: ``(n, m)``)."""
     n, m = sizes
@@ -53,7 +54,8 @@ def tick_command(
     tank, alpha, kind, bound, residual, stopped, direct, limited, fault, scalar, relaxed = out[
         s : s + 11
     ].tolist()
-    notes = [EQ47_NOTE]
+    # A contact tick took the constrained closed form, which met the levels: no note.
+    notes = [] if contact is not None else [EQ47_NOTE]
     status, method = "solved", "kkt"
     if kind == 1.0:
         notes.append(f"command scaled by {alpha:.6g} into the velocity bounds")
@@ -64,9 +66,19 @@ def tick_command(
     if stopped:
         method, status = "stop", "stopped"
         notes.append(STOP_NOTE)
-    level = "recovery" if relaxed else ""
+    level = {1.0: "recovery", 2.0: "contact"}.get(relaxed, "")
     if level and status != "stopped":
-        status = "recovery_relaxed"
+        status = f"{level}_relaxed"
+    extra: dict[str, Any] = {}
+    if contact is not None:
+        state, contact_residual, violation = contact
+        rows = state.velocity.size
+        extra = {
+            "contact_residual": contact_residual,
+            "feasible_contact_residual": contact_residual,
+            "contact_rank": rows,
+            "normal_violation": violation,
+        }
     qdot = out[:n]
     # The frozen dataclasses filled field by field (their __init__ costs ~5 µs each):
     # every field is given, so the objects equal those their constructors would build.
@@ -83,6 +95,7 @@ def tick_command(
         priority=priority,
         bound_violation=bound,
         relaxed_level=level,
+        **extra,
     )
     vec = list(out[n : n + 11 * m].reshape(11, m))  # row views, one per vector
     command = _frozen(
@@ -107,6 +120,7 @@ def tick_command(
         ee_state_limited=bool(limited),
         tank_energy=np.full(m, tank) if has_tank else None,
         frontier_stiffness=vec[8],
+        contacts=() if contact is None else (contact[0],),
     )
     return command, bool(direct)
 

@@ -34,13 +34,21 @@ from wbc.compiled.loader import load_core
 from wbc.compiled.tick_setup import config_decline, tick_params
 from wbc.controller.command import Command
 from wbc.controller.compiled_command import tick_command
+from wbc.controller.compiled_contact import (
+    contact_state,
+    contact_vector,
+    restore_contact,
+    steady_contact,
+)
 from wbc.controller.inputs import MODES
 
 __all__ = ["CompiledTick", "config_decline", "declined_label", "run_compiled"]
 
 #: ``TickFlags`` and ``TickCode`` of ``src/wbc_core/tick.hpp``.
-AUTONOMOUS, HAS_TASK, GOAL_ROTATION, LATCH = 1, 2, 4, 8
+AUTONOMOUS, HAS_TASK, GOAL_ROTATION, LATCH, CONTACT = 1, 2, 4, 8, 16
 TICK_OK = 0
+#: Why the core declined a contact tick (``TICK_CONTACT_DECLINED``).
+DECLINE_REASONS = {3: "contact tick (fault, quiet, release, null-space path or levels)"}
 _EMPTY = np.zeros(0)
 
 
@@ -59,6 +67,9 @@ class CompiledTick:
         self._planar = robot.kind == "planar"
         self._priority = controller.config.priority
         self._has_tank = controller._ee._tank is not None
+        self._k = controller._contact_set._axes.size
+        self._contact: Any = None  # this tick's steady contact report (decline sets it)
+        self.reason = ""  # why the core declined the last tick it was given
         self._size = self._core.output_size
         self.owned = False  # the core holds the current state (else the Python objects do)
         #: The last compiled tick's solve path: True if the direct path answered.
@@ -103,6 +114,7 @@ class CompiledTick:
                 float(last is not None),
                 float(windup is not None),
             ],
+            contact_vector(controller, self._k),
         ]
         self._core.set_state(np.concatenate([np.asarray(x, dtype=float) for x in parts]))
         self.owned = True
@@ -133,17 +145,23 @@ class CompiledTick:
         ee._saved = ee.snapshot()
         controller._last_command = last if flags[4] else None
         controller._windup = (v[16], v[17]) if flags[5] else None
+        restore_contact(controller, flags[6:], self._k)
 
     def velocity_state(self) -> np.ndarray:
         """The EE velocity state ``ṗ`` held by the core (copy)."""
         return self._core.state()[: self._m].copy()
 
     # ------------------------------------------------------------------ tick
-    def decline(self, contacts: object, contact_set: Any) -> str | None:
+    def decline(self, controller: Any, contacts: object) -> str | None:
         """The first feature of this tick the core does not run (``None``: it runs it)."""
+        self._contact = None
         if contacts:
-            return "contacts"
-        if not contact_set.idle:
+            steady = steady_contact(controller, contacts)
+            if isinstance(steady, str):
+                return steady
+            self._contact = steady[0]
+            return None
+        if not controller._contact_set.idle:
             return "contact set active"
         return None
 
@@ -192,13 +210,20 @@ class CompiledTick:
                     rotation = np.ascontiguousarray(held, dtype=float).reshape(-1)
         if task is not None:
             flags |= HAS_TASK
+        contact = self._contact
+        reported = _EMPTY
+        if contact is not None:
+            flags |= CONTACT
+            reported = np.concatenate((contact.force, contact.point))
         if not self.owned:
             self.acquire(controller)
         out = np.empty(self._size)
+        task_vector = _EMPTY if task is None else task
         code = self._core.step(
-            q, qdot, force, flags, position, rotation, _EMPTY if task is None else task, out
+            q, qdot, force, flags, position, rotation, task_vector, reported, out
         )
         if code != TICK_OK:
+            self.reason = DECLINE_REASONS.get(code, "input checks")
             return None
         robot = controller.robot
         robot.__dict__["_q"] = q.copy()
@@ -209,8 +234,12 @@ class CompiledTick:
             controller._goal = goal
             if latch:
                 controller._latched = out[s + 11 : s + 20].reshape(3, 3)
+        steady = None
+        if contact is not None:
+            link = controller._contact_set._active[0].link
+            steady = contact_state(controller, out[s + 20 :], self._k, link)
         command, self.direct = tick_command(
-            out, (n, m), mode, self._priority, self._has_tank, start
+            out, (n, m), mode, self._priority, self._has_tank, start, steady
         )
         return command
 
@@ -241,12 +270,13 @@ def run_compiled(
     acting; the state is then back in the Python objects, and the Python tick runs, raising
     its error on a bad input)."""
     q, qdot, ee_force, contacts, mode, target, task = inputs
-    reason = fast.decline(contacts, controller._contact_set)
+    reason = fast.decline(controller, contacts)
     if reason is None:
+        fast.reason = "input checks"
         command = _checked_step(controller, fast, q, qdot, ee_force, mode, target, task)
         if command is not None:
             return command, ""
-        reason = "input checks"
+        reason = fast.reason
     fast.release(controller)
     return None, reason
 

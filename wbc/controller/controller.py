@@ -161,8 +161,9 @@ class UnifiedController:
             self._held_list,
         )
         self._inputs = InputChecks(self.robot, cfg.contact_safety.force_limit)
-        # The one-call tick (wbc.compiled.tick): None on the Python backend; on the compiled
-        # one, the reason the config declines it (every tick then runs in Python), or the tick.
+        # The one-call tick (wbc.controller.compiled_tick): None on the Python backend; on
+        # the compiled one, the reason the config declines it (every tick then runs in
+        # Python), or the tick.
         self._tick: CompiledTick | None = None
         self._declined = config_decline(self, solver is not None) if compiled else None
         if compiled and self._declined is None:

@@ -1,4 +1,4 @@
-"""The one-call tick (``wbc.compiled.tick``): its options, its declines, the state handover.
+"""The one-call tick (``wbc.controller.compiled_tick``): options, declines, state handover.
 
 The compiled backend runs a free-motion ``kkt`` tick in one call of the core and declines
 everything else to the Python tick *before acting* (``Command.backend`` says why). Here:
