@@ -470,7 +470,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     const Eigen::Vector3d force3 = contact.head<3>(), reported = contact.tail<3>();
     if (!(std::sqrt(force3.dot(force3)) <= p_.force_limit)) {  // a sensor fault
       s_ = before_tick;
-      return TICK_CONTACT_DECLINED;
+      return TICK_CONTACT_FAULT;
     }
     for (int i = 0; i < kc; ++i) f_c[i] = force3[p_.contact_index[i]];
     const double magnitude = std::sqrt(f_c.dot(f_c));
@@ -497,7 +497,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     const bool quiet = f_c.dot(f_c) <= s_.force_threshold * s_.force_threshold;
     if (released || quiet || !std::isfinite(speed)) {  // memory, zones, a rollback: Python's
       s_ = before_tick;
-      return TICK_CONTACT_DECLINED;
+      return TICK_CONTACT_QUIET;
     }
     const double bound = std::min(0.0, s_.normal.dot(s_.contact_velocity));
     const Eigen::RowVectorXd row = s_.normal.transpose() * S;
@@ -531,9 +531,13 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       bounds_excess = std::max(std::max((lower - x).maxCoeff(), (x - upper).maxCoeff()), 0.0);
     }
     constexpr double kRoundingTol = 1e-12;  // wbc.solvers.priority.ROUNDING_TOL
-    if (!direct || !x.allFinite() || rows_excess > kRoundingTol || bounds_excess > kRoundingTol) {
+    if (!direct || !x.allFinite()) {
       s_ = before_tick;
-      return TICK_CONTACT_DECLINED;
+      return TICK_CONTACT_NULL_SPACE;
+    }
+    if (rows_excess > kRoundingTol || bounds_excess > kRoundingTol) {
+      s_ = before_tick;
+      return TICK_CONTACT_LEVELS;
     }
   } else {
   if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {

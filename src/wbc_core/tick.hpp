@@ -78,13 +78,16 @@ enum TickFlags : int {
 };
 
 // Return codes of Tick::step: the tick ran, or it declined before changing anything.
-// TICK_CONTACT_DECLINED: the contact's tick needs what the core does not run (a sensor fault,
-// a quiet or released contact, the null-space path, the priority levels); nothing changed.
+// TICK_CONTACT_*: the contact's tick needs what the core does not run (a sensor fault, a
+// quiet or released contact, the null-space path, the priority levels); nothing changed.
 enum TickCode : int {
   TICK_OK = 0,
   TICK_NON_FINITE = 1,
   TICK_BAD_INPUT = 2,
-  TICK_CONTACT_DECLINED = 3,
+  TICK_CONTACT_FAULT = 3,
+  TICK_CONTACT_QUIET = 4,
+  TICK_CONTACT_NULL_SPACE = 5,
+  TICK_CONTACT_LEVELS = 6,
 };
 
 class Tick {

@@ -47,8 +47,13 @@ __all__ = ["CompiledTick", "config_decline", "declined_label", "run_compiled"]
 #: ``TickFlags`` and ``TickCode`` of ``src/wbc_core/tick.hpp``.
 AUTONOMOUS, HAS_TASK, GOAL_ROTATION, LATCH, CONTACT = 1, 2, 4, 8, 16
 TICK_OK = 0
-#: Why the core declined a contact tick (``TICK_CONTACT_DECLINED``).
-DECLINE_REASONS = {3: "contact tick (fault, quiet, release, null-space path or levels)"}
+#: Why the core declined a contact tick (``TICK_CONTACT_*``).
+DECLINE_REASONS = {
+    3: "contact sensor fault",
+    4: "quiet contact",
+    5: "kkt null-space path",
+    6: "priority levels",
+}
 _EMPTY = np.zeros(0)
 
 

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 import wbc
+from wbc.controller.compiled_tick import DECLINE_REASONS
 from wbc.controller.config import (
     ContactReleaseConfig,
     ContactSafetyConfig,
@@ -224,3 +225,63 @@ def test_bad_inputs_raise_like_python(core: ModuleType, planar4: wbc.Robot, bad:
         ref, got = reference.step(q, qdot, force), compiled.step(q.tolist(), qdot, force)
         assert got.backend == "compiled"
         _same(k, got, ref)
+
+
+def _same_contacts(k: int, got: wbc.Command, ref: wbc.Command) -> None:
+    assert len(got.contacts) == len(ref.contacts), k
+    for a, b in zip(got.contacts, ref.contacts, strict=True):
+        assert (a.link, a.links, a.axes, a.onset, a.age, a.joined) == (
+            b.link,
+            b.links,
+            b.axes,
+            b.onset,
+            b.age,
+            b.joined,
+        ), k
+        for name in ("point", "force", "velocity", "normal"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-12)
+    s, r = got.solve, ref.solve
+    assert (s.contact_rank, s.rank_deficient) == (r.contact_rank, r.rank_deficient), k
+    for name in ("feasible_contact_residual", "normal_violation"):
+        assert abs(getattr(s, name) - getattr(r, name)) <= 1e-10, f"tick {k}: {name}"
+    assert got.remembered_points == ref.remembered_points, k
+
+
+@pytest.mark.parametrize("name", ["planar4", "panda"])
+def test_steady_contact_runs_in_one_call(
+    core: ModuleType, name: str, request: pytest.FixtureRequest
+) -> None:
+    """Onset in Python, then the steady contact in the core, then its quiet end and the
+    memory in Python again; a sensor fault on the contact in between is Python's too."""
+    robot = request.getfixturevalue(name) if name == "planar4" else wbc.load_robot(name)
+    reference, compiled = _pair(robot)
+    q = robot.neutral() + 0.3
+    qdot = np.zeros(robot.nv)
+    link = {"planar4": 3, "panda": 4}[name]  # on the Panda's link 3 S is rank-deficient
+    push = np.array([4.0, -3.0, 2.0])
+    labels = []
+    for k in range(60):
+        force = push * (1.0 + 0.2 * np.sin(0.2 * k))
+        if k == 30:
+            force = force + 1e4  # a faulty contact sample
+        contacts = []
+        if k < 45:
+            point = robot.equivalent_point(link, q) + 0.01 * np.sin(0.1 * k)
+            contacts = [wbc.Contact(link, force, point)]
+        inputs = _inputs(robot, k, robot.ee_position(robot.neutral() + 0.3))
+        ref = reference.step(q, qdot, contacts=contacts, **inputs)
+        got = compiled.step(q, qdot, contacts=contacts, **inputs)
+        labels.append(got.backend)
+        _same(k, got, ref)
+        _same_contacts(k, got, ref)
+        qdot = ref.qdot
+        q = q + reference.config.period * qdot
+    assert labels[0] == f"{DECLINED}contacts)"  # the onset
+    # The core runs the steady contact, except where the closed form misses a bound or the
+    # row (the priority levels: Python's).
+    assert set(labels[1:30]) <= {"compiled", f"{DECLINED}{DECLINE_REASONS[6]})"}
+    assert labels[1:30].count("compiled") >= 20
+    assert labels[30] == f"{DECLINED}{DECLINE_REASONS[3]})"  # the faulty sample
+    # The fault put the link into the contact memory: Python's from then on.
+    assert labels[31:45] == [f"{DECLINED}contacts)"] * 14
+    assert labels[45:] == [f"{DECLINED}contact set active)"] * 15
