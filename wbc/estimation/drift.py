@@ -31,12 +31,23 @@ on the Panda (``docs/estimation.md``, "Drift test after a detection"):
   ``φ_j = f̃_v q̇_j + f̃_c tanh(q̇_j / v_s)`` the friction error it must tolerate and ``φ_b``
   its low-pass (:meth:`ResidualBaseline.friction_deviation`);
 * **the release**: a detection may end while the contact is still fading (below the release
-  thresholds, not yet zero). The restarted baseline then holds what is left of it, and its
-  fading reads as a new contact of the opposite sign. The rest of the residual's way back
-  to the level frozen at the onset, ``g = r_{b,frozen} − r_end``, is therefore *not* a
-  deviation: :meth:`ResidualBaseline.deviation` takes ``d`` between 0 and ``g`` off, an
-  allowance that fades like the baseline catching up (by ``1 − T/T_b`` each sample). A new
-  contact pushing the other way, or further than the old level, is still seen.
+  thresholds, not yet zero), and the residual then settles from "contact plus model error"
+  back to the model error alone, whose level nobody knows. The restarted baseline holds what
+  is left of the contact, and its fading reads as a new contact of the opposite sign. What
+  is known: the contact pushed the residual one way (``s_j``, the sign of the largest
+  deviation during the detection), and without it the residual lies inside the model-error
+  band ``|r_j| ≤ ε_j`` of the absolute test (the band is *defined* as what the model error can
+  reach). So the residual's way from ``r_end`` back across that band, on the side away from
+  the contact, ``g_j = −s_j ε_j − r_{end,j}``, is *not* a deviation (no more than the
+  contact's own deviation ``|d_{max,j}|``: a joint the contact did not load has nothing
+  fading). :meth:`ResidualBaseline.deviation` takes the part of ``d`` between 0 and ``g`` off,
+  an allowance that fades like the baseline catching up (by ``1 − T/T_b`` each sample). A
+  new contact pushing the same way as the old one (a re-strike) is seen at once; one
+  pushing the other way within ``T_b`` of the release only once the absolute test sees it.
+  A first version took the frozen baseline's level as the end point; when touches bounce a
+  few ms apart that level is itself a restart's, still holding the previous touch, and the
+  fading read as contacts on MuJoCo's stiff forearm (``docs/estimation.md``, "Bouncing
+  touches").
 """
 
 from __future__ import annotations
@@ -69,6 +80,9 @@ class ResidualBaseline:
     torque: np.ndarray | None = field(default=None, init=False)
     friction: np.ndarray | None = field(default=None, init=False)
     release: np.ndarray | None = field(default=None, init=False)
+    #: The largest deviation (signed, per joint) since the baseline froze, with the onset's.
+    excursion: np.ndarray | None = field(default=None, init=False)
+    _onset: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.time_constant) and self.time_constant > self.period > 0.0):
@@ -80,19 +94,31 @@ class ResidualBaseline:
 
     def reset(self) -> None:
         self.residual = self.torque = self.friction = self.release = None
+        self.excursion = self._onset = None
 
     def restart(
-        self, residual: np.ndarray, tau_bar: np.ndarray, friction: np.ndarray | None = None
+        self,
+        residual: np.ndarray,
+        tau_bar: np.ndarray,
+        friction: np.ndarray | None = None,
+        band: np.ndarray | None = None,
     ) -> None:
         """Start again from this sample: after a detection ends, the baseline frozen at its
         onset is stale (the contact may have been resting on the arm, undetected, when the
         baseline froze, and the motion has changed since): against it the release itself,
         and the motion after it, would read as new contacts until it caught up.
 
-        What is left of the residual's way back to the frozen level, ``r_{b,frozen} − r``,
-        becomes the release allowance (module docstring): the fading rest of the contact."""
-        if self.residual is not None:
-            self.release = self.residual - residual
+        ``band``: the absolute test's thresholds ``ε_j`` of this sample. The residual's way
+        back across them, away from the contact, becomes the release allowance (module
+        docstring): the fading rest of the contact. ``None``: no allowance."""
+        self.release = None
+        if band is not None and self.excursion is not None:
+            s = np.sign(self.excursion)
+            g = -s * np.asarray(band, dtype=float) - residual
+            fading = s * g < 0.0  # r_end is not already past the band's far edge
+            size = np.minimum(np.abs(g), np.abs(self.excursion))
+            self.release = np.where(fading, np.sign(g) * size, 0.0)
+        self.excursion = None
         self.residual, self.torque = residual.copy(), np.array(tau_bar, dtype=float)
         if friction is not None:
             self.friction = np.array(friction, dtype=float)
@@ -108,6 +134,10 @@ class ResidualBaseline:
         if not frozen:
             self.residual = self.residual + self._a * d
             self.torque = self.torque + self._a * dtau
+            self._onset, self.excursion = d, None  # the onset tick is not frozen yet
+        else:
+            last = self.excursion if self.excursion is not None else self._onset
+            self.excursion = d if last is None else np.where(np.abs(d) > np.abs(last), d, last)
         if self.release is not None:
             # The release allowance: the part of d on the way back to the frozen level.
             g = self.release

@@ -13,7 +13,7 @@ Each control period the estimator
 
 Delay, thresholds and uncertainty are documented in ``docs/estimation.md``.
 
-Size: about 360 lines, over the ~300 of the other modules: the estimator and its
+Size: about 385 lines, over the ~300 of the other modules: the estimator and its
 :class:`EstimatorConfig`, whose docstring documents every setting (the API reference is
 generated from it); the stages themselves live in :mod:`.observer`, :mod:`.isolation`,
 :mod:`.identification`, :mod:`.drift` and :mod:`.thresholds`. The config is the part to move
@@ -40,6 +40,7 @@ from wbc.estimation.thresholds import (
     CALIBRATION_COULOMB,
     CALIBRATION_VISCOUS,
     TORQUE_RATIO_PER_MASS_ERROR,
+    calibration_speeds,
     default_drift_thresholds,
     default_thresholds,
     mass_error_level,
@@ -81,6 +82,12 @@ class EstimatorConfig:
             ``ε^d_j += |φ_j − φ_{b,j}|``, ``φ = f̃_v q̇ + f̃_c tanh(q̇/v_s)``
             (:mod:`wbc.estimation.drift`); default the unmodelled friction the thresholds
             were calibrated with. One value or one per joint; 0 turns the term off.
+        calibration_speed: the joint speeds ``v_cal`` (rad/s) up to which ``ε_0`` already
+            holds the friction error; above them the thresholds grow with it,
+            ``ε_j += f̃_v (|q̄̇_j| − v_cal,j)⁺`` (``q̄̇``: the velocity through the residual's
+            lag). ``None``: the calibration motions' speeds
+            (:func:`~wbc.estimation.thresholds.calibration_speeds`) with the calibrated
+            thresholds, no such term with your own ``thresholds``.
     """
 
     period: float = DEFAULT_PERIOD
@@ -98,6 +105,7 @@ class EstimatorConfig:
     drift_thresholds: tuple[float, ...] | None = None
     friction_error_viscous: float | tuple[float, ...] = CALIBRATION_VISCOUS
     friction_error_coulomb: float | tuple[float, ...] = CALIBRATION_COULOMB
+    calibration_speed: float | tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -200,7 +208,15 @@ class ContactEstimator:
         self._fc_error = _per_joint(cfg.friction_error_coulomb, robot.nv, "friction_error_coulomb")
         if not (np.isfinite(self.torque_ratio) and 0.0 <= self.torque_ratio < 1.0):
             raise InvalidInputError(f"torque_ratio must be in [0, 1), got {self.torque_ratio}")
+        if cfg.calibration_speed is not None:
+            speed = np.nan_to_num(np.asarray(cfg.calibration_speed, dtype=float), posinf=1e300)
+            self._v_cal = _per_joint(speed, robot.nv, "calibration_speed")  # inf: off
+        elif cfg.thresholds is None:
+            self._v_cal = calibration_speeds(robot)
+        else:
+            self._v_cal = np.full(robot.nv, np.inf)
         self._tau_filtered: np.ndarray | None = None
+        self._v_filtered = np.zeros(robot.nv)
         self._qdot = np.zeros(robot.nv)
         self.last: ContactEstimate | None = None
 
@@ -215,6 +231,7 @@ class ContactEstimator:
         if self.baseline is not None:
             self.baseline.reset()
         self._tau_filtered = None
+        self._v_filtered = np.zeros(self.robot.nv)
         self.last = None
 
     def update(
@@ -257,7 +274,9 @@ class ContactEstimator:
         residual = self.observer.observe(q, qdot)
         extra = None
         if self._tau_filtered is not None:
-            extra = self.torque_ratio * np.abs(self._tau_filtered)
+            # The friction error beyond what ε_0 was calibrated on grows with the speed.
+            faster = np.maximum(np.abs(self._v_filtered) - self._v_cal, 0.0)
+            extra = self.torque_ratio * np.abs(self._tau_filtered) + self._fv_error * faster
         drift = None
         if self.baseline is not None and self._drift_eps is not None:
             tau_bar = self._tau_filtered if self._tau_filtered is not None else 0.0 * residual
@@ -275,7 +294,7 @@ class ContactEstimator:
         link = self.detector.update(residual, extra, drift)
         if drift is not None and held and not self.detector.detected:
             assert self.baseline is not None
-            self.baseline.restart(residual, tau_bar, friction)
+            self.baseline.restart(residual, tau_bar, friction, self.detector.current)
         ident = None
         if link > 0:
             ident = self.identify(link, residual)
@@ -306,9 +325,12 @@ class ContactEstimator:
         # τ̄: the known torque through the residual's own lag, for ε = ε_0 + ρ |τ̄|.
         if self._tau_filtered is None:
             self._tau_filtered = known.copy()
+            self._v_filtered = qdot.copy()
         else:
             a = self.observer.gains * self.observer.period
             self._tau_filtered = (1.0 - a) * self._tau_filtered + a * known
+            # q̄̇: the velocity of the friction error held over the period, through the same lag.
+            self._v_filtered = (1.0 - a) * self._v_filtered + a * qdot
 
     def _axial_links_after(self, link: int) -> list[int]:
         """Links ``j > link`` reached through capsules that lie on their joints' axes."""

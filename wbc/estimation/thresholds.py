@@ -128,6 +128,20 @@ def calibration_motions(robot: Robot) -> list[tuple[Reference, float]]:
     return [(sinusoid_reference(q0, amp, freq, ph), 1.5) for ph in phases]
 
 
+def calibration_speeds(robot: Robot, period: float = DEFAULT_PERIOD) -> np.ndarray:
+    """The fastest each joint moves in :func:`calibration_motions` (rad/s, its references).
+
+    ``ε_0`` holds the friction error ``f̃_v |q̇| + f̃_c`` only up to these speeds; the
+    estimator adds ``f̃_v (|q̇| − v_cal)⁺`` above them (:class:`~wbc.estimation.estimator.
+    ContactEstimator`). planar4: 2.51, 2.51, 3.14, 3.77 rad/s; Panda: 1.10 to 2.42 rad/s.
+    """
+    fastest = np.zeros(robot.nv)
+    for reference, duration in calibration_motions(robot):
+        for t in np.arange(0.0, duration + 0.5 * period, period):
+            fastest = np.maximum(fastest, np.abs(reference(float(t))[1]))
+    return fastest
+
+
 def residual_history(
     robot: Robot,
     reference: Reference,

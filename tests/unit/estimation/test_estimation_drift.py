@@ -175,3 +175,49 @@ def test_a_contact_still_fading_when_its_detection_ends_is_no_new_contact(allowa
         assert not any(after)
     else:
         assert any(after)
+
+
+def _former_release_rule(baseline, residual, tau_bar, friction=None, band=None):
+    """The release allowance before the band: the way back to the level frozen at the onset."""
+    baseline.release = None if baseline.residual is None else baseline.residual - residual
+    baseline.excursion = None
+    baseline.residual, baseline.torque = residual.copy(), np.array(tau_bar, dtype=float)
+    if friction is not None:
+        baseline.friction = np.array(friction, dtype=float)
+
+
+@pytest.mark.parametrize("band", [True, False])
+def test_touches_bouncing_a_few_ms_apart_raise_no_detection_between_them(band, monkeypatch):
+    """A still planar4, perfect model: r = τ_ext. A model-error level of −3 N·m on joint 1
+    (under the 5 N·m absolute threshold, absorbed by the baseline), then touches of +30 N·m
+    for 10 ms with 5 ms gaps, as MuJoCo's stiff ISO forearm bounces on the planar arm's link
+    2 (`collision --sensing observer --plant mujoco`, no reaction: touches ending at 0.179 s
+    and starting at 0.187 s, a detection at 0.184 s between them). Each detection ends with
+    the touch still fading; the baseline frozen at the next onset is the restart's, still
+    holding it, so the frozen level is no longer the free one. The release allowance across
+    the model-error band, away from the contact, covers the way back: no detection in any
+    gap, while every touch is seen within 2 ms. The former allowance (back to the frozen
+    level only) reads the gaps as contacts."""
+    if not band:
+        monkeypatch.setattr(ResidualBaseline, "restart", _former_release_rule)
+    robot = wbc.load_robot("planar4")
+    config = EstimatorConfig(mass_error=0.0, thresholds=(5.0,) * 4, drift_thresholds=(1.0,) * 4)
+    estimator = ContactEstimator(robot, config)
+    q, still = np.array([0.3, 0.6, 0.5, 0.4]), np.zeros(4)
+    level = [-3.0 * min(k / 200, 1.0) for k in range(400)]  # the model error, ramped in
+    touches = [level[-1] + (30.0 if k % 15 < 10 else 0.0) for k in range(60)]
+    quiet = [level[-1]] * 200
+    profile = np.array(level + touches + quiet)
+    detected = np.array(
+        [estimator.update(q, still, -np.array([x, 0.0, 0.0, 0.0])).detected for x in profile]
+    )
+    touching = profile > level[-1] + 1e-9
+    assert not detected[:400].any()
+    onsets = [k for k in range(400, 460) if touching[k] and not touching[k - 1]]
+    assert all(detected[k : k + 3].any() for k in onsets)  # each touch within 2 ms
+    rising = np.flatnonzero(detected & ~np.concatenate(([False], detected[:-1])))
+    false = [int(k) for k in rising if not touching[k]]
+    if band:
+        assert false == []
+    else:
+        assert false  # the fading of a bounce read as a new contact
