@@ -102,10 +102,16 @@ class ControllerConfig(DictIO):
             body region at the robot's effective mass there (``docs/iso15066.md``); the
             contact reaction is never scaled. Every method, closed form or QP.
         backend: which code runs the tick's kernels (docs/compiled_core.md): ``"python"``
-            (default, the readable reference) or ``"compiled"``, the kinematics (``J``, the
-            EE placement, the contact Jacobians ``J*``) and the ``kkt`` direct solve by the
-            compiled core ``_wbc_core``. Where the core is not built, ``"compiled"`` runs the
+            (default, the readable reference) or ``"compiled"``: a free-motion ``kkt`` tick
+            in one call of the compiled core ``_wbc_core``, any other tick in Python with the
+            core's kinematics and ``kkt`` direct solve (the supported set and the declines:
+            docs/compiled_core.md). Where the core is not built, ``"compiled"`` runs the
             Python reference with a warning; ``Command.backend`` says which ran.
+        chain_reduction: solve ``kkt`` on the chains from the base to the EE and the contact
+            links only, where that is exact (:mod:`wbc.controller.chain_solve`: a humanoid's
+            other limbs dropped). Off by default: the Python solve costs the same on 9 as on
+            44 columns (call overhead, not arithmetic), so the reduction's own bookkeeping
+            made the Talos tick slower (benchmarks/README.md, "The 44-DOF chain reduction").
     """
 
     period: float = DEFAULT_PERIOD
@@ -133,6 +139,7 @@ class ControllerConfig(DictIO):
     power_force_limiting: PowerForceLimitingConfig | None = None
     resume_gap: float | None = RESUME_GAP
     backend: str = "python"
+    chain_reduction: bool = False
 
     def __post_init__(self) -> None:
         normalise_fields(self)
@@ -164,6 +171,10 @@ class ControllerConfig(DictIO):
             raise ConfigError(f"priority must be 'safety' or 'task', got {self.priority!r}")
         if self.backend not in BACKENDS:
             raise ConfigError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
+        if not isinstance(self.chain_reduction, bool):
+            raise ConfigError(
+                f"chain_reduction must be True or False, got {self.chain_reduction!r}"
+            )
         if not isinstance(self.method, str) or not self.method:
             raise ConfigError(f"method must be a non-empty string, got {self.method!r}")
         if not isinstance(self.cooperative, CooperativeConfig):
