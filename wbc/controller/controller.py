@@ -51,6 +51,7 @@ from wbc.compiled.solver_hook import use_compiled_fast_solve
 from wbc.controller.bounds import JointVelocityBounds
 from wbc.controller.chain_solve import ChainReduction
 from wbc.controller.command import Command, tick_command
+from wbc.controller.compiled_tick import CompiledTick, config_decline, declined_label, run_compiled
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
 from wbc.controller.contact_set import ContactSet, ContactTick
@@ -160,6 +161,13 @@ class UnifiedController:
             self._held_list,
         )
         self._inputs = InputChecks(self.robot, cfg.contact_safety.force_limit)
+        # The one-call tick (wbc.controller.compiled_tick): None on the Python backend; on
+        # the compiled one, the reason the config declines it (every tick then runs in
+        # Python), or the tick.
+        self._tick: CompiledTick | None = None
+        self._declined = config_decline(self, solver is not None) if compiled else None
+        if compiled and self._declined is None:
+            self._tick = CompiledTick(self, WINDUP_TOLERANCE)
         self.reset()
 
     # ------------------------------------------------------------------ live changes
@@ -186,9 +194,13 @@ class UnifiedController:
         new = live_config(self.config, config, changes)
         # A controller for the new config, built aside: any error leaves this one untouched.
         fresh = UnifiedController(self.robot, new)
+        if self._tick is not None:
+            self._tick.release(self)  # the state, back in the Python objects
         # Everything must keep reading this controller's robot view (its Data is what step
         # updates), not the view the new controller made for itself.
         adopt_robot_view(fresh, self.robot)
+        if fresh._tick is not None:  # its one-call tick on this view's kinematics too
+            fresh._tick = CompiledTick(fresh, WINDUP_TOLERANCE)
         fresh._ee.restore(self._ee.snapshot())  # ṗ, the ḟ filter, the k_h estimate
         for name in _KEPT_STATE:
             if name in vars(self):
@@ -201,6 +213,8 @@ class UnifiedController:
     def reset(self) -> None:
         """Forget every state: EE velocity, filters, ``k_h`` estimate, contacts, goal, and the
         solver's warm starts. Afterwards the controller behaves exactly like a fresh one."""
+        if self._tick is not None:
+            self._tick.owned = False  # the Python objects hold the (fresh) state
         self._solver.reset()
         self._ee.reset()
         self._contact_set.reset()
@@ -212,6 +226,8 @@ class UnifiedController:
     @property
     def ee_velocity_state(self) -> np.ndarray:
         """The EE admittance velocity state ``ṗ`` (copy)."""
+        if self._tick is not None and self._tick.owned:
+            return self._tick.velocity_state()
         return self._ee.velocity.copy()
 
     @property
@@ -252,8 +268,13 @@ class UnifiedController:
                 wrong shapes, unknown link, a link reported twice, or a missing target in
                 autonomous mode. The state is then unchanged.
         """
-        # The stages of the module docstring, in order.
         inputs = (q, qdot, ee_force, contacts, mode, target, task_velocity)
+        reason = self._declined
+        if self._tick is not None:  # the one-call tick, unless it declines (before acting)
+            command, reason = run_compiled(self, self._tick, inputs)
+            if command is not None:
+                return command
+        # The stages of the module docstring, in order.
         tick = self._inputs(self._link_index, *inputs)  # 1
         J, error, latched = self._kinematics(tick)  # 2
         # ---- from here on the state changes (a non-finite state is rolled back).
@@ -263,8 +284,9 @@ class UnifiedController:
         bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
         result, velocity, pfl, scale = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
         limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
+        backend = self.backend if reason is None else declined_label(reason)
         return tick_command(
-            tick, ee, velocity, error, reaction, result, limited, pfl, scale, self.backend
+            tick, ee, velocity, error, reaction, result, limited, pfl, scale, backend
         )
 
     # ------------------------------------------------------------------ stages
