@@ -160,6 +160,10 @@ class CompiledTick:
     def decline(self, controller: Any, contacts: object) -> str | None:
         """The first feature of this tick the core does not run (``None``: it runs it)."""
         self._contact = None
+        if not isinstance(contacts, (tuple, list)):
+            # A single Contact, an iterator, or a wrong type (``0``, ``None``: falsy, so
+            # they looked like "no contact" and ran): Python's checks parse or reject them.
+            return "contacts not a list or tuple"
         if contacts:
             steady = steady_contact(controller, contacts)
             if isinstance(steady, str):

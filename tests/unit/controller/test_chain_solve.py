@@ -102,7 +102,7 @@ def test_reduced_tick_equals_full_tick(
 ) -> None:
     robot = _robot(name)
     full, reduced = _pair(name)
-    exact = reduced.chain_reduction is None  # nothing to drop: the very same tick
+    exact = reduced.chain_reduction is None  # nothing to drop: the very same tick...
     assert exact == (name == "panda")
     q, qdot = _start(robot, fraction, beyond), np.zeros(robot.nv)
     home, m, k = robot.ee_position(q), robot.m, 0
@@ -117,7 +117,9 @@ def test_reduced_tick_equals_full_tick(
                 contacts = [wbc.Contact(link, np.array(push), point)]
             inputs = (q, qdot, np.array(segment["force"][:m]), contacts, segment["mode"], target)
             ref, got = full.step(*inputs), reduced.step(*inputs)
-            _same_tick(k, got, ref, exact)
+            # ...where the same code ran it (the compiled backend's one-call tick declines a
+            # chain_reduction config: docs/compiled_core.md).
+            _same_tick(k, got, ref, exact and got.backend == ref.backend)
             qdot = ref.qdot
             q = q + full.config.period * qdot
             k += 1

@@ -77,7 +77,7 @@ def test_joint_limits_bound_the_command(planar4):
 def snapshot(ctrl):
     # The robot view is kinematic scratch space, not state: shared, never copied (the
     # compiled backend's view holds the core's workspace, which cannot be copied).
-    state = {k: v for k, v in vars(ctrl).items() if k not in ("robot", "_solver")}
+    state = {k: v for k, v in vars(ctrl).items() if k not in ("robot", "_solver", "_tick")}
     return copy.deepcopy(state, memo={id(ctrl.robot): ctrl.robot})
 
 
