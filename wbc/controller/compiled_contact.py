@@ -32,19 +32,26 @@ from wbc.controller.contact import Contact
 CONTACT_FIXED = 10
 
 
+def contacts_supported(config: Any) -> bool:
+    """The config's contact options are those the core runs (module docstring)."""
+    safety = config.contact_safety
+    return (
+        not safety.clip_onset
+        and safety.enforce_rows
+        and config.react_to_contacts
+        and config.priority == "safety"
+    )
+
+
 def steady_contact(controller: Any, contacts: object) -> Any:
     """``(contact, active)`` where the one-call tick can run this contact tick, else the
     reason it cannot (a string)."""
-    cfg = controller.config
-    safety = cfg.contact_safety
-    if not isinstance(contacts, (list, tuple)) or len(contacts) != 1:
+    if type(contacts) not in (list, tuple) or len(contacts) != 1:  # type: ignore[arg-type]
         return "contacts"
-    contact = contacts[0]
-    if not isinstance(contact, Contact) or contact.point is None:
+    contact = contacts[0]  # type: ignore[index]
+    if type(contact) is not Contact or contact.point is None:
         return "contacts"
-    if safety.clip_onset or not safety.enforce_rows or not cfg.react_to_contacts:
-        return "contacts"
-    if cfg.priority != "safety":
+    if not controller._tick_contacts:
         return "contacts"
     link = controller._link_index.get(contact.link)
     contact_set = controller._contact_set
@@ -103,6 +110,17 @@ def contact_state(
     ticks, residual, violation = tail[:3].tolist()
     point, f_c = tail[3:6], tail[6 : 6 + k]
     velocity, normal = tail[6 + k : 6 + 2 * k], tail[6 + 2 * k : 6 + 3 * k]
-    axes = controller._contact_set._axis_tuple
-    state = ContactState(link, point, axes, f_c, velocity, False, int(ticks), (link,), normal, ())
+    state: Any = object.__new__(ContactState)  # frozen: filled without __init__ (~2 µs)
+    state.__dict__.update(
+        link=link,
+        point=point,
+        axes=controller._contact_set._axis_tuple,
+        force=f_c,
+        velocity=velocity,
+        onset=False,
+        age=int(ticks),
+        links=(link,),
+        normal=normal,
+        joined=(),
+    )
     return state, residual, violation

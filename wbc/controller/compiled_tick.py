@@ -29,6 +29,7 @@ from time import perf_counter
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from wbc.compiled.loader import load_core
 from wbc.compiled.tick_setup import config_decline, tick_params
@@ -81,6 +82,7 @@ class CompiledTick:
         self.direct = False
         self._target: object = None
         self._goal: Any = None
+        self._values: bytes | None = None
 
     # ------------------------------------------------------------------ state
     def acquire(self, controller: Any) -> None:
@@ -171,11 +173,13 @@ class CompiledTick:
         return None
 
     def goal(self, controller: Any, target: object) -> Any:
-        """The parsed target, re-parsed only when it changed (the same checks as Python's)."""
-        if target is self._target and self._goal is not None and _same_target(target, self._goal):
+        """The parsed target, re-parsed only when it changed (the same checks as Python's):
+        the same object still holding the same bytes (a target may be mutated in place)."""
+        values = _target_bytes(target)
+        if target is self._target and values is not None and values == self._values:
             return self._goal
         goal = controller._inputs.goal(target)
-        self._target, self._goal = target, goal
+        self._target, self._goal, self._values = target, goal, values
         return goal
 
     def step(
@@ -249,16 +253,13 @@ class CompiledTick:
         return command
 
 
-def _same_target(target: Any, goal: Any) -> bool:
-    """``target`` still holds the values ``goal`` was parsed from (it may be mutated)."""
-    if isinstance(target, np.ndarray):
-        return target.shape == goal.position.shape and bool((target == goal.position).all())
-    translation = getattr(target, "translation", None)
-    if translation is None:
-        return False
-    if not (translation == goal.position).all():
-        return False
-    return goal.rotation is None or bool((target.rotation == goal.rotation).all())
+def _target_bytes(target: Any) -> bytes | None:
+    """The values a target holds, as bytes (``None``: a kind not cached, parsed every tick)."""
+    if type(target) is np.ndarray:
+        return target.tobytes() + str((target.dtype, target.shape)).encode()
+    if type(target) is pin.SE3:
+        return target.homogeneous.tobytes()
+    return None
 
 
 def declined_label(reason: str) -> str:

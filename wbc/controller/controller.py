@@ -51,6 +51,7 @@ from wbc.compiled.solver_hook import use_compiled_fast_solve
 from wbc.controller.bounds import JointVelocityBounds
 from wbc.controller.chain_solve import ChainReduction
 from wbc.controller.command import Command, tick_command
+from wbc.controller.compiled_contact import contacts_supported
 from wbc.controller.compiled_tick import CompiledTick, config_decline, declined_label, run_compiled
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
@@ -168,6 +169,7 @@ class UnifiedController:
         self._declined = config_decline(self, solver is not None) if compiled else None
         if compiled and self._declined is None:
             self._tick = CompiledTick(self, WINDUP_TOLERANCE)
+        self._tick_contacts = contacts_supported(cfg)
         self.reset()
 
     # ------------------------------------------------------------------ live changes

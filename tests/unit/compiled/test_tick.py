@@ -19,6 +19,7 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import wbc
@@ -285,3 +286,24 @@ def test_steady_contact_runs_in_one_call(
     # The fault put the link into the contact memory: Python's from then on.
     assert labels[31:45] == [f"{DECLINED}contacts)"] * 14
     assert labels[45:] == [f"{DECLINED}contact set active)"] * 15
+
+
+def test_targets_mutated_in_place_are_read_again(core: ModuleType) -> None:
+    """The core's tick parses a target once, and again when the same object changes."""
+    robot = wbc.load_robot("panda")
+    reference, compiled = _pair(robot)
+    q, qdot = robot.neutral() + 0.3, np.zeros(robot.nv)
+    home = robot.ee_placement(q)
+    target = pin.SE3(home.rotation, home.translation + 0.03)
+    for k in range(20):
+        if k == 8:
+            target.translation = target.translation - 0.05  # the same SE3, moved
+        if k == 14:
+            target = home.translation + 0.02  # a position-only goal: the rotation latched
+        if k > 14:
+            target += 0.001  # the same array, mutated
+        ref = reference.step(q, qdot, mode="autonomous", target=target)
+        got = compiled.step(q, qdot, mode="autonomous", target=target)
+        assert got.backend == "compiled"
+        _same(k, got, ref)
+        q, qdot = q + 1e-3 * ref.qdot, ref.qdot
