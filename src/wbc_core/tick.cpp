@@ -10,6 +10,8 @@
 #include <stdexcept>
 
 #include "kkt.hpp"
+#include <Eigen/QR>
+
 #include "pinocchio/spatial.hpp"
 
 namespace wbc_core {
@@ -20,6 +22,9 @@ constexpr double kTankRise = 1.5;         // wbc.admittance.energy_tank.TANK_RIS
 constexpr double kSeriesLimit = 1e-3;     // wbc.admittance.discrete._SERIES_LIMIT
 constexpr double kResumeTime = 0.02;      // wbc.admittance.resume_gap.RESUME_TIME_CONSTANT
 constexpr double kLevelTol = 1e-9;        // wbc.solvers.result.LEVEL_TOL
+
+// Row-major rows with inline storage: J* on the operational axes, S, the row.
+using SmallRows = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, 6, kMaxJoints>;
 
 // Output layout (wbc/compiled/tick.py, OUTPUT_VECTORS then OUTPUT_SCALARS).
 constexpr int kVectors = 12;  // velocity .. delta: m entries each
@@ -97,6 +102,7 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
   m_ = static_cast<int>(p_.rows.size());
   n_ = kin_.nv();
   k_ = static_cast<int>(p_.contact_index.size());
+  if (n_ > kMaxJoints) throw std::invalid_argument("tick: more joints than the core holds");
   for (int r : p_.contact_index) {
     if (r < 0 || r >= m_ || r > 2) throw std::invalid_argument("tick: contact axes are 0..2");
   }
@@ -163,7 +169,7 @@ Eigen::VectorXd Tick::state() const {
 void Tick::set_state(const Eigen::Ref<const Eigen::VectorXd>& state) {
   if (state.size() != state_size()) throw std::invalid_argument("tick: wrong state size");
   Eigen::Index k = 0;
-  auto get = [&](Eigen::VectorXd& v) {
+  auto get = [&](auto& v) {
     v = state.segment(k, v.size());
     k += v.size();
   };
@@ -199,6 +205,17 @@ Eigen::VectorXd Tick::critical(const Eigen::Ref<const Eigen::VectorXd>& human) c
   return out;
 }
 
+AxisVector Tick::critical_of(const AxisVector& human) const {
+  AxisVector out(m_);
+  for (const FrontierTable& t : p_.tables) {
+    for (int a : t.axes) {
+      const double ratio = std::log(human[a] / p_.mass[a]);
+      out[a] = p_.mass[a] * std::exp(interp(ratio, t.log_stiffness, t.log_damping));
+    }
+  }
+  return out;
+}
+
 int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
                const Eigen::Ref<const Eigen::VectorXd>& qdot,
                const Eigen::Ref<const Eigen::VectorXd>& force_in, int flags,
@@ -224,17 +241,17 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   // Everything below may still decline (a contact's tick the core does not run): the state
   // is restored from here, so a declined tick changes nothing.
   const State before_tick = s_;
-  Eigen::VectorXd force = force_in;
+  AxisVector force = force_in;
   const bool fault = !(std::sqrt(force.dot(force)) <= p_.force_limit);
   if (fault) force.setZero();  // a sensor fault: the sample is not used, the EE is held
 
   // ---- stage 2: kinematics, J (held joints zeroed), the goal error
   kin_.update(q);
   const Eigen::MatrixXd J6 = kin_.frame_jacobian(p_.ee_frame, 2);  // LOCAL_WORLD_ALIGNED
-  Eigen::MatrixXd J(m, n);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> J(m, n);
   for (int i = 0; i < m; ++i) J.row(i) = J6.row(p_.rows[i]);
   for (int j : p_.held) J.col(j).setZero();
-  Eigen::VectorXd error = Eigen::VectorXd::Zero(m);
+  AxisVector error = AxisVector::Zero(m);
   Eigen::Matrix3d latched = Eigen::Matrix3d::Zero();
   if (autonomous) {
     const Eigen::Matrix4d placement = kin_.frame_placement(p_.ee_frame);
@@ -263,9 +280,9 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   }
 
   // ---- stage 3: the EE admittance (Eqs. 44-46 with the Eq. 6 switch)
-  const Eigen::VectorXd displacement = T * (J * qdot);
-  Eigen::VectorXd damping, stiffness = Eigen::VectorXd::Zero(m), c_ref = Eigen::VectorXd::Zero(m);
-  Eigen::VectorXd critical_c, stable, estimate, frontier, delta = Eigen::VectorXd::Ones(m);
+  const AxisVector displacement = T * (J * qdot);
+  AxisVector damping, stiffness = AxisVector::Zero(m), c_ref = AxisVector::Zero(m);
+  AxisVector critical_c, stable, estimate, frontier, delta = AxisVector::Ones(m);
   bool delta_scalar = true;
   if (fault) {  // EEAdmittance.hold
     s_.position = s_.position + displacement;
@@ -274,11 +291,10 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     frontier = estimate;
     if (p_.has_shown) frontier = frontier.cwiseMax(s_.held);
     if (p_.has_tank) frontier = s_.assumed.cwiseMax(frontier);
-    critical_c = critical(frontier);
+    critical_c = critical_of(frontier);
     stable = (1.0 + p_.stability_margin) * critical_c;
     damping = s_.previous_damping;
   } else {
-    const State saved = s_;
     // ForceRateFilter.update
     if (s_.rate_primed) {
       s_.rate = (s_.rate * p_.rate_beta + (force - s_.rate_previous) * ((1.0 - p_.rate_beta) / T))
@@ -311,7 +327,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     s_.previous_force = force;
     s_.estimate_primed = true;
     estimate = s_.estimate;
-    Eigen::VectorXd human = estimate;
+    AxisVector human = estimate;
     // ContactStiffness.update
     if (p_.has_shown) {
       if (s_.shown_previous) {
@@ -337,7 +353,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     }
     // EnergyTank.update and TankStiffness.update
     if (p_.has_tank) {
-      Eigen::VectorXd net(m);
+      AxisVector net(m);
       for (int i = 0; i < m; ++i) {
         const double measured = displacement[i] / T;
         net[i] = T * (force[i] * (s_.sent[i] - measured) -
@@ -345,7 +361,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       }
       s_.tank_energy = std::min(p_.tank_capacity,
                                 std::max(-p_.tank_capacity, s_.tank_energy - numpy_sum(net)));
-      Eigen::VectorXd assumed = s_.assumed;
+      AxisVector assumed = s_.assumed;
       if (s_.tank_energy < 0.0) {
         for (int i = 0; i < m; ++i) {
           const double raised =
@@ -366,7 +382,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
           p_.max_damping[i]);
     }
     frontier = human;
-    critical_c = critical(human);
+    critical_c = critical_of(human);
     stable = (1.0 + p_.stability_margin) * critical_c;
     if (autonomous) {  // Eq. 16 (VariableStiffness) and Eq. 8
       stiffness = p_.stiffness_cap;
@@ -401,14 +417,14 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     }
     s_.previous_damping = damping;
     if (autonomous && p_.has_resume_gap) {  // resumed_velocity
-      Eigen::VectorXd ahead(m), lead(m), excess(m);
+      AxisVector ahead(m), lead(m), excess(m);
       for (int i = 0; i < m; ++i) {
         const double measured = displacement[i] / T;
         ahead[i] = sign(s_.velocity[i]);
         lead[i] = s_.velocity[i] - measured;
       }
       if (s_.has_last) {
-        const Eigen::VectorXd commanded = T * (J * s_.last_command);
+        const AxisVector commanded = T * (J * s_.last_command);
         for (int i = 0; i < m; ++i) {
           const double shortfall = ahead[i] * (commanded[i] / T - displacement[i] / T);
           lead[i] = ahead[i] * std::min(ahead[i] * lead[i], shortfall);
@@ -429,7 +445,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     if (has_task) {
       s_.velocity = task;
     } else {  // spring_step: the exact ZOH (or Euler) per axis
-      Eigen::VectorXd next(m);
+      AxisVector next(m);
       for (int i = 0; i < m; ++i) {
         const double mi = p_.mass[i], c = damping[i], k = stiffness[i];
         const double x = autonomous ? error[i] : 0.0, v = s_.velocity[i], f = force[i];
@@ -446,7 +462,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     // EEAdmittance.step's check: a non-finite state rolls the tick back (Python then raises).
     if (!std::isfinite(s_.velocity.dot(s_.velocity)) || !std::isfinite(numpy_sum(estimate)) ||
         !std::isfinite(s_.rate.dot(s_.rate))) {
-      s_ = saved;
+      s_ = before_tick;
       return TICK_NON_FINITE;
     }
     if (s_.has_windup && !has_task) {  // EEAdmittance.hold_back (anti-windup)
@@ -458,14 +474,14 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       }
     }
   }
-  const Eigen::VectorXd velocity = s_.velocity;
+  const AxisVector velocity = s_.velocity;
 
   // ---- stage 4: the one steady contact (ContactSet.update for an active contact reported
   // again on its own link, with a point): take, J*, Eq. 21, the non-penetration row.
   Eigen::Vector3d contact_point = Eigen::Vector3d::Zero();
-  Eigen::VectorXd f_c = Eigen::VectorXd::Zero(kc);
-  RowMatrixXd S(0, n), G(0, n);
-  Eigen::VectorXd h(0);
+  AxisVector f_c = AxisVector::Zero(kc);
+  SmallRows S(0, n), G(0, n);
+  AxisVector h(0);
   if (with_contact) {
     const Eigen::Vector3d force3 = contact.head<3>(), reported = contact.tail<3>();
     if (!(std::sqrt(force3.dot(force3)) <= p_.force_limit)) {  // a sensor fault
@@ -481,7 +497,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     s_.local_point = R.transpose() * (reported - t);
     contact_point = R * s_.local_point + t;
     const Eigen::MatrixXd J6star = kin_.point_jacobian(s_.link, contact_point);
-    RowMatrixXd Jstar(m, n);
+    SmallRows Jstar(m, n);
     for (int i = 0; i < m; ++i) Jstar.row(i) = J6star.row(p_.rows[i]);
     for (int j : p_.held) Jstar.col(j).setZero();
     S.resize(kc, n);
@@ -503,38 +519,53 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     const Eigen::RowVectorXd row = s_.normal.transpose() * S;
     if (row.dot(row) > 0.0) {
       G = row;
-      h = Eigen::VectorXd::Constant(1, std::min(bound, 0.0));
+      h = AxisVector::Constant(1, std::min(bound, 0.0));
     }
   }
 
   // ---- stage 5: the bounds and Eq. 47 (SafetySolver._unconstrained)
-  Eigen::VectorXd lower, upper;
+  JointVector lower, upper;
   if (p_.joint_limits) {
     lower = ((p_.pos_lo - q) / T).cwiseMin(p_.recovery).cwiseMax(p_.vel_lo).cwiseMin(p_.vel_hi);
     upper = ((p_.pos_hi - q) / T).cwiseMax(-p_.recovery).cwiseMin(p_.vel_hi).cwiseMax(lower);
   }
   double eps = p_.regularization;
   double alpha = 1.0, scale_kind = 0.0;
-  Eigen::VectorXd x;
+  JointVector x;
   bool direct = false;
   if (with_contact) {
     // SafetySolver._hard_soft + _kkt_closed_form (kkt.cpp), then _hold_levels: the direct
     // path that meets the bounds and the row is the command; else Python's levels decide.
-    const KKTSolution solution = hard_soft_solve(J, velocity, S, s_.contact_velocity,
-                                                 p_.regularization, p_.rcond,
-                                                 p_.damping_threshold, p_.damping_max);
-    x = solution.x;
-    direct = solution.path != NULL_SPACE;
+    // The adaptive damping on ker S: its basis from a Householder QR of S^T (the SVD's
+    // null space wherever S has full row rank, the only case the direct path accepts).
+    eps = p_.regularization;
+    if (kc > n) {  // more contact rows than joints: rank-deficient, Python's null space
+      s_ = before_tick;
+      return TICK_CONTACT_NULL_SPACE;
+    }
+    if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {
+      const Eigen::HouseholderQR<Eigen::MatrixXd> qr(S.transpose());
+      const Eigen::MatrixXd Q = qr.householderQ();
+      const double sigma = smallest_singular_value(J * Q.rightCols(n - kc));
+      if (!(sigma >= p_.damping_threshold)) {
+        const double ratio = sigma / p_.damping_threshold;
+        eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
+      }
+    }
+    const RowMatrixXd Jr = J;
+    auto fast = fast_solve(Jr, velocity, S, s_.contact_velocity, eps);
+    direct = fast.has_value();
+    if (!direct || !fast->allFinite()) {
+      s_ = before_tick;
+      return TICK_CONTACT_NULL_SPACE;
+    }
+    x = *fast;
     double rows_excess = 0.0, bounds_excess = 0.0;
     if (G.rows()) rows_excess = std::max((h - G * x).maxCoeff(), 0.0);
     if (p_.joint_limits) {
       bounds_excess = std::max(std::max((lower - x).maxCoeff(), (x - upper).maxCoeff()), 0.0);
     }
     constexpr double kRoundingTol = 1e-12;  // wbc.solvers.priority.ROUNDING_TOL
-    if (!direct || !x.allFinite()) {
-      s_ = before_tick;
-      return TICK_CONTACT_NULL_SPACE;
-    }
     if (rows_excess > kRoundingTol || bounds_excess > kRoundingTol) {
       s_ = before_tick;
       return TICK_CONTACT_LEVELS;
@@ -549,9 +580,9 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   }
   const RowMatrixXd Jr = J;
   const RowMatrixXd C0(0, n);
-  const Eigen::VectorXd d0(0);
+  const AxisVector d0(0);
   if (auto fast = fast_solve(Jr, velocity, C0, d0, eps)) {
-    x = std::move(*fast);
+    x = *fast;
     direct = true;
   } else {
     x = damped_lstsq(J, velocity, eps, p_.rcond);
@@ -581,7 +612,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   }
   const bool stopped = !std::isfinite(x.dot(x)) && !x.allFinite();  // finite_or_stop
   if (stopped) x.setZero();
-  const Eigen::VectorXd task_error = J * x - velocity;
+  const AxisVector task_error = J * x - velocity;
   const double task_residual = std::sqrt(task_error.dot(task_error));
   double bound_violation = 0.0;
   if (p_.joint_limits) {
@@ -595,7 +626,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   }
 
   // ---- stage 6: the anti-windup record
-  const Eigen::VectorXd executed = J * x;
+  const AxisVector executed = J * x;
   s_.last_command = x;
   s_.has_last = true;
   s_.sent = executed;

@@ -17,6 +17,12 @@
 
 namespace wbc_core {
 
+// Vectors with inline storage (no heap allocation per tick): operational and contact axes
+// (at most 6), joints (at most kMaxJoints).
+constexpr int kMaxJoints = 64;
+using AxisVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;
+using JointVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxJoints, 1>;
+
 // One frontier table (wbc/admittance/stability.py): log(k_h/m) grid and log(C_c/m).
 struct FrontierTable {
   std::vector<int> axes;
@@ -116,27 +122,28 @@ class Tick {
 
   // Testing hooks: the frontier table C_c(k_h) and the ZOH step coefficients.
   Eigen::VectorXd critical(const Eigen::Ref<const Eigen::VectorXd>& human) const;
+  AxisVector critical_of(const AxisVector& human) const;
 
  private:
   struct State {
-    Eigen::VectorXd velocity, position, rate, rate_previous;
+    AxisVector velocity, position, rate, rate_previous;
     bool rate_primed = false;
-    Eigen::VectorXd estimate, covariance, previous_position, previous_force;
+    AxisVector estimate, covariance, previous_position, previous_force;
     bool estimate_primed = false;
-    Eigen::VectorXd held, shown_position, shown_force;
+    AxisVector held, shown_position, shown_force;
     bool shown_previous = false;
-    Eigen::Array<bool, Eigen::Dynamic, 1> informative;
+    Eigen::Array<bool, Eigen::Dynamic, 1, 0, 6, 1> informative;
     double tank_energy = 0.0;
-    Eigen::VectorXd assumed, previous_damping, sent, c_vi;
+    AxisVector assumed, previous_damping, sent, c_vi;
     bool has_last = false;
-    Eigen::VectorXd last_command;
+    JointVector last_command;
     bool has_windup = false;
-    Eigen::VectorXd windup_before, windup_executed;
+    AxisVector windup_before, windup_executed;
     // The one active contact (ActiveContact and its ContactAdmittance).
     bool has_contact = false;
     int link = 0;
     Eigen::Vector3d local_point = Eigen::Vector3d::Zero();
-    Eigen::VectorXd normal, contact_velocity, contact_A, contact_b;
+    AxisVector normal, contact_velocity, contact_A, contact_b;
     double quiet_time = 0.0, ticks = 0.0;
     double force_threshold = 0.0, hold_time = 0.0, release_speed = 0.0;
   };

@@ -1,7 +1,7 @@
 """Rows of the tick's kernels, Python reference beside the compiled core (``_wbc_core``).
 
 Two kernels of a ``kkt`` tick, each timed both ways on the same ticks by the same harness
-(so the ratio is not a machine artefact):
+(so the ratio is not a machine artefact), and the one-call tick's core call alone:
 
 * ``kinematics`` — ``update(q)`` (joint Jacobians and frame placements), the EE Jacobian ``J``
   on the operational axes and the contact point's ``J*`` (Eq. 24): :class:`wbc.Robot` through
@@ -17,12 +17,17 @@ Without the core there are no such rows (the bench prints the others).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
 
 from wbc.bench.harness import Variant
 from wbc.bench.trajectories import Trajectory
 from wbc.compiled import load_core
 from wbc.compiled.kkt import KKTProblem, reference_solve
 from wbc.compiled.model_export import compiled_kinematics
+from wbc.controller.contact import Contact
 from wbc.linalg import DEFAULT_RCOND
 from wbc.robot import Robot
 from wbc.solvers.problem import SafetyProblem
@@ -31,7 +36,8 @@ from wbc.solvers.problem import SafetyProblem
 def compiled_part_variants(
     robot: Robot, trajectory: Trajectory, problems: Sequence[SafetyProblem]
 ) -> list[Variant]:
-    """Four rows named ``part:<kernel>, python|compiled``; none without the core."""
+    """Four rows named ``part:<kernel>, python|compiled`` and the one-call tick's core call
+    (:func:`core_tick_variant`); none without the core."""
     core = load_core()
     if core is None:
         return []
@@ -67,4 +73,43 @@ def compiled_part_variants(
         Variant("part:kinematics, compiled", kinematics_compiled),
         Variant("part:kkt kernel, python", kkt_python),
         Variant("part:kkt kernel, compiled", kkt_compiled),
+        core_tick_variant(robot, trajectory),
     ]
+
+
+def core_tick_variant(robot: Robot, trajectory: Trajectory) -> Variant:
+    """``part:one-call tick, core``: the compiled backend's one-call tick without its Python
+    glue (the input checks, the goal, the ``Command``): ``_wbc_core.Tick.step`` alone on the
+    bench's ticks (autonomous, one contact), the state carried from tick to tick as in the
+    ``kkt, compiled`` row. The contact's onset runs once beforehand, through ``step()``."""
+    from wbc.bench.controller import BENCH_OMEGA_MAX, BENCH_V_MAX, goal_for
+    from wbc.controller import ControllerConfig, UnifiedController
+    from wbc.controller.compiled_tick import AUTONOMOUS, CONTACT, GOAL_ROTATION
+
+    config = ControllerConfig(
+        period=trajectory.period, v_max=BENCH_V_MAX, omega_max=BENCH_OMEGA_MAX, backend="compiled"
+    )
+    controller = UnifiedController(robot, config)
+    goal = goal_for(robot)
+    link = trajectory.contact_link
+    q, qdot = trajectory.q, trajectory.qdot
+    reports = [
+        np.concatenate((force, robot.equivalent_point(link, q=q_k)))
+        for force, q_k in zip(trajectory.contact_force, q, strict=True)
+    ]
+    contact = Contact(link, trajectory.contact_force[-1], point=reports[-1][3:])
+    controller.step(q[-1], qdot[-1], contacts=(contact,), mode="autonomous", target=goal)
+    fast: Any = controller._tick
+    fast.acquire(controller)
+    if isinstance(goal, pin.SE3):
+        position, rotation = goal.translation.copy(), goal.rotation.reshape(-1).copy()
+        flags = AUTONOMOUS | GOAL_ROTATION | CONTACT
+    else:
+        position, rotation, flags = np.asarray(goal, dtype=float), np.zeros(0), AUTONOMOUS | CONTACT
+    zeros, none, out = np.zeros(robot.m), np.zeros(0), np.empty(fast._core.output_size)
+    step = fast._core.step
+
+    def tick(k: int) -> object:
+        return step(q[k], qdot[k], zeros, flags, position, rotation, none, reports[k], out)
+
+    return Variant("part:one-call tick, core", tick)

@@ -22,9 +22,12 @@ def _rows(robot: wbc.Robot) -> dict[str, Variant]:
 def test_rows_compute_what_their_python_twins_compute(core: ModuleType, planar4: wbc.Robot) -> None:
     rows = _rows(planar4)
     assert sorted(rows) == sorted(
-        f"part:{kernel}, {side}"
-        for kernel in ("kinematics", "kkt kernel")
-        for side in ("python", "compiled")
+        [
+            f"part:{kernel}, {side}"
+            for kernel in ("kinematics", "kkt kernel")
+            for side in ("python", "compiled")
+        ]
+        + ["part:one-call tick, core"]
     )
     for k in range(10):
         J_py, Jc_py = rows["part:kinematics, python"].tick(k)
@@ -39,3 +42,11 @@ def test_no_rows_without_the_core(monkeypatch: pytest.MonkeyPatch, planar4: wbc.
     monkeypatch.setattr(compiled_parts, "load_core", lambda: None)
     trajectory = make_trajectory(planar4, ticks=10)
     assert compiled_parts.compiled_part_variants(planar4, trajectory, []) == []
+
+
+def test_core_tick_row_runs_the_bench_ticks_in_the_core(
+    core: ModuleType, planar4: wbc.Robot
+) -> None:
+    """The core-only row's calls are real ticks: every one runs (code 0), none declines."""
+    row = _rows(planar4)["part:one-call tick, core"]
+    assert [row.tick(k) for k in range(10)] == [0] * 10
