@@ -6,8 +6,9 @@ scale into the bounds and its kind, the bound violation, the task residual, stop
 path, anti-windup, sensor fault, scalar ``δ``, recovery level given way, the latched
 rotation). :func:`tick_command` reads them into the same ``SafetyResult`` and ``Command`` the
 Python tick builds (``wbc.solvers.base.SafetySolver._unconstrained`` and
-``wbc.solvers.result.build_result`` for a tick without contact or row): the same status,
-method, fallback, message and relaxed level.
+``wbc.solvers.result.build_result``): the same status, method, fallback, message and relaxed
+level. The ``Command`` is a :class:`CompiledCommand`, which reads its diagnostics on first
+access.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from wbc.controller.command import Command, ContactState
+from wbc.controller.compiled_contact import contact_state
 from wbc.solvers.result import SafetyResult
 
 OUTPUT_VECTORS = (
@@ -38,6 +40,28 @@ EQ47_NOTE = "no contact: Eq. 47, q̇ = J^I ṗ_o"
 STOP_NOTE = "no finite command: stopped (zero velocity)"
 
 
+class CompiledCommand(Command):
+    """The ``Command`` of a compiled tick: ``q̇``, the mode and the backend at once, every
+    diagnostic read from the tick's own output buffer when one is first read.
+
+    The same values as the constructor would store (:func:`_diagnostics`, all at once); the
+    tick only skips building them, about half of its Python time, for the callers that read
+    ``q̇`` alone. Equal by value to an eagerly built ``Command`` in every field.
+    """
+
+    def __getattr__(self, name: str) -> Any:
+        # Only for attributes not in __dict__: the diagnostics before their first read.
+        state = self.__dict__
+        lazy = state.get("_lazy")
+        if lazy is None or name.startswith("__"):
+            raise AttributeError(name)
+        state.update(_diagnostics(*lazy))
+        state["_lazy"] = None
+        if name in state:
+            return state[name]
+        raise AttributeError(name)
+
+
 def tick_command(
     out: np.ndarray,
     sizes: tuple[int, int],
@@ -45,11 +69,35 @@ def tick_command(
     priority: str,
     has_tank: bool,
     start: float,
-    contact: tuple[ContactState, float, float] | None = None,
+    contact: tuple[tuple[int, ...], int, int] | None = None,
 ) -> tuple[Command, bool]:
-    """The tick's ``Command`` and whether the direct path answered (``sizes``: ``(n, m)``)."""
+    """The tick's ``Command`` (its diagnostics filled on first read) and whether the direct
+    path answered; ``sizes`` is ``(n, m)``, ``contact`` the steady contact's
+    ``(axes, k, link)``."""
     n, m = sizes
-    autonomous = mode == "autonomous"
+    command: Any = object.__new__(CompiledCommand)
+    solve_time = perf_counter() - start
+    command.__dict__.update(
+        qdot=out[:n],
+        mode=mode,
+        heaviside=int(mode == "autonomous"),
+        backend="compiled",
+        _lazy=(out, sizes, mode, priority, has_tank, solve_time, contact),
+    )
+    return command, bool(out[n + 11 * m + 6])
+
+
+def _diagnostics(
+    out: np.ndarray,
+    sizes: tuple[int, int],
+    mode: str,
+    priority: str,
+    has_tank: bool,
+    solve_time: float,
+    contact: tuple[tuple[int, ...], int, int] | None,
+) -> dict[str, Any]:
+    """Every field of the tick's ``Command`` but ``q̇``, the mode and the backend."""
+    n, m = sizes
     s = n + 11 * m
     tank, alpha, kind, bound, residual, stopped, direct, limited, fault, scalar, relaxed = out[
         s : s + 11
@@ -70,9 +118,12 @@ def tick_command(
     if level and status != "stopped":
         status = f"{level}_relaxed"
     extra: dict[str, Any] = {}
+    states: tuple[ContactState, ...] = ()
     if contact is not None:
-        state, contact_residual, violation = contact
-        rows = state.velocity.size
+        axes, k, link = contact
+        state, contact_residual, violation = contact_state(out[s + 20 :], k, link, axes)
+        states = (state,)
+        rows = k
         extra = {
             "contact_residual": contact_residual,
             "feasible_contact_residual": contact_residual,
@@ -89,7 +140,7 @@ def tick_command(
         method=method,
         status=status,
         task_residual=residual,
-        solve_time=perf_counter() - start,
+        solve_time=solve_time,
         fallback=bool(stopped),
         message="; ".join(notes),
         priority=priority,
@@ -98,31 +149,25 @@ def tick_command(
         **extra,
     )
     vec = list(out[n : n + 11 * m].reshape(11, m))  # row views, one per vector
-    command = _frozen(
-        Command,
-        _COMMAND_DEFAULTS,
-        qdot=qdot,
-        mode=mode,
-        ee_velocity=vec[0],
-        heaviside=int(autonomous),
-        delta=int(vec[10][0]) if scalar else vec[10].astype(int),
-        damping=vec[1],
-        intention_damping=vec[2],
-        reference_damping=vec[3],
-        critical_damping=vec[4],
-        stability_damping=vec[5],
-        stiffness=vec[6],
-        human_stiffness=vec[7],
-        goal_error=vec[9],
-        solve=result,
-        sensor_faults=("ee_force",) if fault else (),
-        ee_held=bool(fault),
-        ee_state_limited=bool(limited),
-        tank_energy=np.full(m, tank) if has_tank else None,
-        frontier_stiffness=vec[8],
-        contacts=() if contact is None else (contact[0],),
-    )
-    return command, bool(direct)
+    return _COMMAND_DEFAULTS | {
+        "ee_velocity": vec[0],
+        "delta": int(vec[10][0]) if scalar else vec[10].astype(int),
+        "damping": vec[1],
+        "intention_damping": vec[2],
+        "reference_damping": vec[3],
+        "critical_damping": vec[4],
+        "stability_damping": vec[5],
+        "stiffness": vec[6],
+        "human_stiffness": vec[7],
+        "goal_error": vec[9],
+        "solve": result,
+        "sensor_faults": ("ee_force",) if fault else (),
+        "ee_held": bool(fault),
+        "ee_state_limited": bool(limited),
+        "tank_energy": np.full(m, tank) if has_tank else None,
+        "frontier_stiffness": vec[8],
+        "contacts": states,
+    }
 
 
 #: The fields a compiled tick's result and command share with every such tick.
@@ -133,9 +178,8 @@ _RESULT_DEFAULTS = {f.name: f.default for f in fields(SafetyResult) if f.default
     "rank_deficient": False,
     "iterations": None,
 }
-_COMMAND_DEFAULTS = {f.name: f.default for f in fields(Command) if f.default is not MISSING} | {
-    "contacts": (),
-    "backend": "compiled",
+_COMMAND_DEFAULTS = {
+    f.name: f.default for f in fields(Command) if f.default is not MISSING and f.name != "backend"
 }
 
 

@@ -103,7 +103,7 @@ def restore_contact(controller: Any, block: np.ndarray, k: int) -> None:
 
 
 def contact_state(
-    controller: Any, tail: np.ndarray, k: int, link: int
+    tail: np.ndarray, k: int, link: int, axes: tuple[int, ...]
 ) -> tuple[ContactState, float, float]:
     """The ``ContactState`` from the output's contact tail, the contact residual and the
     normal violation."""
@@ -114,7 +114,7 @@ def contact_state(
     state.__dict__.update(
         link=link,
         point=point,
-        axes=controller._contact_set._axis_tuple,
+        axes=axes,
         force=f_c,
         velocity=velocity,
         onset=False,

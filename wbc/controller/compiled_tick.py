@@ -36,7 +36,6 @@ from wbc.compiled.tick_setup import config_decline, tick_params
 from wbc.controller.command import Command
 from wbc.controller.compiled_command import tick_command
 from wbc.controller.compiled_contact import (
-    contact_state,
     contact_vector,
     restore_contact,
     steady_contact,
@@ -246,7 +245,7 @@ class CompiledTick:
         steady = None
         if contact is not None:
             link = controller._contact_set._active[0].link
-            steady = contact_state(controller, out[s + 20 :], self._k, link)
+            steady = (controller._contact_set._axis_tuple, self._k, link)
         command, self.direct = tick_command(
             out, (n, m), mode, self._priority, self._has_tank, start, steady
         )

@@ -15,6 +15,8 @@ everything else to the Python tick *before acting* (``Command.backend`` says why
 
 from __future__ import annotations
 
+import pickle
+from dataclasses import fields, replace
 from types import ModuleType
 from typing import Any
 
@@ -50,8 +52,11 @@ STATE_FIELDS = (
 
 def _same(k: int, got: wbc.Command, ref: wbc.Command) -> None:
     where = f"tick {k}"
-    # The compiled tick fills its frozen dataclasses field by field: every field is set.
-    assert vars(got).keys() == vars(ref).keys(), where
+    # The compiled tick fills its frozen dataclasses field by field (the Command's
+    # diagnostics on first read): every field is set.
+    assert isinstance(got, wbc.Command)
+    values = {f.name: getattr(got, f.name) for f in fields(wbc.Command)}
+    assert vars(got).keys() - {"_lazy"} == vars(ref).keys() == values.keys(), where
     assert vars(got.solve).keys() == vars(ref.solve).keys(), where
     np.testing.assert_allclose(got.qdot, ref.qdot, rtol=1e-10, atol=1e-12, err_msg=where)
     for name in STATE_FIELDS:
@@ -307,3 +312,20 @@ def test_targets_mutated_in_place_are_read_again(core: ModuleType) -> None:
         assert got.backend == "compiled"
         _same(k, got, ref)
         q, qdot = q + 1e-3 * ref.qdot, ref.qdot
+
+
+def test_compiled_command_reads_like_a_command(core: ModuleType, planar4: wbc.Robot) -> None:
+    """Its diagnostics on first read; repr, pickling and dataclasses.replace work."""
+    _, compiled = _pair(planar4)
+    q, qdot = planar4.neutral() + 0.3, np.zeros(planar4.nv)
+    command = compiled.step(q, qdot, np.array([3.0, 1.0]))
+    assert set(vars(command)) == {"qdot", "mode", "heaviside", "backend", "_lazy"}
+    copy = pickle.loads(pickle.dumps(command))
+    assert copy.solve.status == command.solve.status == "solved"
+    np.testing.assert_array_equal(copy.damping, command.damping)
+    assert "damping=" in repr(command)
+    plain = replace(command, mode="cooperative")
+    assert isinstance(plain, wbc.Command) and plain.backend == "compiled"
+    np.testing.assert_array_equal(plain.human_stiffness, command.human_stiffness)
+    with pytest.raises(AttributeError):
+        command.no_such_field  # noqa: B018
