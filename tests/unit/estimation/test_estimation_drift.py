@@ -221,3 +221,24 @@ def test_touches_bouncing_a_few_ms_apart_raise_no_detection_between_them(band, m
         assert false == []
     else:
         assert false  # the fading of a bounce read as a new contact
+
+
+@settings(derandomize=True, max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(-50.0, 50.0), min_size=3, max_size=3),
+    st.lists(st.floats(0.1, 10.0), min_size=3, max_size=3),
+    st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3),
+)
+def test_the_release_allowance_only_excuses_the_way_away_from_the_contact(peak, band, end):
+    """Whatever the contact's deviation, the band and the residual at the release: the
+    allowance points away from the contact (a re-strike is never excused), is no larger than
+    the contact's own deviation, and ends at the band's far edge at most."""
+    baseline = ResidualBaseline(0.05, 1e-3)
+    baseline.deviation(np.zeros(3), np.zeros(3), frozen=False)
+    baseline.deviation(np.array(peak), np.zeros(3), frozen=True)  # the held contact
+    end_r, eps = np.array(end), np.array(band)
+    baseline.restart(end_r, np.zeros(3), band=eps)
+    g, s = baseline.release, np.sign(peak)
+    assert np.all(s * g <= 0.0)
+    assert np.all(np.abs(g) <= np.abs(peak) + 1e-12)
+    assert np.all(np.abs(end_r + g) <= np.maximum(eps, np.abs(end_r)) + 1e-9)
