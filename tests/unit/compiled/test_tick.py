@@ -15,10 +15,13 @@ everything else to the Python tick *before acting* (``Command.backend`` says why
 
 from __future__ import annotations
 
+import pickle
+from dataclasses import fields, replace
 from types import ModuleType
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import wbc
@@ -49,8 +52,11 @@ STATE_FIELDS = (
 
 def _same(k: int, got: wbc.Command, ref: wbc.Command) -> None:
     where = f"tick {k}"
-    # The compiled tick fills its frozen dataclasses field by field: every field is set.
-    assert vars(got).keys() == vars(ref).keys(), where
+    # The compiled tick fills its frozen dataclasses field by field (the Command's
+    # diagnostics on first read): every field is set.
+    assert isinstance(got, wbc.Command)
+    values = {f.name: getattr(got, f.name) for f in fields(wbc.Command)}
+    assert vars(got).keys() - {"_lazy"} == vars(ref).keys() == values.keys(), where
     assert vars(got.solve).keys() == vars(ref.solve).keys(), where
     np.testing.assert_allclose(got.qdot, ref.qdot, rtol=1e-10, atol=1e-12, err_msg=where)
     for name in STATE_FIELDS:
@@ -285,3 +291,41 @@ def test_steady_contact_runs_in_one_call(
     # The fault put the link into the contact memory: Python's from then on.
     assert labels[31:45] == [f"{DECLINED}contacts)"] * 14
     assert labels[45:] == [f"{DECLINED}contact set active)"] * 15
+
+
+def test_targets_mutated_in_place_are_read_again(core: ModuleType) -> None:
+    """The core's tick parses a target once, and again when the same object changes."""
+    robot = wbc.load_robot("panda")
+    reference, compiled = _pair(robot)
+    q, qdot = robot.neutral() + 0.3, np.zeros(robot.nv)
+    home = robot.ee_placement(q)
+    target = pin.SE3(home.rotation, home.translation + 0.03)
+    for k in range(20):
+        if k == 8:
+            target.translation = target.translation - 0.05  # the same SE3, moved
+        if k == 14:
+            target = home.translation + 0.02  # a position-only goal: the rotation latched
+        if k > 14:
+            target += 0.001  # the same array, mutated
+        ref = reference.step(q, qdot, mode="autonomous", target=target)
+        got = compiled.step(q, qdot, mode="autonomous", target=target)
+        assert got.backend == "compiled"
+        _same(k, got, ref)
+        q, qdot = q + 1e-3 * ref.qdot, ref.qdot
+
+
+def test_compiled_command_reads_like_a_command(core: ModuleType, planar4: wbc.Robot) -> None:
+    """Its diagnostics on first read; repr, pickling and dataclasses.replace work."""
+    _, compiled = _pair(planar4)
+    q, qdot = planar4.neutral() + 0.3, np.zeros(planar4.nv)
+    command = compiled.step(q, qdot, np.array([3.0, 1.0]))
+    assert set(vars(command)) == {"qdot", "mode", "heaviside", "backend", "_lazy"}
+    copy = pickle.loads(pickle.dumps(command))
+    assert copy.solve.status == command.solve.status == "solved"
+    np.testing.assert_array_equal(copy.damping, command.damping)
+    assert "damping=" in repr(command)
+    plain = replace(command, mode="cooperative")
+    assert isinstance(plain, wbc.Command) and plain.backend == "compiled"
+    np.testing.assert_array_equal(plain.human_stiffness, command.human_stiffness)
+    with pytest.raises(AttributeError):
+        command.no_such_field  # noqa: B018
