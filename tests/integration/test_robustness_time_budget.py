@@ -171,10 +171,16 @@ def test_a_bad_time_budget_is_rejected_at_construction(method, budget):
 
 def test_the_worst_case_bench_reports_every_row_it_ran():
     from wbc.bench import worst_case
+    from wbc.bench.controller import tick_backends
 
     rows = worst_case.run(["planar4"], ["kkt", "proxsuite"], ticks=4)
-    assert [(r.robot, r.method) for r in rows] == [("planar4", "kkt"), ("planar4", "proxsuite")]
+    # Every backend (the compiled one where the core is built), each with every method.
+    expected = [("planar4", m, b) for b in tick_backends() for m in ("kkt", "proxsuite")]
+    assert [(r.robot, r.method, r.backend) for r in rows] == expected
     assert all(r.worst >= r.p99 >= r.median > 0.0 for r in rows)
-    assert rows[1].fallbacks == 4 and rows[0].fallbacks == 0  # infeasible: every QP tick
-    text = worst_case.markdown(rows)
+    for r in rows:  # infeasible: every QP tick falls back, kkt never
+        assert r.fallbacks == (4 if r.method == "proxsuite" else 0), r.label
+    text = worst_case.markdown(rows, (1.25, 2.5))
     assert "| planar4 (4) | proxsuite |" in text and "4/4" in text
+    assert "load average 1.25 before, 2.50 after" in text
+    assert ("| planar4 (4) | kkt, compiled |" in text) == ("compiled" in tick_backends())

@@ -10,7 +10,9 @@ ticks built to be expensive. Per robot and method, from the benchmark's home con
 * the EE is pulled at the same time (cooperative mode).
 
 Reported: the worst, the 99th percentile and the median of the whole tick (``step``), and how
-many ticks fell back. Wall-clock times on a shared machine include preemption: the worst case
+many ticks fell back, on every backend (``ControllerConfig.backend``: the compiled one too where
+the core is built, :func:`wbc.bench.controller.tick_backends`), with the machine's load average
+before and after the run. Wall-clock times on a shared machine include preemption: the worst case
 is an upper bound of what the code needs, not a measure of the code alone.
 """
 
@@ -23,6 +25,7 @@ from time import perf_counter
 
 import numpy as np
 
+from wbc.bench.controller import tick_backends
 from wbc.bench.trajectories import CONTACT_LINK, HOME
 from wbc.controller.config import ContactSafetyConfig, ControllerConfig
 from wbc.controller.contact import Contact
@@ -44,6 +47,12 @@ class WorstCase:
     p99: float
     median: float
     fallbacks: int
+    backend: str = "python"
+
+    @property
+    def label(self) -> str:
+        """The method, with ``", compiled"`` on the compiled backend."""
+        return self.method if self.backend == "python" else f"{self.method}, {self.backend}"
 
 
 def home(robot: Robot) -> np.ndarray:
@@ -71,11 +80,11 @@ def adversarial_ticks(robot: Robot, ticks: int) -> list[tuple[np.ndarray, list[C
     return out
 
 
-def measure(robot: Robot, method: str, ticks: int = 40) -> WorstCase:
+def measure(robot: Robot, method: str, ticks: int = 40, backend: str = "python") -> WorstCase:
     # The pushes are beyond the sensor-plausibility limit on purpose: trust them here.
-    controller = UnifiedController(
-        robot, ControllerConfig(method=method, contact_safety=ContactSafetyConfig(force_limit=1e9))
-    )
+    safety = ContactSafetyConfig(force_limit=1e9)
+    config = ControllerConfig(method=method, contact_safety=safety, backend=backend)
+    controller = UnifiedController(robot, config)
     q, qdot = home(robot), np.zeros(robot.nv)
     times, fallbacks = [], 0
     for force, contacts in adversarial_ticks(robot, ticks):
@@ -93,6 +102,7 @@ def measure(robot: Robot, method: str, ticks: int = 40) -> WorstCase:
         float(np.percentile(t, 99)),
         float(np.median(t)),
         fallbacks,
+        controller.backend,
     )
 
 
@@ -105,18 +115,24 @@ def run(
     rows = []
     for name in robots:
         robot = load_robot(name)
-        for method in methods:
-            rows.append(measure(robot, method, ticks))
-            if progress is not None:
-                progress(f"worst case {name} {method}: {1e3 * rows[-1].worst:.2f} ms")
+        for backend in tick_backends():
+            for method in methods:
+                rows.append(measure(robot, method, ticks, backend))
+                if progress is not None:
+                    label = rows[-1].label
+                    progress(f"worst case {name} {label}: {1e3 * rows[-1].worst:.2f} ms")
     return rows
 
 
-def markdown(rows: Sequence[WorstCase]) -> str:
+def markdown(rows: Sequence[WorstCase], load: tuple[float, float] | None = None) -> str:
+    """The table; ``load``: the 1-min load average before and after the run."""
+    loaded = (
+        "" if load is None else f" 1-min load average {load[0]:.2f} before, {load[1]:.2f} after."
+    )
     lines = [
         "## Worst-case tick on adversarial infeasible ticks",
         "",
-        f"Machine: {platform.machine()} {platform.system()}, {_cores()} cores. "
+        f"Machine: {platform.machine()} {platform.system()}, {_cores()} cores.{loaded} "
         f"QP time budget {1e3 * DEFAULT_TIME_BUDGET:g} ms (the default). "
         f"{rows[0].ticks if rows else 0} ticks per row: a ~1e5 N push (infeasible with the "
         "velocity limits), a new contact every 4 ticks, the EE pulled.",
@@ -126,7 +142,7 @@ def markdown(rows: Sequence[WorstCase]) -> str:
     ]
     for r in rows:
         lines.append(
-            f"| {r.robot} ({r.n}) | {r.method} | {1e3 * r.worst:.2f} ms | {1e3 * r.p99:.2f} ms "
+            f"| {r.robot} ({r.n}) | {r.label} | {1e3 * r.worst:.2f} ms | {1e3 * r.p99:.2f} ms "
             f"| {1e3 * r.median:.2f} ms | {r.fallbacks}/{r.ticks} |"
         )
     return "\n".join(lines) + "\n"

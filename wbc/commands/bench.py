@@ -9,6 +9,7 @@ smoke test); the full run takes minutes and wants a quiet machine.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -72,13 +73,14 @@ def run(args: argparse.Namespace) -> int:
         from wbc.bench import worst_case
 
         methods = [m for m in args.methods if m in worst_case.METHODS] or worst_case.METHODS
+        before = os.getloadavg()[0]
         rows = worst_case.run(
             args.robots,
             methods,
             ticks=args.ticks or 40,
             progress=lambda line: print(line, file=sys.stderr, flush=True),
         )
-        text = worst_case.markdown(rows)
+        text = worst_case.markdown(rows, (before, os.getloadavg()[0]))
         print(text, end="")
         if args.markdown:
             with open(args.markdown, "w", encoding="utf-8") as handle:
