@@ -10,7 +10,6 @@ ticks) so that the module stays a couple of minutes on the 2-core VM.
 """
 
 import dataclasses
-import functools
 from functools import cache
 
 import numpy as np
@@ -19,7 +18,8 @@ from contact_loops import LoopRecord, forearm, place_in_path, run_contact_loop
 
 import wbc
 from wbc.controller.config import ContactSafetyConfig, ControllerConfig
-from wbc.scenarios import collision, collision_arm
+from wbc.scenarios import collision
+from wbc.scenarios.provenance import base_config
 from wbc.solvers.damping import AdaptiveDamping
 
 METHODS = ("kkt", "paper", "osqp", "proxsuite")
@@ -338,25 +338,25 @@ def test_an_arm_stalled_against_a_contact_stays_smooth(method, robot):
 # and, without the contact zones (wbc.controller.contact_zone), the task folded link 3 onto
 # it 0.1 s later (kkt: first peak 156.6 N, then 124.3 N).
 @pytest.mark.parametrize("method", METHODS)
-def test_planar_collision_with_the_default_release_rule_does_not_strike_twice(method, monkeypatch):
+def test_planar_collision_with_the_default_release_rule_does_not_strike_twice(method):
     """The paper's collision, controller defaults (50 ms release), 1 s after the impact,
-    with the non-penetration and memory rows on (the scenario's controller builds its
-    ``ContactSafetyConfig`` through the name patched here, in ``collision_arm``)."""
-    with_rows = functools.partial(ContactSafetyConfig, enforce_rows=True)
-    monkeypatch.setattr(collision_arm, "ContactSafetyConfig", with_rows)
+    with the non-penetration and memory rows on (the scenario's controller takes its
+    contact safety from the base configuration, ``collision_arm.collision_controller``)."""
+    with_rows = ControllerConfig(contact_safety=ContactSafetyConfig(enforce_rows=True))
     setup = collision.collision_setup(PLANAR, method)
     m_c, c_c = collision.REACTION_SETS[0]
-    log = collision.simulate_run(
-        PLANAR,
-        setup,
-        "reaction_1",
-        True,
-        m_c,
-        c_c,
-        method=method,
-        after_impact=1.0,
-        release_hold=None,
-    )
+    with base_config(with_rows):
+        log = collision.simulate_run(
+            PLANAR,
+            setup,
+            "reaction_1",
+            True,
+            m_c,
+            c_c,
+            method=method,
+            after_impact=1.0,
+            release_hold=None,
+        )
     metrics = collision.run_metrics(log.arrays(), PLANAR)
     line = (
         f"planar {method}: first peak {metrics['first_peak_force']:.1f} N, later "

@@ -28,6 +28,8 @@ def config_decline(controller: Any, solver_given: bool) -> str | None:
         return "a given solver"
     if getattr(cfg, "chain_reduction", False):
         return "chain reduction"
+    if cfg.contact_safety.task_scale_rise_time > 0.0:  # the governor's state is Python's
+        return "task scale rise bound"
     unknown = sorted(set(cfg.solver_options) - SUPPORTED_OPTIONS)
     if unknown:
         return f"solver option {unknown[0]}"

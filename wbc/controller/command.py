@@ -92,6 +92,10 @@ class Command:
             ``solve.task_scale`` (the solve's own scale into the bounds); power-and-force
             limiting reports its scale in ``power_force_limit``; ``ee_velocity`` is the task
             after all of them.
+        governor_ceiling: the largest ``governor_scale`` the rise bound allowed this tick
+            (``ContactSafetyConfig.task_scale_rise_time``: the last tick's scale plus
+            ``T_s / t_rise``, at most 1; 1 when the option is off). ``governor_scale`` equals
+            it where the bound, not the memory or a zone, set the scale.
         ee_state_limited: the EE admittance state was set back to the motion the arm
             executed (anti-windup: in contact, at limits).
         tank_energy: the passivity monitor's energy (J; one tank for the port, repeated per
@@ -125,6 +129,7 @@ class Command:
     ee_held: bool = False
     remembered_points: int = 0
     governor_scale: float = 1.0
+    governor_ceiling: float = 1.0
     ee_state_limited: bool = False
     tank_energy: np.ndarray | None = None
     power_force_limit: PowerForceLimitReport | None = None
@@ -141,7 +146,7 @@ def tick_command(
     result: SafetyResult,
     limited: bool,
     pfl: PowerForceLimitReport | None,
-    governor_scale: float,
+    governor: tuple[float, float],
     backend: str = "python",
 ) -> Command:
     """The :class:`Command` of a tick: the solve and every stage's diagnostics.
@@ -155,7 +160,8 @@ def tick_command(
         result: the safety-priority solve (stage 5).
         limited: the solve held the EE task back (stage 6's anti-windup record).
         pfl: the power-and-force limiter's report, ``None`` when it is off.
-        governor_scale: the contact memory's task scale (1.0: it did nothing).
+        governor: the contact governor's task scale (1.0: it did nothing) and the rise
+            bound's ceiling on it (stage 5).
         backend: the backend that ran the tick's kernels (``UnifiedController.backend``).
     """
     return Command(
@@ -177,7 +183,8 @@ def tick_command(
         sensor_faults=tick.faults + reaction.faults,
         ee_held=bool(tick.faults),
         remembered_points=reaction.remembered,
-        governor_scale=governor_scale,
+        governor_scale=governor[0],
+        governor_ceiling=governor[1],
         ee_state_limited=limited,
         tank_energy=ee.tank_energy,
         power_force_limit=pfl,

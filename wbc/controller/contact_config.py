@@ -7,6 +7,7 @@ plausibility; docs/safety_model.md). Validated on construction like every config
 from __future__ import annotations
 
 from dataclasses import dataclass
+from numbers import Real
 
 from wbc.admittance.contact import (
     DEFAULT_FORCE_THRESHOLD,
@@ -20,6 +21,7 @@ from wbc.controller.config_fields import (
     check_positive,
     normalise_fields,
 )
+from wbc.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,12 @@ class ContactSafetyConfig:
             ``False`` is the paper's plain Eq. 40 for comparisons: then only the contact
             memory is held (by slowing the task, ``contact_memory.govern_task``), and no
             point is protected against a task or a recovery that drives it inward.
+        task_scale_rise_time: after the contact memory or a zone slowed the EE task, its
+            governor's task scale (``Command.governor_scale``) may rise from 0 to 1 no
+            faster than over this time (s): at most ``T_s / task_scale_rise_time`` a tick;
+            it still falls at once (slowing is always safe). Default 0: off, the scale
+            returns to 1 in the tick the memory and zones allow it (docs/collision.md,
+            "The task's return after a contact zone").
     """
 
     merge_distance: float = 0.08
@@ -80,11 +88,17 @@ class ContactSafetyConfig:
     clip_onset: bool = False
     force_limit: float = 2000.0
     enforce_rows: bool = True
+    task_scale_rise_time: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("merge_distance", "memory_speed", "memory_time", "memory_distance"):
             check_non_negative(name, getattr(self, name))
         check_positive("force_limit", self.force_limit)
+        rise = self.task_scale_rise_time
+        if isinstance(rise, bool) or not isinstance(rise, Real):
+            raise ConfigError(f"task_scale_rise_time must be a number (s), got {rise!r}")
+        check_non_negative("task_scale_rise_time", rise)
+        object.__setattr__(self, "task_scale_rise_time", float(rise))
 
 
 NESTED_CONFIGS.update(

@@ -78,6 +78,7 @@ _KEPT_STATE = (
     "_link_index",
     "_last_command",
     "_windup",
+    "_governor_scale",
 )
 #: The EE admittance state is held back (anti-windup) after a tick whose solve left the task
 #: this far from its velocity (m/s, rad/s): far above solver round-off.
@@ -224,6 +225,8 @@ class UnifiedController:
         self._windup: tuple[np.ndarray, np.ndarray] | None = None
         self._goal: Goal | None = None
         self._latched: np.ndarray | None = None
+        # The last tick's governor scale: the rise bound lets the next one rise from it.
+        self._governor_scale = 1.0
 
     @property
     def ee_velocity_state(self) -> np.ndarray:
@@ -284,11 +287,11 @@ class UnifiedController:
         ee, velocity = self._ee_admittance(tick, J, error, latched)  # 3 (and 6's hold-back)
         reaction = self._contact_reaction(tick, previous_goal)  # 4
         bounds = self._bounds(tick.q) if self.config.joint_limits else (None, None)  # 5
-        result, velocity, pfl, scale = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
+        result, velocity, pfl, governor = self._solve(J, velocity, reaction, bounds, tick.q)  # 5
         limited = self._anti_windup(J, velocity, result)  # 6, for the next tick
         backend = self.backend if reason is None else declined_label(reason)
         return tick_command(
-            tick, ee, velocity, error, reaction, result, limited, pfl, scale, backend
+            tick, ee, velocity, error, reaction, result, limited, pfl, governor, backend
         )
 
     # ------------------------------------------------------------------ stages
@@ -367,10 +370,12 @@ class UnifiedController:
         reaction: ContactTick,
         bounds: tuple[np.ndarray | None, np.ndarray | None],
         q: np.ndarray,
-    ) -> tuple[SafetyResult, np.ndarray, PowerForceLimitReport | None, float]:
+    ) -> tuple[SafetyResult, np.ndarray, PowerForceLimitReport | None, tuple[float, float]]:
         """Stage 5 (:func:`wbc.controller.solve_stage.solve_tick`): the safety-priority solve,
         under power-and-force limiting if configured, the contact memory held. Where the task
-        was scaled, the EE state keeps the scaled velocity, so that it does not wind up."""
+        was scaled, the EE state keeps the scaled velocity, so that it does not wind up.
+        Returns the governor's scale and the rise bound's ceiling with the result; the scale
+        is kept for the next tick's bound."""
         solved = solve_tick(
             self._solver,
             self.power_force_limiter,
@@ -381,10 +386,13 @@ class UnifiedController:
             bounds,
             q,
             self.chain_reduction,
+            self._governor_scale,
         )
         if solved.held:
             self._ee.hold_velocity(solved.velocity)
-        return solved.result, solved.velocity, solved.power_force_limit, solved.governor_scale
+        self._governor_scale = solved.governor_scale
+        governor = (solved.governor_scale, solved.ceiling)
+        return solved.result, solved.velocity, solved.power_force_limit, governor
 
     def _anti_windup(self, J: np.ndarray, velocity: np.ndarray, result: SafetyResult) -> bool:
         """Stage 6: remember the command, and whether the solve held the EE task back."""

@@ -15,6 +15,12 @@ the joint bounds and the non-penetration rows of the contact points. :func:`solv
   the governor runs first, without the rows (the solve is then linear in the task scale),
   and checks the rowed command again only where rows were needed.
 
+With ``ContactSafetyConfig.task_scale_rise_time`` the governor's scale may rise at most
+``T_s / t_rise`` a tick (it falls at once): the task enters the tick already scaled by that
+ceiling, ``min(1, s_prev + T_s / t_rise)``, and the governor may slow it further. Without it
+the scale returns from a zone's 0.05 to 1 in one tick, a step of the joint command that
+saturates the servo (docs/collision.md, "The task's return after a contact zone").
+
 Where the task was scaled, the EE admittance state must take the scaled velocity (so that it
 does not wind up while held): :attr:`SolvedTick.held` says so and the controller does it.
 :func:`checked_solver` gives the controller its solver, once.
@@ -52,36 +58,44 @@ class SolveSettings:
         enforce_rows: pass the contact points' non-penetration rows to the solve.
         priority: ``"safety"`` or ``"task"``.
         zone_bound: ``memory_speed/√k``, the contact zones' speed bound per axis (m/s).
+        scale_rise: the most the governor's task scale may rise in a tick
+            (``T_s / task_scale_rise_time``; ``inf``: unbounded, the option off).
     """
 
     regularization: float
     enforce_rows: bool
     priority: str
     zone_bound: float
+    scale_rise: float = math.inf
 
     @classmethod
     def of(cls, config: ControllerConfig, k: int) -> SolveSettings:
         """The settings of ``config`` with ``k`` contact axes (``ε``: the config's, or
         :data:`~wbc.solvers.problem.DEFAULT_REGULARIZATION`)."""
         eps = config.regularization
+        safety = config.contact_safety
+        rise = safety.task_scale_rise_time
         return cls(
             DEFAULT_REGULARIZATION if eps is None else float(eps),
-            config.contact_safety.enforce_rows,
+            safety.enforce_rows,
             config.priority,
-            config.contact_safety.memory_speed / math.sqrt(k),
+            safety.memory_speed / math.sqrt(k),
+            config.period / rise if rise > 0.0 else math.inf,
         )
 
 
 @dataclass(frozen=True)
 class SolvedTick:
     """The solve's result, the EE velocity actually asked for, the limiter's report and the
-    governor's task scale (1.0 when it did nothing); ``held``: the task was scaled."""
+    governor's task scale (1.0 when it did nothing; the rise bound's ceiling included);
+    ``held``: the task was scaled; ``ceiling``: the largest scale the rise bound allowed."""
 
     result: SafetyResult
     velocity: np.ndarray
     power_force_limit: PowerForceLimitReport | None
     governor_scale: float
     held: bool
+    ceiling: float = 1.0
 
 
 def checked_solver(solver: SafetySolver | None, cfg: ControllerConfig) -> SafetySolver:
@@ -153,14 +167,19 @@ def solve_tick(
     bounds: Bounds,
     q: np.ndarray,
     reduction: ChainReduction | None = None,
+    previous_scale: float = 1.0,
 ) -> SolvedTick:
     """Stage 5 (rules in the module docstring); every solve on the chain columns where
-    ``reduction`` shows that exact (:mod:`wbc.controller.chain_solve`)."""
+    ``reduction`` shows that exact (:mod:`wbc.controller.chain_solve`). ``previous_scale``:
+    the last tick's governor scale, from which the rise bound lets it rise."""
     solve = solver.solve if reduction is None else partial(reduction.solve, solver)
+    ceiling = min(1.0, previous_scale + settings.scale_rise)
+    if ceiling < 1.0:  # the rise bound: the governor may slow this task further
+        velocity = ceiling * velocity
     problem = safety_problem(J, velocity, reaction, bounds, settings)
     pfl, rows = None, None
     memory_scale = 1.0
-    held = governed = False
+    held, governed = ceiling < 1.0, False
     if limiter is None:
         result = solve(problem)
     elif solver.is_qp and settings.priority == "safety":
@@ -171,7 +190,7 @@ def solve_tick(
             problem, velocity, memory_scale = _governed(
                 solve, settings, J, velocity, reaction, bounds, problem
             )
-            governed, held = True, memory_scale < 1.0
+            governed, held = True, held or memory_scale < 1.0
 
         def solve_rows(speed: SpeedRows | None) -> SafetyResult:
             if speed is None:
@@ -215,7 +234,7 @@ def solve_tick(
         if again < 1.0:
             velocity, memory_scale = again * velocity, again * memory_scale
             held = True
-    return SolvedTick(result, velocity, pfl, memory_scale, held)
+    return SolvedTick(result, velocity, pfl, ceiling * memory_scale, held, ceiling)
 
 
 def _governed(

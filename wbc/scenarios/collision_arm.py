@@ -11,17 +11,17 @@ controller acts.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 import wbc
-from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig, ContactSafetyConfig
+from wbc.controller.config import DEFAULT_PERIOD, ContactReleaseConfig
 from wbc.errors import InvalidInputError, UnsupportedRobotError
 from wbc.robot import Robot
 from wbc.safety.effective_mass import reduced_mass
 from wbc.scenarios.forearm import DEFAULT_FOREARM, PAPER_FIT, Forearm, forearm_named
-from wbc.scenarios.provenance import reaction_config
+from wbc.scenarios.provenance import base_value, reaction_config
 from wbc.scenarios.runner import moving_start
 from wbc.simulation import Capsule, Obstacle, SimulatedPlant
 from wbc.simulation.soft_contact import SoftContact
@@ -137,7 +137,10 @@ def collision_controller(
     clip_onset: bool = False,
     release_hold: float | None = RELEASE_HOLD,
 ) -> wbc.UnifiedController:
-    """The controller of one run: defaults except the contact admittance (and the clip)."""
+    """The controller of one run: defaults except the contact admittance (and the clip).
+
+    The contact safety is the base configuration's (``wbc reproduce --config``) with the
+    clip set: a file's other contact-safety fields (e.g. ``task_scale_rise_time``) apply."""
     release = (
         ContactReleaseConfig()
         if release_hold is None
@@ -150,7 +153,7 @@ def collision_controller(
         contact_damping,
         period=DEFAULT_PERIOD,
         contact_release=release,
-        contact_safety=ContactSafetyConfig(clip_onset=clip_onset),
+        contact_safety=replace(base_value("contact_safety"), clip_onset=clip_onset),
     )
     return wbc.UnifiedController(robot, config)
 

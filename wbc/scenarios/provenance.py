@@ -90,6 +90,13 @@ def scenario_config(**fields: Any) -> ControllerConfig:
     return replace(base, **fields)
 
 
+def base_value(name: str) -> Any:
+    """The base configuration's field ``name`` (the default's without a base): for a scenario
+    that sets some fields of a nested config and keeps the file's others."""
+    base = _BASE.get()
+    return getattr(ControllerConfig() if base is None else base, name)
+
+
 def reaction_config(
     method: str, react: bool, contact_mass: float, contact_damping: float, **fields: Any
 ) -> ControllerConfig:
