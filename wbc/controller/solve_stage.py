@@ -16,8 +16,9 @@ the joint bounds and the non-penetration rows of the contact points. :func:`solv
   and checks the rowed command again only where rows were needed.
 
 With ``ContactSafetyConfig.task_scale_rise_time`` the governor's scale may rise at most
-``T_s / t_rise`` a tick (it falls at once): the task enters the tick already scaled by that
-ceiling, ``min(1, s_prev + T_s / t_rise)``, and the governor may slow it further. Without it
+``T_s / t_rise`` a tick (it falls at once) while no contact admittance is active: the task
+enters the tick already scaled by that ceiling, ``min(1, s_prev + T_s / t_rise)``, and the
+governor may slow it further. Without it
 the scale returns from a zone's 0.05 to 1 in one tick, a step of the joint command that
 saturates the servo (docs/collision.md, "The task's return after a contact zone").
 
@@ -173,7 +174,9 @@ def solve_tick(
     ``reduction`` shows that exact (:mod:`wbc.controller.chain_solve`). ``previous_scale``:
     the last tick's governor scale, from which the rise bound lets it rise."""
     solve = solver.solve if reduction is None else partial(reduction.solve, solver)
-    ceiling = min(1.0, previous_scale + settings.scale_rise)
+    # Not while a contact admittance is active: during the impact its own rows decelerate
+    # the arm, and a slowed task only moves the servo's saturation (docs/collision.md).
+    ceiling = 1.0 if reaction.contacts else min(1.0, previous_scale + settings.scale_rise)
     if ceiling < 1.0:  # the rise bound: the governor may slow this task further
         velocity = ceiling * velocity
     problem = safety_problem(J, velocity, reaction, bounds, settings)

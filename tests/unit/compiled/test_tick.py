@@ -185,6 +185,7 @@ def test_config_declines_are_reported(core: ModuleType, planar4: wbc.Robot) -> N
         "power-and-force limiting": ({"power_force_limiting": pfl}, None),
         "a given solver": ({}, make_solver("kkt")),
         "chain reduction": ({"chain_reduction": True}, None),
+        "task scale rise bound": ({"contact_safety": {"task_scale_rise_time": 0.5}}, None),
     }
     for reason, (options, solver) in cases.items():
         reference = wbc.UnifiedController(planar4, ControllerConfig(**options), solver=solver)

@@ -125,3 +125,21 @@ def test_the_one_call_tick_declines_the_rise_bound(planar4):
     )
     assert config_decline(on, False) == "task scale rise bound"
     assert config_decline(wbc.UnifiedController(planar4), False) is None
+
+
+def test_no_bound_while_a_contact_admittance_is_active(planar4):
+    """During a held contact its own rows decelerate the arm: a quiet touch's zone slows the
+    task, and when the touch presses again the task is back at once (as without the bound)."""
+    cfg = ControllerConfig(
+        contact_release=ContactReleaseConfig(hold_time=1.0),
+        contact_safety=ContactSafetyConfig(task_scale_rise_time=1.0),
+    )
+    ctrl = wbc.UnifiedController(planar4, cfg)
+    planar4.update(Q0)
+    point = planar4.equivalent_point(2) + np.array([-0.02, 0.0, 0.0])
+    touch = [wbc.Contact(2, [0.0, 5.0, 0.0], point)]
+    ctrl.step(Q0, np.zeros(4), contacts=touch, task_velocity=TASK)
+    quiet = ctrl.step(Q0, np.zeros(4), task_velocity=TASK)
+    assert quiet.contacts and quiet.governor_scale < 0.5  # the quiet touch's zone
+    loud = ctrl.step(Q0, np.zeros(4), contacts=touch, task_velocity=TASK)
+    assert loud.contacts and loud.governor_ceiling == 1.0 and loud.governor_scale == 1.0
