@@ -26,9 +26,10 @@ Force samples beyond ``contact_safety.force_limit`` are sensor faults: not used,
 ``Command.sensor_faults``; an EE one holds the EE motion that tick (``Command.ee_held``,
 docs/safety_model.md).
 
-Size: about 370 lines, over the ~300 of the other modules, because the stages that change
+Size: about 410 lines, over the ~300 of the other modules, because the stages that change
 the controller's state are methods of the one object that holds it (the EE admittance, the
-contact set, the solver and its warm starts, the goal latch, the anti-windup record), which
+contact set, the solver and its warm starts, the goal latch, the anti-windup record, the
+governor's last task scale), which
 :meth:`update_config` carries over; each reads on one screen. What does not need the state
 lives apart: the input checks (:mod:`.inputs`), the live changes (:mod:`.live_update`), the
 contact set (:mod:`.contact_set`), the goal (:mod:`.goal`), the per-axis constants
