@@ -257,8 +257,9 @@ def _same_contacts(k: int, got: wbc.Command, ref: wbc.Command) -> None:
 def test_steady_contact_runs_in_one_call(
     core: ModuleType, name: str, request: pytest.FixtureRequest
 ) -> None:
-    """Onset in Python, then the steady contact in the core, then its quiet end and the
-    memory in Python again; a sensor fault on the contact in between is Python's too."""
+    """Onset in Python, then the steady contact in the core (across a live config change),
+    then its quiet end and the memory in Python again; a sensor fault on the contact in
+    between is Python's too."""
     robot = request.getfixturevalue(name) if name == "planar4" else wbc.load_robot(name)
     reference, compiled = _pair(robot)
     q = robot.neutral() + 0.3
@@ -267,6 +268,9 @@ def test_steady_contact_runs_in_one_call(
     push = np.array([4.0, -3.0, 2.0])
     labels = []
     for k in range(60):
+        if k == 20:  # a live change in contact: the core's contact state goes back and forth
+            for controller in (reference, compiled):
+                controller.update_config(contact_damping=150.0)
         force = push * (1.0 + 0.2 * np.sin(0.2 * k))
         if k == 30:
             force = force + 1e4  # a faulty contact sample
