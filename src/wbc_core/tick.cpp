@@ -10,6 +10,8 @@
 #include <stdexcept>
 
 #include "kkt.hpp"
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 
 #include "pinocchio/spatial.hpp"
@@ -93,6 +95,21 @@ void spring_zoh(double mass, double damping, double stiffness, double T, double*
   *a_x = -(stiffness / mass) * S;
   *a_v = C + s * S;
   *b = S / mass;
+}
+
+// The count-th largest singular value of M (count <= rows), from the eigenvalues of the
+// small Gram matrix M M^T (rows x rows) rather than an SVD of M: the adaptive damping reads
+// only sigma_min, and lambda^2(sigma) = lambda_max^2 (1 - (sigma/sigma_0)^2) is insensitive to
+// the ~1e-8 absolute error this has on a vanishing sigma.
+template <typename Matrix>
+double singular_value_from_gram(const Matrix& M, Eigen::Index count) {
+  if (M.rows() == 0 || M.cols() == 0 || count < 1) return std::numeric_limits<double>::infinity();
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6> gram = M * M.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>>
+      eig(gram, Eigen::EigenvaluesOnly);
+  const auto& values = eig.eigenvalues();  // increasing
+  const double lambda = values[values.size() - count];
+  return std::sqrt(std::max(lambda, 0.0));
 }
 
 }  // namespace
@@ -544,9 +561,22 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       return TICK_CONTACT_NULL_SPACE;
     }
     if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {
-      const Eigen::HouseholderQR<Eigen::MatrixXd> qr(S.transpose());
-      const Eigen::MatrixXd Q = qr.householderQ();
-      const double sigma = smallest_singular_value(J * Q.rightCols(n - kc));
+      // sigma_min(J N), N a basis of ker S: J N N^T J^T = (J P)(J P)^T with the projection
+      // P = I - S^T (S S^T)^-1 S, whose Cholesky also shows S of full row rank.
+      const Eigen::LLT<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>> gram(
+          S * S.transpose());
+      double sigma;
+      if (gram.info() == Eigen::Success && gram.rcond() >= 1e-6) {
+        const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 3> JSt =
+            J * S.transpose();
+        const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
+            J - gram.solve(JSt.transpose()).transpose() * S;
+        sigma = singular_value_from_gram(JP, std::min<Eigen::Index>(m, n - kc));
+      } else {  // S far from well conditioned: an orthonormal basis (Householder QR of S^T)
+        const Eigen::HouseholderQR<Eigen::MatrixXd> qr(S.transpose());
+        const Eigen::MatrixXd Q = qr.householderQ();
+        sigma = smallest_singular_value(J * Q.rightCols(n - kc));
+      }
       if (!(sigma >= p_.damping_threshold)) {
         const double ratio = sigma / p_.damping_threshold;
         eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
@@ -572,7 +602,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     }
   } else {
   if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {
-    const double sigma = smallest_singular_value(J);
+    const double sigma = m <= n ? singular_value_from_gram(J, m) : smallest_singular_value(J);
     if (!(sigma >= p_.damping_threshold)) {
       const double ratio = sigma / p_.damping_threshold;
       eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);

@@ -333,3 +333,31 @@ def test_compiled_command_reads_like_a_command(core: ModuleType, planar4: wbc.Ro
     np.testing.assert_array_equal(plain.human_stiffness, command.human_stiffness)
     with pytest.raises(AttributeError):
         command.no_such_field  # noqa: B018
+
+
+@pytest.mark.parametrize("with_contact", [False, True])
+def test_adaptive_damping_near_a_singularity(
+    core: ModuleType, planar4: wbc.Robot, with_contact: bool
+) -> None:
+    """The stretched planar arm pulled out of reach: σ_min of the task (on the contact's null
+    space) below the threshold, so the adaptive damping acts; the core computes σ_min from a
+    Gram matrix, Python by an SVD."""
+    reference, compiled = _pair(planar4)
+    q = np.array([0.0, 1e-3, -1e-3, 2e-3])
+    qdot = np.zeros(planar4.nv)
+    target = planar4.ee_position(q)[:2] * 1.2
+    damped = 0
+    for k in range(30):
+        contacts = []
+        if with_contact:
+            point = planar4.equivalent_point(2, q)
+            contacts = [wbc.Contact(2, np.array([0.0, 6.0, 0.0]), point)]
+        ref = reference.step(q, qdot, contacts=contacts, mode="autonomous", target=target)
+        got = compiled.step(q, qdot, contacts=contacts, mode="autonomous", target=target)
+        _same(k, got, ref)
+        damped += got.backend == "compiled"
+        qdot = ref.qdot
+        q = q + reference.config.period * qdot
+    assert damped >= 10
+    sigma = np.linalg.svd(planar4.ee_jacobian(q), compute_uv=False)[-1]
+    assert sigma < 0.05  # the damping's threshold (AdaptiveDamping): it acted
