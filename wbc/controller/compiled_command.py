@@ -49,17 +49,34 @@ class CompiledCommand(Command):
     ``q̇`` alone. Equal by value to an eagerly built ``Command`` in every field.
     """
 
-    def __getattr__(self, name: str) -> Any:
-        # Only for attributes not in __dict__: the diagnostics before their first read.
-        state = self.__dict__
+
+class _Diagnostic:
+    """A ``Command`` field of a :class:`CompiledCommand` before its first read.
+
+    A non-data descriptor on the class: it shadows the dataclass default (a class attribute,
+    which an instance ``__getattr__`` would never get past) until the diagnostics are in the
+    instance's ``__dict__``, which then takes precedence."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            return self
+        state = obj.__dict__
         lazy = state.get("_lazy")
-        if lazy is None or name.startswith("__"):
-            raise AttributeError(name)
+        if lazy is None:
+            raise AttributeError(self.name)
         state.update(_diagnostics(*lazy))
         state["_lazy"] = None
-        if name in state:
-            return state[name]
-        raise AttributeError(name)
+        return state[self.name]
+
+
+#: The fields a compiled tick sets at once; every other one is a :class:`_Diagnostic`.
+EAGER_FIELDS = ("qdot", "mode", "heaviside", "backend")
+for _field in fields(Command):
+    if _field.name not in EAGER_FIELDS:
+        setattr(CompiledCommand, _field.name, _Diagnostic(_field.name))
 
 
 def tick_command(

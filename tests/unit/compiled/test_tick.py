@@ -324,6 +324,11 @@ def test_compiled_command_reads_like_a_command(core: ModuleType, planar4: wbc.Ro
     q, qdot = planar4.neutral() + 0.3, np.zeros(planar4.nv)
     command = compiled.step(q, qdot, np.array([3.0, 1.0]))
     assert set(vars(command)) == {"qdot", "mode", "heaviside", "backend", "_lazy"}
+    # A field with a dataclass default, read first (a class attribute would shadow it).
+    held = compiled.step(q, qdot, np.array([3e4, 1.0]))
+    assert held.ee_held and held.sensor_faults == ("ee_force",)
+    fresh = compiled.step(q, qdot, np.array([3.0, 1.0]))
+    assert fresh.tank_energy is not None and fresh.frontier_stiffness is not None
     copy = pickle.loads(pickle.dumps(command))
     assert copy.solve.status == command.solve.status == "solved"
     np.testing.assert_array_equal(copy.damping, command.damping)
