@@ -84,9 +84,15 @@ def test_forced_qp_failure_in_the_tick_is_reported_and_kkt_is_used(
         assert result.requested_method == method
         assert f"{method} failed" in result.message and reason in result.message
         assert_safe(robot, command)
-        # The fallback is the kkt closed form itself, bit for bit (same problem, same SVD).
-        np.testing.assert_array_equal(command.qdot, reference.qdot)
-        assert result.contact_residual == reference.solve.contact_residual
+        # The fallback is the kkt closed form itself, bit for bit (same problem, same SVD) on
+        # the same code path. On the compiled backend the kkt controller's tick may run in
+        # the core's one-call tick while the QP's fallback runs the Python tick: round-off.
+        if command.backend == reference.backend:
+            np.testing.assert_array_equal(command.qdot, reference.qdot)
+            assert result.contact_residual == reference.solve.contact_residual
+        else:
+            np.testing.assert_allclose(command.qdot, reference.qdot, rtol=1e-10, atol=1e-12)
+            assert abs(result.contact_residual - reference.solve.contact_residual) <= 1e-12
 
 
 @pytest.mark.parametrize("method", ["osqp", "proxsuite"])
