@@ -258,8 +258,9 @@ def _same_contacts(k: int, got: wbc.Command, ref: wbc.Command) -> None:
 def test_steady_contact_runs_in_one_call(
     core: ModuleType, name: str, request: pytest.FixtureRequest
 ) -> None:
-    """Onset in Python, then the steady contact in the core, then its quiet end and the
-    memory in Python again; a sensor fault on the contact in between is Python's too."""
+    """Onset in Python, then the steady contact in the core (across a live config change),
+    then its quiet end and the memory in Python again; a sensor fault on the contact in
+    between is Python's too."""
     robot = request.getfixturevalue(name) if name == "planar4" else wbc.load_robot(name)
     reference, compiled = _pair(robot)
     q = robot.neutral() + 0.3
@@ -268,6 +269,9 @@ def test_steady_contact_runs_in_one_call(
     push = np.array([4.0, -3.0, 2.0])
     labels = []
     for k in range(60):
+        if k == 20:  # a live change in contact: the core's contact state goes back and forth
+            for controller in (reference, compiled):
+                controller.update_config(contact_damping=150.0)
         force = push * (1.0 + 0.2 * np.sin(0.2 * k))
         if k == 30:
             force = force + 1e4  # a faulty contact sample
@@ -321,6 +325,11 @@ def test_compiled_command_reads_like_a_command(core: ModuleType, planar4: wbc.Ro
     q, qdot = planar4.neutral() + 0.3, np.zeros(planar4.nv)
     command = compiled.step(q, qdot, np.array([3.0, 1.0]))
     assert set(vars(command)) == {"qdot", "mode", "heaviside", "backend", "_lazy"}
+    # A field with a dataclass default, read first (a class attribute would shadow it).
+    held = compiled.step(q, qdot, np.array([3e4, 1.0]))
+    assert held.ee_held and held.sensor_faults == ("ee_force",)
+    fresh = compiled.step(q, qdot, np.array([3.0, 1.0]))
+    assert fresh.tank_energy is not None and fresh.frontier_stiffness is not None
     copy = pickle.loads(pickle.dumps(command))
     assert copy.solve.status == command.solve.status == "solved"
     np.testing.assert_array_equal(copy.damping, command.damping)
@@ -330,3 +339,31 @@ def test_compiled_command_reads_like_a_command(core: ModuleType, planar4: wbc.Ro
     np.testing.assert_array_equal(plain.human_stiffness, command.human_stiffness)
     with pytest.raises(AttributeError):
         command.no_such_field  # noqa: B018
+
+
+@pytest.mark.parametrize("with_contact", [False, True])
+def test_adaptive_damping_near_a_singularity(
+    core: ModuleType, planar4: wbc.Robot, with_contact: bool
+) -> None:
+    """The stretched planar arm pulled out of reach: σ_min of the task (on the contact's null
+    space) below the threshold, so the adaptive damping acts; the core computes σ_min from a
+    Gram matrix, Python by an SVD."""
+    reference, compiled = _pair(planar4)
+    q = np.array([0.0, 1e-3, -1e-3, 2e-3])
+    qdot = np.zeros(planar4.nv)
+    target = planar4.ee_position(q)[:2] * 1.2
+    damped = 0
+    for k in range(30):
+        contacts = []
+        if with_contact:
+            point = planar4.equivalent_point(2, q)
+            contacts = [wbc.Contact(2, np.array([0.0, 6.0, 0.0]), point)]
+        ref = reference.step(q, qdot, contacts=contacts, mode="autonomous", target=target)
+        got = compiled.step(q, qdot, contacts=contacts, mode="autonomous", target=target)
+        _same(k, got, ref)
+        damped += got.backend == "compiled"
+        qdot = ref.qdot
+        q = q + reference.config.period * qdot
+    assert damped >= 10
+    sigma = np.linalg.svd(planar4.ee_jacobian(q), compute_uv=False)[-1]
+    assert sigma < 0.05  # the damping's threshold (AdaptiveDamping): it acted
