@@ -23,7 +23,8 @@ import platform
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
-from dataclasses import replace
+from dataclasses import fields as dataclass_fields
+from dataclasses import is_dataclass, replace
 from importlib import metadata
 from typing import Any, TypeVar, cast
 
@@ -82,12 +83,23 @@ def scenario_config(**fields: Any) -> ControllerConfig:
     seen = _OVERRIDDEN.get()
     if seen is not None:
         default = ControllerConfig()
-        seen.update(
-            name
-            for name, value in fields.items()
-            if getattr(base, name) != getattr(default, name) and getattr(base, name) != value
-        )
+        for name, value in fields.items():
+            seen.update(_replaced(name, getattr(base, name), getattr(default, name), value))
     return replace(base, **fields)
+
+
+def _replaced(name: str, base: Any, default: Any, value: Any) -> list[str]:
+    """The base's fields that ``value`` replaced (set in the file, and not kept): a nested
+    config field by field (``contact_safety.clip_onset``: a scenario may keep the file's
+    other fields of it, :func:`base_value`)."""
+    if is_dataclass(value) and type(value) is type(base) is type(default):
+        return [
+            f"{name}.{f.name}"
+            for f in dataclass_fields(value)
+            if getattr(base, f.name) != getattr(default, f.name)
+            and getattr(base, f.name) != getattr(value, f.name)
+        ]
+    return [name] if base != default and base != value else []
 
 
 def base_value(name: str) -> Any:
