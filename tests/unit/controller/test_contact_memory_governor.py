@@ -4,12 +4,13 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from contact_loops import RELEASE_Q0 as Q0
+from contact_loops import released_contact
 
 import wbc
 from wbc.controller.config import ContactReleaseConfig, ContactSafetyConfig, ControllerConfig
 from wbc.controller.contact_memory import govern_task, largest_task_scale
 
-Q0 = np.array([0.3, 0.6, 0.5, 0.4])
 TASK = np.array([1.5, -1.0])  # fast: the remembered point would move at about 1 m/s
 
 
@@ -22,14 +23,7 @@ def _released(
         contact_release=ContactReleaseConfig(hold_time=0.0),
         contact_safety=ContactSafetyConfig(enforce_rows=enforce_rows),
     )
-    ctrl = wbc.UnifiedController(planar4, cfg)
-    planar4.update(Q0)
-    point = planar4.equivalent_point(2) + np.array([-0.05, 0.0, 0.0])
-    ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact(2, [0.0, 5.0, 0.0], point)])
-    for _ in range(30):  # the admittance decays and the contact is released
-        ctrl.step(Q0, np.zeros(4), task_velocity=np.zeros(2))
-    assert not ctrl.active_contacts
-    return ctrl, point
+    return released_contact(planar4, cfg)
 
 
 @pytest.mark.parametrize("enforce_rows", [True, False], ids=["rows", "governor"])

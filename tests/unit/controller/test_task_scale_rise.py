@@ -8,13 +8,14 @@ import math
 
 import numpy as np
 import pytest
+from contact_loops import RELEASE_Q0 as Q0
+from contact_loops import released_contact
 
 import wbc
 from wbc.compiled.tick_setup import config_decline
 from wbc.controller.config import ContactReleaseConfig, ContactSafetyConfig, ControllerConfig
 from wbc.errors import ConfigError
 
-Q0 = np.array([0.3, 0.6, 0.5, 0.4])
 TASK = np.array([1.5, -1.0])  # fast: the remembered point would move at about 1 m/s
 MEMORY_TIME = 0.06  # s: the memory ends within the test, and the scale wants back to 1
 
@@ -25,14 +26,7 @@ def _released(planar4, rise_time: float) -> wbc.UnifiedController:
         contact_release=ContactReleaseConfig(hold_time=0.0),
         contact_safety=ContactSafetyConfig(memory_time=MEMORY_TIME, task_scale_rise_time=rise_time),
     )
-    ctrl = wbc.UnifiedController(planar4, cfg)
-    planar4.update(Q0)
-    point = planar4.equivalent_point(2) + np.array([-0.05, 0.0, 0.0])
-    ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact(2, [0.0, 5.0, 0.0], point)])
-    for _ in range(30):  # the admittance decays and the contact is released
-        ctrl.step(Q0, np.zeros(4), task_velocity=np.zeros(2))
-    assert not ctrl.active_contacts
-    return ctrl
+    return released_contact(planar4, cfg)[0]
 
 
 def _scales(ctrl: wbc.UnifiedController, ticks: int) -> list[wbc.Command]:
