@@ -60,14 +60,16 @@ class SolveSettings:
         priority: ``"safety"`` or ``"task"``.
         zone_bound: ``memory_speed/√k``, the contact zones' speed bound per axis (m/s).
         scale_rise: the most the governor's task scale may rise in a tick
-            (``T_s / task_scale_rise_time``; ``inf``: unbounded, the option off).
+            (``T_s / task_scale_rise_time``; ``1.0``, the whole scale in one tick, when the
+            option is off: the ceiling ``min(1, s + 1)`` is then 1 for every scale ``s ≥ 0``,
+            and the state stays finite, which the robustness tests check of every field).
     """
 
     regularization: float
     enforce_rows: bool
     priority: str
     zone_bound: float
-    scale_rise: float = math.inf
+    scale_rise: float = 1.0
 
     @classmethod
     def of(cls, config: ControllerConfig, k: int) -> SolveSettings:
@@ -81,7 +83,7 @@ class SolveSettings:
             safety.enforce_rows,
             config.priority,
             safety.memory_speed / math.sqrt(k),
-            config.period / rise if rise > 0.0 else math.inf,
+            config.period / rise if rise > 0.0 else 1.0,
         )
 
 
