@@ -194,15 +194,15 @@ RELEASE_Q0 = np.array([0.3, 0.6, 0.5, 0.4])  # planar4: link 2's point is reacha
 
 
 def released_contact(
-    planar4: wbc.Robot, config: ControllerConfig
+    planar4: wbc.Robot, config: ControllerConfig, behind: float = 0.05
 ) -> tuple[wbc.UnifiedController, np.ndarray]:
     """A planar4 controller (``config`` with ``hold_time = 0``) whose contact on link 2, at a
-    point 5 cm behind the link's equivalent point, has just been released: one 5 N touch,
+    point ``behind`` (m) behind the link's equivalent point, has just been released: one 5 N touch,
     then 30 quiet ticks while the admittance decays. Returns it and the contact point, which
     the contact memory and zone still remember."""
     ctrl = wbc.UnifiedController(planar4, config)
     planar4.update(RELEASE_Q0)
-    point = planar4.equivalent_point(2) + np.array([-0.05, 0.0, 0.0])
+    point = planar4.equivalent_point(2) + np.array([-behind, 0.0, 0.0])
     ctrl.step(RELEASE_Q0, np.zeros(4), contacts=[wbc.Contact(2, [0.0, 5.0, 0.0], point)])
     for _ in range(30):
         ctrl.step(RELEASE_Q0, np.zeros(4), task_velocity=np.zeros(2))

@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from contact_loops import RELEASE_Q0 as Q0
+from contact_loops import released_contact
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -9,7 +11,6 @@ import wbc
 from wbc.controller.config import ContactReleaseConfig, ContactSafetyConfig, ControllerConfig
 from wbc.controller.contact_zone import Zone, clip_to_ball, zone_rows, zone_scale
 
-Q0 = np.array([0.3, 0.6, 0.5, 0.4])
 TASK = np.array([1.5, -1.0])
 
 coordinate = st.floats(-1.0, 1.0, allow_nan=False)
@@ -154,13 +155,7 @@ def test_a_quiet_contact_keeps_the_task_from_folding_the_next_link_onto_it(plana
 
 def test_after_the_release_the_zone_stays_where_the_touch_was(planar4):
     cfg = ControllerConfig(contact_release=ContactReleaseConfig(hold_time=0.0))
-    ctrl = wbc.UnifiedController(planar4, cfg)
-    planar4.update(Q0)
-    point = planar4.equivalent_point(2) + np.array([-0.02, 0.0, 0.0])
-    ctrl.step(Q0, np.zeros(4), contacts=[wbc.Contact(2, [0.0, 5.0, 0.0], point)])
-    for _ in range(30):
-        ctrl.step(Q0, np.zeros(4), task_velocity=np.zeros(2))
-    assert not ctrl.active_contacts
+    ctrl, point = released_contact(planar4, cfg, behind=0.02)
     cmd = ctrl.step(Q0, np.zeros(4), task_velocity=TASK)
     planar4.update(Q0)
     bound = cfg.contact_safety.memory_speed / np.sqrt(2)
