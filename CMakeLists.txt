@@ -40,7 +40,8 @@ nanobind_add_module(_wbc_core NOMINSIZE NB_STATIC
   src/wbc_core/module.cpp
   src/wbc_core/kinematics.cpp
   src/wbc_core/kkt.cpp
-  src/wbc_core/tick.cpp)
+  src/wbc_core/tick.cpp
+  src/wbc_core/chains.cpp)
 target_include_directories(_wbc_core SYSTEM PRIVATE ${WBC_CMEEL_INCLUDES})
 # Pinocchio header-only: the compile definitions of its default target, without
 # PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION (which would need libpinocchio_default.so).

@@ -2,6 +2,7 @@
 // algorithms the Python side calls (computeJointJacobians, updateFramePlacements, crba).
 #include "kinematics.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "pinocchio/algorithm/cholesky.hpp"
@@ -97,6 +98,8 @@ Kinematics::Kinematics(const std::vector<int>& parents, const std::vector<int>& 
         false);
   }
   data_ = pinocchio::Data(model_);
+  fresh_joint_.assign(model_.njoints, 1);
+  partial_q_ = Eigen::VectorXd::Zero(model_.nq);
 }
 
 std::vector<int> Kinematics::idx_v() const {
@@ -122,23 +125,68 @@ void Kinematics::check_frame(int frame) const {
 
 void Kinematics::update(const Eigen::Ref<const Eigen::VectorXd>& q) {
   check_q(q);
+  partial_ = false;
   pinocchio::computeJointJacobians(model_, data_, q);
   pinocchio::updateFramePlacements(model_, data_);
 }
 
+void Kinematics::update_chain(const Eigen::Ref<const Eigen::VectorXd>& q,
+                              const std::vector<int>& joints, int frame) {
+  check_q(q);
+  check_frame(frame);
+  using Pass = pinocchio::impl::JointJacobiansForwardStep<
+      double, 0, pinocchio::JointCollectionDefaultTpl, Eigen::Ref<const Eigen::VectorXd>,
+      pinocchio::Data::Matrix6x>;
+  std::fill(fresh_joint_.begin(), fresh_joint_.end(), 0);
+  fresh_joint_[0] = 1;
+  for (int j : joints) {
+    if (j < 1 || j >= model_.njoints || !fresh_joint_[model_.parents[j]]) {
+      throw std::invalid_argument("update_chain: joints must be increasing, parents first");
+    }
+    Pass::run(model_.joints[j], data_.joints[j], Pass::ArgsType(model_, data_, q, data_.J));
+    fresh_joint_[j] = 1;
+  }
+  const pinocchio::Frame& f = model_.frames[frame];
+  if (!fresh_joint_[f.parentJoint]) {
+    throw std::invalid_argument("update_chain: the frame must be on the chain");
+  }
+  data_.oMf[frame] = data_.oMi[f.parentJoint] * f.placement;  // updateFramePlacements' step
+  fresh_frame_ = frame;
+  partial_q_ = q;
+  partial_ = true;
+}
+
+void Kinematics::complete() const {
+  partial_ = false;
+  pinocchio::computeJointJacobians(model_, data_, partial_q_);
+  pinocchio::updateFramePlacements(model_, data_);
+}
+
+void Kinematics::need_joint(int joint) const {
+  if (partial_ && !fresh_joint_[joint]) complete();
+}
+
+void Kinematics::need_frame(int frame) const {
+  // A frame's Jacobian reads the columns of its joint's supports: fresh with the joint.
+  if (partial_ && frame != fresh_frame_) complete();
+}
+
 Eigen::Matrix4d Kinematics::joint_placement(int joint) const {
   check_joint(joint);
+  need_joint(joint);
   return data_.oMi[joint].toHomogeneousMatrix();
 }
 
 Eigen::Matrix4d Kinematics::frame_placement(int frame) const {
   check_frame(frame);
+  need_frame(frame);
   return data_.oMf[frame].toHomogeneousMatrix();
 }
 
 Eigen::MatrixXd Kinematics::joint_jacobian(int joint, int reference) const {
   check_joint(joint);
   if (reference < 0 || reference > 2) throw std::invalid_argument("reference must be 0, 1 or 2");
+  need_joint(joint);
   Eigen::Matrix<double, 6, Eigen::Dynamic> J = Eigen::MatrixXd::Zero(6, model_.nv);
   pinocchio::getJointJacobian(model_, data_, static_cast<pinocchio::JointIndex>(joint),
                               static_cast<pinocchio::ReferenceFrame>(reference), J);
@@ -148,9 +196,10 @@ Eigen::MatrixXd Kinematics::joint_jacobian(int joint, int reference) const {
 Eigen::MatrixXd Kinematics::frame_jacobian(int frame, int reference) const {
   check_frame(frame);
   if (reference < 0 || reference > 2) throw std::invalid_argument("reference must be 0, 1 or 2");
+  need_joint(model_.frames[frame].parentJoint);
   Eigen::Matrix<double, 6, Eigen::Dynamic> J = Eigen::MatrixXd::Zero(6, model_.nv);
-  // getFrameJacobian reads data.J and data.oMi only (const in Pinocchio's signature).
-  pinocchio::getFrameJacobian(model_, const_cast<pinocchio::Data&>(data_),
+  // getFrameJacobian reads data.J and data.oMi only (on the frame joint's supports).
+  pinocchio::getFrameJacobian(model_, data_,
                               static_cast<pinocchio::FrameIndex>(frame),
                               static_cast<pinocchio::ReferenceFrame>(reference), J);
   return J;
@@ -166,6 +215,7 @@ Eigen::MatrixXd Kinematics::point_jacobian(int joint, const Eigen::Vector3d& poi
 
 Eigen::MatrixXd Kinematics::mass_matrix(const Eigen::Ref<const Eigen::VectorXd>& q) {
   check_q(q);
+  if (partial_) complete();  // crba rewrites placements at its own q: finish the last update
   pinocchio::crba(model_, data_, q);
   data_.M.triangularView<Eigen::StrictlyLower>() =
       data_.M.transpose().triangularView<Eigen::StrictlyLower>();
@@ -176,6 +226,7 @@ Eigen::MatrixXd Kinematics::mobility(const Eigen::Ref<const Eigen::VectorXd>& q,
                                      const Eigen::Ref<const RowMatrixXd>& J) {
   check_q(q);
   if (J.cols() != model_.nv) throw std::invalid_argument("J must have nv columns");
+  if (partial_) complete();
   pinocchio::crba(model_, data_, q);
   pinocchio::cholesky::decompose(model_, data_);
   Eigen::MatrixXd X(model_.nv, J.rows());

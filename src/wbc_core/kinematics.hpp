@@ -41,6 +41,14 @@ class Kinematics {
 
   // Joint placements, frame placements and joint Jacobians at q (Robot.update).
   void update(const Eigen::Ref<const Eigen::VectorXd>& q);
+  // The same at q for `joints` only (a set closed under parents, increasing: a Chain of
+  // chains.hpp) and the placement of `frame` on one of them: the tick's kinematics on the
+  // chain (Pinocchio's computeJointJacobians pass, joint by joint, so each is bit for bit the
+  // full update's). The rest is brought up to q the first time a query reads it, so no
+  // query ever sees a placement or a Jacobian column of an earlier q.
+  void update_chain(const Eigen::Ref<const Eigen::VectorXd>& q, const std::vector<int>& joints,
+                    int frame);
+  const pinocchio::Model& model() const { return model_; }
   Eigen::Matrix4d joint_placement(int joint) const;
   Eigen::Matrix4d frame_placement(int frame) const;
   // reference: 0 WORLD, 1 LOCAL, 2 LOCAL_WORLD_ALIGNED (pinocchio::ReferenceFrame).
@@ -57,8 +65,17 @@ class Kinematics {
   void check_q(const Eigen::Ref<const Eigen::VectorXd>& q) const;
   void check_joint(int joint) const;
   void check_frame(int frame) const;
+  // After update_chain: the full update at its q, where a query needs what it left out.
+  void need_joint(int joint) const;
+  void need_frame(int frame) const;
+  void complete() const;
   pinocchio::Model model_;
-  pinocchio::Data data_;
+  mutable pinocchio::Data data_;
+  // update_chain's q and what it updated (fresh_joint_: per joint; fresh_frame_: one frame).
+  mutable bool partial_ = false;
+  Eigen::VectorXd partial_q_;
+  std::vector<char> fresh_joint_;
+  int fresh_frame_ = -1;
 };
 
 }  // namespace wbc_core

@@ -82,6 +82,7 @@ wbc_core::TickParams tick_params(const nb::dict& d) {
   p.windup_tolerance = f("windup_tolerance");
   p.contact_index = ints("contact_index");
   p.constraint_tol = f("constraint_tol");
+  p.chains = d.contains("chains") && b("chains");  // optional: the chain reduction
   return p;
 }
 
@@ -129,6 +130,8 @@ NB_MODULE(_wbc_core, m) {
       .def_prop_ro("n", &wbc_core::Tick::n)
       .def_prop_ro("output_size", &wbc_core::Tick::output_size)
       .def_prop_ro("state_size", &wbc_core::Tick::state_size)
+      .def_prop_ro("has_chain", &wbc_core::Tick::has_chain)
+      .def_prop_ro("reduced", &wbc_core::Tick::reduced)
       .def("step", &wbc_core::Tick::step, "q"_a, "qdot"_a, "force"_a, "flags"_a, "goal"_a,
            "rotation"_a, "task"_a, "contact"_a, "out"_a.noconvert())
       .def("state", &wbc_core::Tick::state)

@@ -9,6 +9,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "chains.hpp"
 #include "kkt.hpp"
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -146,6 +147,17 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
   s_.last_command = Eigen::VectorXd::Zero(n_);
   s_.windup_before = s_.windup_executed = zero;
   s_.normal = s_.contact_velocity = s_.contact_A = s_.contact_b = Eigen::VectorXd::Zero(k_);
+  if (p_.chains) {  // one chain per contact link (index 0: the EE's alone), or none at all
+    const pinocchio::Model& model = kin_.model();
+    if (p_.ee_frame < 0 || p_.ee_frame >= model.nframes) {
+      throw std::invalid_argument("tick: EE frame out of range");
+    }
+    const int ee_joint = static_cast<int>(model.frames[p_.ee_frame].parentJoint);
+    for (int link = 0; link < model.njoints; ++link) {
+      chains_.push_back(chain_of(model, ee_joint, link, p_.held));
+    }
+    if (chains_[0].whole) chains_.clear();  // the EE chain is every joint (an arm)
+  }
 }
 
 int Tick::output_size() const {
@@ -262,8 +274,16 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   const bool fault = !(std::sqrt(force.dot(force)) <= p_.force_limit);
   if (fault) force.setZero();  // a sensor fault: the sample is not used, the EE is held
 
-  // ---- stage 2: kinematics, J (held joints zeroed), the goal error
-  kin_.update(q);
+  // ---- stage 2: kinematics, J (held joints zeroed), the goal error. Where the robot's
+  // chains leave joints out, on the chain to the EE and the contact link only: J and J* are
+  // the full update's, bit for bit (their other columns are zero; chains.hpp), and the other
+  // placements are brought up to q when a query reads them.
+  const Chain* chain = chains_.empty() ? nullptr : &chains_[with_contact ? s_.link : 0];
+  if (chain) {
+    kin_.update_chain(q, chain->joints, p_.ee_frame);
+  } else {
+    kin_.update(q);
+  }
   const Eigen::MatrixXd J6 = kin_.frame_jacobian(p_.ee_frame, 2);  // LOCAL_WORLD_ALIGNED
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> J(m, n);
   for (int i = 0; i < m; ++i) J.row(i) = J6.row(p_.rows[i]);
@@ -540,12 +560,28 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     }
   }
 
-  // ---- stage 5: the bounds and Eq. 47 (SafetySolver._unconstrained)
+  // ---- stage 5: the bounds and Eq. 47 (SafetySolver._unconstrained). On the chain (at
+  // least m + K columns: chain_solvable) the solve sees the chain columns only (Jw, Sw: J and
+  // S without their zero columns) and widen() puts its q̇ back with zeros elsewhere, where the
+  // full solve's q̇ is zero too; every check after it reads the full q̇ and bounds.
   JointVector lower, upper;
   if (p_.joint_limits) {
     lower = ((p_.pos_lo - q) / T).cwiseMin(p_.recovery).cwiseMax(p_.vel_lo).cwiseMin(p_.vel_hi);
     upper = ((p_.pos_hi - q) / T).cwiseMax(-p_.recovery).cwiseMin(p_.vel_hi).cwiseMax(lower);
   }
+  const int rows = m + (with_contact ? kc : 0);
+  const bool solvable = chain && chain_solvable(*chain, rows);
+  reduced_ = solvable ? static_cast<int>(chain->columns.size()) : chain ? CHAIN_TOO_SHORT : 0;
+  const std::vector<int>* columns = solvable ? &chain->columns : nullptr;
+  const int nw = columns ? static_cast<int>(columns->size()) : n;
+  const SmallRows Jw = columns ? SmallRows(J(Eigen::all, *columns)) : SmallRows(J);
+  const SmallRows Sw = columns ? SmallRows(S(Eigen::all, *columns)) : SmallRows(S);
+  auto widen = [&](const Eigen::VectorXd& xw) {
+    if (!columns) return JointVector(xw);
+    JointVector wide = JointVector::Zero(n);
+    for (int i = 0; i < nw; ++i) wide[(*columns)[i]] = xw[i];
+    return wide;
+  };
   double eps = p_.regularization;
   double alpha = 1.0, scale_kind = 0.0;
   JointVector x;
@@ -556,7 +592,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     // The adaptive damping on ker S: its basis from a Householder QR of S^T (the SVD's
     // null space wherever S has full row rank, the only case the direct path accepts).
     eps = p_.regularization;
-    if (kc > n) {  // more contact rows than joints: rank-deficient, Python's null space
+    if (kc > nw) {  // more contact rows than joints: rank-deficient, Python's null space
       s_ = before_tick;
       return TICK_CONTACT_NULL_SPACE;
     }
@@ -564,32 +600,32 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       // sigma_min(J N), N a basis of ker S: J N N^T J^T = (J P)(J P)^T with the projection
       // P = I - S^T (S S^T)^-1 S, whose Cholesky also shows S of full row rank.
       const Eigen::LLT<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>> gram(
-          S * S.transpose());
+          Sw * Sw.transpose());
       double sigma;
       if (gram.info() == Eigen::Success && gram.rcond() >= 1e-6) {
         const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 3> JSt =
-            J * S.transpose();
+            Jw * Sw.transpose();
         const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
-            J - gram.solve(JSt.transpose()).transpose() * S;
-        sigma = singular_value_from_gram(JP, std::min<Eigen::Index>(m, n - kc));
+            Jw - gram.solve(JSt.transpose()).transpose() * Sw;
+        sigma = singular_value_from_gram(JP, std::min<Eigen::Index>(m, nw - kc));
       } else {  // S far from well conditioned: an orthonormal basis (Householder QR of S^T)
-        const Eigen::HouseholderQR<Eigen::MatrixXd> qr(S.transpose());
+        const Eigen::HouseholderQR<Eigen::MatrixXd> qr(Sw.transpose());
         const Eigen::MatrixXd Q = qr.householderQ();
-        sigma = smallest_singular_value(J * Q.rightCols(n - kc));
+        sigma = smallest_singular_value(Jw * Q.rightCols(nw - kc));
       }
       if (!(sigma >= p_.damping_threshold)) {
         const double ratio = sigma / p_.damping_threshold;
         eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
       }
     }
-    const RowMatrixXd Jr = J;
-    auto fast = fast_solve(Jr, velocity, S, s_.contact_velocity, eps);
+    const RowMatrixXd Jr = Jw, Sr = Sw;
+    auto fast = fast_solve(Jr, velocity, Sr, s_.contact_velocity, eps);
     direct = fast.has_value();
     if (!direct || !fast->allFinite()) {
       s_ = before_tick;
       return TICK_CONTACT_NULL_SPACE;
     }
-    x = *fast;
+    x = widen(*fast);
     double rows_excess = 0.0, bounds_excess = 0.0;
     if (G.rows()) rows_excess = std::max((h - G * x).maxCoeff(), 0.0);
     if (p_.joint_limits) {
@@ -602,20 +638,26 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     }
   } else {
   if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {
-    const double sigma = m <= n ? singular_value_from_gram(J, m) : smallest_singular_value(J);
+    const double sigma =
+        m <= nw ? singular_value_from_gram(Jw, m) : smallest_singular_value(Eigen::MatrixXd(Jw));
     if (!(sigma >= p_.damping_threshold)) {
       const double ratio = sigma / p_.damping_threshold;
       eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
     }
   }
-  const RowMatrixXd Jr = J;
-  const RowMatrixXd C0(0, n);
+  const RowMatrixXd Jr = Jw;
+  const RowMatrixXd C0(0, nw);
   const AxisVector d0(0);
   if (auto fast = fast_solve(Jr, velocity, C0, d0, eps)) {
-    x = *fast;
+    x = widen(*fast);
     direct = true;
+  } else if (!columns || chain_bounds_clear(*chain, p_.joint_limits, lower, upper)) {
+    x = widen(damped_lstsq(Jr, velocity, eps, p_.rcond));
   } else {
+    // The SVD leaves round-off (~1e-17) on the full problem's zero columns, which a bound at
+    // or beyond zero there turns into a scaled command: the full solve's own result.
     x = damped_lstsq(J, velocity, eps, p_.rcond);
+    reduced_ = CHAIN_BOUND_OUTSIDE;
   }
   if (p_.joint_limits) {  // scale_into_bounds
     const bool inside = (x.array() >= lower.array()).all() && (x.array() <= upper.array()).all();

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include "chains.hpp"
 #include "kinematics.hpp"
 
 namespace wbc_core {
@@ -72,6 +73,8 @@ struct TickParams {
   // One steady contact (wbc/controller/contact_set.py): V as rows of J* (and of the force).
   std::vector<int> contact_index;
   double constraint_tol = 1e-6;
+  // The chain reduction (chains.hpp): solve on the chains to the EE and the contact link.
+  bool chains = false;
 };
 
 // Inputs of one tick besides q, qdot and the EE force.
@@ -86,6 +89,9 @@ enum TickFlags : int {
 // Return codes of Tick::step: the tick ran, or it declined before changing anything.
 // TICK_CONTACT_*: the contact's tick needs what the core does not run (a sensor fault, a
 // quiet or released contact, the null-space path, the priority levels); nothing changed.
+// Tick::reduced() where the tick solved on every joint although the chain leaves some out.
+enum ChainDecline : int { CHAIN_BOUND_OUTSIDE = -1, CHAIN_TOO_SHORT = -2 };
+
 enum TickCode : int {
   TICK_OK = 0,
   TICK_NON_FINITE = 1,
@@ -104,6 +110,11 @@ class Tick {
   int n() const { return n_; }
   // Sizes of the flat buffers (see tick.cpp for the layouts; wbc/compiled/tick.py reads them).
   int output_size() const;
+  // The chain reduction: whether the robot has a chain that leaves joints out, and the chain
+  // columns the last tick solved on (0: the chain is every joint; CHAIN_*: the full solve,
+  // because a bound acts off the chain or the chain has fewer than m + K columns).
+  bool has_chain() const { return !chains_.empty(); }
+  int reduced() const { return reduced_; }
   int state_size() const;
 
   // One tick. goal: the goal position (3 or m entries); rotation: the goal's (or the latched)
@@ -152,6 +163,8 @@ class Tick {
   TickParams p_;
   int m_, n_, k_;
   State s_;
+  std::vector<Chain> chains_;  // per contact link (0: none), empty where nothing is reduced
+  int reduced_ = 0;
 };
 
 }  // namespace wbc_core

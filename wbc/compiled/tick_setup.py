@@ -16,6 +16,12 @@ import numpy as np
 #: Solver options the one-call tick reads from the built solver itself.
 SUPPORTED_OPTIONS = frozenset({"adaptive_damping", "rcond", "constraint_tol"})
 
+#: The one-call tick solves on the chains to the EE and the contact link where that is exact
+#: (src/wbc_core/chains.hpp; docs/compiled_core.md, "The chain reduction"), whatever
+#: ``ControllerConfig.chain_reduction`` says (that field selects the Python tick's own
+#: reduction). Tests set it to False to compare with the core's full solve.
+CORE_CHAINS = True
+
 
 def config_decline(controller: Any, solver_given: bool) -> str | None:
     """The first feature of the controller's config the compiled tick does not run."""
@@ -26,8 +32,6 @@ def config_decline(controller: Any, solver_given: bool) -> str | None:
         return "power-and-force limiting"
     if solver_given:
         return "a given solver"
-    if getattr(cfg, "chain_reduction", False):
-        return "chain reduction"
     if cfg.contact_safety.task_scale_rise_time > 0.0:  # the governor's state is Python's
         return "task scale rise bound"
     unknown = sorted(set(cfg.solver_options) - SUPPORTED_OPTIONS)
@@ -103,4 +107,5 @@ def tick_params(controller: Any, windup_tolerance: float) -> dict[str, Any]:
         "windup_tolerance": float(windup_tolerance),
         "contact_index": [int(a) for a in controller._contact_set._axes],
         "constraint_tol": float(solver.constraint_tol),
+        "chains": CORE_CHAINS,
     }

@@ -55,6 +55,12 @@ DECLINE_REASONS = {
     6: "priority levels",
 }
 _EMPTY = np.zeros(0)
+#: ``Command.backend`` of a one-call tick that solved on every joint although the robot's
+#: chain leaves joints out (``Tick.reduced``, ``ChainDecline`` of src/wbc_core/tick.hpp).
+FULL_SOLVE = {
+    -1: "compiled (full solve: a bound acts off the chain)",
+    -2: "compiled (full solve: the chain has fewer than m + K joints)",
+}
 
 
 class CompiledTick:
@@ -76,6 +82,7 @@ class CompiledTick:
         self._contact: Any = None  # this tick's steady contact report (decline sets it)
         self.reason = ""  # why the core declined the last tick it was given
         self._size = self._core.output_size
+        self._chained = bool(self._core.has_chain)  # the core may solve on the chain
         self.owned = False  # the core holds the current state (else the Python objects do)
         #: The last compiled tick's solve path: True if the direct path answered.
         self.direct = False
@@ -253,6 +260,8 @@ class CompiledTick:
         command, self.direct = tick_command(
             out, (n, m), mode, self._priority, self._has_tank, start, steady
         )
+        if self._chained and self._core.reduced < 0:  # solved on every joint: say why
+            command.__dict__["backend"] = FULL_SOLVE[self._core.reduced]
         return command
 
 

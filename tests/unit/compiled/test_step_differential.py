@@ -49,7 +49,7 @@ from hypothesis import strategies as st
 
 import wbc
 from wbc.controller.compiled_contact import steady_contact
-from wbc.controller.compiled_tick import DECLINE_REASONS
+from wbc.controller.compiled_tick import DECLINE_REASONS, FULL_SOLVE
 from wbc.controller.config import ContactReleaseConfig, ContactSafetyConfig, ControllerConfig
 
 ROBOTS = ("planar4", "ur5", "panda", "talos")
@@ -70,6 +70,9 @@ ROUND_OFF = 1e-15
 WELL_POSED = 1e5
 #: The labels of a steady contact's tick the core declines (fault, quiet, null space, levels).
 CONTACT_TICK = {f"python (compiled declined: {why})" for why in DECLINE_REASONS.values()}
+#: The one-call tick's labels: on the chain (or on an arm's every joint), or the full solve
+#: of a robot whose chain leaves joints out (src/wbc_core/chains.hpp).
+COMPILED = {"compiled", *FULL_SOLVE.values()}
 
 
 @cache
@@ -284,8 +287,8 @@ def test_compiled_step_equals_python_step(
             ref = reference.step(*inputs)
             got = compiled.step(*inputs)
             assert ref.backend == "python"
-            if free or (steady and got.backend == "compiled"):
-                assert got.backend == "compiled", k
+            if free or (steady and got.backend in COMPILED):
+                assert got.backend in COMPILED, k
                 assert compiled._tick is not None
                 got_paths.append((compiled._tick.direct, 0.0))  # the core's one solve
             elif steady:

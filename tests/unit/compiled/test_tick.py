@@ -184,7 +184,6 @@ def test_config_declines_are_reported(core: ModuleType, planar4: wbc.Robot) -> N
         "method paper": ({"method": "paper"}, None),
         "power-and-force limiting": ({"power_force_limiting": pfl}, None),
         "a given solver": ({}, make_solver("kkt")),
-        "chain reduction": ({"chain_reduction": True}, None),
         "task scale rise bound": ({"contact_safety": {"task_scale_rise_time": 0.5}}, None),
     }
     for reason, (options, solver) in cases.items():
