@@ -11,7 +11,9 @@ For the solve, ``min ½‖J q̇ − ṗ_o‖² + ½ε‖q̇‖²`` over ``S q̇ 
 ``q̇ = 0`` on every other joint (they enter only the damping term), so the reduced problem has
 the same minimiser, padded with zeros. That holds while no row or bound acts on those joints.
 A joint found beyond its position limit, for example, gets a recovery bound that asks it to
-move. The tick does not use the reduction yet.
+move. The Python tick reduces with ``ControllerConfig.chain_reduction``
+(:mod:`wbc.controller.chain_solve`); the compiled core always does where it is exact
+(src/wbc_core/chains.hpp, docs/compiled_core.md, "The chain reduction").
 """
 
 from __future__ import annotations

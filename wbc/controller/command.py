@@ -104,7 +104,9 @@ class Command:
             how much, the task scale), ``None`` when the option is off.
         frontier_stiffness: the ``k_h`` behind ``critical_damping`` (N/m): the estimate, or
             the higher one the energy tank raised it to (docs/cooperative.md §7).
-        backend: what ran this tick: ``"python"``, ``"compiled"`` (the one-call tick), or
+        backend: what ran this tick: ``"python"``, ``"compiled"`` (the one-call tick;
+            ``"compiled (full solve: <reason>)"`` where it solved on every joint of a robot
+            whose chains leave joints out, docs/compiled_core.md "The chain reduction"), or
             ``"python (compiled declined: <reason>)"`` on the compiled backend where the
             one-call tick does not cover the tick (docs/compiled_core.md);
             ``ControllerConfig.backend``, ``"python"`` where the core is not built.

@@ -112,6 +112,8 @@ class ControllerConfig(DictIO):
             other limbs dropped). Off by default: the Python solve costs the same on 9 as on
             44 columns (call overhead, not arithmetic), so the reduction's own bookkeeping
             made the Talos tick slower (benchmarks/README.md, "The 44-DOF chain reduction").
+            The compiled backend's one-call tick reduces on its own, either way, where that is
+            exact (docs/compiled_core.md, "The chain reduction").
     """
 
     period: float = DEFAULT_PERIOD

@@ -117,8 +117,8 @@ def test_reduced_tick_equals_full_tick(
                 contacts = [wbc.Contact(link, np.array(push), point)]
             inputs = (q, qdot, np.array(segment["force"][:m]), contacts, segment["mode"], target)
             ref, got = full.step(*inputs), reduced.step(*inputs)
-            # ...where the same code ran it (the compiled backend's one-call tick declines a
-            # chain_reduction config: docs/compiled_core.md).
+            # ...where the same code ran it (on the compiled backend both may run the core's
+            # one-call tick, or one of them a declined Python tick).
             _same_tick(k, got, ref, exact and got.backend == ref.backend)
             qdot = ref.qdot
             q = q + full.config.period * qdot
