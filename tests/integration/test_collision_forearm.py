@@ -11,7 +11,7 @@ import pytest
 
 from wbc.safety.effective_mass import reduced_mass
 from wbc.scenarios import collision, collision_report, sweep
-from wbc.scenarios.forearm import FOREARMS, ISO, MUJOCO_IMPEDANCE, PAPER_FIT, forearm_named
+from wbc.scenarios.forearm import FOREARMS, ISO, PAPER_FIT, forearm_named
 from wbc.simulation import PlantConfig
 
 PLANTS = ["pinocchio", "mujoco"]
@@ -45,11 +45,13 @@ def test_the_default_forearm_is_predicted_and_the_fitted_one_is_named():
 
 
 def test_no_reaction_peak_is_the_1d_bound(iso_runs):
-    """Predicted, not fitted: the unreacted peak lies within 25 % of v √(k μ)."""
+    """Predicted, not fitted: the unreacted peak lies within 5 % of v √(k μ) on both plants
+    (182.0 N on ours, 179.9 N on MuJoCo's sprung skin, against 175.7 N; MuJoCo's soft
+    constraint at impedance 0.99 gave 216.1 N, 23 % over, before the skin)."""
     plant, setup, metrics, _ = iso_runs
     bound = collision.ideal_peak(setup)
     assert 100.0 < bound < 300.0
-    assert metrics["no_reaction"]["peak_force"] == pytest.approx(bound, rel=0.25), plant
+    assert metrics["no_reaction"]["peak_force"] == pytest.approx(bound, rel=0.05), plant
     assert np.isnan(collision.ideal_peak(setup, "paper-fit"))  # Hunt–Crossley: no single k
 
 
@@ -149,13 +151,14 @@ def test_saturation_by_the_peak_counts_only_what_came_before_it(iso_runs):
 @pytest.mark.parametrize("plant", PLANTS)
 def test_fig7_follows_the_trend_outside_saturation_with_the_predicted_forearm(planar4, plant):
     """The paper's trend on the cells whose peak came before any torque saturation, on both
-    plants (on MuJoCo every cell saturates somewhere in the run, mostly after the peak)."""
+    plants (on MuJoCo every cell saturates somewhere in the run, mostly after the peak),
+    and no cell above the 1-D bound."""
     grid = sweep.sweep(planar4, (0.5, 2.0, 8.0), (25.0, 100.0, 400.0), progress=False, plant=plant)
     peak, sat = grid["peak"], grid["peak_saturated_ticks"]
     assert np.all(sat <= grid["saturated_ticks"])
     assert sweep.monotonicity_violations(peak, sat) == [], plant
     assert (sat == 0).sum() >= 4, plant  # enough cells outside saturation to check
-    assert peak.max() < 1.1 * float(grid["ideal_peak"])  # no cell above the 1-D bound (+10 %)
+    assert peak.max() < float(grid["ideal_peak"])  # no cell above the 1-D bound
 
 
 def test_peaks_rise_with_tissue_stiffness(planar4):
@@ -167,16 +170,17 @@ def test_peaks_rise_with_tissue_stiffness(planar4):
 
 
 @pytest.mark.parametrize("plant", PLANTS)
-def test_mujocos_contact_force_answers_the_servo_within_one_tick(planar4, plant):
-    """Why one Fig. 7 pair goes against the trend on MuJoCo only (docs/collision.md).
+def test_the_contact_force_does_not_answer_the_servo_within_one_tick(planar4, plant):
+    """The forearm's force is a spring's on both plants, whatever pushes it (docs/collision.md,
+    "The MuJoCo tissue").
 
-    MuJoCo's contact is a soft *constraint*: its force is ``d μ (a_ref − a_unc)``, so with
-    the impedance ``d`` = 0.99 it cancels 99 % of the contact point's unconstrained
-    acceleration ``a_unc`` and the servo's braking (``K_v`` times its velocity error) enters
-    the force within the tick. Our plant's forearm is a spring: its force follows the
-    penetration only. Two reactions whose commands first differ in the same tick, from the
-    same state: on MuJoCo the force differs by ``d μ K_v n·J Δq̇_cmd`` (to 30 %), on our plant
-    by less than a tenth of that.
+    Two reactions whose commands first differ in the same tick, from the same state: a
+    contact that cancelled the contact point's unconstrained acceleration (a rigid
+    constraint, or MuJoCo's soft one at impedance 0.99, as this plant's forearm was before
+    its sprung skin) would pass the servo's braking, ``μ K_v n·J Δq̇_cmd`` (17.5 N here),
+    into the force within the tick; a spring's force follows the penetration only. Both
+    plants: under a twentieth of that, and under 1 N (measured 0.31 N on ours, 0.37 N on
+    MuJoCo, whose skin mass, 2 g, is what the servo's push meets).
     """
     setup = collision.collision_setup(planar4, plant=plant)
     logs = [
@@ -195,10 +199,7 @@ def test_mujocos_contact_force_answers_the_servo_within_one_tick(planar4, plant)
     normal = tip / np.linalg.norm(tip)
     command_gap = float(normal @ (J @ (logs[0]["qdot_cmd"][k] - logs[1]["qdot_cmd"][k]))[:2])
     mu = reduced_mass(ISO.mass, setup.effective_mass)
-    servo_share = MUJOCO_IMPEDANCE * mu * PlantConfig().servo_gain * command_gap
+    servo_share = mu * PlantConfig().servo_gain * command_gap
     force_gap = float(logs[0]["contact_force_peak"][k] - logs[1]["contact_force_peak"][k])
     assert servo_share > 10.0  # the stiffer reaction brakes harder: a sizeable share
-    if plant == "mujoco":
-        assert force_gap == pytest.approx(servo_share, rel=0.3)
-    else:
-        assert abs(force_gap) < 0.1 * servo_share
+    assert abs(force_gap) < min(0.05 * servo_share, 1.0), (plant, force_gap, servo_share)

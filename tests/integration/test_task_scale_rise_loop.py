@@ -5,8 +5,10 @@
 of about 0.05; when the last part of the arm leaves the zone the governor's scale returned
 to 1 in one tick, the joint command stepped from about 0.1 to 2.5 rad/s, the saturated servo
 whipped joint 3 past its velocity limit and link 3 met the forearm (drifted out of the zone)
-at 423.6 N. With ``ContactSafetyConfig.task_scale_rise_time`` the scale comes back over that
-time instead (docs/collision.md, "The task's return after a contact zone").
+at 423.6 N (MuJoCo's soft-constraint forearm; with its sprung skin, wbc.simulation.skin,
+422.1 N and joint 3 at 1.22 times its limit). With
+``ContactSafetyConfig.task_scale_rise_time`` the scale comes back over that time instead
+(docs/collision.md, "The task's return after a contact zone").
 """
 
 from __future__ import annotations
@@ -58,9 +60,11 @@ def test_a_bounded_rise_of_the_task_scale_ends_the_whip_and_the_hard_restrike():
         f"{speed_on:.2f} of its limit"
     )
     print("\n" + line)
-    # The defect without the bound (README: 423.6 N, joint 3 whipped past its limit).
+    # The defect without the bound: 422.1 N, joint 3 whipped past its limit (1.22 times it
+    # with the sprung-skin forearm; 1.70 with MuJoCo's soft-constraint one, when this bound
+    # was 1.5: a different plant, the same defect).
     assert peak_off > 400.0, line
-    assert speed_off > 1.5, line
+    assert speed_off > 1.1, line
     # With it: the first strike (161.5 N) stays the largest force, no joint past its limit,
     # and the later strike (link 3 on the drifted forearm: 93.4 N over the whole run) is
     # lower, not gone (the zone does not follow the person).

@@ -15,10 +15,12 @@ Two named forearms (``wbc reproduce collision --forearm NAME``):
   the peak it is about 30 times softer than ISO's 40 N/mm. Its numbers are labelled
   "fitted to the paper's 67.78 N" wherever they are printed.
 
-In the MuJoCo plant, which takes no force law, the ISO spring is MuJoCo's soft constraint
-with ``solref`` set from the two-mass reduced mass at the planned impact so that the
-surface is 40 N/mm there (as in :mod:`wbc.scenarios.iso15066`); the fitted one keeps its
-hand-fitted ``solref``/``solimp`` (docs/mujoco.md).
+In the MuJoCo plant, which takes no force law, the ISO spring is a MuJoCo joint spring:
+the capsule rides on a light skin (:data:`SKIN_MASS`) on 40 N/mm slide springs behind a
+contact as hard as MuJoCo allows (:class:`wbc.simulation.skin.SpringSkin`), so its force is
+``K δ`` plus the skin's small damper and inertia whatever pushes it, at any effective mass
+(as in :mod:`wbc.scenarios.iso15066`; docs/collision.md, "The MuJoCo tissue"). The fitted
+one keeps its hand-fitted ``solref``/``solimp`` (docs/mujoco.md).
 """
 
 from __future__ import annotations
@@ -28,8 +30,8 @@ from dataclasses import dataclass, replace
 
 from wbc.errors import InvalidInputError
 from wbc.safety.body_model import BODY_MODEL
-from wbc.safety.effective_mass import reduced_mass
 from wbc.simulation import Capsule, HuntCrossley, Obstacle
+from wbc.simulation.skin import SpringSkin
 from wbc.simulation.soft_contact import SoftContact
 
 #: ISO/TS 15066 Annex A region of the lower arm.
@@ -39,10 +41,10 @@ ISO_REGION = BODY_MODEL["forearm_wrist"]
 HOLD_STIFFNESS = 0.0
 HOLD_DAMPING = 8.0
 RADIUS = 0.04
-#: MuJoCo's soft constraint for the linear spring: constant impedance and a light damping
-#: ratio (ISO's spring is undamped; MuJoCo's constraint needs some), as in iso15066.
-MUJOCO_IMPEDANCE = 0.99
-MUJOCO_DAMPRATIO = 0.05
+#: The MuJoCo tissue's skin: its mass (kg) and damper (N·s/m; ISO's spring is undamped, the
+#: damper only settles the light skin's own ringing once the arm has left), as in iso15066.
+SKIN_MASS = 2e-3
+SKIN_DAMPING = 2.0
 
 #: The fitted forearm's surface: calibrated with
 #: :func:`wbc.scenarios.collision.calibrate_stiffness` (no-reaction peak 67.78 N), N/m^1.5.
@@ -91,24 +93,15 @@ class Forearm:
             out = replace(out, hold_stiffness=hold_stiffness)
         return out
 
-    def mujoco_surface(self, robot_mass: float) -> SoftContact:
-        """MuJoCo's surface: the fixed one, or the linear spring at ``robot_mass`` (kg).
+    def mujoco_surface(self, robot_mass: float = math.nan) -> SoftContact | SpringSkin:
+        """MuJoCo's surface: the fixed one, or the linear spring as a sprung skin.
 
-        MuJoCo's force is ``≈ d μ (k_ref δ + b_ref δ̇)`` with ``μ`` the effective mass along
-        the normal, here the two-mass reduced mass ``(1/m_H + 1/m_u)⁻¹``; with ``solref =
-        (timeconst, dampratio)`` the stiffness is ``μ / (d timeconst² dampratio²)``, so
-        ``timeconst = √(μ / (d k)) / dampratio`` gives ``k`` at that ``μ``.
+        The skin's springs are the surface's stiffness (N/m): nothing depends on the arm's
+        effective mass, so ``robot_mass`` (kept for callers) is not used.
         """
         if self.soft is not None:
             return self.soft
-        if not (math.isfinite(robot_mass) and robot_mass > 0.0):
-            raise InvalidInputError(
-                f"a linear MuJoCo surface needs the robot's mass, got {robot_mass}"
-            )
-        d = MUJOCO_IMPEDANCE
-        mu = reduced_mass(self.mass, robot_mass)
-        timeconst = math.sqrt(mu / (d * self.surface.stiffness)) / MUJOCO_DAMPRATIO
-        return SoftContact(solref=(timeconst, MUJOCO_DAMPRATIO), solimp=(d, d, 0.001, 0.5, 2.0))
+        return SpringSkin(self.surface.stiffness, SKIN_DAMPING, SKIN_MASS)
 
     def obstacle(self, capsule: Capsule, robot_mass: float = math.nan) -> Obstacle:
         """The forearm at ``capsule``; ``robot_mass``: the arm's effective mass at impact."""

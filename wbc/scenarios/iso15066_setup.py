@@ -20,10 +20,11 @@ import wbc
 from wbc.defaults import DEFAULT_PERIOD
 from wbc.errors import InvalidInputError, UnsupportedRobotError
 from wbc.robot import Robot
-from wbc.safety import BODY_MODEL, effective_mass, predicted_peak_force, reduced_mass
+from wbc.safety import BODY_MODEL, effective_mass, predicted_peak_force
 from wbc.safety.pfl_config import PowerForceLimitingConfig
+from wbc.scenarios.forearm import SKIN_DAMPING, SKIN_MASS
 from wbc.simulation import Capsule, HuntCrossley, Obstacle, Plant, capsule_contact
-from wbc.simulation.soft_contact import SoftContact
+from wbc.simulation.skin import SpringSkin
 
 REGION = "forearm_wrist"
 FOREARM = BODY_MODEL[REGION]
@@ -45,10 +46,10 @@ PERIOD = DEFAULT_PERIOD
 #: (docs/safety_model.md), which delays the arrival by about two seconds (planar4 limited:
 #: 2.909 s with the zones, 2.126 s before them).
 DURATION = 3.5
-#: MuJoCo surface: constant impedance ``d`` and the damping ratio (ISO's spring is undamped;
-#: MuJoCo's soft constraint needs some).
-MUJOCO_IMPEDANCE = 0.99
-MUJOCO_DAMPRATIO = 0.05
+#: MuJoCo surface: the ISO spring as a sprung skin (wbc.simulation.skin), the same as the
+#: collision scenario's predicted forearm: its mass (kg) and damper (N·s/m).
+MUJOCO_SKIN_MASS = SKIN_MASS
+MUJOCO_SKIN_DAMPING = SKIN_DAMPING
 PLANT_KINDS = ("pinocchio", "mujoco")
 
 
@@ -280,19 +281,16 @@ def hardest_place(robot: Robot, run: Rehearsal) -> tuple[Candidate, Capsule] | N
     return None
 
 
-def mujoco_surface(setup: Iso15066Setup) -> SoftContact:
-    """MuJoCo's forearm surface: 40 N/mm at the planned impact, lightly damped.
+def mujoco_surface(setup: Iso15066Setup) -> SpringSkin:
+    """MuJoCo's forearm surface: ISO's 40 N/mm as joint springs under a light skin.
 
-    MuJoCo's contact force is ``≈ d μ (k_ref δ + b_ref δ̇)`` with ``μ`` the effective mass
-    along the normal, here the two-mass reduced mass ``(1/m_H + 1/m_u)⁻¹`` of the rehearsal.
-    With ``solref = (timeconst, dampratio)``, ``d μ k_ref = μ / (d timeconst² dampratio²)``,
-    so ``timeconst = √(μ / (d k)) / dampratio`` gives ``k`` = 40 N/mm at that ``μ``; the
-    stiffness MuJoCo actually gave is measured in the run (``peak_contact``).
+    The spring is a MuJoCo joint spring, not the soft contact's ``solref``, so its force is
+    ``K δ`` whatever the effective mass or the servo's push (wbc.simulation.skin); the
+    stiffness MuJoCo gave is measured in the run (``peak_contact``: force over the skin's
+    compression plus the contact's penetration). ``setup`` is kept for callers.
     """
-    d = MUJOCO_IMPEDANCE
-    mu = reduced_mass(FOREARM.human_mass, setup.effective_mass)
-    timeconst = math.sqrt(mu / (d * FOREARM.stiffness)) / MUJOCO_DAMPRATIO
-    return SoftContact(solref=(timeconst, MUJOCO_DAMPRATIO), solimp=(d, d, 0.001, 0.5, 2.0))
+    del setup
+    return SpringSkin(FOREARM.stiffness, MUJOCO_SKIN_DAMPING, MUJOCO_SKIN_MASS)
 
 
 def forearm_obstacle(setup: Iso15066Setup) -> Obstacle:

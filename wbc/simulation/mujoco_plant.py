@@ -5,7 +5,9 @@ generated from its URDF (:mod:`wbc.simulation.mjcf`). Obstacles are added as MuJ
 (:func:`add_obstacle`): a fixed one is a capsule geom on the world body; a held one (the
 forearm) a body of the obstacle's mass on three slide joints whose ``stiffness``/``damping``
 are the hold spring-damper. Their surface is MuJoCo's soft contact, set by the obstacle's
-``solref``/``solimp`` (:class:`~wbc.simulation.soft_contact.SoftContact`).
+``solref``/``solimp`` (:class:`~wbc.simulation.soft_contact.SoftContact`), or a spring
+tissue: a light skin body on sprung slide joints behind a hard contact
+(:class:`~wbc.simulation.skin.SpringSkin`), whose force is a spring whatever pushes it.
 
 Each sub-step ``dt`` (``PlantConfig.dt``, MuJoCo's ``timestep``):
 
@@ -37,58 +39,10 @@ from wbc.robot import Robot
 from wbc.robot_loading import MJCF_SUFFIXES
 from wbc.simulation import mjcf
 from wbc.simulation.interface import EEForce, LinkForce, TickResult
+from wbc.simulation.mujoco_obstacles import add_obstacle, obstacle_soft_contact
 from wbc.simulation.obstacle import Obstacle
 from wbc.simulation.plant import PlantConfig
-from wbc.simulation.soft_contact import SoftContact
-
-#: MuJoCo mixes the ``solref``/``solimp`` of the two geoms in touch, weighted by ``solmix``;
-#: the obstacle's weight dwarfs any robot geom's (1 by default), so its surface is what acts.
-OBSTACLE_SOLMIX = 1e9
-
-
-def add_obstacle(spec: mujoco.MjSpec, obstacle: Obstacle, index: int) -> str:
-    """Add ``obstacle`` to ``spec``; returns the name of its geom."""
-    cap = obstacle.capsule
-    centre = 0.5 * (np.asarray(cap.a, float) + np.asarray(cap.b, float))
-    soft = obstacle_soft_contact(obstacle)
-    name = f"obstacle{index}_{obstacle.name}"
-    body = spec.worldbody.add_body(name=name, pos=centre)
-    if obstacle.mass is not None:
-        r = float(cap.radius)
-        body.mass = float(obstacle.mass)
-        body.inertia = [0.4 * obstacle.mass * r * r] * 3  # slides only: rotation never excited
-        body.explicitinertial = True
-        body.gravcomp = 1.0  # held: the subject carries its weight, as in the Pinocchio plant
-        for axis_name, axis in zip("xyz", np.eye(3), strict=True):
-            body.add_joint(
-                name=f"{name}_slide_{axis_name}",
-                type=mujoco.mjtJoint.mjJNT_SLIDE,
-                axis=axis,
-                stiffness=[obstacle.hold_stiffness, 0.0, 0.0],
-                damping=[obstacle.hold_damping, 0.0, 0.0],
-            )
-    geom = f"{name}_capsule"
-    body.add_geom(
-        name=geom,
-        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-        fromto=np.concatenate([np.asarray(cap.a, float), np.asarray(cap.b, float)])
-        - np.tile(centre, 2),
-        size=[float(cap.radius), 0.0, 0.0],
-        contype=mjcf.OBSTACLE_CONTYPE,
-        conaffinity=mjcf.OBSTACLE_CONAFFINITY,
-        condim=1,
-        solref=list(soft.solref),
-        solimp=list(soft.solimp),
-        solmix=OBSTACLE_SOLMIX,
-        mass=0.0,
-    )
-    return geom
-
-
-def obstacle_soft_contact(obstacle: Obstacle) -> SoftContact:
-    """The obstacle's MuJoCo surface (``obstacle.soft``), MuJoCo's defaults if it has none."""
-    soft = getattr(obstacle, "soft", None)
-    return soft if soft is not None else SoftContact()
+from wbc.simulation.skin import SpringSkin
 
 
 class MujocoPlant:
@@ -139,6 +93,19 @@ class MujocoPlant:
         self._geom_types = [
             (int(m.geom_contype[g]), int(m.geom_conaffinity[g])) for g in self._obstacle_geoms
         ]
+        # A skin's compression (its slides' qpos) adds to the contact's own penetration.
+        self._skin_qpos: dict[int, np.ndarray] = {}
+        for k, (ob, g) in enumerate(zip(self.obstacles, self._obstacle_geoms, strict=True)):
+            if isinstance(obstacle_soft_contact(ob), SpringSkin):
+                prefix = f"obstacle{k}_{ob.name}_skin"
+                self._skin_qpos[g] = np.array(
+                    [
+                        m.jnt_qposadr[
+                            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{prefix}_{a}")
+                        ]
+                        for a in "xyz"
+                    ]
+                )
         # Pinocchio joint j (link j) ↔ MuJoCo joint of the same name.
         pm = robot.model
         self._qadr = np.zeros(robot.nv, dtype=int)
@@ -177,7 +144,8 @@ class MujocoPlant:
         mujoco.mj_forward(m, self.data)
         self.t = 0.0
         #: ``(‖F‖ N, penetration m, t s)`` of the strongest contact so far (the contact
-        #: stiffness MuJoCo gave is ``‖F‖ / penetration`` there).
+        #: stiffness MuJoCo gave is ``‖F‖ / penetration`` there); a skin's compression
+        #: counts as penetration (wbc.simulation.skin).
         self.peak_contact: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     # ------------------------------------------------------------------ state
@@ -243,9 +211,20 @@ class MujocoPlant:
             out.append(LinkForce(int(link2 or link1), force, c.pos.copy()))
         return tuple(out)
 
+    def skin_compression(self, geom: int) -> float:
+        """How far the skin carrying obstacle geom ``geom`` is pushed in (m; 0 without one)."""
+        adr = self._skin_qpos.get(geom)
+        return 0.0 if adr is None else float(np.linalg.norm(self.data.qpos[adr]))
+
     def _deepest(self) -> float:
+        """The deepest contact's penetration plus its skin's compression (m)."""
         d = self.data
-        depths = [-d.contact[i].dist for i in range(d.ncon)]
+        depths = [
+            -d.contact[i].dist
+            + self.skin_compression(int(d.contact[i].geom1))
+            + self.skin_compression(int(d.contact[i].geom2))
+            for i in range(d.ncon)
+        ]
         return max(depths, default=0.0)
 
     def _substep(

@@ -21,6 +21,7 @@ import numpy as np
 from wbc.errors import InvalidInputError
 from wbc.simulation.contact_model import HuntCrossley
 from wbc.simulation.geometry import Capsule
+from wbc.simulation.skin import SpringSkin
 from wbc.simulation.soft_contact import SoftContact
 
 
@@ -36,8 +37,9 @@ class Obstacle:
         hold_stiffness: spring to the rest pose (N/m), held obstacles only.
         hold_damping: damper to the world (N·s/m), held obstacles only.
         active_from, active_until: time window (s) in which the obstacle exists.
-        soft: the surface in the MuJoCo plant (``solref``/``solimp``), which does not take
-            a force law; ``None``: MuJoCo's defaults.
+        soft: the surface in the MuJoCo plant, which does not take a force law: MuJoCo's
+            soft contact (``solref``/``solimp``), or a spring tissue
+            (:class:`~wbc.simulation.skin.SpringSkin`); ``None``: MuJoCo's defaults.
     """
 
     name: str
@@ -48,7 +50,7 @@ class Obstacle:
     hold_damping: float = 0.0
     active_from: float = 0.0
     active_until: float = math.inf
-    soft: SoftContact | None = None
+    soft: SoftContact | SpringSkin | None = None
 
     def __post_init__(self) -> None:
         if self.mass is not None and (not np.isfinite(self.mass) or self.mass <= 0.0):
