@@ -124,6 +124,37 @@ void Kinematics::update(const Eigen::Ref<const Eigen::VectorXd>& q) {
   check_q(q);
   pinocchio::computeJointJacobians(model_, data_, q);
   pinocchio::updateFramePlacements(model_, data_);
+  frames_stale_ = false;
+}
+
+void Kinematics::update_tick(const Eigen::Ref<const Eigen::VectorXd>& q, int frame) {
+  check_q(q);
+  check_frame(frame);
+  pinocchio::computeJointJacobians(model_, data_, q);
+  pinocchio::updateFramePlacement(model_, data_, static_cast<pinocchio::FrameIndex>(frame));
+  frames_stale_ = true;
+}
+
+void Kinematics::refresh_frames() const {
+  if (!frames_stale_) return;
+  pinocchio::updateFramePlacements(model_, data_);
+  frames_stale_ = false;
+}
+
+void Kinematics::tick_frame_jacobian(int frame, Eigen::Ref<Matrix6x> J) const {
+  J.setZero();
+  pinocchio::getFrameJacobian(model_, data_, static_cast<pinocchio::FrameIndex>(frame),
+                              pinocchio::LOCAL_WORLD_ALIGNED, J);
+}
+
+void Kinematics::point_jacobian_into(int joint, const Eigen::Vector3d& point,
+                                     Eigen::Ref<Matrix6x> J) const {
+  // v_p = v_o + omega x (p - o_j): J_v - [p - o_j]x J_omega (wbc/kinematics.py).
+  J.setZero();
+  pinocchio::getJointJacobian(model_, data_, static_cast<pinocchio::JointIndex>(joint),
+                              pinocchio::LOCAL_WORLD_ALIGNED, J);
+  const Eigen::Vector3d r = point - data_.oMi[joint].translation();
+  J.topRows<3>() -= pinocchio::skew(r) * J.bottomRows<3>();
 }
 
 Eigen::Matrix4d Kinematics::joint_placement(int joint) const {
@@ -133,6 +164,7 @@ Eigen::Matrix4d Kinematics::joint_placement(int joint) const {
 
 Eigen::Matrix4d Kinematics::frame_placement(int frame) const {
   check_frame(frame);
+  refresh_frames();
   return data_.oMf[frame].toHomogeneousMatrix();
 }
 
@@ -149,7 +181,7 @@ Eigen::MatrixXd Kinematics::frame_jacobian(int frame, int reference) const {
   check_frame(frame);
   if (reference < 0 || reference > 2) throw std::invalid_argument("reference must be 0, 1 or 2");
   Eigen::Matrix<double, 6, Eigen::Dynamic> J = Eigen::MatrixXd::Zero(6, model_.nv);
-  // getFrameJacobian reads data.J and data.oMi only (const in Pinocchio's signature).
+  // getFrameJacobian reads data.J and data.oMi only (not data.oMf, which may be stale) (const in Pinocchio's signature).
   pinocchio::getFrameJacobian(model_, const_cast<pinocchio::Data&>(data_),
                               static_cast<pinocchio::FrameIndex>(frame),
                               static_cast<pinocchio::ReferenceFrame>(reference), J);

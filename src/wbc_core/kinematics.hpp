@@ -15,6 +15,7 @@
 namespace wbc_core {
 
 using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using Matrix6x = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
 // Joint codes of model_export.JOINT_CODES (revolute/prismatic, aligned or about `axis`).
 enum JointCode : int { RX = 0, RY, RZ, REVOLUTE_UNALIGNED, PX, PY, PZ, PRISMATIC_UNALIGNED };
@@ -48,6 +49,15 @@ class Kinematics {
   Eigen::MatrixXd frame_jacobian(int frame, int reference) const;
   // LOCAL_WORLD_ALIGNED 6 x n Jacobian of a world point fixed on the body of `joint`.
   Eigen::MatrixXd point_jacobian(int joint, const Eigen::Vector3d& point) const;
+  // The tick's kinematics (src/wbc_core/tick.cpp): joint placements and Jacobians at q and
+  // the placement of `frame` alone; every other frame is brought up to q when one is read
+  // (frame_placement, frame_jacobian), so no caller sees a stale frame.
+  void update_tick(const Eigen::Ref<const Eigen::VectorXd>& q, int frame);
+  // For the frame update_tick updated, and any joint: the placement and the
+  // LOCAL_WORLD_ALIGNED Jacobians written into J (6 x nv), without allocating.
+  const pinocchio::SE3& tick_frame_placement(int frame) const { return data_.oMf[frame]; }
+  void tick_frame_jacobian(int frame, Eigen::Ref<Matrix6x> J) const;
+  void point_jacobian_into(int joint, const Eigen::Vector3d& point, Eigen::Ref<Matrix6x> J) const;
   // M(q) by CRBA (both triangles) and J M^-1 J^T by Pinocchio's tree-sparse Cholesky.
   Eigen::MatrixXd mass_matrix(const Eigen::Ref<const Eigen::VectorXd>& q);
   Eigen::MatrixXd mobility(const Eigen::Ref<const Eigen::VectorXd>& q,
@@ -57,8 +67,11 @@ class Kinematics {
   void check_q(const Eigen::Ref<const Eigen::VectorXd>& q) const;
   void check_joint(int joint) const;
   void check_frame(int frame) const;
+  void refresh_frames() const;
   pinocchio::Model model_;
-  pinocchio::Data data_;
+  // mutable: the frames update_tick left out are brought up to date by the const readers.
+  mutable pinocchio::Data data_;
+  mutable bool frames_stale_ = false;
 };
 
 }  // namespace wbc_core

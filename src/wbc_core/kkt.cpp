@@ -84,38 +84,11 @@ double smallest_singular_value(const Eigen::MatrixXd& M) {
 std::optional<Eigen::VectorXd> fast_solve(const MatRef& A, const VecRef& b, const MatRef& C,
                                           const VecRef& d, double damping, int* path) {
   check_shapes(A, b, C, d);
-  const Eigen::Index m = A.rows(), K = C.rows(), n = A.cols();
-  if (m + K <= n) {
-    // Range-space form: x = [A; C]^T y, (Â Â^T + eps diag(I_m, 0)) y = [b; d] (Cholesky).
-    if (path) *path = DIRECT_RANGE;
-    RowMatrixXd stacked(m + K, n);
-    stacked.topRows(m) = A;
-    stacked.bottomRows(K) = C;
-    Eigen::MatrixXd G = stacked * stacked.transpose();
-    G.diagonal().head(m).array() += damping;
-    Eigen::VectorXd rhs(m + K);
-    rhs << b, d;
-    Eigen::LLT<Eigen::MatrixXd> llt(G);
-    if (llt.info() != Eigen::Success || !(llt.rcond() >= kFastRcond)) return std::nullopt;
-    return Eigen::VectorXd(stacked.transpose() * llt.solve(rhs));
-  }
-  // KKT form: [[A^T A + eps I, C^T], [C, 0]] [x; lambda] = [A^T b; d] (LU).
-  if (path) *path = DIRECT_KKT;
-  Eigen::MatrixXd KKT = Eigen::MatrixXd::Zero(n + K, n + K);
-  KKT.topLeftCorner(n, n) = A.transpose() * A;
-  KKT.diagonal().head(n).array() += damping;
-  KKT.topRightCorner(n, K) = C.transpose();
-  KKT.bottomLeftCorner(K, n) = C;
-  Eigen::VectorXd rhs(n + K);
-  rhs << A.transpose() * b, d;
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu(KKT);
-  // An exactly zero pivot is dgesv's info > 0 (Eigen's estimate is not reliable there).
-  if ((lu.matrixLU().diagonal().array() == 0.0).any() || !(lu.rcond() >= kFastRcond)) {
+  Eigen::VectorXd x(A.cols());
+  if (!fast_solve_into<Eigen::Dynamic, Eigen::Dynamic>(A, b, C, d, damping, x, path)) {
     return std::nullopt;
   }
-  const Eigen::VectorXd solution = lu.solve(rhs);
-  if (!solution.allFinite()) return std::nullopt;
-  return Eigen::VectorXd(solution.head(n));
+  return x;
 }
 
 Eigen::VectorXd constrained_lsq(const MatRef& A, const VecRef& b, const MatRef& C,

@@ -6,7 +6,9 @@
 
 #include <optional>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/LU>
 
 namespace wbc_core {
 
@@ -30,6 +32,53 @@ struct KKTSolution {
 // FastKKT.solve: the minimiser, or nothing if the system is (nearly) singular.
 std::optional<Eigen::VectorXd> fast_solve(const MatRef& A, const VecRef& b, const MatRef& C,
                                           const VecRef& d, double damping, int* path = nullptr);
+
+// fast_solve into x (sized n by the caller; false: declined, x unspecified), its work
+// matrices with inline storage of at most Small rows (m + K, or n + K on the KKT form) and
+// Cols columns (n): no heap allocation where the tick's sizes fit (src/wbc_core/tick.cpp).
+// Eigen::Dynamic for either: heap storage, any size. Shapes are the caller's to check.
+template <int Small, int Cols>
+bool fast_solve_into(const MatRef& A, const VecRef& b, const MatRef& C, const VecRef& d,
+                     double damping, Eigen::Ref<Eigen::VectorXd> x, int* path = nullptr) {
+  using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, Small, Small>;
+  using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, Small, 1>;
+  const Eigen::Index m = A.rows(), K = C.rows(), n = A.cols();
+  if (m + K <= n) {
+    // Range-space form: x = [A; C]^T y, (Â Â^T + eps diag(I_m, 0)) y = [b; d] (Cholesky).
+    if (path) *path = DIRECT_RANGE;
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, Small, Cols> stacked(
+        m + K, n);
+    stacked.topRows(m) = A;
+    stacked.bottomRows(K) = C;
+    Square G = stacked * stacked.transpose();
+    G.diagonal().head(m).array() += damping;
+    Vector rhs(m + K);
+    rhs << b, d;
+    const Eigen::LLT<Square> llt(G);
+    if (llt.info() != Eigen::Success || !(llt.rcond() >= kFastRcond)) return false;
+    x.noalias() = stacked.transpose() * llt.solve(rhs);
+    return true;
+  }
+  // KKT form: [[A^T A + eps I, C^T], [C, 0]] [x; lambda] = [A^T b; d] (LU).
+  if (path) *path = DIRECT_KKT;
+  Square KKT = Square::Zero(n + K, n + K);
+  KKT.topLeftCorner(n, n).noalias() = A.transpose() * A;
+  KKT.diagonal().head(n).array() += damping;
+  KKT.topRightCorner(n, K) = C.transpose();
+  KKT.bottomLeftCorner(K, n) = C;
+  Vector rhs(n + K);
+  rhs.head(n).noalias() = A.transpose() * b;
+  rhs.tail(K) = d;
+  const Eigen::PartialPivLU<Square> lu(KKT);
+  // An exactly zero pivot is dgesv's info > 0 (Eigen's estimate is not reliable there).
+  if ((lu.matrixLU().diagonal().array() == 0.0).any() || !(lu.rcond() >= kFastRcond)) {
+    return false;
+  }
+  const Vector solution = lu.solve(rhs);
+  if (!solution.allFinite()) return false;
+  x = solution.head(n);
+  return true;
+}
 
 // damped_lstsq of wbc/linalg.py (Eq. 47's q = J^I p when the direct path declines).
 Eigen::VectorXd damped_lstsq(const Eigen::MatrixXd& M, const Eigen::VectorXd& rhs, double damping,

@@ -129,8 +129,11 @@ NB_MODULE(_wbc_core, m) {
       .def_prop_ro("n", &wbc_core::Tick::n)
       .def_prop_ro("output_size", &wbc_core::Tick::output_size)
       .def_prop_ro("state_size", &wbc_core::Tick::state_size)
-      .def("step", &wbc_core::Tick::step, "q"_a, "qdot"_a, "force"_a, "flags"_a, "goal"_a,
-           "rotation"_a, "task"_a, "contact"_a, "out"_a.noconvert())
+      // q, qdot, force and the contact's arrays as given (float64, contiguous: noconvert, so
+      // anything else is a TypeError and wbc/controller/compiled_tick.py converts it first).
+      .def("step", &wbc_core::Tick::step, "q"_a.noconvert(), "qdot"_a.noconvert(),
+           "force"_a.noconvert(), "flags"_a, "goal"_a, "rotation"_a, "task"_a,
+           "contact_force"_a.noconvert(), "contact_point"_a.noconvert(), "out"_a.noconvert())
       .def("state", &wbc_core::Tick::state)
       .def("set_state", &wbc_core::Tick::set_state, "state"_a)
       .def("critical", &wbc_core::Tick::critical, "human"_a);

@@ -25,8 +25,13 @@ constexpr double kSeriesLimit = 1e-3;     // wbc.admittance.discrete._SERIES_LIM
 constexpr double kResumeTime = 0.02;      // wbc.admittance.resume_gap.RESUME_TIME_CONSTANT
 constexpr double kLevelTol = 1e-9;        // wbc.solvers.result.LEVEL_TOL
 
-// Row-major rows with inline storage: J* on the operational axes, S, the row.
+// Row-major rows with inline storage: J and J* on the operational axes, S, the row.
 using SmallRows = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, 6, kMaxJoints>;
+// A 6 x n frame or point Jacobian with inline storage.
+using Jacobian6 = Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, kMaxJoints>;
+// The direct path's work matrices fit inline (fast_solve_into): m + K <= 9, and the KKT form
+// (m + K > n) has n + K < m + 2K <= 12.
+constexpr int kSmall = 12;
 
 // Output layout (wbc/compiled/tick.py, OUTPUT_VECTORS then OUTPUT_SCALARS).
 constexpr int kVectors = 12;  // velocity .. delta: m entries each
@@ -97,6 +102,18 @@ void spring_zoh(double mass, double damping, double stiffness, double T, double*
   *b = S / mass;
 }
 
+// Whether the smallest eigenvalue of the symmetric `gram` is at least t^2: a Cholesky of
+// gram - t^2 I succeeds (the adaptive damping's common case, sigma_min >= sigma_0, without
+// its eigenvalues; below sigma_0 they are computed as before, and lambda^2 is continuous at
+// sigma_0, so a decision within round-off of it changes lambda^2 by round-off only).
+template <typename Matrix>
+bool eigenvalues_at_least(const Matrix& gram, double t) {
+  Matrix shifted = gram;
+  shifted.diagonal().array() -= t * t;
+  const Eigen::LLT<Matrix> llt(shifted);
+  return llt.info() == Eigen::Success;
+}
+
 // The count-th largest singular value of M (count <= rows), from the eigenvalues of the
 // small Gram matrix M M^T (rows x rows) rather than an SVD of M: the adaptive damping reads
 // only sigma_min, and lambda^2(sigma) = lambda_max^2 (1 - (sigma/sigma_0)^2) is insensitive to
@@ -120,6 +137,7 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
   n_ = kin_.nv();
   k_ = static_cast<int>(p_.contact_index.size());
   if (n_ > kMaxJoints) throw std::invalid_argument("tick: more joints than the core holds");
+  if (k_ > 3) throw std::invalid_argument("tick: at most 3 contact axes");
   for (int r : p_.contact_index) {
     if (r < 0 || r >= m_ || r > 2) throw std::invalid_argument("tick: contact axes are 0..2");
   }
@@ -233,13 +251,24 @@ AxisVector Tick::critical_of(const AxisVector& human) const {
   return out;
 }
 
+const AxisVector& Tick::critical_cached(const AxisVector& human) {
+  if (!(critical_known_ && (human.array() == critical_key_.array()).all())) {
+    critical_value_ = critical_of(human);
+    critical_key_ = human;
+    critical_known_ = true;
+  }
+  return critical_value_;
+}
+
 int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
                const Eigen::Ref<const Eigen::VectorXd>& qdot,
                const Eigen::Ref<const Eigen::VectorXd>& force_in, int flags,
                const Eigen::Ref<const Eigen::VectorXd>& goal,
                const Eigen::Ref<const Eigen::VectorXd>& rotation,
                const Eigen::Ref<const Eigen::VectorXd>& task,
-               const Eigen::Ref<const Eigen::VectorXd>& contact, Eigen::Ref<Eigen::VectorXd> out) {
+               const Eigen::Ref<const Eigen::VectorXd>& contact_force,
+               const Eigen::Ref<const Eigen::VectorXd>& reported_point,
+               Eigen::Ref<Eigen::VectorXd> out) {
   const int m = m_, n = n_, kc = k_;
   const bool with_contact = flags & CONTACT;
   const double T = p_.period;
@@ -252,7 +281,9 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   }
   if (autonomous && goal.size() != (p_.planar ? m : 3)) return TICK_BAD_INPUT;
   if ((flags & GOAL_ROTATION) && rotation.size() != 9) return TICK_BAD_INPUT;
-  if (with_contact && (!s_.has_contact || contact.size() != 6 || !within_limit(contact))) {
+  if (with_contact && (!s_.has_contact || contact_force.size() != 3 ||
+                       reported_point.size() != 3 || !within_limit(contact_force) ||
+                       !within_limit(reported_point))) {
     return TICK_BAD_INPUT;
   }
   // Everything below may still decline (a contact's tick the core does not run): the state
@@ -263,17 +294,18 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   if (fault) force.setZero();  // a sensor fault: the sample is not used, the EE is held
 
   // ---- stage 2: kinematics, J (held joints zeroed), the goal error
-  kin_.update(q);
-  const Eigen::MatrixXd J6 = kin_.frame_jacobian(p_.ee_frame, 2);  // LOCAL_WORLD_ALIGNED
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> J(m, n);
+  kin_.update_tick(q, p_.ee_frame);
+  Jacobian6 J6(6, n);
+  kin_.tick_frame_jacobian(p_.ee_frame, J6);  // LOCAL_WORLD_ALIGNED
+  SmallRows J(m, n);
   for (int i = 0; i < m; ++i) J.row(i) = J6.row(p_.rows[i]);
   for (int j : p_.held) J.col(j).setZero();
   AxisVector error = AxisVector::Zero(m);
   Eigen::Matrix3d latched = Eigen::Matrix3d::Zero();
   if (autonomous) {
-    const Eigen::Matrix4d placement = kin_.frame_placement(p_.ee_frame);
-    const Eigen::Matrix3d R = placement.topLeftCorner<3, 3>();
-    const Eigen::Vector3d t = placement.topRightCorner<3, 1>();
+    const pinocchio::SE3& placement = kin_.tick_frame_placement(p_.ee_frame);
+    const Eigen::Matrix3d R = placement.rotation();
+    const Eigen::Vector3d t = placement.translation();
     if (p_.planar) {
       error[0] = t[0] - goal[0];
       error[1] = t[1] - goal[1];
@@ -308,7 +340,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     frontier = estimate;
     if (p_.has_shown) frontier = frontier.cwiseMax(s_.held);
     if (p_.has_tank) frontier = s_.assumed.cwiseMax(frontier);
-    critical_c = critical_of(frontier);
+    critical_c = critical_cached(frontier);
     stable = (1.0 + p_.stability_margin) * critical_c;
     damping = s_.previous_damping;
   } else {
@@ -399,7 +431,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
           p_.max_damping[i]);
     }
     frontier = human;
-    critical_c = critical_of(human);
+    critical_c = critical_cached(human);
     stable = (1.0 + p_.stability_margin) * critical_c;
     if (autonomous) {  // Eq. 16 (VariableStiffness) and Eq. 8
       stiffness = p_.stiffness_cap;
@@ -500,7 +532,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   SmallRows S(0, n), G(0, n);
   AxisVector h(0);
   if (with_contact) {
-    const Eigen::Vector3d force3 = contact.head<3>(), reported = contact.tail<3>();
+    const Eigen::Vector3d force3 = contact_force, reported = reported_point;
     if (!(std::sqrt(force3.dot(force3)) <= p_.force_limit)) {  // a sensor fault
       s_ = before_tick;
       return TICK_CONTACT_FAULT;
@@ -513,7 +545,8 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     const Eigen::Vector3d t = oMi.topRightCorner<3, 1>();
     s_.local_point = R.transpose() * (reported - t);
     contact_point = R * s_.local_point + t;
-    const Eigen::MatrixXd J6star = kin_.point_jacobian(s_.link, contact_point);
+    Jacobian6 J6star(6, n);
+    kin_.point_jacobian_into(s_.link, contact_point, J6star);
     SmallRows Jstar(m, n);
     for (int i = 0; i < m; ++i) Jstar.row(i) = J6star.row(p_.rows[i]);
     for (int j : p_.held) Jstar.col(j).setZero();
@@ -533,7 +566,8 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       return TICK_CONTACT_QUIET;
     }
     const double bound = std::min(0.0, s_.normal.dot(s_.contact_velocity));
-    const Eigen::RowVectorXd row = s_.normal.transpose() * S;
+    const Eigen::Matrix<double, 1, Eigen::Dynamic, Eigen::RowMajor, 1, kMaxJoints> row =
+        s_.normal.transpose() * S;
     if (row.dot(row) > 0.0) {
       G = row;
       h = AxisVector::Constant(1, std::min(bound, 0.0));
@@ -571,7 +605,21 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
             J * S.transpose();
         const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
             J - gram.solve(JSt.transpose()).transpose() * S;
-        sigma = singular_value_from_gram(JP, std::min<Eigen::Index>(m, n - kc));
+        const Eigen::Index count = std::min<Eigen::Index>(m, n - kc);
+        bool above;
+        if (count == m) {  // J P J^T has full rank m: its smallest eigenvalue is sigma^2
+          using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+          above = eigenvalues_at_least(Gram(JP * JP.transpose()), p_.damping_threshold);
+        } else {
+          // n - kc < m (so n <= 8): on R^n, P J^T J P + c (I - P) has the eigenvalues of
+          // J^T J on ker S, which are sigma_i^2, and c (> t^2) on the range of S^T.
+          using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmall, kSmall>;
+          const double c = 1.0 + p_.damping_threshold * p_.damping_threshold;
+          Square both = JP.transpose() * JP;
+          both.noalias() += c * (S.transpose() * gram.solve(S));
+          above = eigenvalues_at_least(both, p_.damping_threshold);
+        }
+        sigma = above ? p_.damping_threshold : singular_value_from_gram(JP, count);
       } else {  // S far from well conditioned: an orthonormal basis (Householder QR of S^T)
         const Eigen::HouseholderQR<Eigen::MatrixXd> qr(S.transpose());
         const Eigen::MatrixXd Q = qr.householderQ();
@@ -582,14 +630,12 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
         eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
       }
     }
-    const RowMatrixXd Jr = J;
-    auto fast = fast_solve(Jr, velocity, S, s_.contact_velocity, eps);
-    direct = fast.has_value();
-    if (!direct || !fast->allFinite()) {
+    x.resize(n);
+    direct = fast_solve_into<kSmall, kMaxJoints>(J, velocity, S, s_.contact_velocity, eps, x);
+    if (!direct || !x.allFinite()) {
       s_ = before_tick;
       return TICK_CONTACT_NULL_SPACE;
     }
-    x = *fast;
     double rows_excess = 0.0, bounds_excess = 0.0;
     if (G.rows()) rows_excess = std::max((h - G * x).maxCoeff(), 0.0);
     if (p_.joint_limits) {
@@ -602,17 +648,24 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     }
   } else {
   if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {
-    const double sigma = m <= n ? singular_value_from_gram(J, m) : smallest_singular_value(J);
+    double sigma;
+    if (m <= n) {
+      using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+      sigma = eigenvalues_at_least(Gram(J * J.transpose()), p_.damping_threshold)
+                  ? p_.damping_threshold
+                  : singular_value_from_gram(J, m);
+    } else {
+      sigma = smallest_singular_value(J);
+    }
     if (!(sigma >= p_.damping_threshold)) {
       const double ratio = sigma / p_.damping_threshold;
       eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
     }
   }
-  const RowMatrixXd Jr = J;
-  const RowMatrixXd C0(0, n);
+  const SmallRows C0(0, n);
   const AxisVector d0(0);
-  if (auto fast = fast_solve(Jr, velocity, C0, d0, eps)) {
-    x = *fast;
+  x.resize(n);
+  if (fast_solve_into<kSmall, kMaxJoints>(J, velocity, C0, d0, eps, x)) {
     direct = true;
   } else {
     x = damped_lstsq(J, velocity, eps, p_.rcond);

@@ -80,7 +80,7 @@ enum TickFlags : int {
   HAS_TASK = 2,      // task_velocity given: it is the EE velocity state
   GOAL_ROTATION = 4, // the goal (or the latched one) has a rotation: m = 6 orientation error
   LATCH = 8,         // latch the EE rotation now (a 6-D goal without one, newly given)
-  CONTACT = 16,      // the one active contact is reported again: `contact` = [f (3), p (3)]
+  CONTACT = 16,      // the one active contact is reported again: its force and point
 };
 
 // Return codes of Tick::step: the tick ran, or it declined before changing anything.
@@ -107,14 +107,17 @@ class Tick {
   int state_size() const;
 
   // One tick. goal: the goal position (3 or m entries); rotation: the goal's (or the latched)
-  // rotation, row-major 3 x 3, read with GOAL_ROTATION; task: with HAS_TASK. Writes `out`.
+  // rotation, row-major 3 x 3, read with GOAL_ROTATION; task: with HAS_TASK; the contact's
+  // world force and point (3 each) with CONTACT. Writes `out`.
   int step(const Eigen::Ref<const Eigen::VectorXd>& q,
            const Eigen::Ref<const Eigen::VectorXd>& qdot,
            const Eigen::Ref<const Eigen::VectorXd>& force, int flags,
            const Eigen::Ref<const Eigen::VectorXd>& goal,
            const Eigen::Ref<const Eigen::VectorXd>& rotation,
            const Eigen::Ref<const Eigen::VectorXd>& task,
-           const Eigen::Ref<const Eigen::VectorXd>& contact, Eigen::Ref<Eigen::VectorXd> out);
+           const Eigen::Ref<const Eigen::VectorXd>& contact_force,
+           const Eigen::Ref<const Eigen::VectorXd>& contact_point,
+           Eigen::Ref<Eigen::VectorXd> out);
 
   // The admittance and anti-windup state as one flat vector, and back.
   Eigen::VectorXd state() const;
@@ -148,10 +151,16 @@ class Tick {
     double force_threshold = 0.0, hold_time = 0.0, release_speed = 0.0;
   };
 
+  // C_c of the frontier tables for human, from the last call's if human is the same (as
+  // EEAdmittance._critical caches it).
+  const AxisVector& critical_cached(const AxisVector& human);
+
   Kinematics& kin_;  // shared with the controller's robot view (CompiledRobot)
   TickParams p_;
   int m_, n_, k_;
   State s_;
+  bool critical_known_ = false;
+  AxisVector critical_key_, critical_value_;
 };
 
 }  // namespace wbc_core

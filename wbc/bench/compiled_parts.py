@@ -84,7 +84,7 @@ def core_tick_variant(robot: Robot, trajectory: Trajectory) -> Variant:
     ``kkt, compiled`` row. The contact's onset runs once beforehand, through ``step()``."""
     from wbc.bench.controller import BENCH_OMEGA_MAX, BENCH_V_MAX, goal_for
     from wbc.controller import ControllerConfig, UnifiedController
-    from wbc.controller.compiled_tick import AUTONOMOUS, CONTACT, GOAL_ROTATION
+    from wbc.controller.compiled_checked import AUTONOMOUS, CONTACT, GOAL_ROTATION
 
     config = ControllerConfig(
         period=trajectory.period, v_max=BENCH_V_MAX, omega_max=BENCH_OMEGA_MAX, backend="compiled"
@@ -93,11 +93,9 @@ def core_tick_variant(robot: Robot, trajectory: Trajectory) -> Variant:
     goal = goal_for(robot)
     link = trajectory.contact_link
     q, qdot = trajectory.q, trajectory.qdot
-    reports = [
-        np.concatenate((force, robot.equivalent_point(link, q=q_k)))
-        for force, q_k in zip(trajectory.contact_force, q, strict=True)
-    ]
-    contact = Contact(link, trajectory.contact_force[-1], point=reports[-1][3:])
+    forces = [np.ascontiguousarray(force) for force in trajectory.contact_force]
+    points = [robot.equivalent_point(link, q=q_k) for q_k in q]
+    contact = Contact(link, forces[-1], point=points[-1])
     controller.step(q[-1], qdot[-1], contacts=(contact,), mode="autonomous", target=goal)
     fast: Any = controller._tick
     fast.acquire(controller)
@@ -110,6 +108,8 @@ def core_tick_variant(robot: Robot, trajectory: Trajectory) -> Variant:
     step = fast._core.step
 
     def tick(k: int) -> object:
-        return step(q[k], qdot[k], zeros, flags, position, rotation, none, reports[k], out)
+        return step(
+            q[k], qdot[k], zeros, flags, position, rotation, none, forces[k], points[k], out
+        )
 
     return Variant("part:one-call tick, core", tick)

@@ -14,7 +14,6 @@ access.
 from __future__ import annotations
 
 from dataclasses import MISSING, fields
-from time import perf_counter
 from typing import Any
 
 import numpy as np
@@ -79,41 +78,24 @@ for _field in fields(Command):
         setattr(CompiledCommand, _field.name, _Diagnostic(_field.name))
 
 
-def tick_command(
-    out: np.ndarray,
-    sizes: tuple[int, int],
-    mode: str,
-    priority: str,
-    has_tank: bool,
-    start: float,
-    contact: tuple[tuple[int, ...], int, int] | None = None,
-) -> tuple[Command, bool]:
-    """The tick's ``Command`` (its diagnostics filled on first read) and whether the direct
-    path answered; ``sizes`` is ``(n, m)``, ``contact`` the steady contact's
-    ``(axes, k, link)``."""
-    n, m = sizes
+def tick_command(out: np.ndarray, mode: str, lazy: tuple[Any, ...], solve_time: float) -> Command:
+    """The tick's ``Command``, its diagnostics filled on first read; ``lazy`` is
+    ``((n, m), mode, priority, has_tank, contact)``, ``contact`` the steady contact's
+    ``(axes, k, link)`` or ``None``."""
     command: Any = object.__new__(CompiledCommand)
-    solve_time = perf_counter() - start
     command.__dict__.update(
-        qdot=out[:n],
+        qdot=out[: lazy[0][0]],
         mode=mode,
         heaviside=int(mode == "autonomous"),
         backend="compiled",
-        _lazy=(out, sizes, mode, priority, has_tank, solve_time, contact),
+        _lazy=(out, lazy, solve_time),
     )
-    return command, bool(out[n + 11 * m + 6])
+    return command
 
 
-def _diagnostics(
-    out: np.ndarray,
-    sizes: tuple[int, int],
-    mode: str,
-    priority: str,
-    has_tank: bool,
-    solve_time: float,
-    contact: tuple[tuple[int, ...], int, int] | None,
-) -> dict[str, Any]:
+def _diagnostics(out: np.ndarray, lazy: tuple[Any, ...], solve_time: float) -> dict[str, Any]:
     """Every field of the tick's ``Command`` but ``q̇``, the mode and the backend."""
+    sizes, mode, priority, has_tank, contact = lazy
     n, m = sizes
     s = n + 11 * m
     tank, alpha, kind, bound, residual, stopped, direct, limited, fault, scalar, relaxed = out[

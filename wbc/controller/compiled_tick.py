@@ -5,9 +5,17 @@
 kinematics, the goal error, the EE admittance of Eqs. 44–46 with the Eq. 6 switch (force-rate
 filter, ``k_h`` estimate, held contact stiffness, energy tank, frontier table, Eq. 16's
 stiffness, resume gap, exact ZOH or Euler step, anti-windup), the joint bounds and Eq. 47
-(adaptive damping, the direct path else the SVD, the scaling into the bounds). Python keeps
-the cheap parts: the type checks of the inputs, the goal (parsed once per target), and the
+(adaptive damping, the direct path else the SVD, the scaling into the bounds), and one steady
+contact. The core checks the arrays (shape, finiteness, magnitude) and declines a bad one;
+Python keeps the rest: the decline checks, the goal (parsed once per target), and the
 :class:`~wbc.controller.command.Command` built from the core's output buffer.
+
+**The lane** (:meth:`CompiledTick.run`). A tick with the structure of the last core tick
+(the same mode, the same target object holding the same values, no given ``ṗ_o``, the same
+steady contact or none) passes its arrays straight to the core: none of those checks can
+then come out differently, since only a tick can change what they read, and the core checks
+the rest. Any other tick, and any tick the core declines, takes the checked path
+(:mod:`wbc.controller.compiled_checked`), which declines in the same way as before.
 
 **Declines.** :func:`config_decline` names the first feature of the config that the core
 does not run (a QP method, power-and-force limiting, a given solver, solver options);
@@ -29,32 +37,26 @@ from time import perf_counter
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from wbc.compiled.loader import load_core
 from wbc.compiled.tick_setup import config_decline, tick_params
+from wbc.contact import Contact
 from wbc.controller.command import Command
-from wbc.controller.compiled_command import tick_command
-from wbc.controller.compiled_contact import (
-    contact_vector,
-    restore_contact,
-    steady_contact,
+from wbc.controller.compiled_checked import (
+    CONTACT,
+    DECLINE_REASONS,
+    EMPTY,
+    TICK_OK,
+    checked_step,
+    target_key,
 )
-from wbc.controller.inputs import MODES
+from wbc.controller.compiled_command import CompiledCommand
+from wbc.controller.compiled_contact import steady_contact
+from wbc.controller.compiled_state import restore_state, state_vector
 
-__all__ = ["CompiledTick", "config_decline", "declined_label", "run_compiled"]
+__all__ = ["DECLINE_REASONS", "CompiledTick", "config_decline", "declined_label"]
 
-#: ``TickFlags`` and ``TickCode`` of ``src/wbc_core/tick.hpp``.
-AUTONOMOUS, HAS_TASK, GOAL_ROTATION, LATCH, CONTACT = 1, 2, 4, 8, 16
-TICK_OK = 0
-#: Why the core declined a contact tick (``TICK_CONTACT_*``).
-DECLINE_REASONS = {
-    3: "contact sensor fault",
-    4: "quiet contact",
-    5: "kkt null-space path",
-    6: "priority levels",
-}
-_EMPTY = np.zeros(0)
+_new = object.__new__
 
 
 class CompiledTick:
@@ -76,53 +78,42 @@ class CompiledTick:
         self._contact: Any = None  # this tick's steady contact report (decline sets it)
         self.reason = ""  # why the core declined the last tick it was given
         self._size = self._core.output_size
-        self.owned = False  # the core holds the current state (else the Python objects do)
-        #: The last compiled tick's solve path: True if the direct path answered.
-        self.direct = False
+        self._owned = False  # the core holds the current state (else the Python objects do)
+        self._step = self._core.step
+        self._zeros = controller._zeros
+        self._out: np.ndarray | None = None  # the last compiled tick's output
         self._target: object = None
         self._goal: Any = None
-        self._values: bytes | None = None
+        self._key: object = None
+        # The lane (run): what the next tick of the last core tick's structure passes the
+        # core (compiled_checked.set_lane sets it after a core tick).
+        self._lane = False
+        self._lane_target: object = None
+        self._lane_mode = ""
+        self._lane_key: object = None
+        self._lane_link: object = None  # the steady contact's link (None: free motion)
+        self._lane_flags = 0
+        self._lane_position: np.ndarray = EMPTY
+        self._lane_rotation: np.ndarray = EMPTY
+        self._lane_heaviside = 0
+        self._lane_lazy: tuple[Any, ...] = ()
+        self._robot_dict: dict[str, Any] = robot.__dict__
+
+    @property
+    def owned(self) -> bool:
+        """The core holds the current state (else the Python objects do)."""
+        return self._owned
+
+    @owned.setter
+    def owned(self, value: bool) -> None:
+        self._owned = value
+        if not value:  # reset, release: the Python objects' state, checked again
+            self._lane = False
 
     # ------------------------------------------------------------------ state
     def acquire(self, controller: Any) -> None:
         """Read the state from the Python objects (before a compiled tick)."""
-        ee = controller._ee
-        m, n = self._m, self._n
-        zeros = np.zeros(m)
-        shown, tank = ee._shown, ee._tank
-        previous = None if shown is None else shown._previous
-        last, windup = controller._last_command, controller._windup
-        parts = [
-            ee._velocity,
-            ee._position,
-            ee._rate.rate,
-            ee._rate._previous,
-            ee._human.estimate,
-            ee._human._P,
-            ee._human._prev_p,
-            ee._human._prev_f,
-            zeros if shown is None else shown.held,
-            zeros if previous is None else previous[0],
-            zeros if previous is None else previous[1],
-            zeros if shown is None else shown._informative.astype(float),
-            ee._tank_stiffness.assumed,
-            ee._previous_damping,
-            ee._sent,
-            ee._c_vi,
-            zeros if windup is None else windup[0],
-            zeros if windup is None else windup[1],
-            np.zeros(n) if last is None else last,
-            [
-                float(ee._rate._primed),
-                float(ee._human._primed),
-                float(previous is not None),
-                0.0 if tank is None else float(tank.energy),
-                float(last is not None),
-                float(windup is not None),
-            ],
-            contact_vector(controller, self._k),
-        ]
-        self._core.set_state(np.concatenate([np.asarray(x, dtype=float) for x in parts]))
+        self._core.set_state(state_vector(controller, self._m, self._n, self._k))
         self.owned = True
 
     def release(self, controller: Any) -> None:
@@ -130,34 +121,113 @@ class CompiledTick:
         if not self.owned:
             return
         self.owned = False
-        state = self._core.state()
-        m, n = self._m, self._n
-        v = [state[i * m : (i + 1) * m].copy() for i in range(18)]
-        last = state[18 * m : 18 * m + n].copy()
-        flags = state[18 * m + n :]
-        ee = controller._ee
-        ee._velocity, ee._position = v[0], v[1]
-        ee._rate.restore((v[2], v[3], bool(flags[0])))
-        ee._human.restore((v[4], v[5], v[6], v[7], bool(flags[1])))
-        if ee._shown is not None:
-            previous = (v[9], v[10]) if flags[2] else None
-            ee._shown.restore((v[8], previous, v[11] != 0.0))
-        if ee._tank is not None:
-            ee._tank.restore(float(flags[3]))
-            ee._tank_stiffness.assumed = v[12]
-        ee._previous_damping, ee._sent = v[13], v[14]
-        ee._c_vi[:] = v[15]
-        ee._critical_key = None
-        ee._saved = ee.snapshot()
-        controller._last_command = last if flags[4] else None
-        controller._windup = (v[16], v[17]) if flags[5] else None
-        restore_contact(controller, flags[6:], self._k)
+        restore_state(controller, self._core.state(), self._m, self._n, self._k)
 
     def velocity_state(self) -> np.ndarray:
         """The EE velocity state ``ṗ`` held by the core (copy)."""
         return self._core.state()[: self._m].copy()
 
     # ------------------------------------------------------------------ tick
+    def run(
+        self,
+        controller: Any,
+        q: Any,
+        qdot: Any,
+        ee_force: Any,
+        contacts: object,
+        mode: str,
+        target: object,
+        task: Any,
+    ) -> Command | None:
+        """The one-call tick on ``step``'s inputs, or ``None`` where it declined (before
+        acting; the state is then back in the Python objects, :attr:`reason` says why, and
+        the Python tick runs, raising its error on a bad input).
+
+        **The lane.** After a core tick, the next one with the same structure (the same
+        mode, the same target object holding the same values, no ``task_velocity``, and the
+        same steady contact or none) skips every Python check: the core checks the arrays
+        (shape, finiteness, magnitude) and declines what it does not run, and this tick
+        then takes the checked path below, which declines in the same way."""
+        if (
+            self._lane
+            and task is None
+            and target is self._lane_target
+            and type(mode) is str
+            and mode == self._lane_mode
+            and (target is None or target_key(target) == self._lane_key)
+        ):
+            start = perf_counter()
+            link = self._lane_link
+            if link is None:  # free motion: no contact reported
+                if not (type(contacts) is tuple or type(contacts) is list) or contacts:
+                    return self._run_checked(controller, q, qdot, ee_force, contacts, mode, target)
+                contact_force = contact_point = EMPTY
+                flags = self._lane_flags
+            else:  # the same steady contact: one report, with a point, on its link
+                if not (type(contacts) is tuple or type(contacts) is list) or len(contacts) != 1:
+                    return self._run_checked(controller, q, qdot, ee_force, contacts, mode, target)
+                contact = contacts[0]
+                if type(contact) is not Contact or contact.point is None or contact.link != link:
+                    return self._run_checked(controller, q, qdot, ee_force, contacts, mode, target)
+                contact_force, contact_point = contact.force, contact.point
+                flags = self._lane_flags | CONTACT
+            out = np.empty(self._size)
+            try:
+                code = self._step(
+                    q,
+                    qdot,
+                    self._zeros if ee_force is None else ee_force,
+                    flags,
+                    self._lane_position,
+                    self._lane_rotation,
+                    EMPTY,
+                    contact_force,
+                    contact_point,
+                    out,
+                )
+            except TypeError:  # not float64 contiguous arrays: the checked path converts
+                code = -1
+            if code == TICK_OK:
+                robot = self._robot_dict
+                robot["_q"] = q.copy()
+                robot["_data_stale"] = True
+                self._out = out
+                command: Any = _new(CompiledCommand)
+                command.__dict__.update(
+                    qdot=out[: self._n],
+                    mode=mode,
+                    heaviside=self._lane_heaviside,
+                    backend="compiled",
+                    _lazy=(out, self._lane_lazy, perf_counter() - start),
+                )
+                return command
+            # Declined by the core (nothing changed): the checked path decides, and declines.
+        return self._run_checked(controller, q, qdot, ee_force, contacts, mode, target, task)
+
+    def _run_checked(
+        self,
+        controller: Any,
+        q: Any,
+        qdot: Any,
+        ee_force: Any,
+        contacts: object,
+        mode: str,
+        target: object,
+        task: Any = None,
+    ) -> Command | None:
+        """:meth:`run` with every check in Python (and the lane set after a core tick)."""
+        self._lane = False
+        reason = self.decline(controller, contacts)
+        if reason is None:
+            self.reason = "input checks"
+            command = checked_step(controller, self, q, qdot, ee_force, mode, target, task)
+            if command is not None:
+                return command
+            reason = self.reason
+        self.release(controller)
+        self.reason = reason
+        return None
+
     def decline(self, controller: Any, contacts: object) -> str | None:
         """The first feature of this tick the core does not run (``None``: it runs it)."""
         self._contact = None
@@ -175,143 +245,13 @@ class CompiledTick:
             return "contact set active"
         return None
 
-    def goal(self, controller: Any, target: object) -> Any:
-        """The parsed target, re-parsed only when it changed (the same checks as Python's):
-        the same object still holding the same bytes (a target may be mutated in place)."""
-        values = _target_bytes(target)
-        if target is self._target and values is not None and values == self._values:
-            return self._goal
-        goal = controller._inputs.goal(target)
-        self._target, self._goal, self._values = target, goal, values
-        return goal
-
-    def step(
-        self,
-        controller: Any,
-        q: np.ndarray,
-        qdot: np.ndarray,
-        force: np.ndarray,
-        mode: str,
-        target: object,
-        task: np.ndarray | None,
-    ) -> Command | None:
-        """One compiled tick, or ``None`` if it declined before acting (bad or non-finite
-        input: the Python tick then raises its error)."""
-        start = perf_counter()
-        autonomous = mode == "autonomous"
-        goal: Any = None
-        if autonomous or target is not None:
-            try:
-                goal = self.goal(controller, target)
-            except ValueError:
-                return None  # the Python tick checks the inputs in order, and raises
-        flags = AUTONOMOUS if autonomous else 0
-        position, rotation = _EMPTY, _EMPTY
-        latch = False
-        if autonomous:
-            position = goal.position
-            if self._m == 6:
-                previous, latched = controller._goal, controller._latched
-                same = goal is previous or goal.same_as(previous)
-                latch = goal.rotation is None and not (same and latched is not None)
-                if latch:
-                    flags |= LATCH
-                else:
-                    flags |= GOAL_ROTATION
-                    held = goal.rotation if goal.rotation is not None else latched
-                    rotation = np.ascontiguousarray(held, dtype=float).reshape(-1)
-        if task is not None:
-            flags |= HAS_TASK
-        contact = self._contact
-        reported = _EMPTY
-        if contact is not None:
-            flags |= CONTACT
-            reported = np.concatenate((contact.force, contact.point))
-        if not self.owned:
-            self.acquire(controller)
-        out = np.empty(self._size)
-        task_vector = _EMPTY if task is None else task
-        code = self._core.step(
-            q, qdot, force, flags, position, rotation, task_vector, reported, out
-        )
-        if code != TICK_OK:
-            self.reason = DECLINE_REASONS.get(code, "input checks")
-            return None
-        robot = controller.robot
-        robot.__dict__["_q"] = q.copy()
-        robot.__dict__["_data_stale"] = True
-        m, n = self._m, self._n
-        s = n + 11 * m  # the scalars follow the vectors
-        if autonomous:
-            controller._goal = goal
-            if latch:
-                controller._latched = out[s + 11 : s + 20].reshape(3, 3)
-        steady = None
-        if contact is not None:
-            link = controller._contact_set._active[0].link
-            steady = (controller._contact_set._axis_tuple, self._k, link)
-        command, self.direct = tick_command(
-            out, (n, m), mode, self._priority, self._has_tank, start, steady
-        )
-        return command
-
-
-def _target_bytes(target: Any) -> bytes | None:
-    """The values a target holds, as bytes (``None``: a kind not cached, parsed every tick)."""
-    if type(target) is np.ndarray:
-        return target.tobytes() + str((target.dtype, target.shape)).encode()
-    if type(target) is pin.SE3:
-        return target.homogeneous.tobytes()
-    return None
+    @property
+    def direct(self) -> bool:
+        """The last compiled tick's solve path: True if the direct path answered."""
+        out = self._out
+        return out is not None and bool(out[self._n + 11 * self._m + 6])
 
 
 def declined_label(reason: str) -> str:
     """``Command.backend`` of a tick the compiled core declined."""
     return f"python (compiled declined: {reason})"
-
-
-def run_compiled(
-    controller: Any,
-    fast: CompiledTick,
-    inputs: tuple[Any, Any, Any, Any, str, object, Any],
-) -> tuple[Command | None, str]:
-    """The one-call tick on ``step``'s inputs, or ``(None, reason)`` where it declined (before
-    acting; the state is then back in the Python objects, and the Python tick runs, raising
-    its error on a bad input)."""
-    q, qdot, ee_force, contacts, mode, target, task = inputs
-    reason = fast.decline(controller, contacts)
-    if reason is None:
-        fast.reason = "input checks"
-        command = _checked_step(controller, fast, q, qdot, ee_force, mode, target, task)
-        if command is not None:
-            return command, ""
-        reason = fast.reason
-    fast.release(controller)
-    return None, reason
-
-
-def _checked_step(
-    controller: Any,
-    fast: CompiledTick,
-    q: Any,
-    qdot: Any,
-    ee_force: Any,
-    mode: str,
-    target: object,
-    task: Any,
-) -> Command | None:
-    """:meth:`CompiledTick.step` on float vectors; other vector-likes pass Python's checks
-    first (in Python's order, so that a bad one raises Python's error)."""
-    if mode not in MODES or (mode == "autonomous" and target is None):
-        return None  # Python's checks raise
-    n, vector = controller._n, controller._inputs.vector
-    if not (type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (n,)):
-        q = vector(q, "q", n)
-    if not (type(qdot) is np.ndarray and qdot.dtype == np.float64 and qdot.shape == (n,)):
-        qdot = vector(qdot, "qdot", n)
-    force = controller._zeros if ee_force is None else ee_force
-    if not (type(force) is np.ndarray and force.dtype == np.float64):
-        force = vector(force, "ee_force")
-    if task is not None:
-        task = vector(task, "task_velocity")
-    return fast.step(controller, q, qdot, force, mode, target, task)

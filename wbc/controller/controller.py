@@ -53,7 +53,7 @@ from wbc.controller.bounds import JointVelocityBounds
 from wbc.controller.chain_solve import ChainReduction
 from wbc.controller.command import Command, tick_command
 from wbc.controller.compiled_contact import contacts_supported
-from wbc.controller.compiled_tick import CompiledTick, config_decline, declined_label, run_compiled
+from wbc.controller.compiled_tick import CompiledTick, config_decline, declined_label
 from wbc.controller.config import ControllerConfig
 from wbc.controller.contact import Contact
 from wbc.controller.contact_set import ContactSet, ContactTick
@@ -274,12 +274,16 @@ class UnifiedController:
                 wrong shapes, unknown link, a link reported twice, or a missing target in
                 autonomous mode. The state is then unchanged.
         """
-        inputs = (q, qdot, ee_force, contacts, mode, target, task_velocity)
-        reason = self._declined
-        if self._tick is not None:  # the one-call tick, unless it declines (before acting)
-            command, reason = run_compiled(self, self._tick, inputs)
+        fast = self._tick
+        reason: str | None
+        if fast is not None:  # the one-call tick, unless it declines (before acting)
+            command = fast.run(self, q, qdot, ee_force, contacts, mode, target, task_velocity)
             if command is not None:
                 return command
+            reason = fast.reason
+        else:
+            reason = self._declined
+        inputs = (q, qdot, ee_force, contacts, mode, target, task_velocity)
         # The stages of the module docstring, in order.
         tick = self._inputs(self._link_index, *inputs)  # 1
         J, error, latched = self._kinematics(tick)  # 2
