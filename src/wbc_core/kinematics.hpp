@@ -42,6 +42,20 @@ class Kinematics {
 
   // Joint placements, frame placements and joint Jacobians at q (Robot.update).
   void update(const Eigen::Ref<const Eigen::VectorXd>& q);
+  // The same at q for `joints` only (a set closed under parents, increasing: a Chain of
+  // chains.hpp) and the placement of `frame` on one of them: the tick's kinematics on the
+  // chain (Pinocchio's computeJointJacobians pass, joint by joint, so each is bit for bit the
+  // full update's). The rest is brought up to q the first time a query reads it, so no
+  // query ever sees a placement or a Jacobian column of an earlier q.
+  void update_chain(const Eigen::Ref<const Eigen::VectorXd>& q, const std::vector<int>& joints,
+                    int frame);
+  const pinocchio::Model& model() const { return model_; }
+  // For the tick, right after update_chain (src/wbc_core/tick.cpp): the placement of its
+  // frame, and LOCAL_WORLD_ALIGNED Jacobians written into J (6 x nv) without allocating, of
+  // its frame and of a point on one of its joints (what it left out is not brought up).
+  const pinocchio::SE3& chain_frame_placement(int frame) const { return data_.oMf[frame]; }
+  void chain_frame_jacobian(int frame, Eigen::Ref<Matrix6x> J) const;
+  void chain_point_jacobian(int joint, const Eigen::Vector3d& point, Eigen::Ref<Matrix6x> J) const;
   Eigen::Matrix4d joint_placement(int joint) const;
   Eigen::Matrix4d frame_placement(int frame) const;
   // reference: 0 WORLD, 1 LOCAL, 2 LOCAL_WORLD_ALIGNED (pinocchio::ReferenceFrame).
@@ -49,15 +63,6 @@ class Kinematics {
   Eigen::MatrixXd frame_jacobian(int frame, int reference) const;
   // LOCAL_WORLD_ALIGNED 6 x n Jacobian of a world point fixed on the body of `joint`.
   Eigen::MatrixXd point_jacobian(int joint, const Eigen::Vector3d& point) const;
-  // The tick's kinematics (src/wbc_core/tick.cpp): joint placements and Jacobians at q and
-  // the placement of `frame` alone; every other frame is brought up to q when one is read
-  // (frame_placement, frame_jacobian), so no caller sees a stale frame.
-  void update_tick(const Eigen::Ref<const Eigen::VectorXd>& q, int frame);
-  // For the frame update_tick updated, and any joint: the placement and the
-  // LOCAL_WORLD_ALIGNED Jacobians written into J (6 x nv), without allocating.
-  const pinocchio::SE3& tick_frame_placement(int frame) const { return data_.oMf[frame]; }
-  void tick_frame_jacobian(int frame, Eigen::Ref<Matrix6x> J) const;
-  void point_jacobian_into(int joint, const Eigen::Vector3d& point, Eigen::Ref<Matrix6x> J) const;
   // M(q) by CRBA (both triangles) and J M^-1 J^T by Pinocchio's tree-sparse Cholesky.
   Eigen::MatrixXd mass_matrix(const Eigen::Ref<const Eigen::VectorXd>& q);
   Eigen::MatrixXd mobility(const Eigen::Ref<const Eigen::VectorXd>& q,
@@ -67,11 +72,17 @@ class Kinematics {
   void check_q(const Eigen::Ref<const Eigen::VectorXd>& q) const;
   void check_joint(int joint) const;
   void check_frame(int frame) const;
-  void refresh_frames() const;
+  // After update_chain: the full update at its q, where a query needs what it left out.
+  void need_joint(int joint) const;
+  void need_frame(int frame) const;
+  void complete() const;
   pinocchio::Model model_;
-  // mutable: the frames update_tick left out are brought up to date by the const readers.
   mutable pinocchio::Data data_;
-  mutable bool frames_stale_ = false;
+  // update_chain's q and what it updated (fresh_joint_: per joint; fresh_frame_: one frame).
+  mutable bool partial_ = false;
+  Eigen::VectorXd partial_q_;
+  std::vector<char> fresh_joint_;
+  int fresh_frame_ = -1;
 };
 
 }  // namespace wbc_core

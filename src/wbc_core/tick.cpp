@@ -9,6 +9,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "chains.hpp"
 #include "kkt.hpp"
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -164,6 +165,18 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
   s_.last_command = Eigen::VectorXd::Zero(n_);
   s_.windup_before = s_.windup_executed = zero;
   s_.normal = s_.contact_velocity = s_.contact_A = s_.contact_b = Eigen::VectorXd::Zero(k_);
+  if (p_.chains) {  // one chain per contact link (index 0: the EE's alone), or none at all
+    const pinocchio::Model& model = kin_.model();
+    if (p_.ee_frame < 0 || p_.ee_frame >= model.nframes) {
+      throw std::invalid_argument("tick: EE frame out of range");
+    }
+    const int ee_joint = static_cast<int>(model.frames[p_.ee_frame].parentJoint);
+    for (int link = 0; link < model.njoints; ++link) {
+      chains_.push_back(chain_of(model, ee_joint, link, p_.held));
+    }
+    if (chains_[0].whole) chains_.clear();  // the EE chain is every joint (an arm)
+  }
+  for (int j = 1; j < kin_.njoints(); ++j) all_joints_.push_back(j);
 }
 
 int Tick::output_size() const {
@@ -293,17 +306,22 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   const bool fault = !(std::sqrt(force.dot(force)) <= p_.force_limit);
   if (fault) force.setZero();  // a sensor fault: the sample is not used, the EE is held
 
-  // ---- stage 2: kinematics, J (held joints zeroed), the goal error
-  kin_.update_tick(q, p_.ee_frame);
+  // ---- stage 2: kinematics, J (held joints zeroed), the goal error. Where the robot's
+  // chains leave joints out, on the chain to the EE and the contact link only: J and J* are
+  // the full update's, bit for bit (their other columns are zero; chains.hpp), and the other
+  // placements are brought up to q when a query reads them. On an arm, every joint and the
+  // EE frame alone (the other frames, too, the first time a query reads one).
+  const Chain* chain = chains_.empty() ? nullptr : &chains_[with_contact ? s_.link : 0];
+  kin_.update_chain(q, chain ? chain->joints : all_joints_, p_.ee_frame);
   Jacobian6 J6(6, n);
-  kin_.tick_frame_jacobian(p_.ee_frame, J6);  // LOCAL_WORLD_ALIGNED
+  kin_.chain_frame_jacobian(p_.ee_frame, J6);  // LOCAL_WORLD_ALIGNED
   SmallRows J(m, n);
   for (int i = 0; i < m; ++i) J.row(i) = J6.row(p_.rows[i]);
   for (int j : p_.held) J.col(j).setZero();
   AxisVector error = AxisVector::Zero(m);
   Eigen::Matrix3d latched = Eigen::Matrix3d::Zero();
   if (autonomous) {
-    const pinocchio::SE3& placement = kin_.tick_frame_placement(p_.ee_frame);
+    const pinocchio::SE3& placement = kin_.chain_frame_placement(p_.ee_frame);
     const Eigen::Matrix3d R = placement.rotation();
     const Eigen::Vector3d t = placement.translation();
     if (p_.planar) {
@@ -546,7 +564,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     s_.local_point = R.transpose() * (reported - t);
     contact_point = R * s_.local_point + t;
     Jacobian6 J6star(6, n);
-    kin_.point_jacobian_into(s_.link, contact_point, J6star);
+    kin_.chain_point_jacobian(s_.link, contact_point, J6star);
     SmallRows Jstar(m, n);
     for (int i = 0; i < m; ++i) Jstar.row(i) = J6star.row(p_.rows[i]);
     for (int j : p_.held) Jstar.col(j).setZero();
@@ -574,12 +592,28 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     }
   }
 
-  // ---- stage 5: the bounds and Eq. 47 (SafetySolver._unconstrained)
+  // ---- stage 5: the bounds and Eq. 47 (SafetySolver._unconstrained). On the chain (at
+  // least m + K columns: chain_solvable) the solve sees the chain columns only (Jw, Sw: J and
+  // S without their zero columns) and widen() puts its q̇ back with zeros elsewhere, where the
+  // full solve's q̇ is zero too; every check after it reads the full q̇ and bounds.
   JointVector lower, upper;
   if (p_.joint_limits) {
     lower = ((p_.pos_lo - q) / T).cwiseMin(p_.recovery).cwiseMax(p_.vel_lo).cwiseMin(p_.vel_hi);
     upper = ((p_.pos_hi - q) / T).cwiseMax(-p_.recovery).cwiseMin(p_.vel_hi).cwiseMax(lower);
   }
+  const int rows = m + (with_contact ? kc : 0);
+  const bool solvable = chain && chain_solvable(*chain, rows);
+  reduced_ = solvable ? static_cast<int>(chain->columns.size()) : chain ? CHAIN_TOO_SHORT : 0;
+  const std::vector<int>* columns = solvable ? &chain->columns : nullptr;
+  const int nw = columns ? static_cast<int>(columns->size()) : n;
+  const SmallRows Jw = columns ? SmallRows(J(Eigen::all, *columns)) : SmallRows(J);
+  const SmallRows Sw = columns ? SmallRows(S(Eigen::all, *columns)) : SmallRows(S);
+  auto widen = [&](const JointVector& xw) {
+    if (!columns) return JointVector(xw);
+    JointVector wide = JointVector::Zero(n);
+    for (int i = 0; i < nw; ++i) wide[(*columns)[i]] = xw[i];
+    return wide;
+  };
   double eps = p_.regularization;
   double alpha = 1.0, scale_kind = 0.0;
   JointVector x;
@@ -590,7 +624,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     // The adaptive damping on ker S: its basis from a Householder QR of S^T (the SVD's
     // null space wherever S has full row rank, the only case the direct path accepts).
     eps = p_.regularization;
-    if (kc > n) {  // more contact rows than joints: rank-deficient, Python's null space
+    if (kc > nw) {  // more contact rows than joints: rank-deficient, Python's null space
       s_ = before_tick;
       return TICK_CONTACT_NULL_SPACE;
     }
@@ -598,44 +632,45 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       // sigma_min(J N), N a basis of ker S: J N N^T J^T = (J P)(J P)^T with the projection
       // P = I - S^T (S S^T)^-1 S, whose Cholesky also shows S of full row rank.
       const Eigen::LLT<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>> gram(
-          S * S.transpose());
+          Sw * Sw.transpose());
       double sigma;
       if (gram.info() == Eigen::Success && gram.rcond() >= 1e-6) {
         const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 3> JSt =
-            J * S.transpose();
+            Jw * Sw.transpose();
         const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
-            J - gram.solve(JSt.transpose()).transpose() * S;
-        const Eigen::Index count = std::min<Eigen::Index>(m, n - kc);
+            Jw - gram.solve(JSt.transpose()).transpose() * Sw;
+        const Eigen::Index count = std::min<Eigen::Index>(m, nw - kc);
         bool above;
         if (count == m) {  // J P J^T has full rank m: its smallest eigenvalue is sigma^2
           using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
           above = eigenvalues_at_least(Gram(JP * JP.transpose()), p_.damping_threshold);
         } else {
-          // n - kc < m (so n <= 8): on R^n, P J^T J P + c (I - P) has the eigenvalues of
+          // nw - kc < m (so nw <= 8): on R^nw, P J^T J P + c (I - P) has the eigenvalues of
           // J^T J on ker S, which are sigma_i^2, and c (> t^2) on the range of S^T.
           using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmall, kSmall>;
           const double c = 1.0 + p_.damping_threshold * p_.damping_threshold;
           Square both = JP.transpose() * JP;
-          both.noalias() += c * (S.transpose() * gram.solve(S));
+          both.noalias() += c * (Sw.transpose() * gram.solve(Sw));
           above = eigenvalues_at_least(both, p_.damping_threshold);
         }
         sigma = above ? p_.damping_threshold : singular_value_from_gram(JP, count);
       } else {  // S far from well conditioned: an orthonormal basis (Householder QR of S^T)
-        const Eigen::HouseholderQR<Eigen::MatrixXd> qr(S.transpose());
+        const Eigen::HouseholderQR<Eigen::MatrixXd> qr(Sw.transpose());
         const Eigen::MatrixXd Q = qr.householderQ();
-        sigma = smallest_singular_value(J * Q.rightCols(n - kc));
+        sigma = smallest_singular_value(Jw * Q.rightCols(nw - kc));
       }
       if (!(sigma >= p_.damping_threshold)) {
         const double ratio = sigma / p_.damping_threshold;
         eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
       }
     }
-    x.resize(n);
-    direct = fast_solve_into<kSmall, kMaxJoints>(J, velocity, S, s_.contact_velocity, eps, x);
-    if (!direct || !x.allFinite()) {
+    JointVector xw(nw);
+    direct = fast_solve_into<kSmall, kMaxJoints>(Jw, velocity, Sw, s_.contact_velocity, eps, xw);
+    if (!direct || !xw.allFinite()) {
       s_ = before_tick;
       return TICK_CONTACT_NULL_SPACE;
     }
+    x = widen(xw);
     double rows_excess = 0.0, bounds_excess = 0.0;
     if (G.rows()) rows_excess = std::max((h - G * x).maxCoeff(), 0.0);
     if (p_.joint_limits) {
@@ -649,26 +684,32 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   } else {
   if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {
     double sigma;
-    if (m <= n) {
+    if (m <= nw) {
       using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
-      sigma = eigenvalues_at_least(Gram(J * J.transpose()), p_.damping_threshold)
+      sigma = eigenvalues_at_least(Gram(Jw * Jw.transpose()), p_.damping_threshold)
                   ? p_.damping_threshold
-                  : singular_value_from_gram(J, m);
+                  : singular_value_from_gram(Jw, m);
     } else {
-      sigma = smallest_singular_value(J);
+      sigma = smallest_singular_value(Eigen::MatrixXd(Jw));
     }
     if (!(sigma >= p_.damping_threshold)) {
       const double ratio = sigma / p_.damping_threshold;
       eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
     }
   }
-  const SmallRows C0(0, n);
+  const SmallRows C0(0, nw);
   const AxisVector d0(0);
-  x.resize(n);
-  if (fast_solve_into<kSmall, kMaxJoints>(J, velocity, C0, d0, eps, x)) {
+  JointVector xw(nw);
+  if (fast_solve_into<kSmall, kMaxJoints>(Jw, velocity, C0, d0, eps, xw)) {
+    x = widen(xw);
     direct = true;
+  } else if (!columns || chain_bounds_clear(*chain, p_.joint_limits, lower, upper)) {
+    x = widen(damped_lstsq(Eigen::MatrixXd(Jw), velocity, eps, p_.rcond));
   } else {
+    // The SVD leaves round-off (~1e-17) on the full problem's zero columns, which a bound at
+    // or beyond zero there turns into a scaled command: the full solve's own result.
     x = damped_lstsq(J, velocity, eps, p_.rcond);
+    reduced_ = CHAIN_BOUND_OUTSIDE;
   }
   if (p_.joint_limits) {  // scale_into_bounds
     const bool inside = (x.array() >= lower.array()).all() && (x.array() <= upper.array()).all();

@@ -32,6 +32,12 @@ DECLINE_REASONS = {
     6: "priority levels",
 }
 EMPTY = np.zeros(0)
+#: ``Command.backend`` of a one-call tick that solved on every joint although the robot's
+#: chain leaves joints out (``Tick.reduced``, ``ChainDecline`` of src/wbc_core/tick.hpp).
+FULL_SOLVE = {
+    -1: "compiled (full solve: a bound acts off the chain)",
+    -2: "compiled (full solve: the chain has fewer than m + K joints)",
+}
 
 
 def checked_step(
@@ -153,7 +159,10 @@ def core_step(
     lazy = ((n, m), mode, fast._priority, fast._has_tank, steady)
     if task is None:
         set_lane(fast, controller, mode, target, parsed, flags & ~CONTACT, contact, lazy)
-    return tick_command(out, mode, lazy, perf_counter() - start)
+    command = tick_command(out, mode, lazy, perf_counter() - start)
+    if fast._chained and fast._core.reduced < 0:  # solved on every joint: say why
+        command.__dict__["backend"] = FULL_SOLVE[fast._core.reduced]
+    return command
 
 
 def set_lane(

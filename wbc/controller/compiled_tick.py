@@ -46,6 +46,7 @@ from wbc.controller.compiled_checked import (
     CONTACT,
     DECLINE_REASONS,
     EMPTY,
+    FULL_SOLVE,
     TICK_OK,
     checked_step,
     target_key,
@@ -54,7 +55,7 @@ from wbc.controller.compiled_command import CompiledCommand
 from wbc.controller.compiled_contact import steady_contact
 from wbc.controller.compiled_state import restore_state, state_vector
 
-__all__ = ["DECLINE_REASONS", "CompiledTick", "config_decline", "declined_label"]
+__all__ = ["DECLINE_REASONS", "FULL_SOLVE", "CompiledTick", "config_decline", "declined_label"]
 
 _new = object.__new__
 
@@ -78,6 +79,7 @@ class CompiledTick:
         self._contact: Any = None  # this tick's steady contact report (decline sets it)
         self.reason = ""  # why the core declined the last tick it was given
         self._size = self._core.output_size
+        self._chained = bool(self._core.has_chain)  # the core may solve on the chain
         self._owned = False  # the core holds the current state (else the Python objects do)
         self._step = self._core.step
         self._zeros = controller._zeros
@@ -200,6 +202,8 @@ class CompiledTick:
                     backend="compiled",
                     _lazy=(out, self._lane_lazy, perf_counter() - start),
                 )
+                if self._chained and self._core.reduced < 0:  # solved on every joint: say why
+                    command.__dict__["backend"] = FULL_SOLVE[self._core.reduced]
                 return command
             # Declined by the core (nothing changed): the checked path decides, and declines.
         return self._run_checked(controller, q, qdot, ee_force, contacts, mode, target, task)
