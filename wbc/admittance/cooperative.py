@@ -169,6 +169,37 @@ class HumanStiffnessEstimator:
         return self.estimate
 
 
+def stiffness_upper_bound(
+    estimate: np.ndarray,
+    covariance: np.ndarray,
+    confidence: float,
+    noise: np.ndarray | float,
+    lower: np.ndarray | float,
+    upper: np.ndarray | float,
+) -> np.ndarray:
+    """``clip(k̂ + β σ_f √P, k_min, k_max)`` per axis: the stiffness the data cannot rule out.
+
+    In the scalar RLS of :class:`HumanStiffnessEstimator` with force-increment noise of
+    standard deviation ``σ_f``, ``σ_f² P`` is the variance of ``k̂``; ``β`` standard
+    deviations above it is a one-sided confidence bound. Without excitation ``P`` grows by
+    ``1/λ`` per tick (forgetting) up to its cap, so the bound rises to ``k_max``.
+    Monotone in ``P``, ``β`` and ``σ_f``; never below the clamped estimate; finite whenever
+    ``k_max`` is (an infinite ``P`` gives ``k_max``).
+    """
+    if not confidence >= 0.0:
+        raise InvalidInputError(f"confidence must be ≥ 0, got {confidence}")
+    scale = confidence * np.asarray(noise, dtype=float)
+    if np.any(~(scale >= 0.0)):
+        raise InvalidInputError(f"noise must be ≥ 0, got {noise}")
+    # √P of a (rounding-)negative covariance is 0; 0·∞ (no scale, no data) adds nothing.
+    spread = np.sqrt(np.maximum(covariance, 0.0))
+    width = scale * np.where(scale > 0.0, spread, 0.0)
+    bound = np.minimum(np.maximum(estimate + width, lower), upper)
+    if np.any(np.isnan(bound)):
+        raise InvalidInputError("stiffness_upper_bound needs a finite estimate and covariance")
+    return bound
+
+
 def lu_pivot_indices(D: np.ndarray, tol: float = 1e-12) -> tuple[float, float]:
     """The indices ``e`` (Eq. 3) and ``e*`` (Eq. 4) from an LU factorisation of ``D``.
 

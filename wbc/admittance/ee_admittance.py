@@ -11,7 +11,9 @@ Per axis, with ``H`` the Heaviside of Eq. 44 (1 autonomous, 0 cooperative)::
 * ``C_s = (1 + margin) C_c``: ``C_c`` at the stability frontier for the estimated human
   stiffness ``k_h`` (:class:`~wbc.admittance.cooperative.HumanStiffnessEstimator`,
   :class:`~wbc.admittance.stability.StabilityDampingTable`), or for the stiffness the axis
-  has shown in contact if that is higher (:mod:`~wbc.admittance.contact_stiffness`);
+  has shown in contact if that is higher (:mod:`~wbc.admittance.contact_stiffness`), or,
+  opt-in (``stiffness_confidence``), for the stiffness the data cannot rule out
+  (:mod:`~wbc.admittance.stiffness_belief`);
 * ``δ``: the switch of Eqs. 2–5 (``G = I``), tested against the stable floor: ``δ = 1`` iff
   every ``c_i ≥ C_s,i`` (docs/cooperative.md §5: just above ``C_c`` the loop is barely
   damped). One scalar as in the paper (the default) or one per axis (``per_axis_switch``).
@@ -62,6 +64,7 @@ from wbc.admittance.ee_parameters import EEAdmittanceOutput, EEAdmittanceParamet
 from wbc.admittance.energy_tank import EnergyTank, TankStiffness
 from wbc.admittance.resume_gap import RESUME_TIME_CONSTANT, resumed_velocity
 from wbc.admittance.stability import StabilityDampingTable
+from wbc.admittance.stiffness_belief import StiffnessBelief
 from wbc.errors import ConfigError, WbcError
 
 __all__ = [
@@ -103,6 +106,21 @@ class EEAdmittance:
             p.stiffness_initial,
             p.stiffness_forgetting,
             max_rise=p.stiffness_max_rise,
+        )
+        # With a confidence β the frontier assumes the stiffness the data cannot rule out.
+        self._belief = (
+            None
+            if p.stiffness_confidence is None
+            else StiffnessBelief(
+                m,
+                p.stiffness_min,
+                p.stiffness_max,
+                p.stiffness_max if p.stiffness_bound_max is None else p.stiffness_bound_max,
+                p.stiffness_initial,
+                p.stiffness_confidence,
+                p.stiffness_noise,
+                p.stiffness_forgetting,
+            )
         )
         # The stiffness each axis has shown in contact: the frontier assumes at least it.
         resolution = p.stiffness_force_resolution
@@ -172,6 +190,8 @@ class EEAdmittance:
         self._position = np.zeros(self._m)
         self._rate.reset()
         self._human.reset()
+        if self._belief is not None:
+            self._belief.reset()
         if self._shown is not None:
             self._shown.reset()
         self._critical_key = None
@@ -225,6 +245,8 @@ class EEAdmittance:
         self._velocity = np.zeros(self._m)
         estimate = self._human.estimate.copy()
         frontier = estimate
+        if self._belief is not None:
+            frontier = np.maximum(frontier, self._belief.bound)
         if self._shown is not None:
             frontier = np.maximum(frontier, self._shown.held)
         if self._tank is not None:
@@ -255,6 +277,7 @@ class EEAdmittance:
             self._position,
             self._rate.snapshot(),
             self._human.snapshot(),
+            None if self._belief is None else self._belief.snapshot(),
             None if self._shown is None else self._shown.snapshot(),
             tank,
             self._previous_damping,
@@ -266,11 +289,13 @@ class EEAdmittance:
         self.restore(self._saved)
 
     def restore(self, saved: tuple[Any, ...]) -> None:
-        velocity, position, rate, human, shown, tank, previous, self._sent = saved
+        velocity, position, rate, human, belief, shown, tank, previous, self._sent = saved
         self._velocity = velocity
         self._position = position
         self._rate.restore(rate)
         self._human.restore(human)
+        if self._belief is not None:
+            self._belief.restore(belief)
         if self._shown is not None:
             self._shown.restore(shown)
         if self._tank is not None:
@@ -336,6 +361,10 @@ class EEAdmittance:
         self._position = self._position + displacement
         human = self._human.update(self._position, force)
         estimate = human
+        if self._belief is not None:
+            # What the data cannot rule out, never less than their best fit: the stiffness
+            # belief or the estimate, whichever is stiffer (docs/cooperative.md §3).
+            human = np.maximum(human, self._belief.update(self._position, force))
         if self._shown is not None:
             human = np.maximum(human, self._shown.update(self._position, force))
         if self._tank is not None:

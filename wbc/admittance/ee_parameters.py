@@ -51,6 +51,9 @@ class EEAdmittanceParameters:
     tank_refill: float
     tank_stiffness: np.ndarray | None  # the tank may raise k_h up to this (None: the clamp top)
     tank_release_time: float  # s, a raised k_h relaxes with this once the tank is full
+    stiffness_confidence: float | None  # β of the k_h upper confidence bound (None: k̂)
+    stiffness_noise: np.ndarray  # N, σ_f of a force increment, for that bound
+    stiffness_bound_max: np.ndarray | None  # that bound's ceiling (None: stiffness_max)
     resume_gap: float | None  # autonomous: ṗ may lead J q̇ by this much at most (None: off)
 
 

@@ -30,6 +30,8 @@ def config_decline(controller: Any, solver_given: bool) -> str | None:
         return "chain reduction"
     if cfg.contact_safety.task_scale_rise_time > 0.0:  # the governor's state is Python's
         return "task scale rise bound"
+    if cfg.cooperative.stiffness_confidence is not None:  # the bound reads the RLS covariance
+        return "k_h confidence bound"
     unknown = sorted(set(cfg.solver_options) - SUPPORTED_OPTIONS)
     if unknown:
         return f"solver option {unknown[0]}"

@@ -51,6 +51,13 @@ class CooperativeConfig(DictIO):
             the frontier assumes at least (docs/cooperative.md §3; set it above the force
             sensor's noise). ``None``: no held stiffness (the paper's Eq. 6 on the RLS
             estimate alone).
+        stiffness_confidence: ``β``: the frontier assumes the upper confidence bound
+            ``k̂ + β σ_f √P`` of the ``k_h`` estimate instead of ``k̂`` (``P`` its RLS
+            covariance; docs/cooperative.md §3). ``None`` (default): ``k̂``.
+        stiffness_noise: ``σ_f``, the standard deviation of a force increment (N) in that
+            bound.
+        stiffness_bound_max: the highest ``k_h`` (N/m) that bound assumes (``None``:
+            ``human_stiffness_max``), e.g. a plausible maximum for a human arm.
         tank_capacity: the EE port's energy tank (J; one for all axes), the passivity
             monitor; ``None`` = no tank
             (nor is there one with ``stability=False``).
@@ -82,6 +89,9 @@ class CooperativeConfig(DictIO):
     delay_samples: int = 1
     stiffness_max_rise: float | None = 1.5
     stiffness_force_resolution: float | None = 0.5
+    stiffness_confidence: float | None = None
+    stiffness_noise: float = 0.5
+    stiffness_bound_max: float | None = None
     tank_capacity: float | None = 0.01
     tank_refill: float = 0.5
     tank_stiffness: float | None = None
@@ -93,6 +103,11 @@ class CooperativeConfig(DictIO):
             check_positive("tank_capacity", self.tank_capacity)
         if self.stiffness_force_resolution is not None:
             check_positive("stiffness_force_resolution", self.stiffness_force_resolution)
+        if self.stiffness_confidence is not None:
+            check_positive("stiffness_confidence", self.stiffness_confidence)
+        check_positive("stiffness_noise", self.stiffness_noise)
+        if self.stiffness_bound_max is not None:
+            check_positive("stiffness_bound_max", self.stiffness_bound_max)
         if self.stiffness_max_rise is not None:
             check_positive("stiffness_max_rise", self.stiffness_max_rise)
             if not self.stiffness_max_rise > 1.0:

@@ -137,6 +137,11 @@ def ee_parameters(params: AxisParameters, config: ControllerConfig) -> EEAdmitta
         tank_refill=coop.tank_refill,
         tank_release_time=coop.tank_release_time,
         resume_gap=config.resume_gap,
+        stiffness_confidence=coop.stiffness_confidence,
+        stiffness_noise=coop.stiffness_noise * params.angular_scale,
+        stiffness_bound_max=None
+        if coop.stiffness_bound_max is None
+        else np.minimum(coop.stiffness_bound_max * params.angular_scale, params.stiffness_max),
         tank_stiffness=None
         if coop.tank_stiffness is None
         else np.minimum(coop.tank_stiffness * params.angular_scale, params.stiffness_max),

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import wbc
 from wbc.controller.config import DEFAULT_PERIOD
@@ -108,6 +109,7 @@ def simulate(
     plant_kind: str = "pinocchio",
     delay: int = COMMAND_DELAY,
     human_stiffness_floor: float | None = None,
+    cooperative_overrides: dict[str, Any] | None = None,
 ) -> tuple[RunLog, Hand]:
     """One controller guided by the hand for :data:`DURATION`; returns its log and the hand.
 
@@ -116,6 +118,10 @@ def simulate(
     the frontier assumes what the force increments show, which a hand moving with the EE
     does not (docs/cooperative.md §3); with the true ``k_h`` as the floor the damping never
     drops below the frontier at the true ``k_h``.
+
+    ``cooperative_overrides``: fields of the controller's ``CooperativeConfig`` to replace,
+    e.g. ``{"stiffness_confidence": 3.0, "stiffness_bound_max": 1e5}`` for the belief that
+    does not fall without evidence (docs/cooperative.md §3).
     """
     config = cooperative_config(kind, delay)
     if human_stiffness_floor is not None:
@@ -124,6 +130,8 @@ def simulate(
             human_stiffness_min=human_stiffness_floor,
             human_stiffness_initial=max(config.human_stiffness_initial, human_stiffness_floor),
         )
+    if cooperative_overrides:
+        config = replace(config, **cooperative_overrides)
     hand = Hand(robot.ee_position(START_Q), HAND_DISPLACEMENT, HAND_DURATION, human_stiffness)
     plant = make_plant(
         plant_kind, robot, START_Q, config=PlantConfig(servo_gain=SERVO_GAIN), ee_force=hand
@@ -152,6 +160,8 @@ def simulate(
     }
     if human_stiffness_floor is not None:
         meta["human_stiffness_floor"] = human_stiffness_floor
+    if cooperative_overrides:
+        meta["cooperative_overrides"] = dict(cooperative_overrides)
     loop = LoopConfig(duration=duration, command_delay=delay)
     log = run_loop(robot, ctrl, plant, loop, lambda t, p: {"mode": "cooperative"}, meta, progress)
     return log, hand

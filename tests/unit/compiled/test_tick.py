@@ -186,6 +186,7 @@ def test_config_declines_are_reported(core: ModuleType, planar4: wbc.Robot) -> N
         "a given solver": ({}, make_solver("kkt")),
         "chain reduction": ({"chain_reduction": True}, None),
         "task scale rise bound": ({"contact_safety": {"task_scale_rise_time": 0.5}}, None),
+        "k_h confidence bound": ({"cooperative": {"stiffness_confidence": 3.0}}, None),
     }
     for reason, (options, solver) in cases.items():
         reference = wbc.UnifiedController(planar4, ControllerConfig(**options), solver=solver)
