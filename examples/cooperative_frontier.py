@@ -12,7 +12,10 @@ whether the loop came back to rest, for
   bound; ``stiffness_noise`` σ_f = 0.5 N) and its ceiling at 1e4 N/m (a plausible human
   arm), 1e5 N/m (the grid's stiffest hand) or ``human_stiffness_max`` (1e6 N/m).
 
-    python examples/cooperative_frontier.py [--plant mujoco] [--quick]
+With ``--frontier-check`` it prints instead a fixed damping of 0.9 and 1.1 × ``C_c(true k_h)``
+per run: does the simulated loop's frontier sit where :func:`critical_damping` puts it?
+
+    python examples/cooperative_frontier.py [--plant mujoco] [--quick] [--frontier-check]
 """
 
 from __future__ import annotations
@@ -51,13 +54,37 @@ def run(robot: wbc.Robot, kind: str, overrides: dict | None, k_h: float, delay: 
     }
 
 
+def frontier_check(robot: wbc.Robot, stiffnesses: tuple[float, ...], plant: str) -> None:
+    """A fixed damping just under and just over ``C_c(true k_h)``, no switch."""
+    print("| k_h (N/m), delay | C_c(true) | c / C_c | last 0.3 s (J) | peak (J) | hand work (J) |")
+    print("|---|---|---|---|---|---|")
+    for delay in (1, 2):
+        for k_h in stiffnesses:
+            critical = cooperative.true_frontier(k_h, delay)
+            for factor in (0.9, 1.1):
+                c = factor * critical
+                fixed = {"nominal_damping": c, "min_damping": c, "max_damping": c}
+                r = run(robot, "fixed_low", fixed, k_h, delay, plant)  # 5 N·s/m → c
+                rest = "" if cooperative.stable(r) else " UNSTABLE"
+                print(
+                    f"| {k_h:g}, {delay} | {critical:.1f} | {factor:g} | "
+                    f"{r['energy_final']:.3g}{rest} | {r['energy_peak']:.3g} | "
+                    f"{r['human_work']:.2f} |",
+                    flush=True,
+                )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--plant", default="pinocchio", choices=("pinocchio", "mujoco"))
     parser.add_argument("--quick", action="store_true", help="5e3 and 1e5 N/m only")
+    parser.add_argument("--frontier-check", action="store_true", help="fixed 0.9/1.1 C_c")
     args = parser.parse_args()
     robot = wbc.load_robot("planar4")
     stiffnesses = (5000.0, 100000.0) if args.quick else STIFFNESSES
+    if args.frontier_check:
+        frontier_check(robot, stiffnesses, args.plant)
+        return
     print(
         "| controller | k_h (N/m), delay | C_c(true) | ticks under C_c(true), axis 0/1 "
         "(of 2500) | min margin | guiding damping median / max | hand work (J) | "
