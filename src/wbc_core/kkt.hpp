@@ -33,40 +33,40 @@ struct KKTSolution {
 std::optional<Eigen::VectorXd> fast_solve(const MatRef& A, const VecRef& b, const MatRef& C,
                                           const VecRef& d, double damping, int* path = nullptr);
 
-// fast_solve into x (sized n by the caller; false: declined, x unspecified), its work
-// matrices with inline storage of at most Small rows (m + K, or n + K on the KKT form) and
-// Cols columns (n): no heap allocation where the tick's sizes fit (src/wbc_core/tick.cpp).
-// Eigen::Dynamic for either: heap storage, any size. Shapes are the caller's to check.
-template <int Small, int Cols>
-bool fast_solve_into(const MatRef& A, const VecRef& b, const MatRef& C, const VecRef& d,
-                     double damping, Eigen::Ref<Eigen::VectorXd> x, int* path = nullptr) {
-  using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, Small, Small>;
-  using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, Small, 1>;
-  const Eigen::Index m = A.rows(), K = C.rows(), n = A.cols();
-  if (m + K <= n) {
-    // Range-space form: x = [A; C]^T y, (Â Â^T + eps diag(I_m, 0)) y = [b; d] (Cholesky).
-    if (path) *path = DIRECT_RANGE;
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, Small, Cols> stacked(
-        m + K, n);
-    stacked.topRows(m) = A;
-    stacked.bottomRows(K) = C;
-    Square G = stacked * stacked.transpose();
-    G.diagonal().head(m).array() += damping;
-    Vector rhs(m + K);
-    rhs << b, d;
-    const Eigen::LLT<Square> llt(G);
-    if (llt.info() != Eigen::Success || !(llt.rcond() >= kFastRcond)) return false;
-    x.noalias() = stacked.transpose() * llt.solve(rhs);
-    return true;
-  }
-  // KKT form: [[A^T A + eps I, C^T], [C, 0]] [x; lambda] = [A^T b; d] (LU).
-  if (path) *path = DIRECT_KKT;
+namespace detail {
+
+// The range-space form in fast_solve_into: x = [A; C]^T y, (Â Â^T + eps diag(I_m, 0)) y =
+// [b; d] by Cholesky. Square and Vector: the (m + K) x (m + K) system's types, fixed-size
+// where the caller knows m + K (Eigen then unrolls the small loops).
+template <typename Square, typename Vector, typename Stacked>
+bool range_solve(const Stacked& stacked, Eigen::Index m, const VecRef& b, const VecRef& d,
+                 double damping, Eigen::Ref<Eigen::VectorXd> x) {
+  Square G;
+  G.resize(stacked.rows(), stacked.rows());
+  G.noalias() = stacked * stacked.transpose();
+  G.diagonal().head(m).array() += damping;
+  Vector rhs;
+  rhs.resize(stacked.rows());
+  rhs << b, d;
+  const Eigen::LLT<Square> llt(G);
+  if (llt.info() != Eigen::Success || !(llt.rcond() >= kFastRcond)) return false;
+  x.noalias() = stacked.transpose() * llt.solve(rhs);
+  return true;
+}
+
+// The KKT form in fast_solve_into: [[A^T A + eps I, C^T], [C, 0]] [x; lambda] = [A^T b; d]
+// by LU, with the types of the (n + K) x (n + K) system.
+template <typename Square, typename Vector>
+bool kkt_solve(const MatRef& A, const VecRef& b, const MatRef& C, const VecRef& d,
+               double damping, Eigen::Ref<Eigen::VectorXd> x) {
+  const Eigen::Index K = C.rows(), n = A.cols();
   Square KKT = Square::Zero(n + K, n + K);
   KKT.topLeftCorner(n, n).noalias() = A.transpose() * A;
   KKT.diagonal().head(n).array() += damping;
   KKT.topRightCorner(n, K) = C.transpose();
   KKT.bottomLeftCorner(K, n) = C;
-  Vector rhs(n + K);
+  Vector rhs;
+  rhs.resize(n + K);
   rhs.head(n).noalias() = A.transpose() * b;
   rhs.tail(K) = d;
   const Eigen::PartialPivLU<Square> lu(KKT);
@@ -78,6 +78,56 @@ bool fast_solve_into(const MatRef& A, const VecRef& b, const MatRef& C, const Ve
   if (!solution.allFinite()) return false;
   x = solution.head(n);
   return true;
+}
+
+template <int N>
+using Fixed = Eigen::Matrix<double, N, N>;
+template <int N>
+using FixedVector = Eigen::Matrix<double, N, 1>;
+
+}  // namespace detail
+
+// fast_solve into x (sized n by the caller; false: declined, x unspecified), its work
+// matrices with inline storage of at most Small rows (m + K, or n + K on the KKT form) and
+// Cols columns (n): no heap allocation where the tick's sizes fit (src/wbc_core/tick.cpp),
+// and fixed-size systems for the sizes of the shipped arms' ticks (6: a spatial arm's free
+// motion; 9, 10: UR5 and Panda with a contact). Eigen::Dynamic for either capacity: heap
+// storage, any size. Shapes are the caller's to check.
+template <int Small, int Cols>
+bool fast_solve_into(const MatRef& A, const VecRef& b, const MatRef& C, const VecRef& d,
+                     double damping, Eigen::Ref<Eigen::VectorXd> x, int* path = nullptr) {
+  using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, Small, Small>;
+  using Vector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, Small, 1>;
+  const Eigen::Index m = A.rows(), K = C.rows(), n = A.cols();
+  if (m + K <= n) {
+    if (path) *path = DIRECT_RANGE;
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, Small, Cols> stacked(
+        m + K, n);
+    stacked.topRows(m) = A;
+    stacked.bottomRows(K) = C;
+    if constexpr (Small != Eigen::Dynamic) {
+      if (m + K == 6) {
+        return detail::range_solve<detail::Fixed<6>, detail::FixedVector<6>>(stacked, m, b, d,
+                                                                            damping, x);
+      }
+      if (m + K == 9) {
+        return detail::range_solve<detail::Fixed<9>, detail::FixedVector<9>>(stacked, m, b, d,
+                                                                            damping, x);
+      }
+    }
+    return detail::range_solve<Square, Vector>(stacked, m, b, d, damping, x);
+  }
+  if (path) *path = DIRECT_KKT;
+  if constexpr (Small != Eigen::Dynamic) {
+    if (n + K == 9) {
+      return detail::kkt_solve<detail::Fixed<9>, detail::FixedVector<9>>(A, b, C, d, damping, x);
+    }
+    if (n + K == 10) {
+      return detail::kkt_solve<detail::Fixed<10>, detail::FixedVector<10>>(A, b, C, d, damping,
+                                                                           x);
+    }
+  }
+  return detail::kkt_solve<Square, Vector>(A, b, C, d, damping, x);
 }
 
 // damped_lstsq of wbc/linalg.py (Eq. 47's q = J^I p when the direct path declines).

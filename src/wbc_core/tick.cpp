@@ -122,6 +122,13 @@ bool eigenvalues_at_least(const Matrix& gram, double t) {
 template <typename Matrix>
 double singular_value_from_gram(const Matrix& M, Eigen::Index count) {
   if (M.rows() == 0 || M.cols() == 0 || count < 1) return std::numeric_limits<double>::infinity();
+  if (M.rows() == 6) {  // m = 6 (the spatial arms): a fixed-size eigensolver, unrolled loops
+    Eigen::Matrix<double, 6, 6> gram;
+    gram.noalias() = M.lazyProduct(M.transpose());
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(gram,
+                                                                       Eigen::EigenvaluesOnly);
+    return std::sqrt(std::max(eig.eigenvalues()[6 - count], 0.0));
+  }
   const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6> gram = M * M.transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>>
       eig(gram, Eigen::EigenvaluesOnly);
@@ -640,18 +647,15 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
         const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
             Jw - gram.solve(JSt.transpose()).transpose() * Sw;
         const Eigen::Index count = std::min<Eigen::Index>(m, nw - kc);
-        bool above;
-        if (count == m) {  // J P J^T has full rank m: its smallest eigenvalue is sigma^2
+        // J P J^T of full rank m (count == m): its smallest eigenvalue is sigma^2, and one
+        // Cholesky tells the common case sigma >= sigma_0. Else (nw - kc < m: the Panda's
+        // 4-dimensional ker S) the eigenvalues, which its ticks need (sigma below sigma_0).
+        bool above = false;
+        if (count == m) {
           using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
-          above = eigenvalues_at_least(Gram(JP * JP.transpose()), p_.damping_threshold);
-        } else {
-          // nw - kc < m (so nw <= 8): on R^nw, P J^T J P + c (I - P) has the eigenvalues of
-          // J^T J on ker S, which are sigma_i^2, and c (> t^2) on the range of S^T.
-          using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmall, kSmall>;
-          const double c = 1.0 + p_.damping_threshold * p_.damping_threshold;
-          Square both = JP.transpose() * JP;
-          both.noalias() += c * (Sw.transpose() * gram.solve(Sw));
-          above = eigenvalues_at_least(both, p_.damping_threshold);
+          Gram gram_p(m, m);
+          gram_p.noalias() = JP.lazyProduct(JP.transpose());
+          above = eigenvalues_at_least(gram_p, p_.damping_threshold);
         }
         sigma = above ? p_.damping_threshold : singular_value_from_gram(JP, count);
       } else {  // S far from well conditioned: an orthonormal basis (Householder QR of S^T)

@@ -180,18 +180,25 @@ def set_lane(
     motion). A target of a kind not cached (a list) sets no lane."""
     if flags & LATCH:
         flags = flags & ~LATCH | GOAL_ROTATION
-        fast._lane_rotation = np.ascontiguousarray(controller._latched).reshape(-1)
+        rotation = np.ascontiguousarray(controller._latched).reshape(-1)
     elif flags & GOAL_ROTATION:
         held = parsed.rotation if parsed.rotation is not None else controller._latched
-        fast._lane_rotation = np.ascontiguousarray(held, dtype=float).reshape(-1)
+        rotation = np.ascontiguousarray(held, dtype=float).reshape(-1)
     else:
-        fast._lane_rotation = EMPTY
-    fast._lane_position = parsed.position if flags & AUTONOMOUS else EMPTY
-    fast._lane_flags = flags
-    fast._lane_mode, fast._lane_target = mode, target
-    fast._lane_key = fast._key if target is not None else None
-    fast._lane_link = None if contact is None else contact.link
-    fast._lane_heaviside = int(mode == "autonomous")
-    fast._lane_lazy = lazy
-    fast._robot_dict = controller.robot.__dict__
-    fast._lane = fast._lane_key is not None or target is None
+        rotation = EMPTY
+    key = fast._key if target is not None else None
+    if key is None and target is not None:
+        fast._lane = None  # a target of a kind not cached (a list): parsed every tick
+        return
+    fast._lane = (
+        target,
+        mode,
+        key,
+        None if contact is None else contact.link,
+        flags if contact is None else flags | CONTACT,
+        parsed.position if flags & AUTONOMOUS else EMPTY,
+        rotation,
+        int(mode == "autonomous"),
+        lazy,
+        controller.robot.__dict__,
+    )

@@ -43,7 +43,6 @@ from wbc.compiled.tick_setup import config_decline, tick_params
 from wbc.contact import Contact
 from wbc.controller.command import Command
 from wbc.controller.compiled_checked import (
-    CONTACT,
     DECLINE_REASONS,
     EMPTY,
     FULL_SOLVE,
@@ -88,18 +87,10 @@ class CompiledTick:
         self._goal: Any = None
         self._key: object = None
         # The lane (run): what the next tick of the last core tick's structure passes the
-        # core (compiled_checked.set_lane sets it after a core tick).
-        self._lane = False
-        self._lane_target: object = None
-        self._lane_mode = ""
-        self._lane_key: object = None
-        self._lane_link: object = None  # the steady contact's link (None: free motion)
-        self._lane_flags = 0
-        self._lane_position: np.ndarray = EMPTY
-        self._lane_rotation: np.ndarray = EMPTY
-        self._lane_heaviside = 0
-        self._lane_lazy: tuple[Any, ...] = ()
-        self._robot_dict: dict[str, Any] = robot.__dict__
+        # core, None where it takes the checked path (compiled_checked.set_lane sets it after
+        # a core tick): (target, mode, target_key, the steady contact's link or None, flags,
+        # goal position, goal rotation, heaviside, the Command's lazy part, robot.__dict__).
+        self._lane: tuple[Any, ...] | None = None
 
     @property
     def owned(self) -> bool:
@@ -110,7 +101,7 @@ class CompiledTick:
     def owned(self, value: bool) -> None:
         self._owned = value
         if not value:  # reset, release: the Python objects' state, checked again
-            self._lane = False
+            self._lane = None
 
     # ------------------------------------------------------------------ state
     def acquire(self, controller: Any) -> None:
@@ -150,61 +141,70 @@ class CompiledTick:
         same steady contact or none) skips every Python check: the core checks the arrays
         (shape, finiteness, magnitude) and declines what it does not run, and this tick
         then takes the checked path below, which declines in the same way."""
-        if (
-            self._lane
-            and task is None
-            and target is self._lane_target
-            and type(mode) is str
-            and mode == self._lane_mode
-            and (target is None or target_key(target) == self._lane_key)
-        ):
-            start = perf_counter()
-            link = self._lane_link
-            if link is None:  # free motion: no contact reported
-                if not (type(contacts) is tuple or type(contacts) is list) or contacts:
-                    return self._run_checked(controller, q, qdot, ee_force, contacts, mode, target)
-                contact_force = contact_point = EMPTY
-                flags = self._lane_flags
-            else:  # the same steady contact: one report, with a point, on its link
-                if not (type(contacts) is tuple or type(contacts) is list) or len(contacts) != 1:
-                    return self._run_checked(controller, q, qdot, ee_force, contacts, mode, target)
-                contact = contacts[0]
-                if type(contact) is not Contact or contact.point is None or contact.link != link:
-                    return self._run_checked(controller, q, qdot, ee_force, contacts, mode, target)
-                contact_force, contact_point = contact.force, contact.point
-                flags = self._lane_flags | CONTACT
-            out = np.empty(self._size)
-            try:
-                code = self._step(
-                    q,
-                    qdot,
-                    self._zeros if ee_force is None else ee_force,
-                    flags,
-                    self._lane_position,
-                    self._lane_rotation,
-                    EMPTY,
-                    contact_force,
-                    contact_point,
-                    out,
-                )
-            except TypeError:  # not float64 contiguous arrays: the checked path converts
-                code = -1
-            if code == TICK_OK:
-                robot = self._robot_dict
-                robot["_q"] = q.copy()
-                robot["_data_stale"] = True
-                self._out = out
-                command: Any = _new(CompiledCommand)
-                command.__dict__.update(
-                    qdot=out[: self._n],
-                    mode=mode,
-                    heaviside=self._lane_heaviside,
-                    backend="compiled",
-                    _lazy=(out, self._lane_lazy, perf_counter() - start),
-                )
-                if self._chained and self._core.reduced < 0:  # solved on every joint: say why
-                    command.__dict__["backend"] = FULL_SOLVE[self._core.reduced]
-                return command
+        lane = self._lane
+        if lane is not None and task is None:
+            goal, goal_mode, key, link, flags, position, rotation, heaviside, lazy, robot = lane
+            if (
+                target is goal
+                and type(mode) is str
+                and mode == goal_mode
+                and (target is None or target_key(target) == key)
+            ):
+                start = perf_counter()
+                if link is None:  # free motion: no contact reported
+                    if not (type(contacts) is tuple or type(contacts) is list) or contacts:
+                        return self._run_checked(
+                            controller, q, qdot, ee_force, contacts, mode, target
+                        )
+                    contact_force = contact_point = EMPTY
+                else:  # the same steady contact: one report, with a point, on its link
+                    if (
+                        not (type(contacts) is tuple or type(contacts) is list)
+                        or len(contacts) != 1
+                    ):
+                        return self._run_checked(
+                            controller, q, qdot, ee_force, contacts, mode, target
+                        )
+                    contact = contacts[0]
+                    if (
+                        type(contact) is not Contact
+                        or contact.point is None
+                        or contact.link != link
+                    ):
+                        return self._run_checked(
+                            controller, q, qdot, ee_force, contacts, mode, target
+                        )
+                    contact_force, contact_point = contact.force, contact.point
+                out = np.empty(self._size)
+                try:
+                    code = self._step(
+                        q,
+                        qdot,
+                        self._zeros if ee_force is None else ee_force,
+                        flags,
+                        position,
+                        rotation,
+                        EMPTY,
+                        contact_force,
+                        contact_point,
+                        out,
+                    )
+                except TypeError:  # not float64 contiguous arrays: the checked path converts
+                    code = -1
+                if code == TICK_OK:
+                    robot["_q"] = q.copy()
+                    robot["_data_stale"] = True
+                    self._out = out
+                    command: Any = _new(CompiledCommand)
+                    fields = command.__dict__
+                    fields["qdot"] = out[: self._n]
+                    fields["mode"] = mode
+                    fields["heaviside"] = heaviside
+                    fields["backend"] = "compiled"
+                    fields["_lazy"] = (out, lazy, perf_counter() - start)
+                    if self._chained and self._core.reduced < 0:  # solved on every joint
+                        fields["backend"] = FULL_SOLVE[self._core.reduced]
+                    return command
             # Declined by the core (nothing changed): the checked path decides, and declines.
         return self._run_checked(controller, q, qdot, ee_force, contacts, mode, target, task)
 
@@ -220,7 +220,7 @@ class CompiledTick:
         task: Any = None,
     ) -> Command | None:
         """:meth:`run` with every check in Python (and the lane set after a core tick)."""
-        self._lane = False
+        self._lane = None
         reason = self.decline(controller, contacts)
         if reason is None:
             self.reason = "input checks"
