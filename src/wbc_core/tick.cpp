@@ -642,22 +642,39 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
           Sw * Sw.transpose());
       double sigma;
       if (gram.info() == Eigen::Success && gram.rcond() >= 1e-6) {
-        const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 3> JSt =
-            Jw * Sw.transpose();
-        const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
-            Jw - gram.solve(JSt.transpose()).transpose() * Sw;
         const Eigen::Index count = std::min<Eigen::Index>(m, nw - kc);
         // J P J^T of full rank m (count == m): its smallest eigenvalue is sigma^2, and one
         // Cholesky tells the common case sigma >= sigma_0. Else (nw - kc < m: the Panda's
         // 4-dimensional ker S) the eigenvalues, which its ticks need (sigma below sigma_0).
-        bool above = false;
+        using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
         if (count == m) {
-          using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 3> JSt =
+              Jw * Sw.transpose();
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
+              Jw - gram.solve(JSt.transpose()).transpose() * Sw;
           Gram gram_p(m, m);
           gram_p.noalias() = JP.lazyProduct(JP.transpose());
-          above = eigenvalues_at_least(gram_p, p_.damping_threshold);
+          sigma = eigenvalues_at_least(gram_p, p_.damping_threshold)
+                      ? p_.damping_threshold
+                      : singular_value_from_gram(JP, count);
+        } else if (count < 1) {  // S takes every column: no null space (Python's infinity)
+          sigma = std::numeric_limits<double>::infinity();
+        } else {
+          // The count (< m) nonzero eigenvalues of J P J^T are those of N^T J^T J N, N an
+          // orthonormal basis of ker S (Householder QR of S^T): a count x count eigenproblem
+          // (4 x 4 on the Panda) instead of m x m.
+          const Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
+                                                   kMaxJoints, 3>>
+              qr(Sw.transpose());
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmall, kSmall> Q =
+              qr.householderQ();
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6> JN =
+              Jw.lazyProduct(Q.rightCols(count));
+          Gram reduced_gram(count, count);
+          reduced_gram.noalias() = JN.transpose().lazyProduct(JN);
+          const Eigen::SelfAdjointEigenSolver<Gram> eig(reduced_gram, Eigen::EigenvaluesOnly);
+          sigma = std::sqrt(std::max(eig.eigenvalues()[0], 0.0));
         }
-        sigma = above ? p_.damping_threshold : singular_value_from_gram(JP, count);
       } else {  // S far from well conditioned: an orthonormal basis (Householder QR of S^T)
         const Eigen::HouseholderQR<Eigen::MatrixXd> qr(Sw.transpose());
         const Eigen::MatrixXd Q = qr.householderQ();
