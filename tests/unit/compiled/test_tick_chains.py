@@ -81,6 +81,21 @@ def _same_tick(k: int, got: wbc.Command, ref: wbc.Command) -> None:
         assert _close(c.velocity, d.velocity, STATE_TOL), k
 
 
+def _record_paths(controller: wbc.UnifiedController) -> list[bool]:
+    """Wrap the solver's ``fast_solve`` hook: one entry per call, whether it answered."""
+    paths: list[bool] = []
+    solver: Any = controller.solver
+    hook = solver.fast_solve
+
+    def recorded(A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray, eps: float) -> Any:
+        x = hook(A, b, C, d, eps)
+        paths.append(x is not None)
+        return x
+
+    solver.fast_solve = recorded
+    return paths
+
+
 TICK = st.fixed_dictionaries(
     {
         "ticks": st.integers(1, 6),
@@ -98,7 +113,7 @@ ARM_CONTACT = {"mode": "autonomous", "force": [1.0, -2.0, 0.5, 0.1, 0.0, 0.2]}
 
 
 @pytest.mark.parametrize("name", ["talos", "panda"])
-@settings(max_examples=12, deadline=None, derandomize=True)
+@settings(max_examples=30, deadline=None, derandomize=True)
 @example(
     sequence=[
         {**ARM_CONTACT, "ticks": 4, "target": [0.05, 0.0, 0.02], "contact": None},
@@ -128,6 +143,7 @@ def test_compiled_chains_equal_the_python_ticks(
     tick = compiled._tick
     assert tick is not None  # chain_reduction runs in the core (no config decline)
     assert tick._core.has_chain == (name == "talos")
+    ref_paths = _record_paths(full)
     q, qdot = _start(robot, fraction, beyond), np.zeros(robot.nv)
     home, m, k = robot.ee_position(q), robot.m, 0
     for segment in sequence:
@@ -140,10 +156,12 @@ def test_compiled_chains_equal_the_python_ticks(
                 point = robot.equivalent_point(link, q)
                 contacts = [wbc.Contact(link, np.array(push, dtype=float), point)]
             inputs = (q, qdot, np.array(segment["force"][:m]), contacts, segment["mode"], target)
+            calls = len(ref_paths)
             ref, alt, got = full.step(*inputs), reduced.step(*inputs), compiled.step(*inputs)
             _same_tick(k, got, ref)
             _same_tick(k, got, alt)
             if got.backend in COMPILED:
+                assert ref_paths[calls:] == [tick.direct], k  # the same solve path
                 solved_on = tick._core.reduced
                 if name == "panda":
                     assert got.backend == "compiled" and solved_on == 0, k
