@@ -8,7 +8,11 @@ its own reduction (``chain_reduction=True``), and the compiled backend (the core
 on by default). Hypothesis sequences of modes, targets, EE forces and contacts on any link
 (with a point, so that steady contacts run in the core), from starts inside the limits or at
 or beyond one. ``q̇`` agrees within 1e-10 relative, the EE velocity state, damping and
-stiffness within 1e-12, with the same status, method, fallback and levels. On the Panda (its
+stiffness within 1e-12 (or ``κ·1e-15`` where the solve's condition number κ makes round-off
+larger), with the same status, method, fallback and levels, and every core tick takes the
+reference's solve path. Where a (declined, Python) tick goes to the priority levels, whose
+minimiser need not be unique, the decisions and residuals are compared and the sequence ends
+(as in test_step_differential.py). On the Panda (its
 EE chain is every joint) the core builds no chain, and ``chain_reduction=True`` runs in the
 core too.
 
@@ -17,6 +21,9 @@ limit): the direct path's ``q̇`` is zero there on both problems, and the bounds
 every joint; where the SVD path answers instead, the core solves on every joint and
 ``Command.backend`` says so. And no query may read kinematics of an earlier ``q``: what the
 chain's update leaves out is brought up to date when it is read.
+
+Every reference names ``backend="python"``, so the file means the same under ``pytest
+--backend compiled``.
 """
 
 from __future__ import annotations
@@ -40,6 +47,9 @@ from wbc.solvers.damping import AdaptiveDamping
 
 QDOT_RTOL = 1e-10
 STATE_TOL = 1e-12
+#: Kinematics agree to ~1e-16 relative; a solve of condition number κ turns that into
+#: ~κ·1e-16 (a contact on the torso reaches κ ~ 4e7: test_step_differential.py).
+ROUND_OFF = 1e-15
 COMPILED = {"compiled", *FULL_SOLVE.values()}
 
 
@@ -63,11 +73,13 @@ def _close(a: Any, b: Any, tol: float) -> bool:
     return a.shape == b.shape and bool(np.all(np.abs(a - b) <= tol * np.maximum(1.0, np.abs(b))))
 
 
-def _same_tick(k: int, got: wbc.Command, ref: wbc.Command) -> None:
+def _same_tick(k: int, got: wbc.Command, ref: wbc.Command, slack: float = 0.0) -> None:
+    """``slack``: the round-off bound ``κ·1e-15`` of the solves so far, where it exceeds the
+    tolerances (tests/unit/compiled/test_step_differential.py explains it)."""
     scale = max(1.0, float(np.abs(ref.qdot).max()))
-    assert float(np.abs(got.qdot - ref.qdot).max()) <= QDOT_RTOL * scale, k
+    assert float(np.abs(got.qdot - ref.qdot).max()) <= max(QDOT_RTOL, slack) * scale, k
     for name in ("ee_velocity", "damping", "stiffness"):
-        assert _close(getattr(got, name), getattr(ref, name), STATE_TOL), (k, name)
+        assert _close(getattr(got, name), getattr(ref, name), max(STATE_TOL, slack)), (k, name)
     s, r = got.solve, ref.solve
     assert (s.status, s.method, s.fallback, s.relaxed_level) == (
         r.status,
@@ -75,21 +87,53 @@ def _same_tick(k: int, got: wbc.Command, ref: wbc.Command) -> None:
         r.fallback,
         r.relaxed_level,
     ), k
-    assert abs(s.contact_residual - r.contact_residual) <= QDOT_RTOL * scale, k
+    assert abs(s.contact_residual - r.contact_residual) <= max(QDOT_RTOL, slack) * scale, k
     assert len(got.contacts) == len(ref.contacts), k
     for c, d in zip(got.contacts, ref.contacts, strict=True):
-        assert _close(c.velocity, d.velocity, STATE_TOL), k
+        assert _close(c.velocity, d.velocity, max(STATE_TOL, slack)), k
 
 
-def _record_paths(controller: wbc.UnifiedController) -> list[bool]:
-    """Wrap the solver's ``fast_solve`` hook: one entry per call, whether it answered."""
-    paths: list[bool] = []
+def _levels_differ(got: wbc.Command, ref: wbc.Command) -> bool:
+    """The tick went to the priority levels (the lexicographic solve, Python's on either
+    backend) and the two ``q̇`` differ beyond 1e-10: the level's minimiser need not be
+    unique. Then the decisions and residuals must agree (1e-9)."""
+    if "lexicographic" not in ref.solve.message:
+        return False
+    scale = max(1.0, float(np.abs(ref.qdot).max()))
+    if float(np.abs(got.qdot - ref.qdot).max()) <= QDOT_RTOL * scale:
+        return False
+    s, r = got.solve, ref.solve
+    assert (s.status, s.method, s.relaxed_level, s.message) == (
+        r.status,
+        r.method,
+        r.relaxed_level,
+        r.message,
+    )
+    for name in ("contact_residual", "task_residual", "normal_violation", "bound_violation"):
+        assert abs(getattr(s, name) - getattr(r, name)) <= 1e-9 * max(1.0, abs(getattr(r, name)))
+    return True
+
+
+def _condition(A: np.ndarray, C: np.ndarray, damping: float) -> float:
+    """Condition number of the system the direct path solves (:class:`FastKKT`'s form)."""
+    m, K, n = A.shape[0], C.shape[0], A.shape[1]
+    if m + K <= n:
+        stacked = np.vstack([A, C])
+        G = stacked @ stacked.T + damping * np.diag(np.r_[np.ones(m), np.zeros(K)])
+    else:
+        G = np.block([[A.T @ A + damping * np.eye(n), C.T], [C, np.zeros((K, K))]])
+    return float(np.linalg.cond(G))
+
+
+def _record_paths(controller: wbc.UnifiedController) -> list[tuple[bool, float]]:
+    """Wrap the solver's ``fast_solve`` hook: one entry per call, (answered, condition)."""
+    paths: list[tuple[bool, float]] = []
     solver: Any = controller.solver
     hook = solver.fast_solve
 
     def recorded(A: np.ndarray, b: np.ndarray, C: np.ndarray, d: np.ndarray, eps: float) -> Any:
         x = hook(A, b, C, d, eps)
-        paths.append(x is not None)
+        paths.append((x is not None, _condition(A, C.reshape(-1, A.shape[1]), eps)))
         return x
 
     solver.fast_solve = recorded
@@ -122,6 +166,14 @@ ARM_CONTACT = {"mode": "autonomous", "force": [1.0, -2.0, 0.5, 0.1, 0.0, 0.2]}
     fraction=0.5,
     beyond=None,
 )
+@example(  # a torso contact that goes to the priority levels (hypothesis found it)
+    sequence=[
+        {"ticks": 3, "mode": "cooperative", "force": [0.0] * 6, "target": [0.0] * 3}
+        | {"contact": (2565, [0.0, 0.0, 21.0])}
+    ],
+    fraction=0.0,
+    beyond=None,
+)
 @given(
     sequence=st.lists(TICK, min_size=1, max_size=6),
     fraction=st.floats(0.0, 1.0),
@@ -135,8 +187,8 @@ def test_compiled_chains_equal_the_python_ticks(
     beyond: int | None,
 ) -> None:
     robot = _robot(name)
-    full = wbc.UnifiedController(robot, ControllerConfig())
-    reduced = wbc.UnifiedController(robot, ControllerConfig(chain_reduction=True))
+    full = wbc.UnifiedController(robot, ControllerConfig(backend="python"))
+    reduced = wbc.UnifiedController(robot, ControllerConfig(backend="python", chain_reduction=True))
     compiled = wbc.UnifiedController(
         robot, ControllerConfig(backend="compiled", chain_reduction=fraction > 0.5)
     )
@@ -145,7 +197,7 @@ def test_compiled_chains_equal_the_python_ticks(
     assert tick._core.has_chain == (name == "talos")
     ref_paths = _record_paths(full)
     q, qdot = _start(robot, fraction, beyond), np.zeros(robot.nv)
-    home, m, k = robot.ee_position(q), robot.m, 0
+    home, m, k, worst = robot.ee_position(q), robot.m, 0, 1.0
     for segment in sequence:
         target = home + np.array(segment["target"]) if segment["mode"] == "autonomous" else None
         for _ in range(segment["ticks"]):
@@ -158,10 +210,14 @@ def test_compiled_chains_equal_the_python_ticks(
             inputs = (q, qdot, np.array(segment["force"][:m]), contacts, segment["mode"], target)
             calls = len(ref_paths)
             ref, alt, got = full.step(*inputs), reduced.step(*inputs), compiled.step(*inputs)
-            _same_tick(k, got, ref)
-            _same_tick(k, got, alt)
+            worst = max(worst, max((c for _, c in ref_paths[calls:]), default=1.0))
+            if _levels_differ(got, ref) or _levels_differ(got, alt):
+                return  # the states now follow two different, equally valid commands
+            _same_tick(k, got, ref, ROUND_OFF * worst)
+            _same_tick(k, got, alt, ROUND_OFF * worst)
             if got.backend in COMPILED:
-                assert ref_paths[calls:] == [tick.direct], k  # the same solve path
+                paths = [answered for answered, _ in ref_paths[calls:]]
+                assert paths == [tick.direct], k  # the same solve path
                 solved_on = tick._core.reduced
                 if name == "panda":
                     assert got.backend == "compiled" and solved_on == 0, k
@@ -182,7 +238,7 @@ def test_the_benchmark_tick_is_reduced(core: ModuleType) -> None:
     """Talos with one contact on the EE's arm: every compiled tick on the 9 chain columns
     (the torso's 2 and the arm's 7), q̇ the Python reference's."""
     robot = _robot("talos")
-    full = wbc.UnifiedController(robot, ControllerConfig())
+    full = wbc.UnifiedController(robot, ControllerConfig(backend="python"))
     compiled = wbc.UnifiedController(robot, ControllerConfig(backend="compiled"))
     assert compiled._tick is not None
     q, qdot = _start(robot, 0.5, None), np.zeros(robot.nv)
@@ -215,7 +271,7 @@ def test_a_bound_off_the_chain_stays_exact(core: ModuleType, beyond: str, contac
     the full reference's (the recovery clips the free-motion command; with the contact the
     closed form misses the bound, and the priority levels run in Python)."""
     robot = _robot("talos")
-    full = wbc.UnifiedController(robot, ControllerConfig())
+    full = wbc.UnifiedController(robot, ControllerConfig(backend="python"))
     compiled = wbc.UnifiedController(robot, ControllerConfig(backend="compiled"))
     q = _start(robot, 0.5, None)
     j = robot.model.joints[robot.model.getJointId("leg_left_4_joint")].idx_v
@@ -259,7 +315,7 @@ def test_the_svd_path_with_a_bound_off_the_chain_solves_every_joint(core: Module
     robot.model.velocityLimit = limits
     off = AdaptiveDamping(threshold=0.0)
     options: dict[str, Any] = {"regularization": 0.0, "solver_options": {"adaptive_damping": off}}
-    full = wbc.UnifiedController(robot, ControllerConfig(**options))
+    full = wbc.UnifiedController(robot, ControllerConfig(**options, backend="python"))
     compiled = wbc.UnifiedController(robot, ControllerConfig(**options, backend="compiled"))
     q = np.zeros(robot.nv)
     outside = np.setdiff1d(np.arange(robot.nv), chain_columns(robot))
