@@ -1,7 +1,8 @@
 # The compiled core `_wbc_core` (docs/compiled_core.md): C++17, nanobind, Eigen and Pinocchio's
-# headers (header-only: no Pinocchio library is linked, so the module has no runtime dependency
-# beyond the Python it was built for). Built by scikit-build-core from pyproject.toml; the
-# headers come from the pinned build requirements (cmeel-eigen, libpinocchio, cmeel-boost).
+# headers, ProxSuite's ProxQP (header-only: no Pinocchio or ProxSuite library is linked, so the
+# module has no runtime dependency beyond the Python it was built for). Built by
+# scikit-build-core from pyproject.toml; the headers come from the pinned build requirements
+# (cmeel-eigen, libpinocchio, cmeel-boost, proxsuite).
 cmake_minimum_required(VERSION 3.18)
 project(wbc_core LANGUAGES NONE)
 
@@ -40,7 +41,8 @@ nanobind_add_module(_wbc_core NOMINSIZE NB_STATIC
   src/wbc_core/module.cpp
   src/wbc_core/kinematics.cpp
   src/wbc_core/kkt.cpp
-  src/wbc_core/tick.cpp)
+  src/wbc_core/tick.cpp
+  src/wbc_core/qp_proxsuite.cpp)
 target_include_directories(_wbc_core SYSTEM PRIVATE ${WBC_CMEEL_INCLUDES})
 # Pinocchio header-only: the compile definitions of its default target, without
 # PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION (which would need libpinocchio_default.so).

@@ -10,6 +10,7 @@ WHEELS = {
     "cmeel-eigen": "cmeel.prefix/include/eigen3",
     "libpinocchio": "cmeel.prefix/include",
     "cmeel-boost": "cmeel.prefix/include",
+    "proxsuite": "cmeel.prefix/include",
 }
 
 folders = []

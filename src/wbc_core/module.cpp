@@ -82,6 +82,16 @@ wbc_core::TickParams tick_params(const nb::dict& d) {
   p.windup_tolerance = f("windup_tolerance");
   p.contact_index = ints("contact_index");
   p.constraint_tol = f("constraint_tol");
+  if (d.contains("method")) {  // a QP method (wbc/compiled/tick_setup.py, qp_params)
+    p.method = nb::cast<int>(d["method"]);
+    p.prox.eps_abs = f("eps_abs");
+    p.prox.eps_rel = f("eps_rel");
+    p.prox.eps_primal_inf = f("eps_primal_inf");
+    p.prox.eps_dual_inf = f("eps_dual_inf");
+    p.prox.max_iter = nb::cast<int>(d["max_iter"]);
+    p.prox.max_iter_in = nb::cast<int>(d["max_iter_in"]);
+    p.prox.chunked = b("chunked");
+  }
   return p;
 }
 
@@ -133,7 +143,8 @@ NB_MODULE(_wbc_core, m) {
            "rotation"_a, "task"_a, "contact"_a, "out"_a.noconvert())
       .def("state", &wbc_core::Tick::state)
       .def("set_state", &wbc_core::Tick::set_state, "state"_a)
-      .def("critical", &wbc_core::Tick::critical, "human"_a);
+      .def("critical", &wbc_core::Tick::critical, "human"_a)
+      .def("reset_solver", &wbc_core::Tick::reset_solver);
 
   m.def(
       "fast_solve",

@@ -133,6 +133,7 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
     if (j < 0 || j >= n_) throw std::invalid_argument("tick: held joint out of range");
   }
   if (p_.tables.empty()) throw std::invalid_argument("tick: at least one frontier table");
+  if (p_.method == METHOD_PROXSUITE) qp_ = std::make_unique<QPMethod>(p_.prox);
   if (p_.joint_limits && (p_.vel_lo.size() != n_ || p_.vel_hi.size() != n_ ||
                           p_.pos_lo.size() != n_ || p_.pos_hi.size() != n_)) {
     throw std::invalid_argument("tick: one bound of each kind per joint");
@@ -149,7 +150,7 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
 }
 
 int Tick::output_size() const {
-  return n_ + kVectors * m_ + kScalars + kContactScalars + 3 * k_;
+  return n_ + kVectors * m_ + kScalars + kContactScalars + 3 * k_ + 1;  // + QP iterations
 }
 
 // State layout: 15 m-vectors (velocity, position, rate, rate_previous, estimate, covariance,
@@ -546,6 +547,19 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     lower = ((p_.pos_lo - q) / T).cwiseMin(p_.recovery).cwiseMax(p_.vel_lo).cwiseMin(p_.vel_hi);
     upper = ((p_.pos_hi - q) / T).cwiseMax(-p_.recovery).cwiseMin(p_.vel_hi).cwiseMax(lower);
   }
+  // A QP method's solve (qp_proxsuite.cpp), its outcome as the tick's code.
+  auto qp_solve = [&](const auto& A, const AxisVector& b, double mu, const SmallRows& E,
+                      const AxisVector& e, const SmallRows& Gr, const AxisVector& hr,
+                      const JointVector& lo, const JointVector& hi, JointVector* out_x) {
+    Eigen::VectorXd solution;
+    const int outcome = qp_->solve(A, b, mu, E, e, Gr, hr, p_.joint_limits, lo, hi,
+                                   p_.constraint_tol, &solution);
+    if (outcome == QP_OK) *out_x = solution;
+    return outcome == QP_OK ? TICK_OK
+           : outcome == QP_FAILED ? TICK_QP_FAILED
+           : outcome == QP_NO_FINISH ? TICK_QP_NO_FINISH
+                                     : TICK_CONTACT_LEVELS;
+  };
   double eps = p_.regularization;
   double alpha = 1.0, scale_kind = 0.0;
   JointVector x;
@@ -582,6 +596,13 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
         eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
       }
     }
+    if (qp_) {  // a QP method (qp_proxsuite.cpp): its attempt, checks and exact finish
+      const int code = qp_solve(J, velocity, eps, S, s_.contact_velocity, G, h, lower, upper, &x);
+      if (code != TICK_OK) {
+        s_ = before_tick;
+        return code;
+      }
+    } else {
     const RowMatrixXd Jr = J;
     auto fast = fast_solve(Jr, velocity, S, s_.contact_velocity, eps);
     direct = fast.has_value();
@@ -600,6 +621,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       s_ = before_tick;
       return TICK_CONTACT_LEVELS;
     }
+    }
   } else {
   if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {
     const double sigma = m <= n ? singular_value_from_gram(J, m) : smallest_singular_value(J);
@@ -608,6 +630,13 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
     }
   }
+  if (qp_ && p_.joint_limits) {  // a QP method with bounds: its QP without hard rows
+    const int code = qp_solve(J, velocity, eps, S, AxisVector(0), G, h, lower, upper, &x);
+    if (code != TICK_OK) {
+      s_ = before_tick;
+      return code;
+    }
+  } else {
   const RowMatrixXd Jr = J;
   const RowMatrixXd C0(0, n);
   const AxisVector d0(0);
@@ -638,6 +667,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
         scale_kind = 1.0;
       }
     }
+  }
   }
   }
   const bool stopped = !std::isfinite(x.dot(x)) && !x.allFinite();  // finite_or_stop
@@ -695,6 +725,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   out[k++] = contact_residual;
   out[k++] = normal_violation;
   put(contact_point), put(f_c), put(s_.contact_velocity), put(s_.normal);
+  out[output_size() - 1] = qp_ ? qp_->iterations() : 0.0;  // the last entry
   return TICK_OK;
 }
 

@@ -9,11 +9,13 @@
 // cover (contacts, the QP methods, ...) before it acts, and moves the state across.
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "kinematics.hpp"
+#include "qp_proxsuite.hpp"
 
 namespace wbc_core {
 
@@ -72,6 +74,9 @@ struct TickParams {
   // One steady contact (wbc/controller/contact_set.py): V as rows of J* (and of the force).
   std::vector<int> contact_index;
   double constraint_tol = 1e-6;
+  // The method (qp_proxsuite.hpp): kkt, or a QP method with its settings.
+  int method = METHOD_KKT;
+  ProxSettings prox;
 };
 
 // Inputs of one tick besides q, qdot and the EE force.
@@ -94,6 +99,8 @@ enum TickCode : int {
   TICK_CONTACT_QUIET = 4,
   TICK_CONTACT_NULL_SPACE = 5,
   TICK_CONTACT_LEVELS = 6,
+  TICK_QP_FAILED = 7,     // the QP method failed its attempt: Python's kkt fallback
+  TICK_QP_NO_FINISH = 8,  // the QP's exact finish needs the active-set method
 };
 
 class Tick {
@@ -124,6 +131,11 @@ class Tick {
   Eigen::VectorXd critical(const Eigen::Ref<const Eigen::VectorXd>& human) const;
   AxisVector critical_of(const AxisVector& human) const;
 
+  // Forget the QP method's live solvers (SafetySolver.reset): the next solve starts cold.
+  void reset_solver() {
+    if (qp_) qp_->reset();
+  }
+
  private:
   struct State {
     AxisVector velocity, position, rate, rate_previous;
@@ -152,6 +164,7 @@ class Tick {
   TickParams p_;
   int m_, n_, k_;
   State s_;
+  std::unique_ptr<QPMethod> qp_;  // the QP method's live solvers (null for kkt)
 };
 
 }  // namespace wbc_core

@@ -15,12 +15,20 @@ import numpy as np
 
 #: Solver options the one-call tick reads from the built solver itself.
 SUPPORTED_OPTIONS = frozenset({"adaptive_damping", "rcond", "constraint_tol"})
+#: The methods the one-call tick runs, by ``TickMethod`` (``src/wbc_core/qp_proxsuite.hpp``).
+METHODS = {"kkt": 0, "proxsuite": 1}
+#: ProxSuite's settings the core sets (the rest keep ProxQP's defaults, as in Python), and the
+#: time budget (read from the built solver); any other option declines.
+PROXSUITE_OPTIONS = frozenset(
+    {"eps_abs", "eps_rel", "eps_primal_inf", "eps_dual_inf", "max_iter", "max_iter_in"}
+)
+QP_OPTIONS = {"proxsuite": PROXSUITE_OPTIONS | {"time_budget", "verbose", "initial_guess"}}
 
 
 def config_decline(controller: Any, solver_given: bool) -> str | None:
     """The first feature of the controller's config the compiled tick does not run."""
     cfg = controller.config
-    if cfg.method != "kkt":
+    if cfg.method not in METHODS:
         return f"method {cfg.method}"
     if cfg.power_force_limiting is not None:
         return "power-and-force limiting"
@@ -30,10 +38,49 @@ def config_decline(controller: Any, solver_given: bool) -> str | None:
         return "chain reduction"
     if cfg.contact_safety.task_scale_rise_time > 0.0:  # the governor's state is Python's
         return "task scale rise bound"
-    unknown = sorted(set(cfg.solver_options) - SUPPORTED_OPTIONS)
+    unknown = sorted(
+        set(cfg.solver_options) - SUPPORTED_OPTIONS - QP_OPTIONS.get(cfg.method, set())
+    )
     if unknown:
         return f"solver option {unknown[0]}"
+    if cfg.method == "proxsuite":
+        return _proxsuite_decline(controller.solver.settings)
     return None
+
+
+def _proxsuite_decline(settings: dict[str, Any]) -> str | None:
+    """A ProxSuite setting the core does not set as Python does (``None``: all of them)."""
+    from proxsuite import proxqp  # only where the method is ProxSuite (the ``qp`` extra)
+
+    if settings.get("verbose"):
+        return "solver option verbose"
+    if settings.get("initial_guess") != proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT:
+        return "solver option initial_guess"
+    return None
+
+
+def qp_params(controller: Any) -> dict[str, Any]:
+    """The QP method's constants of ``_wbc_core.Tick`` (none for ``kkt``): ProxSuite's
+    settings as the Python solver sets them, and whether its time budget chunks the solve."""
+    method = controller.config.method
+    if method == "kkt":
+        return {}
+    solver = controller.solver
+    settings = solver.settings
+    return {
+        "method": METHODS[method],
+        "eps_abs": float(settings["eps_abs"]),
+        "eps_rel": float(settings["eps_rel"]),
+        "eps_primal_inf": float(settings["eps_primal_inf"]),
+        "eps_dual_inf": float(settings["eps_dual_inf"]),
+        "max_iter": int(settings["max_iter"]),
+        "max_iter_in": int(settings.get("max_iter_in", PROXQP_MAX_ITER_IN)),
+        "chunked": solver.time_budget is not None,
+    }
+
+
+#: ProxQP's default ``max_iter_in`` (``Settings`` of proxsuite 0.8.0), where not given.
+PROXQP_MAX_ITER_IN = 1500
 
 
 def tick_params(controller: Any, windup_tolerance: float) -> dict[str, Any]:
@@ -103,4 +150,4 @@ def tick_params(controller: Any, windup_tolerance: float) -> dict[str, Any]:
         "windup_tolerance": float(windup_tolerance),
         "contact_index": [int(a) for a in controller._contact_set._axes],
         "constraint_tol": float(solver.constraint_tol),
-    }
+    } | qp_params(controller)

@@ -87,10 +87,12 @@ def tick_command(
     has_tank: bool,
     start: float,
     contact: tuple[tuple[int, ...], int, int] | None = None,
+    method: tuple[str, bool] = ("kkt", False),
 ) -> tuple[Command, bool]:
     """The tick's ``Command`` (its diagnostics filled on first read) and whether the direct
     path answered; ``sizes`` is ``(n, m)``, ``contact`` the steady contact's
-    ``(axes, k, link)``."""
+    ``(axes, k, link)``, ``method`` the method's name and whether its QP ran (a QP method
+    with bounds or a contact: ``src/wbc_core/qp_proxsuite.cpp``)."""
     n, m = sizes
     command: Any = object.__new__(CompiledCommand)
     solve_time = perf_counter() - start
@@ -99,7 +101,7 @@ def tick_command(
         mode=mode,
         heaviside=int(mode == "autonomous"),
         backend="compiled",
-        _lazy=(out, sizes, mode, priority, has_tank, solve_time, contact),
+        _lazy=(out, sizes, mode, priority, has_tank, solve_time, contact, method),
     )
     return command, bool(out[n + 11 * m + 6])
 
@@ -112,6 +114,7 @@ def _diagnostics(
     has_tank: bool,
     solve_time: float,
     contact: tuple[tuple[int, ...], int, int] | None,
+    solved_by: tuple[str, bool] = ("kkt", False),
 ) -> dict[str, Any]:
     """Every field of the tick's ``Command`` but ``q̇``, the mode and the backend."""
     n, m = sizes
@@ -119,9 +122,12 @@ def _diagnostics(
     tank, alpha, kind, bound, residual, stopped, direct, limited, fault, scalar, relaxed = out[
         s : s + 11
     ].tolist()
-    # A contact tick took the constrained closed form, which met the levels: no note.
-    notes = [] if contact is not None else [EQ47_NOTE]
-    status, method = "solved", "kkt"
+    method, qp = solved_by
+    # A contact tick took the constrained closed form, which met the levels, or the QP, whose
+    # exact finish on its active set met them: no note.
+    notes = [] if contact is not None or qp else [EQ47_NOTE]
+    status = "solved"
+    qp_fields = {"iterations": int(out[-1]), "exact_finish": "active set"} if qp else {}
     if kind == 1.0:
         notes.append(f"command scaled by {alpha:.6g} into the velocity bounds")
     elif kind == 2.0:
@@ -163,7 +169,9 @@ def _diagnostics(
         priority=priority,
         bound_violation=bound,
         relaxed_level=level,
+        requested_method=solved_by[0],
         **extra,
+        **qp_fields,
     )
     vec = list(out[n : n + 11 * m].reshape(11, m))  # row views, one per vector
     return _COMMAND_DEFAULTS | {

@@ -53,6 +53,8 @@ DECLINE_REASONS = {
     4: "quiet contact",
     5: "kkt null-space path",
     6: "priority levels",
+    7: "QP attempt failed",  # not solved in one chunk, or its checks: Python's fallback
+    8: "QP active-set method",  # the active set's minimiser is not the KKT point
 }
 _EMPTY = np.zeros(0)
 
@@ -73,6 +75,9 @@ class CompiledTick:
         self._priority = controller.config.priority
         self._has_tank = controller._ee._tank is not None
         self._k = controller._contact_set._axes.size
+        self._method = controller.config.method
+        self._qp = self._method != "kkt"  # a QP method: its QP runs with bounds or a contact
+        self._bounded = bool(controller.config.joint_limits)
         self._contact: Any = None  # this tick's steady contact report (decline sets it)
         self.reason = ""  # why the core declined the last tick it was given
         self._size = self._core.output_size
@@ -250,10 +255,15 @@ class CompiledTick:
         if contact is not None:
             link = controller._contact_set._active[0].link
             steady = (controller._contact_set._axis_tuple, self._k, link)
+        qp = self._qp and (contact is not None or self._bounded)
         command, self.direct = tick_command(
-            out, (n, m), mode, self._priority, self._has_tank, start, steady
+            out, (n, m), mode, self._priority, self._has_tank, start, steady, (self._method, qp)
         )
         return command
+
+    def reset_solver(self) -> None:
+        """Forget the QP method's live solvers in the core (``SafetySolver.reset``)."""
+        self._core.reset_solver()
 
 
 def _target_bytes(target: Any) -> bytes | None:
