@@ -25,6 +25,9 @@ constexpr double kGuessTol = 1e-6;          // exact_finish.GUESS_TOL
 constexpr double kFeasibleTol = 1e-10;      // exact_finish.FEASIBLE_TOL
 constexpr double kMultiplierTolMu = 1e-6;   // exact_finish.MULTIPLIER_TOL_MU
 constexpr double kMultiplierRounding = 1e-13;  // exact_finish.MULTIPLIER_ROUNDING
+// Smallest accepted condition estimate of E E^T: a singular-value ratio of E above ~1e-3,
+// far from Python's rank threshold (rcond, 1e-9).
+constexpr double kGramRcond = 1e-6;
 // A row (or joint) whose part on ker E is below this (relative) may be fixed by E.
 constexpr double kFixedBand = 1e-6;
 
@@ -114,11 +117,14 @@ int QPMethod::solve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double m
   const int r = static_cast<int>(G.rows());
   iterations_ = 0;
 
+  // The hard rows of full row rank, clearly (Python's split decides a rank below that, and
+  // poses the QP on the reduced rows): the Gram matrix's condition estimate well above 0.
+  const Eigen::LLT<Eigen::MatrixXd> gram(E * E.transpose());
+  if (k && (gram.info() != Eigen::Success || gram.rcond() < kGramRcond)) return QP_RANK;
+
   // ---- PriorityOrder._known_infeasible (fixed_row_conflict): with P the projection onto
   // ker E and x0 = E^+ e, a row with g P = 0 takes g x0 at every point of E x = e.
   if (k && (bounded || r)) {
-    const Eigen::LLT<Eigen::MatrixXd> gram(E * E.transpose());
-    if (gram.info() != Eigen::Success) return QP_LEVELS;
     const Eigen::VectorXd x0 = E.transpose() * gram.solve(e);
     const Eigen::MatrixXd P =
         Eigen::MatrixXd::Identity(n, n) - E.transpose() * gram.solve(E);

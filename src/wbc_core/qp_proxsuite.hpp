@@ -42,6 +42,7 @@ enum QPOutcome : int {
   QP_FAILED = 1,     // ProxSuite did not solve, or its answer fails the checks: kkt fallback
   QP_NO_FINISH = 2,  // the active set's minimiser is not the KKT point: the active-set method
   QP_LEVELS = 3,     // a level is not met exactly (the polish), or the QP is infeasible
+  QP_RANK = 4,       // the hard rows are not clearly of full row rank: Python's split
 };
 
 class QPMethod {

@@ -558,6 +558,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     return outcome == QP_OK ? TICK_OK
            : outcome == QP_FAILED ? TICK_QP_FAILED
            : outcome == QP_NO_FINISH ? TICK_QP_NO_FINISH
+           : outcome == QP_RANK      ? TICK_QP_RANK
                                      : TICK_CONTACT_LEVELS;
   };
   double eps = p_.regularization;

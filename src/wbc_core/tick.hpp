@@ -101,6 +101,7 @@ enum TickCode : int {
   TICK_CONTACT_LEVELS = 6,
   TICK_QP_FAILED = 7,     // the QP method failed its attempt: Python's kkt fallback
   TICK_QP_NO_FINISH = 8,  // the QP's exact finish needs the active-set method
+  TICK_QP_RANK = 9,       // the QP's contact rows are not clearly of full row rank
 };
 
 class Tick {

@@ -55,6 +55,7 @@ DECLINE_REASONS = {
     6: "priority levels",
     7: "QP attempt failed",  # not solved in one chunk, or its checks: Python's fallback
     8: "QP active-set method",  # the active set's minimiser is not the KKT point
+    9: "QP contact rank",  # the contact rows are not clearly of full row rank
 }
 _EMPTY = np.zeros(0)
 
