@@ -147,7 +147,30 @@ NB_MODULE(_wbc_core, m) {
       .def("state", &wbc_core::Tick::state)
       .def("set_state", &wbc_core::Tick::set_state, "state"_a)
       .def("critical", &wbc_core::Tick::critical, "human"_a)
-      .def("reset_solver", &wbc_core::Tick::reset_solver);
+      .def("reset_solver", &wbc_core::Tick::reset_solver)
+      .def(
+          "set_qp_attempt",
+          // attempt(H, g, E, e, G, h, bounded, lower, upper) -> (x, solved, iterations): the
+          // QP backend outside the core (OSQP), called within the tick (the GIL is held).
+          [](wbc_core::Tick& self, nb::callable attempt) {
+            self.set_qp_attempt([attempt](const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
+                                          const Eigen::MatrixXd& E, const Eigen::VectorXd& e,
+                                          const Eigen::MatrixXd& G, const Eigen::VectorXd& h,
+                                          bool bounded, const Eigen::VectorXd& lower,
+                                          const Eigen::VectorXd& upper, Eigen::VectorXd* x,
+                                          int* iterations) {
+              try {  // an error is a failed attempt: the core declines, Python's tick reports
+                nb::tuple out =
+                    nb::cast<nb::tuple>(attempt(H, g, E, e, G, h, bounded, lower, upper));
+                *x = nb::cast<Eigen::VectorXd>(out[0]);
+                *iterations = nb::cast<int>(out[2]);
+                return nb::cast<bool>(out[1]);
+              } catch (const std::exception&) {
+                return false;
+              }
+            });
+          },
+          "attempt"_a);
 
   m.def(
       "fast_solve",

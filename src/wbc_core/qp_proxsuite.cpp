@@ -143,32 +143,43 @@ int QPMethod::solve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double m
     }
   }
 
-  // ---- the attempt (_LiveProxQP.solve on QPWorkspace.fill's arrays)
-  Live& live = this->live(n, k, bounded, r);
-  live.H.noalias() = A.transpose() * A;
-  live.H.diagonal().array() += mu;
-  live.g.noalias() = -(A.transpose() * b);
-  live.A = E;
-  live.b = e;
-  if (r) {
-    live.C.topRows(r) = G;
-    live.l.head(r) = h;
+  // ---- the attempt: ProxSuite's (_LiveProxQP.solve on QPWorkspace.fill's arrays), or an
+  // outside backend's on the same arrays
+  Eigen::VectorXd answer;
+  if (attempt_) {
+    Eigen::MatrixXd H = A.transpose() * A;
+    H.diagonal().array() += mu;
+    const Eigen::VectorXd g = -(A.transpose() * b);
+    const Eigen::VectorXd lo = bounded ? lower.cwiseMax(-kInfinity).cwiseMin(kInfinity) : lower;
+    const Eigen::VectorXd hi = bounded ? upper.cwiseMax(-kInfinity).cwiseMin(kInfinity) : upper;
+    if (!attempt_(H, g, E, e, G, h, bounded, lo, hi, &answer, &iterations_)) return QP_FAILED;
+  } else {
+    Live& live = this->live(n, k, bounded, r);
+    live.H.noalias() = A.transpose() * A;
+    live.H.diagonal().array() += mu;
+    live.g.noalias() = -(A.transpose() * b);
+    live.A = E;
+    live.b = e;
+    if (r) {
+      live.C.topRows(r) = G;
+      live.l.head(r) = h;
+    }
+    if (bounded) {
+      live.l.tail(n) = lower.cwiseMax(-kInfinity).cwiseMin(kInfinity);
+      live.u.tail(n) = upper.cwiseMax(-kInfinity).cwiseMin(kInfinity);
+    }
+    live.load();
+    live.qp->solve();
+    const pq::Info<double>& info = live.qp->results.info;
+    iterations_ = static_cast<int>(info.iter);
+    if (info.status != pq::QPSolverOutput::PROXQP_SOLVED) {
+      // Python continues an unconverged chunk within its time budget, else falls back to
+      // kkt; either way its tick. Never warm-start from a failed solve.
+      live.fresh(settings_);
+      return QP_FAILED;
+    }
+    answer = live.qp->results.x;
   }
-  if (bounded) {
-    live.l.tail(n) = lower.cwiseMax(-kInfinity).cwiseMin(kInfinity);
-    live.u.tail(n) = upper.cwiseMax(-kInfinity).cwiseMin(kInfinity);
-  }
-  live.load();
-  live.qp->solve();
-  const pq::Info<double>& info = live.qp->results.info;
-  iterations_ = static_cast<int>(info.iter);
-  if (info.status != pq::QPSolverOutput::PROXQP_SOLVED) {
-    // Python continues an unconverged chunk within its time budget, else falls back to kkt;
-    // either way its tick. Never warm-start from a failed solve.
-    live.fresh(settings_);
-    return QP_FAILED;
-  }
-  const Eigen::VectorXd answer = live.qp->results.x;
 
   // ---- SafetySolver._check: finite, the hard rows, the bounds, the rows (to tol)
   if (answer.size() != n || !answer.allFinite()) return QP_FAILED;

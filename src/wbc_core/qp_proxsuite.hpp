@@ -18,6 +18,7 @@
 // Python tick runs it.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -26,7 +27,16 @@
 namespace wbc_core {
 
 // Which method the tick solves with (TickParams::method).
-enum TickMethod : int { METHOD_KKT = 0, METHOD_PROXSUITE = 1 };
+// METHOD_EXTERNAL: a QP backend outside the core (OSQP, from Python: set_attempt).
+enum TickMethod : int { METHOD_KKT = 0, METHOD_PROXSUITE = 1, METHOD_EXTERNAL = 2 };
+
+// A QP backend outside the core, fed from the core's arrays: H, g, E, e, G, h, bounded, lower,
+// upper in (the QP above); the answer and its iterations out; true if it solved.
+using QPAttempt = std::function<bool(
+    const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::MatrixXd& E,
+    const Eigen::VectorXd& e, const Eigen::MatrixXd& G, const Eigen::VectorXd& h, bool bounded,
+    const Eigen::VectorXd& lower, const Eigen::VectorXd& upper, Eigen::VectorXd* x,
+    int* iterations)>;
 
 // ProxSuite's settings (PROXSUITE_DEFAULTS of wbc/solvers/proxsuite_solver.py, overridden by
 // the controller's solver options), and whether a time budget chunks the iterations.
@@ -66,12 +76,16 @@ class QPMethod {
   // Drop every live solver (SafetySolver.reset): the next solve of each structure is cold.
   void reset();
 
+  // The attempt by an outside backend instead of ProxSuite (METHOD_EXTERNAL).
+  void set_attempt(QPAttempt attempt) { attempt_ = std::move(attempt); }
+
  private:
   struct Live;
   Live& live(int n, int n_eq, bool bounded, int n_ineq);
 
   ProxSettings settings_;
   std::vector<std::unique_ptr<Live>> live_;
+  QPAttempt attempt_;
   int iterations_ = 0;
 };
 

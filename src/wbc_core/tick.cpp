@@ -134,7 +134,7 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
     if (j < 0 || j >= n_) throw std::invalid_argument("tick: held joint out of range");
   }
   if (p_.tables.empty()) throw std::invalid_argument("tick: at least one frontier table");
-  if (p_.method == METHOD_PROXSUITE) qp_ = std::make_unique<QPMethod>(p_.prox);
+  if (p_.method != METHOD_KKT) qp_ = std::make_unique<QPMethod>(p_.prox);
   if (p_.joint_limits && (p_.vel_lo.size() != n_ || p_.vel_hi.size() != n_ ||
                           p_.pos_lo.size() != n_ || p_.pos_hi.size() != n_)) {
     throw std::invalid_argument("tick: one bound of each kind per joint");

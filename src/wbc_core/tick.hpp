@@ -147,6 +147,10 @@ class Tick {
   void reset_solver() {
     if (qp_) qp_->reset();
   }
+  // The outside QP backend of METHOD_EXTERNAL (OSQP from Python, module.cpp).
+  void set_qp_attempt(QPAttempt attempt) {
+    if (qp_) qp_->set_attempt(std::move(attempt));
+  }
 
  private:
   struct State {

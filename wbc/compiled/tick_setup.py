@@ -16,7 +16,7 @@ import numpy as np
 #: Solver options the one-call tick reads from the built solver itself.
 SUPPORTED_OPTIONS = frozenset({"adaptive_damping", "rcond", "constraint_tol"})
 #: The methods the one-call tick runs, by ``TickMethod`` (``src/wbc_core/qp_proxsuite.hpp``).
-METHODS = {"kkt": 0, "proxsuite": 1}
+METHODS = {"kkt": 0, "proxsuite": 1, "osqp": 2}
 #: ProxSuite's settings the core sets (the rest keep ProxQP's defaults, as in Python), and the
 #: time budget (read from the built solver); any other option declines.
 PROXSUITE_OPTIONS = frozenset(
@@ -44,8 +44,11 @@ def config_decline(controller: Any, solver_given: bool) -> str | None:
         return "task scale rise bound"
     if cfg.cooperative.stiffness_confidence is not None:  # the bound reads the RLS covariance
         return "k_h confidence bound"
+    # OSQP runs as the Python solver's own live OSQP (wbc/controller/compiled_qp.py): every
+    # setting it validated applies as it does in Python.
+    qp_options = set(cfg.solver_options) if cfg.method == "osqp" else set()
     unknown = sorted(
-        set(cfg.solver_options) - SUPPORTED_OPTIONS - QP_OPTIONS.get(cfg.method, set())
+        set(cfg.solver_options) - SUPPORTED_OPTIONS - QP_OPTIONS.get(cfg.method, qp_options)
     )
     if unknown:
         return f"solver option {unknown[0]}"
@@ -71,6 +74,14 @@ def qp_params(controller: Any) -> dict[str, Any]:
     method = controller.config.method
     if method == "kkt":
         return {}
+    if method == "osqp":  # the attempt is Python's OSQP (CompiledTick sets it): no settings
+        return {
+            "method": METHODS[method],
+            **dict.fromkeys(("eps_abs", "eps_rel", "eps_primal_inf", "eps_dual_inf"), 0.0),
+            "max_iter": 0,
+            "max_iter_in": 0,
+            "chunked": False,
+        }
     solver = controller.solver
     settings = solver.settings
     return {

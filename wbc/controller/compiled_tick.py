@@ -40,6 +40,7 @@ from wbc.controller.compiled_contact import (
     restore_contact,
     steady_contact,
 )
+from wbc.controller.compiled_qp import QP_DECLINE_REASONS, qp_setup
 from wbc.controller.inputs import MODES
 
 __all__ = ["CompiledTick", "config_decline", "declined_label", "run_compiled"]
@@ -53,9 +54,7 @@ DECLINE_REASONS = {
     4: "quiet contact",
     5: "kkt null-space path",
     6: "priority levels",
-    7: "QP attempt failed",  # not solved in one chunk, or its checks: Python's fallback
-    8: "QP active-set method",  # the active set's minimiser is not the KKT point
-    9: "QP contact rank",  # the contact rows are not clearly of full row rank
+    **QP_DECLINE_REASONS,
 }
 _EMPTY = np.zeros(0)
 #: ``Command.backend`` of a one-call tick that solved on every joint although the robot's
@@ -82,9 +81,7 @@ class CompiledTick:
         self._priority = controller.config.priority
         self._has_tank = controller._ee._tank is not None
         self._k = controller._contact_set._axes.size
-        self._method = controller.config.method
-        self._qp = self._method != "kkt"  # a QP method: its QP runs with bounds or a contact
-        self._bounded = bool(controller.config.joint_limits)
+        self._method, self._free_qp = qp_setup(self._core, controller)
         self._contact: Any = None  # this tick's steady contact report (decline sets it)
         self.reason = ""  # why the core declined the last tick it was given
         self._size = self._core.output_size
@@ -263,17 +260,13 @@ class CompiledTick:
         if contact is not None:
             link = controller._contact_set._active[0].link
             steady = (controller._contact_set._axis_tuple, self._k, link)
-        qp = self._qp and (contact is not None or self._bounded)
+        qp = self._free_qp or (contact is not None and self._method != "kkt")
         command, self.direct = tick_command(
             out, (n, m), mode, self._priority, self._has_tank, start, steady, (self._method, qp)
         )
         if self._chained and self._core.reduced < 0:  # solved on every joint: say why
             command.__dict__["backend"] = FULL_SOLVE[self._core.reduced]
         return command
-
-    def reset_solver(self) -> None:
-        """Forget the QP method's live solvers in the core (``SafetySolver.reset``)."""
-        self._core.reset_solver()
 
 
 def _target_bytes(target: Any) -> bytes | None:

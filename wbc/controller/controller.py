@@ -219,7 +219,7 @@ class UnifiedController:
         solver's warm starts. Afterwards the controller behaves exactly like a fresh one."""
         if self._tick is not None:
             self._tick.owned = False  # the Python objects hold the (fresh) state
-            self._tick.reset_solver()  # and the core's QP solvers start cold, as Python's
+            self._tick._core.reset_solver()  # the core's QP solvers start cold, as Python's
         self._solver.reset()
         self._ee.reset()
         self._contact_set.reset()

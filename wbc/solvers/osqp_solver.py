@@ -97,8 +97,13 @@ class _LiveOSQP:
         self.solver: osqp.OSQP | None = None
 
     def load(self, hard_soft: HardSoftProblem) -> None:
+        self.work.fill(hard_soft)
+        self.load_work()
+
+    def load_work(self) -> None:
+        """The workspace's arrays (filled by :meth:`load`, or by the compiled tick,
+        ``wbc/controller/compiled_qp.py``) into OSQP's ``Px``, ``Ax``, ``l`` and ``u``."""
         work = self.work
-        work.fill(hard_soft)
         np.take(work.H.reshape(-1), self._P_index, out=self.Px)
         n_eq, n_rows_c = work.b.size, work.b.size + work.h.size
         self._Ax_columns[:, :n_eq] = work.A.T

@@ -1,15 +1,17 @@
-"""The QP method (``proxsuite``) in the one-call tick, against the Python tick.
+"""The QP methods (``proxsuite``, ``osqp``) in the one-call tick, against the Python tick.
 
-Two controllers with ``method="proxsuite"`` differ only in ``backend``; they get the same
-hypothesis sequences of modes, targets, EE forces, contact onsets, holds and releases (with
-or without a point), sensor faults and starts at a joint limit as
+Two controllers with ``method="proxsuite"`` (or ``"osqp"``) differ only in ``backend``; they
+get the same hypothesis sequences of modes, targets, EE forces, contact onsets, holds and
+releases (with or without a point), sensor faults and starts at a joint limit as
 ``test_step_differential.py``, on planar4, UR5, Panda and Talos, the plant following the
 reference's command.
 
 **What must agree, and to what.** The QP's minimiser is unique (its cost has ``μ ≥ ε > 0``),
 but ProxSuite only finds it to its ``eps_abs`` (1e-9), and on both sides from different warm
 starts (the core's ProxQP has not seen the ticks the Python tick ran, e.g. the onset) and
-different builds (the wheel's is vectorised). Both pipelines therefore finish the answer
+different builds (the wheel's is vectorised). OSQP (to its 1e-7) runs as the Python
+solver's own live OSQP, fed the core's arrays (``wbc/controller/compiled_qp.py``), so its
+warm starts are shared, but it polishes. Both pipelines therefore finish the answer
 exactly (``wbc/solvers/exact_finish.py``): ProxSuite's answer only names the active set
 (rows within ``GUESS_TOL`` = 1e-6 of their bound), and ``q̇`` is the equality minimiser on
 it. Where both report that finish (``exact_finish`` "active set" or "active-set method"), and
@@ -93,18 +95,24 @@ def _robot(name: str) -> wbc.Robot:
     return wbc.load_robot(name)
 
 
-#: Deterministic ProxSuite: no wall-clock budget (its chunks end where the clock says, so two
+#: Deterministic settings: no wall-clock budget (its chunks end where the clock says, so two
 #: runs of one infeasible tick differ), and bounded iterations instead, so that a failing
 #: solve stops at the same iteration on both sides.
-DETERMINISTIC = {"time_budget": None, "max_iter": 100, "max_iter_in": 50}
+DETERMINISTIC = {
+    "proxsuite": {"time_budget": None, "max_iter": 100, "max_iter_in": 50},
+    "osqp": {"time_budget": None, "max_iter": 4000},
+}
+METHODS = tuple(DETERMINISTIC)
 
 
-def _pair(name: str, **fields: Any) -> tuple[wbc.UnifiedController, wbc.UnifiedController]:
+def _pair(
+    name: str, method: str = "proxsuite", **fields: Any
+) -> tuple[wbc.UnifiedController, wbc.UnifiedController]:
     robot = _robot(name)
-    fields = {"solver_options": DETERMINISTIC, **fields}
-    reference = wbc.UnifiedController(robot, ControllerConfig(method="proxsuite", **fields))
+    fields = {"solver_options": DETERMINISTIC[method], **fields}
+    reference = wbc.UnifiedController(robot, ControllerConfig(method=method, **fields))
     compiled = wbc.UnifiedController(
-        robot, ControllerConfig(method="proxsuite", backend="compiled", **fields)
+        robot, ControllerConfig(method=method, backend="compiled", **fields)
     )
     assert compiled._tick is not None, compiled._declined
     return reference, compiled
@@ -166,10 +174,12 @@ def _start(robot: wbc.Robot, fractions: list[float], at_limit: int | None) -> np
     return q
 
 
-def _run(name: str, config: str, sequence: list[dict[str, Any]], q: np.ndarray) -> tuple[int, int]:
+def _run(
+    name: str, method: str, config: str, sequence: list[dict[str, Any]], q: np.ndarray
+) -> tuple[int, int]:
     """Drive both controllers; return (ticks compared, ticks the core ran)."""
     robot = _robot(name)
-    reference, compiled = _pair(name, **CONFIGS[config])
+    reference, compiled = _pair(name, method, **CONFIGS[config])
     qdot = np.zeros(robot.nv)
     home = robot.ee_position(q)
     m, k, in_core = robot.m, 0, 0
@@ -222,24 +232,28 @@ def _run(name: str, config: str, sequence: list[dict[str, Any]], q: np.ndarray) 
 
 @pytest.mark.parametrize("config", CONFIGS)
 @pytest.mark.parametrize("name", ROBOTS)
-@settings(max_examples=10, deadline=None, derandomize=True)
+@pytest.mark.parametrize("method", METHODS)
+@settings(max_examples=8, deadline=None, derandomize=True)
 @given(sequence=SEQUENCE, fractions=FRACTIONS, at_limit=st.none() | st.integers(0, 10_000))
-def test_compiled_proxsuite_step_equals_python_step(
+def test_compiled_qp_step_equals_python_step(
     core: ModuleType,
+    method: str,
     name: str,
     config: str,
     sequence: list[dict[str, Any]],
     fractions: list[float],
     at_limit: int | None,
 ) -> None:
-    _run(name, config, sequence, _start(_robot(name), fractions, at_limit))
+    _run(name, method, config, sequence, _start(_robot(name), fractions, at_limit))
 
 
 # ---------------------------------------------------------------------- steady contact
-def _steady_contact_ticks(name: str, ticks: int, **fields: Any) -> list[tuple[Any, Any]]:
+def _steady_contact_ticks(
+    name: str, ticks: int, method: str = "proxsuite", **fields: Any
+) -> list[tuple[Any, Any]]:
     """An onset, then ``ticks`` of one steady contact (the bench's kind): both commands."""
     robot = _robot(name)
-    reference, compiled = _pair(name, **fields)
+    reference, compiled = _pair(name, method, **fields)
     q = _start(robot, list(np.linspace(0.2, 0.8, 44)[::-1]), None)  # away from singularities
     link = CONTACT_LINK[name]  # the bench's contact link: a contact of full rank
     target = robot.ee_position(q)[: min(robot.m, 3)] + 0.02
@@ -256,10 +270,11 @@ def _steady_contact_ticks(name: str, ticks: int, **fields: Any) -> list[tuple[An
 
 
 @pytest.mark.parametrize("name", ROBOTS)
-def test_steady_contact_runs_in_the_core(core: ModuleType, name: str) -> None:
+@pytest.mark.parametrize("method", METHODS)
+def test_steady_contact_runs_in_the_core(core: ModuleType, method: str, name: str) -> None:
     """After the onset a steady contact's tick runs in the core (Talos: its zero-width
     bounds make the active set dependent, so Python's active-set method), equal to Python's."""
-    pairs = _steady_contact_ticks(name, 20, solver_options={})  # the default budget
+    pairs = _steady_contact_ticks(name, 20, method, solver_options={})  # the default budget
     assert pairs[0][0].backend == "python (compiled declined: contacts)"
     for k, (got, ref) in enumerate(pairs):
         _same_decisions(f"tick {k}", got, ref)
@@ -325,6 +340,28 @@ def test_config_decline_for_proxsuite(options: dict[str, Any], reason: str | Non
     assert config_decline(controller, False) == reason
 
 
-def test_osqp_still_declines() -> None:
-    controller = wbc.UnifiedController(_robot("panda"), ControllerConfig(method="osqp"))
-    assert config_decline(controller, False) == "method osqp"
+@pytest.mark.parametrize(
+    ("method", "options", "reason"),
+    [
+        ("osqp", {}, None),
+        ("osqp", {"polishing": False, "adaptive_rho": False}, None),  # Python's own OSQP runs
+        ("qpsolvers:proxqp", {}, "method qpsolvers:proxqp"),
+    ],
+)
+def test_config_decline_for_other_methods(
+    method: str, options: dict[str, Any], reason: str | None
+) -> None:
+    controller = wbc.UnifiedController(
+        _robot("panda"), ControllerConfig(method=method, solver_options=options)
+    )
+    assert config_decline(controller, False) == reason
+
+
+def test_osqp_attempt_shares_the_python_live_solver(core: ModuleType) -> None:
+    """The core's OSQP attempt is the controller's own live OSQP: the compiled and the Python
+    tick warm-start each other, so the iterations match on every tick (ProxSuite's do not)."""
+    pairs = _steady_contact_ticks("panda", 10, "osqp", solver_options={})
+    assert {got.backend for got, _ in pairs[1:]} == {"compiled"}
+    assert [got.solve.iterations for got, _ in pairs] == [r.solve.iterations for _, r in pairs]
+    _, compiled = _pair("panda", "osqp")
+    assert len(compiled.solver.live_solvers) == 0  # nothing before the first QP tick
