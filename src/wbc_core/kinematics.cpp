@@ -156,6 +156,22 @@ void Kinematics::update_chain(const Eigen::Ref<const Eigen::VectorXd>& q,
   partial_ = true;
 }
 
+void Kinematics::chain_frame_jacobian(int frame, Eigen::Ref<Matrix6x> J) const {
+  J.setZero();
+  pinocchio::getFrameJacobian(model_, data_, static_cast<pinocchio::FrameIndex>(frame),
+                              pinocchio::LOCAL_WORLD_ALIGNED, J);
+}
+
+void Kinematics::chain_point_jacobian(int joint, const Eigen::Vector3d& point,
+                                      Eigen::Ref<Matrix6x> J) const {
+  // v_p = v_o + omega x (p - o_j): J_v - [p - o_j]x J_omega (wbc/kinematics.py).
+  J.setZero();
+  pinocchio::getJointJacobian(model_, data_, static_cast<pinocchio::JointIndex>(joint),
+                              pinocchio::LOCAL_WORLD_ALIGNED, J);
+  const Eigen::Vector3d r = point - data_.oMi[joint].translation();
+  J.topRows<3>() -= pinocchio::skew(r) * J.bottomRows<3>();
+}
+
 void Kinematics::complete() const {
   partial_ = false;
   pinocchio::computeJointJacobians(model_, data_, partial_q_);

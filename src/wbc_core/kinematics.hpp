@@ -15,6 +15,7 @@
 namespace wbc_core {
 
 using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using Matrix6x = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
 // Joint codes of model_export.JOINT_CODES (revolute/prismatic, aligned or about `axis`).
 enum JointCode : int { RX = 0, RY, RZ, REVOLUTE_UNALIGNED, PX, PY, PZ, PRISMATIC_UNALIGNED };
@@ -49,6 +50,12 @@ class Kinematics {
   void update_chain(const Eigen::Ref<const Eigen::VectorXd>& q, const std::vector<int>& joints,
                     int frame);
   const pinocchio::Model& model() const { return model_; }
+  // For the tick, right after update_chain (src/wbc_core/tick.cpp): the placement of its
+  // frame, and LOCAL_WORLD_ALIGNED Jacobians written into J (6 x nv) without allocating, of
+  // its frame and of a point on one of its joints (what it left out is not brought up).
+  const pinocchio::SE3& chain_frame_placement(int frame) const { return data_.oMf[frame]; }
+  void chain_frame_jacobian(int frame, Eigen::Ref<Matrix6x> J) const;
+  void chain_point_jacobian(int joint, const Eigen::Vector3d& point, Eigen::Ref<Matrix6x> J) const;
   Eigen::Matrix4d joint_placement(int joint) const;
   Eigen::Matrix4d frame_placement(int frame) const;
   // reference: 0 WORLD, 1 LOCAL, 2 LOCAL_WORLD_ALIGNED (pinocchio::ReferenceFrame).
