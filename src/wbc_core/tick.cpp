@@ -122,6 +122,13 @@ bool eigenvalues_at_least(const Matrix& gram, double t) {
 template <typename Matrix>
 double singular_value_from_gram(const Matrix& M, Eigen::Index count) {
   if (M.rows() == 0 || M.cols() == 0 || count < 1) return std::numeric_limits<double>::infinity();
+  if (M.rows() == 6) {  // m = 6 (the spatial arms): a fixed-size eigensolver, unrolled loops
+    Eigen::Matrix<double, 6, 6> gram;
+    gram.noalias() = M.lazyProduct(M.transpose());
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(gram,
+                                                                       Eigen::EigenvaluesOnly);
+    return std::sqrt(std::max(eig.eigenvalues()[6 - count], 0.0));
+  }
   const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6> gram = M * M.transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>>
       eig(gram, Eigen::EigenvaluesOnly);
@@ -650,25 +657,39 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
           Sw * Sw.transpose());
       double sigma;
       if (gram.info() == Eigen::Success && gram.rcond() >= 1e-6) {
-        const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 3> JSt =
-            Jw * Sw.transpose();
-        const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
-            Jw - gram.solve(JSt.transpose()).transpose() * Sw;
         const Eigen::Index count = std::min<Eigen::Index>(m, nw - kc);
-        bool above;
-        if (count == m) {  // J P J^T has full rank m: its smallest eigenvalue is sigma^2
-          using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
-          above = eigenvalues_at_least(Gram(JP * JP.transpose()), p_.damping_threshold);
+        // J P J^T of full rank m (count == m): its smallest eigenvalue is sigma^2, and one
+        // Cholesky tells the common case sigma >= sigma_0. Else (nw - kc < m: the Panda's
+        // 4-dimensional ker S) the eigenvalues, which its ticks need (sigma below sigma_0).
+        using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+        if (count == m) {
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 3> JSt =
+              Jw * Sw.transpose();
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
+              Jw - gram.solve(JSt.transpose()).transpose() * Sw;
+          Gram gram_p(m, m);
+          gram_p.noalias() = JP.lazyProduct(JP.transpose());
+          sigma = eigenvalues_at_least(gram_p, p_.damping_threshold)
+                      ? p_.damping_threshold
+                      : singular_value_from_gram(JP, count);
+        } else if (count < 1) {  // S takes every column: no null space (Python's infinity)
+          sigma = std::numeric_limits<double>::infinity();
         } else {
-          // nw - kc < m (so nw <= 8): on R^nw, P J^T J P + c (I - P) has the eigenvalues of
-          // J^T J on ker S, which are sigma_i^2, and c (> t^2) on the range of S^T.
-          using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmall, kSmall>;
-          const double c = 1.0 + p_.damping_threshold * p_.damping_threshold;
-          Square both = JP.transpose() * JP;
-          both.noalias() += c * (Sw.transpose() * gram.solve(Sw));
-          above = eigenvalues_at_least(both, p_.damping_threshold);
+          // The count (< m) nonzero eigenvalues of J P J^T are those of N^T J^T J N, N an
+          // orthonormal basis of ker S (Householder QR of S^T): a count x count eigenproblem
+          // (4 x 4 on the Panda) instead of m x m.
+          const Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
+                                                   kMaxJoints, 3>>
+              qr(Sw.transpose());
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmall, kSmall> Q =
+              qr.householderQ();
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6> JN =
+              Jw.lazyProduct(Q.rightCols(count));
+          Gram reduced_gram(count, count);
+          reduced_gram.noalias() = JN.transpose().lazyProduct(JN);
+          const Eigen::SelfAdjointEigenSolver<Gram> eig(reduced_gram, Eigen::EigenvaluesOnly);
+          sigma = std::sqrt(std::max(eig.eigenvalues()[0], 0.0));
         }
-        sigma = above ? p_.damping_threshold : singular_value_from_gram(JP, count);
       } else {  // S far from well conditioned: an orthonormal basis (Householder QR of S^T)
         const Eigen::HouseholderQR<Eigen::MatrixXd> qr(Sw.transpose());
         const Eigen::MatrixXd Q = qr.householderQ();
