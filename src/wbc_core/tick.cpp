@@ -122,6 +122,13 @@ bool eigenvalues_at_least(const Matrix& gram, double t) {
 template <typename Matrix>
 double singular_value_from_gram(const Matrix& M, Eigen::Index count) {
   if (M.rows() == 0 || M.cols() == 0 || count < 1) return std::numeric_limits<double>::infinity();
+  if (M.rows() == 6) {  // m = 6 (the spatial arms): a fixed-size eigensolver, unrolled loops
+    Eigen::Matrix<double, 6, 6> gram;
+    gram.noalias() = M.lazyProduct(M.transpose());
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(gram,
+                                                                       Eigen::EigenvaluesOnly);
+    return std::sqrt(std::max(eig.eigenvalues()[6 - count], 0.0));
+  }
   const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6> gram = M * M.transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>>
       eig(gram, Eigen::EigenvaluesOnly);
@@ -152,6 +159,7 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
     if (j < 0 || j >= n_) throw std::invalid_argument("tick: held joint out of range");
   }
   if (p_.tables.empty()) throw std::invalid_argument("tick: at least one frontier table");
+  if (p_.method != METHOD_KKT) qp_ = std::make_unique<QPMethod>(p_.prox);
   if (p_.joint_limits && (p_.vel_lo.size() != n_ || p_.vel_hi.size() != n_ ||
                           p_.pos_lo.size() != n_ || p_.pos_hi.size() != n_)) {
     throw std::invalid_argument("tick: one bound of each kind per joint");
@@ -180,7 +188,7 @@ Tick::Tick(Kinematics& kinematics, TickParams params)
 }
 
 int Tick::output_size() const {
-  return n_ + kVectors * m_ + kScalars + kContactScalars + 3 * k_;
+  return n_ + kVectors * m_ + kScalars + kContactScalars + 3 * k_ + 1;  // + QP iterations
 }
 
 // State layout: 15 m-vectors (velocity, position, rate, rate_previous, estimate, covariance,
@@ -601,6 +609,20 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
     lower = ((p_.pos_lo - q) / T).cwiseMin(p_.recovery).cwiseMax(p_.vel_lo).cwiseMin(p_.vel_hi);
     upper = ((p_.pos_hi - q) / T).cwiseMax(-p_.recovery).cwiseMin(p_.vel_hi).cwiseMax(lower);
   }
+  // A QP method's solve (qp_proxsuite.cpp), its outcome as the tick's code.
+  auto qp_solve = [&](const auto& A, const AxisVector& b, double mu, const SmallRows& E,
+                      const AxisVector& e, const SmallRows& Gr, const AxisVector& hr,
+                      const JointVector& lo, const JointVector& hi, JointVector* out_x) {
+    Eigen::VectorXd solution;
+    const int outcome = qp_->solve(A, b, mu, E, e, Gr, hr, p_.joint_limits, lo, hi,
+                                   p_.constraint_tol, &solution);
+    if (outcome == QP_OK) *out_x = solution;
+    return outcome == QP_OK ? TICK_OK
+           : outcome == QP_FAILED ? TICK_QP_FAILED
+           : outcome == QP_NO_FINISH ? TICK_QP_NO_FINISH
+           : outcome == QP_RANK      ? TICK_QP_RANK
+                                     : TICK_CONTACT_LEVELS;
+  };
   const int rows = m + (with_contact ? kc : 0);
   const bool solvable = chain && chain_solvable(*chain, rows);
   reduced_ = solvable ? static_cast<int>(chain->columns.size()) : chain ? CHAIN_TOO_SHORT : 0;
@@ -635,25 +657,39 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
           Sw * Sw.transpose());
       double sigma;
       if (gram.info() == Eigen::Success && gram.rcond() >= 1e-6) {
-        const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 3> JSt =
-            Jw * Sw.transpose();
-        const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
-            Jw - gram.solve(JSt.transpose()).transpose() * Sw;
         const Eigen::Index count = std::min<Eigen::Index>(m, nw - kc);
-        bool above;
-        if (count == m) {  // J P J^T has full rank m: its smallest eigenvalue is sigma^2
-          using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
-          above = eigenvalues_at_least(Gram(JP * JP.transpose()), p_.damping_threshold);
+        // J P J^T of full rank m (count == m): its smallest eigenvalue is sigma^2, and one
+        // Cholesky tells the common case sigma >= sigma_0. Else (nw - kc < m: the Panda's
+        // 4-dimensional ker S) the eigenvalues, which its ticks need (sigma below sigma_0).
+        using Gram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+        if (count == m) {
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 3> JSt =
+              Jw * Sw.transpose();
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, kMaxJoints> JP =
+              Jw - gram.solve(JSt.transpose()).transpose() * Sw;
+          Gram gram_p(m, m);
+          gram_p.noalias() = JP.lazyProduct(JP.transpose());
+          sigma = eigenvalues_at_least(gram_p, p_.damping_threshold)
+                      ? p_.damping_threshold
+                      : singular_value_from_gram(JP, count);
+        } else if (count < 1) {  // S takes every column: no null space (Python's infinity)
+          sigma = std::numeric_limits<double>::infinity();
         } else {
-          // nw - kc < m (so nw <= 8): on R^nw, P J^T J P + c (I - P) has the eigenvalues of
-          // J^T J on ker S, which are sigma_i^2, and c (> t^2) on the range of S^T.
-          using Square = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmall, kSmall>;
-          const double c = 1.0 + p_.damping_threshold * p_.damping_threshold;
-          Square both = JP.transpose() * JP;
-          both.noalias() += c * (Sw.transpose() * gram.solve(Sw));
-          above = eigenvalues_at_least(both, p_.damping_threshold);
+          // The count (< m) nonzero eigenvalues of J P J^T are those of N^T J^T J N, N an
+          // orthonormal basis of ker S (Householder QR of S^T): a count x count eigenproblem
+          // (4 x 4 on the Panda) instead of m x m.
+          const Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
+                                                   kMaxJoints, 3>>
+              qr(Sw.transpose());
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmall, kSmall> Q =
+              qr.householderQ();
+          const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6> JN =
+              Jw.lazyProduct(Q.rightCols(count));
+          Gram reduced_gram(count, count);
+          reduced_gram.noalias() = JN.transpose().lazyProduct(JN);
+          const Eigen::SelfAdjointEigenSolver<Gram> eig(reduced_gram, Eigen::EigenvaluesOnly);
+          sigma = std::sqrt(std::max(eig.eigenvalues()[0], 0.0));
         }
-        sigma = above ? p_.damping_threshold : singular_value_from_gram(JP, count);
       } else {  // S far from well conditioned: an orthonormal basis (Householder QR of S^T)
         const Eigen::HouseholderQR<Eigen::MatrixXd> qr(Sw.transpose());
         const Eigen::MatrixXd Q = qr.householderQ();
@@ -664,6 +700,13 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
         eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
       }
     }
+    if (qp_) {  // a QP method (qp_proxsuite.cpp): its attempt, checks and exact finish
+      const int code = qp_solve(J, velocity, eps, S, s_.contact_velocity, G, h, lower, upper, &x);
+      if (code != TICK_OK) {
+        s_ = before_tick;
+        return code;
+      }
+    } else {
     JointVector xw(nw);
     direct = fast_solve_into<kSmall, kMaxJoints>(Jw, velocity, Sw, s_.contact_velocity, eps, xw);
     if (!direct || !xw.allFinite()) {
@@ -681,6 +724,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       s_ = before_tick;
       return TICK_CONTACT_LEVELS;
     }
+    }
   } else {
   if (p_.damping_threshold > 0.0 && p_.damping_max > 0.0) {
     double sigma;
@@ -697,6 +741,13 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
       eps = p_.regularization + p_.damping_max * (1.0 - ratio * ratio);
     }
   }
+  if (qp_ && p_.joint_limits) {  // a QP method with bounds: its QP without hard rows
+    const int code = qp_solve(J, velocity, eps, S, AxisVector(0), G, h, lower, upper, &x);
+    if (code != TICK_OK) {
+      s_ = before_tick;
+      return code;
+    }
+  } else {
   const SmallRows C0(0, nw);
   const AxisVector d0(0);
   JointVector xw(nw);
@@ -732,6 +783,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
         scale_kind = 1.0;
       }
     }
+  }
   }
   }
   const bool stopped = !std::isfinite(x.dot(x)) && !x.allFinite();  // finite_or_stop
@@ -789,6 +841,7 @@ int Tick::step(const Eigen::Ref<const Eigen::VectorXd>& q,
   out[k++] = contact_residual;
   out[k++] = normal_violation;
   put(contact_point), put(f_c), put(s_.contact_velocity), put(s_.normal);
+  out[output_size() - 1] = qp_ ? qp_->iterations() : 0.0;  // the last entry
   return TICK_OK;
 }
 

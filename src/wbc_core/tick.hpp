@@ -9,12 +9,14 @@
 // cover (contacts, the QP methods, ...) before it acts, and moves the state across.
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "chains.hpp"
 #include "kinematics.hpp"
+#include "qp_proxsuite.hpp"
 
 namespace wbc_core {
 
@@ -75,6 +77,9 @@ struct TickParams {
   double constraint_tol = 1e-6;
   // The chain reduction (chains.hpp): solve on the chains to the EE and the contact link.
   bool chains = false;
+  // The method (qp_proxsuite.hpp): kkt, or a QP method with its settings.
+  int method = METHOD_KKT;
+  ProxSettings prox;
 };
 
 // Inputs of one tick besides q, qdot and the EE force.
@@ -100,6 +105,9 @@ enum TickCode : int {
   TICK_CONTACT_QUIET = 4,
   TICK_CONTACT_NULL_SPACE = 5,
   TICK_CONTACT_LEVELS = 6,
+  TICK_QP_FAILED = 7,     // the QP method failed its attempt: Python's kkt fallback
+  TICK_QP_NO_FINISH = 8,  // the QP's exact finish needs the active-set method
+  TICK_QP_RANK = 9,       // the QP's contact rows are not clearly of full row rank
 };
 
 class Tick {
@@ -138,6 +146,15 @@ class Tick {
   Eigen::VectorXd critical(const Eigen::Ref<const Eigen::VectorXd>& human) const;
   AxisVector critical_of(const AxisVector& human) const;
 
+  // Forget the QP method's live solvers (SafetySolver.reset): the next solve starts cold.
+  void reset_solver() {
+    if (qp_) qp_->reset();
+  }
+  // The outside QP backend of METHOD_EXTERNAL (OSQP from Python, module.cpp).
+  void set_qp_attempt(QPAttempt attempt) {
+    if (qp_) qp_->set_attempt(std::move(attempt));
+  }
+
  private:
   struct State {
     AxisVector velocity, position, rate, rate_previous;
@@ -174,6 +191,7 @@ class Tick {
   const AxisVector& critical_cached(const AxisVector& human);
   bool critical_known_ = false;
   AxisVector critical_key_, critical_value_;
+  std::unique_ptr<QPMethod> qp_;  // the QP method's live solvers (null for kkt)
 };
 
 }  // namespace wbc_core

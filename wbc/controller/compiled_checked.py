@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from wbc.controller.command import Command
 from wbc.controller.compiled_command import tick_command
+from wbc.controller.compiled_qp import QP_DECLINE_REASONS
 from wbc.controller.inputs import MODES
 
 #: ``TickFlags`` and ``TickCode`` of ``src/wbc_core/tick.hpp``.
@@ -30,6 +31,7 @@ DECLINE_REASONS = {
     4: "quiet contact",
     5: "kkt null-space path",
     6: "priority levels",
+    **QP_DECLINE_REASONS,
 }
 EMPTY = np.zeros(0)
 #: ``Command.backend`` of a one-call tick that solved on every joint although the robot's
@@ -156,7 +158,8 @@ def core_step(
     if contact is not None:
         link = controller._contact_set._active[0].link
         steady = (controller._contact_set._axis_tuple, fast._k, link)
-    lazy = ((n, m), mode, fast._priority, fast._has_tank, steady)
+    qp = fast._free_qp or (steady is not None and fast._method != "kkt")  # the QP ran
+    lazy = ((n, m), mode, fast._priority, fast._has_tank, steady, (fast._method, qp))
     if task is None:
         set_lane(fast, controller, mode, target, parsed, flags & ~CONTACT, contact, lazy)
     command = tick_command(out, mode, lazy, perf_counter() - start)
@@ -180,18 +183,25 @@ def set_lane(
     motion). A target of a kind not cached (a list) sets no lane."""
     if flags & LATCH:
         flags = flags & ~LATCH | GOAL_ROTATION
-        fast._lane_rotation = np.ascontiguousarray(controller._latched).reshape(-1)
+        rotation = np.ascontiguousarray(controller._latched).reshape(-1)
     elif flags & GOAL_ROTATION:
         held = parsed.rotation if parsed.rotation is not None else controller._latched
-        fast._lane_rotation = np.ascontiguousarray(held, dtype=float).reshape(-1)
+        rotation = np.ascontiguousarray(held, dtype=float).reshape(-1)
     else:
-        fast._lane_rotation = EMPTY
-    fast._lane_position = parsed.position if flags & AUTONOMOUS else EMPTY
-    fast._lane_flags = flags
-    fast._lane_mode, fast._lane_target = mode, target
-    fast._lane_key = fast._key if target is not None else None
-    fast._lane_link = None if contact is None else contact.link
-    fast._lane_heaviside = int(mode == "autonomous")
-    fast._lane_lazy = lazy
-    fast._robot_dict = controller.robot.__dict__
-    fast._lane = fast._lane_key is not None or target is None
+        rotation = EMPTY
+    key = fast._key if target is not None else None
+    if key is None and target is not None:
+        fast._lane = None  # a target of a kind not cached (a list): parsed every tick
+        return
+    fast._lane = (
+        target,
+        mode,
+        key,
+        None if contact is None else contact.link,
+        flags if contact is None else flags | CONTACT,
+        parsed.position if flags & AUTONOMOUS else EMPTY,
+        rotation,
+        int(mode == "autonomous"),
+        lazy,
+        controller.robot.__dict__,
+    )

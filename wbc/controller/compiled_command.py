@@ -80,8 +80,8 @@ for _field in fields(Command):
 
 def tick_command(out: np.ndarray, mode: str, lazy: tuple[Any, ...], solve_time: float) -> Command:
     """The tick's ``Command``, its diagnostics filled on first read; ``lazy`` is
-    ``((n, m), mode, priority, has_tank, contact)``, ``contact`` the steady contact's
-    ``(axes, k, link)`` or ``None``."""
+    ``((n, m), mode, priority, has_tank, contact, (method, qp))``, ``contact`` the steady
+    contact's ``(axes, k, link)`` or ``None``, ``qp`` whether the method's QP ran."""
     command: Any = object.__new__(CompiledCommand)
     command.__dict__.update(
         qdot=out[: lazy[0][0]],
@@ -95,15 +95,18 @@ def tick_command(out: np.ndarray, mode: str, lazy: tuple[Any, ...], solve_time: 
 
 def _diagnostics(out: np.ndarray, lazy: tuple[Any, ...], solve_time: float) -> dict[str, Any]:
     """Every field of the tick's ``Command`` but ``q̇``, the mode and the backend."""
-    sizes, mode, priority, has_tank, contact = lazy
+    sizes, mode, priority, has_tank, contact, solved_by = lazy
     n, m = sizes
     s = n + 11 * m
     tank, alpha, kind, bound, residual, stopped, direct, limited, fault, scalar, relaxed = out[
         s : s + 11
     ].tolist()
-    # A contact tick took the constrained closed form, which met the levels: no note.
-    notes = [] if contact is not None else [EQ47_NOTE]
-    status, method = "solved", "kkt"
+    method, qp = solved_by  # the method, and whether its QP ran (src/wbc_core/qp_proxsuite.cpp)
+    # A contact tick took the constrained closed form, which met the levels, or the QP, whose
+    # exact finish on its active set met them: no note.
+    notes = [] if contact is not None or qp else [EQ47_NOTE]
+    status = "solved"
+    qp_fields = {"iterations": int(out[-1]), "exact_finish": "active set"} if qp else {}
     if kind == 1.0:
         notes.append(f"command scaled by {alpha:.6g} into the velocity bounds")
     elif kind == 2.0:
@@ -145,7 +148,9 @@ def _diagnostics(out: np.ndarray, lazy: tuple[Any, ...], solve_time: float) -> d
         priority=priority,
         bound_violation=bound,
         relaxed_level=level,
+        requested_method=solved_by[0],
         **extra,
+        **qp_fields,
     )
     vec = list(out[n : n + 11 * m].reshape(11, m))  # row views, one per vector
     return _COMMAND_DEFAULTS | {
