@@ -83,6 +83,16 @@ wbc_core::TickParams tick_params(const nb::dict& d) {
   p.contact_index = ints("contact_index");
   p.constraint_tol = f("constraint_tol");
   p.chains = d.contains("chains") && b("chains");  // optional: the chain reduction
+  if (d.contains("method")) {  // a QP method (wbc/compiled/tick_setup.py, qp_params)
+    p.method = nb::cast<int>(d["method"]);
+    p.prox.eps_abs = f("eps_abs");
+    p.prox.eps_rel = f("eps_rel");
+    p.prox.eps_primal_inf = f("eps_primal_inf");
+    p.prox.eps_dual_inf = f("eps_dual_inf");
+    p.prox.max_iter = nb::cast<int>(d["max_iter"]);
+    p.prox.max_iter_in = nb::cast<int>(d["max_iter_in"]);
+    p.prox.chunked = b("chunked");
+  }
   return p;
 }
 
@@ -139,7 +149,31 @@ NB_MODULE(_wbc_core, m) {
            "contact_force"_a.noconvert(), "contact_point"_a.noconvert(), "out"_a.noconvert())
       .def("state", &wbc_core::Tick::state)
       .def("set_state", &wbc_core::Tick::set_state, "state"_a)
-      .def("critical", &wbc_core::Tick::critical, "human"_a);
+      .def("critical", &wbc_core::Tick::critical, "human"_a)
+      .def("reset_solver", &wbc_core::Tick::reset_solver)
+      .def(
+          "set_qp_attempt",
+          // attempt(H, g, E, e, G, h, bounded, lower, upper) -> (x, solved, iterations): the
+          // QP backend outside the core (OSQP), called within the tick (the GIL is held).
+          [](wbc_core::Tick& self, nb::callable attempt) {
+            self.set_qp_attempt([attempt](const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
+                                          const Eigen::MatrixXd& E, const Eigen::VectorXd& e,
+                                          const Eigen::MatrixXd& G, const Eigen::VectorXd& h,
+                                          bool bounded, const Eigen::VectorXd& lower,
+                                          const Eigen::VectorXd& upper, Eigen::VectorXd* x,
+                                          int* iterations) {
+              try {  // an error is a failed attempt: the core declines, Python's tick reports
+                nb::tuple out =
+                    nb::cast<nb::tuple>(attempt(H, g, E, e, G, h, bounded, lower, upper));
+                *x = nb::cast<Eigen::VectorXd>(out[0]);
+                *iterations = nb::cast<int>(out[2]);
+                return nb::cast<bool>(out[1]);
+              } catch (const std::exception&) {
+                return false;
+              }
+            });
+          },
+          "attempt"_a);
 
   m.def(
       "fast_solve",

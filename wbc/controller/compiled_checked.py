@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from wbc.controller.command import Command
 from wbc.controller.compiled_command import tick_command
+from wbc.controller.compiled_qp import QP_DECLINE_REASONS
 from wbc.controller.inputs import MODES
 
 #: ``TickFlags`` and ``TickCode`` of ``src/wbc_core/tick.hpp``.
@@ -30,6 +31,7 @@ DECLINE_REASONS = {
     4: "quiet contact",
     5: "kkt null-space path",
     6: "priority levels",
+    **QP_DECLINE_REASONS,
 }
 EMPTY = np.zeros(0)
 #: ``Command.backend`` of a one-call tick that solved on every joint although the robot's
@@ -156,7 +158,8 @@ def core_step(
     if contact is not None:
         link = controller._contact_set._active[0].link
         steady = (controller._contact_set._axis_tuple, fast._k, link)
-    lazy = ((n, m), mode, fast._priority, fast._has_tank, steady)
+    qp = fast._free_qp or (steady is not None and fast._method != "kkt")  # the QP ran
+    lazy = ((n, m), mode, fast._priority, fast._has_tank, steady, (fast._method, qp))
     if task is None:
         set_lane(fast, controller, mode, target, parsed, flags & ~CONTACT, contact, lazy)
     command = tick_command(out, mode, lazy, perf_counter() - start)

@@ -52,6 +52,7 @@ from wbc.controller.compiled_checked import (
 )
 from wbc.controller.compiled_command import CompiledCommand
 from wbc.controller.compiled_contact import steady_contact
+from wbc.controller.compiled_qp import qp_setup
 from wbc.controller.compiled_state import restore_state, state_vector
 
 __all__ = ["DECLINE_REASONS", "FULL_SOLVE", "CompiledTick", "config_decline", "declined_label"]
@@ -75,6 +76,7 @@ class CompiledTick:
         self._priority = controller.config.priority
         self._has_tank = controller._ee._tank is not None
         self._k = controller._contact_set._axes.size
+        self._method, self._free_qp = qp_setup(self._core, controller)  # compiled_qp
         self._contact: Any = None  # this tick's steady contact report (decline sets it)
         self.reason = ""  # why the core declined the last tick it was given
         self._size = self._core.output_size
