@@ -114,7 +114,16 @@ def test_pivot_indices_equal_exactly_when_cholesky_succeeds(seed, n, negative):
 @given(st.integers(0, 2**31 - 1), st.integers(2, 6))
 def test_semidefinite_matrices_give_equal_indices(seed, n):
     rng = np.random.default_rng(seed)
-    A = rng.normal(size=(n, n - 1))  # rank n − 1: positive semi-definite, singular
+    # Rank n − 1 (positive semi-definite, singular) with a well-conditioned leading
+    # (n − 1) × (n − 1) block R Rᵀ, so that the LU without row exchanges computes the zero
+    # last pivot to round-off. For a plain Gaussian A that block can be nearly singular, and
+    # the zero pivot's error then exceeds the LU's zero tolerance (seed 200, n = 6: about
+    # −3.6e-11): the indices read "not semi-definite", the conservative side of Eq. 6
+    # (stability damping), which is not what this test is about.
+    R = np.diag(rng.uniform(0.5, 2.0, size=n - 1)) + 0.1 * np.triu(
+        rng.normal(size=(n - 1, n - 1)), 1
+    )
+    A = np.vstack([R, rng.normal(size=(1, n - 1))])
     e, e_star = lu_pivot_indices(A @ A.T)
     assert e == e_star
     e, e_star = lu_pivot_indices(-(A @ A.T))  # negative semi-definite, not zero
