@@ -112,7 +112,12 @@ def test_a_slow_task_is_untouched(planar4, method):
     free = _controller(planar4, method, None).step(PLANAR_Q, np.zeros(4), task_velocity=task)
     cmd = _controller(planar4, method).step(PLANAR_Q, np.zeros(4), task_velocity=task)
     assert not cmd.power_force_limit.active and cmd.power_force_limit.scale == 1.0
-    np.testing.assert_array_equal(cmd.qdot, free.qdot)
+    if cmd.backend == free.backend:
+        np.testing.assert_array_equal(cmd.qdot, free.qdot)
+    else:
+        # `--backend compiled`: the limit runs the Python tick and the free controller the
+        # core (which now runs the QP methods too): equal to round-off, not bit for bit.
+        np.testing.assert_allclose(cmd.qdot, free.qdot, rtol=1e-12, atol=1e-15)
 
 
 @pytest.mark.parametrize("method", METHODS)
